@@ -1,0 +1,40 @@
+# Parameters of the stewart_feedforward node (ROS 2 parameter file).
+# Model: Fried, Djouani, Borojeni, Iqbal, "An Inverse Dynamic Model of the Gough-Stewart Platform";
+# inertias are the paper's Table 1. SI units throughout. Frames: R_b = fixed base (frame id base_frame),
+# R_p = platform frame (origin C), R_bi = leg frame (x axis along the leg, paper eq. 2).
+stewart_feedforward:
+  ros__parameters:
+    base_frame: stewart_base
+    joint_names: [leg_1, leg_2, leg_3, leg_4, leg_5, leg_6]
+    gravity: [0.0, 0.0, -9.81]            # g in R_b [m/s^2]
+    geometry:
+      # A_i in R_b [m]: 0.5 m circle at [-15, 15, 105, 135, 225, 255] deg, z = 0
+      base_anchors: [
+         0.48296291314453416, -0.12940952255126037, 0.0,
+         0.48296291314453416,  0.12940952255126037, 0.0,
+        -0.12940952255126037,  0.48296291314453416, 0.0,
+        -0.35355339059327373,  0.35355339059327379, 0.0,
+        -0.35355339059327384, -0.35355339059327373, 0.0,
+        -0.12940952255126051, -0.48296291314453410, 0.0]
+      # b_i in R_p [m]: 0.3 m circle at [-45, 45, 75, 165, 195, 285] deg, z = 0 (leg i joins A_i to b_i)
+      platform_anchors: [
+         0.21213203435596428, -0.21213203435596423, 0.0,
+         0.21213203435596428,  0.21213203435596423, 0.0,
+         0.07764571353075622,  0.28977774788672046, 0.0,
+        -0.28977774788672046,  0.07764571353075628, 0.0,
+        -0.28977774788672046, -0.07764571353075609, 0.0,
+         0.07764571353075614, -0.28977774788672046, 0.0]
+    cylinder:                               # paper link 1
+      mass: 0.5                             # [kg]
+      com: 0.25                             # c1: A_i to CoM along the leg [m]
+      inertia: [0.0002, 0.0038, 0.0038]     # about the CoM, leg axes [kg m^2]
+    piston:                                 # paper link 2
+      mass: 1.0                             # [kg]
+      com: 0.25                             # c2: CoM to B_i along the leg [m]
+      inertia: [0.0013, 0.000625, 0.000625] # 1e-4 x [13, 6.25, 6.25] at l = l0, leg axes [kg m^2]
+      inertia_length_coeff: 0.083           # k in I_y = I_z = 6.25e-4 + k (l - l0)^2 [kg] (830e-4)
+      inertia_length_ref: 0.83              # l0 [m]
+    platform:
+      mass: 3.0                             # [kg]
+      com: [0.0, 0.0, 0.0]                  # g_p: CoM G relative to C, in R_p [m]
+      inertia: [0.375, 0.1875, 0.1875]      # about G, R_p axes [kg m^2]
