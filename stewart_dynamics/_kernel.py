@@ -1,0 +1,284 @@
+"""Compiled (numba) kernel of the inverse dynamic model: the same equations as the NumPy reference.
+
+The reference (:mod:`stewart_dynamics.kinematics`, :mod:`stewart_dynamics.dynamics`) defines the model; this
+kernel is the fast path, one setpoint per loop iteration in scalar code, tested equal to the reference to
+round-off (``test/test_kernel.py``). It uses closed forms the reference derives in matrix form:
+
+* the leg inertia matrix of eq. (73) is diagonal in ``(l, beta, gamma)`` for principal link inertias in leg
+  axes: ``M = diag(m2, cg^2 (K + I1y + I2y) + sg^2 (I1x + I2x), K + I1z + I2z)`` with
+  ``K = m1 c1^2 + m2 (l - c2)^2``;
+* the platform wrench of eq. (88) is evaluated about the CoM and moved to C (the reference uses the
+  spatial inertia about C);
+* eq. (97) is solved by Gauss-Jordan inversion of ``J_inv`` with partial pivoting; the inverse also gives
+  the conditioning.
+
+Status codes per setpoint (``STATUS_*``); the Python wrapper turns them into ValueError messages.
+Compilation happens when :class:`stewart_dynamics.PlatformModel` is constructed (a warm-up call), never on
+the first real setpoint; ``cache=True`` keeps the machine code between processes where the package
+directory is writable.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+STATUS_OK = 0
+STATUS_NON_FINITE = 1
+STATUS_QUATERNION = 2
+STATUS_SHORT_LEG = 3
+STATUS_U_JOINT = 4
+STATUS_SINGULAR = 5
+
+#: Pivot magnitude (relative to the largest entry of J_inv) below which the elimination stops: J_inv is
+#: numerically singular. Less singular matrices are judged by their conditioning (``max_cond``).
+SINGULAR_PIVOT_TOL = 1e-14
+
+
+#: Layout of the packed constant vector (see :func:`pack_constants`).
+_A, _B, _L, _G, _LEG, _PLAT, _TOL = 0, 18, 36, 37, 40, 52, 59
+N_CONSTANTS = 63
+
+
+def pack_constants(A, b, L_char, gravity, leg, platform, qtol, min_leg, u_tol, max_cond):
+    """One contiguous float64 vector of everything the kernel needs: A (18), b (18), L_char, g (3),
+    leg = [m1, c1, I1x, I1y, I1z, m2, c2, I2x, I2y, I2z, k, l0], platform = [mp, g_p (3), I_p (3)], and the
+    tolerances [qtol, min_leg, u_tol, max_cond]. Fewer arguments make the numba call cheaper."""
+    out = np.concatenate([np.ravel(A), np.ravel(b), [L_char], gravity, leg, platform,
+                          [qtol, min_leg, u_tol, max_cond]]).astype(np.float64)
+    assert out.shape == (N_CONSTANTS,)
+    return out
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jinv, wrench, W):
+    """Setpoint ``k`` of the batch; ``c`` from :func:`pack_constants`; ``out`` (4, N, 6) receives lengths,
+    rates, accelerations and forces, ``out_cond`` (N,) the conditioning, ``status`` (N,) the status code.
+    ``R``, ``Jinv``, ``wrench``, ``W`` are scratch arrays (3, 3), (6, 6), (6,), (6, 12)."""
+    qtol, min_leg, u_tol, max_cond = c[_TOL], c[_TOL + 1], c[_TOL + 2], c[_TOL + 3]
+    L_char = c[_L]
+    for j in range(3):
+        if not (math.isfinite(p[k, j]) and math.isfinite(v[k, j]) and math.isfinite(w[k, j])
+                and math.isfinite(a[k, j]) and math.isfinite(al[k, j])):
+            status[k] = STATUS_NON_FINITE
+            return
+    qx, qy, qz, qw = q[k, 0], q[k, 1], q[k, 2], q[k, 3]
+    qn = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+    if not abs(qn - 1.0) <= qtol:  # NaN fails too
+        status[k] = STATUS_QUATERNION if math.isfinite(qn) else STATUS_NON_FINITE
+        return
+    qx, qy, qz, qw = qx / qn, qy / qn, qz / qn, qw / qn
+    R[0, 0] = 1 - 2 * (qy * qy + qz * qz)
+    R[0, 1] = 2 * (qx * qy - qz * qw)
+    R[0, 2] = 2 * (qx * qz + qy * qw)
+    R[1, 0] = 2 * (qx * qy + qz * qw)
+    R[1, 1] = 1 - 2 * (qx * qx + qz * qz)
+    R[1, 2] = 2 * (qy * qz - qx * qw)
+    R[2, 0] = 2 * (qx * qz - qy * qw)
+    R[2, 1] = 2 * (qy * qz + qx * qw)
+    R[2, 2] = 1 - 2 * (qx * qx + qy * qy)
+
+    m1, c1, I1x, I1y, I1z = c[_LEG], c[_LEG + 1], c[_LEG + 2], c[_LEG + 3], c[_LEG + 4]
+    m2, c2, I2x, I2y0, I2z0 = c[_LEG + 5], c[_LEG + 6], c[_LEG + 7], c[_LEG + 8], c[_LEG + 9]
+    kk, l0 = c[_LEG + 10], c[_LEG + 11]
+    gx, gy, gz = c[_G], c[_G + 1], c[_G + 2]
+    wx, wy, wz = w[k, 0], w[k, 1], w[k, 2]
+
+    for r in range(6):
+        wrench[r] = 0.0
+    for i in range(6):
+        ax, ay, az = c[_A + 3 * i], c[_A + 3 * i + 1], c[_A + 3 * i + 2]
+        bx, by, bz = c[_B + 3 * i], c[_B + 3 * i + 1], c[_B + 3 * i + 2]
+        # eqs. (3)-(5): r_b = R b_i, d = p + r_b - A_i, l, n
+        rbx = R[0, 0] * bx + R[0, 1] * by + R[0, 2] * bz
+        rby = R[1, 0] * bx + R[1, 1] * by + R[1, 2] * bz
+        rbz = R[2, 0] * bx + R[2, 1] * by + R[2, 2] * bz
+        dx, dy, dz = p[k, 0] + rbx - ax, p[k, 1] + rby - ay, p[k, 2] + rbz - az
+        l = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if not l > min_leg:
+            status[k] = STATUS_SHORT_LEG
+            return
+        nx, ny, nz = dx / l, dy / l, dz / l
+        # eq. (2): leg frame columns x = n, y, z
+        sg = ny
+        cg = math.sqrt(nx * nx + nz * nz)
+        if not cg > u_tol:
+            status[k] = STATUS_U_JOINT
+            return
+        cb, sb = nx / cg, -nz / cg
+        yx, yy, yz = -sg * cb, cg, sg * sb
+        zx, zz = sb, cb  # z_y = 0
+        # eq. (9): row i of J_inv = [r_b x n, n]
+        Jinv[i, 0] = rby * nz - rbz * ny
+        Jinv[i, 1] = rbz * nx - rbx * nz
+        Jinv[i, 2] = rbx * ny - rby * nx
+        Jinv[i, 3], Jinv[i, 4], Jinv[i, 5] = nx, ny, nz
+        # eqs. (30)-(32): velocity and acceleration of B_i
+        vBx = v[k, 0] + wy * rbz - wz * rby
+        vBy = v[k, 1] + wz * rbx - wx * rbz
+        vBz = v[k, 2] + wx * rby - wy * rbx
+        wrx, wry, wrz = wy * rbz - wz * rby, wz * rbx - wx * rbz, wx * rby - wy * rbx
+        aBx = a[k, 0] + al[k, 1] * rbz - al[k, 2] * rby + wy * wrz - wz * wry
+        aBy = a[k, 1] + al[k, 2] * rbx - al[k, 0] * rbz + wz * wrx - wx * wrz
+        aBz = a[k, 2] + al[k, 0] * rby - al[k, 1] * rbx + wx * wry - wy * wrx
+        # eq. (41), corrected: Q_dot from the leg-frame components of v_B
+        vx = nx * vBx + ny * vBy + nz * vBz
+        vy = yx * vBx + yy * vBy + yz * vBz
+        vz = zx * vBx + zz * vBz
+        dl = vx
+        dbeta = -vz / (l * cg)
+        dgamma = vy / l
+        # leg angular velocity and its Q_ddot = 0 acceleration, leg frame
+        ox, oy, oz = sg * dbeta, cg * dbeta, dgamma
+        dox, doy = cg * dbeta * dgamma, -sg * dbeta * dgamma  # doz = 0
+        # dJ/dt Q_dot = 2 dl omega x e_x + l domega x e_x + l omega x (omega x e_x)
+        bBx = -l * (oy * oy + oz * oz)
+        bBy = 2.0 * dl * oz + l * ox * oy
+        bBz = -2.0 * dl * oy - l * doy + l * ox * oz
+        # eq. (29): Q_ddot
+        ex = nx * aBx + ny * aBy + nz * aBz - bBx
+        ey = yx * aBx + yy * aBy + yz * aBz - bBy
+        ez = zx * aBx + zz * aBz - bBz
+        ddl = ex
+        ddbeta = -ez / (l * cg)
+        ddgamma = ey / l
+        out[0, k, i], out[1, k, i], out[2, k, i] = l, dl, ddl
+        # eq. (73), closed form (diagonal)
+        grow = kk * (l - l0) * (l - l0)
+        I2y, I2z = I2y0 + grow, I2z0 + grow
+        K = m1 * c1 * c1 + m2 * (l - c2) * (l - c2)
+        M11 = m2
+        M22 = cg * cg * (K + I1y + I2y) + sg * sg * (I1x + I2x)
+        M33 = K + I1z + I2z
+        # eqs. (74)-(82): C + G, base acceleration -g, leg frame
+        glx = nx * gx + ny * gy + nz * gz
+        gly = yx * gx + yy * gy + yz * gz
+        glz = zx * gx + zz * gz
+        wwx, wwy, wwz = -(oy * oy + oz * oz), ox * oy, ox * oz  # omega x (omega x e_x)
+        dwz = -doy  # (domega x e_x)_z; its y component is doz = 0
+        aC1x, aC1y, aC1z = -glx + c1 * wwx, -gly + c1 * wwy, -glz + c1 * (dwz + wwz)
+        aC2x = -glx + bBx - c2 * wwx
+        aC2y = -gly + bBy - c2 * wwy
+        aC2z = -glz + bBz - c2 * (dwz + wwz)
+        f1x, f1y, f1z = m1 * aC1x, m1 * aC1y, m1 * aC1z
+        f2x, f2y, f2z = m2 * aC2x, m2 * aC2y, m2 * aC2z
+        # n_Cj = I domega + omega x (I omega), domega = [dox, doy, 0]
+        n1x = I1x * dox + oy * I1z * oz - oz * I1y * oy
+        n1y = I1y * doy + oz * I1x * ox - ox * I1z * oz
+        n1z = ox * I1y * oy - oy * I1x * ox
+        n2x = I2x * dox + oy * I2z * oz - oz * I2y * oy
+        n2y = I2y * doy + oz * I2x * ox - ox * I2z * oz
+        n2z = ox * I2y * oy - oy * I2x * ox
+        # n_1 about A = n_C2 + S_2 x f_C2 + P_1 x f_2 + n_C1 + S_1 x f_C1 (S x f = s [0, -f_z, f_y] for S = s e_x)
+        Nx = n2x + n1x
+        Ny = n2y + c2 * f2z - l * f2z + n1y - c1 * f1z
+        Nz = n2z - c2 * f2y + l * f2y + n1z + c1 * f1y
+        D1 = M11 * ddl + f2x
+        D2 = M22 * ddbeta + sg * Nx + cg * Ny
+        D3 = M33 * ddgamma + Nz
+        # eq. (87): h = (J_Bi^v)^-t D, back to the base frame
+        h1, h2, h3 = D1, D3 / l, -D2 / (l * cg)
+        hx = h1 * nx + h2 * yx + h3 * zx
+        hy = h1 * ny + h2 * yy
+        hz = h1 * nz + h2 * yz + h3 * zz
+        wrench[0] += rby * hz - rbz * hy
+        wrench[1] += rbz * hx - rbx * hz
+        wrench[2] += rbx * hy - rby * hx
+        wrench[3] += hx
+        wrench[4] += hy
+        wrench[5] += hz
+
+    # eq. (88) about the CoM G, moved to C: f = m (a_G - g), n_C = I_G alpha + omega x I_G omega + r x f
+    mp, gpx, gpy, gpz = c[_PLAT], c[_PLAT + 1], c[_PLAT + 2], c[_PLAT + 3]
+    Ipx, Ipy, Ipz = c[_PLAT + 4], c[_PLAT + 5], c[_PLAT + 6]
+    rx = R[0, 0] * gpx + R[0, 1] * gpy + R[0, 2] * gpz
+    ry = R[1, 0] * gpx + R[1, 1] * gpy + R[1, 2] * gpz
+    rz = R[2, 0] * gpx + R[2, 1] * gpy + R[2, 2] * gpz
+    wrx, wry, wrz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx
+    fx = mp * (a[k, 0] + al[k, 1] * rz - al[k, 2] * ry + wy * wrz - wz * wry - gx)
+    fy = mp * (a[k, 1] + al[k, 2] * rx - al[k, 0] * rz + wz * wrx - wx * wrz - gy)
+    fz = mp * (a[k, 2] + al[k, 0] * ry - al[k, 1] * rx + wx * wry - wy * wrx - gz)
+    # I_G = R diag(Ip) R^t applied to omega and alpha through body components
+    wb0 = R[0, 0] * wx + R[1, 0] * wy + R[2, 0] * wz
+    wb1 = R[0, 1] * wx + R[1, 1] * wy + R[2, 1] * wz
+    wb2 = R[0, 2] * wx + R[1, 2] * wy + R[2, 2] * wz
+    ab0 = R[0, 0] * al[k, 0] + R[1, 0] * al[k, 1] + R[2, 0] * al[k, 2]
+    ab1 = R[0, 1] * al[k, 0] + R[1, 1] * al[k, 1] + R[2, 1] * al[k, 2]
+    ab2 = R[0, 2] * al[k, 0] + R[1, 2] * al[k, 1] + R[2, 2] * al[k, 2]
+    Iw0, Iw1, Iw2 = Ipx * wb0, Ipy * wb1, Ipz * wb2
+    # body components of I alpha + omega x I omega, then to R_b
+    e0 = Ipx * ab0 + wb1 * Iw2 - wb2 * Iw1
+    e1 = Ipy * ab1 + wb2 * Iw0 - wb0 * Iw2
+    e2 = Ipz * ab2 + wb0 * Iw1 - wb1 * Iw0
+    wrench[0] += R[0, 0] * e0 + R[0, 1] * e1 + R[0, 2] * e2 + ry * fz - rz * fy
+    wrench[1] += R[1, 0] * e0 + R[1, 1] * e1 + R[1, 2] * e2 + rz * fx - rx * fz
+    wrench[2] += R[2, 0] * e0 + R[2, 1] * e1 + R[2, 2] * e2 + rx * fy - ry * fx
+    wrench[3] += fx
+    wrench[4] += fy
+    wrench[5] += fz
+
+    # eq. (97): Gamma = J^t wrench = (J_inv^-1)^t wrench; Gauss-Jordan with partial pivoting.
+    scale = 0.0
+    fro_J = 0.0
+    for r in range(6):
+        for c in range(6):
+            x = Jinv[r, c] / L_char if c < 3 else Jinv[r, c]
+            fro_J += x * x
+            scale = max(scale, abs(Jinv[r, c]))
+    for r in range(6):
+        for c in range(6):
+            W[r, c] = Jinv[r, c]
+            W[r, 6 + c] = 1.0 if r == c else 0.0
+    for c in range(6):
+        piv = c
+        for r in range(c + 1, 6):
+            if abs(W[r, c]) > abs(W[piv, c]):
+                piv = r
+        if not abs(W[piv, c]) > SINGULAR_PIVOT_TOL * scale:
+            status[k] = STATUS_SINGULAR
+            return
+        if piv != c:
+            for cc in range(12):
+                W[c, cc], W[piv, cc] = W[piv, cc], W[c, cc]
+        inv_p = 1.0 / W[c, c]
+        for cc in range(c, 12):
+            W[c, cc] *= inv_p
+        for r in range(6):
+            if r != c:
+                f = W[r, c]
+                if f != 0.0:
+                    for cc in range(c, 12):
+                        W[r, cc] -= f * W[c, cc]
+    # J = J_inv^-1 is W[:, 6:]; Gamma_i = sum_r J[r, i] wrench[r]
+    fro_Ji = 0.0
+    for r in range(6):
+        sr = L_char if r < 3 else 1.0
+        for c in range(6):
+            x = W[r, 6 + c] * sr
+            fro_Ji += x * x
+    for i in range(6):
+        s = 0.0
+        for r in range(6):
+            s += W[r, 6 + i] * wrench[r]
+        out[3, k, i] = s
+    cond = math.sqrt(fro_J * fro_Ji) / 6.0
+    out_cond[k] = cond
+    status[k] = STATUS_OK if cond <= max_cond else STATUS_SINGULAR
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def inverse_dynamics_batch(c, p, q, v, w, a, al, out, out_cond, status):
+    """Eqs. (3)-(97) for every setpoint of a batch; see :func:`_inverse_dynamics_one`. Returns the number
+    of setpoints whose status is not ``STATUS_OK``."""
+    R = np.empty((3, 3))
+    Jinv = np.empty((6, 6))
+    wrench = np.empty(6)
+    W = np.empty((6, 12))
+    bad = 0
+    for k in range(p.shape[0]):
+        _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jinv, wrench, W)
+        if status[k] != STATUS_OK:
+            bad += 1
+    return bad
