@@ -114,7 +114,8 @@ def inverse_kinematics(A: np.ndarray, b: np.ndarray, p_C: np.ndarray, R: np.ndar
     l = np.linalg.norm(d, axis=-1)
     if not (l > MIN_LEG_LENGTH).all():
         k, i = np.argwhere(~(l > MIN_LEG_LENGTH))[0]
-        raise ValueError(f"setpoint {k}: leg {i + 1} has length {l[k, i]:.3g} m; the leg direction is undefined")
+        raise ValueError(f"setpoint {k}: leg {i + 1} is shorter than {MIN_LEG_LENGTH:g} m ({l[k, i]:.3g} m); "
+                         "its direction is undefined")
     return r_b, l, d / l[..., None]
 
 
