@@ -9,8 +9,8 @@ round-off (``test/test_kernel.py``). It uses closed forms the reference derives 
   ``K = m1 c1^2 + m2 (l - c2)^2``;
 * the platform wrench of eq. (88) is evaluated about the CoM and moved to C (the reference uses the
   spatial inertia about C);
-* eq. (97) is solved by Gauss-Jordan inversion of ``J_inv`` with partial pivoting; the inverse also gives
-  the conditioning.
+* eq. (97) is solved by in-place Gauss-Jordan inversion of ``J_inv`` with partial pivoting; the inverse
+  also gives the conditioning.
 
 Status codes per setpoint (``STATUS_*``); the Python wrapper turns them into ValueError messages.
 Compilation happens when :class:`stewart_dynamics.PlatformModel` is constructed (a warm-up call), never on
@@ -53,10 +53,10 @@ def pack_constants(A, b, L_char, gravity, leg, platform, qtol, min_leg, u_tol, m
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jinv, wrench, W):
+def _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jinv, wrench, W, perm):
     """Setpoint ``k`` of the batch; ``c`` from :func:`pack_constants`; ``out`` (4, N, 6) receives lengths,
     rates, accelerations and forces, ``out_cond`` (N,) the conditioning, ``status`` (N,) the status code.
-    ``R``, ``Jinv``, ``wrench``, ``W`` are scratch arrays (3, 3), (6, 6), (6,), (6, 12)."""
+    ``R``, ``Jinv``, ``wrench``, ``W``, ``perm`` are scratch arrays (3, 3), (6, 6), (6,), (6, 6), (6,) int."""
     qtol, min_leg, u_tol, max_cond = c[_TOL], c[_TOL + 1], c[_TOL + 2], c[_TOL + 3]
     L_char = c[_L]
     for j in range(3):
@@ -219,18 +219,18 @@ def _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jin
     wrench[4] += fy
     wrench[5] += fz
 
-    # eq. (97): Gamma = J^t wrench = (J_inv^-1)^t wrench; Gauss-Jordan with partial pivoting.
+    # eq. (97): Gamma = J^t wrench with J = J_inv^-1, inverted in place (Gauss-Jordan, partial pivoting:
+    # rows are swapped during the elimination and the columns of the inverse swapped back at the end).
     scale = 0.0
     fro_J = 0.0
     for r in range(6):
         for c in range(6):
-            x = Jinv[r, c] / L_char if c < 3 else Jinv[r, c]
+            x = Jinv[r, c]
+            scale = max(scale, abs(x))
+            if c < 3:
+                x = x / L_char
             fro_J += x * x
-            scale = max(scale, abs(Jinv[r, c]))
-    for r in range(6):
-        for c in range(6):
             W[r, c] = Jinv[r, c]
-            W[r, 6 + c] = 1.0 if r == c else 0.0
     for c in range(6):
         piv = c
         for r in range(c + 1, 6):
@@ -239,29 +239,35 @@ def _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jin
         if not abs(W[piv, c]) > SINGULAR_PIVOT_TOL * scale:
             status[k] = STATUS_SINGULAR
             return
+        perm[c] = piv
         if piv != c:
-            for cc in range(12):
+            for cc in range(6):
                 W[c, cc], W[piv, cc] = W[piv, cc], W[c, cc]
         inv_p = 1.0 / W[c, c]
-        for cc in range(c, 12):
+        W[c, c] = 1.0
+        for cc in range(6):
             W[c, cc] *= inv_p
         for r in range(6):
             if r != c:
                 f = W[r, c]
-                if f != 0.0:
-                    for cc in range(c, 12):
-                        W[r, cc] -= f * W[c, cc]
-    # J = J_inv^-1 is W[:, 6:]; Gamma_i = sum_r J[r, i] wrench[r]
+                W[r, c] = 0.0
+                for cc in range(6):
+                    W[r, cc] -= f * W[c, cc]
+    for c in range(5, -1, -1):
+        if perm[c] != c:
+            for r in range(6):
+                W[r, c], W[r, perm[c]] = W[r, perm[c]], W[r, c]
+    # Gamma_i = sum_r J[r, i] wrench[r]; ||J_h^-1||_F with J_h^-1 = diag(L, L, L, 1, 1, 1) J
     fro_Ji = 0.0
     for r in range(6):
         sr = L_char if r < 3 else 1.0
         for c in range(6):
-            x = W[r, 6 + c] * sr
+            x = W[r, c] * sr
             fro_Ji += x * x
     for i in range(6):
         s = 0.0
         for r in range(6):
-            s += W[r, 6 + i] * wrench[r]
+            s += W[r, i] * wrench[r]
         out[3, k, i] = s
     cond = math.sqrt(fro_J * fro_Ji) / 6.0
     out_cond[k] = cond
@@ -275,10 +281,11 @@ def inverse_dynamics_batch(c, p, q, v, w, a, al, out, out_cond, status):
     R = np.empty((3, 3))
     Jinv = np.empty((6, 6))
     wrench = np.empty(6)
-    W = np.empty((6, 12))
+    W = np.empty((6, 6))
+    perm = np.empty(6, dtype=np.int64)
     bad = 0
     for k in range(p.shape[0]):
-        _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jinv, wrench, W)
+        _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jinv, wrench, W, perm)
         if status[k] != STATUS_OK:
             bad += 1
     return bad
