@@ -25,6 +25,10 @@ import math
 import numba
 import numpy as np
 
+#: Only fused multiply-add contraction: it is at least as accurate as separate operations, and it leaves
+#: NaN/Inf semantics alone, so the kernel's finiteness checks keep working (no ``nnan``/``ninf``).
+_FASTMATH = {"contract"}
+
 STATUS_OK = 0
 STATUS_NON_FINITE = 1
 STATUS_QUATERNION = 2
@@ -52,7 +56,7 @@ def pack_constants(A, b, L_char, gravity, leg, platform, qtol, min_leg, u_tol, m
     return out
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=_FASTMATH)
 def _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jinv, wrench, W, perm):
     """Setpoint ``k`` of the batch; ``c`` from :func:`pack_constants`; ``out`` (4, N, 6) receives lengths,
     rates, accelerations and forces, ``out_cond`` (N,) the conditioning, ``status`` (N,) the status code.
@@ -100,14 +104,17 @@ def _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jin
         if not l > min_leg:
             status[k] = STATUS_SHORT_LEG
             return
-        nx, ny, nz = dx / l, dy / l, dz / l
+        inv_l = 1.0 / l
+        nx, ny, nz = dx * inv_l, dy * inv_l, dz * inv_l
         # eq. (2): leg frame columns x = n, y, z
         sg = ny
         cg = math.sqrt(nx * nx + nz * nz)
         if not cg > u_tol:
             status[k] = STATUS_U_JOINT
             return
-        cb, sb = nx / cg, -nz / cg
+        inv_cg = 1.0 / cg
+        inv_lcg = inv_l * inv_cg
+        cb, sb = nx * inv_cg, -nz * inv_cg
         yx, yy, yz = -sg * cb, cg, sg * sb
         zx, zz = sb, cb  # z_y = 0
         # eq. (9): row i of J_inv = [r_b x n, n]
@@ -128,8 +135,8 @@ def _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jin
         vy = yx * vBx + yy * vBy + yz * vBz
         vz = zx * vBx + zz * vBz
         dl = vx
-        dbeta = -vz / (l * cg)
-        dgamma = vy / l
+        dbeta = -vz * inv_lcg
+        dgamma = vy * inv_l
         # leg angular velocity and its Q_ddot = 0 acceleration, leg frame
         ox, oy, oz = sg * dbeta, cg * dbeta, dgamma
         dox, doy = cg * dbeta * dgamma, -sg * dbeta * dgamma  # doz = 0
@@ -142,8 +149,8 @@ def _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jin
         ey = yx * aBx + yy * aBy + yz * aBz - bBy
         ez = zx * aBx + zz * aBz - bBz
         ddl = ex
-        ddbeta = -ez / (l * cg)
-        ddgamma = ey / l
+        ddbeta = -ez * inv_lcg
+        ddgamma = ey * inv_l
         out[0, k, i], out[1, k, i], out[2, k, i] = l, dl, ddl
         # eq. (73), closed form (diagonal)
         grow = kk * (l - l0) * (l - l0)
@@ -179,7 +186,7 @@ def _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jin
         D2 = M22 * ddbeta + sg * Nx + cg * Ny
         D3 = M33 * ddgamma + Nz
         # eq. (87): h = (J_Bi^v)^-t D, back to the base frame
-        h1, h2, h3 = D1, D3 / l, -D2 / (l * cg)
+        h1, h2, h3 = D1, D3 * inv_l, -D2 * inv_lcg
         hx = h1 * nx + h2 * yx + h3 * zx
         hy = h1 * ny + h2 * yy
         hz = h1 * nz + h2 * yz + h3 * zz
@@ -274,7 +281,7 @@ def _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jin
     status[k] = STATUS_OK if cond <= max_cond else STATUS_SINGULAR
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=_FASTMATH)
 def inverse_dynamics_batch(c, p, q, v, w, a, al, out, out_cond, status):
     """Eqs. (3)-(97) for every setpoint of a batch; see :func:`_inverse_dynamics_one`. Returns the number
     of setpoints whose status is not ``STATUS_OK``."""
