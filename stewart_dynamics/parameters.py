@@ -286,8 +286,8 @@ def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 def load_parameter_file(path: str | Path, node_name: str = NODE_NAME) -> dict[str, Any]:
     """Read the ``<node_name>: ros__parameters:`` section of a ROS 2 parameter YAML file as a flat dict.
 
-    The section may also be under the wildcard ``/**``; both are merged (the node's own section wins), the
-    ROS 2 rule. Nested keys become dotted names (``geometry: base_anchors:`` -> ``geometry.base_anchors``).
+    The section may also be under the wildcards ``/**`` or ``/**/<node_name>`` (the key to use when the node
+    runs in a namespace); all are merged, the more specific key winning, as rcl does. Nested keys become dotted names (``geometry: base_anchors:`` -> ``geometry.base_anchors``).
     Only model parameters (those of :data:`PARAMETER_SPECS`) are returned; node-only parameters in the same
     file (topic depths, limits) are left to the node.
     """
@@ -304,7 +304,7 @@ def load_parameter_file(path: str | Path, node_name: str = NODE_NAME) -> dict[st
         raise ParameterError("<file>", f"{path} must map node names to 'ros__parameters'")
     flat: dict[str, Any] = {}
     found = False
-    for key in ("/**", node_name, "/" + node_name):
+    for key in ("/**", "/**/" + node_name, node_name, "/" + node_name):
         section = doc.get(key)
         if section is None:
             continue

@@ -110,6 +110,8 @@ def test_wildcard_section_and_node_section_merge(tmp_path):
                  "    max_condition_number: 100.0\n")
     flat = load_parameter_file(f)
     assert flat == {"platform.mass": 5.0, "piston.mass": 3.0}  # node section wins; node-only names left out
+    f.write_text("/**/stewart_feedforward:\n  ros__parameters:\n    piston:\n      mass: 4.0\n")
+    assert load_parameter_file(f) == {"piston.mass": 4.0}  # the key for a node in a namespace
 
 
 @pytest.mark.parametrize("content, words", [
