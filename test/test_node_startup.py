@@ -1,0 +1,96 @@
+"""DDS tests of the node's start-up and shutdown: invalid parameter files exit non-zero naming the
+parameter; integers where doubles are declared are accepted; SIGINT exits 0 promptly. Bounded waits."""
+import signal
+import time
+
+import pytest
+import yaml
+
+from node_helpers import (NODE_NAME, PARAMS_FILE, NodeProcess, StampClock, TestClient, assert_matches_core,
+                          core_result, make_setpoint)
+
+#: A clean shutdown after SIGINT must take less than this [s].
+SHUTDOWN_BOUND_S = 5.0
+
+
+def write_params(tmp_path, edit):
+    doc = yaml.safe_load(PARAMS_FILE.read_text())
+    edit(doc[NODE_NAME]["ros__parameters"])
+    path = tmp_path / "params.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def _set(tree, dotted, value):
+    *parents, leaf = dotted.split(".")
+    for p in parents:
+        tree = tree.setdefault(p, {})
+    tree[leaf] = value
+
+
+@pytest.mark.parametrize("name,value", [
+    ("piston.mass", -1.0),
+    ("platform.inertia", [0.1, 0.2]),
+    ("joint_names", "leg_1"),
+    ("leg_length_limits", [1.2, 0.6]),
+    ("piston.mas", 1.0),  # a typo is refused, not ignored
+    ("sync.queue_size", 1.5),
+])
+def test_invalid_parameter_file_exits_nonzero_naming_parameter(tmp_path, name, value):
+    path = write_params(tmp_path, lambda p: _set(p, name, value))
+    node = NodeProcess(params_file=path)
+    try:
+        code = node.wait_exit(timeout=30.0)
+        log = node.log()
+    finally:
+        node.stop()
+    assert code != 0, log
+    assert f"'{name}'" in log, log
+
+
+def test_integers_for_doubles_and_sigint(tmp_path):
+    def edit(p):
+        p["piston"]["mass"] = 1  # YAML integer where a double is declared
+        p["platform"]["com"] = [0, 0, 0]
+        p["cylinder"]["com"] = 0
+    path = write_params(tmp_path, edit)
+    node = NodeProcess(params_file=path)
+    client = None
+    try:
+        node.wait_ready()
+        client = TestClient("stewart_startup_test_client")
+        client.node_log = node.log
+        client.wait_connected()
+        (s,) = StampClock().take(1)
+        sp = make_setpoint(s)
+        client.publish_parts(sp)
+        (msg,) = client.wait_joint_states([s])
+        from stewart_dynamics import PlatformModel, PlatformParameters
+        model = PlatformModel(PlatformParameters.from_yaml(path))
+        assert model.params.cylinder_com == 0.0
+        assert_matches_core(msg, core_result(model, sp), model.params.joint_names)
+        t0 = time.monotonic()
+        node.proc.send_signal(signal.SIGINT)
+        code = node.wait_exit(timeout=SHUTDOWN_BOUND_S + 5)
+        elapsed = time.monotonic() - t0
+        assert code == 0, node.log()
+        assert elapsed < SHUTDOWN_BOUND_S, elapsed
+        assert "Traceback" not in node.log(), node.log()
+    finally:
+        if client is not None:
+            client.close()
+        node.stop()
+
+
+def test_sigterm_exits_zero():
+    node = NodeProcess()
+    try:
+        node.wait_ready()
+        t0 = time.monotonic()
+        node.proc.send_signal(signal.SIGTERM)
+        code = node.wait_exit(timeout=SHUTDOWN_BOUND_S + 5)
+        assert code == 0, node.log()
+        assert time.monotonic() - t0 < SHUTDOWN_BOUND_S
+        assert "Traceback" not in node.log(), node.log()
+    finally:
+        node.stop()
