@@ -62,6 +62,8 @@ DIAGNOSTICS_TOPIC = "/diagnostics"
 SETPOINT_PARTS = ("pose", "twist", "accel")
 #: Period of the /diagnostics message [s] (diagnostic_updater's default).
 DIAGNOSTICS_PERIOD_S = 1.0
+#: Rounds of the setpoint-queue drain per executor callback (each round takes at most one message per topic).
+MAX_DRAIN_PER_CALLBACK = 50
 #: At most one warning per rejection/drop reason per this period [s]; the others are counted.
 WARN_THROTTLE_S = 1.0
 #: Depth of the /diagnostics publisher (KEEP_LAST).
@@ -402,12 +404,11 @@ class FeedforwardNode(Node):
         self._joint_state_pub = self.create_publisher(JointState, JOINT_STATE_TOPIC, qos)
         self._effort_pub = self.create_publisher(Float64MultiArray, EFFORT_COMMAND_TOPIC, qos)
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, diag_qos)
-        self._subs = [
-            self._subscribe(PoseStamped, POSE_TOPIC, lambda m: self._on_part("pose", m), qos),
-            self._subscribe(TwistStamped, TWIST_TOPIC, lambda m: self._on_part("twist", m), qos),
-            self._subscribe(AccelStamped, ACCEL_TOPIC, lambda m: self._on_part("accel", m), qos),
-            self._subscribe(MultiDOFJointTrajectory, TRAJECTORY_TOPIC, self._on_trajectory, qos),
-        ]
+        self._part_subs = [
+            (part, self._subscribe(msg_type, topic, lambda m, part=part: self._on_part(part, m), qos))
+            for part, msg_type, topic in (("pose", PoseStamped, POSE_TOPIC), ("twist", TwistStamped, TWIST_TOPIC),
+                                          ("accel", AccelStamped, ACCEL_TOPIC))]
+        self._trajectory_sub = self._subscribe(MultiDOFJointTrajectory, TRAJECTORY_TOPIC, self._on_trajectory, qos)
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics_timer)
         self._log.info(
             f"ready: model backend '{cfg.model.backend}', base_frame '{cfg.params.base_frame}', "
@@ -483,6 +484,33 @@ class FeedforwardNode(Node):
         self._warn("middleware_lost", f"{count} setpoint message(s) lost by the middleware (flood?)")
 
     def _on_part(self, part: str, msg: Union[PoseStamped, TwistStamped, AccelStamped]) -> None:
+        """Executor callback of the three setpoint topics: handle the part, then drain the queues."""
+        self._handle_part(part, msg)
+        self._drain_setpoint_queues()
+
+    def _drain_setpoint_queues(self) -> None:
+        """Take the setpoint messages already queued on the three subscriptions, at most
+        ``MAX_DRAIN_PER_CALLBACK`` of them, before returning to the executor.
+
+        rclpy's executor pays a wait-set rebuild (proportional to the node's entities) for every message it
+        delivers; the three parts of a setpoint arrive together, so taking the other two here, with the
+        same ``take_message`` call the executor uses, costs one executor pass per setpoint instead of three
+        (measured: docs/benchmarks.md). The bound keeps timers, parameter services and the trajectory input
+        served during a flood. Order within a topic is preserved; across topics it does not matter (parts
+        are joined by stamp).
+        """
+        for _ in range(MAX_DRAIN_PER_CALLBACK):
+            took = False
+            for part, sub in self._part_subs:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is not None:
+                    took = True
+                    self._handle_part(part, taken[0])
+            if not took:
+                return
+
+    def _handle_part(self, part: str, msg: Union[PoseStamped, TwistStamped, AccelStamped]) -> None:
         received_ns = time.monotonic_ns()
         stamp_ns = conversions.stamp_to_ns(msg.header.stamp)
         result = self._sync.add(part, stamp_ns, msg, received_ns)
