@@ -40,7 +40,8 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from stewart_dynamics import conversions
 from stewart_dynamics.model import PlatformModel
-from stewart_dynamics.parameters import NODE_NAME, PARAMETER_SPECS, ParameterError, PlatformParameters
+from stewart_dynamics.parameters import (NODE_NAME, PARAMETER_SPECS, ParameterError, PlatformParameters,
+                                         format_range)
 from stewart_dynamics.setpoint_checks import (CHECK_PARAMETER_SPECS, REJECT_MODEL_ERROR, REJECT_REASONS,
                                               OutputLimits, Setpoint, SetpointRejected, StampOrder,
                                               check_input, check_output)
@@ -97,13 +98,7 @@ class NodeParameter:
     @property
     def range_text(self) -> str:
         """The admissible range as text, e.g. ``(0, inf)`` or ``[1, 100000]``; empty if unbounded."""
-        if self.min_value is None and self.max_value is None:
-            return ""
-        lo = "-inf" if self.min_value is None else f"{self.min_value:g}"
-        hi = "inf" if self.max_value is None else f"{self.max_value:g}"
-        left = "(" if self.exclusive_min or self.min_value is None else "["
-        right = ")" if self.max_value is None else "]"
-        return f"{left}{lo}, {hi}{right}"
+        return format_range(self.min_value, self.max_value, self.exclusive_min)
 
     def descriptor(self) -> ParameterDescriptor:
         """The ParameterDescriptor: description with units, range (FloatingPointRange / IntegerRange for

@@ -34,6 +34,7 @@ import numpy as np
 __all__ = [
     "ParameterError",
     "ParameterSpec",
+    "format_range",
     "PARAMETER_SPECS",
     "NODE_NAME",
     "PlatformParameters",
@@ -81,14 +82,19 @@ class ParameterSpec:
 
     @property
     def range_text(self) -> str:
-        """Human-readable range, e.g. ``(0, inf)``."""
-        if self.min_value is None and self.max_value is None:
-            return ""
-        lo = "-inf" if self.min_value is None else f"{self.min_value:g}"
-        hi = "inf" if self.max_value is None else f"{self.max_value:g}"
-        return f"{'(' if self.exclusive_min or self.min_value is None else '['}{lo}, {hi}]".replace(
-            "inf]", "inf)"
-        )
+        """Human-readable range, e.g. ``(0, inf)``; empty if unbounded."""
+        return format_range(self.min_value, self.max_value, self.exclusive_min)
+
+
+def format_range(min_value: float | None, max_value: float | None, exclusive_min: bool = False) -> str:
+    """The admissible range as text, e.g. ``(0, inf)`` or ``[1, 100000]``; empty if unbounded."""
+    if min_value is None and max_value is None:
+        return ""
+    lo = "-inf" if min_value is None else f"{min_value:g}"
+    hi = "inf" if max_value is None else f"{max_value:g}"
+    left = "(" if exclusive_min or min_value is None else "["
+    right = ")" if max_value is None else "]"
+    return f"{left}{lo}, {hi}{right}"
 
 
 def _circle(radius: float, degrees: Sequence[float]) -> list[float]:
