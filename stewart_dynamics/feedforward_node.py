@@ -21,7 +21,7 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import rclpy
@@ -399,11 +399,16 @@ class FeedforwardNode(Node):
         self._joint_state_pub = self.create_publisher(JointState, JOINT_STATE_TOPIC, qos)
         self._effort_pub = self.create_publisher(Float64MultiArray, EFFORT_COMMAND_TOPIC, qos)
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, diag_qos)
-        self._part_subs = [
-            (part, self._subscribe(msg_type, topic, lambda m, part=part: self._on_part(part, m), qos))
-            for part, msg_type, topic in (("pose", PoseStamped, POSE_TOPIC), ("twist", TwistStamped, TWIST_TOPIC),
-                                          ("accel", AccelStamped, ACCEL_TOPIC))]
-        self._trajectory_sub = self._subscribe(MultiDOFJointTrajectory, TRAJECTORY_TOPIC, self._on_trajectory, qos)
+        # (subscription, handler) of every setpoint input; the executor callback handles the message it was
+        # given and then drains all four queues (see _drain_inputs).
+        self._inputs = []
+        for handler, msg_type, topic in (
+                (lambda m: self._handle_part("pose", m), PoseStamped, POSE_TOPIC),
+                (lambda m: self._handle_part("twist", m), TwistStamped, TWIST_TOPIC),
+                (lambda m: self._handle_part("accel", m), AccelStamped, ACCEL_TOPIC),
+                (self._handle_trajectory, MultiDOFJointTrajectory, TRAJECTORY_TOPIC)):
+            sub = self._subscribe(msg_type, topic, lambda m, handler=handler: self._on_input(handler, m), qos)
+            self._inputs.append((sub, handler))
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics_timer)
         self._log.info(
             f"ready: model backend '{cfg.model.backend}', base_frame '{cfg.params.base_frame}', "
@@ -478,30 +483,30 @@ class FeedforwardNode(Node):
         self._stats.record_dropped("middleware_lost", count, f"{count} message(s) lost by the middleware")
         self._warn("middleware_lost", f"{count} setpoint message(s) lost by the middleware (flood?)")
 
-    def _on_part(self, part: str, msg: Union[PoseStamped, TwistStamped, AccelStamped]) -> None:
-        """Executor callback of the three setpoint topics: handle the part, then drain the queues."""
-        self._handle_part(part, msg)
-        self._drain_setpoint_queues()
+    def _on_input(self, handler: Callable[[Any], None], msg: Any) -> None:
+        """Executor callback of the four setpoint inputs: handle the message, then drain the queues."""
+        handler(msg)
+        self._drain_inputs()
 
-    def _drain_setpoint_queues(self) -> None:
-        """Take the setpoint messages already queued on the three subscriptions, at most
-        ``MAX_DRAIN_PER_CALLBACK`` of them, before returning to the executor.
+    def _drain_inputs(self) -> None:
+        """Take the messages already queued on the four setpoint subscriptions, at most
+        ``MAX_DRAIN_PER_CALLBACK`` rounds of one message per topic, before returning to the executor.
 
         rclpy's executor pays a wait-set rebuild (proportional to the node's entities) for every message it
-        delivers; the three parts of a setpoint arrive together, so taking the other two here, with the
-        same ``take_message`` call the executor uses, costs one executor pass per setpoint instead of three
-        (measured: docs/benchmarks.md). The bound keeps timers, parameter services and the trajectory input
-        served during a flood. Order within a topic is preserved; across topics it does not matter (parts
-        are joined by stamp).
+        delivers. The three parts of a setpoint arrive together, so taking the other two here, with the
+        same ``take_message`` call the executor uses, costs one executor pass per setpoint instead of
+        three; after a stall, a backlog on any input is cleared in one pass (measured: docs/benchmarks.md).
+        The bound keeps timers and parameter services served during a flood. Order within a topic is
+        preserved; across topics it does not matter (parts are joined by stamp, stamps must increase).
         """
         for _ in range(MAX_DRAIN_PER_CALLBACK):
             took = False
-            for part, sub in self._part_subs:
+            for sub, handler in self._inputs:
                 with sub.handle:
                     taken = sub.handle.take_message(sub.msg_type, sub.raw)
                 if taken is not None:
                     took = True
-                    self._handle_part(part, taken[0])
+                    handler(taken[0])
             if not took:
                 return
 
@@ -521,7 +526,7 @@ class FeedforwardNode(Node):
             _, parts = result.complete
             self._process(conversions.setpoint_from_messages(parts["pose"], parts["twist"], parts["accel"]))
 
-    def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
+    def _handle_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
         start_ns = conversions.stamp_to_ns(msg.header.stamp)
         if start_ns == 0:  # trajectory_msgs convention: a zero stamp means "start now"
             start_ns = self.get_clock().now().nanoseconds
