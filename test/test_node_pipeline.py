@@ -209,6 +209,28 @@ def test_flood_beyond_capacity(system, stamps, model):
     assert_matches_core(msg, core_result(model, good), *_params(model))
 
 
+@pytest.mark.parametrize("source", ["three_topics", "trajectory"])
+def test_a_burst_is_answered_completely_and_in_order(system, stamps, model, source):
+    """A burst queues many messages at once: the callbacks' queue drain must take every one of them, keep
+    each topic's order, and not mix up parts of different stamps (each output equals the core's). The two
+    inputs are burst separately: stamps must increase across them (one stamp order is shared)."""
+    _, client = system
+    from stewart_dynamics.conversions import stamp_to_ns
+    n_before = len(client.joint_states)
+    sps = [make_setpoint(s, 0.05 * k) for k, s in enumerate(stamps.take(SYNC_QUEUE // 2 if source ==
+                                                                          "three_topics" else 60))]
+    for sp in sps:  # back to back, no spinning in between
+        if source == "three_topics":
+            client.publish_parts(sp)
+        else:
+            client.publish_trajectory([sp], sp.stamp_ns)  # one one-point message per setpoint
+    msgs = client.wait_joint_states([sp.stamp_ns for sp in sps])
+    for sp, msg in zip(sps, msgs):
+        assert_matches_core(msg, core_result(model, sp), *_params(model))
+    received = [stamp_to_ns(m.header.stamp) for m in client.joint_states[n_before:]]
+    assert received == [sp.stamp_ns for sp in sps], "an output missing, repeated or out of order"
+
+
 def test_malformed_trajectory_point(system, stamps, model):
     _, client = system
     from stewart_dynamics.conversions import trajectory_message
