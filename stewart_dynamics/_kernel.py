@@ -2,7 +2,7 @@
 
 The reference (:mod:`stewart_dynamics.kinematics`, :mod:`stewart_dynamics.dynamics`) defines the model; this
 kernel is the fast path, one setpoint per loop iteration in scalar code, tested equal to the reference to
-round-off (``test/test_kernel.py``). It uses closed forms the reference derives in matrix form:
+round-off (``test/test_core_backends.py``). It uses closed forms the reference derives in matrix form:
 
 * the leg inertia matrix of eq. (73) is diagonal in ``(l, beta, gamma)`` for principal link inertias in leg
   axes: ``M = diag(m2, cg^2 (K + I1y + I2y) + sg^2 (I1x + I2x), K + I1z + I2z)`` with
@@ -35,6 +35,7 @@ STATUS_QUATERNION = 2
 STATUS_SHORT_LEG = 3
 STATUS_U_JOINT = 4
 STATUS_SINGULAR = 5
+STATUS_NON_FINITE_RESULT = 6
 
 #: Pivot magnitude (relative to the largest entry of J_inv) below which the elimination stops: J_inv is
 #: numerically singular. Less singular matrices are judged by their conditioning (``max_cond``).
@@ -165,11 +166,12 @@ def _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jin
         glz = zx * gx + zz * gz
         wwx, wwy, wwz = -(oy * oy + oz * oz), ox * oy, ox * oz  # omega x (omega x e_x)
         dwz = -doy  # (domega x e_x)_z; its y component is doz = 0
-        aC1x, aC1y, aC1z = -glx + c1 * wwx, -gly + c1 * wwy, -glz + c1 * (dwz + wwz)
+        # (the cylinder's axial force passes through A_i: no moment about A_i, no generalised force)
+        aC1y, aC1z = -gly + c1 * wwy, -glz + c1 * (dwz + wwz)
         aC2x = -glx + bBx - c2 * wwx
         aC2y = -gly + bBy - c2 * wwy
         aC2z = -glz + bBz - c2 * (dwz + wwz)
-        f1x, f1y, f1z = m1 * aC1x, m1 * aC1y, m1 * aC1z
+        f1y, f1z = m1 * aC1y, m1 * aC1z
         f2x, f2y, f2z = m2 * aC2x, m2 * aC2y, m2 * aC2z
         # n_Cj = I domega + omega x (I omega), domega = [dox, doy, 0]
         n1x = I1x * dox + oy * I1z * oz - oz * I1y * oy
@@ -231,45 +233,45 @@ def _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jin
     scale = 0.0
     fro_J = 0.0
     for r in range(6):
-        for c in range(6):
-            x = Jinv[r, c]
+        for col in range(6):
+            x = Jinv[r, col]
             scale = max(scale, abs(x))
-            if c < 3:
+            if col < 3:
                 x = x / L_char
             fro_J += x * x
-            W[r, c] = Jinv[r, c]
-    for c in range(6):
-        piv = c
-        for r in range(c + 1, 6):
-            if abs(W[r, c]) > abs(W[piv, c]):
+            W[r, col] = Jinv[r, col]
+    for col in range(6):
+        piv = col
+        for r in range(col + 1, 6):
+            if abs(W[r, col]) > abs(W[piv, col]):
                 piv = r
-        if not abs(W[piv, c]) > SINGULAR_PIVOT_TOL * scale:
+        if not abs(W[piv, col]) > SINGULAR_PIVOT_TOL * scale:
             status[k] = STATUS_SINGULAR
             return
-        perm[c] = piv
-        if piv != c:
+        perm[col] = piv
+        if piv != col:
             for cc in range(6):
-                W[c, cc], W[piv, cc] = W[piv, cc], W[c, cc]
-        inv_p = 1.0 / W[c, c]
-        W[c, c] = 1.0
+                W[col, cc], W[piv, cc] = W[piv, cc], W[col, cc]
+        inv_p = 1.0 / W[col, col]
+        W[col, col] = 1.0
         for cc in range(6):
-            W[c, cc] *= inv_p
+            W[col, cc] *= inv_p
         for r in range(6):
-            if r != c:
-                f = W[r, c]
-                W[r, c] = 0.0
+            if r != col:
+                f = W[r, col]
+                W[r, col] = 0.0
                 for cc in range(6):
-                    W[r, cc] -= f * W[c, cc]
-    for c in range(5, -1, -1):
-        if perm[c] != c:
+                    W[r, cc] -= f * W[col, cc]
+    for col in range(5, -1, -1):
+        if perm[col] != col:
             for r in range(6):
-                W[r, c], W[r, perm[c]] = W[r, perm[c]], W[r, c]
+                W[r, col], W[r, perm[col]] = W[r, perm[col]], W[r, col]
     # Gamma_i = sum_r J[r, i] wrench[r]; ||J_h^-1||_F with J_h^-1 = diag(L, L, L, 1, 1, 1) J
     fro_Ji = 0.0
     for r in range(6):
         sr = L_char if r < 3 else 1.0
-        for c in range(6):
-            x = W[r, c] * sr
+        for col in range(6):
+            x = W[r, col] * sr
             fro_Ji += x * x
     for i in range(6):
         s = 0.0
@@ -278,7 +280,15 @@ def _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jin
         out[3, k, i] = s
     cond = math.sqrt(fro_J * fro_Ji) / 6.0
     out_cond[k] = cond
-    status[k] = STATUS_OK if cond <= max_cond else STATUS_SINGULAR
+    if not cond <= max_cond:
+        status[k] = STATUS_SINGULAR
+        return
+    for j in range(4):  # finite inputs can still overflow (e.g. |omega| ~ 1e160)
+        for i in range(6):
+            if not math.isfinite(out[j, k, i]):
+                status[k] = STATUS_NON_FINITE_RESULT
+                return
+    status[k] = STATUS_OK
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=_FASTMATH)

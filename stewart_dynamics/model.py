@@ -109,7 +109,6 @@ class PlatformModel:
                  *p.piston_inertia, p.piston_inertia_length_coeff, p.piston_inertia_length_ref],
                 [p.platform_mass, *p.platform_com, *p.platform_inertia],
                 QUATERNION_NORM_TOL, MIN_LEG_LENGTH, U_JOINT_SINGULARITY_TOL, SINGULAR_CONDITION)
-        if backend == "numba":
             self._warm_up()
 
     # --- construction -------------------------------------------------------------------------------
@@ -168,7 +167,8 @@ class PlatformModel:
 
     def _inverse_dynamics_numpy(self, p, q, v, w, a, al) -> InverseDynamicsResult:
         R = kinematics.quaternion_to_rotation(kinematics.normalize_quaternions(q))
-        kin = kinematics.segment_kinematics(self._A, self._b, p, R, v, w, a, al)
+        with np.errstate(over="ignore", invalid="ignore"):
+            kin = kinematics.segment_kinematics(self._A, self._b, p, R, v, w, a, al)
         J_inv = kinematics.inverse_jacobian(kin.r_b, kin.n)
         try:
             cond = condition_number(J_inv, self.characteristic_length)
@@ -176,10 +176,16 @@ class PlatformModel:
             cond = np.full(p.shape[0], np.inf)  # exactly singular somewhere; located below
         bad = ~(cond <= SINGULAR_CONDITION)
         if bad.any():
-            raise ValueError(_status_message(5, int(np.flatnonzero(bad)[0]), q[0]))
-        wrench = dynamics.total_wrench(self._params, kin, R, w, a, al)
-        Gamma = dynamics.actuator_forces(J_inv, wrench)
-        return InverseDynamicsResult(kin.l, kin.Q_dot[..., 0], kin.Q_ddot[..., 0], Gamma, cond)
+            k = int(np.flatnonzero(bad)[0])
+            raise ValueError(_status_message(5, k, q[k]))
+        with np.errstate(over="ignore", invalid="ignore"):  # overflow is detected below and raised as ValueError
+            wrench = dynamics.total_wrench(self._params, kin, R, w, a, al)
+            Gamma = dynamics.actuator_forces(J_inv, wrench)
+        result = InverseDynamicsResult(kin.l, kin.Q_dot[..., 0], kin.Q_ddot[..., 0], Gamma, cond)
+        finite = np.isfinite(np.concatenate([result.rates, result.accelerations, result.forces], axis=1)).all(1)
+        if not finite.all():  # finite inputs can still overflow (e.g. |omega| ~ 1e160)
+            raise ValueError(_status_message(6, int(np.flatnonzero(~finite)[0]), q[0]))
+        return result
 
     # --- task-space inertia and forward dynamics ----------------------------------------------------
     def task_space_inertia(self, position, orientation) -> np.ndarray:
@@ -225,6 +231,7 @@ def _status_message(status: int, k: int, q: np.ndarray) -> str:
         3: f"a leg is shorter than {MIN_LEG_LENGTH:g} m; its direction is undefined",
         4: "a leg is aligned with the U joint's first axis (base y): U-joint singularity",
         5: f"the inverse Jacobian is singular (conditioning above {SINGULAR_CONDITION:g}: platform singularity)",
+        6: "the result is not finite (the inputs are too large for double precision)",
     }
     return f"setpoint {k}: {reasons[status]}"
 

@@ -138,6 +138,8 @@ BAD_INPUTS = {
                                                       - PlatformParameters.default().platform_anchors[0]),
                            "shorter"),
     "platform_in_base_plane": (lambda s: s[0].__setitem__(0, [0.0, 0.0, 0.0]), "singular"),
+    # finite, but omega x (omega x r) overflows double precision
+    "huge_angular_velocity": (lambda s: s[3].__setitem__(0, [1e160, 0.0, 0.0]), "not finite"),
 }
 
 
