@@ -29,6 +29,8 @@ from stewart_dynamics.setpoint_checks import REJECT_MALFORMED, Setpoint, Setpoin
 
 __all__ = [
     "NS_PER_S",
+    "STAMP_LIMIT_NS",
+    "stamp_representable",
     "stamp_to_ns",
     "ns_to_stamp",
     "duration_to_ns",
@@ -43,6 +45,13 @@ __all__ = [
 ]
 
 NS_PER_S = 1_000_000_000
+#: builtin_interfaces/Time holds ``int32 sec``: stamps [ns] at or beyond this cannot be published.
+STAMP_LIMIT_NS = 2**31 * NS_PER_S
+
+
+def stamp_representable(stamp_ns: int) -> bool:
+    """Whether ``stamp_ns`` fits a builtin_interfaces/Time (0 <= sec < 2**31)."""
+    return 0 <= stamp_ns < STAMP_LIMIT_NS
 
 
 def stamp_to_ns(stamp: Time) -> int:
@@ -103,14 +112,20 @@ def setpoints_from_trajectory(msg: MultiDOFJointTrajectory, start_ns: int
     (the caller substitutes "now" for a zero stamp, the trajectory_msgs convention). Each point must carry
     exactly one transform (translation = C [m], rotation = q), one velocity twist and one acceleration twist
     (the platform DOF), in the frame ``msg.header.frame_id``; ``joint_names`` may be empty or hold the one
-    platform DOF name. A point that does not have this shape gives a ``malformed`` rejection instead of a
-    setpoint (no velocity or acceleration is assumed to be zero). Returns ``[(stamp_ns, setpoint or
+    platform DOF name. A point that does not have this shape, or whose stamp does not fit a
+    builtin_interfaces/Time, gives a ``malformed`` rejection instead of a setpoint (no velocity or
+    acceleration is assumed to be zero). Returns ``[(stamp_ns, setpoint or
     rejection), ...]`` in message order.
     """
     out: List[Tuple[int, Union[Setpoint, SetpointRejected]]] = []
     n_joints = len(msg.joint_names)
     for k, point in enumerate(msg.points):
         stamp_ns = int(start_ns) + duration_to_ns(point.time_from_start)
+        if not stamp_representable(stamp_ns):
+            out.append((stamp_ns, SetpointRejected(
+                REJECT_MALFORMED, f"trajectory point {k}: stamp header.stamp + time_from_start = {stamp_ns} ns "
+                                  "is outside the range of builtin_interfaces/Time")))
+            continue
         shape = (len(point.transforms), len(point.velocities), len(point.accelerations))
         if n_joints > 1 or shape != (1, 1, 1):
             out.append((stamp_ns, SetpointRejected(

@@ -374,7 +374,7 @@ class FeedforwardNode(Node):
         values = self._declare_parameters()
         try:
             self._config = build_config(values)
-        except ParameterError as exc:
+        except ValueError as exc:  # ParameterError, or the model refusing its warm-up pose
             raise StartupError(f"invalid parameters, not starting: {exc}") from None
         for warning in self._config.params.warnings:
             self._log.warning(warning)
@@ -410,6 +410,7 @@ class FeedforwardNode(Node):
             sub = self._subscribe(msg_type, topic, lambda m, handler=handler: self._on_input(handler, m), qos)
             self._inputs.append((sub, handler))
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics_timer)
+        self._last_report_ns = time.monotonic_ns()
         self._log.info(
             f"ready: model backend '{cfg.model.backend}', base_frame '{cfg.params.base_frame}', "
             f"subscribed to {POSE_TOPIC} + {TWIST_TOPIC} + {ACCEL_TOPIC} and {TRAJECTORY_TOPIC}")
@@ -531,11 +532,12 @@ class FeedforwardNode(Node):
         if start_ns == 0:  # trajectory_msgs convention: a zero stamp means "start now"
             start_ns = self.get_clock().now().nanoseconds
         for stamp_ns, item in conversions.setpoints_from_trajectory(msg, start_ns):
-            if isinstance(item, SetpointRejected):
-                if self._order_accept_or_reject(stamp_ns):  # a malformed point still consumes its stamp
-                    self._reject(item, stamp_ns)
-            else:
+            if not isinstance(item, SetpointRejected):
                 self._process(item)
+            elif not conversions.stamp_representable(stamp_ns):
+                self._reject(item, stamp_ns)  # kept out of the stamp order: it would block every later stamp
+            elif self._order_accept_or_reject(stamp_ns):  # a malformed point still consumes its stamp
+                self._reject(item, stamp_ns)
 
     def _order_accept_or_reject(self, stamp_ns: int) -> bool:
         try:
@@ -602,8 +604,13 @@ class FeedforwardNode(Node):
         self._diag_pub.publish(self.diagnostics_message())
 
     def diagnostics_message(self) -> DiagnosticArray:
-        """The /diagnostics message of the last period (resets the period's statistics)."""
-        level, message, values = self._stats.report(DIAGNOSTICS_PERIOD_S, self._sync.pending_count)
+        """The /diagnostics message of the period since the last one (resets the period's statistics).
+
+        The rate divides by the measured period, not the timer's nominal one: a timer can fire late."""
+        now_ns = time.monotonic_ns()
+        period_s = max(now_ns - self._last_report_ns, 1) * 1e-9
+        self._last_report_ns = now_ns
+        level, message, values = self._stats.report(period_s, self._sync.pending_count)
         cfg = self._config
         values = values + [
             ("model backend", cfg.model.backend),

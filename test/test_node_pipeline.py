@@ -246,6 +246,25 @@ def test_malformed_trajectory_point(system, stamps, model):
                             what="rejected.malformed")
 
 
+def test_trajectory_point_beyond_the_time_range_is_refused_and_does_not_block(system, stamps, model):
+    """header.stamp + time_from_start past int32 seconds cannot be published as a stamp: the point is
+    refused as malformed and must not enter the stamp order (else every later setpoint is 'backwards')."""
+    _, client = system
+    from stewart_dynamics.conversions import STAMP_LIMIT_NS, ns_to_duration, trajectory_message
+    (t1,) = stamps.take(1)
+    before = client.wait_diagnostics(lambda d: True)
+    msg = trajectory_message([make_setpoint(t1)], "stewart_base", t1)
+    msg.points[0].time_from_start = ns_to_duration(STAMP_LIMIT_NS - t1 + 1_000_000_000)
+    client.pub["trajectory"].publish(msg)
+    client.wait_diagnostics(lambda d: int(d["rejected.malformed"]) >= int(before["rejected.malformed"]) + 1,
+                            what="rejected.malformed")
+    (t2,) = stamps.take(1)
+    good = make_setpoint(t2)
+    client.publish_parts(good)
+    (out,) = client.wait_joint_states([t2])
+    assert_matches_core(out, core_result(model, good), *_params(model))
+
+
 def test_diagnostics_content(system, stamps, model):
     _, client = system
     ts = stamps.take(20)
