@@ -276,13 +276,18 @@ class BagWriter:
             raise ValueError(f"no message definition for {unknown}")
         self.topics = dict(topics)
         self._tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=parent))
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(self._tmp, 0o777 & ~umask)
-        self._mcap_name = self.path.name if self.bare else f"{self.path.name}_0.mcap"
-        self._fh = open(self._tmp / self._mcap_name, "wb")
-        self._writer = Writer(self._fh, compression=CompressionType.ZSTD if compress else CompressionType.NONE)
-        self._writer.start(profile="ros2", library=f"stewart_dynamics.bags (mcap-ros2-support {mcap_ros2_version})")
+        try:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(self._tmp, 0o777 & ~umask)
+            self._mcap_name = self.path.name if self.bare else f"{self.path.name}_0.mcap"
+            self._fh = open(self._tmp / self._mcap_name, "wb")
+            self._writer = Writer(self._fh, compression=CompressionType.ZSTD if compress else CompressionType.NONE)
+            self._writer.start(profile="ros2",
+                               library=f"stewart_dynamics.bags (mcap-ros2-support {mcap_ros2_version})")
+        except BaseException:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+            raise
         qos_text = yaml.safe_dump(_QOS, sort_keys=False)
         self._channels: dict[str, int] = {}
         self._encoders: dict[str, Any] = {}
@@ -346,6 +351,13 @@ class BagWriter:
         """Finish the MCAP file, write metadata.yaml (directory bags) and move the bag into place."""
         if self._done:
             return self.path
+        try:
+            return self._finish_and_move()
+        except BaseException:
+            self.abort()  # no temporary and no partial output left behind
+            raise
+
+    def _finish_and_move(self) -> Path:
         import yaml
         self._writer.finish()
         self._fh.close()

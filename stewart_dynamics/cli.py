@@ -29,7 +29,7 @@ import time
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -38,7 +38,6 @@ from .bags import BagError
 from .trajectory import DEFAULT_DURATION_S, DEFAULT_RATE_HZ, SetpointSeries, paper_trajectory
 
 PROG = "stewart-dynamics"
-NODE_NAME = "stewart_feedforward"
 EXIT_MISMATCH = 1
 EXIT_BAD_INPUT = 2
 
@@ -84,21 +83,15 @@ def load_node_config(path: str | os.PathLike):
 
     Returns ``(PlatformModel, OutputLimits, base_frame, joint_names)``; raises :class:`CliError` naming the
     bad parameter (ParameterError) or the unreadable file."""
-    import yaml
     from .model import PlatformModel
-    from .parameters import NODE_NAME as PARAM_NODE, ParameterError, PlatformParameters
+    from .parameters import ParameterError, PlatformParameters, load_parameter_file
     from .setpoint_checks import OutputLimits
     path = Path(path)
     if not path.is_file():
         raise CliError(f"parameter file {path}: no such file")
     try:
         params = PlatformParameters.from_yaml(path)
-        doc = yaml.safe_load(path.read_text()) or {}
-        section: dict = {}
-        for key in ("/**", PARAM_NODE, "/" + PARAM_NODE):
-            sec = doc.get(key) if isinstance(doc, dict) else None
-            if isinstance(sec, dict) and isinstance(sec.get("ros__parameters"), dict):
-                section.update(sec["ros__parameters"])
+        section = load_parameter_file(path, model_only=False)  # the same section keys the node reads
         limits = OutputLimits.from_parameters(
             {k: section[k] for k in ("leg_length_limits", "max_condition_number") if k in section})
         model = PlatformModel(params)
@@ -442,7 +435,10 @@ def cmd_plot(args: argparse.Namespace) -> int:
     raw = bags.read_setpoints(args.setpoints)
     ff = bags.read_feedforward(args.feedforward) if args.feedforward else None
     model = load_node_config(args.params or default_params())[0]
-    out = plotting.plot_figures(raw, ff, model, Path(args.output))
+    try:
+        out = plotting.plot_figures(raw, ff, model, Path(args.output))
+    except ValueError as exc:  # the core refuses a setpoint (non-finite, bad quaternion, singular pose)
+        raise CliError(f"{args.setpoints}: cannot plot: {exc}") from None
     print(f"plot: wrote {out}")
     return 0
 
@@ -764,6 +760,16 @@ def _positive(v: str) -> float:
     return f
 
 
+def _positive_int(v: str) -> int:
+    try:
+        i = int(v)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{v!r} is not an integer") from None
+    if i < 1:
+        raise argparse.ArgumentTypeError(f"{v!r} must be a positive integer")
+    return i
+
+
 def _nonneg(v: str) -> float:
     try:
         f = float(v)
@@ -795,7 +801,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--message", choices=("three-topics", "trajectory"), default="three-topics",
                    help="three-topics: PoseStamped/TwistStamped/AccelStamped on /platform/{pose,twist,accel}_setpoint; "
                         "trajectory: MultiDOFJointTrajectory on /platform/trajectory_setpoint (default: %(default)s)")
-    t.add_argument("--points-per-message", type=int, default=100,
+    t.add_argument("--points-per-message", type=_positive_int, default=100,
                    help="setpoints per MultiDOFJointTrajectory message (default: %(default)s)")
     t.set_defaults(func=cmd_trajectory)
 

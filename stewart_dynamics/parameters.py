@@ -258,8 +258,8 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
 def _check_geometry(canonical: Mapping[str, Any]) -> None:
     """Refuse a geometry whose inverse Jacobian (eq. 9) is rank deficient at its nominal pose.
 
-    The nominal pose is the platform origin above the centroid of the base anchors, at the height that makes
-    the mean leg length equal to the mean anchor-circle span (or 1 m), no rotation. Each row of the inverse
+    The nominal pose is the platform origin above the centroid of the base anchors, 1.5 times the larger
+    mean anchor radius (at least 1 mm) above the base, no rotation. Each row of the inverse
     Jacobian is [(b_i x n_i)^T, n_i^T]; a rank-deficient matrix means the platform has an uncontrolled
     motion at every pose near the nominal one (e.g. all anchors collinear).
     """
@@ -289,13 +289,13 @@ def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def load_parameter_file(path: str | Path, node_name: str = NODE_NAME) -> dict[str, Any]:
+def load_parameter_file(path: str | Path, node_name: str = NODE_NAME, model_only: bool = True) -> dict[str, Any]:
     """Read the ``<node_name>: ros__parameters:`` section of a ROS 2 parameter YAML file as a flat dict.
 
     The section may also be under the wildcards ``/**`` or ``/**/<node_name>`` (the key to use when the node
     runs in a namespace); all are merged, the more specific key winning, as rcl does. Nested keys become dotted names (``geometry: base_anchors:`` -> ``geometry.base_anchors``).
-    Only model parameters (those of :data:`PARAMETER_SPECS`) are returned; node-only parameters in the same
-    file (topic depths, limits) are left to the node.
+    With ``model_only`` (default) only model parameters (those of :data:`PARAMETER_SPECS`) are returned;
+    otherwise the node-only parameters of the same file (limits, sync, QoS) are included too.
     """
     import yaml  # local: the core does not need yaml for anything else
 
@@ -320,7 +320,7 @@ def load_parameter_file(path: str | Path, node_name: str = NODE_NAME) -> dict[st
         found = True
     if not found:
         raise ParameterError("<file>", f"{path} has no '{node_name}: ros__parameters:' section")
-    return {k: v for k, v in flat.items() if k in _SPECS_BY_NAME}
+    return {k: v for k, v in flat.items() if k in _SPECS_BY_NAME or not model_only}
 
 
 @dataclass(frozen=True, eq=False)

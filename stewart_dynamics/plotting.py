@@ -32,7 +32,7 @@ def figure_data(raw: RawSetpoints, ff: FeedforwardSeries | None, model: Any) -> 
     :class:`BagError`."""
     t0 = int(raw.stamps[0])
     t = (raw.stamps - t0).astype(float) / 1e9
-    q = raw.orientation / np.linalg.norm(raw.orientation, axis=1, keepdims=True)
+    q = raw.orientation  # the core normalises within QUATERNION_NORM_TOL and refuses the rest
     if ff is not None and len(ff):
         index = {int(s): k for k, s in enumerate(raw.stamps)}
         missing = [int(s) for s in ff.stamps if int(s) not in index]

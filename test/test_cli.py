@@ -13,7 +13,6 @@ import pytest
 
 from stewart_dynamics import bags, cli
 from stewart_dynamics.model import PlatformModel
-from stewart_dynamics.parameters import PlatformParameters
 from stewart_dynamics.trajectory import paper_trajectory
 
 with warnings.catch_warnings():
@@ -231,7 +230,7 @@ def test_bad_input_exit_2_one_line_no_output(tmp_path, small_bag, case, capsys):
         params.write_text("stewart_feedforward:\n  ros__parameters:\n    piston:\n      mass: -1.0\n")
     outdir = tmp_path / "out"
     outdir.mkdir()
-    before = capsys.readouterr()
+    capsys.readouterr()
     assert run("replay", inp, "--params", params, "--output", outdir / "ff") == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith("stewart-dynamics replay: error: ")
@@ -286,3 +285,48 @@ def test_progress_only_on_a_tty():
         p.update(5)
         p.done()
     assert plain.getvalue() == "" and "5/10" in tty.getvalue()
+
+
+def test_replay_reads_the_limits_under_the_namespace_key(tmp_path, small_bag, capsys):
+    """`/**/stewart_feedforward:` (the key for a node in a namespace) must set the output limits too, as
+    for the node: with l_max below every leg, replay refuses every setpoint."""
+    params = tmp_path / "ns.yaml"
+    params.write_text("/**/stewart_feedforward:\n  ros__parameters:\n    leg_length_limits: [0.6, 0.7]\n")
+    capsys.readouterr()
+    assert run("replay", small_bag, "--params", params, "--output", tmp_path / "ff") == 0
+    out = capsys.readouterr().out
+    n = len(bags.read_setpoints(small_bag))
+    assert f"{n} setpoints, 0 published, {n} rejected" in out and "leg_length_limits" in out
+
+
+def test_plot_of_a_bag_with_a_bad_setpoint_is_bad_input(tmp_path, capsys):
+    s = paper_trajectory(100.0, 0.2)
+    q = s.orientation.copy()
+    q[4] = 0.0  # a zero quaternion: the core refuses it
+    bag = bags.write_bag(tmp_path / "bad", bags.SETPOINT_TOPICS, bags.setpoint_messages(
+        type(s)(s.stamps, s.position, q, s.linear_velocity, s.angular_velocity, s.linear_acceleration,
+                s.angular_acceleration)))
+    capsys.readouterr()
+    assert run("plot", bag, "--output", tmp_path / "fig.png") == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "quaternion" in err
+    assert not (tmp_path / "fig.png").exists()
+
+
+def test_points_per_message_must_be_positive(tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        cli.main(["trajectory", "--output", str(tmp_path / "t"), "--message", "trajectory",
+                  "--points-per-message", "0"])
+    assert e.value.code == 2 and "must be a positive integer" in capsys.readouterr().err
+    assert not (tmp_path / "t").exists()
+
+
+def test_a_failing_close_leaves_no_temporary_and_no_output(tmp_path, monkeypatch):
+    w = bags.BagWriter(tmp_path / "out", bags.OUTPUT_TOPICS)
+
+    def refuse(src, dst):
+        raise OSError("disk full")
+    monkeypatch.setattr(bags.os, "replace", refuse)
+    with pytest.raises(OSError, match="disk full"):
+        w.close()
+    assert os.listdir(tmp_path) == []
