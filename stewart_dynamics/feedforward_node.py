@@ -637,6 +637,12 @@ def main(args: Optional[Sequence[str]] = None) -> int:
         code = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # rclpy's SIGINT/SIGTERM handler shuts the context down from the signal; if that lands while the
+        # executor builds its wait set, rcl raises RCLError (a RuntimeError) instead of
+        # ExternalShutdownException. That is a shutdown, not a failure; anything else is re-raised.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

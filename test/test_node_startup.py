@@ -94,3 +94,27 @@ def test_sigterm_exits_zero():
         assert "Traceback" not in node.log(), node.log()
     finally:
         node.stop()
+
+
+def test_main_treats_an_rcl_error_after_shutdown_as_a_clean_exit(monkeypatch):
+    """rclpy's signal handler can shut the context down while the executor builds a wait set; rcl then
+    raises RCLError (a RuntimeError), not ExternalShutdownException. main() must exit 0 for that race,
+    and must still raise a RuntimeError that happens while the context is alive."""
+    import rclpy
+
+    from stewart_dynamics import feedforward_node
+
+    def spin_shutdown_race(node):
+        rclpy.shutdown()  # what the SIGTERM handler does
+        raise RuntimeError("failed to initialize wait set: the given context is not valid")
+
+    monkeypatch.setattr(feedforward_node.rclpy, "spin", spin_shutdown_race)
+    assert feedforward_node.main(["--ros-args", "-r", "__ns:=/stewart_main_test"]) == 0
+
+    def spin_real_failure(node):
+        raise RuntimeError("a real failure")
+
+    monkeypatch.setattr(feedforward_node.rclpy, "spin", spin_real_failure)
+    with pytest.raises(RuntimeError, match="a real failure"):
+        feedforward_node.main(["--ros-args", "-r", "__ns:=/stewart_main_test"])
+    assert not rclpy.ok()  # the finally clause shut down in both cases
