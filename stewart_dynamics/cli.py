@@ -750,34 +750,23 @@ def cmd_golden(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive(v: str) -> float:
-    try:
-        f = float(v)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{v!r} is not a number") from None
-    if not (math.isfinite(f) and f > 0):
-        raise argparse.ArgumentTypeError(f"{v!r} must be a positive number")
-    return f
+def _checked(convert: type, ok, what: str):
+    """An argparse ``type=`` that converts with ``convert`` and accepts only values for which ``ok`` holds."""
+    def parse(v: str):
+        try:
+            x = convert(v)
+        except ValueError:
+            kind = "an integer" if convert is int else "a number"
+            raise argparse.ArgumentTypeError(f"{v!r} is not {kind}") from None
+        if not (math.isfinite(x) and ok(x)):
+            raise argparse.ArgumentTypeError(f"{v!r} must be {what}")
+        return x
+    return parse
 
 
-def _positive_int(v: str) -> int:
-    try:
-        i = int(v)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{v!r} is not an integer") from None
-    if i < 1:
-        raise argparse.ArgumentTypeError(f"{v!r} must be a positive integer")
-    return i
-
-
-def _nonneg(v: str) -> float:
-    try:
-        f = float(v)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{v!r} is not a number") from None
-    if not (math.isfinite(f) and f >= 0):
-        raise argparse.ArgumentTypeError(f"{v!r} must be a non-negative number")
-    return f
+_positive = _checked(float, lambda x: x > 0, "a positive number")
+_positive_int = _checked(int, lambda x: x >= 1, "a positive integer")
+_nonneg = _checked(float, lambda x: x >= 0, "a non-negative number")
 
 
 def build_parser() -> argparse.ArgumentParser:
