@@ -335,27 +335,11 @@ def receiver_main(out: str, depth: int, raw: bool = True) -> int:
 def serve_feedforward(executor_kind: str) -> int:
     """``--_serve EXECUTOR --ros-args ...``: FeedforwardNode under another executor (the node has no option)."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from echo_node import make_executor
+    from echo_node import spin
     from stewart_dynamics.feedforward_node import FeedforwardNode
     rclpy.init(args=sys.argv)
-    signal.signal(signal.SIGTERM, lambda *_: signal.raise_signal(signal.SIGINT))
-    node = executor = None
-    try:
-        node = FeedforwardNode()
-        executor = make_executor(executor_kind)
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if executor is not None:
-            executor.shutdown(timeout_sec=1.0)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin(FeedforwardNode, executor_kind)
 
 
 def node_command(target: str, executor: str, depth: int, extra: Sequence[str] = (),

@@ -139,6 +139,28 @@ def make_executor(kind: str):
     raise ValueError(f"unknown executor {kind!r}")
 
 
+def spin(make_node, executor_kind: str) -> int:
+    """Build the node with ``make_node()`` (after rclpy.init) and spin it on ``executor_kind`` until
+    SIGINT/SIGTERM; always destroys the node and shuts down. Returns the exit code 0."""
+    # SIGTERM -> same clean path as SIGINT (rclpy installs its SIGINT handler at init)
+    signal.signal(signal.SIGTERM, lambda *_: signal.raise_signal(signal.SIGINT))
+    node = executor = None
+    try:
+        node = make_node()
+        executor = make_executor(executor_kind)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     argv = sys.argv if argv is None else argv
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -151,24 +173,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                          "MultiDOFJointTrajectory per setpoint on platform/trajectory_setpoint")
     args = ap.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
     rclpy.init(args=argv)
-    # SIGTERM -> same clean path as SIGINT (rclpy installs its SIGINT handler at init)
-    signal.signal(signal.SIGTERM, lambda *_: signal.raise_signal(signal.SIGINT))
-    node: Optional[EchoNode] = None
-    executor = None
-    try:
-        node = EchoNode(mimic=args.mimic_entities, input_mode=args.input)
-        executor = make_executor(args.executor)
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if executor is not None:
-            executor.shutdown(timeout_sec=1.0)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin(lambda: EchoNode(mimic=args.mimic_entities, input_mode=args.input), args.executor)
 
 
 if __name__ == "__main__":
