@@ -236,8 +236,9 @@ def build_config(values: Mapping[str, Any], previous: Optional[ActiveConfig] = N
     timeout_spec = _PARAMETERS_BY_NAME["sync.timeout"]
     timeout = _positive_seconds(timeout_spec.name, values.get(timeout_spec.name, timeout_spec.default),
                                 timeout_spec.max_value)
-    pub_js = _boolean("outputs.joint_state", values.get("outputs.joint_state", True))
-    pub_ec = _boolean("outputs.effort_command", values.get("outputs.effort_command", True))
+    js, ec = _PARAMETERS_BY_NAME["outputs.joint_state"], _PARAMETERS_BY_NAME["outputs.effort_command"]
+    pub_js = _boolean(js.name, values.get(js.name, js.default))
+    pub_ec = _boolean(ec.name, values.get(ec.name, ec.default))
     if previous is not None and previous.params.to_flat_dict() == params.to_flat_dict():
         model = previous.model
     else:
