@@ -13,6 +13,7 @@ by the subprocess).
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import signal
@@ -353,3 +354,22 @@ def assert_matches_core(msg, result, joint_names, base_frame="stewart_base", tol
     np.testing.assert_allclose(np.array(msg.position), result.lengths[0], rtol=0, atol=tol)
     np.testing.assert_allclose(np.array(msg.velocity), result.rates[0], rtol=0, atol=tol)
     np.testing.assert_allclose(np.array(msg.effort), result.forces[0], rtol=0, atol=tol)
+
+
+@contextlib.contextmanager
+def running_node(*node_args: str, client_name: str = "stewart_test_client"):
+    """A node subprocess (``NodeProcess(*node_args)``) and a connected :class:`TestClient`, torn down at
+    exit; at a normal exit the node must still be alive (it never dies on what a test sent)."""
+    node = NodeProcess(*node_args)
+    client = None
+    try:
+        node.wait_ready()
+        client = TestClient(client_name)
+        client.node_log = node.log
+        client.wait_connected()
+        yield node, client
+        assert node.proc.poll() is None, "the node died:\n" + node.log()
+    finally:
+        if client is not None:
+            client.close()
+        node.stop()

@@ -7,25 +7,14 @@ One node subprocess for the module; every wait bounded.
 import numpy as np
 import pytest
 
-from node_helpers import (PARAMS_FILE, NodeProcess, StampClock, TestClient, assert_matches_core, core_result,
-                          make_setpoint)
+from node_helpers import (PARAMS_FILE, StampClock, assert_matches_core, core_result, make_setpoint,
+                          running_node)
 
 
 @pytest.fixture(scope="module")
 def system():
-    node = NodeProcess()
-    client = None
-    try:
-        node.wait_ready()
-        client = TestClient("stewart_param_test_client")
-        client.node_log = node.log
-        client.wait_connected()
+    with running_node(client_name="stewart_param_test_client") as (node, client):
         yield node, client
-        assert node.proc.poll() is None, "the node died:\n" + node.log()
-    finally:
-        if client is not None:
-            client.close()
-        node.stop()
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from node_helpers import (PARAMS_FILE, NodeProcess, StampClock, TestClient, assert_matches_core, core_result,
-                          make_setpoint)
+from node_helpers import (PARAMS_FILE, StampClock, assert_matches_core, core_result, make_setpoint,
+                          running_node)
 
 SYNC_TIMEOUT_S = 0.3
 SYNC_QUEUE = 20
@@ -24,22 +24,11 @@ def model():
 
 @pytest.fixture(scope="module")
 def system():
-    node = NodeProcess(f"sync.timeout:={SYNC_TIMEOUT_S}", f"sync.queue_size:={SYNC_QUEUE}")
-    client = None
-    try:
-        node.wait_ready()
-        client = TestClient()
-        client.node_log = node.log
-        client.wait_connected()
+    with running_node(f"sync.timeout:={SYNC_TIMEOUT_S}", f"sync.queue_size:={SYNC_QUEUE}") as (node, client):
         yield node, client
         # never a non-finite effort, whatever the test sent
         assert all(np.all(np.isfinite(m.effort)) for m in client.joint_states)
         assert all(np.all(np.isfinite(m.data)) for m in client.efforts)
-        assert node.proc.poll() is None, "the node died:\n" + node.log()
-    finally:
-        if client is not None:
-            client.close()
-        node.stop()
 
 
 @pytest.fixture(scope="module")
