@@ -2,7 +2,7 @@
 import os
 from glob import glob
 
-from setuptools import setup
+from setuptools import find_packages, setup
 
 package_name = 'stewart_dynamics'
 
@@ -29,7 +29,7 @@ def _bag_data_files(root='bags'):
 setup(
     name=package_name,
     version='0.1.0',
-    packages=[package_name],
+    packages=find_packages(exclude=['test', 'test.*']),
     data_files=[
         ('share/ament_index/resource_index/packages',
             ['resource/' + package_name]),
@@ -46,8 +46,8 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'feedforward_node = stewart_dynamics.feedforward_node:main',
-            'stewart-dynamics = stewart_dynamics.cli:main',
+            'feedforward_node = stewart_dynamics.ros.node:main',
+            'stewart-dynamics = stewart_dynamics.tools.cli:main',
         ],
     },
 )

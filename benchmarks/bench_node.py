@@ -337,7 +337,7 @@ def serve_feedforward(executor_kind: str) -> int:
     import rclpy
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from echo_node import spin
-    from stewart_dynamics.feedforward_node import FeedforwardNode
+    from stewart_dynamics.ros.node import FeedforwardNode
     rclpy.init(args=sys.argv)
     return spin(FeedforwardNode, executor_kind)
 
@@ -350,7 +350,7 @@ def node_command(target: str, executor: str, depth: int, extra: Sequence[str] = 
         cmd += (["--mimic-entities"] if target == "echo_mimic" else []) + ["--ros-args"]
     elif executor == "single":
         exe = VENV_BIN / "feedforward_node"
-        cmd = ([str(exe)] if exe.exists() else [sys.executable, "-m", "stewart_dynamics.feedforward_node"])
+        cmd = ([str(exe)] if exe.exists() else [sys.executable, "-m", "stewart_dynamics.ros.node"])
         cmd += ["--ros-args", "--params-file", str(PARAMS_FILE)]
     else:
         cmd = [sys.executable, str(Path(__file__).resolve()), "--_serve", executor, "--ros-args",

@@ -1,6 +1,6 @@
 """Helpers of the DDS tests of the feedforward node (test/test_node_*.py).
 
-* :class:`NodeProcess` - the node started as a subprocess (``python -m stewart_dynamics.feedforward_node
+* :class:`NodeProcess` - the node started as a subprocess (``python -m stewart_dynamics.ros.node
   --ros-args --params-file config/stewart_platform.yaml ...``), log captured to a file, stopped with SIGINT.
 * :class:`TestClient` - an rclpy node in the test process, in its OWN rclpy Context: publishers of the
   four setpoint topics, subscribers of the outputs and /diagnostics, parameter service clients. Every
@@ -45,7 +45,7 @@ HOME = np.array([0.0, 0.0, 0.78])
 
 def node_command(*extra: str, params_file: Optional[Path] = PARAMS_FILE, namespace: str = NAMESPACE) -> List[str]:
     """Command line of the node: the module run by this interpreter (works in the venv and under colcon)."""
-    cmd = [sys.executable, "-m", "stewart_dynamics.feedforward_node", "--ros-args", "-r", f"__ns:={namespace}"]
+    cmd = [sys.executable, "-m", "stewart_dynamics.ros.node", "--ros-args", "-r", f"__ns:={namespace}"]
     if params_file is not None:
         cmd += ["--params-file", str(params_file)]
     for e in extra:
@@ -154,7 +154,7 @@ def quaternion_from_rotvec(r: Sequence[float]) -> np.ndarray:
 
 def make_setpoint(stamp_ns: int, k: float = 0.0, frame: str = "stewart_base", **overrides):
     """A deterministic setpoint near the home pose; ``overrides`` replace Setpoint fields."""
-    from stewart_dynamics.setpoint_checks import Setpoint
+    from stewart_dynamics.feedforward.checks import Setpoint
 
     fields = dict(
         stamp_ns=stamp_ns,
@@ -245,7 +245,7 @@ class TestClient:
                       gap_s: float = 0.0, frames: Optional[Dict[str, str]] = None) -> None:
         """Publish the parts of ``setpoint`` in ``order`` (a part may be left out), ``gap_s`` apart (spinning
         meanwhile, so that the node receives them in this order); ``frames`` overrides frame ids."""
-        from stewart_dynamics.conversions import setpoint_messages
+        from stewart_dynamics.ros.messages import setpoint_messages
 
         frame = setpoint.frame_ids[0] if setpoint.frame_ids else ""
         msgs = dict(zip(("pose", "twist", "accel"), setpoint_messages(setpoint, frame)))
@@ -257,7 +257,7 @@ class TestClient:
                 self.spin_for(gap_s)
 
     def publish_trajectory(self, setpoints, start_ns: int, frame: str = "stewart_base"):
-        from stewart_dynamics.conversions import trajectory_message
+        from stewart_dynamics.ros.messages import trajectory_message
 
         msg = trajectory_message(setpoints, frame, start_ns)
         self.pub["trajectory"].publish(msg)
@@ -266,7 +266,7 @@ class TestClient:
     # outputs ---------------------------------------------------------------------------------------
     def joint_state_for(self, stamp_ns: int):
         """The received JointState of that stamp, or None."""
-        from stewart_dynamics.conversions import stamp_to_ns
+        from stewart_dynamics.ros.messages import stamp_to_ns
 
         for m in self.joint_states:
             if stamp_to_ns(m.header.stamp) == stamp_ns:

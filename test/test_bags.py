@@ -1,4 +1,4 @@
-"""rosbag2 MCAP reading/writing (stewart_dynamics.bags), checked against two independent readers:
+"""rosbag2 MCAP reading/writing (stewart_dynamics.tools.bags), checked against two independent readers:
 rosbags (AnyReader, reads metadata.yaml) and mcap_ros2.reader."""
 import os
 import warnings
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import yaml
 
-from stewart_dynamics import bags
-from stewart_dynamics.bags import BagError
-from stewart_dynamics.trajectory import paper_trajectory
+from stewart_dynamics.tools import bags
+from stewart_dynamics.tools.bags import BagError
+from stewart_dynamics.tools.trajectory import paper_trajectory
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore", DeprecationWarning)

@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stewart_dynamics import bags, cli
-from stewart_dynamics.model import PlatformModel
-from stewart_dynamics.trajectory import paper_trajectory
+from stewart_dynamics.tools import bags, cli
+from stewart_dynamics.core.model import PlatformModel
+from stewart_dynamics.tools.trajectory import paper_trajectory
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore", DeprecationWarning)
@@ -148,7 +148,7 @@ def test_replay_applies_the_node_checks(tmp_path, model):
             m["header"] = dict(m["header"], frame_id="world")
     bag = bags.write_bag(tmp_path / "bad", bags.SETPOINT_TOPICS, msgs)
     raw = bags.read_setpoints(bag)
-    from stewart_dynamics.setpoint_checks import OutputLimits
+    from stewart_dynamics.feedforward.checks import OutputLimits
     res = cli.process_setpoints(raw, model, OutputLimits.from_parameters({}), "stewart_base")
     assert res.total == n
     assert res.rejected == Counter({"bad_quaternion": 1, "non_finite": 1, "leg_length_limits": 1,
@@ -161,7 +161,7 @@ def test_replay_applies_the_node_checks(tmp_path, model):
 
 
 def test_process_setpoints_refuses_stamps_going_backwards_in_arrival_order(model):
-    from stewart_dynamics.setpoint_checks import OutputLimits
+    from stewart_dynamics.feedforward.checks import OutputLimits
     s = paper_trajectory(100.0, 0.1)
     raw = bags.RawSetpoints(stamps=s.stamps, position=s.position, orientation=s.orientation,
                             linear_velocity=s.linear_velocity, angular_velocity=s.angular_velocity,
@@ -244,7 +244,7 @@ def test_bad_input_exit_2_one_line_no_output(tmp_path, small_bag, case, capsys):
 
 def test_console_script_exit_status_and_stderr(tmp_path):
     exe = Path(sys.executable).parent / "stewart-dynamics"
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "stewart_dynamics.cli"]
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "stewart_dynamics.tools.cli"]
     p = subprocess.run(cmd + ["replay", str(tmp_path / "missing"), "--output", str(tmp_path / "o")],
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 2
@@ -259,7 +259,7 @@ def test_plot_writes_a_png(tmp_path, small_bag, model):
     assert run("plot", small_bag, "--feedforward", out, "--output", fig) == 0
     assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and fig.stat().st_size > 20_000
     assert sorted(os.listdir(tmp_path)) == ["ff", "fig.png", "small"]
-    from stewart_dynamics.plotting import figure_data
+    from stewart_dynamics.tools.plotting import figure_data
     d = figure_data(bags.read_setpoints(small_bag), bags.read_feedforward(out), model)
     ref = paper_trajectory(200.0, 1.0)
     r = model.inverse_dynamics(ref.position, ref.orientation, ref.linear_velocity, ref.angular_velocity,

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stewart_dynamics import bags, cli
-from stewart_dynamics.trajectory import paper_trajectory
+from stewart_dynamics.tools import bags, cli
+from stewart_dynamics.tools.trajectory import paper_trajectory
 
 REPO = Path(__file__).resolve().parent.parent
 PARAMS = REPO / "config" / "stewart_platform.yaml"
@@ -68,7 +68,7 @@ def test_play_without_a_node_fails_within_its_timeout(tmp_path, monkeypatch, cap
 
 def test_demo_end_to_end(tmp_path):
     exe = Path(sys.executable).parent / "stewart-dynamics"
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "stewart_dynamics.cli"]
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "stewart_dynamics.tools.cli"]
     # its own DDS domain: the module's node fixture is still running in the session's domain
     env = dict(os.environ, ROS_DOMAIN_ID=str((int(os.environ.get("ROS_DOMAIN_ID", "0")) + 25) % 200 + 1))
     p = subprocess.run(cmd + ["demo", "--workdir", str(tmp_path / "demo")], capture_output=True, text=True,

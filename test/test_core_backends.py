@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from stewart_dynamics import PlatformModel, PlatformParameters
-from stewart_dynamics.kinematics import QUATERNION_NORM_TOL
+from stewart_dynamics.core.kinematics import QUATERNION_NORM_TOL
 
 HOME = np.array([0.0, 0.0, 0.78])  # [m], default geometry (config/stewart_platform.yaml)
 # Round-off: both backends compute O(100) operations in double precision on O(1) quantities.
@@ -103,7 +103,7 @@ def test_task_space_inertia_is_the_acceleration_part_of_inverse_dynamics(models)
     G1 = fast.inverse_dynamics(p, q, v, w, a, al).forces
     G2 = fast.inverse_dynamics(p, q, v, w, a2, al2).forces
     Lam = ref.task_space_inertia(p, q)
-    from stewart_dynamics.kinematics import inverse_jacobian, inverse_kinematics, quaternion_to_rotation
+    from stewart_dynamics.core.kinematics import inverse_jacobian, inverse_kinematics, quaternion_to_rotation
     r_b, _, n = inverse_kinematics(ref.params.base_anchors, ref.params.platform_anchors, p,
                                    quaternion_to_rotation(q))
     J_inv = inverse_jacobian(r_b, n)
@@ -113,7 +113,7 @@ def test_task_space_inertia_is_the_acceleration_part_of_inverse_dynamics(models)
 
 
 def test_condition_number_is_one_for_an_isotropic_matrix_and_grows_near_a_singularity(models):
-    from stewart_dynamics.model import condition_number
+    from stewart_dynamics.core.model import condition_number
     Q, _ = np.linalg.qr(np.random.default_rng(16).normal(size=(6, 6)))
     J_h = Q.copy()
     J_h[:, :3] *= 0.3  # condition_number divides the angular columns by L_char = 0.3
@@ -185,7 +185,7 @@ def test_wrong_shapes_are_refused(shape_case):
 
 def test_non_contiguous_and_integer_inputs_are_accepted_without_recompiling():
     """The kernel is compiled for C-contiguous float64 only; the wrapper converts everything else."""
-    from stewart_dynamics import _kernel
+    from stewart_dynamics.core import _kernel
     model = PlatformModel(PlatformParameters.default(), backend="numba")
     n_signatures = len(_kernel.inverse_dynamics_batch.signatures)
     big = np.zeros((2, 6))

@@ -5,11 +5,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stewart_dynamics import conversions
-from stewart_dynamics.feedforward_node import (ALL_PARAMETERS, FeedforwardStatistics, build_config,
+from stewart_dynamics.ros import messages as conversions
+from stewart_dynamics.ros.node import (ALL_PARAMETERS, FeedforwardStatistics, build_config,
                                                parameter_table_markdown)
-from stewart_dynamics.parameters import PARAMETER_SPECS, ParameterError, default_parameter_values
-from stewart_dynamics.setpoint_checks import REJECT_MALFORMED, REJECT_REASONS, SetpointRejected
+from stewart_dynamics.core.parameters import PARAMETER_SPECS, ParameterError, default_parameter_values
+from stewart_dynamics.feedforward.checks import REJECT_MALFORMED, REJECT_REASONS, SetpointRejected
 
 from node_helpers import make_setpoint
 
@@ -23,7 +23,7 @@ def test_docs_parameter_table_matches_descriptors():
     end = text.index("<!-- parameters:end -->")
     assert text[begin:end] == parameter_table_markdown(), (
         "docs/node.md is out of date: regenerate the table with "
-        "stewart_dynamics.feedforward_node.parameter_table_markdown()")
+        "stewart_dynamics.ros.node.parameter_table_markdown()")
 
 
 def test_every_core_parameter_is_declared_with_units():

@@ -95,7 +95,7 @@ def test_atomic_batch_refused_as_a_whole(system, stamps):
 
 def test_atomic_geometry_change(system, stamps):
     _, client = system
-    from stewart_dynamics.parameters import PlatformParameters
+    from stewart_dynamics.core.parameters import PlatformParameters
     p = PlatformParameters.from_yaml(PARAMS_FILE)
     A = (p.base_anchors * 1.1).reshape(-1).tolist()
     b = (p.platform_anchors * 0.9).reshape(-1).tolist()
@@ -160,7 +160,7 @@ def test_read_only_qos_depth(system):
 
 def test_descriptors(system):
     _, client = system
-    from stewart_dynamics.feedforward_node import ALL_PARAMETERS
+    from stewart_dynamics.ros.node import ALL_PARAMETERS
     descs = client.describe_parameters([p.name for p in ALL_PARAMETERS])
     by_name = {d.name: d for d in descs}
     assert set(by_name) == {p.name for p in ALL_PARAMETERS}

@@ -204,7 +204,7 @@ def test_a_burst_is_answered_completely_and_in_order(system, stamps, model, sour
     each topic's order, and not mix up parts of different stamps (each output equals the core's). The two
     inputs are burst separately: stamps must increase across them (one stamp order is shared)."""
     _, client = system
-    from stewart_dynamics.conversions import stamp_to_ns
+    from stewart_dynamics.ros.messages import stamp_to_ns
     n_before = len(client.joint_states)
     sps = [make_setpoint(s, 0.05 * k) for k, s in enumerate(stamps.take(SYNC_QUEUE // 2 if source ==
                                                                           "three_topics" else 60))]
@@ -222,7 +222,7 @@ def test_a_burst_is_answered_completely_and_in_order(system, stamps, model, sour
 
 def test_malformed_trajectory_point(system, stamps, model):
     _, client = system
-    from stewart_dynamics.conversions import trajectory_message
+    from stewart_dynamics.ros.messages import trajectory_message
     t1, t2 = stamps.take(2)
     before = client.wait_diagnostics(lambda d: True)
     msg = trajectory_message([make_setpoint(t1), make_setpoint(t2)], "stewart_base", t1)
@@ -239,7 +239,7 @@ def test_trajectory_point_beyond_the_time_range_is_refused_and_does_not_block(sy
     """header.stamp + time_from_start past int32 seconds cannot be published as a stamp: the point is
     refused as malformed and must not enter the stamp order (else every later setpoint is 'backwards')."""
     _, client = system
-    from stewart_dynamics.conversions import STAMP_LIMIT_NS, ns_to_duration, trajectory_message
+    from stewart_dynamics.ros.messages import STAMP_LIMIT_NS, ns_to_duration, trajectory_message
     (t1,) = stamps.take(1)
     before = client.wait_diagnostics(lambda d: True)
     msg = trajectory_message([make_setpoint(t1)], "stewart_base", t1)

@@ -102,7 +102,7 @@ def test_main_treats_an_rcl_error_after_shutdown_as_a_clean_exit(monkeypatch):
     and must still raise a RuntimeError that happens while the context is alive."""
     import rclpy
 
-    from stewart_dynamics import feedforward_node
+    from stewart_dynamics.ros import node as feedforward_node
 
     def spin_shutdown_race(node):
         rclpy.shutdown()  # what the SIGTERM handler does

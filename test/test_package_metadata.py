@@ -16,8 +16,8 @@ REQUIRED_EXEC_DEPENDS = {
     'diagnostic_msgs', 'python3-numpy', 'python3-yaml',
 }
 CONSOLE_SCRIPTS = {
-    'feedforward_node': 'stewart_dynamics.feedforward_node:main',
-    'stewart-dynamics': 'stewart_dynamics.cli:main',
+    'feedforward_node': 'stewart_dynamics.ros.node:main',
+    'stewart-dynamics': 'stewart_dynamics.tools.cli:main',
 }
 
 
@@ -112,7 +112,12 @@ def _run_setup_capture(monkeypatch, root):
 
 def test_setup_py_data_files(monkeypatch):
     kwargs = _run_setup_capture(monkeypatch, ROOT)
-    assert kwargs['packages'] == [PKG]
+    # Every folder of the package that holds an __init__.py (the layers) is installed, nothing else.
+    expected = sorted(os.path.relpath(d, ROOT).replace(os.sep, '.')
+                      for d, _, files in os.walk(os.path.join(ROOT, PKG))
+                      if '__init__.py' in files)
+    assert sorted(kwargs['packages']) == expected
+    assert PKG + '.core' in expected and PKG + '.ros' in expected
     data = dict(kwargs['data_files'])
     assert data['share/ament_index/resource_index/packages'] == [
         'resource/' + PKG]

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from stewart_dynamics import ParameterError, PlatformModel, PlatformParameters
-from stewart_dynamics.parameters import (PARAMETER_SPECS, default_parameter_values, load_parameter_file,
+from stewart_dynamics.core.parameters import (PARAMETER_SPECS, default_parameter_values, load_parameter_file,
                                          validate_parameters)
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "stewart_platform.yaml"

@@ -1,12 +1,12 @@
-"""Unit tests of the setpoint input/output checks (stewart_dynamics.setpoint_checks), no ROS."""
+"""Unit tests of the setpoint input/output checks (stewart_dynamics.feedforward.checks), no ROS."""
 import math
 
 import numpy as np
 import pytest
 
 from stewart_dynamics import PlatformModel, PlatformParameters
-from stewart_dynamics.parameters import ParameterError
-from stewart_dynamics.setpoint_checks import (QUATERNION_NORM_TOL, REJECT_BAD_QUATERNION, REJECT_CONDITIONING,
+from stewart_dynamics.core.parameters import ParameterError
+from stewart_dynamics.feedforward.checks import (QUATERNION_NORM_TOL, REJECT_BAD_QUATERNION, REJECT_CONDITIONING,
                                               REJECT_DUPLICATE_STAMP, REJECT_LEG_LENGTH_LIMITS,
                                               REJECT_NON_FINITE, REJECT_NON_FINITE_OUTPUT, REJECT_REASONS,
                                               REJECT_STAMP_BACKWARDS, REJECT_WRONG_FRAME, OutputLimits, Setpoint,

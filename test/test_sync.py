@@ -1,9 +1,9 @@
-"""Unit tests of the stamp synchroniser (stewart_dynamics.sync), no ROS."""
+"""Unit tests of the stamp synchroniser (stewart_dynamics.feedforward.sync), no ROS."""
 import itertools
 
 import pytest
 
-from stewart_dynamics.sync import (DROP_OVERFLOW, DROP_SUPERSEDED, DROP_TIMEOUT, REJECT_DUPLICATE_STAMP,
+from stewart_dynamics.feedforward.sync import (DROP_OVERFLOW, DROP_SUPERSEDED, DROP_TIMEOUT, REJECT_DUPLICATE_STAMP,
                                    REJECT_STAMP_BACKWARDS, StampSynchronizer)
 
 PARTS = ("pose", "twist", "accel")

@@ -1,11 +1,11 @@
-"""The paper's section 8 setpoint stream (stewart_dynamics.trajectory): exact ends, consistent derivatives,
+"""The paper's section 8 setpoint stream (stewart_dynamics.tools.trajectory): exact ends, consistent derivatives,
 the stated orientation, sensible leg lengths, integer stamps."""
 import math
 
 import numpy as np
 import pytest
 
-from stewart_dynamics.trajectory import (DEFAULT_START_NS, HOME_POSITION, SetpointSeries, paper_trajectory,
+from stewart_dynamics.tools.trajectory import (DEFAULT_START_NS, HOME_POSITION, SetpointSeries, paper_trajectory,
                                          quaternion_to_matrix, quaternion_xyz, quintic)
 
 
@@ -85,7 +85,7 @@ def test_quintic_boundary_conditions():
 
 
 def test_leg_lengths_stay_well_inside_the_default_limits():
-    from stewart_dynamics.parameters import PlatformParameters
+    from stewart_dynamics.core.parameters import PlatformParameters
     p = PlatformParameters.default()
     s = paper_trajectory(200.0, 4.0)
     R = quaternion_to_matrix(s.orientation)

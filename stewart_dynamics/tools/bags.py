@@ -32,7 +32,7 @@ from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
-from .trajectory import SetpointSeries
+from stewart_dynamics.tools.trajectory import SetpointSeries
 
 __all__ = [
     "BagError", "BagMessage", "BagWriter", "MSGDEFS", "TYPE_HASHES",

@@ -38,14 +38,14 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from stewart_dynamics import conversions
-from stewart_dynamics.model import PlatformModel
-from stewart_dynamics.parameters import (NODE_NAME, PARAMETER_SPECS, ParameterError, PlatformParameters,
+from stewart_dynamics.ros import messages as conversions
+from stewart_dynamics.core.model import PlatformModel
+from stewart_dynamics.core.parameters import (NODE_NAME, PARAMETER_SPECS, ParameterError, PlatformParameters,
                                          format_range)
-from stewart_dynamics.setpoint_checks import (CHECK_PARAMETER_SPECS, REJECT_MODEL_ERROR, REJECT_REASONS,
+from stewart_dynamics.feedforward.checks import (CHECK_PARAMETER_SPECS, REJECT_MODEL_ERROR, REJECT_REASONS,
                                               OutputLimits, Setpoint, SetpointRejected, StampOrder,
                                               check_input, check_output)
-from stewart_dynamics.sync import DROP_REASONS, Drop, StampSynchronizer
+from stewart_dynamics.feedforward.sync import DROP_REASONS, Drop, StampSynchronizer
 
 __all__ = ["FeedforwardNode", "NodeParameter", "ALL_PARAMETERS", "ActiveConfig", "build_config",
            "FeedforwardStatistics", "parameter_table_markdown", "main"]

@@ -25,16 +25,16 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from . import dynamics, kinematics
-from .kinematics import MIN_LEG_LENGTH, QUATERNION_NORM_TOL, SINGULAR_CONDITION, U_JOINT_SINGULARITY_TOL
-from .parameters import PlatformParameters
+from stewart_dynamics.core import dynamics, kinematics
+from stewart_dynamics.core.kinematics import MIN_LEG_LENGTH, QUATERNION_NORM_TOL, SINGULAR_CONDITION, U_JOINT_SINGULARITY_TOL
+from stewart_dynamics.core.parameters import PlatformParameters
 
 __all__ = ["PlatformModel", "InverseDynamicsResult", "QUATERNION_NORM_TOL", "condition_number"]
 
 _log = logging.getLogger(__name__)
 
 try:  # the compiled kernel is optional at import time; asking for it explicitly without numba fails loudly
-    from . import _kernel
+    from stewart_dynamics.core import _kernel
 except ImportError:  # pragma: no cover - numba is a pinned requirement of the venv
     _kernel = None
 

@@ -25,7 +25,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from stewart_dynamics.setpoint_checks import REJECT_MALFORMED, Setpoint, SetpointRejected
+from stewart_dynamics.feedforward.checks import REJECT_MALFORMED, Setpoint, SetpointRejected
 
 __all__ = [
     "NS_PER_S",

@@ -1,6 +1,6 @@
 """Input and output checks of platform setpoints (pure NumPy, no ROS import).
 
-Used by the feedforward node (stewart_dynamics.feedforward_node) and by offline tools (bag replay), so that
+Used by the feedforward node (stewart_dynamics.ros.node) and by offline tools (bag replay), so that
 both refuse exactly the same setpoints for exactly the same reasons. Everything here is plain Python/NumPy.
 
 API
@@ -37,9 +37,9 @@ from typing import Any, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from stewart_dynamics.model import QUATERNION_NORM_TOL
-from stewart_dynamics.parameters import ParameterError, ParameterSpec
-from stewart_dynamics.sync import REJECT_DUPLICATE_STAMP, REJECT_STAMP_BACKWARDS
+from stewart_dynamics.core.model import QUATERNION_NORM_TOL
+from stewart_dynamics.core.parameters import ParameterError, ParameterSpec
+from stewart_dynamics.feedforward.sync import REJECT_DUPLICATE_STAMP, REJECT_STAMP_BACKWARDS
 
 __all__ = [
     "QUATERNION_NORM_TOL",

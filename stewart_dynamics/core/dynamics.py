@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kinematics import (J_Bv_inv_transpose_apply, LegKinematics, from_leg_frame, skew, to_leg_frame)
-from .parameters import PlatformParameters
+from stewart_dynamics.core.kinematics import (J_Bv_inv_transpose_apply, LegKinematics, from_leg_frame, skew, to_leg_frame)
+from stewart_dynamics.core.parameters import PlatformParameters
 
 __all__ = [
     "spatial_inertia",

@@ -33,9 +33,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from . import bags
-from .bags import BagError
-from .trajectory import DEFAULT_DURATION_S, DEFAULT_RATE_HZ, SetpointSeries, paper_trajectory
+from stewart_dynamics.tools import bags
+from stewart_dynamics.tools.bags import BagError
+from stewart_dynamics.tools.trajectory import DEFAULT_DURATION_S, DEFAULT_RATE_HZ, SetpointSeries, paper_trajectory
 
 PROG = "stewart-dynamics"
 EXIT_MISMATCH = 1
@@ -50,7 +50,7 @@ class CliError(Exception):
 
 def repo_root() -> Path:
     """The source checkout this module lives in (``stewart_dynamics/..``)."""
-    return Path(__file__).resolve().parent.parent
+    return Path(__file__).resolve().parents[3]
 
 
 def _share_dir() -> Path | None:
@@ -83,9 +83,9 @@ def load_node_config(path: str | os.PathLike):
 
     Returns ``(PlatformModel, OutputLimits, base_frame, joint_names)``; raises :class:`CliError` naming the
     bad parameter (ParameterError) or the unreadable file."""
-    from .model import PlatformModel
-    from .parameters import ParameterError, PlatformParameters, load_parameter_file
-    from .setpoint_checks import OutputLimits
+    from stewart_dynamics.core.model import PlatformModel
+    from stewart_dynamics.core.parameters import ParameterError, PlatformParameters, load_parameter_file
+    from stewart_dynamics.feedforward.checks import OutputLimits
     path = Path(path)
     if not path.is_file():
         raise CliError(f"parameter file {path}: no such file")
@@ -132,7 +132,7 @@ def process_setpoints(raw: bags.RawSetpoints, model: Any, limits: Any, base_fram
     :func:`output_rejections` refuses non-finite outputs, leg lengths outside the limits and bad
     conditioning.
     """
-    from .setpoint_checks import (REJECT_MALFORMED, REJECT_MODEL_ERROR, Setpoint, SetpointRejected,
+    from stewart_dynamics.feedforward.checks import (REJECT_MALFORMED, REJECT_MODEL_ERROR, Setpoint, SetpointRejected,
                                   StampOrder, check_input, output_rejections)
     rejected: Counter = Counter()
     examples: dict = {}
@@ -431,7 +431,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from . import plotting
+    from stewart_dynamics.tools import plotting
     raw = bags.read_setpoints(args.setpoints)
     ff = bags.read_feedforward(args.feedforward) if args.feedforward else None
     model = load_node_config(args.params or default_params())[0]
@@ -613,14 +613,14 @@ def play(inp: Path, output: Path, *, rate_factor: float = 1.0, discovery_timeout
 
 
 class NodeProcess:
-    """The feedforward node as a subprocess (``python -m stewart_dynamics.feedforward_node``), output to a
+    """The feedforward node as a subprocess (``python -m stewart_dynamics.ros.node``), output to a
     log file; :meth:`stop` sends SIGINT, then SIGTERM, then SIGKILL, each wait bounded."""
 
     def __init__(self, params: Path, log_path: Path, env: dict | None = None):
         import subprocess
         self.log_path = log_path
         self._log = open(log_path, "wb")
-        cmd = [sys.executable, "-m", "stewart_dynamics.feedforward_node", "--ros-args", "--params-file", str(params)]
+        cmd = [sys.executable, "-m", "stewart_dynamics.ros.node", "--ros-args", "--params-file", str(params)]
         self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                      env=env, start_new_session=True)
 
@@ -710,7 +710,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     else:
         print(f"{PROG}: no golden bag at {golden}; record it with `stewart-dynamics golden`")
         status |= EXIT_MISMATCH
-    from . import plotting
+    from stewart_dynamics.tools import plotting
     model = load_node_config(args.params)[0]
     fig = plotting.plot_figures(bags.read_setpoints(args.trajectory), live_ff, model, workdir / "paper_figures.png")
     print(format_summary(report.sent, len(live_ff), Counter(), {},

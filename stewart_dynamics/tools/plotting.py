@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .bags import BagError, FeedforwardSeries, RawSetpoints
+from stewart_dynamics.tools.bags import BagError, FeedforwardSeries, RawSetpoints
 
 __all__ = ["figure_data", "plot_figures"]
 

@@ -1,0 +1,1 @@
+"""The core: parameters, kinematics and the inverse dynamic model (NumPy and numba only)."""

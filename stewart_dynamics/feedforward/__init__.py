@@ -1,0 +1,1 @@
+"""The feedforward logic: setpoints, stamps, checks, synchroniser, pipeline, statistics (no ROS)."""

@@ -1,0 +1,1 @@
+"""Tools over the library: bags, trajectories, plots and the ``stewart-dynamics`` command."""
