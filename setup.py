@@ -1,4 +1,5 @@
 """ament_python setup for stewart_dynamics."""
+
 import os
 from glob import glob
 
@@ -17,8 +18,7 @@ def _bag_data_files(root='bags'):
     entries = []
     for dirpath, dirnames, filenames in os.walk(root):
         dirnames.sort()
-        files = sorted(os.path.join(dirpath, f)
-                       for f in filenames if f != '.gitkeep')
+        files = sorted(os.path.join(dirpath, f) for f in filenames if f != '.gitkeep')
         if not files:
             continue
         # dirpath is 'bags' or 'bags/<subdir>...'
@@ -31,17 +31,19 @@ setup(
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*']),
     data_files=[
-        ('share/ament_index/resource_index/packages',
-            ['resource/' + package_name]),
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
-    ] + _bag_data_files(),
+    ]
+    + _bag_data_files(),
     install_requires=['setuptools', 'numpy', 'pyyaml'],
     zip_safe=True,
     maintainer='stewart_dynamics maintainers',
     maintainer_email='maintainer@example.com',
-    description=('Inverse dynamic model feedforward for a Gough-Stewart '
-                 'platform (after Fried, Djouani, Borojeni, Iqbal)'),
+    description=(
+        'Inverse dynamic model feedforward for a Gough-Stewart '
+        'platform (after Fried, Djouani, Borojeni, Iqbal)'
+    ),
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={

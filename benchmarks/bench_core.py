@@ -16,10 +16,10 @@ import platform
 import sys
 import time
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
-if hasattr(os, "sched_setaffinity"):
+os.environ.setdefault('OMP_NUM_THREADS', '1')
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
+os.environ.setdefault('NUMBA_NUM_THREADS', '1')
+if hasattr(os, 'sched_setaffinity'):
     os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
 
 import numba  # noqa: E402
@@ -46,7 +46,7 @@ def setpoints(n: int, seed: int = 0):
 
 def single_latency(fn, args, n: int) -> np.ndarray:
     """Per-call wall time [s] of ``fn`` on one setpoint at a time, ``n`` calls."""
-    rows = [tuple(x[k % x.shape[0]:k % x.shape[0] + 1] for x in args) for k in range(n)]
+    rows = [tuple(x[k % x.shape[0] : k % x.shape[0] + 1] for x in args) for k in range(n)]
     out = np.empty(n)
     for k, row in enumerate(rows):
         t0 = time.perf_counter()
@@ -67,16 +67,18 @@ def batch_rate(fn, args, repeats: int) -> float:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--batch", type=int, default=100_000, help="batch size N (default 100000)")
-    ap.add_argument("--single", type=int, default=20_000, help="single-setpoint calls (default 20000)")
-    ap.add_argument("--repeats", type=int, default=7, help="batch repetitions (default 7)")
+    ap.add_argument('--batch', type=int, default=100_000, help='batch size N (default 100000)')
+    ap.add_argument(
+        '--single', type=int, default=20_000, help='single-setpoint calls (default 20000)'
+    )
+    ap.add_argument('--repeats', type=int, default=7, help='batch repetitions (default 7)')
     args = ap.parse_args(argv)
 
     params = PlatformParameters.default()
     t0 = time.perf_counter()
-    fast = PlatformModel(params, backend="numba")
+    fast = PlatformModel(params, backend='numba')
     build = time.perf_counter() - t0
-    ref = PlatformModel(params, backend="numpy")
+    ref = PlatformModel(params, backend='numpy')
 
     batch = setpoints(args.batch)
     one = setpoints(1000, seed=1)
@@ -92,21 +94,29 @@ def main(argv=None) -> int:
     rate_ref = batch_rate(ref.inverse_dynamics, tuple(x[: args.batch // 10] for x in batch), 3)
 
     us = 1e6
-    print(f"machine: {platform.machine()} {platform.processor() or ''} python {platform.python_version()} "
-          f"numpy {np.__version__} numba {numba.__version__}, pinned to 1 core")
-    print(f"model construction (numba kernel load/compile + warm-up): {build:.2f} s")
-    print("single setpoint, PlatformModel.inverse_dynamics with (1, .) arrays:")
-    print(f"  numba kernel      median {np.median(lat_fast) * us:7.2f} us   p99 {np.percentile(lat_fast, 99) * us:7.2f} us"
-          f"   (target <= 25 us median)")
-    print(f"  NumPy reference   median {np.median(lat_ref) * us:7.2f} us   p99 {np.percentile(lat_ref, 99) * us:7.2f} us")
-    print(f"  empty numba call  median {np.median(lat_empty) * us:7.2f} us   (dispatch floor, same arguments)")
-    print(f"  ratio reference / kernel: {np.median(lat_ref) / np.median(lat_fast):.0f}x")
-    print(f"batch N = {args.batch}:")
-    print(f"  numba kernel      {rate_fast / 1e6:6.3f} M setpoints/s   (target >= 1.0 M/s)")
-    print(f"  NumPy reference   {rate_ref / 1e6:6.3f} M setpoints/s   (N = {args.batch // 10})")
-    print(f"  ratio kernel / reference: {rate_fast / rate_ref:.0f}x")
+    print(
+        f'machine: {platform.machine()} {platform.processor() or ""} python {platform.python_version()} '
+        f'numpy {np.__version__} numba {numba.__version__}, pinned to 1 core'
+    )
+    print(f'model construction (numba kernel load/compile + warm-up): {build:.2f} s')
+    print('single setpoint, PlatformModel.inverse_dynamics with (1, .) arrays:')
+    print(
+        f'  numba kernel      median {np.median(lat_fast) * us:7.2f} us   p99 {np.percentile(lat_fast, 99) * us:7.2f} us'
+        f'   (target <= 25 us median)'
+    )
+    print(
+        f'  NumPy reference   median {np.median(lat_ref) * us:7.2f} us   p99 {np.percentile(lat_ref, 99) * us:7.2f} us'
+    )
+    print(
+        f'  empty numba call  median {np.median(lat_empty) * us:7.2f} us   (dispatch floor, same arguments)'
+    )
+    print(f'  ratio reference / kernel: {np.median(lat_ref) / np.median(lat_fast):.0f}x')
+    print(f'batch N = {args.batch}:')
+    print(f'  numba kernel      {rate_fast / 1e6:6.3f} M setpoints/s   (target >= 1.0 M/s)')
+    print(f'  NumPy reference   {rate_ref / 1e6:6.3f} M setpoints/s   (N = {args.batch // 10})')
+    print(f'  ratio kernel / reference: {rate_fast / rate_ref:.0f}x')
     return 0
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

@@ -52,14 +52,14 @@ from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
 REPO = Path(__file__).resolve().parents[1]
-PARAMS_FILE = REPO / "config" / "stewart_platform.yaml"
+PARAMS_FILE = REPO / 'config' / 'stewart_platform.yaml'
 VENV_BIN = Path(sys.executable).parent
 NS = 1_000_000_000
 STARTUP_TIMEOUT_S = 60.0
 DRAIN_S = 2.0
 WARMUP_S = 2.0
-PREROLL = 200          # setpoints at 200 Hz before every measured phase (discovery, first-call costs)
-BASE_FRAME = "stewart_base"
+PREROLL = 200  # setpoints at 200 Hz before every measured phase (discovery, first-call costs)
+BASE_FRAME = 'stewart_base'
 SWEEP_RATES = (1000, 1500, 2000, 2500, 3000)
 #: A rate is "sustained" when nothing is dropped and the MEDIAN latency stays below this [ms] (no standing
 #: backlog). Not the p99: on this VM a plain Python 1 ms sleep loop alone sees 20-200 ms scheduling stalls.
@@ -71,8 +71,8 @@ SUSTAINED_P50_MS = 5.0
 # --------------------------------------------------------------------------------------------------
 def rss_kib(pid: int) -> Optional[int]:
     try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
+        for line in Path(f'/proc/{pid}/status').read_text().splitlines():
+            if line.startswith('VmRSS:'):
                 return int(line.split()[1])
     except OSError:
         return None
@@ -81,17 +81,17 @@ def rss_kib(pid: int) -> Optional[int]:
 
 def cpu_s(pid: int) -> Optional[float]:
     try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
     except (OSError, IndexError, ValueError):
         return None
 
 
 def cpu_total() -> Tuple[float, float]:
     """(busy, steal) CPU seconds of the whole machine, all cores (/proc/stat; steal = taken by the host)."""
-    v = [int(x) for x in Path("/proc/stat").read_text().splitlines()[0].split()[1:]]
-    tick = os.sysconf("SC_CLK_TCK")
-    busy = v[0] + v[1] + v[2] + v[5] + v[6]   # user nice system irq softirq (guest is inside user)
+    v = [int(x) for x in Path('/proc/stat').read_text().splitlines()[0].split()[1:]]
+    tick = os.sysconf('SC_CLK_TCK')
+    busy = v[0] + v[1] + v[2] + v[5] + v[6]  # user nice system irq softirq (guest is inside user)
     return busy / tick, (v[7] if len(v) > 7 else 0) / tick
 
 
@@ -110,9 +110,9 @@ def wait_quiet(max_wait: float, threshold_pct: float = 25.0) -> float:
 
 def loadavg() -> str:
     try:
-        return " ".join(Path("/proc/loadavg").read_text().split()[:3])
+        return ' '.join(Path('/proc/loadavg').read_text().split()[:3])
     except OSError:
-        return "?"
+        return '?'
 
 
 def percentile(sorted_vals: Sequence[float], q: float) -> float:
@@ -135,18 +135,26 @@ class Child:
 
     def __init__(self, cmd: List[str], name: str, stdout_pipe: bool = False):
         self.name = name
-        self.log_path = Path(tempfile.mkstemp(prefix=f"bench_{name}_", suffix=".log")[1])
-        self._log = open(self.log_path, "wb")
-        env = dict(os.environ, PYTHONUNBUFFERED="1", RCUTILS_LOGGING_BUFFERED_STREAM="0")
-        env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)  # let the child compute its own LD_LIBRARY_PATH
-        self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT, env=env, cwd=str(REPO),
-                                     start_new_session=True)  # Ctrl-C reaches us only; we stop it ourselves
+        self.log_path = Path(tempfile.mkstemp(prefix=f'bench_{name}_', suffix='.log')[1])
+        self._log = open(self.log_path, 'wb')
+        env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_LOGGING_BUFFERED_STREAM='0')
+        env.pop(
+            '_ROS_WHEELS_BOOTSTRAP_COMPLETE', None
+        )  # let the child compute its own LD_LIBRARY_PATH
+        self.proc = subprocess.Popen(
+            cmd,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            env=env,
+            cwd=str(REPO),
+            start_new_session=True,
+        )  # Ctrl-C reaches us only; we stop it ourselves
 
     def log(self) -> str:
         try:
-            return self.log_path.read_text(errors="replace")
+            return self.log_path.read_text(errors='replace')
         except OSError:
-            return ""
+            return ''
 
     def wait_for_text(self, text: str, timeout: float) -> None:
         deadline = time.monotonic() + timeout
@@ -154,7 +162,9 @@ class Child:
             if text in self.log():
                 return
             if self.proc.poll() is not None:
-                raise RuntimeError(f"{self.name} exited with {self.proc.returncode}:\n{self.log()[-3000:]}")
+                raise RuntimeError(
+                    f'{self.name} exited with {self.proc.returncode}:\n{self.log()[-3000:]}'
+                )
             time.sleep(0.05)
         raise RuntimeError(f"{self.name}: no '{text}' after {timeout} s:\n{self.log()[-3000:]}")
 
@@ -182,7 +192,7 @@ class PhaseResult:
     executor: str
     rate_hz: float
     duration_s: float
-    input_mode: str = "three-topics"
+    input_mode: str = 'three-topics'
     sent: int = 0
     received: int = 0
     drops: int = 0
@@ -191,17 +201,21 @@ class PhaseResult:
     p99_ms: float = math.nan
     max_ms: float = math.nan
     send_rate_hz: float = math.nan
-    late_ticks: int = 0            # driver ticks started more than one period late
+    late_ticks: int = 0  # driver ticks started more than one period late
     node_cpu_pct: float = math.nan
     rss_start_kib: Optional[int] = None
     rss_warm_kib: Optional[int] = None
     rss_end_kib: Optional[int] = None
     rss_series: List[Tuple[int, int]] = field(default_factory=list)  # (setpoints sent, RSS KiB)
-    load: str = ""
-    foreign_cpu_pct: float = math.nan  # CPU used by other processes during the phase [% of one core]
-    publish_max_ms: float = math.nan   # longest setpoint publish (3 messages or 1 trajectory) [ms]
-    publish_slow: int = 0              # setpoint publishes longer than 2 ms
-    steal_pct: float = math.nan        # CPU time stolen by the hypervisor during the phase [% of one core]
+    load: str = ''
+    foreign_cpu_pct: float = (
+        math.nan
+    )  # CPU used by other processes during the phase [% of one core]
+    publish_max_ms: float = math.nan  # longest setpoint publish (3 messages or 1 trajectory) [ms]
+    publish_slow: int = 0  # setpoint publishes longer than 2 ms
+    steal_pct: float = (
+        math.nan
+    )  # CPU time stolen by the hypervisor during the phase [% of one core]
     harness_cpu_pct: float = math.nan  # driver + receiver CPU [% of one core]
     node_warnings: int = 0
 
@@ -215,8 +229,13 @@ class PhaseResult:
 # --------------------------------------------------------------------------------------------------
 def _qos(depth: int):
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )
 
 
 class Recorder:
@@ -232,19 +251,29 @@ class Recorder:
 
     # thread mode ---------------------------------------------------------------------------------
     def start(self, context) -> None:
-        if self.mode == "process":
-            fd, name = tempfile.mkstemp(prefix="bench_rx_", suffix=".json")
+        if self.mode == 'process':
+            fd, name = tempfile.mkstemp(prefix='bench_rx_', suffix='.json')
             os.close(fd)
             self._out = Path(name)
-            self._child = Child([sys.executable, str(Path(__file__).resolve()), "--_receiver", name,
-                                 "--qos-depth", str(self.depth)] + ([] if self.raw else ["--no-raw"]),
-                                "receiver")
-            self._child.wait_for_text("receiver-ready", STARTUP_TIMEOUT_S)
+            self._child = Child(
+                [
+                    sys.executable,
+                    str(Path(__file__).resolve()),
+                    '--_receiver',
+                    name,
+                    '--qos-depth',
+                    str(self.depth),
+                ]
+                + ([] if self.raw else ['--no-raw']),
+                'receiver',
+            )
+            self._child.wait_for_text('receiver-ready', STARTUP_TIMEOUT_S)
             return
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from sensor_msgs.msg import JointState
-        self._node = rclpy.create_node("bench_receiver", context=context)
+
+        self._node = rclpy.create_node('bench_receiver', context=context)
         arrivals = self.arrivals
         mono = time.monotonic_ns
 
@@ -253,13 +282,15 @@ class Recorder:
             s = msg.header.stamp
             arrivals.setdefault(s.sec * NS + s.nanosec, t)
 
-        self._sub = self._node.create_subscription(JointState, "legs/feedforward", on_js, _qos(self.depth))
+        self._sub = self._node.create_subscription(
+            JointState, 'legs/feedforward', on_js, _qos(self.depth)
+        )
         self._exec = SingleThreadedExecutor(context=context)
         self._exec.add_node(self._node)
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
-        while self._node.count_publishers("legs/feedforward") < 1 and time.monotonic() < deadline:
+        while self._node.count_publishers('legs/feedforward') < 1 and time.monotonic() < deadline:
             time.sleep(0.05)
 
     def _spin(self) -> None:
@@ -270,12 +301,12 @@ class Recorder:
 
     def collect(self) -> Dict[int, int]:
         """Arrivals so far (process mode: stops the receiver, which writes its table)."""
-        if self.mode == "process":
+        if self.mode == 'process':
             if self._child is not None:
                 self._child.stop()
                 self._child = None
                 try:
-                    data = json.loads(self._out.read_text() or "[]")
+                    data = json.loads(self._out.read_text() or '[]')
                 except (OSError, ValueError):
                     data = []
                 self.arrivals = {int(s): int(t) for s, t in data}
@@ -285,7 +316,7 @@ class Recorder:
         if self._child is not None:
             self._child.stop()
             self._child = None
-        if self.mode == "thread" and hasattr(self, "_exec"):
+        if self.mode == 'thread' and hasattr(self, '_exec'):
             self._exec.shutdown(timeout_sec=2.0)
             self._node.destroy_node()
 
@@ -295,15 +326,18 @@ def receiver_main(out: str, depth: int, raw: bool = True) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from sensor_msgs.msg import JointState
+
     rclpy.init()
     signal.signal(signal.SIGTERM, lambda *_: signal.raise_signal(signal.SIGINT))
-    node = rclpy.create_node("bench_receiver")
+    node = rclpy.create_node('bench_receiver')
     arrivals: Dict[int, int] = {}
     mono = time.monotonic_ns
 
-    unpack = struct.Struct("<iI").unpack_from
+    unpack = struct.Struct('<iI').unpack_from
 
-    def on_raw(data: bytes):  # CDR: 4-byte encapsulation header, then header.stamp (int32 sec, uint32 ns)
+    def on_raw(
+        data: bytes,
+    ):  # CDR: 4-byte encapsulation header, then header.stamp (int32 sec, uint32 ns)
         t = mono()
         sec, nsec = unpack(data, 4)
         arrivals.setdefault(sec * NS + nsec, t)
@@ -314,13 +348,13 @@ def receiver_main(out: str, depth: int, raw: bool = True) -> int:
         arrivals.setdefault(s.sec * NS + s.nanosec, t)
 
     if raw:
-        node.create_subscription(JointState, "legs/feedforward", on_raw, _qos(depth), raw=True)
+        node.create_subscription(JointState, 'legs/feedforward', on_raw, _qos(depth), raw=True)
     else:
-        node.create_subscription(JointState, "legs/feedforward", on_js, _qos(depth))
+        node.create_subscription(JointState, 'legs/feedforward', on_js, _qos(depth))
     deadline = time.monotonic() + STARTUP_TIMEOUT_S
-    while node.count_publishers("legs/feedforward") < 1 and time.monotonic() < deadline:
+    while node.count_publishers('legs/feedforward') < 1 and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
-    print("receiver-ready", flush=True)
+    print('receiver-ready', flush=True)
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -335,29 +369,49 @@ def receiver_main(out: str, depth: int, raw: bool = True) -> int:
 def serve_feedforward(executor_kind: str) -> int:
     """``--_serve EXECUTOR --ros-args ...``: FeedforwardNode under another executor (the node has no option)."""
     import rclpy
+
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from echo_node import spin
     from stewart_dynamics.ros.node import FeedforwardNode
+
     rclpy.init(args=sys.argv)
     return spin(FeedforwardNode, executor_kind)
 
 
-def node_command(target: str, executor: str, depth: int, extra: Sequence[str] = (),
-                 input_mode: str = "three-topics") -> List[str]:
-    if target in ("echo", "echo_mimic"):
-        cmd = [sys.executable, str(REPO / "benchmarks" / "echo_node.py"), "--executor", executor,
-               "--input", input_mode]
-        cmd += (["--mimic-entities"] if target == "echo_mimic" else []) + ["--ros-args"]
-    elif executor == "single":
-        exe = VENV_BIN / "feedforward_node"
-        cmd = ([str(exe)] if exe.exists() else [sys.executable, "-m", "stewart_dynamics.ros.node"])
-        cmd += ["--ros-args", "--params-file", str(PARAMS_FILE)]
+def node_command(
+    target: str,
+    executor: str,
+    depth: int,
+    extra: Sequence[str] = (),
+    input_mode: str = 'three-topics',
+) -> List[str]:
+    if target in ('echo', 'echo_mimic'):
+        cmd = [
+            sys.executable,
+            str(REPO / 'benchmarks' / 'echo_node.py'),
+            '--executor',
+            executor,
+            '--input',
+            input_mode,
+        ]
+        cmd += (['--mimic-entities'] if target == 'echo_mimic' else []) + ['--ros-args']
+    elif executor == 'single':
+        exe = VENV_BIN / 'feedforward_node'
+        cmd = [str(exe)] if exe.exists() else [sys.executable, '-m', 'stewart_dynamics.ros.node']
+        cmd += ['--ros-args', '--params-file', str(PARAMS_FILE)]
     else:
-        cmd = [sys.executable, str(Path(__file__).resolve()), "--_serve", executor, "--ros-args",
-               "--params-file", str(PARAMS_FILE)]
-    cmd += ["-p", f"qos.setpoint_depth:={depth}"]
-    for e in extra if target == "feedforward" else ():
-        cmd += ["-p", e]
+        cmd = [
+            sys.executable,
+            str(Path(__file__).resolve()),
+            '--_serve',
+            executor,
+            '--ros-args',
+            '--params-file',
+            str(PARAMS_FILE),
+        ]
+    cmd += ['-p', f'qos.setpoint_depth:={depth}']
+    for e in extra if target == 'feedforward' else ():
+        cmd += ['-p', e]
     return cmd
 
 
@@ -370,13 +424,14 @@ class Driver:
     def __init__(self, context, depth: int, raw: bool = True):
         import rclpy
         from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
-        self.node = rclpy.create_node("bench_driver", context=context)
+
+        self.node = rclpy.create_node('bench_driver', context=context)
         q = _qos(depth)
         self._init_common(raw)
         self._init_topics(PoseStamped, TwistStamped, AccelStamped, q)
 
     def _init_common(self, raw: bool) -> None:
-        self.sent: Dict[int, int] = {}      # stamp [ns] -> monotonic ns just before the last publish
+        self.sent: Dict[int, int] = {}  # stamp [ns] -> monotonic ns just before the last publish
         self.last_stamp = time.time_ns()
         self.stop_event = threading.Event()
         self.count = 0
@@ -384,23 +439,36 @@ class Driver:
 
     def _init_topics(self, PoseStamped, TwistStamped, AccelStamped, q) -> None:
         raw = self.raw
-        self.pubs = [self.node.create_publisher(PoseStamped, "platform/pose_setpoint", q),
-                     self.node.create_publisher(TwistStamped, "platform/twist_setpoint", q),
-                     self.node.create_publisher(AccelStamped, "platform/accel_setpoint", q)]
+        self.pubs = [
+            self.node.create_publisher(PoseStamped, 'platform/pose_setpoint', q),
+            self.node.create_publisher(TwistStamped, 'platform/twist_setpoint', q),
+            self.node.create_publisher(AccelStamped, 'platform/accel_setpoint', q),
+        ]
         self.msgs = [PoseStamped(), TwistStamped(), AccelStamped()]
         for m in self.msgs:
             m.header.frame_id = BASE_FRAME
         if raw:  # pre-serialized CDR templates; the varying fields are patched in place (offsets found below)
             from rclpy.serialization import serialize_message
+
             pose, twist, accel = self.msgs
-            pose.pose.position.z, pose.pose.orientation.z, pose.pose.orientation.w = 101.5, 102.5, 103.5
+            pose.pose.position.z, pose.pose.orientation.z, pose.pose.orientation.w = (
+                101.5,
+                102.5,
+                103.5,
+            )
             twist.twist.linear.z, twist.twist.angular.z = 104.5, 105.5
             accel.accel.linear.z, accel.accel.angular.z = 106.5, 107.5
             self.bufs = [bytearray(serialize_message(m)) for m in self.msgs]
-            off = lambda b, v: b.find(struct.pack("<d", v))  # noqa: E731
-            self.offsets = [off(self.bufs[0], 101.5), off(self.bufs[0], 102.5), off(self.bufs[0], 103.5),
-                            off(self.bufs[1], 104.5), off(self.bufs[1], 105.5),
-                            off(self.bufs[2], 106.5), off(self.bufs[2], 107.5)]
+            off = lambda b, v: b.find(struct.pack('<d', v))  # noqa: E731
+            self.offsets = [
+                off(self.bufs[0], 101.5),
+                off(self.bufs[0], 102.5),
+                off(self.bufs[0], 103.5),
+                off(self.bufs[1], 104.5),
+                off(self.bufs[1], 105.5),
+                off(self.bufs[2], 106.5),
+                off(self.bufs[2], 107.5),
+            ]
             assert min(self.offsets) > 12, self.offsets
 
     def wait_matched(self, timeout: float) -> bool:
@@ -417,7 +485,7 @@ class Driver:
         pp, tp, ap = self.pubs
         period = NS / rate
         mono, sleep = time.monotonic_ns, time.sleep
-        w = 2 * math.pi * 0.5      # 0.5 Hz sine: 10 mm heave, 0.02 rad yaw (valid near home)
+        w = 2 * math.pi * 0.5  # 0.5 Hz sine: 10 mm heave, 0.02 rad yaw (valid near home)
         A, Y = 0.01, 0.02
         stamp0 = max(time.time_ns(), self.last_stamp + NS // 1000)
         t0 = mono() + 1_000_000
@@ -429,8 +497,8 @@ class Driver:
             bufs = self.bufs
             b0, b1, b2 = bufs
             targets = list(zip((b0, b0, b0, b1, b1, b2, b2), self.offsets))
-            pack_stamp = struct.Struct("<iI").pack_into
-            pack_d = struct.Struct("<d").pack_into
+            pack_stamp = struct.Struct('<iI').pack_into
+            pack_d = struct.Struct('<d').pack_into
         for k in range(n):
             if self.stop_event.is_set():
                 break
@@ -446,8 +514,15 @@ class Driver:
             sec, nsec = divmod(stamp_ns, NS)
             yaw = Y * s
             if raw:
-                vals = (0.78 + A * s, math.sin(yaw / 2), math.cos(yaw / 2), A * w * c, Y * w * c,
-                        -A * w * w * s, -Y * w * w * s)
+                vals = (
+                    0.78 + A * s,
+                    math.sin(yaw / 2),
+                    math.cos(yaw / 2),
+                    A * w * c,
+                    Y * w * c,
+                    -A * w * w * s,
+                    -Y * w * w * s,
+                )
                 for b in bufs:
                     pack_stamp(b, 4, sec, nsec)
                 for (b, o), v in zip(targets, vals):
@@ -485,9 +560,9 @@ class Driver:
                 sent[stamp_ns] = t_last
             self.last_stamp = stamp_ns
             self.count += 1
-        out["late"] = late
-        out["pub_max_ns"], out["pub_slow"] = pub_max, pub_slow
-        out["elapsed_ns"] = mono() - t0
+        out['late'] = late
+        out['pub_max_ns'], out['pub_slow'] = pub_max, pub_slow
+        out['elapsed_ns'] = mono() - t0
 
     def destroy(self) -> None:
         self.node.destroy_node()
@@ -504,13 +579,17 @@ class TrajectoryDriver(Driver):
         import rclpy
         from geometry_msgs.msg import Transform, Twist
         from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
-        self.node = rclpy.create_node("bench_driver", context=context)
+
+        self.node = rclpy.create_node('bench_driver', context=context)
         self._init_common(raw)
-        self.pubs = [self.node.create_publisher(MultiDOFJointTrajectory, "platform/trajectory_setpoint",
-                                                _qos(depth))]
+        self.pubs = [
+            self.node.create_publisher(
+                MultiDOFJointTrajectory, 'platform/trajectory_setpoint', _qos(depth)
+            )
+        ]
         msg = MultiDOFJointTrajectory()
         msg.header.frame_id = BASE_FRAME
-        msg.joint_names = ["platform"]
+        msg.joint_names = ['platform']
         pt = MultiDOFJointTrajectoryPoint()
         tf = Transform()
         tf.rotation.w = 1.0
@@ -519,12 +598,15 @@ class TrajectoryDriver(Driver):
         self.msg = msg
         if raw:
             from rclpy.serialization import serialize_message
+
             tf.translation.z, tf.rotation.z, tf.rotation.w = 101.5, 102.5, 103.5
             pt.velocities[0].linear.z, pt.velocities[0].angular.z = 104.5, 105.5
             pt.accelerations[0].linear.z, pt.accelerations[0].angular.z = 106.5, 107.5
             self.buf = bytearray(serialize_message(msg))
-            self.offsets = [self.buf.find(struct.pack("<d", v)) for v in (101.5, 102.5, 103.5, 104.5, 105.5,
-                                                                          106.5, 107.5)]
+            self.offsets = [
+                self.buf.find(struct.pack('<d', v))
+                for v in (101.5, 102.5, 103.5, 104.5, 105.5, 106.5, 107.5)
+            ]
             assert min(self.offsets) > 12, self.offsets
             tf.rotation.z, tf.rotation.w = 0.0, 1.0
 
@@ -544,8 +626,8 @@ class TrajectoryDriver(Driver):
         raw = self.raw
         if raw:
             buf, offsets = self.buf, self.offsets
-            pack_stamp = struct.Struct("<iI").pack_into
-            pack_d = struct.Struct("<d").pack_into
+            pack_stamp = struct.Struct('<iI').pack_into
+            pack_d = struct.Struct('<d').pack_into
         for k in range(n):
             if self.stop_event.is_set():
                 break
@@ -560,8 +642,15 @@ class TrajectoryDriver(Driver):
             s, c = math.sin(w * t), math.cos(w * t)
             sec, nsec = divmod(stamp_ns, NS)
             yaw = Y * s
-            vals = (0.78 + A * s, math.sin(yaw / 2), math.cos(yaw / 2), A * w * c, Y * w * c,
-                    -A * w * w * s, -Y * w * w * s)
+            vals = (
+                0.78 + A * s,
+                math.sin(yaw / 2),
+                math.cos(yaw / 2),
+                A * w * c,
+                Y * w * c,
+                -A * w * w * s,
+                -Y * w * w * s,
+            )
             if raw:
                 pack_stamp(buf, 4, sec, nsec)
                 for o, v in zip(offsets, vals):
@@ -570,7 +659,12 @@ class TrajectoryDriver(Driver):
             else:
                 msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
                 tf.translation.z, tf.rotation.z, tf.rotation.w = vals[0], vals[1], vals[2]
-                vel.linear.z, vel.angular.z, acc.linear.z, acc.angular.z = vals[3], vals[4], vals[5], vals[6]
+                vel.linear.z, vel.angular.z, acc.linear.z, acc.angular.z = (
+                    vals[3],
+                    vals[4],
+                    vals[5],
+                    vals[6],
+                )
                 data = msg
             t_first = mono()
             pub.publish(data)
@@ -583,35 +677,50 @@ class TrajectoryDriver(Driver):
                 sent[stamp_ns] = t_first
             self.last_stamp = stamp_ns
             self.count += 1
-        out["late"] = late
-        out["pub_max_ns"], out["pub_slow"] = pub_max, pub_slow
-        out["elapsed_ns"] = mono() - t0
+        out['late'] = late
+        out['pub_max_ns'], out['pub_slow'] = pub_max, pub_slow
+        out['elapsed_ns'] = mono() - t0
 
 
 class Session:
     """One node-under-test subprocess + receiver + driver; phases run one after the other."""
 
-    def __init__(self, target: str, executor: str, depth: int, receiver: str, domain: int, raw: bool = True,
-                 node_params: Sequence[str] = (), input_mode: str = "three-topics"):
+    def __init__(
+        self,
+        target: str,
+        executor: str,
+        depth: int,
+        receiver: str,
+        domain: int,
+        raw: bool = True,
+        node_params: Sequence[str] = (),
+        input_mode: str = 'three-topics',
+    ):
         import rclpy
         from rclpy.context import Context
+
         self.target, self.executor, self.input_mode = target, executor, input_mode
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain)
-        self.node_proc = Child(node_command(target, executor, depth, node_params, input_mode),
-                               f"{target}_{executor}")
+        self.node_proc = Child(
+            node_command(target, executor, depth, node_params, input_mode), f'{target}_{executor}'
+        )
         self.recorder = Recorder(receiver, depth, raw)
         self.driver: Optional[Driver] = None
         try:
-            self.node_proc.wait_for_text("ready:", STARTUP_TIMEOUT_S)
+            self.node_proc.wait_for_text('ready:', STARTUP_TIMEOUT_S)
             self.pid = self.node_proc.proc.pid
             self.recorder.start(self.context)
-            self.driver = (TrajectoryDriver if input_mode == "trajectory" else Driver)(self.context, depth, raw)
+            self.driver = (TrajectoryDriver if input_mode == 'trajectory' else Driver)(
+                self.context, depth, raw
+            )
             if not self.driver.wait_matched(STARTUP_TIMEOUT_S):
-                raise RuntimeError("the node did not subscribe to the setpoint topics")
+                raise RuntimeError('the node did not subscribe to the setpoint topics')
             time.sleep(0.5)
             self.rss_start = rss_kib(self.pid)
-            self._publish(200.0, PREROLL, record=False)  # first-call costs, discovery of the outputs
+            self._publish(
+                200.0, PREROLL, record=False
+            )  # first-call costs, discovery of the outputs
             time.sleep(0.5)
         except BaseException:
             self.close()
@@ -637,8 +746,15 @@ class Session:
 
     def phase(self, rate: float, duration: float) -> PhaseResult:
         n = int(round(rate * duration))
-        r = PhaseResult(self.target, self.executor, rate, duration, load=loadavg(), rss_start_kib=self.rss_start,
-                        input_mode=self.input_mode)
+        r = PhaseResult(
+            self.target,
+            self.executor,
+            rate,
+            duration,
+            load=loadavg(),
+            rss_start_kib=self.rss_start,
+            input_mode=self.input_mode,
+        )
         self.driver.sent = {}
         base = self.driver.count
         series: List[Tuple[int, int]] = []
@@ -656,7 +772,9 @@ class Session:
                     if r.rss_warm_kib is None and done >= warm_at:
                         r.rss_warm_kib = kib
 
-        ours = [self.pid, os.getpid()] + ([self.recorder._child.proc.pid] if self.recorder._child else [])
+        ours = [self.pid, os.getpid()] + (
+            [self.recorder._child.proc.pid] if self.recorder._child else []
+        )
         cpu0, w0, (all0, st0) = cpu_s(self.pid), time.monotonic(), cpu_total()
         own0 = sum(cpu_s(p) or 0.0 for p in ours)
         out = self._publish(rate, n, record=True, on_tick=tick)
@@ -669,7 +787,9 @@ class Session:
         # drain: wait until everything arrived (thread mode) or DRAIN_S
         deadline = time.monotonic() + DRAIN_S
         while time.monotonic() < deadline:
-            if self.recorder.mode == "thread" and all(s in self.recorder.arrivals for s in list(sent)[-50:]):
+            if self.recorder.mode == 'thread' and all(
+                s in self.recorder.arrivals for s in list(sent)[-50:]
+            ):
                 if len(self.recorder.arrivals.keys() & sent.keys()) == len(sent):
                     break
             time.sleep(0.05)
@@ -677,10 +797,10 @@ class Session:
         series.append((self.driver.count - base, r.rss_end_kib or 0))
         r.rss_series = series
         r.sent = len(sent)
-        r.late_ticks = out.get("late", 0)
-        r.publish_max_ms = out.get("pub_max_ns", 0) / 1e6
-        r.publish_slow = out.get("pub_slow", 0)
-        r.send_rate_hz = r.sent / (out.get("elapsed_ns", 1) / NS) if r.sent else math.nan
+        r.late_ticks = out.get('late', 0)
+        r.publish_max_ms = out.get('pub_max_ns', 0) / 1e6
+        r.publish_slow = out.get('pub_slow', 0)
+        r.send_rate_hz = r.sent / (out.get('elapsed_ns', 1) / NS) if r.sent else math.nan
         if cpu0 is not None and cpu1 is not None:
             r.node_cpu_pct = 100.0 * (cpu1 - cpu0) / (w1 - w0)
         self._pending_sent = sent
@@ -693,15 +813,20 @@ class Session:
             r.received = len(lat)
             r.drops = r.sent - r.received
             if lat:
-                r.p50_ms, r.p95_ms, r.p99_ms, r.max_ms = (percentile(lat, 50), percentile(lat, 95),
-                                                          percentile(lat, 99), lat[-1])
+                r.p50_ms, r.p95_ms, r.p99_ms, r.max_ms = (
+                    percentile(lat, 50),
+                    percentile(lat, 95),
+                    percentile(lat, 99),
+                    lat[-1],
+                )
         log = self.node_proc.log()
-        n_warn = sum(1 for line in log.splitlines() if "WARN" in line or "ERROR" in line)
+        n_warn = sum(1 for line in log.splitlines() if 'WARN' in line or 'ERROR' in line)
         for r in results:
             r.node_warnings = n_warn
 
     def close(self) -> None:
         import rclpy
+
         try:
             self.recorder.stop()
         finally:
@@ -711,12 +836,25 @@ class Session:
             rclpy.try_shutdown(context=self.context)
 
 
-def run_session(target: str, executor: str, phases: Sequence[Tuple[float, float]], args) -> List[PhaseResult]:
+def run_session(
+    target: str, executor: str, phases: Sequence[Tuple[float, float]], args
+) -> List[PhaseResult]:
     if args.quiet_wait > 0:
         busy = wait_quiet(args.quiet_wait)
-        print(f"   machine busy before the run: {busy:.0f}% of one core (load {loadavg()})", flush=True)
-    s = Session(target, executor, args.qos_depth, args.receiver, args.domain, not args.no_raw,
-                args.param, args.input)
+        print(
+            f'   machine busy before the run: {busy:.0f}% of one core (load {loadavg()})',
+            flush=True,
+        )
+    s = Session(
+        target,
+        executor,
+        args.qos_depth,
+        args.receiver,
+        args.domain,
+        not args.no_raw,
+        args.param,
+        args.input,
+    )
     results, sents = [], []
     try:
         for rate, duration in phases:
@@ -734,129 +872,196 @@ def run_session(target: str, executor: str, phases: Sequence[Tuple[float, float]
 # --------------------------------------------------------------------------------------------------
 # reporting
 # --------------------------------------------------------------------------------------------------
-HEADER = (f"{'target':<12}{'exec':<7}{'rate':>6}{'dur':>5}{'sent':>8}{'recv':>8}{'drops':>7}"
-          f"{'p50ms':>8}{'p95ms':>8}{'p99ms':>8}{'maxms':>8}{'txHz':>8}{'late':>6}{'cpu%':>6}"
-          f"{'rss0':>8}{'rssW':>8}{'rssE':>8}{'warn':>5}{'oth%':>6}{'hrn%':>6}{'stl%':>6}  load")
+HEADER = (
+    f'{"target":<12}{"exec":<7}{"rate":>6}{"dur":>5}{"sent":>8}{"recv":>8}{"drops":>7}'
+    f'{"p50ms":>8}{"p95ms":>8}{"p99ms":>8}{"maxms":>8}{"txHz":>8}{"late":>6}{"cpu%":>6}'
+    f'{"rss0":>8}{"rssW":>8}{"rssE":>8}{"warn":>5}{"oth%":>6}{"hrn%":>6}{"stl%":>6}  load'
+)
 
 
 def row(r: PhaseResult) -> str:
-    f = lambda v: "-" if v is None else str(v)  # noqa: E731
-    return (f"{r.target:<12}{r.executor:<7}{r.rate_hz:>6.0f}{r.duration_s:>5.0f}{r.sent:>8}{r.received:>8}"
-            f"{r.drops:>7}{r.p50_ms:>8.2f}{r.p95_ms:>8.2f}{r.p99_ms:>8.2f}{r.max_ms:>8.1f}{r.send_rate_hz:>8.0f}"
-            f"{r.late_ticks:>6}{r.node_cpu_pct:>6.0f}{f(r.rss_start_kib):>8}{f(r.rss_warm_kib):>8}"
-            f"{f(r.rss_end_kib):>8}{r.node_warnings:>5}{r.foreign_cpu_pct:>6.0f}{r.harness_cpu_pct:>6.0f}{r.steal_pct:>6.0f}  {r.load}")
+    f = lambda v: '-' if v is None else str(v)  # noqa: E731
+    return (
+        f'{r.target:<12}{r.executor:<7}{r.rate_hz:>6.0f}{r.duration_s:>5.0f}{r.sent:>8}{r.received:>8}'
+        f'{r.drops:>7}{r.p50_ms:>8.2f}{r.p95_ms:>8.2f}{r.p99_ms:>8.2f}{r.max_ms:>8.1f}{r.send_rate_hz:>8.0f}'
+        f'{r.late_ticks:>6}{r.node_cpu_pct:>6.0f}{f(r.rss_start_kib):>8}{f(r.rss_warm_kib):>8}'
+        f'{f(r.rss_end_kib):>8}{r.node_warnings:>5}{r.foreign_cpu_pct:>6.0f}{r.harness_cpu_pct:>6.0f}{r.steal_pct:>6.0f}  {r.load}'
+    )
 
 
 def summarize(all_results: List[PhaseResult], sweep: bool) -> None:
-    print("\n== all runs (latency ms; RSS KiB: start / after warm-up / end) ==")
+    print('\n== all runs (latency ms; RSS KiB: start / after warm-up / end) ==')
     print(HEADER)
     for r in all_results:
         print(row(r))
     groups: Dict[Tuple[str, str, float], List[PhaseResult]] = {}
     for r in all_results:
         groups.setdefault((r.target, r.executor, r.rate_hz), []).append(r)
-    print("\n== medians over repeats ==")
-    print(f"{'target':<12}{'exec':<7}{'rate':>6}{'runs':>5}{'drops':>7}{'p50ms':>8}{'p95ms':>8}{'p99ms':>8}{'maxms':>8}"
-          f"{'cpu%':>6}{'oth%':>6}{'stl%':>6}{'sustained':>10}")
+    print('\n== medians over repeats ==')
+    print(
+        f'{"target":<12}{"exec":<7}{"rate":>6}{"runs":>5}{"drops":>7}{"p50ms":>8}{"p95ms":>8}{"p99ms":>8}{"maxms":>8}'
+        f'{"cpu%":>6}{"oth%":>6}{"stl%":>6}{"sustained":>10}'
+    )
     med: Dict[Tuple[str, str, float], dict] = {}
     for key, rs in groups.items():
-        m = dict(drops=median([x.drops for x in rs]), p50=median([x.p50_ms for x in rs]),
-                 p95=median([x.p95_ms for x in rs]),
-                 p99=median([x.p99_ms for x in rs]), mx=median([x.max_ms for x in rs]),
-                 cpu=median([x.node_cpu_pct for x in rs]), ok=all(x.sustained for x in rs),
-                 oth=median([x.foreign_cpu_pct for x in rs]), stl=median([x.steal_pct for x in rs]))
+        m = dict(
+            drops=median([x.drops for x in rs]),
+            p50=median([x.p50_ms for x in rs]),
+            p95=median([x.p95_ms for x in rs]),
+            p99=median([x.p99_ms for x in rs]),
+            mx=median([x.max_ms for x in rs]),
+            cpu=median([x.node_cpu_pct for x in rs]),
+            ok=all(x.sustained for x in rs),
+            oth=median([x.foreign_cpu_pct for x in rs]),
+            stl=median([x.steal_pct for x in rs]),
+        )
         med[key] = m
-        print(f"{key[0]:<12}{key[1]:<7}{key[2]:>6.0f}{len(rs):>5}{m['drops']:>7.0f}{m['p50']:>8.2f}"
-              f"{m['p95']:>8.2f}{m['p99']:>8.2f}{m['mx']:>8.1f}{m['cpu']:>6.0f}{m['oth']:>6.0f}{m['stl']:>6.0f}{'yes' if m['ok'] else 'NO':>10}")
+        print(
+            f'{key[0]:<12}{key[1]:<7}{key[2]:>6.0f}{len(rs):>5}{m["drops"]:>7.0f}{m["p50"]:>8.2f}'
+            f'{m["p95"]:>8.2f}{m["p99"]:>8.2f}{m["mx"]:>8.1f}{m["cpu"]:>6.0f}{m["oth"]:>6.0f}{m["stl"]:>6.0f}{"yes" if m["ok"] else "NO":>10}'
+        )
     ratios = []
     for (t, e, rate), m in med.items():
-        if t == "feedforward" and ("echo", e, rate) in med:
-            b = med[("echo", e, rate)]
-            ratios.append(f"  {e:<7}{rate:>6.0f} Hz: p50 {m['p50'] / b['p50']:.2f}x  p95 {m['p95'] / b['p95']:.2f}x  p99 {m['p99'] / b['p99']:.2f}x"
-                          f"  (target p99 <= 1.5x: {'met' if m['p99'] <= 1.5 * b['p99'] else 'MISSED'})")
+        if t == 'feedforward' and ('echo', e, rate) in med:
+            b = med[('echo', e, rate)]
+            ratios.append(
+                f'  {e:<7}{rate:>6.0f} Hz: p50 {m["p50"] / b["p50"]:.2f}x  p95 {m["p95"] / b["p95"]:.2f}x  p99 {m["p99"] / b["p99"]:.2f}x'
+                f'  (target p99 <= 1.5x: {"met" if m["p99"] <= 1.5 * b["p99"] else "MISSED"})'
+            )
     if ratios:
-        print("\n== ratio feedforward / echo (medians) ==")
-        print("\n".join(ratios))
+        print('\n== ratio feedforward / echo (medians) ==')
+        print('\n'.join(ratios))
     if sweep:
-        print(f"\n== highest sustained rate (0 drops, p50 <= {SUSTAINED_P50_MS:g} ms, every repeat) ==")
+        print(
+            f'\n== highest sustained rate (0 drops, p50 <= {SUSTAINED_P50_MS:g} ms, every repeat) =='
+        )
         for t, e in sorted({(k[0], k[1]) for k in med}):
             rates = sorted(k[2] for k in med if k[:2] == (t, e))
             best = None
             for rate in rates:
-                if not med[(t, e, rate)]["ok"]:
+                if not med[(t, e, rate)]['ok']:
                     break
                 best = rate
-            print(f"  {t:<12}{e:<7}{'none' if best is None else f'{best:.0f} Hz'} (tried {', '.join(f'{x:.0f}' for x in rates)})")
+            print(
+                f'  {t:<12}{e:<7}{"none" if best is None else f"{best:.0f} Hz"} (tried {", ".join(f"{x:.0f}" for x in rates)})'
+            )
     for r in all_results:
         if len(r.rss_series) > 3 and r.sent >= 50_000:
             warm = [kib for n, kib in r.rss_series if n >= WARMUP_S * r.rate_hz] or [r.rss_end_kib]
-            print(f"\nRSS {r.target}/{r.executor} over {r.sent} setpoints: start {r.rss_start_kib} KiB, after warm-up "
-                  f"{r.rss_warm_kib} KiB, end {r.rss_end_kib} KiB; after warm-up min {min(warm)} max {max(warm)} "
-                  f"(growth {(r.rss_end_kib or 0) - (r.rss_warm_kib or 0):+d} KiB)")
+            print(
+                f'\nRSS {r.target}/{r.executor} over {r.sent} setpoints: start {r.rss_start_kib} KiB, after warm-up '
+                f'{r.rss_warm_kib} KiB, end {r.rss_end_kib} KiB; after warm-up min {min(warm)} max {max(warm)} '
+                f'(growth {(r.rss_end_kib or 0) - (r.rss_warm_kib or 0):+d} KiB)'
+            )
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    ap = argparse.ArgumentParser(description="End-to-end DDS benchmark of the feedforward node vs an echo node.")
-    ap.add_argument("--rate", type=float, default=1000.0, help="setpoints per second [Hz] (default 1000)")
-    ap.add_argument("--duration", type=float, default=30.0, help="measured seconds per run (default 30)")
-    ap.add_argument("--repeat", type=int, default=3, help="runs per configuration (default 3; medians)")
+    ap = argparse.ArgumentParser(
+        description='End-to-end DDS benchmark of the feedforward node vs an echo node.'
+    )
+    ap.add_argument(
+        '--rate', type=float, default=1000.0, help='setpoints per second [Hz] (default 1000)'
+    )
+    ap.add_argument(
+        '--duration', type=float, default=30.0, help='measured seconds per run (default 30)'
+    )
+    ap.add_argument(
+        '--repeat', type=int, default=3, help='runs per configuration (default 3; medians)'
+    )
     g = ap.add_mutually_exclusive_group()
-    g.add_argument("--baseline", action="store_true", help="only the echo baseline node")
-    g.add_argument("--target", action="store_true", help="only the feedforward node")
-    ap.add_argument("--targets", type=str, default=None,
-                    help="comma list of feedforward, echo, echo_mimic (echo with the node's entity count)")
-    ap.add_argument("--sweep", action="store_true", help=f"rate sweep {SWEEP_RATES} Hz, 10 s each (see --duration)")
-    ap.add_argument("--rates", type=str, default=None, help="comma list of sweep rates [Hz]")
-    ap.add_argument("--quick", action="store_true", help="smoke run: 1 kHz, 3 s, 1 repeat")
-    ap.add_argument("--executor", choices=("single", "multi", "events"), default="single")
-    ap.add_argument("--executors", type=str, default=None, help="comma list, e.g. single,multi,events")
-    ap.add_argument("--receiver", choices=("process", "thread"), default="process")
-    ap.add_argument("--input", choices=("three-topics", "trajectory"), default="three-topics",
-                    help="three-topics: pose+twist+accel per setpoint (default); trajectory: one 1-point "
-                         "MultiDOFJointTrajectory per setpoint on platform/trajectory_setpoint (echo likewise)")
-    ap.add_argument("--no-raw", action="store_true",
-                    help="driver/receiver use message objects instead of pre-serialized CDR (more harness CPU)")
-    ap.add_argument("--param", action="append", default=[],
-                    help="extra -p NAME:=VALUE for the feedforward node, e.g. outputs.effort_command:=false")
-    ap.add_argument("--qos-depth", type=int, default=1000, help="setpoint/output KEEP_LAST depth (default 1000)")
-    ap.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "77")))
-    ap.add_argument("--quiet-wait", type=float, default=30.0,
-                    help="before each run wait at most this long [s] for the machine to be < 25%% busy")
-    ap.add_argument("--json", type=str, default=None, help="write all results to this JSON file")
-    ap.add_argument("--verbose", action="store_true", help="print the tail of the node log")
+    g.add_argument('--baseline', action='store_true', help='only the echo baseline node')
+    g.add_argument('--target', action='store_true', help='only the feedforward node')
+    ap.add_argument(
+        '--targets',
+        type=str,
+        default=None,
+        help="comma list of feedforward, echo, echo_mimic (echo with the node's entity count)",
+    )
+    ap.add_argument(
+        '--sweep',
+        action='store_true',
+        help=f'rate sweep {SWEEP_RATES} Hz, 10 s each (see --duration)',
+    )
+    ap.add_argument('--rates', type=str, default=None, help='comma list of sweep rates [Hz]')
+    ap.add_argument('--quick', action='store_true', help='smoke run: 1 kHz, 3 s, 1 repeat')
+    ap.add_argument('--executor', choices=('single', 'multi', 'events'), default='single')
+    ap.add_argument(
+        '--executors', type=str, default=None, help='comma list, e.g. single,multi,events'
+    )
+    ap.add_argument('--receiver', choices=('process', 'thread'), default='process')
+    ap.add_argument(
+        '--input',
+        choices=('three-topics', 'trajectory'),
+        default='three-topics',
+        help='three-topics: pose+twist+accel per setpoint (default); trajectory: one 1-point '
+        'MultiDOFJointTrajectory per setpoint on platform/trajectory_setpoint (echo likewise)',
+    )
+    ap.add_argument(
+        '--no-raw',
+        action='store_true',
+        help='driver/receiver use message objects instead of pre-serialized CDR (more harness CPU)',
+    )
+    ap.add_argument(
+        '--param',
+        action='append',
+        default=[],
+        help='extra -p NAME:=VALUE for the feedforward node, e.g. outputs.effort_command:=false',
+    )
+    ap.add_argument(
+        '--qos-depth',
+        type=int,
+        default=1000,
+        help='setpoint/output KEEP_LAST depth (default 1000)',
+    )
+    ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '77')))
+    ap.add_argument(
+        '--quiet-wait',
+        type=float,
+        default=30.0,
+        help='before each run wait at most this long [s] for the machine to be < 25%% busy',
+    )
+    ap.add_argument('--json', type=str, default=None, help='write all results to this JSON file')
+    ap.add_argument('--verbose', action='store_true', help='print the tail of the node log')
     args = ap.parse_args(argv)
-    os.environ["ROS_DOMAIN_ID"] = str(args.domain)
+    os.environ['ROS_DOMAIN_ID'] = str(args.domain)
     if args.quick:
         args.duration, args.repeat = 3.0, 1
-    targets = ["echo"] if args.baseline else ["feedforward"] if args.target else ["feedforward", "echo"]
+    targets = (
+        ['echo'] if args.baseline else ['feedforward'] if args.target else ['feedforward', 'echo']
+    )
     if args.targets:
-        targets = args.targets.split(",")
-    executors = args.executors.split(",") if args.executors else [args.executor]
+        targets = args.targets.split(',')
+    executors = args.executors.split(',') if args.executors else [args.executor]
     if args.sweep:
-        rates = [float(x) for x in args.rates.split(",")] if args.rates else list(SWEEP_RATES)
-        duration = args.duration if "--duration" in (argv or sys.argv) else 10.0
+        rates = [float(x) for x in args.rates.split(',')] if args.rates else list(SWEEP_RATES)
+        duration = args.duration if '--duration' in (argv or sys.argv) else 10.0
         phases = [(r, duration) for r in rates]
     else:
         phases = [(args.rate, args.duration)]
-    print(f"machine: {platform.node()} nproc {os.cpu_count()} {_cpu_model()}; load {loadavg()}; "
-          f"python {platform.python_version()}; ROS_DOMAIN_ID {args.domain}; receiver {args.receiver}; "
-          f"qos depth {args.qos_depth}; input {args.input}; node params {args.param}; RMW {os.environ.get('RMW_IMPLEMENTATION', 'default (Fast DDS)')}")
+    print(
+        f'machine: {platform.node()} nproc {os.cpu_count()} {_cpu_model()}; load {loadavg()}; '
+        f'python {platform.python_version()}; ROS_DOMAIN_ID {args.domain}; receiver {args.receiver}; '
+        f'qos depth {args.qos_depth}; input {args.input}; node params {args.param}; RMW {os.environ.get("RMW_IMPLEMENTATION", "default (Fast DDS)")}'
+    )
     results: List[PhaseResult] = []
     try:
         for rep in range(args.repeat):
             for e in executors:
                 for t in targets:
-                    print(f"-- run {rep + 1}/{args.repeat}: {t} executor={e} phases={phases}", flush=True)
+                    print(
+                        f'-- run {rep + 1}/{args.repeat}: {t} executor={e} phases={phases}',
+                        flush=True,
+                    )
                     try:
                         rs = run_session(t, e, phases, args)
                     except RuntimeError as exc:
-                        print(f"   FAILED: {exc}", flush=True)
+                        print(f'   FAILED: {exc}', flush=True)
                         continue
                     for r in rs:
-                        print("   " + row(r), flush=True)
+                        print('   ' + row(r), flush=True)
                     results += rs
     except KeyboardInterrupt:
-        print("interrupted; partial results:")
+        print('interrupted; partial results:')
     summarize(results, args.sweep)
     if args.json:
         Path(args.json).write_text(json.dumps([asdict(r) for r in results], indent=1))
@@ -865,18 +1070,18 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
 def _cpu_model() -> str:
     try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
+        for line in Path('/proc/cpuinfo').read_text().splitlines():
+            if line.startswith('model name'):
+                return line.split(':', 1)[1].strip()
     except OSError:
         pass
     return platform.processor()
 
 
-if __name__ == "__main__":
-    if len(sys.argv) >= 3 and sys.argv[1] == "--_receiver":
-        depth = int(sys.argv[4]) if len(sys.argv) >= 5 and sys.argv[3] == "--qos-depth" else 1000
-        sys.exit(receiver_main(sys.argv[2], depth, "--no-raw" not in sys.argv))
-    if len(sys.argv) >= 3 and sys.argv[1] == "--_serve":
+if __name__ == '__main__':
+    if len(sys.argv) >= 3 and sys.argv[1] == '--_receiver':
+        depth = int(sys.argv[4]) if len(sys.argv) >= 5 and sys.argv[3] == '--qos-depth' else 1000
+        sys.exit(receiver_main(sys.argv[2], depth, '--no-raw' not in sys.argv))
+    if len(sys.argv) >= 3 and sys.argv[1] == '--_serve':
         sys.exit(serve_feedforward(sys.argv[2]))
     sys.exit(main())

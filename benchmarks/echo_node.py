@@ -31,15 +31,19 @@ from typing import Dict, List, Optional
 
 import rclpy
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import (
+    ExternalShutdownException,
+    MultiThreadedExecutor,
+    SingleThreadedExecutor,
+)
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-NODE_NAME = "stewart_echo"
-JOINT_NAMES = [f"leg_{i}" for i in range(1, 7)]
-BASE_FRAME = "stewart_base"
+NODE_NAME = 'stewart_echo'
+JOINT_NAMES = [f'leg_{i}' for i in range(1, 7)]
+BASE_FRAME = 'stewart_base'
 NS_PER_S = 1_000_000_000
 #: Partial stamps kept at most (the feedforward node's sync.queue_size default); oldest dropped beyond.
 MAX_PENDING = 100
@@ -48,40 +52,72 @@ MAX_PENDING = 100
 class EchoNode(Node):
     """Pairs the three setpoint parts by stamp and publishes a JointState and a Float64MultiArray."""
 
-    def __init__(self, mimic: bool = False, input_mode: str = "three-topics") -> None:
+    def __init__(self, mimic: bool = False, input_mode: str = 'three-topics') -> None:
         super().__init__(NODE_NAME)
-        depth = int(self.declare_parameter("qos.setpoint_depth", 1000).value)
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
+        depth = int(self.declare_parameter('qos.setpoint_depth', 1000).value)
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=depth,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.VOLATILE,
+        )
         self._pending: Dict[int, List[Optional[object]]] = {}
         self.published = 0
         self.dropped = 0
-        self._js_pub = self.create_publisher(JointState, "legs/feedforward", qos)
-        self._ec_pub = self.create_publisher(Float64MultiArray, "legs/effort_command", qos)
+        self._js_pub = self.create_publisher(JointState, 'legs/feedforward', qos)
+        self._ec_pub = self.create_publisher(Float64MultiArray, 'legs/effort_command', qos)
         kw = {}
         if mimic:  # the feedforward node's extra executor entities (same counts, callbacks that do nothing)
             from diagnostic_msgs.msg import DiagnosticArray
             from rclpy.event_handler import SubscriptionEventCallbacks
             from trajectory_msgs.msg import MultiDOFJointTrajectory
+
             kw = dict(event_callbacks=SubscriptionEventCallbacks(message_lost=lambda info: None))
-            self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-            if input_mode == "three-topics":
-                self._traj_sub = self.create_subscription(MultiDOFJointTrajectory, "platform/trajectory_setpoint",
-                                                          lambda m: None, qos, **kw)
+            self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+            if input_mode == 'three-topics':
+                self._traj_sub = self.create_subscription(
+                    MultiDOFJointTrajectory,
+                    'platform/trajectory_setpoint',
+                    lambda m: None,
+                    qos,
+                    **kw,
+                )
             self._timer = self.create_timer(1.0, lambda: None)
-        if input_mode == "trajectory":
+        if input_mode == 'trajectory':
             from trajectory_msgs.msg import MultiDOFJointTrajectory
-            self._traj_sub = self.create_subscription(MultiDOFJointTrajectory, "platform/trajectory_setpoint",
-                                                      self._on_trajectory, qos, **kw)
-            parts = [(lambda m: None)] * 3 if mimic else None  # mimic: the three part topics, callbacks empty
+
+            self._traj_sub = self.create_subscription(
+                MultiDOFJointTrajectory,
+                'platform/trajectory_setpoint',
+                self._on_trajectory,
+                qos,
+                **kw,
+            )
+            parts = (
+                [(lambda m: None)] * 3 if mimic else None
+            )  # mimic: the three part topics, callbacks empty
         else:
-            parts = [lambda m: self._on_part(0, m), lambda m: self._on_part(1, m), lambda m: self._on_part(2, m)]
-        self._subs = [] if parts is None else [
-            self.create_subscription(PoseStamped, "platform/pose_setpoint", parts[0], qos, **kw),
-            self.create_subscription(TwistStamped, "platform/twist_setpoint", parts[1], qos, **kw),
-            self.create_subscription(AccelStamped, "platform/accel_setpoint", parts[2], qos, **kw),
-        ]
-        self.get_logger().info(f"ready: echo baseline, input {input_mode}, qos depth {depth}")
+            parts = [
+                lambda m: self._on_part(0, m),
+                lambda m: self._on_part(1, m),
+                lambda m: self._on_part(2, m),
+            ]
+        self._subs = (
+            []
+            if parts is None
+            else [
+                self.create_subscription(
+                    PoseStamped, 'platform/pose_setpoint', parts[0], qos, **kw
+                ),
+                self.create_subscription(
+                    TwistStamped, 'platform/twist_setpoint', parts[1], qos, **kw
+                ),
+                self.create_subscription(
+                    AccelStamped, 'platform/accel_setpoint', parts[2], qos, **kw
+                ),
+            ]
+        )
+        self.get_logger().info(f'ready: echo baseline, input {input_mode}, qos depth {depth}')
 
     def _on_trajectory(self, msg) -> None:
         """One MultiDOFJointTrajectory (one point) -> one JointState + one Float64MultiArray."""
@@ -92,8 +128,12 @@ class EchoNode(Node):
         if len(pt.transforms) != 1 or len(pt.velocities) != 1 or len(pt.accelerations) != 1:
             self.dropped += 1
             return
-        self._publish(msg.header.stamp, pt.transforms[0].translation, pt.velocities[0].linear,
-                      pt.accelerations[0].linear)
+        self._publish(
+            msg.header.stamp,
+            pt.transforms[0].translation,
+            pt.velocities[0].linear,
+            pt.accelerations[0].linear,
+        )
 
     def _on_part(self, index: int, msg) -> None:
         stamp = msg.header.stamp
@@ -121,7 +161,7 @@ class EchoNode(Node):
         js.effort = [a.x, a.y, a.z, a.x, a.y, a.z]
         self._js_pub.publish(js)
         ec = Float64MultiArray()
-        ec.layout.dim = [MultiArrayDimension(label="legs", size=6, stride=6)]
+        ec.layout.dim = [MultiArrayDimension(label='legs', size=6, stride=6)]
         ec.data = js.effort
         self._ec_pub.publish(ec)
         self.published += 1
@@ -129,14 +169,15 @@ class EchoNode(Node):
 
 def make_executor(kind: str):
     """The executor named ``kind``: single, multi (2 threads) or events (rclpy.experimental)."""
-    if kind == "single":
+    if kind == 'single':
         return SingleThreadedExecutor()
-    if kind == "multi":
+    if kind == 'multi':
         return MultiThreadedExecutor(num_threads=2)
-    if kind == "events":
+    if kind == 'events':
         from rclpy.experimental import EventsExecutor
+
         return EventsExecutor()
-    raise ValueError(f"unknown executor {kind!r}")
+    raise ValueError(f'unknown executor {kind!r}')
 
 
 def spin(make_node, executor_kind: str) -> int:
@@ -164,17 +205,24 @@ def spin(make_node, executor_kind: str) -> int:
 def main(argv: Optional[List[str]] = None) -> int:
     argv = sys.argv if argv is None else argv
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--executor", choices=("single", "multi", "events"), default="single")
-    ap.add_argument("--mimic-entities", action="store_true",
-                    help="also create the feedforward node's extra executor entities (trajectory subscription, "
-                         "message_lost event handlers, /diagnostics publisher, 1 Hz timer), callbacks empty")
-    ap.add_argument("--input", choices=("three-topics", "trajectory"), default="three-topics",
-                    help="three-topics: pose+twist+accel joined by stamp (default); trajectory: one 1-point "
-                         "MultiDOFJointTrajectory per setpoint on platform/trajectory_setpoint")
+    ap.add_argument('--executor', choices=('single', 'multi', 'events'), default='single')
+    ap.add_argument(
+        '--mimic-entities',
+        action='store_true',
+        help="also create the feedforward node's extra executor entities (trajectory subscription, "
+        'message_lost event handlers, /diagnostics publisher, 1 Hz timer), callbacks empty',
+    )
+    ap.add_argument(
+        '--input',
+        choices=('three-topics', 'trajectory'),
+        default='three-topics',
+        help='three-topics: pose+twist+accel joined by stamp (default); trajectory: one 1-point '
+        'MultiDOFJointTrajectory per setpoint on platform/trajectory_setpoint',
+    )
     args = ap.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
     rclpy.init(args=argv)
     return spin(lambda: EchoNode(mimic=args.mimic_entities, input_mode=args.input), args.executor)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

@@ -14,5 +14,5 @@ Platform". The core (this package's top level, :mod:`.parameters`, :mod:`.kinema
 from stewart_dynamics.core.model import InverseDynamicsResult, PlatformModel
 from stewart_dynamics.core.parameters import ParameterError, PlatformParameters
 
-__all__ = ["PlatformModel", "PlatformParameters", "InverseDynamicsResult", "ParameterError"]
-__version__ = "0.1.0"
+__all__ = ['PlatformModel', 'PlatformParameters', 'InverseDynamicsResult', 'ParameterError']
+__version__ = '0.1.0'

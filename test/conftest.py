@@ -5,6 +5,7 @@ test imports rclpy), so that in-process rclpy and subprocess nodes started by
 the same pytest session share one DDS domain, while parallel sessions on the
 same machine (e.g. `make test` and `colcon test`) do not see each other.
 """
+
 import os
 
 _MARKER = '_STEWART_DYNAMICS_TEST_DOMAIN_SET'

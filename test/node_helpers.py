@@ -11,6 +11,7 @@
 The DDS domain is isolated per pytest session by test/conftest.py (ROS_DOMAIN_ID in os.environ, inherited
 by the subprocess).
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -27,8 +28,8 @@ from typing import Callable, Dict, List, Optional, Sequence
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
-PARAMS_FILE = REPO / "config" / "stewart_platform.yaml"
-NODE_NAME = "stewart_feedforward"
+PARAMS_FILE = REPO / 'config' / 'stewart_platform.yaml'
+NODE_NAME = 'stewart_feedforward'
 
 #: Bound of every wait in the DDS tests [s].
 WAIT_TIMEOUT_S = 10.0
@@ -36,20 +37,29 @@ WAIT_TIMEOUT_S = 10.0
 STARTUP_TIMEOUT_S = 30.0
 #: Namespace of the node under test and of the test client: unique per pytest session, so that even two
 #: sessions that drew the same ROS_DOMAIN_ID do not talk to each other's node (and remapping is exercised).
-NAMESPACE = f"/stewart_test_{os.getpid()}"
+NAMESPACE = f'/stewart_test_{os.getpid()}'
 #: Outputs must equal the core to this absolute tolerance [m, m/s, N].
 CORE_MATCH_TOL = 1e-12
 
 HOME = np.array([0.0, 0.0, 0.78])
 
 
-def node_command(*extra: str, params_file: Optional[Path] = PARAMS_FILE, namespace: str = NAMESPACE) -> List[str]:
+def node_command(
+    *extra: str, params_file: Optional[Path] = PARAMS_FILE, namespace: str = NAMESPACE
+) -> List[str]:
     """Command line of the node: the module run by this interpreter (works in the venv and under colcon)."""
-    cmd = [sys.executable, "-m", "stewart_dynamics.ros.node", "--ros-args", "-r", f"__ns:={namespace}"]
+    cmd = [
+        sys.executable,
+        '-m',
+        'stewart_dynamics.ros.node',
+        '--ros-args',
+        '-r',
+        f'__ns:={namespace}',
+    ]
     if params_file is not None:
-        cmd += ["--params-file", str(params_file)]
+        cmd += ['--params-file', str(params_file)]
     for e in extra:
-        cmd += ["-p", e]
+        cmd += ['-p', e]
     return cmd
 
 
@@ -60,17 +70,18 @@ def _namespaced_params(path: Path) -> Path:
 
     doc = yaml.safe_load(Path(path).read_text())
     if isinstance(doc, dict) and NODE_NAME in doc:
-        doc = {(f"/**/{NODE_NAME}" if k == NODE_NAME else k): v for k, v in doc.items()}
-    fd, name = tempfile.mkstemp(prefix="stewart_params_", suffix=".yaml")
-    with os.fdopen(fd, "w") as f:
+        doc = {(f'/**/{NODE_NAME}' if k == NODE_NAME else k): v for k, v in doc.items()}
+    fd, name = tempfile.mkstemp(prefix='stewart_params_', suffix='.yaml')
+    with os.fdopen(fd, 'w') as f:
         yaml.safe_dump(doc, f)
     return Path(name)
 
 
 def _interrupt_when_parent_dies() -> None:
     """In the child (Linux): SIGINT when the test process dies, so a killed pytest leaves no node behind."""
-    if sys.platform.startswith("linux"):
+    if sys.platform.startswith('linux'):
         import ctypes
+
         PR_SET_PDEATHSIG = 1
         ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGINT)
 
@@ -79,27 +90,36 @@ class NodeProcess:
     """The node as a subprocess; ``log()`` returns its stdout+stderr so far."""
 
     def __init__(self, *overrides: str, params_file: Optional[Path] = PARAMS_FILE):
-        self._logfile = tempfile.NamedTemporaryFile(prefix="stewart_node_", suffix=".log", delete=False)
+        self._logfile = tempfile.NamedTemporaryFile(
+            prefix='stewart_node_', suffix='.log', delete=False
+        )
         self._params_copy = None
-        if params_file is not None:  # the file's "stewart_feedforward:" key must also match in NAMESPACE
+        if (
+            params_file is not None
+        ):  # the file's "stewart_feedforward:" key must also match in NAMESPACE
             params_file = self._params_copy = _namespaced_params(params_file)
-        env = dict(os.environ, PYTHONUNBUFFERED="1", RCUTILS_LOGGING_BUFFERED_STREAM="0")
-        self.proc = subprocess.Popen(node_command(*overrides, params_file=params_file), stdout=self._logfile,
-                                     stderr=subprocess.STDOUT, env=env, cwd=str(REPO),
-                                     preexec_fn=_interrupt_when_parent_dies)
+        env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_LOGGING_BUFFERED_STREAM='0')
+        self.proc = subprocess.Popen(
+            node_command(*overrides, params_file=params_file),
+            stdout=self._logfile,
+            stderr=subprocess.STDOUT,
+            env=env,
+            cwd=str(REPO),
+            preexec_fn=_interrupt_when_parent_dies,
+        )
 
     def log(self) -> str:
-        return Path(self._logfile.name).read_text(errors="replace")
+        return Path(self._logfile.name).read_text(errors='replace')
 
     def wait_ready(self, timeout: float = STARTUP_TIMEOUT_S) -> None:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if "ready:" in self.log():
+            if 'ready:' in self.log():
                 return
             if self.proc.poll() is not None:
-                raise AssertionError(f"node exited with {self.proc.returncode}:\n{self.log()}")
+                raise AssertionError(f'node exited with {self.proc.returncode}:\n{self.log()}')
             time.sleep(0.05)
-        raise AssertionError(f"node not ready after {timeout} s:\n{self.log()}")
+        raise AssertionError(f'node not ready after {timeout} s:\n{self.log()}')
 
     def wait_exit(self, timeout: float = WAIT_TIMEOUT_S) -> int:
         try:
@@ -107,7 +127,7 @@ class NodeProcess:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait(timeout=5)
-            raise AssertionError(f"node did not exit within {timeout} s:\n{self.log()}")
+            raise AssertionError(f'node did not exit within {timeout} s:\n{self.log()}')
 
     def interrupt(self, timeout: float = WAIT_TIMEOUT_S) -> int:
         """SIGINT, then wait (bounded) for the exit code."""
@@ -152,7 +172,7 @@ def quaternion_from_rotvec(r: Sequence[float]) -> np.ndarray:
     return np.concatenate([axis * math.sin(angle / 2), [math.cos(angle / 2)]])
 
 
-def make_setpoint(stamp_ns: int, k: float = 0.0, frame: str = "stewart_base", **overrides):
+def make_setpoint(stamp_ns: int, k: float = 0.0, frame: str = 'stewart_base', **overrides):
     """A deterministic setpoint near the home pose; ``overrides`` replace Setpoint fields."""
     from stewart_dynamics.feedforward.checks import Setpoint
 
@@ -180,7 +200,7 @@ class TestClient:
 
     __test__ = False  # not a pytest class
 
-    def __init__(self, name: str = "stewart_test_client", depth: int = 1000):
+    def __init__(self, name: str = 'stewart_test_client', depth: int = 1000):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
@@ -194,24 +214,35 @@ class TestClient:
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node(name, context=self.context, namespace=NAMESPACE)
-        self.node_log: Callable[[], str] = lambda: ""  # set to NodeProcess.log for timeout messages
+        self.node_log: Callable[[], str] = lambda: (
+            ''
+        )  # set to NodeProcess.log for timeout messages
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=depth,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.VOLATILE,
+        )
         self.pub = {
-            "pose": self.node.create_publisher(PoseStamped, "platform/pose_setpoint", qos),
-            "twist": self.node.create_publisher(TwistStamped, "platform/twist_setpoint", qos),
-            "accel": self.node.create_publisher(AccelStamped, "platform/accel_setpoint", qos),
-            "trajectory": self.node.create_publisher(MultiDOFJointTrajectory, "platform/trajectory_setpoint",
-                                                     qos),
+            'pose': self.node.create_publisher(PoseStamped, 'platform/pose_setpoint', qos),
+            'twist': self.node.create_publisher(TwistStamped, 'platform/twist_setpoint', qos),
+            'accel': self.node.create_publisher(AccelStamped, 'platform/accel_setpoint', qos),
+            'trajectory': self.node.create_publisher(
+                MultiDOFJointTrajectory, 'platform/trajectory_setpoint', qos
+            ),
         }
         self.joint_states: List = []
         self.efforts: List = []
         self.diagnostics: List = []
-        self.node.create_subscription(JointState, "legs/feedforward", self.joint_states.append, qos)
-        self.node.create_subscription(Float64MultiArray, "legs/effort_command", self.efforts.append, qos)
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 10)
+        self.node.create_subscription(
+            JointState, 'legs/feedforward', self.joint_states.append, qos
+        )
+        self.node.create_subscription(
+            Float64MultiArray, 'legs/effort_command', self.efforts.append, qos
+        )
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, 10)
 
     # spinning --------------------------------------------------------------------------------------
     def spin_for(self, seconds: float) -> None:
@@ -219,7 +250,9 @@ class TestClient:
         while time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=min(0.02, max(0.0, deadline - time.monotonic())))
 
-    def wait_for(self, predicate: Callable[[], bool], timeout: float = WAIT_TIMEOUT_S, what: str = "") -> None:
+    def wait_for(
+        self, predicate: Callable[[], bool], timeout: float = WAIT_TIMEOUT_S, what: str = ''
+    ) -> None:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if predicate():
@@ -227,28 +260,39 @@ class TestClient:
             self.executor.spin_once(timeout_sec=0.02)
         if predicate():
             return
-        raise AssertionError(f"timed out after {timeout} s waiting for {what or predicate}; node log tail:\n"
-                             + self.node_log()[-3000:])
+        raise AssertionError(
+            f'timed out after {timeout} s waiting for {what or predicate}; node log tail:\n'
+            + self.node_log()[-3000:]
+        )
 
     def wait_connected(self, timeout: float = STARTUP_TIMEOUT_S) -> None:
         """Until the node's subscriptions match our publishers and its publishers ours subscribers."""
+
         def connected():
-            return (all(p.get_subscription_count() >= 1 for p in self.pub.values())
-                    and self.node.count_publishers(f"{NAMESPACE}/legs/feedforward") >= 1
-                    and self.node.count_publishers(f"{NAMESPACE}/legs/effort_command") >= 1
-                    and self.node.count_publishers("/diagnostics") >= 1)
+            return (
+                all(p.get_subscription_count() >= 1 for p in self.pub.values())
+                and self.node.count_publishers(f'{NAMESPACE}/legs/feedforward') >= 1
+                and self.node.count_publishers(f'{NAMESPACE}/legs/effort_command') >= 1
+                and self.node.count_publishers('/diagnostics') >= 1
+            )
+
         self.wait_for(connected, timeout, "discovery of the node's topics")
         self.spin_for(0.3)  # let the reliable writer/reader handshakes finish
 
     # publishing ------------------------------------------------------------------------------------
-    def publish_parts(self, setpoint, order: Sequence[str] = ("pose", "twist", "accel"),
-                      gap_s: float = 0.0, frames: Optional[Dict[str, str]] = None) -> None:
+    def publish_parts(
+        self,
+        setpoint,
+        order: Sequence[str] = ('pose', 'twist', 'accel'),
+        gap_s: float = 0.0,
+        frames: Optional[Dict[str, str]] = None,
+    ) -> None:
         """Publish the parts of ``setpoint`` in ``order`` (a part may be left out), ``gap_s`` apart (spinning
         meanwhile, so that the node receives them in this order); ``frames`` overrides frame ids."""
         from stewart_dynamics.ros.messages import setpoint_messages
 
-        frame = setpoint.frame_ids[0] if setpoint.frame_ids else ""
-        msgs = dict(zip(("pose", "twist", "accel"), setpoint_messages(setpoint, frame)))
+        frame = setpoint.frame_ids[0] if setpoint.frame_ids else ''
+        msgs = dict(zip(('pose', 'twist', 'accel'), setpoint_messages(setpoint, frame)))
         for part, f in (frames or {}).items():
             msgs[part].header.frame_id = f
         for part in order:
@@ -256,11 +300,11 @@ class TestClient:
             if gap_s:
                 self.spin_for(gap_s)
 
-    def publish_trajectory(self, setpoints, start_ns: int, frame: str = "stewart_base"):
+    def publish_trajectory(self, setpoints, start_ns: int, frame: str = 'stewart_base'):
         from stewart_dynamics.ros.messages import trajectory_message
 
         msg = trajectory_message(setpoints, frame, start_ns)
-        self.pub["trajectory"].publish(msg)
+        self.pub['trajectory'].publish(msg)
         return msg
 
     # outputs ---------------------------------------------------------------------------------------
@@ -274,29 +318,38 @@ class TestClient:
         return None
 
     def wait_joint_states(self, stamps: Sequence[int], timeout: float = WAIT_TIMEOUT_S) -> List:
-        self.wait_for(lambda: all(self.joint_state_for(s) is not None for s in stamps), timeout,
-                      f"JointState for stamps {list(stamps)}")
+        self.wait_for(
+            lambda: all(self.joint_state_for(s) is not None for s in stamps),
+            timeout,
+            f'JointState for stamps {list(stamps)}',
+        )
         return [self.joint_state_for(s) for s in stamps]
 
     def latest_diagnostics(self) -> Optional[Dict[str, str]]:
         """Key/values of the node's last DiagnosticStatus, plus ``_level`` and ``_message``."""
         for arr in reversed(self.diagnostics):
             for st in arr.status:
-                if st.name.startswith(f"{NAMESPACE}/{NODE_NAME}:"):
+                if st.name.startswith(f'{NAMESPACE}/{NODE_NAME}:'):
                     d = {kv.key: kv.value for kv in st.values}
-                    d["_level"] = st.level
-                    d["_message"] = st.message
-                    d["_hardware_id"] = st.hardware_id
+                    d['_level'] = st.level
+                    d['_message'] = st.message
+                    d['_hardware_id'] = st.hardware_id
                     return d
         return None
 
-    def wait_diagnostics(self, predicate: Callable[[Dict[str, str]], bool], timeout: float = WAIT_TIMEOUT_S,
-                         what: str = "") -> Dict[str, str]:
+    def wait_diagnostics(
+        self,
+        predicate: Callable[[Dict[str, str]], bool],
+        timeout: float = WAIT_TIMEOUT_S,
+        what: str = '',
+    ) -> Dict[str, str]:
         """Until a /diagnostics message satisfies ``predicate`` (messages come once a second)."""
+
         def ok():
             d = self.latest_diagnostics()
             return d is not None and predicate(d)
-        self.wait_for(ok, timeout, what or "diagnostics")
+
+        self.wait_for(ok, timeout, what or 'diagnostics')
         return self.latest_diagnostics()
 
     def counter(self, key: str) -> int:
@@ -308,9 +361,9 @@ class TestClient:
         client = self.node.create_client(srv_type, service)
         try:
             if not client.wait_for_service(timeout_sec=timeout):
-                raise AssertionError(f"service {service} not available")
+                raise AssertionError(f'service {service} not available')
             future = client.call_async(request)
-            self.wait_for(future.done, timeout, f"response of {service}")
+            self.wait_for(future.done, timeout, f'response of {service}')
             return future.result()
         finally:
             self.node.destroy_client(client)
@@ -323,22 +376,37 @@ class TestClient:
         params = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
         if atomically:
             req = SetParametersAtomically.Request(parameters=params)
-            return [self._call(SetParametersAtomically, f"{NAMESPACE}/{NODE_NAME}/set_parameters_atomically", req).result]
+            return [
+                self._call(
+                    SetParametersAtomically,
+                    f'{NAMESPACE}/{NODE_NAME}/set_parameters_atomically',
+                    req,
+                ).result
+            ]
         req = SetParameters.Request(parameters=params)
-        return list(self._call(SetParameters, f"{NAMESPACE}/{NODE_NAME}/set_parameters", req).results)
+        return list(
+            self._call(SetParameters, f'{NAMESPACE}/{NODE_NAME}/set_parameters', req).results
+        )
 
     def get_parameters(self, names: Sequence[str]):
         from rcl_interfaces.srv import GetParameters
         from rclpy.parameter import parameter_value_to_python
 
-        resp = self._call(GetParameters, f"{NAMESPACE}/{NODE_NAME}/get_parameters", GetParameters.Request(names=list(names)))
+        resp = self._call(
+            GetParameters,
+            f'{NAMESPACE}/{NODE_NAME}/get_parameters',
+            GetParameters.Request(names=list(names)),
+        )
         return [parameter_value_to_python(v) for v in resp.values]
 
     def describe_parameters(self, names: Sequence[str]):
         from rcl_interfaces.srv import DescribeParameters
 
-        resp = self._call(DescribeParameters, f"{NAMESPACE}/{NODE_NAME}/describe_parameters",
-                          DescribeParameters.Request(names=list(names)))
+        resp = self._call(
+            DescribeParameters,
+            f'{NAMESPACE}/{NODE_NAME}/describe_parameters',
+            DescribeParameters.Request(names=list(names)),
+        )
         return list(resp.descriptors)
 
     def close(self) -> None:
@@ -347,7 +415,9 @@ class TestClient:
         self.rclpy.try_shutdown(context=self.context)
 
 
-def assert_matches_core(msg, result, joint_names, base_frame="stewart_base", tol=CORE_MATCH_TOL) -> None:
+def assert_matches_core(
+    msg, result, joint_names, base_frame='stewart_base', tol=CORE_MATCH_TOL
+) -> None:
     """A JointState equals the core's result (lengths, rates, forces) to ``tol``, names and frame."""
     assert list(msg.name) == list(joint_names)
     assert msg.header.frame_id == base_frame
@@ -357,7 +427,7 @@ def assert_matches_core(msg, result, joint_names, base_frame="stewart_base", tol
 
 
 @contextlib.contextmanager
-def running_node(*node_args: str, client_name: str = "stewart_test_client"):
+def running_node(*node_args: str, client_name: str = 'stewart_test_client'):
     """A node subprocess (``NodeProcess(*node_args)``) and a connected :class:`TestClient`, torn down at
     exit; at a normal exit the node must still be alive (it never dies on what a test sent)."""
     node = NodeProcess(*node_args)
@@ -368,7 +438,7 @@ def running_node(*node_args: str, client_name: str = "stewart_test_client"):
         client.node_log = node.log
         client.wait_connected()
         yield node, client
-        assert node.proc.poll() is None, "the node died:\n" + node.log()
+        assert node.proc.poll() is None, 'the node died:\n' + node.log()
     finally:
         if client is not None:
             client.close()

@@ -23,6 +23,7 @@ Gamma_i > 0 extends leg i (force +Gamma_i n_i on the piston, -Gamma_i n_i on the
 Piston inertia is diag(I2x, I2y + k (l-l0)^2, I2z + k (l-l0)^2) at the current length and its
 moment about its CoM is I(l) alpha + omega x (I(l) omega) (no dI/dt term).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -39,11 +40,20 @@ HOME_POSITION = np.array([0.0, 0.0, 0.78])
 EY = np.array([0.0, 1.0, 0.0])
 
 PARAM_FIELDS = (
-    "base_anchors", "platform_anchors", "gravity",
-    "cylinder_mass", "cylinder_com", "cylinder_inertia",
-    "piston_mass", "piston_com", "piston_inertia",
-    "piston_inertia_length_coeff", "piston_inertia_length_ref",
-    "platform_mass", "platform_com", "platform_inertia",
+    'base_anchors',
+    'platform_anchors',
+    'gravity',
+    'cylinder_mass',
+    'cylinder_com',
+    'cylinder_inertia',
+    'piston_mass',
+    'piston_com',
+    'piston_inertia',
+    'piston_inertia_length_coeff',
+    'piston_inertia_length_ref',
+    'platform_mass',
+    'platform_com',
+    'platform_inertia',
 )
 
 
@@ -55,12 +65,17 @@ def _circle(radius, angles_deg):
 @dataclass(frozen=True)
 class RefParams:
     """Contract values (Table 1 + default geometry) unless overridden."""
+
     base_anchors: np.ndarray = field(default_factory=lambda: _circle(BASE_RADIUS, BASE_ANGLES_DEG))
-    platform_anchors: np.ndarray = field(default_factory=lambda: _circle(PLATFORM_RADIUS, PLATFORM_ANGLES_DEG))
+    platform_anchors: np.ndarray = field(
+        default_factory=lambda: _circle(PLATFORM_RADIUS, PLATFORM_ANGLES_DEG)
+    )
     gravity: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, -9.81]))
     cylinder_mass: float = 0.5
     cylinder_com: float = 0.25
-    cylinder_inertia: np.ndarray = field(default_factory=lambda: np.array([0.0002, 0.0038, 0.0038]))
+    cylinder_inertia: np.ndarray = field(
+        default_factory=lambda: np.array([0.0002, 0.0038, 0.0038])
+    )
     piston_mass: float = 1.0
     piston_com: float = 0.25
     piston_inertia: np.ndarray = field(default_factory=lambda: 1e-4 * np.array([13.0, 6.25, 6.25]))
@@ -70,12 +85,14 @@ class RefParams:
     platform_com: np.ndarray = field(default_factory=lambda: np.zeros(3))
     platform_inertia: np.ndarray = field(default_factory=lambda: np.array([0.375, 0.1875, 0.1875]))
 
-    def replace(self, **kw) -> "RefParams":
-        kw = {k: (np.asarray(v, dtype=float) if isinstance(v, (list, tuple, np.ndarray)) else v)
-              for k, v in kw.items()}
+    def replace(self, **kw) -> 'RefParams':
+        kw = {
+            k: (np.asarray(v, dtype=float) if isinstance(v, (list, tuple, np.ndarray)) else v)
+            for k, v in kw.items()
+        }
         return dataclasses.replace(self, **kw)
 
-    def scaled_legs(self, s: float) -> "RefParams":
+    def scaled_legs(self, s: float) -> 'RefParams':
         """All leg inertial parameters (masses, moments, k) multiplied by s (CoM distances kept)."""
         return self.replace(
             cylinder_mass=self.cylinder_mass * s,
@@ -115,11 +132,13 @@ def skew(r):
 def quat_to_matrix(q):
     """Rotation matrix of a (x, y, z, w) quaternion (normalised here)."""
     x, y, z, w = np.asarray(q, float) / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def matrix_to_quat(R):
@@ -130,16 +149,24 @@ def matrix_to_quat(R):
     k = int(np.argmax(cands))
     if k == 0:
         w = 0.5 * np.sqrt(1 + tr)
-        x = (R[2, 1] - R[1, 2]) / (4 * w); y = (R[0, 2] - R[2, 0]) / (4 * w); z = (R[1, 0] - R[0, 1]) / (4 * w)
+        x = (R[2, 1] - R[1, 2]) / (4 * w)
+        y = (R[0, 2] - R[2, 0]) / (4 * w)
+        z = (R[1, 0] - R[0, 1]) / (4 * w)
     elif k == 1:
         x = 0.5 * np.sqrt(1 + 2 * R[0, 0] - tr)
-        w = (R[2, 1] - R[1, 2]) / (4 * x); y = (R[0, 1] + R[1, 0]) / (4 * x); z = (R[0, 2] + R[2, 0]) / (4 * x)
+        w = (R[2, 1] - R[1, 2]) / (4 * x)
+        y = (R[0, 1] + R[1, 0]) / (4 * x)
+        z = (R[0, 2] + R[2, 0]) / (4 * x)
     elif k == 2:
         y = 0.5 * np.sqrt(1 + 2 * R[1, 1] - tr)
-        w = (R[0, 2] - R[2, 0]) / (4 * y); x = (R[0, 1] + R[1, 0]) / (4 * y); z = (R[1, 2] + R[2, 1]) / (4 * y)
+        w = (R[0, 2] - R[2, 0]) / (4 * y)
+        x = (R[0, 1] + R[1, 0]) / (4 * y)
+        z = (R[1, 2] + R[2, 1]) / (4 * y)
     else:
         z = 0.5 * np.sqrt(1 + 2 * R[2, 2] - tr)
-        w = (R[1, 0] - R[0, 1]) / (4 * z); x = (R[0, 2] + R[2, 0]) / (4 * z); y = (R[1, 2] + R[2, 1]) / (4 * z)
+        w = (R[1, 0] - R[0, 1]) / (4 * z)
+        x = (R[0, 2] + R[2, 0]) / (4 * z)
+        y = (R[1, 2] + R[2, 1]) / (4 * z)
     q = np.array([x, y, z, w])
     q /= np.linalg.norm(q)
     return q if q[3] >= 0 else -q
@@ -182,7 +209,9 @@ def leg_state(P: RefParams, p, orientation, v, w, a=None, al=None):
     orientation: (x,y,z,w) quaternion or 3x3 matrix.  Returns a dict with platform data and a
     list ``legs`` of per-leg dicts.  Everything analytic (chain rule), no finite differences.
     """
-    p = np.asarray(p, float); v = np.asarray(v, float); w = np.asarray(w, float)
+    p = np.asarray(p, float)
+    v = np.asarray(v, float)
+    w = np.asarray(w, float)
     a = np.zeros(3) if a is None else np.asarray(a, float)
     al = np.zeros(3) if al is None else np.asarray(al, float)
     R = _as_R(orientation)
@@ -195,8 +224,13 @@ def leg_state(P: RefParams, p, orientation, v, w, a=None, al=None):
 
     rg = R @ np.asarray(P.platform_com, float)
     plat = dict(
-        R=R, G=p + rg, vG=v + np.cross(w, rg), aG=a + np.cross(al, rg) + np.cross(w, np.cross(w, rg)),
-        omega=w, alpha=al, Iw=R @ np.diag(np.asarray(P.platform_inertia, float)) @ R.T,
+        R=R,
+        G=p + rg,
+        vG=v + np.cross(w, rg),
+        aG=a + np.cross(al, rg) + np.cross(w, np.cross(w, rg)),
+        omega=w,
+        alpha=al,
+        Iw=R @ np.diag(np.asarray(P.platform_inertia, float)) @ R.T,
     )
     legs = []
     for i in range(6):
@@ -213,7 +247,8 @@ def leg_state(P: RefParams, p, orientation, v, w, a=None, al=None):
         ldd = n @ aB + (vB @ vB - ld * ld) / l
         ndd = (aB - ldd * n - 2 * ld * nd) / l
         # gamma = asin(n_y)
-        gam = np.arcsin(n[1]); cg, sg = np.cos(gam), np.sin(gam)
+        gam = np.arcsin(n[1])
+        cg, sg = np.cos(gam), np.sin(gam)
         gd = nd[1] / cg
         gdd = (ndd[1] + sg * gd * gd) / cg
         # beta = atan2(-n_z, n_x)
@@ -225,7 +260,7 @@ def leg_state(P: RefParams, p, orientation, v, w, a=None, al=None):
         bd = N / D
         Nd = u * wdd_ - uu * udd
         Dd = 2 * (u * ud + uu * wd_)
-        bdd = (Nd * D - N * Dd) / D ** 2
+        bdd = (Nd * D - N * Dd) / D**2
         RL = Ry(bet) @ Rz(gam)
         zL = RL[:, 2]
         om = bd * EY + gd * zL
@@ -233,13 +268,38 @@ def leg_state(P: RefParams, p, orientation, v, w, a=None, al=None):
         h = np.cross(EY, zL)
         h = h / np.linalg.norm(h)
         I2l = I2 + np.array([0.0, k * (l - l0) ** 2, k * (l - l0) ** 2])
-        legs.append(dict(
-            A=A, B=B, vB=vB, aB=aB, l=l, n=n, ld=ld, ldd=ldd, nd=nd, ndd=ndd,
-            beta=bet, gamma=gam, bd=bd, bdd=bdd, gd=gd, gdd=gdd, RL=RL, omega=om, alpha=alp, h=h,
-            C1=A + c1 * n, vC1=c1 * nd, aC1=c1 * ndd,
-            C2=B - c2 * n, vC2=vB - c2 * nd, aC2=aB - c2 * ndd,
-            I1w=RL @ np.diag(I1) @ RL.T, I2w=RL @ np.diag(I2l) @ RL.T,
-        ))
+        legs.append(
+            dict(
+                A=A,
+                B=B,
+                vB=vB,
+                aB=aB,
+                l=l,
+                n=n,
+                ld=ld,
+                ldd=ldd,
+                nd=nd,
+                ndd=ndd,
+                beta=bet,
+                gamma=gam,
+                bd=bd,
+                bdd=bdd,
+                gd=gd,
+                gdd=gdd,
+                RL=RL,
+                omega=om,
+                alpha=alp,
+                h=h,
+                C1=A + c1 * n,
+                vC1=c1 * nd,
+                aC1=c1 * ndd,
+                C2=B - c2 * n,
+                vC2=vB - c2 * nd,
+                aC2=aB - c2 * ndd,
+                I1w=RL @ np.diag(I1) @ RL.T,
+                I2w=RL @ np.diag(I2l) @ RL.T,
+            )
+        )
     return dict(platform=plat, legs=legs)
 
 
@@ -274,37 +334,37 @@ def ne_inverse_dynamics(P: RefParams, p, orientation, v, w, a, al, return_all=Fa
     m1, m2, mp = float(P.cylinder_mass), float(P.piston_mass), float(P.platform_mass)
     M = np.zeros((78, 78))
     rhs = np.zeros(78)
-    pl = S["platform"]
-    for i, L in enumerate(S["legs"]):
+    pl = S['platform']
+    for i, L in enumerate(S['legs']):
         o, e = 13 * i, 12 * i
-        n, RL = L["n"], L["RL"]
+        n, RL = L['n'], L['RL']
         yL, zL = RL[:, 1], RL[:, 2]
-        Pmat = np.column_stack([yL, zL, n])          # prismatic force + Gamma: Pmat @ [fy, fz, Gamma]
+        Pmat = np.column_stack([yL, zL, n])  # prismatic force + Gamma: Pmat @ [fy, fz, Gamma]
         cols_P = [o + 4, o + 5, o + 9]
         # cylinder force: F_U - (fy yL + fz zL + Gamma n) = m1 (a1 - g)
-        M[e:e + 3, o:o + 3] = np.eye(3)
-        M[e:e + 3, cols_P] = -Pmat
-        F1, M1 = _inertial(m1, L["aC1"], g, L["I1w"], L["omega"], L["alpha"])
-        rhs[e:e + 3] = F1
+        M[e : e + 3, o : o + 3] = np.eye(3)
+        M[e : e + 3, cols_P] = -Pmat
+        F1, M1 = _inertial(m1, L['aC1'], g, L['I1w'], L['omega'], L['alpha'])
+        rhs[e : e + 3] = F1
         # cylinder moment about C1: (A-C1) x F_U + M_U h - M_P - (C2-C1) x (prismatic + Gamma) = M1
-        M[e + 3:e + 6, o:o + 3] = skew(L["A"] - L["C1"])
-        M[e + 3:e + 6, o + 3] = L["h"]
-        M[e + 3:e + 6, o + 6:o + 9] = -np.eye(3)
-        M[e + 3:e + 6, cols_P] = -skew(L["C2"] - L["C1"]) @ Pmat
-        rhs[e + 3:e + 6] = M1
+        M[e + 3 : e + 6, o : o + 3] = skew(L['A'] - L['C1'])
+        M[e + 3 : e + 6, o + 3] = L['h']
+        M[e + 3 : e + 6, o + 6 : o + 9] = -np.eye(3)
+        M[e + 3 : e + 6, cols_P] = -skew(L['C2'] - L['C1']) @ Pmat
+        rhs[e + 3 : e + 6] = M1
         # piston force: prismatic + Gamma n - F_S = m2 (a2 - g)
-        M[e + 6:e + 9, cols_P] = Pmat
-        M[e + 6:e + 9, o + 10:o + 13] = -np.eye(3)
-        F2, M2 = _inertial(m2, L["aC2"], g, L["I2w"], L["omega"], L["alpha"])
-        rhs[e + 6:e + 9] = F2
+        M[e + 6 : e + 9, cols_P] = Pmat
+        M[e + 6 : e + 9, o + 10 : o + 13] = -np.eye(3)
+        F2, M2 = _inertial(m2, L['aC2'], g, L['I2w'], L['omega'], L['alpha'])
+        rhs[e + 6 : e + 9] = F2
         # piston moment about C2: M_P + (B-C2) x (-F_S) = M2
-        M[e + 9:e + 12, o + 6:o + 9] = np.eye(3)
-        M[e + 9:e + 12, o + 10:o + 13] = -skew(L["B"] - L["C2"])
-        rhs[e + 9:e + 12] = M2
+        M[e + 9 : e + 12, o + 6 : o + 9] = np.eye(3)
+        M[e + 9 : e + 12, o + 10 : o + 13] = -skew(L['B'] - L['C2'])
+        rhs[e + 9 : e + 12] = M2
         # platform: sum F_S, sum (B-G) x F_S
-        M[72:75, o + 10:o + 13] = np.eye(3)
-        M[75:78, o + 10:o + 13] = skew(L["B"] - pl["G"])
-    Fp, Mp = _inertial(mp, pl["aG"], g, pl["Iw"], pl["omega"], pl["alpha"])
+        M[72:75, o + 10 : o + 13] = np.eye(3)
+        M[75:78, o + 10 : o + 13] = skew(L['B'] - pl['G'])
+    Fp, Mp = _inertial(mp, pl['aG'], g, pl['Iw'], pl['omega'], pl['alpha'])
     rhs[72:75] = Fp
     rhs[75:78] = Mp
     # column/row equilibration for accuracy (solution unchanged)
@@ -312,7 +372,7 @@ def ne_inverse_dynamics(P: RefParams, p, orientation, v, w, a, al, return_all=Fa
     Ms = M * cs
     rs = 1.0 / np.maximum(np.abs(Ms).max(axis=1), 1e-300)
     x = np.linalg.solve(Ms * rs[:, None], rhs * rs) * cs
-    x = x + (np.linalg.solve(Ms * rs[:, None], (rhs - M @ x) * rs) * cs)   # one refinement step
+    x = x + (np.linalg.solve(Ms * rs[:, None], (rhs - M @ x) * rs) * cs)  # one refinement step
     gam = x[9::13].copy()
     if return_all:
         return gam, x, M, rhs, S
@@ -324,7 +384,8 @@ def _partial_velocities(P, p, R):
     """For each of the 6 unit platform twists (v then omega, in R_b): leg rates and body velocities."""
     out = []
     for j in range(6):
-        t = np.zeros(6); t[j] = 1.0
+        t = np.zeros(6)
+        t[j] = 1.0
         S = leg_state(P, p, R, t[:3], t[3:])
         out.append(S)
     return out
@@ -337,19 +398,28 @@ def kane_inverse_dynamics(P: RefParams, p, orientation, v, w, a, al):
     S = leg_state(P, p, R, v, w, a, al)
     g = np.asarray(P.gravity, float)
     m1, m2, mp = float(P.cylinder_mass), float(P.piston_mass), float(P.platform_mass)
-    pl = S["platform"]
-    Fp, Mp = _inertial(mp, pl["aG"], g, pl["Iw"], pl["omega"], pl["alpha"])
+    pl = S['platform']
+    Fp, Mp = _inertial(mp, pl['aG'], g, pl['Iw'], pl['omega'], pl['alpha'])
     F1s, M1s, F2s, M2s = [], [], [], []
-    for L in S["legs"]:
-        F1, M1 = _inertial(m1, L["aC1"], g, L["I1w"], L["omega"], L["alpha"])
-        F2, M2 = _inertial(m2, L["aC2"], g, L["I2w"], L["omega"], L["alpha"])
-        F1s.append(F1); M1s.append(M1); F2s.append(F2); M2s.append(M2)
-    Lmat = np.zeros((6, 6)); Q = np.zeros(6)
+    for L in S['legs']:
+        F1, M1 = _inertial(m1, L['aC1'], g, L['I1w'], L['omega'], L['alpha'])
+        F2, M2 = _inertial(m2, L['aC2'], g, L['I2w'], L['omega'], L['alpha'])
+        F1s.append(F1)
+        M1s.append(M1)
+        F2s.append(F2)
+        M2s.append(M2)
+    Lmat = np.zeros((6, 6))
+    Q = np.zeros(6)
     for j, Sj in enumerate(_partial_velocities(P, p, R)):
-        q = Fp @ Sj["platform"]["vG"] + Mp @ Sj["platform"]["omega"]
-        for i, Lj in enumerate(Sj["legs"]):
-            Lmat[j, i] = Lj["ld"]
-            q += F1s[i] @ Lj["vC1"] + M1s[i] @ Lj["omega"] + F2s[i] @ Lj["vC2"] + M2s[i] @ Lj["omega"]
+        q = Fp @ Sj['platform']['vG'] + Mp @ Sj['platform']['omega']
+        for i, Lj in enumerate(Sj['legs']):
+            Lmat[j, i] = Lj['ld']
+            q += (
+                F1s[i] @ Lj['vC1']
+                + M1s[i] @ Lj['omega']
+                + F2s[i] @ Lj['vC2']
+                + M2s[i] @ Lj['omega']
+            )
         Q[j] = q
     return np.linalg.solve(Lmat, Q)
 
@@ -359,13 +429,19 @@ def rigid_platform_forces(P: RefParams, p, orientation, v, w, a, al):
     """Massless legs (two-force members): sum Gamma_i n_i = mp (aG - g),
     sum (B_i - G) x Gamma_i n_i = Ip alpha + omega x Ip omega."""
     S = leg_state(P, p, orientation, v, w, a, al)
-    pl = S["platform"]
-    F, Mo = _inertial(float(P.platform_mass), pl["aG"], np.asarray(P.gravity, float),
-                      pl["Iw"], pl["omega"], pl["alpha"])
+    pl = S['platform']
+    F, Mo = _inertial(
+        float(P.platform_mass),
+        pl['aG'],
+        np.asarray(P.gravity, float),
+        pl['Iw'],
+        pl['omega'],
+        pl['alpha'],
+    )
     JT = np.zeros((6, 6))
-    for i, L in enumerate(S["legs"]):
-        JT[:3, i] = L["n"]
-        JT[3:, i] = np.cross(L["B"] - pl["G"], L["n"])
+    for i, L in enumerate(S['legs']):
+        JT[:3, i] = L['n']
+        JT[3:, i] = np.cross(L['B'] - pl['G'], L['n'])
     return np.linalg.solve(JT, np.concatenate([F, Mo]))
 
 
@@ -376,14 +452,14 @@ def energy(P: RefParams, p, orientation, v, w):
     S = leg_state(P, p, orientation, v, w)
     g = np.asarray(P.gravity, float)
     m1, m2, mp = float(P.cylinder_mass), float(P.piston_mass), float(P.platform_mass)
-    pl = S["platform"]
-    T = 0.5 * mp * pl["vG"] @ pl["vG"] + 0.5 * pl["omega"] @ pl["Iw"] @ pl["omega"]
-    V = -mp * g @ pl["G"]
-    for L in S["legs"]:
-        om = L["omega"]
-        T += 0.5 * m1 * L["vC1"] @ L["vC1"] + 0.5 * om @ L["I1w"] @ om
-        T += 0.5 * m2 * L["vC2"] @ L["vC2"] + 0.5 * om @ L["I2w"] @ om
-        V += -m1 * g @ L["C1"] - m2 * g @ L["C2"]
+    pl = S['platform']
+    T = 0.5 * mp * pl['vG'] @ pl['vG'] + 0.5 * pl['omega'] @ pl['Iw'] @ pl['omega']
+    V = -mp * g @ pl['G']
+    for L in S['legs']:
+        om = L['omega']
+        T += 0.5 * m1 * L['vC1'] @ L['vC1'] + 0.5 * om @ L['I1w'] @ om
+        T += 0.5 * m2 * L['vC2'] @ L['vC2'] + 0.5 * om @ L['I2w'] @ om
+        V += -m1 * g @ L['C1'] - m2 * g @ L['C2']
     return T, V
 
 
@@ -392,23 +468,26 @@ def potential(P: RefParams, p, orientation):
 
 
 # ----------------------------------------------------------------------------- batch wrapper
-def reference_batch(P, pos, quat, vel, omg, acc, alp, method="ne"):
+def reference_batch(P, pos, quat, vel, omg, acc, alp, method='ne'):
     """(lengths, rates, accelerations, forces), each (N, 6), loop per sample."""
-    f = {"ne": ne_inverse_dynamics, "kane": kane_inverse_dynamics, "rigid": rigid_platform_forces}[method]
+    f = {'ne': ne_inverse_dynamics, 'kane': kane_inverse_dynamics, 'rigid': rigid_platform_forces}[
+        method
+    ]
     N = len(pos)
     out = np.zeros((4, N, 6))
     for s in range(N):
         S = leg_state(P, pos[s], quat[s], vel[s], omg[s], acc[s], alp[s])
-        out[0, s] = [L["l"] for L in S["legs"]]
-        out[1, s] = [L["ld"] for L in S["legs"]]
-        out[2, s] = [L["ldd"] for L in S["legs"]]
+        out[0, s] = [L['l'] for L in S['legs']]
+        out[1, s] = [L['ld'] for L in S['legs']]
+        out[2, s] = [L['ldd'] for L in S['legs']]
         out[3, s] = f(P, pos[s], quat[s], vel[s], omg[s], acc[s], alp[s])
     return out[0], out[1], out[2], out[3]
 
 
 # ----------------------------------------------------------------------------- random states
 def random_rotation(rng, max_deg=15.0):
-    axis = rng.normal(size=3); axis /= np.linalg.norm(axis)
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
     ang = np.deg2rad(max_deg) * rng.uniform(-1, 1)
     return rot_axis_angle(axis * ang)
 
@@ -426,33 +505,46 @@ def random_states(rng, N, max_pos=0.05, max_deg=15.0, vmax=0.3, wmax=1.0, amax=3
 
 # ----------------------------------------------------------------------------- analytic trajectory
 # p(t) = home + A sin(f t + ph);  R(t) = Rz(a(t)) Ry(b(t)) Rx(c(t)),  angles = amp sin(f t + ph)
-_TP_AMP = np.array([0.04, 0.03, 0.035]); _TP_F = np.array([2.1, 2.9, 3.7]); _TP_PH = np.array([0.2, 1.1, 0.5])
-_TR_AMP = np.array([0.2, 0.15, 0.12]); _TR_F = np.array([2.3, 3.1, 2.7]); _TR_PH = np.array([0.3, 0.9, 0.4])
+_TP_AMP = np.array([0.04, 0.03, 0.035])
+_TP_F = np.array([2.1, 2.9, 3.7])
+_TP_PH = np.array([0.2, 1.1, 0.5])
+_TR_AMP = np.array([0.2, 0.15, 0.12])
+_TR_F = np.array([2.3, 3.1, 2.7])
+_TR_PH = np.array([0.3, 0.9, 0.4])
 
 
 def trajectory(t):
     """Smooth analytic trajectory: (p, R, v, omega, a, alpha) at time t, all exact."""
-    s = np.sin(_TP_F * t + _TP_PH); c = np.cos(_TP_F * t + _TP_PH)
+    s = np.sin(_TP_F * t + _TP_PH)
+    c = np.cos(_TP_F * t + _TP_PH)
     p = HOME_POSITION + _TP_AMP * s
     v = _TP_AMP * _TP_F * c
-    a = -_TP_AMP * _TP_F ** 2 * s
-    s = np.sin(_TR_F * t + _TR_PH); c = np.cos(_TR_F * t + _TR_PH)
-    ang = _TR_AMP * s; d1 = _TR_AMP * _TR_F * c; d2 = -_TR_AMP * _TR_F ** 2 * s
-    az, by, cx = ang; azd, byd, cxd = d1; azdd, bydd, cxdd = d2
-    ez = np.array([0.0, 0.0, 1.0]); ex = np.array([1.0, 0.0, 0.0])
-    Q1 = Rz(az); Q2 = Q1 @ Ry(by); R = Q2 @ Rx(cx)
-    u2 = Q1 @ EY            # second rotation axis in R_b
-    u3 = Q2 @ ex            # third rotation axis in R_b
-    w12 = azd * ez + byd * u2   # angular velocity of Q2
+    a = -_TP_AMP * _TP_F**2 * s
+    s = np.sin(_TR_F * t + _TR_PH)
+    c = np.cos(_TR_F * t + _TR_PH)
+    ang = _TR_AMP * s
+    d1 = _TR_AMP * _TR_F * c
+    d2 = -_TR_AMP * _TR_F**2 * s
+    az, by, cx = ang
+    azd, byd, cxd = d1
+    azdd, bydd, cxdd = d2
+    ez = np.array([0.0, 0.0, 1.0])
+    ex = np.array([1.0, 0.0, 0.0])
+    Q1 = Rz(az)
+    Q2 = Q1 @ Ry(by)
+    R = Q2 @ Rx(cx)
+    u2 = Q1 @ EY  # second rotation axis in R_b
+    u3 = Q2 @ ex  # third rotation axis in R_b
+    w12 = azd * ez + byd * u2  # angular velocity of Q2
     w = w12 + cxd * u3
-    al = (azdd * ez + bydd * u2 + byd * np.cross(azd * ez, u2)
-          + cxdd * u3 + cxd * np.cross(w12, u3))
+    al = azdd * ez + bydd * u2 + byd * np.cross(azd * ez, u2) + cxdd * u3 + cxd * np.cross(w12, u3)
     return p, R, v, w, a, al
 
 
 def trajectory_samples(ts):
     rows = [trajectory(t) for t in ts]
-    pos = np.array([r[0] for r in rows]); quat = np.array([matrix_to_quat(r[1]) for r in rows])
+    pos = np.array([r[0] for r in rows])
+    quat = np.array([matrix_to_quat(r[1]) for r in rows])
     vel, omg, acc, alp = (np.array([r[k] for r in rows]) for k in (2, 3, 4, 5))
     return pos, quat, vel, omg, acc, alp
 
@@ -470,7 +562,7 @@ def fd1(f, x, h):
 
 def fd2(f, x, h):
     """8th-order central second derivative."""
-    return sum(c * np.asarray(f(x + k * h)) for c, k in zip(FD2, FD_OFFSETS)) / h ** 2
+    return sum(c * np.asarray(f(x + k * h)) for c, k in zip(FD2, FD_OFFSETS)) / h**2
 
 
 # ----------------------------------------------------------------------------- helpers for the tests
@@ -478,6 +570,7 @@ def add_paths():
     """Make ``reference_model`` and the repository root importable from a test file."""
     import pathlib
     import sys
+
     here = pathlib.Path(__file__).resolve().parent
     for pth in (str(here), str(here.parent)):
         if pth not in sys.path:
@@ -488,8 +581,13 @@ def assert_params_match(core_params, ref: RefParams, rtol=1e-15):
     """The core's public parameter fields equal the reference's (contract values + overrides)."""
     got = params_from_core(core_params)
     for f in PARAM_FIELDS:
-        np.testing.assert_allclose(np.asarray(getattr(got, f), float), np.asarray(getattr(ref, f), float),
-                                   rtol=rtol, atol=1e-15, err_msg=f"parameter field {f}")
+        np.testing.assert_allclose(
+            np.asarray(getattr(got, f), float),
+            np.asarray(getattr(ref, f), float),
+            rtol=rtol,
+            atol=1e-15,
+            err_msg=f'parameter field {f}',
+        )
 
 
 def make_models(PlatformModel, PlatformParameters, **overrides):

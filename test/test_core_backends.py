@@ -32,41 +32,49 @@ def random_setpoints(rng, n, scale=1.0):
 
 
 PARAMETER_CASES = {
-    "table1": {},
-    "com_offset_tilted_gravity": dict(platform_com=[0.02, -0.01, 0.05], gravity=[1.0, -2.0, -9.5]),
-    "unequal_leg_inertias": dict(cylinder_inertia=[0.001, 0.002, 0.005], piston_inertia=[0.003, 0.0011, 0.0017],
-                                 cylinder_com=0.2, piston_com=0.31, piston_inertia_length_coeff=2.0),
+    'table1': {},
+    'com_offset_tilted_gravity': dict(platform_com=[0.02, -0.01, 0.05], gravity=[1.0, -2.0, -9.5]),
+    'unequal_leg_inertias': dict(
+        cylinder_inertia=[0.001, 0.002, 0.005],
+        piston_inertia=[0.003, 0.0011, 0.0017],
+        cylinder_com=0.2,
+        piston_com=0.31,
+        piston_inertia_length_coeff=2.0,
+    ),
 }
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def models():
     out = {}
     for name, change in PARAMETER_CASES.items():
         params = PlatformParameters.default().replace(**change)
-        out[name] = (PlatformModel(params, backend="numba"), PlatformModel(params, backend="numpy"))
+        out[name] = (
+            PlatformModel(params, backend='numba'),
+            PlatformModel(params, backend='numpy'),
+        )
     return out
 
 
-@pytest.mark.parametrize("case", PARAMETER_CASES)
+@pytest.mark.parametrize('case', PARAMETER_CASES)
 def test_kernel_equals_numpy_reference(models, case):
     fast, ref = models[case]
     rng = np.random.default_rng(11)
     args = random_setpoints(rng, 300, scale=2.0)
     a, b = fast.inverse_dynamics(*args), ref.inverse_dynamics(*args)
-    for field in ("lengths", "rates", "accelerations", "forces", "condition"):
+    for field in ('lengths', 'rates', 'accelerations', 'forces', 'condition'):
         x, y = getattr(a, field), getattr(b, field)
         assert x.shape == y.shape
         np.testing.assert_allclose(x, y, rtol=RTOL, atol=RTOL * np.abs(y).max(), err_msg=field)
 
 
 def test_single_setpoint_fast_path_equals_batch(models):
-    fast, _ = models["table1"]
+    fast, _ = models['table1']
     rng = np.random.default_rng(12)
     args = random_setpoints(rng, 20)
     batch = fast.inverse_dynamics(*args)
     for k in range(20):
-        one = fast.inverse_dynamics(*(x[k:k + 1] for x in args))
+        one = fast.inverse_dynamics(*(x[k : k + 1] for x in args))
         assert one.forces.shape == (1, 6) and one.condition.shape == (1,)
         np.testing.assert_array_equal(one.forces[0], batch.forces[k])
         np.testing.assert_array_equal(one.lengths[0], batch.lengths[k])
@@ -74,18 +82,21 @@ def test_single_setpoint_fast_path_equals_batch(models):
 
 def test_quaternion_sign_and_small_norm_error_do_not_change_the_result(models):
     """q and -q are the same rotation; a norm error inside QUATERNION_NORM_TOL is normalised away."""
-    for model in models["table1"]:
+    for model in models['table1']:
         rng = np.random.default_rng(13)
         p, q, v, w, a, al = random_setpoints(rng, 10)
         base = model.inverse_dynamics(p, q, v, w, a, al).forces
-        np.testing.assert_allclose(model.inverse_dynamics(p, -q, v, w, a, al).forces, base, rtol=1e-13, atol=1e-12)
+        np.testing.assert_allclose(
+            model.inverse_dynamics(p, -q, v, w, a, al).forces, base, rtol=1e-13, atol=1e-12
+        )
         scaled = q * (1.0 + 0.5 * QUATERNION_NORM_TOL)
-        np.testing.assert_allclose(model.inverse_dynamics(p, scaled, v, w, a, al).forces, base,
-                                   rtol=1e-13, atol=1e-12)
+        np.testing.assert_allclose(
+            model.inverse_dynamics(p, scaled, v, w, a, al).forces, base, rtol=1e-13, atol=1e-12
+        )
 
 
 def test_task_space_inertia_is_symmetric_positive_definite(models):
-    _, ref = models["com_offset_tilted_gravity"]
+    _, ref = models['com_offset_tilted_gravity']
     rng = np.random.default_rng(14)
     p, q, *_ = random_setpoints(rng, 8)
     Lam = ref.task_space_inertia(p, q)
@@ -96,29 +107,38 @@ def test_task_space_inertia_is_symmetric_positive_definite(models):
 
 def test_task_space_inertia_is_the_acceleration_part_of_inverse_dynamics(models):
     """J_inv^t Gamma is affine in dV with slope Lambda: Gamma(dV1) - Gamma(dV0) = J^t Lambda (dV1 - dV0)."""
-    fast, ref = models["unequal_leg_inertias"]
+    fast, ref = models['unequal_leg_inertias']
     rng = np.random.default_rng(15)
     p, q, v, w, a, al = random_setpoints(rng, 6)
     a2, al2 = rng.normal(size=(6, 3)), rng.normal(size=(6, 3))
     G1 = fast.inverse_dynamics(p, q, v, w, a, al).forces
     G2 = fast.inverse_dynamics(p, q, v, w, a2, al2).forces
     Lam = ref.task_space_inertia(p, q)
-    from stewart_dynamics.core.kinematics import inverse_jacobian, inverse_kinematics, quaternion_to_rotation
-    r_b, _, n = inverse_kinematics(ref.params.base_anchors, ref.params.platform_anchors, p,
-                                   quaternion_to_rotation(q))
+    from stewart_dynamics.core.kinematics import (
+        inverse_jacobian,
+        inverse_kinematics,
+        quaternion_to_rotation,
+    )
+
+    r_b, _, n = inverse_kinematics(
+        ref.params.base_anchors, ref.params.platform_anchors, p, quaternion_to_rotation(q)
+    )
     J_inv = inverse_jacobian(r_b, n)
     dV = np.concatenate([al2 - al, a2 - a], axis=1)
-    lhs = np.einsum("nji,nj->ni", J_inv, G2 - G1)
-    np.testing.assert_allclose(lhs, np.einsum("nij,nj->ni", Lam, dV), rtol=1e-10, atol=1e-10 * np.abs(lhs).max())
+    lhs = np.einsum('nji,nj->ni', J_inv, G2 - G1)
+    np.testing.assert_allclose(
+        lhs, np.einsum('nij,nj->ni', Lam, dV), rtol=1e-10, atol=1e-10 * np.abs(lhs).max()
+    )
 
 
 def test_condition_number_is_one_for_an_isotropic_matrix_and_grows_near_a_singularity(models):
     from stewart_dynamics.core.model import condition_number
+
     Q, _ = np.linalg.qr(np.random.default_rng(16).normal(size=(6, 6)))
     J_h = Q.copy()
     J_h[:, :3] *= 0.3  # condition_number divides the angular columns by L_char = 0.3
     np.testing.assert_allclose(condition_number(J_h[None], 0.3), [1.0], rtol=1e-12)
-    fast, _ = models["table1"]
+    fast, _ = models['table1']
     z = np.zeros((2, 3))
     q = np.tile([0.0, 0.0, 0.0, 1.0], (2, 1))
     # Legs nearly flat (platform 1 mm above the base plane): the vertical stiffness vanishes like z / l,
@@ -128,27 +148,41 @@ def test_condition_number_is_one_for_an_isotropic_matrix_and_grows_near_a_singul
 
 
 BAD_INPUTS = {
-    "nan_position": (lambda s: s[0].__setitem__((0, 1), np.nan), "non-finite"),
-    "inf_acceleration": (lambda s: s[5].__setitem__((0, 2), np.inf), "non-finite"),
-    "zero_quaternion": (lambda s: s[1].__setitem__(0, 0.0), "quaternion"),
-    "quaternion_far_from_unit": (lambda s: s[1].__setitem__(0, s[1][0] * (1 + 2 * QUATERNION_NORM_TOL)),
-                                 "quaternion"),
-    "nan_quaternion": (lambda s: s[1].__setitem__((0, 3), np.nan), "non-finite"),
-    "leg_of_zero_length": (lambda s: s[0].__setitem__(0, PlatformParameters.default().base_anchors[0]
-                                                      - PlatformParameters.default().platform_anchors[0]),
-                           "shorter"),
-    "platform_in_base_plane": (lambda s: s[0].__setitem__(0, [0.0, 0.0, 0.0]), "singular"),
+    'nan_position': (lambda s: s[0].__setitem__((0, 1), np.nan), 'non-finite'),
+    'inf_acceleration': (lambda s: s[5].__setitem__((0, 2), np.inf), 'non-finite'),
+    'zero_quaternion': (lambda s: s[1].__setitem__(0, 0.0), 'quaternion'),
+    'quaternion_far_from_unit': (
+        lambda s: s[1].__setitem__(0, s[1][0] * (1 + 2 * QUATERNION_NORM_TOL)),
+        'quaternion',
+    ),
+    'nan_quaternion': (lambda s: s[1].__setitem__((0, 3), np.nan), 'non-finite'),
+    'leg_of_zero_length': (
+        lambda s: s[0].__setitem__(
+            0,
+            PlatformParameters.default().base_anchors[0]
+            - PlatformParameters.default().platform_anchors[0],
+        ),
+        'shorter',
+    ),
+    'platform_in_base_plane': (lambda s: s[0].__setitem__(0, [0.0, 0.0, 0.0]), 'singular'),
     # finite, but omega x (omega x r) overflows double precision
-    "huge_angular_velocity": (lambda s: s[3].__setitem__(0, [1e160, 0.0, 0.0]), "not finite"),
+    'huge_angular_velocity': (lambda s: s[3].__setitem__(0, [1e160, 0.0, 0.0]), 'not finite'),
 }
 
 
-@pytest.mark.parametrize("backend", ["numba", "numpy"])
-@pytest.mark.parametrize("case", BAD_INPUTS)
+@pytest.mark.parametrize('backend', ['numba', 'numpy'])
+@pytest.mark.parametrize('case', BAD_INPUTS)
 def test_bad_input_raises_a_clear_value_error(backend, case):
     model = PlatformModel(PlatformParameters.default(), backend=backend)
     z = np.zeros((2, 3))
-    s = [np.array([HOME, HOME]), np.tile([0.0, 0.0, 0.0, 1.0], (2, 1)), z.copy(), z.copy(), z.copy(), z.copy()]
+    s = [
+        np.array([HOME, HOME]),
+        np.tile([0.0, 0.0, 0.0, 1.0], (2, 1)),
+        z.copy(),
+        z.copy(),
+        z.copy(),
+        z.copy(),
+    ]
     corrupt, words = BAD_INPUTS[case]
     corrupt(s)
     with pytest.raises(ValueError, match=words):
@@ -158,39 +192,42 @@ def test_bad_input_raises_a_clear_value_error(backend, case):
 def test_u_joint_singularity_is_refused():
     """A leg along the base y axis (the U joint's first axis) has an undefined dbeta/dt."""
     params = PlatformParameters.default()
-    model = PlatformModel(params, backend="numba")
-    ref = PlatformModel(params, backend="numpy")
+    model = PlatformModel(params, backend='numba')
+    ref = PlatformModel(params, backend='numpy')
     # Put B_1 exactly on the line through A_1 along e_y: p = A_1 + 0.8 e_y - b_1.
     p = (params.base_anchors[0] + [0.0, 0.8, 0.0] - params.platform_anchors[0])[None, :]
     args = (p, np.array([[0.0, 0.0, 0.0, 1.0]]), *(np.zeros((1, 3)) for _ in range(4)))
     for m in (model, ref):
-        with pytest.raises(ValueError, match="U-joint singularity"):
+        with pytest.raises(ValueError, match='U-joint singularity'):
             m.inverse_dynamics(*args)
 
 
-@pytest.mark.parametrize("shape_case", ["1d_position", "wrong_width", "mismatched_n"])
+@pytest.mark.parametrize('shape_case', ['1d_position', 'wrong_width', 'mismatched_n'])
 def test_wrong_shapes_are_refused(shape_case):
-    model = PlatformModel(PlatformParameters.default(), backend="numba")
+    model = PlatformModel(PlatformParameters.default(), backend='numba')
     z = np.zeros((2, 3))
     args = [np.array([HOME, HOME]), np.tile([0.0, 0.0, 0.0, 1.0], (2, 1)), z, z, z, z]
-    if shape_case == "1d_position":
+    if shape_case == '1d_position':
         args[0] = HOME
-    elif shape_case == "wrong_width":
+    elif shape_case == 'wrong_width':
         args[1] = np.zeros((2, 3))
     else:
         args[4] = np.zeros((3, 3))
-    with pytest.raises(ValueError, match="must have shape"):
+    with pytest.raises(ValueError, match='must have shape'):
         model.inverse_dynamics(*args)
 
 
 def test_non_contiguous_and_integer_inputs_are_accepted_without_recompiling():
     """The kernel is compiled for C-contiguous float64 only; the wrapper converts everything else."""
     from stewart_dynamics.core import _kernel
-    model = PlatformModel(PlatformParameters.default(), backend="numba")
+
+    model = PlatformModel(PlatformParameters.default(), backend='numba')
     n_signatures = len(_kernel.inverse_dynamics_batch.signatures)
     big = np.zeros((2, 6))
     big[:, 2] = 0.78
     q = np.asfortranarray(np.tile([0.0, 0.0, 0.0, 1.0], (2, 1)))
-    r = model.inverse_dynamics(big[:, :3], q, np.zeros((2, 3), dtype=int), big[:, 3:], big[:, 3:], big[:, 3:])
+    r = model.inverse_dynamics(
+        big[:, :3], q, np.zeros((2, 3), dtype=int), big[:, 3:], big[:, 3:], big[:, 3:]
+    )
     assert np.isfinite(r.forces).all()
     assert len(_kernel.inverse_dynamics_batch.signatures) == n_signatures

@@ -4,6 +4,7 @@ Trajectory: reference_model.trajectory, p(t) = home + sinusoids (4 cm), R(t) = R
 sinusoidal angles (up to ~11 deg), omega and alpha from the analytic derivative (themselves checked
 against finite differences of R(t) in test_physics_selfcheck.py).
 """
+
 import numpy as np
 import pytest
 
@@ -15,7 +16,7 @@ from stewart_dynamics import PlatformModel, PlatformParameters  # noqa: E402
 T0S = np.array([0.0, 0.33, 0.8, 1.45, 2.2])
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def core():
     model, _, rp = rm.make_models(PlatformModel, PlatformParameters)
     return model, rp
@@ -24,8 +25,11 @@ def core():
 def _core_on_times(model, ts):
     r = rm.run_core(model, rm.trajectory_samples(np.asarray(ts).ravel()))
     sh = np.shape(ts) + (6,)
-    return (np.asarray(r.lengths).reshape(sh), np.asarray(r.rates).reshape(sh),
-            np.asarray(r.accelerations).reshape(sh))
+    return (
+        np.asarray(r.lengths).reshape(sh),
+        np.asarray(r.rates).reshape(sh),
+        np.asarray(r.accelerations).reshape(sh),
+    )
 
 
 def test_home_pose_lengths(core):
@@ -34,7 +38,7 @@ def test_home_pose_lengths(core):
     model, _ = core
     z = np.zeros((1, 3))
     r = model.inverse_dynamics(rm.HOME_POSITION[None], np.array([[0.0, 0, 0, 1]]), z, z, z, z)
-    exact = np.sqrt(0.25 + 0.09 - 0.3 * np.cos(np.deg2rad(30)) + 0.78 ** 2)
+    exact = np.sqrt(0.25 + 0.09 - 0.3 * np.cos(np.deg2rad(30)) + 0.78**2)
     np.testing.assert_allclose(np.asarray(r.lengths), exact * np.ones((1, 6)), rtol=0, atol=1e-12)
     assert np.all(np.abs(np.asarray(r.lengths) - 0.83) < 5e-4)
     np.testing.assert_allclose(np.asarray(r.rates), 0, atol=1e-15)
@@ -76,7 +80,7 @@ def test_accelerations_match_fd(core):
     h = 1e-2
     ts = T0S[:, None] + h * rm.FD_OFFSETS[None, :]
     l, _, acc = _core_on_times(model, ts)
-    fd = (l * rm.FD2[None, :, None]).sum(axis=1) / h ** 2
+    fd = (l * rm.FD2[None, :, None]).sum(axis=1) / h**2
     assert np.abs(acc[:, 4]).max() > 0.3
     np.testing.assert_allclose(acc[:, 4], fd, rtol=0, atol=1e-9)
     h = 3e-3

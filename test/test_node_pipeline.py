@@ -4,34 +4,45 @@ One node subprocess for the whole module (params file + small sync buffer/timeou
 timeouts are quick to provoke); stamps strictly increase across the tests (StampClock). Every wait is
 bounded. ROS_DOMAIN_ID is isolated by conftest.py.
 """
+
 import math
 
 import numpy as np
 import pytest
 
-from node_helpers import (PARAMS_FILE, StampClock, assert_matches_core, core_result, make_setpoint,
-                          running_node)
+from node_helpers import (
+    PARAMS_FILE,
+    StampClock,
+    assert_matches_core,
+    core_result,
+    make_setpoint,
+    running_node,
+)
 
 SYNC_TIMEOUT_S = 0.3
 SYNC_QUEUE = 20
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def model():
     from stewart_dynamics import PlatformModel, PlatformParameters
+
     return PlatformModel(PlatformParameters.from_yaml(PARAMS_FILE))
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def system():
-    with running_node(f"sync.timeout:={SYNC_TIMEOUT_S}", f"sync.queue_size:={SYNC_QUEUE}") as (node, client):
+    with running_node(f'sync.timeout:={SYNC_TIMEOUT_S}', f'sync.queue_size:={SYNC_QUEUE}') as (
+        node,
+        client,
+    ):
         yield node, client
         # never a non-finite effort, whatever the test sent
         assert all(np.all(np.isfinite(m.effort)) for m in client.joint_states)
         assert all(np.all(np.isfinite(m.data)) for m in client.efforts)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def stamps():
     return StampClock()
 
@@ -50,19 +61,22 @@ def test_setpoints_match_core(system, stamps, model):
     names, frame = _params(model)
     for sp, msg in zip(sps, msgs):
         assert_matches_core(msg, core_result(model, sp), names, frame)
-    client.wait_for(lambda: len(client.efforts) >= n_eff + 5, what="effort commands")
-    for sp, eff in zip(sps, client.efforts[n_eff:n_eff + 5]):
+    client.wait_for(lambda: len(client.efforts) >= n_eff + 5, what='effort commands')
+    for sp, eff in zip(sps, client.efforts[n_eff : n_eff + 5]):
         assert len(eff.data) == 6
         np.testing.assert_allclose(eff.data, core_result(model, sp).forces[0], rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("order", [("accel", "pose", "twist"), ("twist", "accel", "pose"),
-                                   ("pose", "accel", "twist")])
+@pytest.mark.parametrize(
+    'order', [('accel', 'pose', 'twist'), ('twist', 'accel', 'pose'), ('pose', 'accel', 'twist')]
+)
 def test_out_of_order_parts(system, stamps, model, order):
     _, client = system
     (stamp,) = stamps.take(1)
     sp = make_setpoint(stamp, 0.7)
-    client.publish_parts(sp, order, gap_s=0.03)  # gaps: the node really receives them in this order
+    client.publish_parts(
+        sp, order, gap_s=0.03
+    )  # gaps: the node really receives them in this order
     (msg,) = client.wait_joint_states([stamp])
     assert_matches_core(msg, core_result(model, sp), *_params(model))
 
@@ -71,10 +85,10 @@ def test_interleaved_stamps(system, stamps, model):
     _, client = system
     s1, s2 = stamps.take(2)
     a, b = make_setpoint(s1, 1.0), make_setpoint(s2, 2.0)
-    client.publish_parts(a, ["accel"], gap_s=0.03)
-    client.publish_parts(b, ["accel", "pose"], gap_s=0.03)
-    client.publish_parts(a, ["pose", "twist"], gap_s=0.03)
-    client.publish_parts(b, ["twist"], gap_s=0.03)
+    client.publish_parts(a, ['accel'], gap_s=0.03)
+    client.publish_parts(b, ['accel', 'pose'], gap_s=0.03)
+    client.publish_parts(a, ['pose', 'twist'], gap_s=0.03)
+    client.publish_parts(b, ['twist'], gap_s=0.03)
     m1, m2 = client.wait_joint_states([s1, s2])
     assert_matches_core(m1, core_result(model, a), *_params(model))
     assert_matches_core(m2, core_result(model, b), *_params(model))
@@ -96,7 +110,7 @@ def test_near_unit_quaternion_normalised_and_empty_frame_accepted(system, stamps
     s1, s2 = stamps.take(2)
     q = make_setpoint(s1).orientation * (1 + 5e-4)
     a = make_setpoint(s1, orientation=q)
-    b = make_setpoint(s2, frame="")
+    b = make_setpoint(s2, frame='')
     client.publish_parts(a)
     client.publish_parts(b)
     m1, m2 = client.wait_joint_states([s1, s2])
@@ -108,32 +122,34 @@ def _bad_cases():
     nan = math.nan
     home_q = np.array([0.0, 0.0, 0.0, 1.0])
     return {
-        "non_finite_position": ("non_finite", dict(position=np.array([0.0, nan, 0.78]))),
-        "non_finite_accel": ("non_finite", dict(angular_acceleration=np.array([math.inf, 0, 0]))),
-        "zero_quaternion": ("bad_quaternion", dict(orientation=np.zeros(4))),
-        "far_quaternion": ("bad_quaternion", dict(orientation=home_q * 1.01)),
-        "outside_leg_limits": ("leg_length_limits", dict(position=np.array([0.0, 0.0, 1.6]))),
-        "wrong_frame": ("wrong_frame", {}),  # the twist's frame_id is set to "world" below
+        'non_finite_position': ('non_finite', dict(position=np.array([0.0, nan, 0.78]))),
+        'non_finite_accel': ('non_finite', dict(angular_acceleration=np.array([math.inf, 0, 0]))),
+        'zero_quaternion': ('bad_quaternion', dict(orientation=np.zeros(4))),
+        'far_quaternion': ('bad_quaternion', dict(orientation=home_q * 1.01)),
+        'outside_leg_limits': ('leg_length_limits', dict(position=np.array([0.0, 0.0, 1.6]))),
+        'wrong_frame': ('wrong_frame', {}),  # the twist's frame_id is set to "world" below
     }
 
 
-@pytest.mark.parametrize("case", list(_bad_cases()))
+@pytest.mark.parametrize('case', list(_bad_cases()))
 def test_bad_setpoint_refused_and_node_keeps_running(system, stamps, model, case):
     _, client = system
     reason, fields = _bad_cases()[case]
     bad_stamp, good_stamp = stamps.take(2)
-    before = client.wait_diagnostics(lambda d: True, what="a first diagnostics message")
+    before = client.wait_diagnostics(lambda d: True, what='a first diagnostics message')
     bad = make_setpoint(bad_stamp, **fields)
-    frames = {"twist": "world"} if case == "wrong_frame" else None  # one wrong frame among the three
+    frames = (
+        {'twist': 'world'} if case == 'wrong_frame' else None
+    )  # one wrong frame among the three
     client.publish_parts(bad, frames=frames)
     good = make_setpoint(good_stamp)
     client.publish_parts(good)
     (msg,) = client.wait_joint_states([good_stamp])  # the node keeps running
     assert_matches_core(msg, core_result(model, good), *_params(model))
     assert client.joint_state_for(bad_stamp) is None  # nothing published for the bad one
-    key = f"rejected.{reason}"
+    key = f'rejected.{reason}'
     d = client.wait_diagnostics(lambda d: int(d[key]) >= int(before[key]) + 1, what=key)
-    assert reason in d["last error"] or int(d[key]) > int(before[key])
+    assert reason in d['last error'] or int(d[key]) > int(before[key])
 
 
 def test_duplicate_and_backwards_stamps(system, stamps, model):
@@ -152,20 +168,28 @@ def test_duplicate_and_backwards_stamps(system, stamps, model):
     assert client.joint_state_for(s_old) is None
     assert_matches_core(client.joint_state_for(s1), core_result(model, sp), *_params(model))
     d = client.wait_diagnostics(
-        lambda d: int(d["rejected.duplicate_stamp"]) >= int(before["rejected.duplicate_stamp"]) + 3
-        and int(d["rejected.stamp_backwards"]) >= int(before["rejected.stamp_backwards"]) + 3,
-        what="duplicate/backwards counters (one per message)")
-    assert d["_level"] in (b"\x00", b"\x01")
+        lambda d: (
+            int(d['rejected.duplicate_stamp']) >= int(before['rejected.duplicate_stamp']) + 3
+            and int(d['rejected.stamp_backwards']) >= int(before['rejected.stamp_backwards']) + 3
+        ),
+        what='duplicate/backwards counters (one per message)',
+    )
+    assert d['_level'] in (b'\x00', b'\x01')
 
 
 def test_partial_setpoint_times_out(system, stamps):
     _, client = system
     (s,) = stamps.take(1)
     before = client.wait_diagnostics(lambda d: True)
-    client.publish_parts(make_setpoint(s), ["pose", "twist"])  # accel never comes
-    d = client.wait_diagnostics(lambda d: int(d["dropped.timeout"]) >= int(before["dropped.timeout"]) + 1,
-                                timeout=SYNC_TIMEOUT_S + 4.0, what="dropped.timeout")
-    assert "timeout" in d["last error"] or int(d["dropped.timeout"]) > int(before["dropped.timeout"])
+    client.publish_parts(make_setpoint(s), ['pose', 'twist'])  # accel never comes
+    d = client.wait_diagnostics(
+        lambda d: int(d['dropped.timeout']) >= int(before['dropped.timeout']) + 1,
+        timeout=SYNC_TIMEOUT_S + 4.0,
+        what='dropped.timeout',
+    )
+    assert 'timeout' in d['last error'] or int(d['dropped.timeout']) > int(
+        before['dropped.timeout']
+    )
     assert client.joint_state_for(s) is None
 
 
@@ -173,11 +197,13 @@ def test_newer_completion_supersedes_partial(system, stamps, model):
     _, client = system
     s1, s2 = stamps.take(2)
     before = client.wait_diagnostics(lambda d: True)
-    client.publish_parts(make_setpoint(s1), ["pose"], gap_s=0.03)
+    client.publish_parts(make_setpoint(s1), ['pose'], gap_s=0.03)
     client.publish_parts(make_setpoint(s2))
     client.wait_joint_states([s2])
-    client.wait_diagnostics(lambda d: int(d["dropped.superseded"]) >= int(before["dropped.superseded"]) + 1,
-                            what="dropped.superseded")
+    client.wait_diagnostics(
+        lambda d: int(d['dropped.superseded']) >= int(before['dropped.superseded']) + 1,
+        what='dropped.superseded',
+    )
     assert client.joint_state_for(s1) is None
 
 
@@ -187,29 +213,33 @@ def test_flood_beyond_capacity(system, stamps, model):
     ts = stamps.take(n + 1)
     before = client.wait_diagnostics(lambda d: True)
     for s in ts[:n]:  # poses only: partials pile up beyond sync.queue_size
-        client.publish_parts(make_setpoint(s), ["pose"])
+        client.publish_parts(make_setpoint(s), ['pose'])
     d = client.wait_diagnostics(
-        lambda d: int(d["dropped.overflow"]) >= int(before["dropped.overflow"]) + n - SYNC_QUEUE,
-        what="dropped.overflow")
-    assert int(d["pending partial setpoints"]) <= SYNC_QUEUE
+        lambda d: int(d['dropped.overflow']) >= int(before['dropped.overflow']) + n - SYNC_QUEUE,
+        what='dropped.overflow',
+    )
+    assert int(d['pending partial setpoints']) <= SYNC_QUEUE
     good = make_setpoint(ts[n])
     client.publish_parts(good)  # still alive and correct
     (msg,) = client.wait_joint_states([ts[n]])
     assert_matches_core(msg, core_result(model, good), *_params(model))
 
 
-@pytest.mark.parametrize("source", ["three_topics", "trajectory"])
+@pytest.mark.parametrize('source', ['three_topics', 'trajectory'])
 def test_a_burst_is_answered_completely_and_in_order(system, stamps, model, source):
     """A burst queues many messages at once: the callbacks' queue drain must take every one of them, keep
     each topic's order, and not mix up parts of different stamps (each output equals the core's). The two
     inputs are burst separately: stamps must increase across them (one stamp order is shared)."""
     _, client = system
     from stewart_dynamics.ros.messages import stamp_to_ns
+
     n_before = len(client.joint_states)
-    sps = [make_setpoint(s, 0.05 * k) for k, s in enumerate(stamps.take(SYNC_QUEUE // 2 if source ==
-                                                                          "three_topics" else 60))]
+    sps = [
+        make_setpoint(s, 0.05 * k)
+        for k, s in enumerate(stamps.take(SYNC_QUEUE // 2 if source == 'three_topics' else 60))
+    ]
     for sp in sps:  # back to back, no spinning in between
-        if source == "three_topics":
+        if source == 'three_topics':
             client.publish_parts(sp)
         else:
             client.publish_trajectory([sp], sp.stamp_ns)  # one one-point message per setpoint
@@ -217,36 +247,44 @@ def test_a_burst_is_answered_completely_and_in_order(system, stamps, model, sour
     for sp, msg in zip(sps, msgs):
         assert_matches_core(msg, core_result(model, sp), *_params(model))
     received = [stamp_to_ns(m.header.stamp) for m in client.joint_states[n_before:]]
-    assert received == [sp.stamp_ns for sp in sps], "an output missing, repeated or out of order"
+    assert received == [sp.stamp_ns for sp in sps], 'an output missing, repeated or out of order'
 
 
 def test_malformed_trajectory_point(system, stamps, model):
     _, client = system
     from stewart_dynamics.ros.messages import trajectory_message
+
     t1, t2 = stamps.take(2)
     before = client.wait_diagnostics(lambda d: True)
-    msg = trajectory_message([make_setpoint(t1), make_setpoint(t2)], "stewart_base", t1)
+    msg = trajectory_message([make_setpoint(t1), make_setpoint(t2)], 'stewart_base', t1)
     msg.points[0].velocities = []  # no velocity: refused, not assumed zero
-    client.pub["trajectory"].publish(msg)
+    client.pub['trajectory'].publish(msg)
     (out,) = client.wait_joint_states([t2])
     assert_matches_core(out, core_result(model, make_setpoint(t2)), *_params(model))
     assert client.joint_state_for(t1) is None
-    client.wait_diagnostics(lambda d: int(d["rejected.malformed"]) >= int(before["rejected.malformed"]) + 1,
-                            what="rejected.malformed")
+    client.wait_diagnostics(
+        lambda d: int(d['rejected.malformed']) >= int(before['rejected.malformed']) + 1,
+        what='rejected.malformed',
+    )
 
 
-def test_trajectory_point_beyond_the_time_range_is_refused_and_does_not_block(system, stamps, model):
+def test_trajectory_point_beyond_the_time_range_is_refused_and_does_not_block(
+    system, stamps, model
+):
     """header.stamp + time_from_start past int32 seconds cannot be published as a stamp: the point is
     refused as malformed and must not enter the stamp order (else every later setpoint is 'backwards')."""
     _, client = system
     from stewart_dynamics.ros.messages import STAMP_LIMIT_NS, ns_to_duration, trajectory_message
+
     (t1,) = stamps.take(1)
     before = client.wait_diagnostics(lambda d: True)
-    msg = trajectory_message([make_setpoint(t1)], "stewart_base", t1)
+    msg = trajectory_message([make_setpoint(t1)], 'stewart_base', t1)
     msg.points[0].time_from_start = ns_to_duration(STAMP_LIMIT_NS - t1 + 1_000_000_000)
-    client.pub["trajectory"].publish(msg)
-    client.wait_diagnostics(lambda d: int(d["rejected.malformed"]) >= int(before["rejected.malformed"]) + 1,
-                            what="rejected.malformed")
+    client.pub['trajectory'].publish(msg)
+    client.wait_diagnostics(
+        lambda d: int(d['rejected.malformed']) >= int(before['rejected.malformed']) + 1,
+        what='rejected.malformed',
+    )
     (t2,) = stamps.take(1)
     good = make_setpoint(t2)
     client.publish_parts(good)
@@ -261,31 +299,49 @@ def test_diagnostics_content(system, stamps, model):
         client.publish_parts(make_setpoint(s, 0.1 * k))
     client.wait_joint_states(ts)
     n0 = len(client.diagnostics)
-    client.wait_for(lambda: len(client.diagnostics) >= n0 + 2, timeout=4.0, what="two diagnostics messages")
+    client.wait_for(
+        lambda: len(client.diagnostics) >= n0 + 2, timeout=4.0, what='two diagnostics messages'
+    )
     arr = client.diagnostics[-1]
     assert arr.header.stamp.sec > 0
     d = client.latest_diagnostics()
-    for key in ["setpoint rate [Hz]", "compute time mean [ms]", "compute time max [ms]",
-                "latency stamp to publish mean [ms]", "leg length min [m]", "leg length max [m]",
-                "worst conditioning [-]", "dropped.timeout", "dropped.overflow", "dropped.superseded",
-                "rejected.non_finite", "rejected.bad_quaternion", "rejected.wrong_frame",
-                "rejected.leg_length_limits", "rejected.conditioning", "rejected.duplicate_stamp",
-                "rejected.stamp_backwards", "last error", "published setpoints (total)", "model backend"]:
+    for key in [
+        'setpoint rate [Hz]',
+        'compute time mean [ms]',
+        'compute time max [ms]',
+        'latency stamp to publish mean [ms]',
+        'leg length min [m]',
+        'leg length max [m]',
+        'worst conditioning [-]',
+        'dropped.timeout',
+        'dropped.overflow',
+        'dropped.superseded',
+        'rejected.non_finite',
+        'rejected.bad_quaternion',
+        'rejected.wrong_frame',
+        'rejected.leg_length_limits',
+        'rejected.conditioning',
+        'rejected.duplicate_stamp',
+        'rejected.stamp_backwards',
+        'last error',
+        'published setpoints (total)',
+        'model backend',
+    ]:
         assert key in d, key
-    assert d["_hardware_id"] == "stewart_base"
-    assert int(d["published setpoints (total)"]) >= 20
+    assert d['_hardware_id'] == 'stewart_base'
+    assert int(d['published setpoints (total)']) >= 20
     # a period with the 20 setpoints: find it and check its window values against the core
     windows = []
-    for a in client.diagnostics[n0 - 2 if n0 >= 2 else 0:]:
+    for a in client.diagnostics[n0 - 2 if n0 >= 2 else 0 :]:
         for st in a.status:
             v = {kv.key: kv.value for kv in st.values}
-            if v.get("leg length min [m]", "n/a") != "n/a":
+            if v.get('leg length min [m]', 'n/a') != 'n/a':
                 windows.append(v)
-    assert windows, "no diagnostics period with published setpoints"
+    assert windows, 'no diagnostics period with published setpoints'
     r = [core_result(model, make_setpoint(s, 0.1 * k)) for k, s in enumerate(ts)]
     lmin = min(float(x.lengths.min()) for x in r)
     lmax = max(float(x.lengths.max()) for x in r)
-    assert any(float(w["leg length min [m]"]) <= lmin + 1e-6 for w in windows)
-    assert any(float(w["leg length max [m]"]) >= lmax - 1e-6 for w in windows)
-    assert all(float(w["worst conditioning [-]"]) >= 1.0 for w in windows)
-    assert all(float(w["compute time max [ms]"]) > 0 for w in windows)
+    assert any(float(w['leg length min [m]']) <= lmin + 1e-6 for w in windows)
+    assert any(float(w['leg length max [m]']) >= lmax - 1e-6 for w in windows)
+    assert all(float(w['worst conditioning [-]']) >= 1.0 for w in windows)
+    assert all(float(w['compute time max [ms]']) > 0 for w in windows)

@@ -1,13 +1,22 @@
 """DDS tests of the node's start-up and shutdown: invalid parameter files exit non-zero naming the
 parameter; integers where doubles are declared are accepted; SIGINT exits 0 promptly. Bounded waits."""
+
 import signal
 import time
 
 import pytest
 import yaml
 
-from node_helpers import (NODE_NAME, PARAMS_FILE, NodeProcess, StampClock, TestClient, assert_matches_core,
-                          core_result, make_setpoint)
+from node_helpers import (
+    NODE_NAME,
+    PARAMS_FILE,
+    NodeProcess,
+    StampClock,
+    TestClient,
+    assert_matches_core,
+    core_result,
+    make_setpoint,
+)
 
 #: A clean shutdown after SIGINT must take less than this [s].
 SHUTDOWN_BOUND_S = 5.0
@@ -15,27 +24,30 @@ SHUTDOWN_BOUND_S = 5.0
 
 def write_params(tmp_path, edit):
     doc = yaml.safe_load(PARAMS_FILE.read_text())
-    edit(doc[NODE_NAME]["ros__parameters"])
-    path = tmp_path / "params.yaml"
+    edit(doc[NODE_NAME]['ros__parameters'])
+    path = tmp_path / 'params.yaml'
     path.write_text(yaml.safe_dump(doc))
     return path
 
 
 def _set(tree, dotted, value):
-    *parents, leaf = dotted.split(".")
+    *parents, leaf = dotted.split('.')
     for p in parents:
         tree = tree.setdefault(p, {})
     tree[leaf] = value
 
 
-@pytest.mark.parametrize("name,value", [
-    ("piston.mass", -1.0),
-    ("platform.inertia", [0.1, 0.2]),
-    ("joint_names", "leg_1"),
-    ("leg_length_limits", [1.2, 0.6]),
-    ("piston.mas", 1.0),  # a typo is refused, not ignored
-    ("sync.queue_size", 1.5),
-])
+@pytest.mark.parametrize(
+    'name,value',
+    [
+        ('piston.mass', -1.0),
+        ('platform.inertia', [0.1, 0.2]),
+        ('joint_names', 'leg_1'),
+        ('leg_length_limits', [1.2, 0.6]),
+        ('piston.mas', 1.0),  # a typo is refused, not ignored
+        ('sync.queue_size', 1.5),
+    ],
+)
 def test_invalid_parameter_file_exits_nonzero_naming_parameter(tmp_path, name, value):
     path = write_params(tmp_path, lambda p: _set(p, name, value))
     node = NodeProcess(params_file=path)
@@ -50,15 +62,16 @@ def test_invalid_parameter_file_exits_nonzero_naming_parameter(tmp_path, name, v
 
 def test_integers_for_doubles_and_sigint(tmp_path):
     def edit(p):
-        p["piston"]["mass"] = 1  # YAML integer where a double is declared
-        p["platform"]["com"] = [0, 0, 0]
-        p["cylinder"]["com"] = 0
+        p['piston']['mass'] = 1  # YAML integer where a double is declared
+        p['platform']['com'] = [0, 0, 0]
+        p['cylinder']['com'] = 0
+
     path = write_params(tmp_path, edit)
     node = NodeProcess(params_file=path)
     client = None
     try:
         node.wait_ready()
-        client = TestClient("stewart_startup_test_client")
+        client = TestClient('stewart_startup_test_client')
         client.node_log = node.log
         client.wait_connected()
         (s,) = StampClock().take(1)
@@ -66,6 +79,7 @@ def test_integers_for_doubles_and_sigint(tmp_path):
         client.publish_parts(sp)
         (msg,) = client.wait_joint_states([s])
         from stewart_dynamics import PlatformModel, PlatformParameters
+
         model = PlatformModel(PlatformParameters.from_yaml(path))
         assert model.params.cylinder_com == 0.0
         assert_matches_core(msg, core_result(model, sp), model.params.joint_names)
@@ -75,7 +89,7 @@ def test_integers_for_doubles_and_sigint(tmp_path):
         elapsed = time.monotonic() - t0
         assert code == 0, node.log()
         assert elapsed < SHUTDOWN_BOUND_S, elapsed
-        assert "Traceback" not in node.log(), node.log()
+        assert 'Traceback' not in node.log(), node.log()
     finally:
         if client is not None:
             client.close()
@@ -91,7 +105,7 @@ def test_sigterm_exits_zero():
         code = node.wait_exit(timeout=SHUTDOWN_BOUND_S + 5)
         assert code == 0, node.log()
         assert time.monotonic() - t0 < SHUTDOWN_BOUND_S
-        assert "Traceback" not in node.log(), node.log()
+        assert 'Traceback' not in node.log(), node.log()
     finally:
         node.stop()
 
@@ -106,15 +120,15 @@ def test_main_treats_an_rcl_error_after_shutdown_as_a_clean_exit(monkeypatch):
 
     def spin_shutdown_race(node):
         rclpy.shutdown()  # what the SIGTERM handler does
-        raise RuntimeError("failed to initialize wait set: the given context is not valid")
+        raise RuntimeError('failed to initialize wait set: the given context is not valid')
 
-    monkeypatch.setattr(feedforward_node.rclpy, "spin", spin_shutdown_race)
-    assert feedforward_node.main(["--ros-args", "-r", "__ns:=/stewart_main_test"]) == 0
+    monkeypatch.setattr(feedforward_node.rclpy, 'spin', spin_shutdown_race)
+    assert feedforward_node.main(['--ros-args', '-r', '__ns:=/stewart_main_test']) == 0
 
     def spin_real_failure(node):
-        raise RuntimeError("a real failure")
+        raise RuntimeError('a real failure')
 
-    monkeypatch.setattr(feedforward_node.rclpy, "spin", spin_real_failure)
-    with pytest.raises(RuntimeError, match="a real failure"):
-        feedforward_node.main(["--ros-args", "-r", "__ns:=/stewart_main_test"])
+    monkeypatch.setattr(feedforward_node.rclpy, 'spin', spin_real_failure)
+    with pytest.raises(RuntimeError, match='a real failure'):
+        feedforward_node.main(['--ros-args', '-r', '__ns:=/stewart_main_test'])
     assert not rclpy.ok()  # the finally clause shut down in both cases

@@ -1,4 +1,5 @@
 """Checks of the ament_python package metadata (no ROS needed)."""
+
 import ast
 import configparser
 import os
@@ -12,8 +13,14 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PKG = 'stewart_dynamics'
 
 REQUIRED_EXEC_DEPENDS = {
-    'rclpy', 'geometry_msgs', 'sensor_msgs', 'std_msgs', 'trajectory_msgs',
-    'diagnostic_msgs', 'python3-numpy', 'python3-yaml',
+    'rclpy',
+    'geometry_msgs',
+    'sensor_msgs',
+    'std_msgs',
+    'trajectory_msgs',
+    'diagnostic_msgs',
+    'python3-numpy',
+    'python3-yaml',
 }
 CONSOLE_SCRIPTS = {
     'feedforward_node': 'stewart_dynamics.ros.node:main',
@@ -63,8 +70,11 @@ def test_resource_marker_exists():
 
 def _setup_call():
     tree = ast.parse(open(os.path.join(ROOT, 'setup.py')).read())
-    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)
-             and getattr(n.func, 'id', None) == 'setup']
+    calls = [
+        n
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call) and getattr(n.func, 'id', None) == 'setup'
+    ]
     assert len(calls) == 1
     return {kw.arg: kw.value for kw in calls[0].keywords}
 
@@ -84,9 +94,13 @@ def test_setup_py_egg_info_entry_points(tmp_path):
     """Run `setup.py egg_info` into a temp dir and read entry_points.txt."""
     env = dict(os.environ, PYTHONDONTWRITEBYTECODE='1')
     proc = subprocess.run(
-        [sys.executable, 'setup.py', '-q', 'egg_info', '--egg-base',
-         str(tmp_path)],
-        cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+        [sys.executable, 'setup.py', '-q', 'egg_info', '--egg-base', str(tmp_path)],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     egg_infos = list(tmp_path.glob('*.egg-info'))
     assert len(egg_infos) == 1
@@ -103,6 +117,7 @@ def _run_setup_capture(monkeypatch, root):
     """Execute setup.py with setuptools.setup() replaced by a recorder."""
     import runpy
     import setuptools
+
     captured = {}
     monkeypatch.setattr(setuptools, 'setup', lambda **kw: captured.update(kw))
     monkeypatch.chdir(root)
@@ -113,14 +128,15 @@ def _run_setup_capture(monkeypatch, root):
 def test_setup_py_data_files(monkeypatch):
     kwargs = _run_setup_capture(monkeypatch, ROOT)
     # Every folder of the package that holds an __init__.py (the layers) is installed, nothing else.
-    expected = sorted(os.path.relpath(d, ROOT).replace(os.sep, '.')
-                      for d, _, files in os.walk(os.path.join(ROOT, PKG))
-                      if '__init__.py' in files)
+    expected = sorted(
+        os.path.relpath(d, ROOT).replace(os.sep, '.')
+        for d, _, files in os.walk(os.path.join(ROOT, PKG))
+        if '__init__.py' in files
+    )
     assert sorted(kwargs['packages']) == expected
     assert PKG + '.core' in expected and PKG + '.ros' in expected
     data = dict(kwargs['data_files'])
-    assert data['share/ament_index/resource_index/packages'] == [
-        'resource/' + PKG]
+    assert data['share/ament_index/resource_index/packages'] == ['resource/' + PKG]
     assert data['share/' + PKG] == ['package.xml']
     assert 'share/%s/config' % PKG in data
     for dest, files in kwargs['data_files']:
@@ -131,6 +147,7 @@ def test_setup_py_data_files(monkeypatch):
 def test_setup_py_bags_recursive(monkeypatch, tmp_path):
     """bags/** goes to share/<pkg>/bags/<subdir>; empty/missing bags/ is ok."""
     import shutil
+
     shutil.copy(os.path.join(ROOT, 'setup.py'), tmp_path / 'setup.py')
     kwargs = _run_setup_capture(monkeypatch, str(tmp_path))  # no bags/
     assert not [d for d, _ in kwargs['data_files'] if '/bags' in d]
@@ -147,7 +164,6 @@ def test_setup_py_bags_recursive(monkeypatch, tmp_path):
     bags = {d: sorted(f) for d, f in kwargs['data_files'] if '/bags' in d}
     assert bags == {
         'share/%s/bags' % PKG: ['bags/top.mcap'],
-        'share/%s/bags/run1' % PKG: ['bags/run1/metadata.yaml',
-                                     'bags/run1/run1_0.mcap'],
+        'share/%s/bags/run1' % PKG: ['bags/run1/metadata.yaml', 'bags/run1/run1_0.mcap'],
         'share/%s/bags/run1/sub' % PKG: ['bags/run1/sub/a.db3'],
     }

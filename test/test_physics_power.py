@@ -6,6 +6,7 @@ reference_model.energy; d/dt by an 8th-order central difference (h=1e-3 s, error
 E ~ 25 J).  Tolerance: 1e-8 * sum_i |Gamma_i dl_i/dt| (~1 W here).  A flipped Gamma sign flips the
 left side; a wrong sign of a Coriolis/centripetal or gyroscopic term changes the balance by ~1e-2.
 """
+
 import numpy as np
 import pytest
 
@@ -16,14 +17,17 @@ from stewart_dynamics import PlatformModel, PlatformParameters  # noqa: E402
 
 T0S = [0.05, 0.6, 1.25, 1.9, 2.6]
 CASES = {
-    "default_k0": {"piston_inertia_length_coeff": 0.0},
-    "com_offset_tilted_gravity_k0": {"piston_inertia_length_coeff": 0.0, "platform_com": [0.01, -0.02, 0.03],
-                                     "gravity": [1.2, -0.8, -9.7]},
-    "zero_gravity_k0": {"piston_inertia_length_coeff": 0.0, "gravity": [0.0, 0.0, 0.0]},
+    'default_k0': {'piston_inertia_length_coeff': 0.0},
+    'com_offset_tilted_gravity_k0': {
+        'piston_inertia_length_coeff': 0.0,
+        'platform_com': [0.01, -0.02, 0.03],
+        'gravity': [1.2, -0.8, -9.7],
+    },
+    'zero_gravity_k0': {'piston_inertia_length_coeff': 0.0, 'gravity': [0.0, 0.0, 0.0]},
 }
 
 
-@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize('case', list(CASES))
 def test_power_equals_energy_rate(case):
     """sum Gamma_i l_i' (core forces and rates) = d(T+V)/dt (reference energy, FD in time).
     The zero-gravity case isolates the pure inertial (T) part of the balance."""

@@ -1,4 +1,5 @@
 """Round trips, massless-leg reduction, batching and shapes of the core."""
+
 import numpy as np
 import pytest
 
@@ -8,13 +9,16 @@ rm.add_paths()
 from stewart_dynamics import PlatformModel, PlatformParameters  # noqa: E402
 
 CASES = {
-    "table1": {},
-    "com_offset_tilted_gravity": {"platform_com": [0.01, -0.02, 0.03], "gravity": [1.2, -0.8, -9.7]},
-    "large_k": {"piston_inertia_length_coeff": 5.0},
+    'table1': {},
+    'com_offset_tilted_gravity': {
+        'platform_com': [0.01, -0.02, 0.03],
+        'gravity': [1.2, -0.8, -9.7],
+    },
+    'large_k': {'piston_inertia_length_coeff': 5.0},
 }
 
 
-@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize('case', list(CASES))
 def test_forward_of_inverse_returns_accelerations(case):
     """forward_dynamics(pose, twist, inverse_dynamics(...).forces) = input (a_C, alpha), rtol 1e-9,
     and forward_dynamics of the REFERENCE forces also returns them (ties forward dynamics to the
@@ -46,27 +50,37 @@ def test_massless_legs_equal_rigid_platform():
 
 def test_batch_equals_single_calls():
     """A batch of N=7 samples gives the same results as 7 single-sample calls (to 1e-13 relative)."""
-    model, _, _ = rm.make_models(PlatformModel, PlatformParameters, platform_com=[0.01, -0.02, 0.03])
+    model, _, _ = rm.make_models(
+        PlatformModel, PlatformParameters, platform_com=[0.01, -0.02, 0.03]
+    )
     st = rm.random_states(np.random.default_rng(800), 7)
     rb = rm.run_core(model, st)
     for s in range(7):
-        r1 = rm.run_core(model, [x[s:s + 1] for x in st])
-        for name in ("lengths", "rates", "accelerations", "forces"):
+        r1 = rm.run_core(model, [x[s : s + 1] for x in st])
+        for name in ('lengths', 'rates', 'accelerations', 'forces'):
             b, o = np.asarray(getattr(rb, name))[s], np.asarray(getattr(r1, name))[0]
-            np.testing.assert_allclose(o, b, rtol=1e-13, atol=1e-13 * max(np.abs(b).max(), 1.0), err_msg=name)
-        np.testing.assert_allclose(np.asarray(r1.condition)[0], np.asarray(rb.condition)[s], rtol=1e-12)
-        lin1, ang1 = model.forward_dynamics(*[x[s:s + 1] for x in st[:4]], np.asarray(r1.forces))
-        np.testing.assert_allclose(np.asarray(lin1)[0], st[4][s], rtol=1e-9, atol=1e-9 * np.abs(st[4][s]).max())
-        np.testing.assert_allclose(np.asarray(ang1)[0], st[5][s], rtol=1e-9, atol=1e-9 * np.abs(st[5][s]).max())
+            np.testing.assert_allclose(
+                o, b, rtol=1e-13, atol=1e-13 * max(np.abs(b).max(), 1.0), err_msg=name
+            )
+        np.testing.assert_allclose(
+            np.asarray(r1.condition)[0], np.asarray(rb.condition)[s], rtol=1e-12
+        )
+        lin1, ang1 = model.forward_dynamics(*[x[s : s + 1] for x in st[:4]], np.asarray(r1.forces))
+        np.testing.assert_allclose(
+            np.asarray(lin1)[0], st[4][s], rtol=1e-9, atol=1e-9 * np.abs(st[4][s]).max()
+        )
+        np.testing.assert_allclose(
+            np.asarray(ang1)[0], st[5][s], rtol=1e-9, atol=1e-9 * np.abs(st[5][s]).max()
+        )
 
 
-@pytest.mark.parametrize("N", [1, 7])
+@pytest.mark.parametrize('N', [1, 7])
 def test_output_shapes(N):
     """inverse_dynamics outputs are (N,6) (legs 1..6), condition (N,); forward_dynamics (N,3),(N,3)."""
     model, _, _ = rm.make_models(PlatformModel, PlatformParameters)
     st = rm.random_states(np.random.default_rng(900 + N), N)
     r = rm.run_core(model, st)
-    for name in ("lengths", "rates", "accelerations", "forces"):
+    for name in ('lengths', 'rates', 'accelerations', 'forces'):
         assert np.asarray(getattr(r, name)).shape == (N, 6), name
     assert np.asarray(r.condition).shape == (N,)
     lin, ang = model.forward_dynamics(*st[:4], np.asarray(r.forces))

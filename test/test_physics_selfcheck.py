@@ -3,6 +3,7 @@
 These tests do not touch the core: they make sure the reference is right before the core is
 judged against it.  Every golden value below is derived from the physics contract.
 """
+
 import numpy as np
 import pytest
 
@@ -15,13 +16,13 @@ Z = np.zeros(3)
 
 
 def _cols(S, key):
-    return np.array([L[key] for L in S["legs"]])
+    return np.array([L[key] for L in S['legs']])
 
 
 def test_home_lengths_contract():
     """Contract: at p_C=[0,0,0.78], no rotation, all six legs are ~0.83 m.  Exact value by the law
     of cosines (anchor pairs 30 deg apart): l^2 = 0.5^2 + 0.3^2 - 2*0.5*0.3*cos(30deg) + 0.78^2."""
-    exact = np.sqrt(0.25 + 0.09 - 0.3 * np.cos(np.deg2rad(30)) + 0.78 ** 2)
+    exact = np.sqrt(0.25 + 0.09 - 0.3 * np.cos(np.deg2rad(30)) + 0.78**2)
     l = rm.lengths(P, rm.HOME_POSITION, np.eye(3))
     np.testing.assert_allclose(l, exact, rtol=0, atol=1e-15)
     assert abs(exact - 0.83) < 5e-4
@@ -51,34 +52,52 @@ def test_trajectory_twist_is_consistent():
         np.testing.assert_allclose(rm.fd1(lambda t: rm.trajectory(t)[2], t0, h), a, atol=1e-10)
 
 
-@pytest.mark.parametrize("t0", [0.2, 1.1])
+@pytest.mark.parametrize('t0', [0.2, 1.1])
 def test_leg_kinematics_analytic_vs_fd(t0):
     """Analytic leg kinematics (l', l'', beta', beta'', gamma', gamma'', n', n'', leg omega/alpha,
     CoM velocities/accelerations, leg frame x = n, omega_leg x n = n', omega_leg . n = beta' sin gamma)
     against 8th-order central differences in time (h=1e-3, truncation ~1e-20, round-off ~1e-13)."""
     P2 = P.replace(platform_com=[0.01, -0.02, 0.03])
     S = rm.leg_state(P2, *rm.trajectory(t0))
-    for L in S["legs"]:
-        np.testing.assert_allclose(L["RL"][:, 0], L["n"], atol=1e-15)
-        np.testing.assert_allclose(np.cross(L["omega"], L["n"]), L["nd"], atol=1e-14)
-        assert abs(L["omega"] @ L["n"] - L["bd"] * np.sin(L["gamma"])) < 1e-14
-        np.testing.assert_allclose(L["RL"].T @ L["RL"], np.eye(3), atol=1e-15)
+    for L in S['legs']:
+        np.testing.assert_allclose(L['RL'][:, 0], L['n'], atol=1e-15)
+        np.testing.assert_allclose(np.cross(L['omega'], L['n']), L['nd'], atol=1e-14)
+        assert abs(L['omega'] @ L['n'] - L['bd'] * np.sin(L['gamma'])) < 1e-14
+        np.testing.assert_allclose(L['RL'].T @ L['RL'], np.eye(3), atol=1e-15)
     h = 1e-3
-    pairs = [("l", "ld"), ("ld", "ldd"), ("beta", "bd"), ("bd", "bdd"), ("gamma", "gd"), ("gd", "gdd"),
-             ("n", "nd"), ("nd", "ndd"), ("omega", "alpha"), ("C1", "vC1"), ("vC1", "aC1"),
-             ("C2", "vC2"), ("vC2", "aC2")]
+    pairs = [
+        ('l', 'ld'),
+        ('ld', 'ldd'),
+        ('beta', 'bd'),
+        ('bd', 'bdd'),
+        ('gamma', 'gd'),
+        ('gd', 'gdd'),
+        ('n', 'nd'),
+        ('nd', 'ndd'),
+        ('omega', 'alpha'),
+        ('C1', 'vC1'),
+        ('vC1', 'aC1'),
+        ('C2', 'vC2'),
+        ('vC2', 'aC2'),
+    ]
     for q, dq in pairs:
         fd = rm.fd1(lambda t: _cols(rm.leg_state(P2, *rm.trajectory(t)), q), t0, h)
-        np.testing.assert_allclose(fd, _cols(S, dq), atol=1e-11, err_msg=f"d{q}/dt")
-    dR = rm.fd1(lambda t: _cols(rm.leg_state(P2, *rm.trajectory(t)), "RL"), t0, h)
-    for i, L in enumerate(S["legs"]):
-        np.testing.assert_allclose(dR[i] @ L["RL"].T, rm.skew(L["omega"]), atol=1e-11)
-    fdG = rm.fd1(lambda t: rm.leg_state(P2, *rm.trajectory(t))["platform"]["vG"], t0, h)
-    np.testing.assert_allclose(fdG, S["platform"]["aG"], atol=1e-11)
+        np.testing.assert_allclose(fd, _cols(S, dq), atol=1e-11, err_msg=f'd{q}/dt')
+    dR = rm.fd1(lambda t: _cols(rm.leg_state(P2, *rm.trajectory(t)), 'RL'), t0, h)
+    for i, L in enumerate(S['legs']):
+        np.testing.assert_allclose(dR[i] @ L['RL'].T, rm.skew(L['omega']), atol=1e-11)
+    fdG = rm.fd1(lambda t: rm.leg_state(P2, *rm.trajectory(t))['platform']['vG'], t0, h)
+    np.testing.assert_allclose(fdG, S['platform']['aG'], atol=1e-11)
 
 
-@pytest.mark.parametrize("over", [{}, {"piston_inertia_length_coeff": 0.0},
-                                  {"platform_com": [0.01, -0.02, 0.03], "gravity": [1.2, -0.8, -9.7]}])
+@pytest.mark.parametrize(
+    'over',
+    [
+        {},
+        {'piston_inertia_length_coeff': 0.0},
+        {'platform_com': [0.01, -0.02, 0.03], 'gravity': [1.2, -0.8, -9.7]},
+    ],
+)
 def test_newton_euler_equals_kane(over):
     """Two independent assemblies agree: 78x78 Newton-Euler with explicit joint reactions vs. the
     6x6 virtual-power (Kane) projection that never sees a joint reaction.  A sign error in any
@@ -94,15 +113,17 @@ def test_newton_euler_equals_kane(over):
         np.testing.assert_allclose(M @ x, rhs, rtol=0, atol=1e-12 * np.abs(rhs).max())
 
 
-@pytest.mark.parametrize("t0", [0.1, 0.77, 1.9])
+@pytest.mark.parametrize('t0', [0.1, 0.77, 1.9])
 def test_reference_power_balance(t0):
     """k=0: sum Gamma_i l_i' = d(T+V)/dt for the reference NE forces (energy by the reference's own
     energy function, derivative by 8th-order FD, h=1e-3).  Tolerance 1e-9 of sum|Gamma_i l_i'|."""
     P0 = P.replace(piston_inertia_length_coeff=0.0, platform_com=[0.01, -0.02, 0.03])
     p, R, v, w, a, al = rm.trajectory(t0)
     G = rm.ne_inverse_dynamics(P0, p, R, v, w, a, al)
-    ld = _cols(rm.leg_state(P0, p, R, v, w), "ld")
-    dE = rm.fd1(lambda t: sum(rm.energy(P0, *rm.trajectory(t)[:2], *rm.trajectory(t)[2:4])), t0, 1e-3)
+    ld = _cols(rm.leg_state(P0, p, R, v, w), 'ld')
+    dE = rm.fd1(
+        lambda t: sum(rm.energy(P0, *rm.trajectory(t)[:2], *rm.trajectory(t)[2:4])), t0, 1e-3
+    )
     assert abs(G @ ld - dE) < 1e-9 * np.abs(G * ld).sum()
 
 
@@ -144,8 +165,12 @@ def test_massless_linearity_equals_rigid_platform():
     Pc = P.replace(platform_com=[0.01, -0.02, 0.03])
     for s in range(4):
         args = [x[s] for x in st]
-        g0 = 2 * rm.ne_inverse_dynamics(Pc, *args) - rm.ne_inverse_dynamics(Pc.scaled_legs(2.0), *args)
-        np.testing.assert_allclose(g0, rm.rigid_platform_forces(Pc, *args), rtol=0, atol=1e-12 * np.abs(g0).max())
+        g0 = 2 * rm.ne_inverse_dynamics(Pc, *args) - rm.ne_inverse_dynamics(
+            Pc.scaled_legs(2.0), *args
+        )
+        np.testing.assert_allclose(
+            g0, rm.rigid_platform_forces(Pc, *args), rtol=0, atol=1e-12 * np.abs(g0).max()
+        )
     g0 = rm.rigid_platform_forces(P, rm.HOME_POSITION, np.eye(3), Z, Z, Z, Z)
-    nz = _cols(rm.leg_state(P, rm.HOME_POSITION, np.eye(3), Z, Z), "n")[:, 2]
+    nz = _cols(rm.leg_state(P, rm.HOME_POSITION, np.eye(3), Z, Z), 'n')[:, 2]
     assert abs(g0 @ nz - 3 * 9.81) < 1e-12

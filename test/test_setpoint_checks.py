@@ -1,4 +1,5 @@
 """Unit tests of the setpoint input/output checks (stewart_dynamics.feedforward.checks), no ROS."""
+
 import math
 
 import numpy as np
@@ -6,25 +7,46 @@ import pytest
 
 from stewart_dynamics import PlatformModel, PlatformParameters
 from stewart_dynamics.core.parameters import ParameterError
-from stewart_dynamics.feedforward.checks import (QUATERNION_NORM_TOL, REJECT_BAD_QUATERNION, REJECT_CONDITIONING,
-                                              REJECT_DUPLICATE_STAMP, REJECT_LEG_LENGTH_LIMITS,
-                                              REJECT_NON_FINITE, REJECT_NON_FINITE_OUTPUT, REJECT_REASONS,
-                                              REJECT_STAMP_BACKWARDS, REJECT_WRONG_FRAME, OutputLimits, Setpoint,
-                                              SetpointRejected, StampOrder, check_frame_ids, check_input,
-                                              check_output, output_rejections)
+from stewart_dynamics.feedforward.checks import (
+    QUATERNION_NORM_TOL,
+    REJECT_BAD_QUATERNION,
+    REJECT_CONDITIONING,
+    REJECT_DUPLICATE_STAMP,
+    REJECT_LEG_LENGTH_LIMITS,
+    REJECT_NON_FINITE,
+    REJECT_NON_FINITE_OUTPUT,
+    REJECT_REASONS,
+    REJECT_STAMP_BACKWARDS,
+    REJECT_WRONG_FRAME,
+    OutputLimits,
+    Setpoint,
+    SetpointRejected,
+    StampOrder,
+    check_frame_ids,
+    check_input,
+    check_output,
+    output_rejections,
+)
 
-BASE = "stewart_base"
+BASE = 'stewart_base'
 
 
 def setpoint(**kw):
-    f = dict(stamp_ns=1, position=np.array([0.0, 0.0, 0.78]), orientation=np.array([0.0, 0.0, 0.0, 1.0]),
-             linear_velocity=np.zeros(3), angular_velocity=np.zeros(3), linear_acceleration=np.zeros(3),
-             angular_acceleration=np.zeros(3), frame_ids=(BASE, BASE, BASE))
+    f = dict(
+        stamp_ns=1,
+        position=np.array([0.0, 0.0, 0.78]),
+        orientation=np.array([0.0, 0.0, 0.0, 1.0]),
+        linear_velocity=np.zeros(3),
+        angular_velocity=np.zeros(3),
+        linear_acceleration=np.zeros(3),
+        angular_acceleration=np.zeros(3),
+        frame_ids=(BASE, BASE, BASE),
+    )
     f.update(kw)
     return Setpoint(**f)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def model():
     return PlatformModel(PlatformParameters.default())
 
@@ -44,22 +66,35 @@ def test_valid_setpoint_passes_unchanged():
 
 
 def test_empty_frame_counts_as_base_frame_and_other_frames_are_refused():
-    check_frame_ids(("", BASE, ""), BASE)
-    assert reason_of(check_input, setpoint(frame_ids=(BASE, "world", BASE)), BASE) == REJECT_WRONG_FRAME
+    check_frame_ids(('', BASE, ''), BASE)
+    assert (
+        reason_of(check_input, setpoint(frame_ids=(BASE, 'world', BASE)), BASE)
+        == REJECT_WRONG_FRAME
+    )
 
 
-@pytest.mark.parametrize("field", Setpoint.VECTORS)
-@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+@pytest.mark.parametrize('field', Setpoint.VECTORS)
+@pytest.mark.parametrize('bad', [math.nan, math.inf, -math.inf])
 def test_non_finite_anywhere_is_refused(field, bad):
     v = np.array(getattr(setpoint(), field), dtype=float)
     v[0] = bad
     assert reason_of(check_input, setpoint(**{field: v}), BASE) in (REJECT_NON_FINITE,)
 
 
-@pytest.mark.parametrize("q", [[0, 0, 0, 0], [0, 0, 0, 1 + 2 * QUATERNION_NORM_TOL],
-                               [0, 0, 0, 1 - 2 * QUATERNION_NORM_TOL], [0, 0, 0.6, 0.6]])
+@pytest.mark.parametrize(
+    'q',
+    [
+        [0, 0, 0, 0],
+        [0, 0, 0, 1 + 2 * QUATERNION_NORM_TOL],
+        [0, 0, 0, 1 - 2 * QUATERNION_NORM_TOL],
+        [0, 0, 0.6, 0.6],
+    ],
+)
 def test_bad_quaternion_refused(q):
-    assert reason_of(check_input, setpoint(orientation=np.array(q, float)), BASE) == REJECT_BAD_QUATERNION
+    assert (
+        reason_of(check_input, setpoint(orientation=np.array(q, float)), BASE)
+        == REJECT_BAD_QUATERNION
+    )
 
 
 def test_near_unit_quaternion_is_normalised():
@@ -71,7 +106,7 @@ def test_near_unit_quaternion_is_normalised():
 
 
 def test_check_order_frame_first():
-    sp = setpoint(frame_ids=("world",), position=np.array([math.nan, 0, 0]))
+    sp = setpoint(frame_ids=('world',), position=np.array([math.nan, 0, 0]))
     assert reason_of(check_input, sp, BASE) == REJECT_WRONG_FRAME
 
 
@@ -82,15 +117,39 @@ def test_output_checks(model):
     r = model.inverse_dynamics(*setpoint().model_inputs())
     args = (r.lengths[0], r.rates[0], r.accelerations[0], r.forces[0], float(r.condition[0]))
     check_output(*args, LIMITS)
-    assert reason_of(check_output, *args, OutputLimits(0.9, 1.1, 100.0)) == REJECT_LEG_LENGTH_LIMITS
-    assert reason_of(check_output, *args, OutputLimits(0.6, 0.8, 100.0)) == REJECT_LEG_LENGTH_LIMITS
+    assert (
+        reason_of(check_output, *args, OutputLimits(0.9, 1.1, 100.0)) == REJECT_LEG_LENGTH_LIMITS
+    )
+    assert (
+        reason_of(check_output, *args, OutputLimits(0.6, 0.8, 100.0)) == REJECT_LEG_LENGTH_LIMITS
+    )
     assert reason_of(check_output, *args, OutputLimits(0.6, 1.1, 1.0)) == REJECT_CONDITIONING
     forces = r.forces[0].copy()
     forces[3] = math.nan
-    assert reason_of(check_output, r.lengths[0], r.rates[0], r.accelerations[0], forces,
-                     float(r.condition[0]), LIMITS) == REJECT_NON_FINITE_OUTPUT
-    assert reason_of(check_output, r.lengths[0], r.rates[0], r.accelerations[0], r.forces[0], math.inf,
-                     LIMITS) == REJECT_NON_FINITE_OUTPUT
+    assert (
+        reason_of(
+            check_output,
+            r.lengths[0],
+            r.rates[0],
+            r.accelerations[0],
+            forces,
+            float(r.condition[0]),
+            LIMITS,
+        )
+        == REJECT_NON_FINITE_OUTPUT
+    )
+    assert (
+        reason_of(
+            check_output,
+            r.lengths[0],
+            r.rates[0],
+            r.accelerations[0],
+            r.forces[0],
+            math.inf,
+            LIMITS,
+        )
+        == REJECT_NON_FINITE_OUTPUT
+    )
 
 
 def test_output_rejections_batch_and_leg_named(model):
@@ -100,21 +159,23 @@ def test_output_rejections_batch_and_leg_named(model):
     r = model.inverse_dynamics(pos, q, z, z, z, z)
     out = output_rejections(r.lengths, r.rates, r.accelerations, r.forces, r.condition, LIMITS)
     assert out[0] is None and out[2] is None
-    assert out[1].reason == REJECT_LEG_LENGTH_LIMITS and "leg 1 " in out[1].detail
+    assert out[1].reason == REJECT_LEG_LENGTH_LIMITS and 'leg 1 ' in out[1].detail
 
 
 def test_output_limits_from_parameters():
-    lim = OutputLimits.from_parameters({"leg_length_limits": [1, 2], "max_condition_number": 50})
+    lim = OutputLimits.from_parameters({'leg_length_limits': [1, 2], 'max_condition_number': 50})
     assert (lim.leg_length_min, lim.leg_length_max, lim.max_condition_number) == (1.0, 2.0, 50.0)
     assert OutputLimits.from_parameters({}).leg_length_min > 0
-    for bad, name in [({"leg_length_limits": [1.0]}, "leg_length_limits"),
-                      ({"leg_length_limits": [1.0, 0.5]}, "leg_length_limits"),
-                      ({"leg_length_limits": [0.0, 0.5]}, "leg_length_limits"),
-                      ({"leg_length_limits": [0.5, math.nan]}, "leg_length_limits"),
-                      ({"leg_length_limits": "0.5 1"}, "leg_length_limits"),
-                      ({"max_condition_number": 0.5}, "max_condition_number"),
-                      ({"max_condition_number": True}, "max_condition_number"),
-                      ({"max_condition_number": math.inf}, "max_condition_number")]:
+    for bad, name in [
+        ({'leg_length_limits': [1.0]}, 'leg_length_limits'),
+        ({'leg_length_limits': [1.0, 0.5]}, 'leg_length_limits'),
+        ({'leg_length_limits': [0.0, 0.5]}, 'leg_length_limits'),
+        ({'leg_length_limits': [0.5, math.nan]}, 'leg_length_limits'),
+        ({'leg_length_limits': '0.5 1'}, 'leg_length_limits'),
+        ({'max_condition_number': 0.5}, 'max_condition_number'),
+        ({'max_condition_number': True}, 'max_condition_number'),
+        ({'max_condition_number': math.inf}, 'max_condition_number'),
+    ]:
         with pytest.raises(ParameterError) as exc:
             OutputLimits.from_parameters(bad)
         assert exc.value.parameter == name

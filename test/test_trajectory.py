@@ -1,12 +1,20 @@
 """The paper's section 8 setpoint stream (stewart_dynamics.tools.trajectory): exact ends, consistent derivatives,
 the stated orientation, sensible leg lengths, integer stamps."""
+
 import math
 
 import numpy as np
 import pytest
 
-from stewart_dynamics.tools.trajectory import (DEFAULT_START_NS, HOME_POSITION, SetpointSeries, paper_trajectory,
-                                         quaternion_to_matrix, quaternion_xyz, quintic)
+from stewart_dynamics.tools.trajectory import (
+    DEFAULT_START_NS,
+    HOME_POSITION,
+    SetpointSeries,
+    paper_trajectory,
+    quaternion_to_matrix,
+    quaternion_xyz,
+    quintic,
+)
 
 
 def _rx(a):
@@ -34,9 +42,15 @@ def test_orientation_is_rx_ry_rz_of_the_paper():
 
 
 def test_quaternion_xyz_single_axes():
-    np.testing.assert_allclose(quaternion_to_matrix(quaternion_xyz(0.3, 0, 0)), _rx(0.3), atol=1e-15)
-    np.testing.assert_allclose(quaternion_to_matrix(quaternion_xyz(0, 0.3, 0)), _ry(0.3), atol=1e-15)
-    np.testing.assert_allclose(quaternion_to_matrix(quaternion_xyz(0, 0, 0.3)), _rz(0.3), atol=1e-15)
+    np.testing.assert_allclose(
+        quaternion_to_matrix(quaternion_xyz(0.3, 0, 0)), _rx(0.3), atol=1e-15
+    )
+    np.testing.assert_allclose(
+        quaternion_to_matrix(quaternion_xyz(0, 0.3, 0)), _ry(0.3), atol=1e-15
+    )
+    np.testing.assert_allclose(
+        quaternion_to_matrix(quaternion_xyz(0, 0, 0.3)), _rz(0.3), atol=1e-15
+    )
 
 
 def test_stamps_are_integer_ns_one_per_setpoint():
@@ -45,7 +59,9 @@ def test_stamps_are_integer_ns_one_per_setpoint():
     assert len(s) == 4001
     assert s.stamps[0] == DEFAULT_START_NS
     assert np.all(np.diff(s.stamps) == 1_000_000)
-    s3 = paper_trajectory(300.0, 1.0)  # 1e9/300 is not an integer: rounded, still strictly increasing
+    s3 = paper_trajectory(
+        300.0, 1.0
+    )  # 1e9/300 is not an integer: rounded, still strictly increasing
     assert len(s3) == 301 and np.all(np.diff(s3.stamps) > 0)
     assert s3.stamps[-1] - s3.stamps[0] == 1_000_000_000
 
@@ -67,7 +83,7 @@ def test_velocity_and_acceleration_are_the_derivatives():
     h = t[1] - t[0]
     v_fd = (s.position[2:] - s.position[:-2]) / (2 * h)
     a_fd = (s.linear_velocity[2:] - s.linear_velocity[:-2]) / (2 * h)
-    a_fd2 = (s.position[2:] - 2 * s.position[1:-1] + s.position[:-2]) / h ** 2
+    a_fd2 = (s.position[2:] - 2 * s.position[1:-1] + s.position[:-2]) / h**2
     vmax = np.abs(s.linear_velocity).max()
     amax = np.abs(s.linear_acceleration).max()
     assert vmax > 0.05 and amax > 0.2  # not a trivially zero profile
@@ -86,16 +102,17 @@ def test_quintic_boundary_conditions():
 
 def test_leg_lengths_stay_well_inside_the_default_limits():
     from stewart_dynamics.core.parameters import PlatformParameters
+
     p = PlatformParameters.default()
     s = paper_trajectory(200.0, 4.0)
     R = quaternion_to_matrix(s.orientation)
-    B = s.position[:, None, :] + np.einsum("nij,kj->nki", R, p.platform_anchors)
+    B = s.position[:, None, :] + np.einsum('nij,kj->nki', R, p.platform_anchors)
     L = np.linalg.norm(B - p.base_anchors[None], axis=2)
     assert L.min() > 0.7 and L.max() < 0.95  # node limits are [0.6, 1.1] m
     assert (L.max(0) - L.min(0)).min() > 0.02  # every leg actually strokes
 
 
-@pytest.mark.parametrize("rate,duration", [(0, 1), (-5, 1), (100, 0), (float("nan"), 1), (1, 0.1)])
+@pytest.mark.parametrize('rate,duration', [(0, 1), (-5, 1), (100, 0), (float('nan'), 1), (1, 0.1)])
 def test_bad_rate_or_duration(rate, duration):
     with pytest.raises(ValueError):
         paper_trajectory(rate, duration)
@@ -103,9 +120,23 @@ def test_bad_rate_or_duration(rate, duration):
 
 def test_series_validates_shapes_and_order():
     s = paper_trajectory(10.0, 1.0)
-    with pytest.raises(ValueError, match="strictly increasing"):
-        SetpointSeries(s.stamps[::-1].copy(), s.position, s.orientation, s.linear_velocity,
-                       s.angular_velocity, s.linear_acceleration, s.angular_acceleration)
-    with pytest.raises(ValueError, match="orientation"):
-        SetpointSeries(s.stamps, s.position, s.orientation[:, :3], s.linear_velocity,
-                       s.angular_velocity, s.linear_acceleration, s.angular_acceleration)
+    with pytest.raises(ValueError, match='strictly increasing'):
+        SetpointSeries(
+            s.stamps[::-1].copy(),
+            s.position,
+            s.orientation,
+            s.linear_velocity,
+            s.angular_velocity,
+            s.linear_acceleration,
+            s.angular_acceleration,
+        )
+    with pytest.raises(ValueError, match='orientation'):
+        SetpointSeries(
+            s.stamps,
+            s.position,
+            s.orientation[:, :3],
+            s.linear_velocity,
+            s.angular_velocity,
+            s.linear_acceleration,
+            s.angular_acceleration,
+        )

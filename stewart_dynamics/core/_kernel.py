@@ -27,7 +27,7 @@ import numpy as np
 
 #: Only fused multiply-add contraction: it is at least as accurate as separate operations, and it leaves
 #: NaN/Inf semantics alone, so the kernel's finiteness checks keep working (no ``nnan``/``ninf``).
-_FASTMATH = {"contract"}
+_FASTMATH = {'contract'}
 
 STATUS_OK = 0
 STATUS_NON_FINITE = 1
@@ -51,22 +51,38 @@ def pack_constants(A, b, L_char, gravity, leg, platform, qtol, min_leg, u_tol, m
     """One contiguous float64 vector of everything the kernel needs: A (18), b (18), L_char, g (3),
     leg = [m1, c1, I1x, I1y, I1z, m2, c2, I2x, I2y, I2z, k, l0], platform = [mp, g_p (3), I_p (3)], and the
     tolerances [qtol, min_leg, u_tol, max_cond]. Fewer arguments make the numba call cheaper."""
-    out = np.concatenate([np.ravel(A), np.ravel(b), [L_char], gravity, leg, platform,
-                          [qtol, min_leg, u_tol, max_cond]]).astype(np.float64)
+    out = np.concatenate(
+        [
+            np.ravel(A),
+            np.ravel(b),
+            [L_char],
+            gravity,
+            leg,
+            platform,
+            [qtol, min_leg, u_tol, max_cond],
+        ]
+    ).astype(np.float64)
     assert out.shape == (N_CONSTANTS,)
     return out
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=_FASTMATH)
-def _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jinv, wrench, W, perm):
+@numba.njit(cache=True, nogil=True, error_model='numpy', fastmath=_FASTMATH)
+def _inverse_dynamics_one(
+    k, c, p, q, v, w, a, al, out, out_cond, status, R, Jinv, wrench, W, perm
+):
     """Setpoint ``k`` of the batch; ``c`` from :func:`pack_constants`; ``out`` (4, N, 6) receives lengths,
     rates, accelerations and forces, ``out_cond`` (N,) the conditioning, ``status`` (N,) the status code.
     ``R``, ``Jinv``, ``wrench``, ``W``, ``perm`` are scratch arrays (3, 3), (6, 6), (6,), (6, 6), (6,) int."""
     qtol, min_leg, u_tol, max_cond = c[_TOL], c[_TOL + 1], c[_TOL + 2], c[_TOL + 3]
     L_char = c[_L]
     for j in range(3):
-        if not (math.isfinite(p[k, j]) and math.isfinite(v[k, j]) and math.isfinite(w[k, j])
-                and math.isfinite(a[k, j]) and math.isfinite(al[k, j])):
+        if not (
+            math.isfinite(p[k, j])
+            and math.isfinite(v[k, j])
+            and math.isfinite(w[k, j])
+            and math.isfinite(a[k, j])
+            and math.isfinite(al[k, j])
+        ):
             status[k] = STATUS_NON_FINITE
             return
     qx, qy, qz, qw = q[k, 0], q[k, 1], q[k, 2], q[k, 3]
@@ -291,7 +307,7 @@ def _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jin
     status[k] = STATUS_OK
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=_FASTMATH)
+@numba.njit(cache=True, nogil=True, error_model='numpy', fastmath=_FASTMATH)
 def inverse_dynamics_batch(c, p, q, v, w, a, al, out, out_cond, status):
     """Eqs. (3)-(97) for every setpoint of a batch; see :func:`_inverse_dynamics_one`. Returns the number
     of setpoints whose status is not ``STATUS_OK``."""
@@ -302,7 +318,9 @@ def inverse_dynamics_batch(c, p, q, v, w, a, al, out, out_cond, status):
     perm = np.empty(6, dtype=np.int64)
     bad = 0
     for k in range(p.shape[0]):
-        _inverse_dynamics_one(k, c, p, q, v, w, a, al, out, out_cond, status, R, Jinv, wrench, W, perm)
+        _inverse_dynamics_one(
+            k, c, p, q, v, w, a, al, out, out_cond, status, R, Jinv, wrench, W, perm
+        )
         if status[k] != STATUS_OK:
             bad += 1
     return bad

@@ -18,21 +18,27 @@ from __future__ import annotations
 
 import numpy as np
 
-from stewart_dynamics.core.kinematics import (J_Bv_inv_transpose_apply, LegKinematics, from_leg_frame, skew, to_leg_frame)
+from stewart_dynamics.core.kinematics import (
+    J_Bv_inv_transpose_apply,
+    LegKinematics,
+    from_leg_frame,
+    skew,
+    to_leg_frame,
+)
 from stewart_dynamics.core.parameters import PlatformParameters
 
 __all__ = [
-    "spatial_inertia",
-    "piston_inertia",
-    "segment_inertia_matrix",
-    "segment_bias_forces",
-    "leg_forces_at_B",
-    "platform_spatial_inertia",
-    "platform_bias_forces",
-    "platform_wrench",
-    "actuator_forces",
-    "total_wrench",
-    "task_space_inertia",
+    'spatial_inertia',
+    'piston_inertia',
+    'segment_inertia_matrix',
+    'segment_bias_forces',
+    'leg_forces_at_B',
+    'platform_spatial_inertia',
+    'platform_bias_forces',
+    'platform_wrench',
+    'actuator_forces',
+    'total_wrench',
+    'task_space_inertia',
 ]
 
 
@@ -99,9 +105,13 @@ def segment_inertia_matrix(params: PlatformParameters, kin: LegKinematics) -> np
     """
     J_1, J_2 = _link_jacobians(kin)
     e_x = np.array([1.0, 0.0, 0.0])
-    I_1 = spatial_inertia(params.cylinder_mass, params.cylinder_com * e_x, np.diag(params.cylinder_inertia))
+    I_1 = spatial_inertia(
+        params.cylinder_mass, params.cylinder_com * e_x, np.diag(params.cylinder_inertia)
+    )
     I2 = piston_inertia(params, kin.l)
-    I_2 = spatial_inertia(params.piston_mass, -params.piston_com * e_x, I2[..., :, None] * np.eye(3))
+    I_2 = spatial_inertia(
+        params.piston_mass, -params.piston_com * e_x, I2[..., :, None] * np.eye(3)
+    )
     return (np.swapaxes(J_1, -1, -2) @ I_1 @ J_1) + (np.swapaxes(J_2, -1, -2) @ I_2 @ J_2)
 
 
@@ -144,9 +154,9 @@ def segment_bias_forces(params: PlatformParameters, kin: LegKinematics) -> np.nd
     f_2 = f_C2
     n_2 = n_C2 + np.cross(S_2, f_C2)
     n_1 = n_2 + np.cross(P_1, f_2) + n_C1 + np.cross(S_1, f_C1)
-    return np.stack([f_2[..., 0],
-                     kin.s_gamma * n_1[..., 0] + kin.c_gamma * n_1[..., 1],
-                     n_1[..., 2]], axis=-1)
+    return np.stack(
+        [f_2[..., 0], kin.s_gamma * n_1[..., 0] + kin.c_gamma * n_1[..., 1], n_1[..., 2]], axis=-1
+    )
 
 
 def leg_forces_at_B(params: PlatformParameters, kin: LegKinematics) -> np.ndarray:
@@ -156,7 +166,7 @@ def leg_forces_at_B(params: PlatformParameters, kin: LegKinematics) -> np.ndarra
     ``phi_i = n_i Gamma_i - (J_Bi^v)^-t D_i`` to the platform (eq. 87).
     """
     M = segment_inertia_matrix(params, kin)
-    D = np.einsum("nkij,nkj->nki", M, kin.Q_ddot) + segment_bias_forces(params, kin)
+    D = np.einsum('nkij,nkj->nki', M, kin.Q_ddot) + segment_bias_forces(params, kin)
     return from_leg_frame(kin.R_bi, J_Bv_inv_transpose_apply(kin.l, kin.c_gamma, D))
 
 
@@ -195,10 +205,16 @@ def platform_bias_forces(params: PlatformParameters, R: np.ndarray, omega_p: np.
     """
     r, I_C = _platform_com_and_inertia(params, R)
     m = params.platform_mass
-    C_C = np.concatenate([-np.cross(omega_p, np.einsum("nij,nj->ni", I_C, omega_p)),
-                          m * np.cross(omega_p, np.cross(r, omega_p))], axis=-1)
-    G_C = np.concatenate([m * np.cross(r, params.gravity), np.broadcast_to(m * params.gravity, r.shape)],
-                         axis=-1)
+    C_C = np.concatenate(
+        [
+            -np.cross(omega_p, np.einsum('nij,nj->ni', I_C, omega_p)),
+            m * np.cross(omega_p, np.cross(r, omega_p)),
+        ],
+        axis=-1,
+    )
+    G_C = np.concatenate(
+        [m * np.cross(r, params.gravity), np.broadcast_to(m * params.gravity, r.shape)], axis=-1
+    )
     return C_C, G_C
 
 
@@ -206,10 +222,12 @@ def platform_wrench(params: PlatformParameters, R, omega_p, a_C, alpha_p) -> np.
     """Eq. (88): ``F_{N+1} = Lambda_C dV_{N+1} - (G_C + C_C)`` (N, 6), the wrench the legs must apply at C."""
     V_dot = np.concatenate([alpha_p, a_C], axis=-1)
     C_C, G_C = platform_bias_forces(params, R, omega_p)
-    return np.einsum("nij,nj->ni", platform_spatial_inertia(params, R), V_dot) - (G_C + C_C)
+    return np.einsum('nij,nj->ni', platform_spatial_inertia(params, R), V_dot) - (G_C + C_C)
 
 
-def total_wrench(params: PlatformParameters, kin: LegKinematics, R, omega_p, a_C, alpha_p) -> np.ndarray:
+def total_wrench(
+    params: PlatformParameters, kin: LegKinematics, R, omega_p, a_C, alpha_p
+) -> np.ndarray:
     """Eqs. (94)-(96): ``J^-t Gamma = F_{N+1} + sum_i [B_iC~^t; U] (J_Bi^v)^-t D_i`` (N, 6) in R_b.
 
     ``[B_iC~^t; U] f = [r_b,i x f; f]`` moves a force at ``B_i`` to C. The sign of the leg term is the
@@ -228,7 +246,9 @@ def actuator_forces(J_inv: np.ndarray, wrench: np.ndarray) -> np.ndarray:
     return np.linalg.solve(np.swapaxes(J_inv, -1, -2), wrench[..., None])[..., 0]
 
 
-def task_space_inertia(params: PlatformParameters, kin: LegKinematics, R: np.ndarray) -> np.ndarray:
+def task_space_inertia(
+    params: PlatformParameters, kin: LegKinematics, R: np.ndarray
+) -> np.ndarray:
     """Task-space inertia ``Lambda`` (N, 6, 6) of the whole robot about C in R_b, for ``dV = [alpha; a_C]``.
 
     ``J_inv^t Gamma = Lambda dV + b(state)``, with
@@ -238,7 +258,9 @@ def task_space_inertia(params: PlatformParameters, kin: LegKinematics, R: np.nda
     """
     M = segment_inertia_matrix(params, kin)
     shape = kin.l.shape
-    B = np.concatenate([-skew(kin.r_b), np.broadcast_to(np.eye(3), shape + (3, 3))], axis=-1)  # (N,6,3,6)
+    B = np.concatenate(
+        [-skew(kin.r_b), np.broadcast_to(np.eye(3), shape + (3, 3))], axis=-1
+    )  # (N,6,3,6)
     J_inv_leg = np.zeros(shape + (3, 3))
     J_inv_leg[..., 0, 0] = 1.0
     J_inv_leg[..., 1, 2] = -1.0 / (kin.l * kin.c_gamma)

@@ -26,19 +26,19 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = [
-    "QUATERNION_NORM_TOL",
-    "QUATERNION_ZERO_TOL",
-    "MIN_LEG_LENGTH",
-    "U_JOINT_SINGULARITY_TOL",
-    "SINGULAR_CONDITION",
-    "skew",
-    "normalize_quaternions",
-    "quaternion_to_rotation",
-    "inverse_kinematics",
-    "inverse_jacobian",
-    "leg_frames",
-    "LegKinematics",
-    "segment_kinematics",
+    'QUATERNION_NORM_TOL',
+    'QUATERNION_ZERO_TOL',
+    'MIN_LEG_LENGTH',
+    'U_JOINT_SINGULARITY_TOL',
+    'SINGULAR_CONDITION',
+    'skew',
+    'normalize_quaternions',
+    'quaternion_to_rotation',
+    'inverse_kinematics',
+    'inverse_jacobian',
+    'leg_frames',
+    'LegKinematics',
+    'segment_kinematics',
 ]
 
 #: A quaternion whose norm differs from 1 by more than this is refused; closer, it is normalised.
@@ -75,9 +75,11 @@ def normalize_quaternions(q: np.ndarray) -> np.ndarray:
     bad = ~(np.abs(norm - 1.0) <= QUATERNION_NORM_TOL)  # also catches NaN
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
-        what = "zero" if norm[k] < QUATERNION_ZERO_TOL else f"{norm[k]:.6g}"
-        raise ValueError(f"orientation quaternion {k} has norm {what}; a unit quaternion (x, y, z, w) within "
-                         f"{QUATERNION_NORM_TOL:g} of norm 1 is required")
+        what = 'zero' if norm[k] < QUATERNION_ZERO_TOL else f'{norm[k]:.6g}'
+        raise ValueError(
+            f'orientation quaternion {k} has norm {what}; a unit quaternion (x, y, z, w) within '
+            f'{QUATERNION_NORM_TOL:g} of norm 1 is required'
+        )
     return q / norm[:, None]
 
 
@@ -109,13 +111,15 @@ def inverse_kinematics(A: np.ndarray, b: np.ndarray, p_C: np.ndarray, R: np.ndar
     ``l`` (N, 6) the leg lengths ``|A_i B_i|`` [m], ``n`` (N, 6, 3) the unit leg directions A_i->B_i.
     Raises ValueError for a leg shorter than :data:`MIN_LEG_LENGTH`.
     """
-    r_b = np.einsum("nij,kj->nki", R, b)
+    r_b = np.einsum('nij,kj->nki', R, b)
     d = p_C[:, None, :] + r_b - A[None, :, :]
     l = np.linalg.norm(d, axis=-1)
     if not (l > MIN_LEG_LENGTH).all():
         k, i = np.argwhere(~(l > MIN_LEG_LENGTH))[0]
-        raise ValueError(f"setpoint {k}: leg {i + 1} is shorter than {MIN_LEG_LENGTH:g} m ({l[k, i]:.3g} m); "
-                         "its direction is undefined")
+        raise ValueError(
+            f'setpoint {k}: leg {i + 1} is shorter than {MIN_LEG_LENGTH:g} m ({l[k, i]:.3g} m); '
+            'its direction is undefined'
+        )
     return r_b, l, d / l[..., None]
 
 
@@ -141,8 +145,10 @@ def leg_frames(n: np.ndarray):
     c_g = np.hypot(n[..., 0], n[..., 2])
     if not (c_g > U_JOINT_SINGULARITY_TOL).all():
         k, i = np.argwhere(~(c_g > U_JOINT_SINGULARITY_TOL))[0]
-        raise ValueError(f"setpoint {k}: leg {i + 1} is aligned with the U joint's first axis (base y): "
-                         "U-joint singularity")
+        raise ValueError(
+            f"setpoint {k}: leg {i + 1} is aligned with the U joint's first axis (base y): "
+            'U-joint singularity'
+        )
     c_b = n[..., 0] / c_g
     s_b = -n[..., 2] / c_g
     R_bi = np.empty(n.shape[:-1] + (3, 3))
@@ -211,12 +217,12 @@ def J_Bv_inv_transpose_apply(l: np.ndarray, c_gamma: np.ndarray, D: np.ndarray) 
 
 def to_leg_frame(R_bi: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Leg-frame components ``R_bi^T v`` of base-frame vectors ``v`` (N, 6, 3)."""
-    return np.einsum("nkji,nkj->nki", R_bi, v)
+    return np.einsum('nkji,nkj->nki', R_bi, v)
 
 
 def from_leg_frame(R_bi: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Base-frame vectors ``R_bi v`` of leg-frame components ``v`` (N, 6, 3)."""
-    return np.einsum("nkij,nkj->nki", R_bi, v)
+    return np.einsum('nkij,nkj->nki', R_bi, v)
 
 
 def segment_kinematics(A, b, p_C, R, v_C, omega_p, a_C, alpha_p) -> LegKinematics:
@@ -243,17 +249,35 @@ def segment_kinematics(A, b, p_C, R, v_C, omega_p, a_C, alpha_p) -> LegKinematic
     # Leg angular velocity omega = dbeta e_y + dgamma z_bi; e_y has leg-frame components [sg, cg, 0].
     omega = np.stack([s_g * dbeta, c_g * dbeta, dgamma], axis=-1)
     # d/dt of (dbeta e_y + dgamma z_bi) at Q_ddot = 0 is dgamma dbeta (e_y x z_bi); e_y x z_bi = [cg, -sg, 0].
-    omega_dot_bias = np.stack([c_g * dbeta * dgamma, -s_g * dbeta * dgamma, np.zeros_like(dl)], axis=-1)
+    omega_dot_bias = np.stack(
+        [c_g * dbeta * dgamma, -s_g * dbeta * dgamma, np.zeros_like(dl)], axis=-1
+    )
 
     e_x = np.zeros_like(omega)
     e_x[..., 0] = 1.0
     omega_x_n = np.cross(omega, e_x)
-    a_B_bias = (2.0 * dl[..., None] * omega_x_n
-                + l[..., None] * np.cross(omega_dot_bias, e_x)
-                + l[..., None] * np.cross(omega, omega_x_n))
+    a_B_bias = (
+        2.0 * dl[..., None] * omega_x_n
+        + l[..., None] * np.cross(omega_dot_bias, e_x)
+        + l[..., None] * np.cross(omega, omega_x_n)
+    )
 
-    a_B = (a_C[:, None, :] + np.cross(alpha_p[:, None, :], r_b)
-           + np.cross(omega_p[:, None, :], np.cross(omega_p[:, None, :], r_b)))
+    a_B = (
+        a_C[:, None, :]
+        + np.cross(alpha_p[:, None, :], r_b)
+        + np.cross(omega_p[:, None, :], np.cross(omega_p[:, None, :], r_b))
+    )
     Q_ddot = J_Bv_inv_apply(l, c_g, to_leg_frame(R_bi, a_B) - a_B_bias)
-    return LegKinematics(r_b=r_b, n=n, R_bi=R_bi, l=l, s_gamma=s_g, c_gamma=c_g, Q_dot=Q_dot, Q_ddot=Q_ddot,
-                         omega=omega, omega_dot_bias=omega_dot_bias, a_B_bias=a_B_bias)
+    return LegKinematics(
+        r_b=r_b,
+        n=n,
+        R_bi=R_bi,
+        l=l,
+        s_gamma=s_g,
+        c_gamma=c_g,
+        Q_dot=Q_dot,
+        Q_ddot=Q_ddot,
+        omega=omega,
+        omega_dot_bias=omega_dot_bias,
+        a_B_bias=a_B_bias,
+    )

@@ -26,10 +26,15 @@ from typing import Any, Mapping
 import numpy as np
 
 from stewart_dynamics.core import dynamics, kinematics
-from stewart_dynamics.core.kinematics import MIN_LEG_LENGTH, QUATERNION_NORM_TOL, SINGULAR_CONDITION, U_JOINT_SINGULARITY_TOL
+from stewart_dynamics.core.kinematics import (
+    MIN_LEG_LENGTH,
+    QUATERNION_NORM_TOL,
+    SINGULAR_CONDITION,
+    U_JOINT_SINGULARITY_TOL,
+)
 from stewart_dynamics.core.parameters import PlatformParameters
 
-__all__ = ["PlatformModel", "InverseDynamicsResult", "QUATERNION_NORM_TOL", "condition_number"]
+__all__ = ['PlatformModel', 'InverseDynamicsResult', 'QUATERNION_NORM_TOL', 'condition_number']
 
 _log = logging.getLogger(__name__)
 
@@ -70,7 +75,9 @@ def condition_number(J_inv: np.ndarray, L_char: float) -> np.ndarray:
     """
     J_h = J_inv.copy()
     J_h[..., :3] /= L_char
-    return (np.linalg.norm(J_h, axis=(-2, -1)) * np.linalg.norm(np.linalg.inv(J_h), axis=(-2, -1))) / 6.0
+    return (
+        np.linalg.norm(J_h, axis=(-2, -1)) * np.linalg.norm(np.linalg.inv(J_h), axis=(-2, -1))
+    ) / 6.0
 
 
 class PlatformModel:
@@ -84,41 +91,62 @@ class PlatformModel:
     The model is immutable: a parameter change builds a new model.
     """
 
-    def __init__(self, params: PlatformParameters, backend: str = "auto"):
+    def __init__(self, params: PlatformParameters, backend: str = 'auto'):
         if not isinstance(params, PlatformParameters):
-            raise TypeError("params must be a PlatformParameters (see PlatformParameters.from_yaml)")
-        if backend not in ("auto", "numpy", "numba"):
+            raise TypeError(
+                'params must be a PlatformParameters (see PlatformParameters.from_yaml)'
+            )
+        if backend not in ('auto', 'numpy', 'numba'):
             raise ValueError(f"backend must be 'auto', 'numpy' or 'numba', got {backend!r}")
-        if backend == "auto":
+        if backend == 'auto':
             if _kernel is None:
-                _log.warning("numba is not installed: using the NumPy reference (about 20x slower per setpoint)")
-            backend = "numpy" if _kernel is None else "numba"
-        if backend == "numba" and _kernel is None:
+                _log.warning(
+                    'numba is not installed: using the NumPy reference (about 20x slower per setpoint)'
+                )
+            backend = 'numpy' if _kernel is None else 'numba'
+        if backend == 'numba' and _kernel is None:
             raise ImportError("backend='numba' needs the numba package (pip install numba)")
         self._params = params
         self._backend = backend
         #: characteristic length [m] of the conditioning measure: RMS radius of the platform anchors
-        self.characteristic_length = float(np.sqrt(np.mean(np.sum(params.platform_anchors ** 2, axis=1))))
+        self.characteristic_length = float(
+            np.sqrt(np.mean(np.sum(params.platform_anchors**2, axis=1)))
+        )
         self._A = params.base_anchors
         self._b = params.platform_anchors
-        if backend == "numba":
+        if backend == 'numba':
             p = params
             self._constants = _kernel.pack_constants(
-                p.base_anchors, p.platform_anchors, self.characteristic_length, p.gravity,
-                [p.cylinder_mass, p.cylinder_com, *p.cylinder_inertia, p.piston_mass, p.piston_com,
-                 *p.piston_inertia, p.piston_inertia_length_coeff, p.piston_inertia_length_ref],
+                p.base_anchors,
+                p.platform_anchors,
+                self.characteristic_length,
+                p.gravity,
+                [
+                    p.cylinder_mass,
+                    p.cylinder_com,
+                    *p.cylinder_inertia,
+                    p.piston_mass,
+                    p.piston_com,
+                    *p.piston_inertia,
+                    p.piston_inertia_length_coeff,
+                    p.piston_inertia_length_ref,
+                ],
                 [p.platform_mass, *p.platform_com, *p.platform_inertia],
-                QUATERNION_NORM_TOL, MIN_LEG_LENGTH, U_JOINT_SINGULARITY_TOL, SINGULAR_CONDITION)
+                QUATERNION_NORM_TOL,
+                MIN_LEG_LENGTH,
+                U_JOINT_SINGULARITY_TOL,
+                SINGULAR_CONDITION,
+            )
             self._warm_up()
 
     # --- construction -------------------------------------------------------------------------------
     @classmethod
-    def from_yaml(cls, path: str | Path, backend: str = "auto") -> "PlatformModel":
+    def from_yaml(cls, path: str | Path, backend: str = 'auto') -> 'PlatformModel':
         """Model from the ``stewart_feedforward: ros__parameters:`` section of a ROS 2 parameter file."""
         return cls(PlatformParameters.from_yaml(path), backend=backend)
 
     @classmethod
-    def from_parameters(cls, values: Mapping[str, Any], backend: str = "auto") -> "PlatformModel":
+    def from_parameters(cls, values: Mapping[str, Any], backend: str = 'auto') -> 'PlatformModel':
         """Model from a flat ``{ros_parameter_name: value}`` dict (missing names take their defaults)."""
         return cls(PlatformParameters.from_flat_dict(values), backend=backend)
 
@@ -140,8 +168,15 @@ class PlatformModel:
         self._run_kernel(p, q, z, z, z, z)
 
     # --- inverse dynamics ---------------------------------------------------------------------------
-    def inverse_dynamics(self, position, orientation, linear_velocity, angular_velocity,
-                         linear_acceleration, angular_acceleration) -> InverseDynamicsResult:
+    def inverse_dynamics(
+        self,
+        position,
+        orientation,
+        linear_velocity,
+        angular_velocity,
+        linear_acceleration,
+        angular_acceleration,
+    ) -> InverseDynamicsResult:
         """Eqs. (3)-(97): leg lengths, rates, accelerations and actuator forces for N setpoints.
 
         Arguments are described in the module docstring (shapes (N, 3) and (N, 4), frame R_b, SI).
@@ -150,9 +185,16 @@ class PlatformModel:
         :data:`~stewart_dynamics.kinematics.MIN_LEG_LENGTH`), a U-joint singularity or a singular
         inverse Jacobian; it never returns NaN.
         """
-        numba = self._backend == "numba"
-        args = _check_inputs(position, orientation, linear_velocity, angular_velocity,
-                             linear_acceleration, angular_acceleration, check_finite=not numba)
+        numba = self._backend == 'numba'
+        args = _check_inputs(
+            position,
+            orientation,
+            linear_velocity,
+            angular_velocity,
+            linear_acceleration,
+            angular_acceleration,
+            check_finite=not numba,
+        )
         return self._run_kernel(*args) if numba else self._inverse_dynamics_numpy(*args)
 
     def _run_kernel(self, p, q, v, w, a, al) -> InverseDynamicsResult:
@@ -167,7 +209,7 @@ class PlatformModel:
 
     def _inverse_dynamics_numpy(self, p, q, v, w, a, al) -> InverseDynamicsResult:
         R = kinematics.quaternion_to_rotation(kinematics.normalize_quaternions(q))
-        with np.errstate(over="ignore", invalid="ignore"):
+        with np.errstate(over='ignore', invalid='ignore'):
             kin = kinematics.segment_kinematics(self._A, self._b, p, R, v, w, a, al)
         J_inv = kinematics.inverse_jacobian(kin.r_b, kin.n)
         try:
@@ -178,11 +220,15 @@ class PlatformModel:
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
             raise ValueError(_status_message(5, k, q[k]))
-        with np.errstate(over="ignore", invalid="ignore"):  # overflow is detected below and raised as ValueError
+        with np.errstate(
+            over='ignore', invalid='ignore'
+        ):  # overflow is detected below and raised as ValueError
             wrench = dynamics.total_wrench(self._params, kin, R, w, a, al)
             Gamma = dynamics.actuator_forces(J_inv, wrench)
         result = InverseDynamicsResult(kin.l, kin.Q_dot[..., 0], kin.Q_ddot[..., 0], Gamma, cond)
-        finite = np.isfinite(np.concatenate([result.rates, result.accelerations, result.forces], axis=1)).all(1)
+        finite = np.isfinite(
+            np.concatenate([result.rates, result.accelerations, result.forces], axis=1)
+        ).all(1)
         if not finite.all():  # finite inputs can still overflow (e.g. |omega| ~ 1e160)
             raise ValueError(_status_message(6, int(np.flatnonzero(~finite)[0]), q[0]))
         return result
@@ -209,52 +255,65 @@ class PlatformModel:
         NumPy reference.
         """
         z = np.zeros(np.shape(position))
-        p, q, v, w, _, _ = _check_inputs(position, orientation, linear_velocity, angular_velocity, z, z)
-        forces = _as_batch("forces", forces, 6, p.shape[0])
+        p, q, v, w, _, _ = _check_inputs(
+            position, orientation, linear_velocity, angular_velocity, z, z
+        )
+        forces = _as_batch('forces', forces, 6, p.shape[0])
         R = kinematics.quaternion_to_rotation(kinematics.normalize_quaternions(q))
         kin = kinematics.segment_kinematics(self._A, self._b, p, R, v, w, z, z)
         J_inv = kinematics.inverse_jacobian(kin.r_b, kin.n)
         bias = dynamics.total_wrench(self._params, kin, R, w, z, z)
         Lambda = dynamics.task_space_inertia(self._params, kin, R)
-        rhs = np.einsum("nji,nj->ni", J_inv, forces) - bias
+        rhs = np.einsum('nji,nj->ni', J_inv, forces) - bias
         V_dot = np.linalg.solve(Lambda, rhs[..., None])[..., 0]
         return V_dot[:, 3:], V_dot[:, :3]
 
     def __repr__(self) -> str:
-        return f"PlatformModel(backend={self._backend!r}, params={self._params!r})"
+        return f'PlatformModel(backend={self._backend!r}, params={self._params!r})'
 
 
 def _status_message(status: int, k: int, q: np.ndarray) -> str:
     reasons = {
-        1: "non-finite number in the setpoint",
-        2: f"orientation quaternion norm {np.linalg.norm(q):.6g} is not within {QUATERNION_NORM_TOL:g} of 1",
-        3: f"a leg is shorter than {MIN_LEG_LENGTH:g} m; its direction is undefined",
+        1: 'non-finite number in the setpoint',
+        2: f'orientation quaternion norm {np.linalg.norm(q):.6g} is not within {QUATERNION_NORM_TOL:g} of 1',
+        3: f'a leg is shorter than {MIN_LEG_LENGTH:g} m; its direction is undefined',
         4: "a leg is aligned with the U joint's first axis (base y): U-joint singularity",
-        5: f"the inverse Jacobian is singular (conditioning above {SINGULAR_CONDITION:g}: platform singularity)",
-        6: "the result is not finite (the inputs are too large for double precision)",
+        5: f'the inverse Jacobian is singular (conditioning above {SINGULAR_CONDITION:g}: platform singularity)',
+        6: 'the result is not finite (the inputs are too large for double precision)',
     }
-    return f"setpoint {k}: {reasons[status]}"
+    return f'setpoint {k}: {reasons[status]}'
 
 
-def _as_batch(name: str, x, width: int, n: int | None = None, check_finite: bool = True) -> np.ndarray:
+def _as_batch(
+    name: str, x, width: int, n: int | None = None, check_finite: bool = True
+) -> np.ndarray:
     """``x`` as a C-contiguous float64 (N, width) array (the only layout the kernel is compiled for)."""
     a = np.ascontiguousarray(x, dtype=np.float64)
     if a.ndim != 2 or a.shape[1] != width or (n is not None and a.shape[0] != n):
-        want = f"({'N' if n is None else n}, {width})"
-        raise ValueError(f"{name} must have shape {want}, got {a.shape}")
+        want = f'({"N" if n is None else n}, {width})'
+        raise ValueError(f'{name} must have shape {want}, got {a.shape}')
     if check_finite and not np.isfinite(a).all():
         k = int(np.flatnonzero(~np.isfinite(a).all(axis=1))[0])
-        raise ValueError(f"{name}: setpoint {k} contains a non-finite number")
+        raise ValueError(f'{name}: setpoint {k} contains a non-finite number')
     return a
 
 
-def _check_inputs(position, orientation, linear_velocity, angular_velocity, linear_acceleration,
-                  angular_acceleration, check_finite: bool = True):
-    p = _as_batch("position", position, 3, None, check_finite)
+def _check_inputs(
+    position,
+    orientation,
+    linear_velocity,
+    angular_velocity,
+    linear_acceleration,
+    angular_acceleration,
+    check_finite: bool = True,
+):
+    p = _as_batch('position', position, 3, None, check_finite)
     n = p.shape[0]
-    return (p,
-            _as_batch("orientation", orientation, 4, n, check_finite),
-            _as_batch("linear_velocity", linear_velocity, 3, n, check_finite),
-            _as_batch("angular_velocity", angular_velocity, 3, n, check_finite),
-            _as_batch("linear_acceleration", linear_acceleration, 3, n, check_finite),
-            _as_batch("angular_acceleration", angular_acceleration, 3, n, check_finite))
+    return (
+        p,
+        _as_batch('orientation', orientation, 4, n, check_finite),
+        _as_batch('linear_velocity', linear_velocity, 3, n, check_finite),
+        _as_batch('angular_velocity', angular_velocity, 3, n, check_finite),
+        _as_batch('linear_acceleration', linear_acceleration, 3, n, check_finite),
+        _as_batch('angular_acceleration', angular_acceleration, 3, n, check_finite),
+    )

@@ -32,19 +32,19 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 __all__ = [
-    "ParameterError",
-    "ParameterSpec",
-    "format_range",
-    "PARAMETER_SPECS",
-    "NODE_NAME",
-    "PlatformParameters",
-    "default_parameter_values",
-    "validate_parameters",
-    "load_parameter_file",
+    'ParameterError',
+    'ParameterSpec',
+    'format_range',
+    'PARAMETER_SPECS',
+    'NODE_NAME',
+    'PlatformParameters',
+    'default_parameter_values',
+    'validate_parameters',
+    'load_parameter_file',
 ]
 
 #: Node name under which the YAML parameter file stores the parameters.
-NODE_NAME = "stewart_feedforward"
+NODE_NAME = 'stewart_feedforward'
 
 #: Two anchors closer than this [m] are considered the same point.
 ANCHOR_DISTINCT_TOL = 1e-6
@@ -86,15 +86,17 @@ class ParameterSpec:
         return format_range(self.min_value, self.max_value, self.exclusive_min)
 
 
-def format_range(min_value: float | None, max_value: float | None, exclusive_min: bool = False) -> str:
+def format_range(
+    min_value: float | None, max_value: float | None, exclusive_min: bool = False
+) -> str:
     """The admissible range as text, e.g. ``(0, inf)`` or ``[1, 100000]``; empty if unbounded."""
     if min_value is None and max_value is None:
-        return ""
-    lo = "-inf" if min_value is None else f"{min_value:g}"
-    hi = "inf" if max_value is None else f"{max_value:g}"
-    left = "(" if exclusive_min or min_value is None else "["
-    right = ")" if max_value is None else "]"
-    return f"{left}{lo}, {hi}{right}"
+        return ''
+    lo = '-inf' if min_value is None else f'{min_value:g}'
+    hi = 'inf' if max_value is None else f'{max_value:g}'
+    left = '(' if exclusive_min or min_value is None else '['
+    right = ')' if max_value is None else ']'
+    return f'{left}{lo}, {hi}{right}'
 
 
 def _circle(radius: float, degrees: Sequence[float]) -> list[float]:
@@ -109,51 +111,132 @@ _BASE_ANGLES_DEG = (-15.0, 15.0, 105.0, 135.0, 225.0, 255.0)
 _PLATFORM_ANGLES_DEG = (-45.0, 45.0, 75.0, 165.0, 195.0, 285.0)
 
 PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
-    ParameterSpec("base_frame", "string", "stewart_base",
-                  "ROS frame id of the fixed base frame R_b; every setpoint must be expressed in it "
-                  "(an empty frame_id counts as this frame)."),
-    ParameterSpec("joint_names", "string_array", [f"leg_{i}" for i in range(1, 7)],
-                  "Names of the six prismatic actuators, legs 1..6, published in JointState.name.",
-                  length=6),
-    ParameterSpec("gravity", "double_array", [0.0, 0.0, -9.81],
-                  "Gravity acceleration vector g in R_b [m/s^2]. Enters the model as a base acceleration -g.",
-                  length=3),
-    ParameterSpec("geometry.base_anchors", "double_array", _circle(0.5, _BASE_ANGLES_DEG),
-                  "U-joint centres A_1..A_6 in R_b [m], flattened as A_1 x y z, A_2 x y z, ...",
-                  length=18),
-    ParameterSpec("geometry.platform_anchors", "double_array", _circle(0.3, _PLATFORM_ANGLES_DEG),
-                  "S-joint centres b_1..b_6 in R_p [m] (relative to the platform origin C), flattened as "
-                  "b_1 x y z, ...; leg i joins A_i to b_i.",
-                  length=18),
-    ParameterSpec("cylinder.mass", "double", 0.5,
-                  "Mass of each cylinder (paper link 1) [kg].", min_value=0.0, exclusive_min=True),
-    ParameterSpec("cylinder.com", "double", 0.25,
-                  "Distance c1 from the U-joint centre A_i to the cylinder CoM along the leg axis [m].",
-                  min_value=0.0),
-    ParameterSpec("cylinder.inertia", "double_array", [0.0002, 0.0038, 0.0038],
-                  "Principal inertia of the cylinder about its CoM in leg-frame R_bi axes (x along the leg) "
-                  "[kg m^2].", length=3, min_value=0.0, exclusive_min=True),
-    ParameterSpec("piston.mass", "double", 1.0,
-                  "Mass of each piston (paper link 2) [kg].", min_value=0.0, exclusive_min=True),
-    ParameterSpec("piston.com", "double", 0.25,
-                  "Distance c2 from the piston CoM to the S-joint centre B_i along the leg axis [m]; the "
-                  "CoM is at B_i - c2 n_i.", min_value=0.0),
-    ParameterSpec("piston.inertia", "double_array", [13e-4, 6.25e-4, 6.25e-4],
-                  "Principal inertia of the piston about its CoM in leg-frame R_bi axes at l = l0 [kg m^2]; "
-                  "the y and z moments grow as inertia_length_coeff * (l - l0)^2.",
-                  length=3, min_value=0.0, exclusive_min=True),
-    ParameterSpec("piston.inertia_length_coeff", "double", 830e-4,
-                  "Coefficient k of the piston's transverse inertia growth k (l - l0)^2 [kg] "
-                  "(Table 1: 830e-4).", min_value=0.0),
-    ParameterSpec("piston.inertia_length_ref", "double", 0.83,
-                  "Reference leg length l0 of the piston inertia law [m] (Table 1: 0.83).", min_value=0.0),
-    ParameterSpec("platform.mass", "double", 3.0,
-                  "Mass of the moving platform [kg].", min_value=0.0, exclusive_min=True),
-    ParameterSpec("platform.com", "double_array", [0.0, 0.0, 0.0],
-                  "Platform CoM G relative to the platform origin C, in R_p [m] (g_p).", length=3),
-    ParameterSpec("platform.inertia", "double_array", [0.375, 0.1875, 0.1875],
-                  "Principal inertia of the platform about its CoM G in R_p axes [kg m^2].",
-                  length=3, min_value=0.0, exclusive_min=True),
+    ParameterSpec(
+        'base_frame',
+        'string',
+        'stewart_base',
+        'ROS frame id of the fixed base frame R_b; every setpoint must be expressed in it '
+        '(an empty frame_id counts as this frame).',
+    ),
+    ParameterSpec(
+        'joint_names',
+        'string_array',
+        [f'leg_{i}' for i in range(1, 7)],
+        'Names of the six prismatic actuators, legs 1..6, published in JointState.name.',
+        length=6,
+    ),
+    ParameterSpec(
+        'gravity',
+        'double_array',
+        [0.0, 0.0, -9.81],
+        'Gravity acceleration vector g in R_b [m/s^2]. Enters the model as a base acceleration -g.',
+        length=3,
+    ),
+    ParameterSpec(
+        'geometry.base_anchors',
+        'double_array',
+        _circle(0.5, _BASE_ANGLES_DEG),
+        'U-joint centres A_1..A_6 in R_b [m], flattened as A_1 x y z, A_2 x y z, ...',
+        length=18,
+    ),
+    ParameterSpec(
+        'geometry.platform_anchors',
+        'double_array',
+        _circle(0.3, _PLATFORM_ANGLES_DEG),
+        'S-joint centres b_1..b_6 in R_p [m] (relative to the platform origin C), flattened as '
+        'b_1 x y z, ...; leg i joins A_i to b_i.',
+        length=18,
+    ),
+    ParameterSpec(
+        'cylinder.mass',
+        'double',
+        0.5,
+        'Mass of each cylinder (paper link 1) [kg].',
+        min_value=0.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'cylinder.com',
+        'double',
+        0.25,
+        'Distance c1 from the U-joint centre A_i to the cylinder CoM along the leg axis [m].',
+        min_value=0.0,
+    ),
+    ParameterSpec(
+        'cylinder.inertia',
+        'double_array',
+        [0.0002, 0.0038, 0.0038],
+        'Principal inertia of the cylinder about its CoM in leg-frame R_bi axes (x along the leg) '
+        '[kg m^2].',
+        length=3,
+        min_value=0.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'piston.mass',
+        'double',
+        1.0,
+        'Mass of each piston (paper link 2) [kg].',
+        min_value=0.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'piston.com',
+        'double',
+        0.25,
+        'Distance c2 from the piston CoM to the S-joint centre B_i along the leg axis [m]; the '
+        'CoM is at B_i - c2 n_i.',
+        min_value=0.0,
+    ),
+    ParameterSpec(
+        'piston.inertia',
+        'double_array',
+        [13e-4, 6.25e-4, 6.25e-4],
+        'Principal inertia of the piston about its CoM in leg-frame R_bi axes at l = l0 [kg m^2]; '
+        'the y and z moments grow as inertia_length_coeff * (l - l0)^2.',
+        length=3,
+        min_value=0.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'piston.inertia_length_coeff',
+        'double',
+        830e-4,
+        "Coefficient k of the piston's transverse inertia growth k (l - l0)^2 [kg] "
+        '(Table 1: 830e-4).',
+        min_value=0.0,
+    ),
+    ParameterSpec(
+        'piston.inertia_length_ref',
+        'double',
+        0.83,
+        'Reference leg length l0 of the piston inertia law [m] (Table 1: 0.83).',
+        min_value=0.0,
+    ),
+    ParameterSpec(
+        'platform.mass',
+        'double',
+        3.0,
+        'Mass of the moving platform [kg].',
+        min_value=0.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'platform.com',
+        'double_array',
+        [0.0, 0.0, 0.0],
+        'Platform CoM G relative to the platform origin C, in R_p [m] (g_p).',
+        length=3,
+    ),
+    ParameterSpec(
+        'platform.inertia',
+        'double_array',
+        [0.375, 0.1875, 0.1875],
+        'Principal inertia of the platform about its CoM G in R_p axes [kg m^2].',
+        length=3,
+        min_value=0.0,
+        exclusive_min=True,
+    ),
 )
 
 _SPECS_BY_NAME = {s.name: s for s in PARAMETER_SPECS}
@@ -161,7 +244,10 @@ _SPECS_BY_NAME = {s.name: s for s in PARAMETER_SPECS}
 
 def default_parameter_values() -> dict[str, Any]:
     """Flat dict ``{name: default}`` of every model parameter (fresh copies of the lists)."""
-    return {s.name: (list(s.default) if isinstance(s.default, list) else s.default) for s in PARAMETER_SPECS}
+    return {
+        s.name: (list(s.default) if isinstance(s.default, list) else s.default)
+        for s in PARAMETER_SPECS
+    }
 
 
 def _coerce(spec: ParameterSpec, value: Any) -> Any:
@@ -171,49 +257,51 @@ def _coerce(spec: ParameterSpec, value: Any) -> Any:
     it is exact, and refusing it is the classic ROS 2 trap. Booleans are refused.
     """
     name = spec.name
-    if spec.kind == "string":
+    if spec.kind == 'string':
         if not isinstance(value, str):
-            raise ParameterError(name, f"must be a string, got {type(value).__name__}")
+            raise ParameterError(name, f'must be a string, got {type(value).__name__}')
         return value
-    if spec.kind == "string_array":
+    if spec.kind == 'string_array':
         if isinstance(value, str) or not isinstance(value, (list, tuple)):
-            raise ParameterError(name, f"must be a list of {spec.length} strings")
+            raise ParameterError(name, f'must be a list of {spec.length} strings')
         if len(value) != spec.length:
-            raise ParameterError(name, f"must have {spec.length} entries, got {len(value)}")
+            raise ParameterError(name, f'must have {spec.length} entries, got {len(value)}')
         if not all(isinstance(v, str) and v for v in value):
-            raise ParameterError(name, "every entry must be a non-empty string")
+            raise ParameterError(name, 'every entry must be a non-empty string')
         if len(set(value)) != len(value):
-            raise ParameterError(name, "entries must be distinct")
+            raise ParameterError(name, 'entries must be distinct')
         return list(value)
 
     def number(v: Any, where: str) -> float:
         if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-            raise ParameterError(name, f"{where}must be a number, got {v!r}")
+            raise ParameterError(name, f'{where}must be a number, got {v!r}')
         f = float(v)
         if not math.isfinite(f):
-            raise ParameterError(name, f"{where}must be finite, got {v!r}")
+            raise ParameterError(name, f'{where}must be finite, got {v!r}')
         if spec.min_value is not None:
             if spec.exclusive_min and not f > spec.min_value:
-                raise ParameterError(name, f"{where}must be > {spec.min_value:g}, got {f:g}")
+                raise ParameterError(name, f'{where}must be > {spec.min_value:g}, got {f:g}')
             if not spec.exclusive_min and not f >= spec.min_value:
-                raise ParameterError(name, f"{where}must be >= {spec.min_value:g}, got {f:g}")
+                raise ParameterError(name, f'{where}must be >= {spec.min_value:g}, got {f:g}')
         if spec.max_value is not None and not f <= spec.max_value:
-            raise ParameterError(name, f"{where}must be <= {spec.max_value:g}, got {f:g}")
+            raise ParameterError(name, f'{where}must be <= {spec.max_value:g}, got {f:g}')
         return f
 
-    if spec.kind == "double":
+    if spec.kind == 'double':
         if isinstance(value, (list, tuple, np.ndarray)):
-            raise ParameterError(name, "must be a single number, not a list")
-        return number(value, "")
-    if spec.kind == "double_array":
+            raise ParameterError(name, 'must be a single number, not a list')
+        return number(value, '')
+    if spec.kind == 'double_array':
         if isinstance(value, np.ndarray):
             value = value.reshape(-1).tolist()
         if isinstance(value, str) or not isinstance(value, (list, tuple)):
-            raise ParameterError(name, f"must be a list of {spec.length} numbers")
+            raise ParameterError(name, f'must be a list of {spec.length} numbers')
         if len(value) != spec.length:
-            raise ParameterError(name, f"must have {spec.length} numbers, got {len(value)}")
-        return [number(v, f"element {k} ") for k, v in enumerate(value)]
-    raise AssertionError(f"unknown parameter kind {spec.kind}")  # pragma: no cover - table is static
+            raise ParameterError(name, f'must have {spec.length} numbers, got {len(value)}')
+        return [number(v, f'element {k} ') for k, v in enumerate(value)]
+    raise AssertionError(
+        f'unknown parameter kind {spec.kind}'
+    )  # pragma: no cover - table is static
 
 
 def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list[str]]:
@@ -229,27 +317,31 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
     """
     unknown = sorted(set(values) - set(_SPECS_BY_NAME))
     if unknown:
-        raise ParameterError(unknown[0], f"unknown parameter (known: {', '.join(_SPECS_BY_NAME)})")
+        raise ParameterError(unknown[0], f'unknown parameter (known: {", ".join(_SPECS_BY_NAME)})')
     merged = default_parameter_values()
     merged.update(values)
     canonical = {s.name: _coerce(s, merged[s.name]) for s in PARAMETER_SPECS}
 
     warnings: list[str] = []
-    for name in ("cylinder.inertia", "piston.inertia", "platform.inertia"):
+    for name in ('cylinder.inertia', 'piston.inertia', 'platform.inertia'):
         a, b, c = canonical[name]
-        for x, y, z, axis in ((a, b, c, "x"), (b, c, a, "y"), (c, a, b, "z")):
+        for x, y, z, axis in ((a, b, c, 'x'), (b, c, a, 'y'), (c, a, b, 'z')):
             if x > y + z:
                 warnings.append(
                     f"parameter '{name}': principal moment {axis}={x:g} exceeds the sum of the other two "
-                    f"({y:g} + {z:g}); no rigid body has such an inertia (Table 1's piston does)")
+                    f"({y:g} + {z:g}); no rigid body has such an inertia (Table 1's piston does)"
+                )
 
-    for name in ("geometry.base_anchors", "geometry.platform_anchors"):
+    for name in ('geometry.base_anchors', 'geometry.platform_anchors'):
         pts = np.asarray(canonical[name]).reshape(6, 3)
         dist = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1) + np.eye(6)
         if dist.min() < ANCHOR_DISTINCT_TOL:
             i, j = np.unravel_index(np.argmin(dist), dist.shape)
-            raise ParameterError(name, f"anchors {i + 1} and {j + 1} coincide (closer than "
-                                       f"{ANCHOR_DISTINCT_TOL:g} m); anchors must be distinct")
+            raise ParameterError(
+                name,
+                f'anchors {i + 1} and {j + 1} coincide (closer than '
+                f'{ANCHOR_DISTINCT_TOL:g} m); anchors must be distinct',
+            )
 
     _check_geometry(canonical)
     return canonical, warnings
@@ -263,33 +355,39 @@ def _check_geometry(canonical: Mapping[str, Any]) -> None:
     Jacobian is [(b_i x n_i)^T, n_i^T]; a rank-deficient matrix means the platform has an uncontrolled
     motion at every pose near the nominal one (e.g. all anchors collinear).
     """
-    A = np.asarray(canonical["geometry.base_anchors"]).reshape(6, 3)
-    b = np.asarray(canonical["geometry.platform_anchors"]).reshape(6, 3)
-    span = max(np.linalg.norm(A - A.mean(0), axis=1).mean(), np.linalg.norm(b, axis=1).mean(), 1e-3)
+    A = np.asarray(canonical['geometry.base_anchors']).reshape(6, 3)
+    b = np.asarray(canonical['geometry.platform_anchors']).reshape(6, 3)
+    span = max(
+        np.linalg.norm(A - A.mean(0), axis=1).mean(), np.linalg.norm(b, axis=1).mean(), 1e-3
+    )
     p = A.mean(0) - b.mean(0) + np.array([0.0, 0.0, 1.5 * span])
     d = p + b - A
     n = d / np.linalg.norm(d, axis=1, keepdims=True)
     J_inv = np.hstack([np.cross(b, n), n])
     s = np.linalg.svd(J_inv, compute_uv=False)
     if s[-1] <= GEOMETRY_RANK_TOL * s[0]:
-        raise ParameterError("geometry.platform_anchors",
-                             "degenerate geometry: the inverse Jacobian of the nominal pose is singular "
-                             f"(singular values {np.array2string(s, precision=3)}); check that the anchors "
-                             "are not collinear and that the legs do not all meet one line")
+        raise ParameterError(
+            'geometry.platform_anchors',
+            'degenerate geometry: the inverse Jacobian of the nominal pose is singular '
+            f'(singular values {np.array2string(s, precision=3)}); check that the anchors '
+            'are not collinear and that the legs do not all meet one line',
+        )
 
 
-def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+def _flatten(tree: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in tree.items():
-        name = f"{prefix}{key}"
+        name = f'{prefix}{key}'
         if isinstance(value, Mapping):
-            out.update(_flatten(value, name + "."))
+            out.update(_flatten(value, name + '.'))
         else:
             out[name] = value
     return out
 
 
-def load_parameter_file(path: str | Path, node_name: str = NODE_NAME, model_only: bool = True) -> dict[str, Any]:
+def load_parameter_file(
+    path: str | Path, node_name: str = NODE_NAME, model_only: bool = True
+) -> dict[str, Any]:
     """Read the ``<node_name>: ros__parameters:`` section of a ROS 2 parameter YAML file as a flat dict.
 
     The section may also be under the wildcards ``/**`` or ``/**/<node_name>`` (the key to use when the node
@@ -303,23 +401,27 @@ def load_parameter_file(path: str | Path, node_name: str = NODE_NAME, model_only
     try:
         doc = yaml.safe_load(path.read_text())
     except FileNotFoundError:
-        raise ParameterError("<file>", f"parameter file {path} does not exist") from None
+        raise ParameterError('<file>', f'parameter file {path} does not exist') from None
     except yaml.YAMLError as exc:
-        raise ParameterError("<file>", f"{path} is not valid YAML: {exc}") from None
+        raise ParameterError('<file>', f'{path} is not valid YAML: {exc}') from None
     if not isinstance(doc, Mapping):
-        raise ParameterError("<file>", f"{path} must map node names to 'ros__parameters'")
+        raise ParameterError('<file>', f"{path} must map node names to 'ros__parameters'")
     flat: dict[str, Any] = {}
     found = False
-    for key in ("/**", "/**/" + node_name, node_name, "/" + node_name):
+    for key in ('/**', '/**/' + node_name, node_name, '/' + node_name):
         section = doc.get(key)
         if section is None:
             continue
-        if not isinstance(section, Mapping) or not isinstance(section.get("ros__parameters"), Mapping):
-            raise ParameterError("<file>", f"{path}: section '{key}' must contain 'ros__parameters'")
-        flat.update(_flatten(section["ros__parameters"]))
+        if not isinstance(section, Mapping) or not isinstance(
+            section.get('ros__parameters'), Mapping
+        ):
+            raise ParameterError(
+                '<file>', f"{path}: section '{key}' must contain 'ros__parameters'"
+            )
+        flat.update(_flatten(section['ros__parameters']))
         found = True
     if not found:
-        raise ParameterError("<file>", f"{path} has no '{node_name}: ros__parameters:' section")
+        raise ParameterError('<file>', f"{path} has no '{node_name}: ros__parameters:' section")
     return {k: v for k, v in flat.items() if k in _SPECS_BY_NAME or not model_only}
 
 
@@ -349,32 +451,32 @@ class PlatformParameters:
     platform_mass: float
     platform_com: np.ndarray
     platform_inertia: np.ndarray
-    base_frame: str = "stewart_base"
-    joint_names: tuple[str, ...] = tuple(f"leg_{i}" for i in range(1, 7))
+    base_frame: str = 'stewart_base'
+    joint_names: tuple[str, ...] = tuple(f'leg_{i}' for i in range(1, 7))
     warnings: tuple[str, ...] = ()
 
     # attribute name <-> ROS parameter name
     _FIELD_TO_PARAM = {
-        "base_frame": "base_frame",
-        "joint_names": "joint_names",
-        "gravity": "gravity",
-        "base_anchors": "geometry.base_anchors",
-        "platform_anchors": "geometry.platform_anchors",
-        "cylinder_mass": "cylinder.mass",
-        "cylinder_com": "cylinder.com",
-        "cylinder_inertia": "cylinder.inertia",
-        "piston_mass": "piston.mass",
-        "piston_com": "piston.com",
-        "piston_inertia": "piston.inertia",
-        "piston_inertia_length_coeff": "piston.inertia_length_coeff",
-        "piston_inertia_length_ref": "piston.inertia_length_ref",
-        "platform_mass": "platform.mass",
-        "platform_com": "platform.com",
-        "platform_inertia": "platform.inertia",
+        'base_frame': 'base_frame',
+        'joint_names': 'joint_names',
+        'gravity': 'gravity',
+        'base_anchors': 'geometry.base_anchors',
+        'platform_anchors': 'geometry.platform_anchors',
+        'cylinder_mass': 'cylinder.mass',
+        'cylinder_com': 'cylinder.com',
+        'cylinder_inertia': 'cylinder.inertia',
+        'piston_mass': 'piston.mass',
+        'piston_com': 'piston.com',
+        'piston_inertia': 'piston.inertia',
+        'piston_inertia_length_coeff': 'piston.inertia_length_coeff',
+        'piston_inertia_length_ref': 'piston.inertia_length_ref',
+        'platform_mass': 'platform.mass',
+        'platform_com': 'platform.com',
+        'platform_inertia': 'platform.inertia',
     }
 
     @classmethod
-    def from_flat_dict(cls, values: Mapping[str, Any]) -> "PlatformParameters":
+    def from_flat_dict(cls, values: Mapping[str, Any]) -> 'PlatformParameters':
         """Validate a flat ``{ros_name: value}`` dict (missing names take defaults) and build the parameters."""
         canonical, warnings = validate_parameters(values)
 
@@ -384,32 +486,32 @@ class PlatformParameters:
             return a
 
         return cls(
-            base_anchors=arr("geometry.base_anchors", (6, 3)),
-            platform_anchors=arr("geometry.platform_anchors", (6, 3)),
-            gravity=arr("gravity", (3,)),
-            cylinder_mass=canonical["cylinder.mass"],
-            cylinder_com=canonical["cylinder.com"],
-            cylinder_inertia=arr("cylinder.inertia", (3,)),
-            piston_mass=canonical["piston.mass"],
-            piston_com=canonical["piston.com"],
-            piston_inertia=arr("piston.inertia", (3,)),
-            piston_inertia_length_coeff=canonical["piston.inertia_length_coeff"],
-            piston_inertia_length_ref=canonical["piston.inertia_length_ref"],
-            platform_mass=canonical["platform.mass"],
-            platform_com=arr("platform.com", (3,)),
-            platform_inertia=arr("platform.inertia", (3,)),
-            base_frame=canonical["base_frame"],
-            joint_names=tuple(canonical["joint_names"]),
+            base_anchors=arr('geometry.base_anchors', (6, 3)),
+            platform_anchors=arr('geometry.platform_anchors', (6, 3)),
+            gravity=arr('gravity', (3,)),
+            cylinder_mass=canonical['cylinder.mass'],
+            cylinder_com=canonical['cylinder.com'],
+            cylinder_inertia=arr('cylinder.inertia', (3,)),
+            piston_mass=canonical['piston.mass'],
+            piston_com=canonical['piston.com'],
+            piston_inertia=arr('piston.inertia', (3,)),
+            piston_inertia_length_coeff=canonical['piston.inertia_length_coeff'],
+            piston_inertia_length_ref=canonical['piston.inertia_length_ref'],
+            platform_mass=canonical['platform.mass'],
+            platform_com=arr('platform.com', (3,)),
+            platform_inertia=arr('platform.inertia', (3,)),
+            base_frame=canonical['base_frame'],
+            joint_names=tuple(canonical['joint_names']),
             warnings=tuple(warnings),
         )
 
     @classmethod
-    def default(cls) -> "PlatformParameters":
+    def default(cls) -> 'PlatformParameters':
         """Table 1 of the paper with the default geometry (the values of ``config/stewart_platform.yaml``)."""
         return cls.from_flat_dict({})
 
     @classmethod
-    def from_yaml(cls, path: str | Path, node_name: str = NODE_NAME) -> "PlatformParameters":
+    def from_yaml(cls, path: str | Path, node_name: str = NODE_NAME) -> 'PlatformParameters':
         """Load and validate the ``<node_name>: ros__parameters:`` section of a ROS 2 parameter file."""
         return cls.from_flat_dict(load_parameter_file(path, node_name))
 
@@ -425,20 +527,25 @@ class PlatformParameters:
             out[name] = v
         return out
 
-    def replace(self, **changes: Any) -> "PlatformParameters":
+    def replace(self, **changes: Any) -> 'PlatformParameters':
         """A validated copy with some fields changed, by attribute name (``piston_mass=2.0``)."""
         unknown = set(changes) - set(self._FIELD_TO_PARAM)
         if unknown:
-            raise TypeError(f"unknown field(s) {sorted(unknown)}; fields: {sorted(self._FIELD_TO_PARAM)}")
+            raise TypeError(
+                f'unknown field(s) {sorted(unknown)}; fields: {sorted(self._FIELD_TO_PARAM)}'
+            )
         flat = self.to_flat_dict()
         for field, value in changes.items():
-            flat[self._FIELD_TO_PARAM[field]] = (np.asarray(value, dtype=float).reshape(-1).tolist()
-                                                 if isinstance(value, np.ndarray) else value)
+            flat[self._FIELD_TO_PARAM[field]] = (
+                np.asarray(value, dtype=float).reshape(-1).tolist()
+                if isinstance(value, np.ndarray)
+                else value
+            )
         return self.from_flat_dict(flat)
 
     def __repr__(self) -> str:  # arrays make the dataclass repr unreadable
-        return f"PlatformParameters({self.to_flat_dict()!r})"
+        return f'PlatformParameters({self.to_flat_dict()!r})'
 
 
 # `_FIELD_TO_PARAM` is a class attribute, not a dataclass field.
-assert "_FIELD_TO_PARAM" not in {f.name for f in dataclasses.fields(PlatformParameters)}
+assert '_FIELD_TO_PARAM' not in {f.name for f in dataclasses.fields(PlatformParameters)}

@@ -32,30 +32,30 @@ from dataclasses import dataclass, field
 from typing import Any, Dict, Iterable, List, Optional, Tuple
 
 __all__ = [
-    "DROP_OVERFLOW",
-    "DROP_SUPERSEDED",
-    "DROP_TIMEOUT",
-    "DROP_REASONS",
-    "REJECT_DUPLICATE_STAMP",
-    "REJECT_STAMP_BACKWARDS",
-    "Drop",
-    "SyncResult",
-    "StampSynchronizer",
+    'DROP_OVERFLOW',
+    'DROP_SUPERSEDED',
+    'DROP_TIMEOUT',
+    'DROP_REASONS',
+    'REJECT_DUPLICATE_STAMP',
+    'REJECT_STAMP_BACKWARDS',
+    'Drop',
+    'SyncResult',
+    'StampSynchronizer',
 ]
 
 #: A partial setpoint was dropped because the buffer was full.
-DROP_OVERFLOW = "overflow"
+DROP_OVERFLOW = 'overflow'
 #: A partial setpoint was dropped because a setpoint with a newer stamp completed.
-DROP_SUPERSEDED = "superseded"
+DROP_SUPERSEDED = 'superseded'
 #: A partial setpoint was dropped because it stayed incomplete longer than the timeout.
-DROP_TIMEOUT = "timeout"
+DROP_TIMEOUT = 'timeout'
 #: All drop reasons, in the order the diagnostics list them.
 DROP_REASONS = (DROP_TIMEOUT, DROP_SUPERSEDED, DROP_OVERFLOW)
 
 #: A part for a stamp that already completed, or a second copy of a buffered part.
-REJECT_DUPLICATE_STAMP = "duplicate_stamp"
+REJECT_DUPLICATE_STAMP = 'duplicate_stamp'
 #: A part whose stamp is older than the last completed stamp.
-REJECT_STAMP_BACKWARDS = "stamp_backwards"
+REJECT_STAMP_BACKWARDS = 'stamp_backwards'
 
 
 @dataclass(frozen=True)
@@ -100,7 +100,7 @@ class StampSynchronizer:
     def __init__(self, parts: Iterable[str], capacity: int, timeout_ns: int):
         self.parts: Tuple[str, ...] = tuple(parts)
         if len(self.parts) < 1 or len(set(self.parts)) != len(self.parts):
-            raise ValueError(f"parts must be distinct names, got {self.parts!r}")
+            raise ValueError(f'parts must be distinct names, got {self.parts!r}')
         self._pending: Dict[int, _Pending] = {}
         self._last_completed_ns: Optional[int] = None
         self.capacity = 1
@@ -110,9 +110,9 @@ class StampSynchronizer:
     def configure(self, capacity: int, timeout_ns: int) -> Tuple[Drop, ...]:
         """Change capacity and timeout; returns the partials dropped (overflow) if the buffer shrinks."""
         if isinstance(capacity, bool) or not isinstance(capacity, int) or capacity < 1:
-            raise ValueError(f"capacity must be an integer >= 1, got {capacity!r}")
+            raise ValueError(f'capacity must be an integer >= 1, got {capacity!r}')
         if isinstance(timeout_ns, bool) or not isinstance(timeout_ns, int) or timeout_ns <= 0:
-            raise ValueError(f"timeout_ns must be an integer > 0, got {timeout_ns!r}")
+            raise ValueError(f'timeout_ns must be an integer > 0, got {timeout_ns!r}')
         self.capacity = capacity
         self.timeout_ns = timeout_ns
         return tuple(self._enforce_capacity())
@@ -138,7 +138,7 @@ class StampSynchronizer:
         (a programming error, not bad input).
         """
         if part not in self.parts:
-            raise ValueError(f"unknown part {part!r}; parts are {self.parts!r}")
+            raise ValueError(f'unknown part {part!r}; parts are {self.parts!r}')
         dropped = self._expire(now_ns)
         last = self._last_completed_ns
         if last is not None and stamp_ns <= last:
@@ -177,7 +177,9 @@ class StampSynchronizer:
         return Drop(stamp_ns, reason, tuple(n for n in self.parts if n in pending.parts))
 
     def _expire(self, now_ns: int) -> List[Drop]:
-        old = [s for s, p in self._pending.items() if now_ns - p.first_arrival_ns > self.timeout_ns]
+        old = [
+            s for s, p in self._pending.items() if now_ns - p.first_arrival_ns > self.timeout_ns
+        ]
         return [self._drop(s, DROP_TIMEOUT) for s in sorted(old)]
 
     def _enforce_capacity(self) -> List[Drop]:
@@ -185,4 +187,3 @@ class StampSynchronizer:
         while len(self._pending) > self.capacity:
             out.append(self._drop(min(self._pending), DROP_OVERFLOW))
         return out
-

@@ -19,8 +19,15 @@ from typing import Iterable, List, Sequence, Tuple, Union
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import (AccelStamped, PoseStamped, Quaternion, Transform, Twist, TwistStamped,
-                               Vector3)
+from geometry_msgs.msg import (
+    AccelStamped,
+    PoseStamped,
+    Quaternion,
+    Transform,
+    Twist,
+    TwistStamped,
+    Vector3,
+)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
@@ -28,20 +35,20 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 from stewart_dynamics.feedforward.checks import REJECT_MALFORMED, Setpoint, SetpointRejected
 
 __all__ = [
-    "NS_PER_S",
-    "STAMP_LIMIT_NS",
-    "stamp_representable",
-    "stamp_to_ns",
-    "ns_to_stamp",
-    "duration_to_ns",
-    "ns_to_duration",
-    "setpoint_from_messages",
-    "setpoints_from_trajectory",
-    "setpoint_messages",
-    "trajectory_message",
-    "joint_state",
-    "effort_command",
-    "diagnostic_array",
+    'NS_PER_S',
+    'STAMP_LIMIT_NS',
+    'stamp_representable',
+    'stamp_to_ns',
+    'ns_to_stamp',
+    'duration_to_ns',
+    'ns_to_duration',
+    'setpoint_from_messages',
+    'setpoints_from_trajectory',
+    'setpoint_messages',
+    'trajectory_message',
+    'joint_state',
+    'effort_command',
+    'diagnostic_array',
 ]
 
 NS_PER_S = 1_000_000_000
@@ -84,7 +91,9 @@ def _quat(q: Quaternion) -> np.ndarray:
     return np.array((q.x, q.y, q.z, q.w), dtype=float)
 
 
-def setpoint_from_messages(pose: PoseStamped, twist: TwistStamped, accel: AccelStamped) -> Setpoint:
+def setpoint_from_messages(
+    pose: PoseStamped, twist: TwistStamped, accel: AccelStamped
+) -> Setpoint:
     """One setpoint from the three messages of one stamp (the stamp is taken from ``pose``).
 
     pose.pose.position -> C in R_b [m]; pose.pose.orientation -> q (x, y, z, w) of R_p in R_b;
@@ -104,8 +113,9 @@ def setpoint_from_messages(pose: PoseStamped, twist: TwistStamped, accel: AccelS
     )
 
 
-def setpoints_from_trajectory(msg: MultiDOFJointTrajectory, start_ns: int
-                              ) -> List[Tuple[int, Union[Setpoint, SetpointRejected]]]:
+def setpoints_from_trajectory(
+    msg: MultiDOFJointTrajectory, start_ns: int
+) -> List[Tuple[int, Union[Setpoint, SetpointRejected]]]:
     """The points of a MultiDOFJointTrajectory of the single platform DOF, as setpoints.
 
     Point k is the setpoint at stamp ``start_ns + time_from_start`` [ns]; ``start_ns`` is the header stamp
@@ -122,28 +132,46 @@ def setpoints_from_trajectory(msg: MultiDOFJointTrajectory, start_ns: int
     for k, point in enumerate(msg.points):
         stamp_ns = int(start_ns) + duration_to_ns(point.time_from_start)
         if not stamp_representable(stamp_ns):
-            out.append((stamp_ns, SetpointRejected(
-                REJECT_MALFORMED, f"trajectory point {k}: stamp header.stamp + time_from_start = {stamp_ns} ns "
-                                  "is outside the range of builtin_interfaces/Time")))
+            out.append(
+                (
+                    stamp_ns,
+                    SetpointRejected(
+                        REJECT_MALFORMED,
+                        f'trajectory point {k}: stamp header.stamp + time_from_start = {stamp_ns} ns '
+                        'is outside the range of builtin_interfaces/Time',
+                    ),
+                )
+            )
             continue
         shape = (len(point.transforms), len(point.velocities), len(point.accelerations))
         if n_joints > 1 or shape != (1, 1, 1):
-            out.append((stamp_ns, SetpointRejected(
-                REJECT_MALFORMED,
-                f"trajectory point {k} has (transforms, velocities, accelerations) = {shape} for "
-                f"{n_joints} joint name(s); exactly one of each (the platform DOF) is required")))
+            out.append(
+                (
+                    stamp_ns,
+                    SetpointRejected(
+                        REJECT_MALFORMED,
+                        f'trajectory point {k} has (transforms, velocities, accelerations) = {shape} for '
+                        f'{n_joints} joint name(s); exactly one of each (the platform DOF) is required',
+                    ),
+                )
+            )
             continue
         t, v, a = point.transforms[0], point.velocities[0], point.accelerations[0]
-        out.append((stamp_ns, Setpoint(
-            stamp_ns=stamp_ns,
-            position=_vec(t.translation),
-            orientation=_quat(t.rotation),
-            linear_velocity=_vec(v.linear),
-            angular_velocity=_vec(v.angular),
-            linear_acceleration=_vec(a.linear),
-            angular_acceleration=_vec(a.angular),
-            frame_ids=(msg.header.frame_id,),
-        )))
+        out.append(
+            (
+                stamp_ns,
+                Setpoint(
+                    stamp_ns=stamp_ns,
+                    position=_vec(t.translation),
+                    orientation=_quat(t.rotation),
+                    linear_velocity=_vec(v.linear),
+                    angular_velocity=_vec(v.angular),
+                    linear_acceleration=_vec(a.linear),
+                    angular_acceleration=_vec(a.angular),
+                    frame_ids=(msg.header.frame_id,),
+                ),
+            )
+        )
     return out
 
 
@@ -155,18 +183,26 @@ def _q4(q: Sequence[float]) -> Quaternion:
     return Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
 
 
-def setpoint_messages(setpoint: Setpoint, frame_id: str) -> Tuple[PoseStamped, TwistStamped, AccelStamped]:
+def setpoint_messages(
+    setpoint: Setpoint, frame_id: str
+) -> Tuple[PoseStamped, TwistStamped, AccelStamped]:
     """The three stamped messages of a setpoint (inverse of :func:`setpoint_from_messages`)."""
     stamp = ns_to_stamp(setpoint.stamp_ns)
     pose = PoseStamped()
     pose.header.stamp, pose.header.frame_id = stamp, frame_id
     pos = setpoint.position
-    pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(pos[0]), float(pos[1]),
-                                                                        float(pos[2]))
+    pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (
+        float(pos[0]),
+        float(pos[1]),
+        float(pos[2]),
+    )
     pose.pose.orientation = _q4(setpoint.orientation)
     twist = TwistStamped()
     twist.header.stamp, twist.header.frame_id = stamp, frame_id
-    twist.twist.linear, twist.twist.angular = _v3(setpoint.linear_velocity), _v3(setpoint.angular_velocity)
+    twist.twist.linear, twist.twist.angular = (
+        _v3(setpoint.linear_velocity),
+        _v3(setpoint.angular_velocity),
+    )
     accel = AccelStamped()
     accel.header.stamp, accel.header.frame_id = stamp, frame_id
     accel.accel.linear = _v3(setpoint.linear_acceleration)
@@ -174,8 +210,9 @@ def setpoint_messages(setpoint: Setpoint, frame_id: str) -> Tuple[PoseStamped, T
     return pose, twist, accel
 
 
-def trajectory_message(setpoints: Iterable[Setpoint], frame_id: str, start_ns: int,
-                       joint_name: str = "platform") -> MultiDOFJointTrajectory:
+def trajectory_message(
+    setpoints: Iterable[Setpoint], frame_id: str, start_ns: int, joint_name: str = 'platform'
+) -> MultiDOFJointTrajectory:
     """A MultiDOFJointTrajectory of the platform DOF: header.stamp = ``start_ns``, point k at
     ``time_from_start = setpoint.stamp_ns - start_ns`` (inverse of :func:`setpoints_from_trajectory`)."""
     msg = MultiDOFJointTrajectory()
@@ -184,15 +221,25 @@ def trajectory_message(setpoints: Iterable[Setpoint], frame_id: str, start_ns: i
     for sp in setpoints:
         point = MultiDOFJointTrajectoryPoint()
         point.transforms = [Transform(translation=_v3(sp.position), rotation=_q4(sp.orientation))]
-        point.velocities = [Twist(linear=_v3(sp.linear_velocity), angular=_v3(sp.angular_velocity))]
-        point.accelerations = [Twist(linear=_v3(sp.linear_acceleration), angular=_v3(sp.angular_acceleration))]
+        point.velocities = [
+            Twist(linear=_v3(sp.linear_velocity), angular=_v3(sp.angular_velocity))
+        ]
+        point.accelerations = [
+            Twist(linear=_v3(sp.linear_acceleration), angular=_v3(sp.angular_acceleration))
+        ]
         point.time_from_start = ns_to_duration(sp.stamp_ns - start_ns)
         msg.points.append(point)
     return msg
 
 
-def joint_state(stamp_ns: int, frame_id: str, names: Sequence[str], lengths: np.ndarray, rates: np.ndarray,
-                forces: np.ndarray) -> JointState:
+def joint_state(
+    stamp_ns: int,
+    frame_id: str,
+    names: Sequence[str],
+    lengths: np.ndarray,
+    rates: np.ndarray,
+    forces: np.ndarray,
+) -> JointState:
     """legs/feedforward: name = joint names, position = l_i [m], velocity = dl_i/dt [m/s],
     effort = Gamma_i [N] (> 0 extends the leg), legs 1..6; header = (setpoint stamp, base frame)."""
     msg = JointState()
@@ -209,19 +256,27 @@ def effort_command(forces: np.ndarray) -> Float64MultiArray:
     forward_command_controller expects (one dimension labelled "legs")."""
     data = np.asarray(forces, dtype=float).reshape(-1).tolist()
     msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label="legs", size=len(data), stride=len(data))]
+    msg.layout.dim = [MultiArrayDimension(label='legs', size=len(data), stride=len(data))]
     msg.data = data
     return msg
 
 
-def diagnostic_array(stamp_ns: int, statuses: Iterable[Tuple[str, Union[bytes, int], str, str, Sequence[Tuple[str, str]]]]
-                     ) -> DiagnosticArray:
+def diagnostic_array(
+    stamp_ns: int,
+    statuses: Iterable[Tuple[str, Union[bytes, int], str, str, Sequence[Tuple[str, str]]]],
+) -> DiagnosticArray:
     """/diagnostics message from ``(name, level, message, hardware_id, [(key, value), ...])`` tuples;
     ``level`` is DiagnosticStatus.OK / WARN / ERROR / STALE (bytes) or the same as an int 0..3."""
     msg = DiagnosticArray()
     msg.header.stamp = ns_to_stamp(stamp_ns)
     for name, level, message, hardware_id, values in statuses:
-        msg.status.append(DiagnosticStatus(
-            level=level if isinstance(level, bytes) else bytes([int(level)]), name=name, message=message, hardware_id=hardware_id,
-            values=[KeyValue(key=str(k), value=str(v)) for k, v in values]))
+        msg.status.append(
+            DiagnosticStatus(
+                level=level if isinstance(level, bytes) else bytes([int(level)]),
+                name=name,
+                message=message,
+                hardware_id=hardware_id,
+                values=[KeyValue(key=str(k), value=str(v)) for k, v in values],
+            )
+        )
     return msg

@@ -27,10 +27,15 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
-                                SetParametersResult)
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException)
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -40,27 +45,48 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from stewart_dynamics.ros import messages as conversions
 from stewart_dynamics.core.model import PlatformModel
-from stewart_dynamics.core.parameters import (NODE_NAME, PARAMETER_SPECS, ParameterError, PlatformParameters,
-                                         format_range)
-from stewart_dynamics.feedforward.checks import (CHECK_PARAMETER_SPECS, REJECT_MODEL_ERROR, REJECT_REASONS,
-                                              OutputLimits, Setpoint, SetpointRejected, StampOrder,
-                                              check_input, check_output)
+from stewart_dynamics.core.parameters import (
+    NODE_NAME,
+    PARAMETER_SPECS,
+    ParameterError,
+    PlatformParameters,
+    format_range,
+)
+from stewart_dynamics.feedforward.checks import (
+    CHECK_PARAMETER_SPECS,
+    REJECT_MODEL_ERROR,
+    REJECT_REASONS,
+    OutputLimits,
+    Setpoint,
+    SetpointRejected,
+    StampOrder,
+    check_input,
+    check_output,
+)
 from stewart_dynamics.feedforward.sync import DROP_REASONS, Drop, StampSynchronizer
 
-__all__ = ["FeedforwardNode", "NodeParameter", "ALL_PARAMETERS", "ActiveConfig", "build_config",
-           "FeedforwardStatistics", "parameter_table_markdown", "main"]
+__all__ = [
+    'FeedforwardNode',
+    'NodeParameter',
+    'ALL_PARAMETERS',
+    'ActiveConfig',
+    'build_config',
+    'FeedforwardStatistics',
+    'parameter_table_markdown',
+    'main',
+]
 
 # --- topics and constants ---------------------------------------------------------------------------
-POSE_TOPIC = "platform/pose_setpoint"
-TWIST_TOPIC = "platform/twist_setpoint"
-ACCEL_TOPIC = "platform/accel_setpoint"
-TRAJECTORY_TOPIC = "platform/trajectory_setpoint"
-JOINT_STATE_TOPIC = "legs/feedforward"
-EFFORT_COMMAND_TOPIC = "legs/effort_command"
-DIAGNOSTICS_TOPIC = "/diagnostics"
+POSE_TOPIC = 'platform/pose_setpoint'
+TWIST_TOPIC = 'platform/twist_setpoint'
+ACCEL_TOPIC = 'platform/accel_setpoint'
+TRAJECTORY_TOPIC = 'platform/trajectory_setpoint'
+JOINT_STATE_TOPIC = 'legs/feedforward'
+EFFORT_COMMAND_TOPIC = 'legs/effort_command'
+DIAGNOSTICS_TOPIC = '/diagnostics'
 
 #: Names of the parts of a setpoint joined by stamp, in topic order.
-SETPOINT_PARTS = ("pose", "twist", "accel")
+SETPOINT_PARTS = ('pose', 'twist', 'accel')
 #: Period of the /diagnostics message [s] (diagnostic_updater's default).
 DIAGNOSTICS_PERIOD_S = 1.0
 #: Rounds of the setpoint-queue drain per executor callback (each round takes at most one message per topic).
@@ -70,7 +96,7 @@ WARN_THROTTLE_S = 1.0
 #: Depth of the /diagnostics publisher (KEEP_LAST).
 DIAGNOSTICS_QOS_DEPTH = 10
 #: Parameters whose overrides are handled by rclpy itself (not refused as unknown).
-_RCLPY_PARAMETER_PREFIXES = ("use_sim_time", "qos_overrides.", "start_type_description_service")
+_RCLPY_PARAMETER_PREFIXES = ('use_sim_time', 'qos_overrides.', 'start_type_description_service')
 
 
 # --- parameters -------------------------------------------------------------------------------------
@@ -93,7 +119,7 @@ class NodeParameter:
     max_value: Optional[float] = None
     exclusive_min: bool = False
     read_only: bool = False
-    source: str = "node"
+    source: str = 'node'
 
     @property
     def range_text(self) -> str:
@@ -107,30 +133,52 @@ class NodeParameter:
         Doubles are declared with ``dynamic_typing=True`` so that a YAML ``0`` (an integer) where a double
         is expected is accepted: the whole batch is then validated (and coerced) by the core's validator.
         """
-        d = ParameterDescriptor(name=self.name, description=self.description, read_only=self.read_only,
-                                dynamic_typing=True)
+        d = ParameterDescriptor(
+            name=self.name,
+            description=self.description,
+            read_only=self.read_only,
+            dynamic_typing=True,
+        )
         constraints = []
         if self.length is not None:
-            constraints.append(f"exactly {self.length} elements")
+            constraints.append(f'exactly {self.length} elements')
         if self.range_text:
-            constraints.append(("each element in " if self.length else "in ") + self.range_text)
-        if self.kind in ("double", "double_array"):
-            constraints.append("integers are accepted and converted to doubles")
-        d.additional_constraints = "; ".join(constraints)
-        if self.kind == "double" and (self.min_value is not None or self.max_value is not None):
-            d.floating_point_range = [FloatingPointRange(
-                from_value=-math.inf if self.min_value is None else float(self.min_value),
-                to_value=math.inf if self.max_value is None else float(self.max_value), step=0.0)]
-        if self.kind == "integer" and (self.min_value is not None or self.max_value is not None):
-            d.integer_range = [IntegerRange(
-                from_value=-(2 ** 63) if self.min_value is None else int(self.min_value),
-                to_value=2 ** 63 - 1 if self.max_value is None else int(self.max_value), step=1)]
+            constraints.append(('each element in ' if self.length else 'in ') + self.range_text)
+        if self.kind in ('double', 'double_array'):
+            constraints.append('integers are accepted and converted to doubles')
+        d.additional_constraints = '; '.join(constraints)
+        if self.kind == 'double' and (self.min_value is not None or self.max_value is not None):
+            d.floating_point_range = [
+                FloatingPointRange(
+                    from_value=-math.inf if self.min_value is None else float(self.min_value),
+                    to_value=math.inf if self.max_value is None else float(self.max_value),
+                    step=0.0,
+                )
+            ]
+        if self.kind == 'integer' and (self.min_value is not None or self.max_value is not None):
+            d.integer_range = [
+                IntegerRange(
+                    from_value=-(2**63) if self.min_value is None else int(self.min_value),
+                    to_value=2**63 - 1 if self.max_value is None else int(self.max_value),
+                    step=1,
+                )
+            ]
         return d
 
 
 def _from_spec(spec: Any, source: str) -> NodeParameter:
-    return NodeParameter(spec.name, spec.kind, spec.default, spec.description, spec.length, spec.min_value,
-                         spec.max_value, spec.exclusive_min, False, source)
+    return NodeParameter(
+        spec.name,
+        spec.kind,
+        spec.default,
+        spec.description,
+        spec.length,
+        spec.min_value,
+        spec.max_value,
+        spec.exclusive_min,
+        False,
+        source,
+    )
 
 
 #: Defaults of the node-only parameters.
@@ -139,29 +187,52 @@ DEFAULT_SYNC_TIMEOUT_S = 0.5
 DEFAULT_SETPOINT_QOS_DEPTH = 1000
 
 NODE_PARAMETERS: Tuple[NodeParameter, ...] = (
-    NodeParameter("sync.queue_size", "integer", DEFAULT_SYNC_QUEUE_SIZE,
-                  "Maximum number of partial setpoints (stamps with some but not all of pose/twist/accel) "
-                  "buffered; beyond it the oldest stamp is dropped (counted as 'overflow') [-].",
-                  min_value=1, max_value=100000),
-    NodeParameter("sync.timeout", "double", DEFAULT_SYNC_TIMEOUT_S,
-                  "A partial setpoint whose first part arrived more than this long ago (receive time, "
-                  "steady clock) is dropped (counted as 'timeout') [s].",
-                  min_value=0.0, max_value=3600.0, exclusive_min=True),
-    NodeParameter("qos.setpoint_depth", "integer", DEFAULT_SETPOINT_QOS_DEPTH,
-                  "KEEP_LAST depth of the setpoint subscriptions and of the output publishers (RELIABLE, "
-                  "VOLATILE) [messages]; read-only (fixed when the topics are created).",
-                  min_value=1, max_value=100000, read_only=True),
-    NodeParameter("outputs.joint_state", "bool", True,
-                  "Publish legs/feedforward (sensor_msgs/JointState)."),
-    NodeParameter("outputs.effort_command", "bool", True,
-                  "Publish legs/effort_command (std_msgs/Float64MultiArray, the six forces Gamma_i [N])."),
+    NodeParameter(
+        'sync.queue_size',
+        'integer',
+        DEFAULT_SYNC_QUEUE_SIZE,
+        'Maximum number of partial setpoints (stamps with some but not all of pose/twist/accel) '
+        "buffered; beyond it the oldest stamp is dropped (counted as 'overflow') [-].",
+        min_value=1,
+        max_value=100000,
+    ),
+    NodeParameter(
+        'sync.timeout',
+        'double',
+        DEFAULT_SYNC_TIMEOUT_S,
+        'A partial setpoint whose first part arrived more than this long ago (receive time, '
+        "steady clock) is dropped (counted as 'timeout') [s].",
+        min_value=0.0,
+        max_value=3600.0,
+        exclusive_min=True,
+    ),
+    NodeParameter(
+        'qos.setpoint_depth',
+        'integer',
+        DEFAULT_SETPOINT_QOS_DEPTH,
+        'KEEP_LAST depth of the setpoint subscriptions and of the output publishers (RELIABLE, '
+        'VOLATILE) [messages]; read-only (fixed when the topics are created).',
+        min_value=1,
+        max_value=100000,
+        read_only=True,
+    ),
+    NodeParameter(
+        'outputs.joint_state', 'bool', True, 'Publish legs/feedforward (sensor_msgs/JointState).'
+    ),
+    NodeParameter(
+        'outputs.effort_command',
+        'bool',
+        True,
+        'Publish legs/effort_command (std_msgs/Float64MultiArray, the six forces Gamma_i [N]).',
+    ),
 )
 
 #: Every parameter the node declares: the core's model parameters, the output checks', the node's own.
 ALL_PARAMETERS: Tuple[NodeParameter, ...] = (
-    tuple(_from_spec(s, "core") for s in PARAMETER_SPECS)
-    + tuple(_from_spec(s, "checks") for s in CHECK_PARAMETER_SPECS)
-    + NODE_PARAMETERS)
+    tuple(_from_spec(s, 'core') for s in PARAMETER_SPECS)
+    + tuple(_from_spec(s, 'checks') for s in CHECK_PARAMETER_SPECS)
+    + NODE_PARAMETERS
+)
 _PARAMETERS_BY_NAME = {p.name: p for p in ALL_PARAMETERS}
 _CORE_NAMES = tuple(s.name for s in PARAMETER_SPECS)
 
@@ -175,24 +246,24 @@ def _plain(value: Any) -> Any:
 
 def _integer(name: str, value: Any, lo: int, hi: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ParameterError(name, f"must be an integer, got {value!r}")
+        raise ParameterError(name, f'must be an integer, got {value!r}')
     if not lo <= int(value) <= hi:
-        raise ParameterError(name, f"must be in [{lo}, {hi}], got {value}")
+        raise ParameterError(name, f'must be in [{lo}, {hi}], got {value}')
     return int(value)
 
 
 def _positive_seconds(name: str, value: Any, hi: float) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ParameterError(name, f"must be a number [s], got {value!r}")
+        raise ParameterError(name, f'must be a number [s], got {value!r}')
     f = float(value)
     if not (math.isfinite(f) and 0.0 < f <= hi):
-        raise ParameterError(name, f"must be in (0, {hi:g}] s, got {value!r}")
+        raise ParameterError(name, f'must be in (0, {hi:g}] s, got {value!r}')
     return f
 
 
 def _boolean(name: str, value: Any) -> bool:
     if not isinstance(value, bool):
-        raise ParameterError(name, f"must be true or false, got {value!r}")
+        raise ParameterError(name, f'must be true or false, got {value!r}')
     return value
 
 
@@ -215,8 +286,9 @@ class ActiveConfig:
     setpoint_qos_depth: int
 
 
-def build_config(values: Mapping[str, Any], previous: Optional[ActiveConfig] = None,
-                 model_factory=PlatformModel) -> ActiveConfig:
+def build_config(
+    values: Mapping[str, Any], previous: Optional[ActiveConfig] = None, model_factory=PlatformModel
+) -> ActiveConfig:
     """Validate a complete flat parameter dict as one batch and build the configuration.
 
     Raises ``ParameterError`` naming the first invalid parameter (core rules from
@@ -227,45 +299,74 @@ def build_config(values: Mapping[str, Any], previous: Optional[ActiveConfig] = N
     values = {k: _plain(v) for k, v in values.items()}
     params = PlatformParameters.from_flat_dict({k: values[k] for k in _CORE_NAMES if k in values})
     limits = OutputLimits.from_parameters(values)
-    queue = _PARAMETERS_BY_NAME["sync.queue_size"]
-    capacity = _integer(queue.name, values.get(queue.name, queue.default), int(queue.min_value),
-                        int(queue.max_value))
-    depth = _PARAMETERS_BY_NAME["qos.setpoint_depth"]
-    qos_depth = _integer(depth.name, values.get(depth.name, depth.default), int(depth.min_value),
-                         int(depth.max_value))
-    timeout_spec = _PARAMETERS_BY_NAME["sync.timeout"]
-    timeout = _positive_seconds(timeout_spec.name, values.get(timeout_spec.name, timeout_spec.default),
-                                timeout_spec.max_value)
-    js, ec = _PARAMETERS_BY_NAME["outputs.joint_state"], _PARAMETERS_BY_NAME["outputs.effort_command"]
+    queue = _PARAMETERS_BY_NAME['sync.queue_size']
+    capacity = _integer(
+        queue.name,
+        values.get(queue.name, queue.default),
+        int(queue.min_value),
+        int(queue.max_value),
+    )
+    depth = _PARAMETERS_BY_NAME['qos.setpoint_depth']
+    qos_depth = _integer(
+        depth.name,
+        values.get(depth.name, depth.default),
+        int(depth.min_value),
+        int(depth.max_value),
+    )
+    timeout_spec = _PARAMETERS_BY_NAME['sync.timeout']
+    timeout = _positive_seconds(
+        timeout_spec.name,
+        values.get(timeout_spec.name, timeout_spec.default),
+        timeout_spec.max_value,
+    )
+    js, ec = (
+        _PARAMETERS_BY_NAME['outputs.joint_state'],
+        _PARAMETERS_BY_NAME['outputs.effort_command'],
+    )
     pub_js = _boolean(js.name, values.get(js.name, js.default))
     pub_ec = _boolean(ec.name, values.get(ec.name, ec.default))
     if previous is not None and previous.params.to_flat_dict() == params.to_flat_dict():
         model = previous.model
     else:
         model = model_factory(params)
-    return ActiveConfig(values=dict(values), params=params, model=model, limits=limits,
-                        sync_capacity=capacity, sync_timeout_ns=int(round(timeout * 1e9)),
-                        publish_joint_state=pub_js, publish_effort_command=pub_ec,
-                        setpoint_qos_depth=qos_depth)
+    return ActiveConfig(
+        values=dict(values),
+        params=params,
+        model=model,
+        limits=limits,
+        sync_capacity=capacity,
+        sync_timeout_ns=int(round(timeout * 1e9)),
+        publish_joint_state=pub_js,
+        publish_effort_command=pub_ec,
+        setpoint_qos_depth=qos_depth,
+    )
 
 
 def parameter_table_markdown() -> str:
     """The parameters table of docs/node.md, generated from the declared descriptors."""
-    rows = ["| name | type | default | range | description |", "|---|---|---|---|---|"]
+    rows = ['| name | type | default | range | description |', '|---|---|---|---|---|']
     for p in ALL_PARAMETERS:
         default = p.default
         if isinstance(default, list) and len(default) > 6:
-            default = f"{len(default)} values (see config/stewart_platform.yaml)"
+            default = f'{len(default)} values (see config/stewart_platform.yaml)'
         elif isinstance(default, list):
-            default = "[" + ", ".join(repr(v) if isinstance(v, float) else str(v) for v in default) + "]"
+            default = (
+                '[' + ', '.join(repr(v) if isinstance(v, float) else str(v) for v in default) + ']'
+            )
         elif isinstance(default, bool):
             default = str(default).lower()
         elif isinstance(default, float):
             default = repr(default)
-        kind = p.kind + (f"[{p.length}]" if p.length else "") + (" (read-only)" if p.read_only else "")
-        rng = p.range_text.replace("|", "\\|")
-        rows.append(f"| `{p.name}` | {kind} | {default} | {rng} | {p.description.replace('|', '/')} |")
-    return "\n".join(rows) + "\n"
+        kind = (
+            p.kind
+            + (f'[{p.length}]' if p.length else '')
+            + (' (read-only)' if p.read_only else '')
+        )
+        rng = p.range_text.replace('|', '\\|')
+        rows.append(
+            f'| `{p.name}` | {kind} | {default} | {rng} | {p.description.replace("|", "/")} |'
+        )
+    return '\n'.join(rows) + '\n'
 
 
 # --- statistics (pure Python) ------------------------------------------------------------------------
@@ -295,20 +396,26 @@ class FeedforwardStatistics:
 
     published: int = 0
     rejected: Dict[str, int] = field(default_factory=lambda: {r: 0 for r in REJECT_REASONS})
-    dropped: Dict[str, int] = field(default_factory=lambda: {r: 0 for r in DROP_REASONS + ("middleware_lost",)})
+    dropped: Dict[str, int] = field(
+        default_factory=lambda: {r: 0 for r in DROP_REASONS + ('middleware_lost',)}
+    )
     parameter_updates: int = 0
     parameter_refusals: int = 0
-    last_error: str = "none"
+    last_error: str = 'none'
     window: _Window = field(default_factory=_Window)
 
-    def record_published(self, compute_ns: int, latency_ns: int, lengths: np.ndarray, condition: float) -> None:
+    def record_published(
+        self, compute_ns: int, latency_ns: int, lengths: np.ndarray, condition: float
+    ) -> None:
         w = self.window
         self.published += 1
         w.published += 1
         w.compute_ns_sum += compute_ns
         w.compute_ns_max = max(w.compute_ns_max, compute_ns)
         w.latency_ns_sum += latency_ns
-        w.latency_ns_max = latency_ns if w.latency_ns_max is None else max(w.latency_ns_max, latency_ns)
+        w.latency_ns_max = (
+            latency_ns if w.latency_ns_max is None else max(w.latency_ns_max, latency_ns)
+        )
         w.leg_min = min(w.leg_min, float(np.min(lengths)))
         w.leg_max = max(w.leg_max, float(np.max(lengths)))
         w.worst_condition = max(w.worst_condition, float(condition))
@@ -316,12 +423,12 @@ class FeedforwardStatistics:
     def record_rejected(self, reason: str, text: str) -> None:
         self.rejected[reason] = self.rejected.get(reason, 0) + 1
         self.window.rejected += 1
-        self.last_error = f"{reason}: {text}"
+        self.last_error = f'{reason}: {text}'
 
     def record_dropped(self, reason: str, count: int, text: str) -> None:
         self.dropped[reason] = self.dropped.get(reason, 0) + count
         self.window.dropped += count
-        self.last_error = f"dropped ({reason}): {text}"
+        self.last_error = f'dropped ({reason}): {text}'
 
     def report(self, period_s: float, pending: int) -> Tuple[bytes, str, List[Tuple[str, str]]]:
         """(level, message, key/values) of the last period; resets the window.
@@ -332,32 +439,41 @@ class FeedforwardStatistics:
         self.window = _Window()
         ms = 1e-6
         values: List[Tuple[str, str]] = [
-            ("setpoint rate [Hz]", f"{w.published / period_s:.1f}"),
-            ("published setpoints (total)", str(self.published)),
-            ("compute time mean [ms]", f"{w.compute_ns_sum / w.published * ms:.4f}" if w.published else "n/a"),
-            ("compute time max [ms]", f"{w.compute_ns_max * ms:.4f}" if w.published else "n/a"),
-            ("latency stamp to publish mean [ms]",
-             f"{w.latency_ns_sum / w.published * ms:.3f}" if w.published else "n/a"),
-            ("latency stamp to publish max [ms]",
-             f"{w.latency_ns_max * ms:.3f}" if w.latency_ns_max is not None else "n/a"),
-            ("leg length min [m]", f"{w.leg_min:.6f}" if w.published else "n/a"),
-            ("leg length max [m]", f"{w.leg_max:.6f}" if w.published else "n/a"),
-            ("worst conditioning [-]", f"{w.worst_condition:.4g}" if w.published else "n/a"),
-            ("rejected in period", str(w.rejected)),
-            ("dropped partial setpoints in period", str(w.dropped)),
-            ("pending partial setpoints", str(pending)),
+            ('setpoint rate [Hz]', f'{w.published / period_s:.1f}'),
+            ('published setpoints (total)', str(self.published)),
+            (
+                'compute time mean [ms]',
+                f'{w.compute_ns_sum / w.published * ms:.4f}' if w.published else 'n/a',
+            ),
+            ('compute time max [ms]', f'{w.compute_ns_max * ms:.4f}' if w.published else 'n/a'),
+            (
+                'latency stamp to publish mean [ms]',
+                f'{w.latency_ns_sum / w.published * ms:.3f}' if w.published else 'n/a',
+            ),
+            (
+                'latency stamp to publish max [ms]',
+                f'{w.latency_ns_max * ms:.3f}' if w.latency_ns_max is not None else 'n/a',
+            ),
+            ('leg length min [m]', f'{w.leg_min:.6f}' if w.published else 'n/a'),
+            ('leg length max [m]', f'{w.leg_max:.6f}' if w.published else 'n/a'),
+            ('worst conditioning [-]', f'{w.worst_condition:.4g}' if w.published else 'n/a'),
+            ('rejected in period', str(w.rejected)),
+            ('dropped partial setpoints in period', str(w.dropped)),
+            ('pending partial setpoints', str(pending)),
         ]
-        values += [(f"rejected.{r}", str(n)) for r, n in self.rejected.items()]
-        values += [(f"dropped.{r}", str(n)) for r, n in self.dropped.items()]
-        values += [("parameter updates", str(self.parameter_updates)),
-                   ("parameter refusals", str(self.parameter_refusals)),
-                   ("last error", self.last_error)]
+        values += [(f'rejected.{r}', str(n)) for r, n in self.rejected.items()]
+        values += [(f'dropped.{r}', str(n)) for r, n in self.dropped.items()]
+        values += [
+            ('parameter updates', str(self.parameter_updates)),
+            ('parameter refusals', str(self.parameter_refusals)),
+            ('last error', self.last_error),
+        ]
         if w.rejected or w.dropped:
             level = DiagnosticStatus.WARN
-            message = f"{w.rejected} setpoint(s) rejected, {w.dropped} partial setpoint(s) dropped"
+            message = f'{w.rejected} setpoint(s) rejected, {w.dropped} partial setpoint(s) dropped'
         else:
             level = DiagnosticStatus.OK
-            message = "ok" if w.published else "ok, no setpoints"
+            message = 'ok' if w.published else 'ok, no setpoints'
         return level, message, values
 
 
@@ -376,7 +492,7 @@ class FeedforwardNode(Node):
         try:
             self._config = build_config(values)
         except ValueError as exc:  # ParameterError, or the model refusing its warm-up pose
-            raise StartupError(f"invalid parameters, not starting: {exc}") from None
+            raise StartupError(f'invalid parameters, not starting: {exc}') from None
         for warning in self._config.params.warnings:
             self._log.warning(warning)
         self._staged: Optional[ActiveConfig] = None
@@ -393,10 +509,18 @@ class FeedforwardNode(Node):
         # QoS (docs/node.md): setpoints RELIABLE so that no part of a triple is lost, KEEP_LAST deep enough
         # for 1 kHz x 3 topics between two executor passes, VOLATILE (a late joiner must not act on old
         # setpoints). Outputs: same profile (RELIABLE publishers also serve BEST_EFFORT subscribers).
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=cfg.setpoint_qos_depth,
-                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-        diag_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DIAGNOSTICS_QOS_DEPTH,
-                              reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=cfg.setpoint_qos_depth,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.VOLATILE,
+        )
+        diag_qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=DIAGNOSTICS_QOS_DEPTH,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.VOLATILE,
+        )
         self._joint_state_pub = self.create_publisher(JointState, JOINT_STATE_TOPIC, qos)
         self._effort_pub = self.create_publisher(Float64MultiArray, EFFORT_COMMAND_TOPIC, qos)
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, diag_qos)
@@ -404,17 +528,21 @@ class FeedforwardNode(Node):
         # given and then drains all four queues (see _drain_inputs).
         self._inputs = []
         for handler, msg_type, topic in (
-                (lambda m: self._handle_part("pose", m), PoseStamped, POSE_TOPIC),
-                (lambda m: self._handle_part("twist", m), TwistStamped, TWIST_TOPIC),
-                (lambda m: self._handle_part("accel", m), AccelStamped, ACCEL_TOPIC),
-                (self._handle_trajectory, MultiDOFJointTrajectory, TRAJECTORY_TOPIC)):
-            sub = self._subscribe(msg_type, topic, lambda m, handler=handler: self._on_input(handler, m), qos)
+            (lambda m: self._handle_part('pose', m), PoseStamped, POSE_TOPIC),
+            (lambda m: self._handle_part('twist', m), TwistStamped, TWIST_TOPIC),
+            (lambda m: self._handle_part('accel', m), AccelStamped, ACCEL_TOPIC),
+            (self._handle_trajectory, MultiDOFJointTrajectory, TRAJECTORY_TOPIC),
+        ):
+            sub = self._subscribe(
+                msg_type, topic, lambda m, handler=handler: self._on_input(handler, m), qos
+            )
             self._inputs.append((sub, handler))
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics_timer)
         self._last_report_ns = time.monotonic_ns()
         self._log.info(
             f"ready: model backend '{cfg.model.backend}', base_frame '{cfg.params.base_frame}', "
-            f"subscribed to {POSE_TOPIC} + {TWIST_TOPIC} + {ACCEL_TOPIC} and {TRAJECTORY_TOPIC}")
+            f'subscribed to {POSE_TOPIC} + {TWIST_TOPIC} + {ACCEL_TOPIC} and {TRAJECTORY_TOPIC}'
+        )
 
     # parameters ------------------------------------------------------------------------------------
     def _declare_parameters(self) -> Dict[str, Any]:
@@ -424,14 +552,21 @@ class FeedforwardNode(Node):
             try:
                 param = self.declare_parameter(p.name, p.default, p.descriptor())
             except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
-                raise StartupError(f"invalid parameters, not starting: parameter '{p.name}': {exc}") from None
+                raise StartupError(
+                    f"invalid parameters, not starting: parameter '{p.name}': {exc}"
+                ) from None
             values[p.name] = _plain(param.value)
-        overrides = getattr(self, "_parameter_overrides", {})
-        unknown = sorted(n for n in overrides if n not in _PARAMETERS_BY_NAME
-                         and not n.startswith(_RCLPY_PARAMETER_PREFIXES))
+        overrides = getattr(self, '_parameter_overrides', {})
+        unknown = sorted(
+            n
+            for n in overrides
+            if n not in _PARAMETERS_BY_NAME and not n.startswith(_RCLPY_PARAMETER_PREFIXES)
+        )
         if unknown:
-            raise StartupError(f"invalid parameters, not starting: parameter '{unknown[0]}': unknown parameter for {NODE_NAME} "
-                               f"(a typo?); known: {', '.join(_PARAMETERS_BY_NAME)}")
+            raise StartupError(
+                f"invalid parameters, not starting: parameter '{unknown[0]}': unknown parameter for {NODE_NAME} "
+                f'(a typo?); known: {", ".join(_PARAMETERS_BY_NAME)}'
+            )
         return values
 
     def _on_set_parameters(self, parameters: List[Any]) -> SetParametersResult:
@@ -442,7 +577,9 @@ class FeedforwardNode(Node):
         ours = False
         for p in parameters:
             if p.name in _PARAMETERS_BY_NAME:
-                values[p.name] = None if p.type_ == ParameterType.PARAMETER_NOT_SET else _plain(p.value)
+                values[p.name] = (
+                    None if p.type_ == ParameterType.PARAMETER_NOT_SET else _plain(p.value)
+                )
                 ours = True
         if not ours:
             self._staged = None
@@ -452,7 +589,7 @@ class FeedforwardNode(Node):
         except (ParameterError, ValueError) as exc:
             self._staged = None
             self._stats.parameter_refusals += 1
-            self._log.warning(f"parameter change refused: {exc}")
+            self._log.warning(f'parameter change refused: {exc}')
             return SetParametersResult(successful=False, reason=str(exc))
         self._staged = staged
         return SetParametersResult(successful=True)
@@ -469,8 +606,10 @@ class FeedforwardNode(Node):
         self._stats.parameter_updates += 1
         for warning in staged.params.warnings if model_changed else ():
             self._log.warning(warning)
-        self._log.info(f"parameters updated: {', '.join(p.name for p in parameters)}"
-                       + ("; new model active" if model_changed else ""))
+        self._log.info(
+            f'parameters updated: {", ".join(p.name for p in parameters)}'
+            + ('; new model active' if model_changed else '')
+        )
 
     # inputs ----------------------------------------------------------------------------------------
     def _subscribe(self, msg_type, topic, callback, qos):
@@ -481,9 +620,13 @@ class FeedforwardNode(Node):
             return self.create_subscription(msg_type, topic, callback, qos)
 
     def _on_message_lost(self, info: Any) -> None:
-        count = int(getattr(info, "total_count_change", 1)) or 1
-        self._stats.record_dropped("middleware_lost", count, f"{count} message(s) lost by the middleware")
-        self._warn("middleware_lost", f"{count} setpoint message(s) lost by the middleware (flood?)")
+        count = int(getattr(info, 'total_count_change', 1)) or 1
+        self._stats.record_dropped(
+            'middleware_lost', count, f'{count} message(s) lost by the middleware'
+        )
+        self._warn(
+            'middleware_lost', f'{count} setpoint message(s) lost by the middleware (flood?)'
+        )
 
     def _on_input(self, handler: Callable[[Any], None], msg: Any) -> None:
         """Executor callback of the four setpoint inputs: handle the message, then drain the queues."""
@@ -519,14 +662,23 @@ class FeedforwardNode(Node):
         for drop in result.dropped:
             self._on_drop(drop)
         if result.rejected is not None:
-            self._reject(SetpointRejected(result.rejected, f"{part} message with stamp {stamp_ns} ns: "
-                                          + ("duplicate of an already received stamp"
-                                             if result.rejected == "duplicate_stamp"
-                                             else "older than the last completed setpoint")))
+            self._reject(
+                SetpointRejected(
+                    result.rejected,
+                    f'{part} message with stamp {stamp_ns} ns: '
+                    + (
+                        'duplicate of an already received stamp'
+                        if result.rejected == 'duplicate_stamp'
+                        else 'older than the last completed setpoint'
+                    ),
+                )
+            )
             return
         if result.complete is not None:
             _, parts = result.complete
-            self._process(conversions.setpoint_from_messages(parts["pose"], parts["twist"], parts["accel"]))
+            self._process(
+                conversions.setpoint_from_messages(parts['pose'], parts['twist'], parts['accel'])
+            )
 
     def _handle_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
         start_ns = conversions.stamp_to_ns(msg.header.stamp)
@@ -536,8 +688,12 @@ class FeedforwardNode(Node):
             if not isinstance(item, SetpointRejected):
                 self._process(item)
             elif not conversions.stamp_representable(stamp_ns):
-                self._reject(item, stamp_ns)  # kept out of the stamp order: it would block every later stamp
-            elif self._order_accept_or_reject(stamp_ns):  # a malformed point still consumes its stamp
+                self._reject(
+                    item, stamp_ns
+                )  # kept out of the stamp order: it would block every later stamp
+            elif self._order_accept_or_reject(
+                stamp_ns
+            ):  # a malformed point still consumes its stamp
                 self._reject(item, stamp_ns)
 
     def _order_accept_or_reject(self, stamp_ns: int) -> bool:
@@ -563,27 +719,44 @@ class FeedforwardNode(Node):
             except ValueError as exc:
                 raise SetpointRejected(REJECT_MODEL_ERROR, str(exc)) from None
             compute_ns = time.perf_counter_ns() - t0
-            lengths, rates, forces, condition = r.lengths[0], r.rates[0], r.forces[0], float(r.condition[0])
+            lengths, rates, forces, condition = (
+                r.lengths[0],
+                r.rates[0],
+                r.forces[0],
+                float(r.condition[0]),
+            )
             check_output(lengths, rates, r.accelerations[0], forces, condition, cfg.limits)
         except SetpointRejected as rejection:
             self._reject(rejection, setpoint.stamp_ns)
             return
         if cfg.publish_joint_state:
-            self._joint_state_pub.publish(conversions.joint_state(
-                sp.stamp_ns, cfg.params.base_frame, cfg.params.joint_names, lengths, rates, forces))
+            self._joint_state_pub.publish(
+                conversions.joint_state(
+                    sp.stamp_ns,
+                    cfg.params.base_frame,
+                    cfg.params.joint_names,
+                    lengths,
+                    rates,
+                    forces,
+                )
+            )
         if cfg.publish_effort_command:
             self._effort_pub.publish(conversions.effort_command(forces))
         latency_ns = self.get_clock().now().nanoseconds - sp.stamp_ns
         self._stats.record_published(compute_ns, latency_ns, lengths, condition)
 
     def _reject(self, rejection: SetpointRejected, stamp_ns: Optional[int] = None) -> None:
-        where = f" (stamp {stamp_ns} ns)" if stamp_ns is not None else ""
+        where = f' (stamp {stamp_ns} ns)' if stamp_ns is not None else ''
         self._stats.record_rejected(rejection.reason, rejection.detail + where)
-        self._warn(rejection.reason, f"setpoint rejected, {rejection.reason}: {rejection.detail}{where}")
+        self._warn(
+            rejection.reason, f'setpoint rejected, {rejection.reason}: {rejection.detail}{where}'
+        )
 
     def _on_drop(self, drop: Drop) -> None:
-        text = (f"partial setpoint stamp {drop.stamp_ns} ns with only {', '.join(drop.parts)} dropped "
-                f"({drop.reason})")
+        text = (
+            f'partial setpoint stamp {drop.stamp_ns} ns with only {", ".join(drop.parts)} dropped '
+            f'({drop.reason})'
+        )
         self._stats.record_dropped(drop.reason, 1, text)
         self._warn(drop.reason, text)
 
@@ -596,7 +769,9 @@ class FeedforwardNode(Node):
             return
         self._last_warning_ns[key] = now
         more = self._suppressed.pop(key, 0)
-        self._log.warning(text + (f" [+{more} more '{key}' since the last warning]" if more else ""))
+        self._log.warning(
+            text + (f" [+{more} more '{key}' since the last warning]" if more else '')
+        )
 
     # diagnostics -----------------------------------------------------------------------------------
     def _on_diagnostics_timer(self) -> None:
@@ -614,15 +789,20 @@ class FeedforwardNode(Node):
         level, message, values = self._stats.report(period_s, self._sync.pending_count)
         cfg = self._config
         values = values + [
-            ("model backend", cfg.model.backend),
-            ("base_frame", cfg.params.base_frame),
-            ("leg_length_limits [m]", f"[{cfg.limits.leg_length_min:g}, {cfg.limits.leg_length_max:g}]"),
-            ("max_condition_number", f"{cfg.limits.max_condition_number:g}"),
-            ("parameter warnings", "; ".join(cfg.params.warnings) or "none"),
+            ('model backend', cfg.model.backend),
+            ('base_frame', cfg.params.base_frame),
+            (
+                'leg_length_limits [m]',
+                f'[{cfg.limits.leg_length_min:g}, {cfg.limits.leg_length_max:g}]',
+            ),
+            ('max_condition_number', f'{cfg.limits.max_condition_number:g}'),
+            ('parameter warnings', '; '.join(cfg.params.warnings) or 'none'),
         ]
-        name = f"{self.get_fully_qualified_name()}: inverse dynamics feedforward"
-        return conversions.diagnostic_array(self.get_clock().now().nanoseconds,
-                                            [(name, level, message, cfg.params.base_frame, values)])
+        name = f'{self.get_fully_qualified_name()}: inverse dynamics feedforward'
+        return conversions.diagnostic_array(
+            self.get_clock().now().nanoseconds,
+            [(name, level, message, cfg.params.base_frame, values)],
+        )
 
 
 def main(args: Optional[Sequence[str]] = None) -> int:
@@ -651,5 +831,5 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     return code
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

@@ -35,101 +35,166 @@ import numpy as np
 from stewart_dynamics.tools.trajectory import SetpointSeries
 
 __all__ = [
-    "BagError", "BagMessage", "BagWriter", "MSGDEFS", "TYPE_HASHES",
-    "POSE_TOPIC", "TWIST_TOPIC", "ACCEL_TOPIC", "TRAJECTORY_TOPIC", "FEEDFORWARD_TOPIC", "EFFORT_TOPIC",
-    "POSE_TYPE", "TWIST_TYPE", "ACCEL_TYPE", "TRAJECTORY_TYPE", "JOINT_STATE_TYPE", "FLOAT64_ARRAY_TYPE",
-    "SETPOINT_TOPICS", "OUTPUT_TOPICS",
-    "ns_to_time", "time_to_ns", "resolve_mcap", "bag_topics", "read_messages", "write_bag",
-    "setpoint_messages", "multidof_messages", "RawSetpoints", "read_setpoints", "pair_setpoints",
-    "unpack_trajectories",
-    "feedforward_messages", "FeedforwardSeries", "feedforward_arrays", "read_feedforward",
+    'BagError',
+    'BagMessage',
+    'BagWriter',
+    'MSGDEFS',
+    'TYPE_HASHES',
+    'POSE_TOPIC',
+    'TWIST_TOPIC',
+    'ACCEL_TOPIC',
+    'TRAJECTORY_TOPIC',
+    'FEEDFORWARD_TOPIC',
+    'EFFORT_TOPIC',
+    'POSE_TYPE',
+    'TWIST_TYPE',
+    'ACCEL_TYPE',
+    'TRAJECTORY_TYPE',
+    'JOINT_STATE_TYPE',
+    'FLOAT64_ARRAY_TYPE',
+    'SETPOINT_TOPICS',
+    'OUTPUT_TOPICS',
+    'ns_to_time',
+    'time_to_ns',
+    'resolve_mcap',
+    'bag_topics',
+    'read_messages',
+    'write_bag',
+    'setpoint_messages',
+    'multidof_messages',
+    'RawSetpoints',
+    'read_setpoints',
+    'pair_setpoints',
+    'unpack_trajectories',
+    'feedforward_messages',
+    'FeedforwardSeries',
+    'feedforward_arrays',
+    'read_feedforward',
 ]
 
-POSE_TOPIC = "/platform/pose_setpoint"
-TWIST_TOPIC = "/platform/twist_setpoint"
-ACCEL_TOPIC = "/platform/accel_setpoint"
-TRAJECTORY_TOPIC = "/platform/trajectory_setpoint"
-FEEDFORWARD_TOPIC = "/legs/feedforward"
-EFFORT_TOPIC = "/legs/effort_command"
+POSE_TOPIC = '/platform/pose_setpoint'
+TWIST_TOPIC = '/platform/twist_setpoint'
+ACCEL_TOPIC = '/platform/accel_setpoint'
+TRAJECTORY_TOPIC = '/platform/trajectory_setpoint'
+FEEDFORWARD_TOPIC = '/legs/feedforward'
+EFFORT_TOPIC = '/legs/effort_command'
 
-POSE_TYPE = "geometry_msgs/msg/PoseStamped"
-TWIST_TYPE = "geometry_msgs/msg/TwistStamped"
-ACCEL_TYPE = "geometry_msgs/msg/AccelStamped"
-TRAJECTORY_TYPE = "trajectory_msgs/msg/MultiDOFJointTrajectory"
-JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
-FLOAT64_ARRAY_TYPE = "std_msgs/msg/Float64MultiArray"
+POSE_TYPE = 'geometry_msgs/msg/PoseStamped'
+TWIST_TYPE = 'geometry_msgs/msg/TwistStamped'
+ACCEL_TYPE = 'geometry_msgs/msg/AccelStamped'
+TRAJECTORY_TYPE = 'trajectory_msgs/msg/MultiDOFJointTrajectory'
+JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
+FLOAT64_ARRAY_TYPE = 'std_msgs/msg/Float64MultiArray'
 
 SETPOINT_TOPICS = {POSE_TOPIC: POSE_TYPE, TWIST_TOPIC: TWIST_TYPE, ACCEL_TOPIC: ACCEL_TYPE}
 OUTPUT_TOPICS = {FEEDFORWARD_TOPIC: JOINT_STATE_TYPE, EFFORT_TOPIC: FLOAT64_ARRAY_TYPE}
 
 _NS = 1_000_000_000
-_SEP = "=" * 80 + "\n"
+_SEP = '=' * 80 + '\n'
 
 _DEF = {
-    "std_msgs/Header": "builtin_interfaces/Time stamp\nstring frame_id\n",
-    "builtin_interfaces/Time": "int32 sec\nuint32 nanosec\n",
-    "builtin_interfaces/Duration": "int32 sec\nuint32 nanosec\n",
-    "geometry_msgs/Pose": "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n",
-    "geometry_msgs/Point": "float64 x\nfloat64 y\nfloat64 z\n",
-    "geometry_msgs/Quaternion": "float64 x\nfloat64 y\nfloat64 z\nfloat64 w\n",
-    "geometry_msgs/Vector3": "float64 x\nfloat64 y\nfloat64 z\n",
-    "geometry_msgs/Twist": "geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n",
-    "geometry_msgs/Accel": "geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n",
-    "geometry_msgs/Transform": "geometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n",
-    "trajectory_msgs/MultiDOFJointTrajectoryPoint": (
-        "geometry_msgs/Transform[] transforms\ngeometry_msgs/Twist[] velocities\n"
-        "geometry_msgs/Twist[] accelerations\nbuiltin_interfaces/Duration time_from_start\n"),
-    "std_msgs/MultiArrayLayout": "std_msgs/MultiArrayDimension[] dim\nuint32 data_offset\n",
-    "std_msgs/MultiArrayDimension": "string label\nuint32 size\nuint32 stride\n",
+    'std_msgs/Header': 'builtin_interfaces/Time stamp\nstring frame_id\n',
+    'builtin_interfaces/Time': 'int32 sec\nuint32 nanosec\n',
+    'builtin_interfaces/Duration': 'int32 sec\nuint32 nanosec\n',
+    'geometry_msgs/Pose': 'geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n',
+    'geometry_msgs/Point': 'float64 x\nfloat64 y\nfloat64 z\n',
+    'geometry_msgs/Quaternion': 'float64 x\nfloat64 y\nfloat64 z\nfloat64 w\n',
+    'geometry_msgs/Vector3': 'float64 x\nfloat64 y\nfloat64 z\n',
+    'geometry_msgs/Twist': 'geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n',
+    'geometry_msgs/Accel': 'geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n',
+    'geometry_msgs/Transform': 'geometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n',
+    'trajectory_msgs/MultiDOFJointTrajectoryPoint': (
+        'geometry_msgs/Transform[] transforms\ngeometry_msgs/Twist[] velocities\n'
+        'geometry_msgs/Twist[] accelerations\nbuiltin_interfaces/Duration time_from_start\n'
+    ),
+    'std_msgs/MultiArrayLayout': 'std_msgs/MultiArrayDimension[] dim\nuint32 data_offset\n',
+    'std_msgs/MultiArrayDimension': 'string label\nuint32 size\nuint32 stride\n',
 }
 
 
 def _msgdef(top: str, deps: Sequence[str]) -> str:
-    return top + "".join(f"{_SEP}MSG: {d}\n{_DEF[d]}" for d in deps)
+    return top + ''.join(f'{_SEP}MSG: {d}\n{_DEF[d]}' for d in deps)
 
 
 #: ros2msg schema text (top-level definition followed by every dependency, the rosbag2 format).
 MSGDEFS: dict[str, str] = {
-    POSE_TYPE: _msgdef("std_msgs/Header header\ngeometry_msgs/Pose pose\n",
-                       ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Pose",
-                        "geometry_msgs/Point", "geometry_msgs/Quaternion"]),
-    TWIST_TYPE: _msgdef("std_msgs/Header header\ngeometry_msgs/Twist twist\n",
-                        ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Twist",
-                         "geometry_msgs/Vector3"]),
-    ACCEL_TYPE: _msgdef("std_msgs/Header header\ngeometry_msgs/Accel accel\n",
-                        ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Accel",
-                         "geometry_msgs/Vector3"]),
+    POSE_TYPE: _msgdef(
+        'std_msgs/Header header\ngeometry_msgs/Pose pose\n',
+        [
+            'std_msgs/Header',
+            'builtin_interfaces/Time',
+            'geometry_msgs/Pose',
+            'geometry_msgs/Point',
+            'geometry_msgs/Quaternion',
+        ],
+    ),
+    TWIST_TYPE: _msgdef(
+        'std_msgs/Header header\ngeometry_msgs/Twist twist\n',
+        [
+            'std_msgs/Header',
+            'builtin_interfaces/Time',
+            'geometry_msgs/Twist',
+            'geometry_msgs/Vector3',
+        ],
+    ),
+    ACCEL_TYPE: _msgdef(
+        'std_msgs/Header header\ngeometry_msgs/Accel accel\n',
+        [
+            'std_msgs/Header',
+            'builtin_interfaces/Time',
+            'geometry_msgs/Accel',
+            'geometry_msgs/Vector3',
+        ],
+    ),
     TRAJECTORY_TYPE: _msgdef(
-        "std_msgs/Header header\nstring[] joint_names\ntrajectory_msgs/MultiDOFJointTrajectoryPoint[] points\n",
-        ["std_msgs/Header", "builtin_interfaces/Time", "trajectory_msgs/MultiDOFJointTrajectoryPoint",
-         "geometry_msgs/Transform", "geometry_msgs/Vector3", "geometry_msgs/Quaternion",
-         "geometry_msgs/Twist", "builtin_interfaces/Duration"]),
+        'std_msgs/Header header\nstring[] joint_names\ntrajectory_msgs/MultiDOFJointTrajectoryPoint[] points\n',
+        [
+            'std_msgs/Header',
+            'builtin_interfaces/Time',
+            'trajectory_msgs/MultiDOFJointTrajectoryPoint',
+            'geometry_msgs/Transform',
+            'geometry_msgs/Vector3',
+            'geometry_msgs/Quaternion',
+            'geometry_msgs/Twist',
+            'builtin_interfaces/Duration',
+        ],
+    ),
     JOINT_STATE_TYPE: _msgdef(
-        "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n",
-        ["std_msgs/Header", "builtin_interfaces/Time"]),
-    FLOAT64_ARRAY_TYPE: _msgdef("std_msgs/MultiArrayLayout layout\nfloat64[] data\n",
-                                ["std_msgs/MultiArrayLayout", "std_msgs/MultiArrayDimension"]),
+        'std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n',
+        ['std_msgs/Header', 'builtin_interfaces/Time'],
+    ),
+    FLOAT64_ARRAY_TYPE: _msgdef(
+        'std_msgs/MultiArrayLayout layout\nfloat64[] data\n',
+        ['std_msgs/MultiArrayLayout', 'std_msgs/MultiArrayDimension'],
+    ),
 }
 
 #: RIHS01 type hashes of the Jazzy definitions (metadata.yaml ``type_description_hash``; rosbags checks
 #: them against the embedded schemas, and test_bags checks them against rosbags' Jazzy type store).
 TYPE_HASHES: dict[str, str] = {
-    POSE_TYPE: "RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8",
-    TWIST_TYPE: "RIHS01_5f0fcd4f81d5d06ad9b4c4c63e3ea51b82d6ae4d0558f1d475229b1121db6f64",
-    ACCEL_TYPE: "RIHS01_ef1df9eabae0a708cc049a061ebcddc4e2a5f745730100ba680e086a9698b165",
-    TRAJECTORY_TYPE: "RIHS01_3a18fd095292a65cfde8833c72985a30af981f3ec44494655c6267262b443a4a",
-    JOINT_STATE_TYPE: "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e",
-    FLOAT64_ARRAY_TYPE: "RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f",
+    POSE_TYPE: 'RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8',
+    TWIST_TYPE: 'RIHS01_5f0fcd4f81d5d06ad9b4c4c63e3ea51b82d6ae4d0558f1d475229b1121db6f64',
+    ACCEL_TYPE: 'RIHS01_ef1df9eabae0a708cc049a061ebcddc4e2a5f745730100ba680e086a9698b165',
+    TRAJECTORY_TYPE: 'RIHS01_3a18fd095292a65cfde8833c72985a30af981f3ec44494655c6267262b443a4a',
+    JOINT_STATE_TYPE: 'RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e',
+    FLOAT64_ARRAY_TYPE: 'RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f',
 }
 
 #: QoS recorded in metadata.yaml for every topic (reliable, volatile, keep_last 1000 -- what the node uses
 #: is up to the node; this is only what a recorder would have offered).
-_QOS = [{
-    "history": "keep_last", "depth": 1000, "reliability": "reliable", "durability": "volatile",
-    "deadline": {"sec": 9223372036, "nsec": 854775807}, "lifespan": {"sec": 9223372036, "nsec": 854775807},
-    "liveliness": "automatic", "liveliness_lease_duration": {"sec": 9223372036, "nsec": 854775807},
-    "avoid_ros_namespace_conventions": False,
-}]
+_QOS = [
+    {
+        'history': 'keep_last',
+        'depth': 1000,
+        'reliability': 'reliable',
+        'durability': 'volatile',
+        'deadline': {'sec': 9223372036, 'nsec': 854775807},
+        'lifespan': {'sec': 9223372036, 'nsec': 854775807},
+        'liveliness': 'automatic',
+        'liveliness_lease_duration': {'sec': 9223372036, 'nsec': 854775807},
+        'avoid_ros_namespace_conventions': False,
+    }
+]
 
 
 class BagError(Exception):
@@ -138,12 +203,13 @@ class BagError(Exception):
 
 # --------------------------------------------------------------------------------------------- stamps
 
+
 def ns_to_time(ns: int) -> dict[str, int]:
     """``builtin_interfaces/Time`` dict of an integer stamp [ns since the epoch] (``ns >= 0``)."""
     ns = int(ns)
     if ns < 0:
-        raise ValueError(f"negative stamp {ns} ns")
-    return {"sec": ns // _NS, "nanosec": ns % _NS}
+        raise ValueError(f'negative stamp {ns} ns')
+    return {'sec': ns // _NS, 'nanosec': ns % _NS}
 
 
 def time_to_ns(t: Any) -> int:
@@ -152,10 +218,11 @@ def time_to_ns(t: Any) -> int:
 
 
 def _fmt_stamp(ns: int) -> str:
-    return f"{ns // _NS}.{ns % _NS:09d} s"
+    return f'{ns // _NS}.{ns % _NS:09d} s'
 
 
 # ------------------------------------------------------------------------------------------------ I/O
+
 
 @dataclass(frozen=True)
 class BagMessage:
@@ -166,7 +233,7 @@ class BagMessage:
     msgtype: str
     log_time: int
     msg: Any
-    data: bytes = b""
+    data: bytes = b''
 
 
 def resolve_mcap(path: str | os.PathLike) -> Path:
@@ -174,58 +241,66 @@ def resolve_mcap(path: str | os.PathLike) -> Path:
     ``metadata.yaml``. Raises :class:`BagError` for a missing path or a malformed directory."""
     p = Path(path)
     if not p.exists():
-        raise BagError(f"{p}: no such file or directory")
+        raise BagError(f'{p}: no such file or directory')
     if p.is_file():
-        with open(p, "rb") as f:
+        with open(p, 'rb') as f:
             magic = f.read(8)
-        if magic != b"\x89MCAP0\r\n":
-            raise BagError(f"{p}: not an MCAP file (bad magic bytes)")
+        if magic != b'\x89MCAP0\r\n':
+            raise BagError(f'{p}: not an MCAP file (bad magic bytes)')
         return p
-    meta = p / "metadata.yaml"
+    meta = p / 'metadata.yaml'
     if not meta.is_file():
-        raise BagError(f"{p}: not a rosbag2 directory (no metadata.yaml)")
+        raise BagError(f'{p}: not a rosbag2 directory (no metadata.yaml)')
     import yaml
+
     try:
-        info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
-        storage = info.get("storage_identifier")
-        files = list(info["relative_file_paths"])
+        info = yaml.safe_load(meta.read_text())['rosbag2_bagfile_information']
+        storage = info.get('storage_identifier')
+        files = list(info['relative_file_paths'])
     except Exception as exc:  # noqa: BLE001 - any malformation is the same user-facing problem
-        raise BagError(f"{meta}: malformed rosbag2 metadata ({type(exc).__name__}: {exc})") from None
-    if storage != "mcap":
+        raise BagError(
+            f'{meta}: malformed rosbag2 metadata ({type(exc).__name__}: {exc})'
+        ) from None
+    if storage != 'mcap':
         raise BagError(f"{p}: storage '{storage}' is not supported (only mcap)")
     if len(files) != 1:
-        raise BagError(f"{p}: expected one storage file, metadata.yaml lists {len(files)}")
+        raise BagError(f'{p}: expected one storage file, metadata.yaml lists {len(files)}')
     f = p / Path(files[0]).name
     if not f.is_file():
-        raise BagError(f"{p}: storage file {f.name} listed in metadata.yaml is missing")
+        raise BagError(f'{p}: storage file {f.name} listed in metadata.yaml is missing')
     return resolve_mcap(f)
 
 
 def _corrupt(path: Path, exc: BaseException) -> BagError:
-    detail = str(exc).splitlines()[0] if str(exc) else ""
-    return BagError(f"{path}: corrupt or truncated MCAP file ({type(exc).__name__}"
-                    f"{': ' + detail if detail else ''})")
+    detail = str(exc).splitlines()[0] if str(exc) else ''
+    return BagError(
+        f'{path}: corrupt or truncated MCAP file ({type(exc).__name__}'
+        f'{": " + detail if detail else ""})'
+    )
 
 
 def bag_topics(path: str | os.PathLike) -> dict[str, str]:
     """``{topic: ros_type}`` of every channel of a bag, from the MCAP summary (schemas must be ros2msg)."""
     from mcap.reader import make_reader
+
     f = resolve_mcap(path)
     try:
-        with open(f, "rb") as fh:
+        with open(f, 'rb') as fh:
             summary = make_reader(fh).get_summary()
     except Exception as exc:  # noqa: BLE001 - mcap raises many types for damaged files
         raise _corrupt(f, exc) from None
     if summary is None:
-        raise BagError(f"{f}: MCAP file has no summary section (truncated or still being written)")
+        raise BagError(f'{f}: MCAP file has no summary section (truncated or still being written)')
     out = {}
     for ch in summary.channels.values():
         schema = summary.schemas.get(ch.schema_id)
-        out[ch.topic] = schema.name if schema is not None else ""
+        out[ch.topic] = schema.name if schema is not None else ''
     return out
 
 
-def read_messages(path: str | os.PathLike, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
+def read_messages(
+    path: str | os.PathLike, topics: Iterable[str] | None = None
+) -> Iterator[BagMessage]:
     """Decoded messages of ``topics`` (all when None) in log-time order.
 
     CRCs are validated; a damaged file raises :class:`BagError` (possibly after some messages were
@@ -233,16 +308,24 @@ def read_messages(path: str | os.PathLike, topics: Iterable[str] | None = None) 
     """
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
+
     f = resolve_mcap(path)
     topics = None if topics is None else list(topics)
     try:
-        with open(f, "rb") as fh:
+        with open(f, 'rb') as fh:
             reader = make_reader(fh, validate_crcs=True, decoder_factories=[DecoderFactory()])
             if reader.get_summary() is None:
-                raise BagError(f"{f}: MCAP file has no summary section (truncated or still being written)")
+                raise BagError(
+                    f'{f}: MCAP file has no summary section (truncated or still being written)'
+                )
             for schema, channel, message, decoded in reader.iter_decoded_messages(topics=topics):
-                yield BagMessage(channel.topic, schema.name if schema else "", message.log_time, decoded,
-                                 message.data)
+                yield BagMessage(
+                    channel.topic,
+                    schema.name if schema else '',
+                    message.log_time,
+                    decoded,
+                    message.data,
+                )
     except BagError:
         raise
     except Exception as exc:  # noqa: BLE001
@@ -258,33 +341,41 @@ class BagWriter:
     deleted. Messages are dicts (or objects) with the message's fields; ``log_time`` in ns.
     """
 
-    def __init__(self, path: str | os.PathLike, topics: Mapping[str, str], *, compress: bool = True):
+    def __init__(
+        self, path: str | os.PathLike, topics: Mapping[str, str], *, compress: bool = True
+    ):
         import yaml
         from mcap.writer import CompressionType, Writer
+
         # mcap_ros2's own Writer cannot attach channel metadata; rosbag2 (and rosbags, which matches the
         # QoS of metadata.yaml against it) needs ``offered_qos_profiles`` there. So: the plain mcap writer,
         # with the CDR encoders mcap_ros2.writer.Writer itself uses.
         from mcap_ros2 import __version__ as mcap_ros2_version
         from mcap_ros2._dynamic import serialize_dynamic
+
         self.path = Path(path)
-        self.bare = self.path.suffix == ".mcap"
-        parent = self.path.parent if str(self.path.parent) else Path(".")
+        self.bare = self.path.suffix == '.mcap'
+        parent = self.path.parent if str(self.path.parent) else Path('.')
         if not parent.is_dir():
-            raise BagError(f"{self.path}: output directory {parent} does not exist")
+            raise BagError(f'{self.path}: output directory {parent} does not exist')
         unknown = [t for t in topics.values() if t not in MSGDEFS]
         if unknown:
-            raise ValueError(f"no message definition for {unknown}")
+            raise ValueError(f'no message definition for {unknown}')
         self.topics = dict(topics)
-        self._tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=parent))
+        self._tmp = Path(tempfile.mkdtemp(prefix=f'.{self.path.name}.', suffix='.tmp', dir=parent))
         try:
             umask = os.umask(0)
             os.umask(umask)
             os.chmod(self._tmp, 0o777 & ~umask)
-            self._mcap_name = self.path.name if self.bare else f"{self.path.name}_0.mcap"
-            self._fh = open(self._tmp / self._mcap_name, "wb")
-            self._writer = Writer(self._fh, compression=CompressionType.ZSTD if compress else CompressionType.NONE)
-            self._writer.start(profile="ros2",
-                               library=f"stewart_dynamics.bags (mcap-ros2-support {mcap_ros2_version})")
+            self._mcap_name = self.path.name if self.bare else f'{self.path.name}_0.mcap'
+            self._fh = open(self._tmp / self._mcap_name, 'wb')
+            self._writer = Writer(
+                self._fh, compression=CompressionType.ZSTD if compress else CompressionType.NONE
+            )
+            self._writer.start(
+                profile='ros2',
+                library=f'stewart_dynamics.bags (mcap-ros2-support {mcap_ros2_version})',
+            )
         except BaseException:
             shutil.rmtree(self._tmp, ignore_errors=True)
             raise
@@ -294,11 +385,19 @@ class BagWriter:
         schema_ids: dict[str, int] = {}
         for topic, msgtype in self.topics.items():
             if msgtype not in schema_ids:
-                schema_ids[msgtype] = self._writer.register_schema(msgtype, "ros2msg", MSGDEFS[msgtype].encode())
+                schema_ids[msgtype] = self._writer.register_schema(
+                    msgtype, 'ros2msg', MSGDEFS[msgtype].encode()
+                )
                 self._encoders[msgtype] = serialize_dynamic(msgtype, MSGDEFS[msgtype])[msgtype]
             self._channels[topic] = self._writer.register_channel(
-                topic=topic, message_encoding="cdr", schema_id=schema_ids[msgtype],
-                metadata={"offered_qos_profiles": qos_text, "topic_type_hash": TYPE_HASHES[msgtype]})
+                topic=topic,
+                message_encoding='cdr',
+                schema_id=schema_ids[msgtype],
+                metadata={
+                    'offered_qos_profiles': qos_text,
+                    'topic_type_hash': TYPE_HASHES[msgtype],
+                },
+            )
         self._counts = {t: 0 for t in self.topics}
         self._t_min: int | None = None
         self._t_max: int | None = None
@@ -308,8 +407,13 @@ class BagWriter:
         """Encode and write one message of ``topic`` at ``log_time`` [ns]."""
         log_time = int(log_time)
         data = self._encoders[self.topics[topic]](msg)
-        self._writer.add_message(channel_id=self._channels[topic], log_time=log_time, data=data,
-                                 publish_time=log_time, sequence=self._counts[topic])
+        self._writer.add_message(
+            channel_id=self._channels[topic],
+            log_time=log_time,
+            data=data,
+            publish_time=log_time,
+            sequence=self._counts[topic],
+        )
         self._counts[topic] += 1
         self._t_min = log_time if self._t_min is None else min(self._t_min, log_time)
         self._t_max = log_time if self._t_max is None else max(self._t_max, log_time)
@@ -317,8 +421,13 @@ class BagWriter:
     def write_raw(self, topic: str, log_time: int, data: bytes) -> None:
         """Write one already CDR-serialised message (e.g. as received from DDS) of ``topic``."""
         log_time = int(log_time)
-        self._writer.add_message(channel_id=self._channels[topic], log_time=log_time, data=bytes(data),
-                                 publish_time=log_time, sequence=self._counts[topic])
+        self._writer.add_message(
+            channel_id=self._channels[topic],
+            log_time=log_time,
+            data=bytes(data),
+            publish_time=log_time,
+            sequence=self._counts[topic],
+        )
         self._counts[topic] += 1
         self._t_min = log_time if self._t_min is None else min(self._t_min, log_time)
         self._t_max = log_time if self._t_max is None else max(self._t_max, log_time)
@@ -327,25 +436,41 @@ class BagWriter:
         n = sum(self._counts.values())
         start = self._t_min or 0
         duration = (self._t_max - self._t_min) if n else 0
-        return {"rosbag2_bagfile_information": {
-            "version": 9,
-            "storage_identifier": "mcap",
-            "duration": {"nanoseconds": duration},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": n,
-            "topics_with_message_count": [
-                {"topic_metadata": {"name": t, "type": ty, "serialization_format": "cdr",
-                                    "offered_qos_profiles": copy.deepcopy(_QOS), "type_description_hash": TYPE_HASHES[ty]},
-                 "message_count": self._counts[t]}
-                for t, ty in self.topics.items()],
-            "compression_format": "",
-            "compression_mode": "",
-            "relative_file_paths": [self._mcap_name],
-            "files": [{"path": self._mcap_name, "starting_time": {"nanoseconds_since_epoch": start},
-                       "duration": {"nanoseconds": duration}, "message_count": n}],
-            "custom_data": {"writer": "stewart_dynamics.bags"},
-            "ros_distro": "jazzy",
-        }}
+        return {
+            'rosbag2_bagfile_information': {
+                'version': 9,
+                'storage_identifier': 'mcap',
+                'duration': {'nanoseconds': duration},
+                'starting_time': {'nanoseconds_since_epoch': start},
+                'message_count': n,
+                'topics_with_message_count': [
+                    {
+                        'topic_metadata': {
+                            'name': t,
+                            'type': ty,
+                            'serialization_format': 'cdr',
+                            'offered_qos_profiles': copy.deepcopy(_QOS),
+                            'type_description_hash': TYPE_HASHES[ty],
+                        },
+                        'message_count': self._counts[t],
+                    }
+                    for t, ty in self.topics.items()
+                ],
+                'compression_format': '',
+                'compression_mode': '',
+                'relative_file_paths': [self._mcap_name],
+                'files': [
+                    {
+                        'path': self._mcap_name,
+                        'starting_time': {'nanoseconds_since_epoch': start},
+                        'duration': {'nanoseconds': duration},
+                        'message_count': n,
+                    }
+                ],
+                'custom_data': {'writer': 'stewart_dynamics.bags'},
+                'ros_distro': 'jazzy',
+            }
+        }
 
     def close(self) -> Path:
         """Finish the MCAP file, write metadata.yaml (directory bags) and move the bag into place."""
@@ -359,14 +484,17 @@ class BagWriter:
 
     def _finish_and_move(self) -> Path:
         import yaml
+
         self._writer.finish()
         self._fh.close()
         if not self.bare:
-            (self._tmp / "metadata.yaml").write_text(yaml.safe_dump(self._metadata(), sort_keys=False))
+            (self._tmp / 'metadata.yaml').write_text(
+                yaml.safe_dump(self._metadata(), sort_keys=False)
+            )
         src = self._tmp / self._mcap_name if self.bare else self._tmp
         old = None
         if self.path.is_dir() and not self.path.is_symlink():
-            old = self.path.with_name(f".{self.path.name}.old.{os.getpid()}")
+            old = self.path.with_name(f'.{self.path.name}.old.{os.getpid()}')
             os.rename(self.path, old)
         try:
             os.replace(src, self.path)
@@ -391,7 +519,7 @@ class BagWriter:
             shutil.rmtree(self._tmp, ignore_errors=True)
             self._done = True
 
-    def __enter__(self) -> "BagWriter":
+    def __enter__(self) -> 'BagWriter':
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
@@ -406,8 +534,9 @@ class BagWriter:
         return dict(self._counts)
 
 
-def write_bag(path: str | os.PathLike, topics: Mapping[str, str],
-              messages: Iterable[tuple[str, int, Any]]) -> Path:
+def write_bag(
+    path: str | os.PathLike, topics: Mapping[str, str], messages: Iterable[tuple[str, int, Any]]
+) -> Path:
     """Write ``(topic, log_time_ns, msg)`` triples to a new bag at ``path`` atomically; returns the path."""
     with BagWriter(path, topics) as w:
         for topic, t, msg in messages:
@@ -417,29 +546,58 @@ def write_bag(path: str | os.PathLike, topics: Mapping[str, str],
 
 # ------------------------------------------------------------------------- pure message conversions
 
+
 def _vec(v: np.ndarray) -> dict[str, float]:
-    return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
+    return {'x': float(v[0]), 'y': float(v[1]), 'z': float(v[2])}
 
 
 def _quat(q: np.ndarray) -> dict[str, float]:
-    return {"x": float(q[0]), "y": float(q[1]), "z": float(q[2]), "w": float(q[3])}
+    return {'x': float(q[0]), 'y': float(q[1]), 'z': float(q[2]), 'w': float(q[3])}
 
 
 def setpoint_messages(series: SetpointSeries) -> Iterator[tuple[str, int, dict]]:
     """``(topic, log_time, msg)`` for the three setpoint topics, one stamp per setpoint (log time = stamp)."""
     for k in range(len(series)):
         stamp = int(series.stamps[k])
-        header = {"stamp": ns_to_time(stamp), "frame_id": series.frame_id}
-        yield POSE_TOPIC, stamp, {"header": header, "pose": {
-            "position": _vec(series.position[k]), "orientation": _quat(series.orientation[k])}}
-        yield TWIST_TOPIC, stamp, {"header": header, "twist": {
-            "linear": _vec(series.linear_velocity[k]), "angular": _vec(series.angular_velocity[k])}}
-        yield ACCEL_TOPIC, stamp, {"header": header, "accel": {
-            "linear": _vec(series.linear_acceleration[k]), "angular": _vec(series.angular_acceleration[k])}}
+        header = {'stamp': ns_to_time(stamp), 'frame_id': series.frame_id}
+        yield (
+            POSE_TOPIC,
+            stamp,
+            {
+                'header': header,
+                'pose': {
+                    'position': _vec(series.position[k]),
+                    'orientation': _quat(series.orientation[k]),
+                },
+            },
+        )
+        yield (
+            TWIST_TOPIC,
+            stamp,
+            {
+                'header': header,
+                'twist': {
+                    'linear': _vec(series.linear_velocity[k]),
+                    'angular': _vec(series.angular_velocity[k]),
+                },
+            },
+        )
+        yield (
+            ACCEL_TOPIC,
+            stamp,
+            {
+                'header': header,
+                'accel': {
+                    'linear': _vec(series.linear_acceleration[k]),
+                    'angular': _vec(series.angular_acceleration[k]),
+                },
+            },
+        )
 
 
-def multidof_messages(series: SetpointSeries, points_per_message: int = 100,
-                      joint_name: str = "platform") -> Iterator[tuple[str, int, dict]]:
+def multidof_messages(
+    series: SetpointSeries, points_per_message: int = 100, joint_name: str = 'platform'
+) -> Iterator[tuple[str, int, dict]]:
     """The setpoints as ``/platform/trajectory_setpoint`` MultiDOFJointTrajectory messages.
 
     Each message carries ``points_per_message`` consecutive setpoints; its header.stamp is the first one's
@@ -451,16 +609,38 @@ def multidof_messages(series: SetpointSeries, points_per_message: int = 100,
         t0 = int(series.stamps[start])
         points = []
         for k in range(start, min(n, start + points_per_message)):
-            points.append({
-                "transforms": [{"translation": _vec(series.position[k]), "rotation": _quat(series.orientation[k])}],
-                "velocities": [{"linear": _vec(series.linear_velocity[k]),
-                                "angular": _vec(series.angular_velocity[k])}],
-                "accelerations": [{"linear": _vec(series.linear_acceleration[k]),
-                                   "angular": _vec(series.angular_acceleration[k])}],
-                "time_from_start": ns_to_time(int(series.stamps[k]) - t0),
-            })
-        yield TRAJECTORY_TOPIC, t0, {"header": {"stamp": ns_to_time(t0), "frame_id": series.frame_id},
-                                     "joint_names": [joint_name], "points": points}
+            points.append(
+                {
+                    'transforms': [
+                        {
+                            'translation': _vec(series.position[k]),
+                            'rotation': _quat(series.orientation[k]),
+                        }
+                    ],
+                    'velocities': [
+                        {
+                            'linear': _vec(series.linear_velocity[k]),
+                            'angular': _vec(series.angular_velocity[k]),
+                        }
+                    ],
+                    'accelerations': [
+                        {
+                            'linear': _vec(series.linear_acceleration[k]),
+                            'angular': _vec(series.angular_acceleration[k]),
+                        }
+                    ],
+                    'time_from_start': ns_to_time(int(series.stamps[k]) - t0),
+                }
+            )
+        yield (
+            TRAJECTORY_TOPIC,
+            t0,
+            {
+                'header': {'stamp': ns_to_time(t0), 'frame_id': series.frame_id},
+                'joint_names': [joint_name],
+                'points': points,
+            },
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -508,45 +688,62 @@ def _raw(rows: dict[int, tuple], source: str, malformed: list | None = None) -> 
         return np.array([rows[s][i] for s in stamps], dtype=float).reshape(-1, w)
 
     return RawSetpoints(
-        stamps=np.array(stamps, dtype=np.int64), position=col(0, 3), orientation=col(1, 4),
-        linear_velocity=col(2, 3), angular_velocity=col(3, 3), linear_acceleration=col(4, 3),
-        angular_acceleration=col(5, 3), arrival=np.array([rows[s][6] for s in stamps], dtype=np.int64),
-        frame_ids=[rows[s][7] for s in stamps], source=source, malformed=list(malformed or []))
+        stamps=np.array(stamps, dtype=np.int64),
+        position=col(0, 3),
+        orientation=col(1, 4),
+        linear_velocity=col(2, 3),
+        angular_velocity=col(3, 3),
+        linear_acceleration=col(4, 3),
+        angular_acceleration=col(5, 3),
+        arrival=np.array([rows[s][6] for s in stamps], dtype=np.int64),
+        frame_ids=[rows[s][7] for s in stamps],
+        source=source,
+        malformed=list(malformed or []),
+    )
 
 
-def pair_setpoints(poses: Sequence[BagMessage], twists: Sequence[BagMessage],
-                   accels: Sequence[BagMessage]) -> RawSetpoints:
+def pair_setpoints(
+    poses: Sequence[BagMessage], twists: Sequence[BagMessage], accels: Sequence[BagMessage]
+) -> RawSetpoints:
     """Pair PoseStamped / TwistStamped / AccelStamped bag messages by ``header.stamp``.
 
     Every stamp must occur exactly once on each topic; otherwise :class:`BagError` names the first
     duplicate or unpaired stamp (and how many there are).
     """
     tables = []
-    for name, msgs in (("pose", poses), ("twist", twists), ("accel", accels)):
+    for name, msgs in (('pose', poses), ('twist', twists), ('accel', accels)):
         table: dict[int, BagMessage] = {}
         for m in msgs:
             s = time_to_ns(m.msg.header.stamp)
             if s in table:
-                raise BagError(f"duplicate {name} setpoint at stamp {_fmt_stamp(s)}")
+                raise BagError(f'duplicate {name} setpoint at stamp {_fmt_stamp(s)}')
             table[s] = m
         tables.append(table)
     all_stamps = set().union(*tables)
     unpaired = sorted(s for s in all_stamps if not all(s in t for t in tables))
     if unpaired:
         s = unpaired[0]
-        have = [n for n, t in zip(("pose", "twist", "accel"), tables) if s in t]
-        missing = [n for n, t in zip(("pose", "twist", "accel"), tables) if s not in t]
-        raise BagError(f"{len(unpaired)} unpaired setpoint stamp(s); first at {_fmt_stamp(s)} has "
-                       f"{'+'.join(have)} but no {'+'.join(missing)}")
+        have = [n for n, t in zip(('pose', 'twist', 'accel'), tables) if s in t]
+        missing = [n for n, t in zip(('pose', 'twist', 'accel'), tables) if s not in t]
+        raise BagError(
+            f'{len(unpaired)} unpaired setpoint stamp(s); first at {_fmt_stamp(s)} has '
+            f'{"+".join(have)} but no {"+".join(missing)}'
+        )
     P, T, A = tables
     rows = {}
     for s in all_stamps:
         p, t, a = P[s].msg, T[s].msg, A[s].msg
-        rows[s] = (_xyz(p.pose.position), _xyzw(p.pose.orientation), _xyz(t.twist.linear),
-                   _xyz(t.twist.angular), _xyz(a.accel.linear), _xyz(a.accel.angular),
-                   max(P[s].log_time, T[s].log_time, A[s].log_time),
-                   (p.header.frame_id, t.header.frame_id, a.header.frame_id))
-    return _raw(rows, "three_topics")
+        rows[s] = (
+            _xyz(p.pose.position),
+            _xyzw(p.pose.orientation),
+            _xyz(t.twist.linear),
+            _xyz(t.twist.angular),
+            _xyz(a.accel.linear),
+            _xyz(a.accel.angular),
+            max(P[s].log_time, T[s].log_time, A[s].log_time),
+            (p.header.frame_id, t.header.frame_id, a.header.frame_id),
+        )
+    return _raw(rows, 'three_topics')
 
 
 def unpack_trajectories(msgs: Sequence[BagMessage]) -> RawSetpoints:
@@ -562,16 +759,30 @@ def unpack_trajectories(msgs: Sequence[BagMessage]) -> RawSetpoints:
         for k, pt in enumerate(m.points):
             s = t0 + int(pt.time_from_start.sec) * _NS + int(pt.time_from_start.nanosec)
             if s in rows:
-                raise BagError(f"duplicate trajectory setpoint at stamp {_fmt_stamp(s)}")
+                raise BagError(f'duplicate trajectory setpoint at stamp {_fmt_stamp(s)}')
             shape = (len(pt.transforms), len(pt.velocities), len(pt.accelerations))
             if len(m.joint_names) > 1 or shape != (1, 1, 1):
-                malformed.append((s, bm.log_time, f"trajectory point {k} has (transforms, velocities, "
-                                  f"accelerations) = {shape} for {len(m.joint_names)} joint name(s)"))
+                malformed.append(
+                    (
+                        s,
+                        bm.log_time,
+                        f'trajectory point {k} has (transforms, velocities, '
+                        f'accelerations) = {shape} for {len(m.joint_names)} joint name(s)',
+                    )
+                )
                 continue
             tr, v, a = pt.transforms[0], pt.velocities[0], pt.accelerations[0]
-            rows[s] = (_xyz(tr.translation), _xyzw(tr.rotation), _xyz(v.linear), _xyz(v.angular),
-                       _xyz(a.linear), _xyz(a.angular), bm.log_time, (m.header.frame_id,))
-    return _raw(rows, "trajectory", malformed)
+            rows[s] = (
+                _xyz(tr.translation),
+                _xyzw(tr.rotation),
+                _xyz(v.linear),
+                _xyz(v.angular),
+                _xyz(a.linear),
+                _xyz(a.angular),
+                bm.log_time,
+                (m.header.frame_id,),
+            )
+    return _raw(rows, 'trajectory', malformed)
 
 
 def read_setpoints(path: str | os.PathLike) -> RawSetpoints:
@@ -583,29 +794,44 @@ def read_setpoints(path: str | os.PathLike) -> RawSetpoints:
     if have3:
         if len(have3) < 3:
             missing = [t for t in SETPOINT_TOPICS if t not in topics]
-            raise BagError(f"{path}: setpoint topic(s) {', '.join(missing)} missing (bag has "
-                           f"{', '.join(have3)})")
+            raise BagError(
+                f'{path}: setpoint topic(s) {", ".join(missing)} missing (bag has '
+                f'{", ".join(have3)})'
+            )
         wanted = dict(SETPOINT_TOPICS)
     elif TRAJECTORY_TOPIC in topics:
         wanted = {TRAJECTORY_TOPIC: TRAJECTORY_TYPE}
     else:
-        raise BagError(f"{path}: no setpoint topics (need {', '.join(SETPOINT_TOPICS)} or {TRAJECTORY_TOPIC}; "
-                       f"bag has {', '.join(sorted(topics)) or 'no topics'})")
+        raise BagError(
+            f'{path}: no setpoint topics (need {", ".join(SETPOINT_TOPICS)} or {TRAJECTORY_TOPIC}; '
+            f'bag has {", ".join(sorted(topics)) or "no topics"})'
+        )
     for t, ty in wanted.items():
         if topics[t] != ty:
-            raise BagError(f"{path}: topic {t} has type {topics[t] or '<no schema>'}, expected {ty}")
+            raise BagError(
+                f'{path}: topic {t} has type {topics[t] or "<no schema>"}, expected {ty}'
+            )
     by_topic: dict[str, list] = {t: [] for t in wanted}
     for m in read_messages(path, wanted):
         by_topic[m.topic].append(m)
-    raw = (pair_setpoints(by_topic[POSE_TOPIC], by_topic[TWIST_TOPIC], by_topic[ACCEL_TOPIC])
-           if TRAJECTORY_TOPIC not in wanted else unpack_trajectories(by_topic[TRAJECTORY_TOPIC]))
+    raw = (
+        pair_setpoints(by_topic[POSE_TOPIC], by_topic[TWIST_TOPIC], by_topic[ACCEL_TOPIC])
+        if TRAJECTORY_TOPIC not in wanted
+        else unpack_trajectories(by_topic[TRAJECTORY_TOPIC])
+    )
     if len(raw) == 0 and not raw.malformed:
-        raise BagError(f"{path}: the setpoint topics hold no messages")
+        raise BagError(f'{path}: the setpoint topics hold no messages')
     return raw
 
 
-def feedforward_messages(stamps: np.ndarray, lengths: np.ndarray, rates: np.ndarray, forces: np.ndarray,
-                         joint_names: Sequence[str], frame_id: str) -> Iterator[tuple[str, int, dict]]:
+def feedforward_messages(
+    stamps: np.ndarray,
+    lengths: np.ndarray,
+    rates: np.ndarray,
+    forces: np.ndarray,
+    joint_names: Sequence[str],
+    frame_id: str,
+) -> Iterator[tuple[str, int, dict]]:
     """``/legs/feedforward`` JointState and ``/legs/effort_command`` Float64MultiArray per setpoint, as the
     node publishes them: header.stamp = setpoint stamp, frame_id = base frame, name = joint names,
     position = l_i [m], velocity = dl_i/dt [m/s], effort = Gamma_i [N]; the array holds the six forces
@@ -614,12 +840,25 @@ def feedforward_messages(stamps: np.ndarray, lengths: np.ndarray, rates: np.ndar
     for k in range(len(stamps)):
         s = int(stamps[k])
         f = [float(x) for x in forces[k]]
-        yield FEEDFORWARD_TOPIC, s, {
-            "header": {"stamp": ns_to_time(s), "frame_id": frame_id}, "name": names,
-            "position": [float(x) for x in lengths[k]], "velocity": [float(x) for x in rates[k]],
-            "effort": f}
-        yield EFFORT_TOPIC, s, {"layout": {"dim": [{"label": "legs", "size": 6, "stride": 6}],
-                                           "data_offset": 0}, "data": f}
+        yield (
+            FEEDFORWARD_TOPIC,
+            s,
+            {
+                'header': {'stamp': ns_to_time(s), 'frame_id': frame_id},
+                'name': names,
+                'position': [float(x) for x in lengths[k]],
+                'velocity': [float(x) for x in rates[k]],
+                'effort': f,
+            },
+        )
+        yield (
+            EFFORT_TOPIC,
+            s,
+            {
+                'layout': {'dim': [{'label': 'legs', 'size': 6, 'stride': 6}], 'data_offset': 0},
+                'data': f,
+            },
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -645,11 +884,13 @@ class FeedforwardSeries:
 def _six(values: Any, what: str, stamp: int) -> list[float]:
     v = [float(x) for x in values]
     if len(v) != 6:
-        raise BagError(f"{what} at stamp {_fmt_stamp(stamp)} has {len(v)} values, expected 6")
+        raise BagError(f'{what} at stamp {_fmt_stamp(stamp)} has {len(v)} values, expected 6')
     return v
 
 
-def feedforward_arrays(joint_states: Sequence[BagMessage], efforts: Sequence[BagMessage]) -> FeedforwardSeries:
+def feedforward_arrays(
+    joint_states: Sequence[BagMessage], efforts: Sequence[BagMessage]
+) -> FeedforwardSeries:
     """Convert decoded output messages to a :class:`FeedforwardSeries` (JointStates in log-time order;
     a JointState without six positions, velocities and efforts raises :class:`BagError`)."""
     stamps, L, V, F, names, frames, logs = [], [], [], [], [], [], []
@@ -657,34 +898,42 @@ def feedforward_arrays(joint_states: Sequence[BagMessage], efforts: Sequence[Bag
         m = bm.msg
         s = time_to_ns(m.header.stamp)
         stamps.append(s)
-        L.append(_six(m.position, "JointState.position", s))
-        V.append(_six(m.velocity, "JointState.velocity", s))
-        F.append(_six(m.effort, "JointState.effort", s))
+        L.append(_six(m.position, 'JointState.position', s))
+        V.append(_six(m.velocity, 'JointState.velocity', s))
+        F.append(_six(m.effort, 'JointState.effort', s))
         names.append(tuple(m.name))
         frames.append(m.header.frame_id)
         logs.append(bm.log_time)
-    E = [_six(bm.msg.data, "effort_command", bm.log_time) for bm in efforts]
+    E = [_six(bm.msg.data, 'effort_command', bm.log_time) for bm in efforts]
     return FeedforwardSeries(
-        stamps=np.array(stamps, dtype=np.int64), lengths=np.array(L, dtype=float).reshape(-1, 6),
-        rates=np.array(V, dtype=float).reshape(-1, 6), forces=np.array(F, dtype=float).reshape(-1, 6),
-        names=names, frame_ids=frames, log_times=np.array(logs, dtype=np.int64),
+        stamps=np.array(stamps, dtype=np.int64),
+        lengths=np.array(L, dtype=float).reshape(-1, 6),
+        rates=np.array(V, dtype=float).reshape(-1, 6),
+        forces=np.array(F, dtype=float).reshape(-1, 6),
+        names=names,
+        frame_ids=frames,
+        log_times=np.array(logs, dtype=np.int64),
         effort_commands=np.array(E, dtype=float).reshape(-1, 6),
-        effort_log_times=np.array([bm.log_time for bm in efforts], dtype=np.int64))
+        effort_log_times=np.array([bm.log_time for bm in efforts], dtype=np.int64),
+    )
 
 
 def read_feedforward(path: str | os.PathLike) -> FeedforwardSeries:
     """Read ``/legs/feedforward`` (required) and ``/legs/effort_command`` (optional) of an output bag."""
     topics = bag_topics(path)
     if FEEDFORWARD_TOPIC not in topics:
-        raise BagError(f"{path}: no {FEEDFORWARD_TOPIC} topic (bag has {', '.join(sorted(topics)) or 'no topics'})")
+        raise BagError(
+            f'{path}: no {FEEDFORWARD_TOPIC} topic (bag has {", ".join(sorted(topics)) or "no topics"})'
+        )
     wanted = {FEEDFORWARD_TOPIC: JOINT_STATE_TYPE}
     if EFFORT_TOPIC in topics:
         wanted[EFFORT_TOPIC] = FLOAT64_ARRAY_TYPE
     for t, ty in wanted.items():
         if topics[t] != ty:
-            raise BagError(f"{path}: topic {t} has type {topics[t] or '<no schema>'}, expected {ty}")
+            raise BagError(
+                f'{path}: topic {t} has type {topics[t] or "<no schema>"}, expected {ty}'
+            )
     js, ef = [], []
     for m in read_messages(path, wanted):
         (js if m.topic == FEEDFORWARD_TOPIC else ef).append(m)
     return feedforward_arrays(js, ef)
-

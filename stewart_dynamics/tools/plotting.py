@@ -22,7 +22,7 @@ import numpy as np
 
 from stewart_dynamics.tools.bags import BagError, FeedforwardSeries, RawSetpoints
 
-__all__ = ["figure_data", "plot_figures"]
+__all__ = ['figure_data', 'plot_figures']
 
 
 def figure_data(raw: RawSetpoints, ff: FeedforwardSeries | None, model: Any) -> dict:
@@ -37,73 +37,94 @@ def figure_data(raw: RawSetpoints, ff: FeedforwardSeries | None, model: Any) -> 
         index = {int(s): k for k, s in enumerate(raw.stamps)}
         missing = [int(s) for s in ff.stamps if int(s) not in index]
         if missing:
-            raise BagError(f"{len(missing)} feedforward stamp(s) are not in the setpoint bag (first "
-                           f"{missing[0]} ns): the two bags do not belong together")
+            raise BagError(
+                f'{len(missing)} feedforward stamp(s) are not in the setpoint bag (first '
+                f'{missing[0]} ns): the two bags do not belong together'
+            )
         sel = np.array([index[int(s)] for s in ff.stamps], dtype=int)
     else:
         sel = np.arange(len(raw))
-    r = model.inverse_dynamics(raw.position[sel], q[sel], raw.linear_velocity[sel], raw.angular_velocity[sel],
-                               raw.linear_acceleration[sel], raw.angular_acceleration[sel])
+    r = model.inverse_dynamics(
+        raw.position[sel],
+        q[sel],
+        raw.linear_velocity[sel],
+        raw.angular_velocity[sel],
+        raw.linear_acceleration[sel],
+        raw.angular_acceleration[sel],
+    )
     use_ff = ff is not None and len(ff)
     return {
-        "t": t, "position": raw.position, "velocity": raw.linear_velocity,
-        "acceleration": raw.linear_acceleration,
-        "t_legs": t[sel],
-        "lengths": ff.lengths if use_ff else r.lengths,
-        "rates": ff.rates if use_ff else r.rates,
-        "forces": ff.forces if use_ff else r.forces,
-        "accelerations": r.accelerations,
-        "source": "output bag" if use_ff else "recomputed",
+        't': t,
+        'position': raw.position,
+        'velocity': raw.linear_velocity,
+        'acceleration': raw.linear_acceleration,
+        't_legs': t[sel],
+        'lengths': ff.lengths if use_ff else r.lengths,
+        'rates': ff.rates if use_ff else r.rates,
+        'forces': ff.forces if use_ff else r.forces,
+        'accelerations': r.accelerations,
+        'source': 'output bag' if use_ff else 'recomputed',
     }
 
 
-def plot_figures(raw: RawSetpoints, ff: FeedforwardSeries | None, model: Any, output: Path) -> Path:
+def plot_figures(
+    raw: RawSetpoints, ff: FeedforwardSeries | None, model: Any, output: Path
+) -> Path:
     """Draw the figure of :func:`figure_data` and write it atomically to ``output`` (PNG)."""
     import matplotlib
-    matplotlib.use("Agg")
+
+    matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
     output = Path(output)
-    parent = output.parent if str(output.parent) else Path(".")
+    parent = output.parent if str(output.parent) else Path('.')
     if not parent.is_dir():
-        raise BagError(f"{output}: output directory {parent} does not exist")
+        raise BagError(f'{output}: output directory {parent} does not exist')
     d = figure_data(raw, ff, model)
     fig, axes = plt.subplots(4, 2, figsize=(13, 14), constrained_layout=True)
     axes = axes.ravel()
-    xyz = ("x", "y", "z")
-    c0 = d["position"][0]
-    d["displacement"] = d["position"] - c0
-    for ax, key, title, unit in ((axes[0], "displacement",
-                                  "Fig. 3 - platform position C - C(0), C(0) = [%.3g, %.3g, %.3g] m" % tuple(c0), "m"),
-                                 (axes[1], "velocity", "Fig. 4 - platform velocity", "m/s"),
-                                 (axes[2], "acceleration", "Fig. 5 - platform acceleration", "m/s$^2$")):
+    xyz = ('x', 'y', 'z')
+    c0 = d['position'][0]
+    d['displacement'] = d['position'] - c0
+    for ax, key, title, unit in (
+        (
+            axes[0],
+            'displacement',
+            'Fig. 3 - platform position C - C(0), C(0) = [%.3g, %.3g, %.3g] m' % tuple(c0),
+            'm',
+        ),
+        (axes[1], 'velocity', 'Fig. 4 - platform velocity', 'm/s'),
+        (axes[2], 'acceleration', 'Fig. 5 - platform acceleration', 'm/s$^2$'),
+    ):
         for j in range(3):
-            ax.plot(d["t"], d[key][:, j], label=xyz[j])
+            ax.plot(d['t'], d[key][:, j], label=xyz[j])
         ax.set_title(title)
-        ax.set_ylabel(f"[{unit}]")
-        ax.legend(loc="best", fontsize=8)
-    for ax, key, title, unit in ((axes[3], "lengths", "Fig. 6 - leg lengths $l_i$", "m"),
-                                 (axes[4], "rates", "Fig. 7 - leg rates $dl_i/dt$", "m/s"),
-                                 (axes[5], "accelerations", "Fig. 8 - leg accelerations (core)", "m/s$^2$"),
-                                 (axes[6], "forces", "Fig. 9 - actuator forces $\\Gamma_i$", "N")):
+        ax.set_ylabel(f'[{unit}]')
+        ax.legend(loc='best', fontsize=8)
+    for ax, key, title, unit in (
+        (axes[3], 'lengths', 'Fig. 6 - leg lengths $l_i$', 'm'),
+        (axes[4], 'rates', 'Fig. 7 - leg rates $dl_i/dt$', 'm/s'),
+        (axes[5], 'accelerations', 'Fig. 8 - leg accelerations (core)', 'm/s$^2$'),
+        (axes[6], 'forces', 'Fig. 9 - actuator forces $\\Gamma_i$', 'N'),
+    ):
         for i in range(6):
-            ax.plot(d["t_legs"], d[key][:, i], label=f"leg {i + 1}")
-        ax.set_title(title if key == "accelerations" else f"{title} ({d['source']})")
-        ax.set_ylabel(f"[{unit}]")
-        ax.legend(loc="best", fontsize=7, ncol=3)
+            ax.plot(d['t_legs'], d[key][:, i], label=f'leg {i + 1}')
+        ax.set_title(title if key == 'accelerations' else f'{title} ({d["source"]})')
+        ax.set_ylabel(f'[{unit}]')
+        ax.legend(loc='best', fontsize=7, ncol=3)
     ax = axes[7]
-    ax.plot(d["position"][:, 0], d["position"][:, 1])
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title("path of C, top view (R_b)")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    ax.plot(d['position'][:, 0], d['position'][:, 1])
+    ax.set_aspect('equal', adjustable='datalim')
+    ax.set_title('path of C, top view (R_b)')
+    ax.set_xlabel('x [m]')
+    ax.set_ylabel('y [m]')
     for a in axes[:7]:
-        a.set_xlabel("t [s]")
+        a.set_xlabel('t [s]')
         a.grid(True, alpha=0.3)
-    fd, tmp = tempfile.mkstemp(prefix=f".{output.name}.", suffix=".png", dir=parent)
+    fd, tmp = tempfile.mkstemp(prefix=f'.{output.name}.', suffix='.png', dir=parent)
     os.close(fd)
     try:
-        fig.savefig(tmp, dpi=80, format="png")
+        fig.savefig(tmp, dpi=80, format='png')
         os.chmod(tmp, 0o644)
         os.replace(tmp, output)
     except BaseException:

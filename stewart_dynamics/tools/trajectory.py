@@ -35,17 +35,17 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = [
-    "SetpointSeries",
-    "HOME_POSITION",
-    "PAPER_ANGLES_DEG",
-    "DEFAULT_AMPLITUDE",
-    "DEFAULT_RATE_HZ",
-    "DEFAULT_DURATION_S",
-    "DEFAULT_START_NS",
-    "quaternion_xyz",
-    "quaternion_to_matrix",
-    "quintic",
-    "paper_trajectory",
+    'SetpointSeries',
+    'HOME_POSITION',
+    'PAPER_ANGLES_DEG',
+    'DEFAULT_AMPLITUDE',
+    'DEFAULT_RATE_HZ',
+    'DEFAULT_DURATION_S',
+    'DEFAULT_START_NS',
+    'quaternion_xyz',
+    'quaternion_to_matrix',
+    'quintic',
+    'paper_trajectory',
 ]
 
 #: Home position p_C of the platform origin C in R_b [m] (paper section 8).
@@ -78,21 +78,26 @@ class SetpointSeries:
     angular_velocity: np.ndarray
     linear_acceleration: np.ndarray
     angular_acceleration: np.ndarray
-    frame_id: str = "stewart_base"
+    frame_id: str = 'stewart_base'
 
     def __post_init__(self) -> None:
         stamps = np.asarray(self.stamps)
         if stamps.ndim != 1 or not np.issubdtype(stamps.dtype, np.integer):
-            raise ValueError("stamps must be a 1-D integer array of nanoseconds")
+            raise ValueError('stamps must be a 1-D integer array of nanoseconds')
         n = stamps.shape[0]
-        for name, width in (("position", 3), ("orientation", 4), ("linear_velocity", 3),
-                            ("angular_velocity", 3), ("linear_acceleration", 3),
-                            ("angular_acceleration", 3)):
+        for name, width in (
+            ('position', 3),
+            ('orientation', 4),
+            ('linear_velocity', 3),
+            ('angular_velocity', 3),
+            ('linear_acceleration', 3),
+            ('angular_acceleration', 3),
+        ):
             a = np.asarray(getattr(self, name))
             if a.shape != (n, width):
-                raise ValueError(f"{name} must have shape ({n}, {width}), got {a.shape}")
+                raise ValueError(f'{name} must have shape ({n}, {width}), got {a.shape}')
         if n > 1 and not np.all(np.diff(stamps) > 0):
-            raise ValueError("stamps must be strictly increasing")
+            raise ValueError('stamps must be strictly increasing')
 
     def __len__(self) -> int:
         return int(np.asarray(self.stamps).shape[0])
@@ -103,15 +108,19 @@ class SetpointSeries:
         s = np.asarray(self.stamps, dtype=np.int64)
         return (s - s[0]).astype(float) / _NS if len(s) else np.zeros(0)
 
-    def select(self, mask: np.ndarray) -> "SetpointSeries":
+    def select(self, mask: np.ndarray) -> 'SetpointSeries':
         """The setpoints where the boolean ``mask`` (N,) is true."""
         mask = np.asarray(mask, dtype=bool)
         return SetpointSeries(
-            stamps=np.asarray(self.stamps)[mask], position=self.position[mask],
-            orientation=self.orientation[mask], linear_velocity=self.linear_velocity[mask],
+            stamps=np.asarray(self.stamps)[mask],
+            position=self.position[mask],
+            orientation=self.orientation[mask],
+            linear_velocity=self.linear_velocity[mask],
             angular_velocity=self.angular_velocity[mask],
             linear_acceleration=self.linear_acceleration[mask],
-            angular_acceleration=self.angular_acceleration[mask], frame_id=self.frame_id)
+            angular_acceleration=self.angular_acceleration[mask],
+            frame_id=self.frame_id,
+        )
 
 
 def quaternion_xyz(alpha: float, beta: float, gamma: float) -> np.ndarray:
@@ -119,6 +128,7 @@ def quaternion_xyz(alpha: float, beta: float, gamma: float) -> np.ndarray:
 
     Hamilton product ``q = qx(alpha) * qy(beta) * qz(gamma)``; rotating a vector of R_p into R_b.
     """
+
     def q_axis(axis: int, angle: float) -> np.ndarray:
         q = np.zeros(4)
         q[axis] = math.sin(angle / 2.0)
@@ -156,15 +166,22 @@ def quintic(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     s(0) = 0, s(1) = 1, s' = s'' = 0 at both ends. ``tau`` is clipped to [0, 1].
     """
     t = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
-    s = t ** 3 * (10.0 - 15.0 * t + 6.0 * t * t)
-    ds = 30.0 * t ** 2 * (1.0 - t) ** 2
+    s = t**3 * (10.0 - 15.0 * t + 6.0 * t * t)
+    ds = 30.0 * t**2 * (1.0 - t) ** 2
     dds = 60.0 * t * (1.0 - t) * (1.0 - 2.0 * t)
     return s, ds, dds
 
 
-def paper_trajectory(rate_hz: float = DEFAULT_RATE_HZ, duration_s: float = DEFAULT_DURATION_S, *,
-                     amplitude=DEFAULT_AMPLITUDE, home=HOME_POSITION, angles_deg=PAPER_ANGLES_DEG,
-                     start_ns: int = DEFAULT_START_NS, frame_id: str = "stewart_base") -> SetpointSeries:
+def paper_trajectory(
+    rate_hz: float = DEFAULT_RATE_HZ,
+    duration_s: float = DEFAULT_DURATION_S,
+    *,
+    amplitude=DEFAULT_AMPLITUDE,
+    home=HOME_POSITION,
+    angles_deg=PAPER_ANGLES_DEG,
+    start_ns: int = DEFAULT_START_NS,
+    frame_id: str = 'stewart_base',
+) -> SetpointSeries:
     """The section 8 setpoint stream (see the module docstring), sampled at ``rate_hz`` for ``duration_s``.
 
     Setpoint k has stamp ``start_ns + round(k * 1e9 / rate_hz)`` for k = 0..K with K = round(duration_s *
@@ -172,14 +189,14 @@ def paper_trajectory(rate_hz: float = DEFAULT_RATE_HZ, duration_s: float = DEFAU
     velocities [m/s], accelerations [m/s^2]; the orientation is the constant ``Rx Ry Rz`` of ``angles_deg``.
     Raises ValueError for a non-positive or non-finite rate or duration, or fewer than two samples.
     """
-    for name, v in (("rate_hz", rate_hz), ("duration_s", duration_s)):
+    for name, v in (('rate_hz', rate_hz), ('duration_s', duration_s)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be a positive finite number, got {v!r}")
+            raise ValueError(f'{name} must be a positive finite number, got {v!r}')
     n_steps = int(round(duration_s * rate_hz))
     if n_steps < 1:
-        raise ValueError(f"duration {duration_s} s at {rate_hz} Hz gives fewer than two setpoints")
+        raise ValueError(f'duration {duration_s} s at {rate_hz} Hz gives fewer than two setpoints')
     if not isinstance(start_ns, (int, np.integer)) or start_ns < 0:
-        raise ValueError("start_ns must be a non-negative integer [ns]")
+        raise ValueError('start_ns must be a non-negative integer [ns]')
     k = np.arange(n_steps + 1, dtype=np.int64)
     offsets = np.rint(k * (1e9 / rate_hz)).astype(np.int64)
     stamps = np.int64(start_ns) + offsets
@@ -201,11 +218,17 @@ def paper_trajectory(rate_hz: float = DEFAULT_RATE_HZ, duration_s: float = DEFAU
 
     position = np.asarray(home, dtype=float)[None, :] + p
     velocity = p1 * dtheta[:, None]
-    acceleration = p2 * (dtheta ** 2)[:, None] + p1 * ddtheta[:, None]
+    acceleration = p2 * (dtheta**2)[:, None] + p1 * ddtheta[:, None]
     q = quaternion_xyz(*(math.radians(a) for a in angles_deg))
     n = len(stamps)
     zeros = np.zeros((n, 3))
-    return SetpointSeries(stamps=stamps, position=position, orientation=np.tile(q, (n, 1)),
-                          linear_velocity=velocity, angular_velocity=zeros.copy(),
-                          linear_acceleration=acceleration, angular_acceleration=zeros.copy(),
-                          frame_id=frame_id)
+    return SetpointSeries(
+        stamps=stamps,
+        position=position,
+        orientation=np.tile(q, (n, 1)),
+        linear_velocity=velocity,
+        angular_velocity=zeros.copy(),
+        linear_acceleration=acceleration,
+        angular_acceleration=zeros.copy(),
+        frame_id=frame_id,
+    )
