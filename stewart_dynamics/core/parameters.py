@@ -35,6 +35,8 @@ __all__ = [
     'ParameterError',
     'ParameterSpec',
     'format_range',
+    'checked_number',
+    'coerce_value',
     'PARAMETER_SPECS',
     'NODE_NAME',
     'PlatformParameters',
@@ -64,11 +66,14 @@ class ParameterError(ValueError):
 
 @dataclass(frozen=True)
 class ParameterSpec:
-    """One model parameter: its ROS name, type, default and documentation.
+    """
+    One parameter of the one parameter table: name, kind, default, units, range, documentation.
 
-    ``kind`` is one of ``"double"``, ``"double_array"``, ``"string"``, ``"string_array"``. ``length`` is the
-    required array length (``None`` for scalars). ``min_value``/``max_value`` bound every element (inclusive
-    unless ``exclusive_min``). ``description`` states units and frame.
+    ``kind`` is one of ``double``, ``double_array``, ``string``, ``string_array``, ``integer``,
+    ``bool``. ``length`` is the required array length (``None`` for scalars). ``min_value`` /
+    ``max_value`` bound every element (inclusive unless ``exclusive_min``). ``read_only``: fixed at
+    start-up (e.g. a QoS depth). ``description`` states units and frame. The same spec drives the ROS
+    descriptor, the validator (:func:`coerce_value`), the loader and the docs table.
     """
 
     name: str
@@ -79,6 +84,7 @@ class ParameterSpec:
     min_value: float | None = None
     max_value: float | None = None
     exclusive_min: bool = False
+    read_only: bool = False
 
     @property
     def range_text(self) -> str:
@@ -250,17 +256,58 @@ def default_parameter_values() -> dict[str, Any]:
     }
 
 
-def _coerce(spec: ParameterSpec, value: Any) -> Any:
-    """Check one value against its spec and return it in canonical Python form (float / list / str).
+def checked_number(
+    name: str,
+    value: Any,
+    where: str = '',
+    min_value: float | None = None,
+    max_value: float | None = None,
+    exclusive_min: bool = False,
+) -> float:
+    """
+    Return ``value`` as a finite float within the bounds, or raise :class:`ParameterError`.
 
-    A YAML or ROS integer where a double is expected (``0`` for ``0.0``) is accepted and converted:
-    it is exact, and refusing it is the classic ROS 2 trap. Booleans are refused.
+    The one checked-number helper (parameters, node settings, command-line arguments). Integers are
+    accepted (a YAML ``0`` for ``0.0``), booleans and strings are not. ``where`` prefixes the rule
+    (e.g. ``'element 1 '``); ``name`` is the parameter (or option) the error names.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ParameterError(name, f'{where}must be a number, got {value!r}')
+    f = float(value)
+    if not math.isfinite(f):
+        raise ParameterError(name, f'{where}must be finite, got {value!r}')
+    if min_value is not None:
+        if exclusive_min and not f > min_value:
+            raise ParameterError(name, f'{where}must be > {min_value:g}, got {f:g}')
+        if not exclusive_min and not f >= min_value:
+            raise ParameterError(name, f'{where}must be >= {min_value:g}, got {f:g}')
+    if max_value is not None and not f <= max_value:
+        raise ParameterError(name, f'{where}must be <= {max_value:g}, got {f:g}')
+    return f
+
+
+def coerce_value(spec: ParameterSpec, value: Any) -> Any:
+    """
+    Check one value against its spec; return it in canonical form (float, int, bool, str or list).
+
+    A YAML or ROS integer where a double is expected (``0`` for ``0.0``) is accepted and converted: it is
+    exact, and refusing it is the classic ROS 2 trap. Booleans are refused where a number is expected.
+    Raises :class:`ParameterError` naming the parameter and the rule.
     """
     name = spec.name
     if spec.kind == 'string':
         if not isinstance(value, str):
             raise ParameterError(name, f'must be a string, got {type(value).__name__}')
         return value
+    if spec.kind == 'bool':
+        if not isinstance(value, (bool, np.bool_)):
+            raise ParameterError(name, f'must be true or false, got {value!r}')
+        return bool(value)
+    if spec.kind == 'integer':
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+            raise ParameterError(name, f'must be an integer, got {value!r}')
+        checked_number(name, value, '', spec.min_value, spec.max_value, spec.exclusive_min)
+        return int(value)
     if spec.kind == 'string_array':
         if isinstance(value, str) or not isinstance(value, (list, tuple)):
             raise ParameterError(name, f'must be a list of {spec.length} strings')
@@ -273,19 +320,7 @@ def _coerce(spec: ParameterSpec, value: Any) -> Any:
         return list(value)
 
     def number(v: Any, where: str) -> float:
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-            raise ParameterError(name, f'{where}must be a number, got {v!r}')
-        f = float(v)
-        if not math.isfinite(f):
-            raise ParameterError(name, f'{where}must be finite, got {v!r}')
-        if spec.min_value is not None:
-            if spec.exclusive_min and not f > spec.min_value:
-                raise ParameterError(name, f'{where}must be > {spec.min_value:g}, got {f:g}')
-            if not spec.exclusive_min and not f >= spec.min_value:
-                raise ParameterError(name, f'{where}must be >= {spec.min_value:g}, got {f:g}')
-        if spec.max_value is not None and not f <= spec.max_value:
-            raise ParameterError(name, f'{where}must be <= {spec.max_value:g}, got {f:g}')
-        return f
+        return checked_number(name, v, where, spec.min_value, spec.max_value, spec.exclusive_min)
 
     if spec.kind == 'double':
         if isinstance(value, (list, tuple, np.ndarray)):
@@ -299,9 +334,7 @@ def _coerce(spec: ParameterSpec, value: Any) -> Any:
         if len(value) != spec.length:
             raise ParameterError(name, f'must have {spec.length} numbers, got {len(value)}')
         return [number(v, f'element {k} ') for k, v in enumerate(value)]
-    raise AssertionError(
-        f'unknown parameter kind {spec.kind}'
-    )  # pragma: no cover - table is static
+    raise AssertionError(f'unknown parameter kind {spec.kind}')  # pragma: no cover - static table
 
 
 def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list[str]]:
@@ -320,7 +353,7 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
         raise ParameterError(unknown[0], f'unknown parameter (known: {", ".join(_SPECS_BY_NAME)})')
     merged = default_parameter_values()
     merged.update(values)
-    canonical = {s.name: _coerce(s, merged[s.name]) for s in PARAMETER_SPECS}
+    canonical = {s.name: coerce_value(s, merged[s.name]) for s in PARAMETER_SPECS}
 
     warnings: list[str] = []
     for name in ('cylinder.inertia', 'piston.inertia', 'platform.inertia'):

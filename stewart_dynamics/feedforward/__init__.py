@@ -1,1 +1,1 @@
-"""The feedforward logic: setpoints, stamps, checks, synchroniser, pipeline, statistics (no ROS)."""
+"""The feedforward logic: setpoints, checks, synchroniser, pipeline, statistics (no ROS)."""

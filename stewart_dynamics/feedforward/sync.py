@@ -1,25 +1,27 @@
-"""Stamp synchroniser: joins the parts of one setpoint that arrive as separate messages (pure Python).
+"""
+Stamp synchroniser: joins the parts of one setpoint that arrive as separate messages.
 
 The feedforward node receives a setpoint as three messages (pose, twist, accel) carrying the same
-``header.stamp``. :class:`StampSynchronizer` buffers the parts per stamp and hands back the complete
-set as soon as the last part arrives, whatever the arrival order. It imports nothing from ROS, so it is
-unit-tested without DDS (test/test_sync.py) and reusable offline.
+``header.stamp``. :class:`StampSynchronizer` buffers the parts per stamp and hands back the
+complete set as soon as the last part arrives, whatever the arrival order. It imports nothing from
+ROS, so it is unit-tested without DDS (test/test_sync.py) and reusable offline.
 
 Policy (the node's documented behaviour, docs/node.md):
 
 * A stamp is an integer number of nanoseconds (``sec * 10**9 + nanosec``).
-* **complete**: once every part of a stamp is present, the setpoint is returned and removed from the
-  buffer; its stamp becomes the *last completed stamp*.
-* **superseded**: when a stamp completes, every pending partial setpoint with an *older* stamp is dropped
-  (reason :data:`DROP_SUPERSEDED`). Partials with newer stamps stay.
-* **timeout**: a partial whose first part arrived more than ``timeout_ns`` ago (receive time, a monotonic
-  clock supplied by the caller, not the header stamp) is dropped (:data:`DROP_TIMEOUT`). Expiry runs on
-  every :meth:`StampSynchronizer.add` and on :meth:`StampSynchronizer.expire` (call it periodically).
-* **overflow**: at most ``capacity`` partial setpoints are buffered; when a new stamp would exceed it, the
-  partial with the *oldest stamp* is dropped (:data:`DROP_OVERFLOW`) - which is the new one if its stamp is
-  the oldest.
-* **rejected parts** (the message is refused, nothing is buffered): a part whose stamp equals the last
-  completed stamp, or a second copy of a part already buffered for its stamp
+* **complete**: once every part of a stamp is present, the setpoint is returned and removed from
+  the buffer; its stamp becomes the *last completed stamp*.
+* **superseded**: when a stamp completes, every pending partial setpoint with an *older* stamp is
+  dropped (reason :data:`DROP_SUPERSEDED`). Partials with newer stamps stay.
+* **timeout**: a partial whose first part arrived more than ``timeout_ns`` ago (receive time, a
+  monotonic clock supplied by the caller, not the header stamp) is dropped (:data:`DROP_TIMEOUT`).
+  Expiry runs on every :meth:`StampSynchronizer.add` and on :meth:`StampSynchronizer.expire` (call
+  it periodically).
+* **overflow**: at most ``capacity`` partial setpoints are buffered; when a new stamp would exceed
+  it, the partial with the *oldest stamp* is dropped (:data:`DROP_OVERFLOW`) - which is the new one
+  if its stamp is the oldest.
+* **rejected parts** (the message is refused, nothing is buffered): a part whose stamp equals the
+  last completed stamp, or a second copy of a part already buffered for its stamp
   (:data:`REJECT_DUPLICATE_STAMP`); a part whose stamp is older than the last completed stamp
   (:data:`REJECT_STAMP_BACKWARDS`).
 
@@ -31,31 +33,15 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Dict, Iterable, List, Optional, Tuple
 
-__all__ = [
-    'DROP_OVERFLOW',
-    'DROP_SUPERSEDED',
-    'DROP_TIMEOUT',
-    'DROP_REASONS',
-    'REJECT_DUPLICATE_STAMP',
-    'REJECT_STAMP_BACKWARDS',
-    'Drop',
-    'SyncResult',
-    'StampSynchronizer',
-]
+from stewart_dynamics.feedforward.reasons import (
+    DROP_OVERFLOW,
+    DROP_SUPERSEDED,
+    DROP_TIMEOUT,
+    REJECT_DUPLICATE_STAMP,
+    REJECT_STAMP_BACKWARDS,
+)
 
-#: A partial setpoint was dropped because the buffer was full.
-DROP_OVERFLOW = 'overflow'
-#: A partial setpoint was dropped because a setpoint with a newer stamp completed.
-DROP_SUPERSEDED = 'superseded'
-#: A partial setpoint was dropped because it stayed incomplete longer than the timeout.
-DROP_TIMEOUT = 'timeout'
-#: All drop reasons, in the order the diagnostics list them.
-DROP_REASONS = (DROP_TIMEOUT, DROP_SUPERSEDED, DROP_OVERFLOW)
-
-#: A part for a stamp that already completed, or a second copy of a buffered part.
-REJECT_DUPLICATE_STAMP = 'duplicate_stamp'
-#: A part whose stamp is older than the last completed stamp.
-REJECT_STAMP_BACKWARDS = 'stamp_backwards'
+__all__ = ['Drop', 'SyncResult', 'StampSynchronizer']
 
 
 @dataclass(frozen=True)
@@ -69,7 +55,8 @@ class Drop:
 
 @dataclass(frozen=True)
 class SyncResult:
-    """Outcome of one :meth:`StampSynchronizer.add`.
+    """
+    Outcome of one :meth:`StampSynchronizer.add`.
 
     ``complete``: ``(stamp_ns, {part: value})`` if this part completed a setpoint, else ``None``.
     ``dropped``: partial setpoints dropped during this call (timeout, superseded, overflow).
@@ -89,7 +76,8 @@ class _Pending:
 
 
 class StampSynchronizer:
-    """Buffers setpoint parts by stamp and returns complete setpoints (see the module docstring).
+    """
+    Buffers setpoint parts by stamp and returns complete setpoints (see the module docstring).
 
     ``parts``: the names of the parts that make one setpoint (e.g. ``("pose", "twist", "accel")``).
     ``capacity``: maximum number of partial setpoints buffered (>= 1).
@@ -108,7 +96,7 @@ class StampSynchronizer:
         self.configure(capacity, timeout_ns)
 
     def configure(self, capacity: int, timeout_ns: int) -> Tuple[Drop, ...]:
-        """Change capacity and timeout; returns the partials dropped (overflow) if the buffer shrinks."""
+        """Change capacity and timeout; return the partials dropped (overflow) by a smaller one."""
         if isinstance(capacity, bool) or not isinstance(capacity, int) or capacity < 1:
             raise ValueError(f'capacity must be an integer >= 1, got {capacity!r}')
         if isinstance(timeout_ns, bool) or not isinstance(timeout_ns, int) or timeout_ns <= 0:
@@ -119,7 +107,7 @@ class StampSynchronizer:
 
     @property
     def pending_count(self) -> int:
-        """Number of partial setpoints currently buffered."""
+        """Return the number of partial setpoints currently buffered."""
         return len(self._pending)
 
     @property
@@ -132,10 +120,11 @@ class StampSynchronizer:
         return sorted(self._pending)
 
     def add(self, part: str, stamp_ns: int, value: Any, now_ns: int) -> SyncResult:
-        """Add one part of the setpoint stamped ``stamp_ns``, received at ``now_ns`` (monotonic clock [ns]).
+        """
+        Add one part of the setpoint stamped ``stamp_ns``, received at ``now_ns`` [ns].
 
-        Returns what happened (see :class:`SyncResult`). Raises ``ValueError`` for an unknown part name
-        (a programming error, not bad input).
+        Returns what happened (see :class:`SyncResult`). Raises ``ValueError`` for an unknown part
+        name (a programming error, not bad input).
         """
         if part not in self.parts:
             raise ValueError(f'unknown part {part!r}; parts are {self.parts!r}')
@@ -171,7 +160,8 @@ class StampSynchronizer:
         self._last_completed_ns = None
         return ()
 
-    # internals -------------------------------------------------------------------------------------
+    # internals
+    # -------------------------------------------------------------------------------------
     def _drop(self, stamp_ns: int, reason: str) -> Drop:
         pending = self._pending.pop(stamp_ns)
         return Drop(stamp_ns, reason, tuple(n for n in self.parts if n in pending.parts))

@@ -1,0 +1,188 @@
+"""
+The node's configuration from the one parameter table (pure Python, no ROS import).
+
+:data:`ALL_PARAMETERS` is the one table: the core's model parameters
+(:data:`~stewart_dynamics.core.parameters.PARAMETER_SPECS`), the output checks'
+(:data:`~stewart_dynamics.feedforward.checks.CHECK_PARAMETER_SPECS`) and the node's own
+(:data:`NODE_PARAMETER_SPECS`: synchroniser, QoS, output switches), each name once. The same specs
+drive the ROS descriptors (:mod:`stewart_dynamics.ros.parameters`), the validation of a whole batch
+(:meth:`FeedforwardConfig.from_values`), the YAML loader and the docs table
+(:func:`parameter_table_markdown`).
+"""
+
+from __future__ import annotations
+
+import array
+from dataclasses import dataclass
+from typing import Any, Callable, Dict, Mapping, Optional, Tuple
+
+import numpy as np
+
+from stewart_dynamics.core.model import PlatformModel
+from stewart_dynamics.core.parameters import (
+    coerce_value,
+    PARAMETER_SPECS,
+    ParameterSpec,
+    PlatformParameters,
+)
+from stewart_dynamics.feedforward.checks import CHECK_PARAMETER_SPECS, OutputLimits
+
+__all__ = [
+    'NODE_PARAMETER_SPECS',
+    'ALL_PARAMETERS',
+    'PARAMETERS_BY_NAME',
+    'FeedforwardConfig',
+    'plain_value',
+    'parameter_table_markdown',
+]
+
+#: Defaults of the node-only parameters.
+DEFAULT_SYNC_QUEUE_SIZE = 100
+DEFAULT_SYNC_TIMEOUT_S = 0.5
+DEFAULT_SETPOINT_QOS_DEPTH = 1000
+
+#: The node's own parameters (synchroniser, QoS, output switches).
+NODE_PARAMETER_SPECS: Tuple[ParameterSpec, ...] = (
+    ParameterSpec(
+        'sync.queue_size',
+        'integer',
+        DEFAULT_SYNC_QUEUE_SIZE,
+        'Maximum number of partial setpoints (stamps with some but not all of pose/twist/accel) '
+        "buffered; beyond it the oldest stamp is dropped (counted as 'overflow') [-].",
+        min_value=1,
+        max_value=100000,
+    ),
+    ParameterSpec(
+        'sync.timeout',
+        'double',
+        DEFAULT_SYNC_TIMEOUT_S,
+        'A partial setpoint whose first part arrived more than this long ago (receive time, '
+        "steady clock; log time in replay) is dropped (counted as 'timeout') [s].",
+        min_value=0.0,
+        max_value=3600.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'qos.setpoint_depth',
+        'integer',
+        DEFAULT_SETPOINT_QOS_DEPTH,
+        'KEEP_LAST depth of the setpoint subscriptions and of the output publishers (RELIABLE, '
+        'VOLATILE) [messages]; read-only (fixed when the topics are created).',
+        min_value=1,
+        max_value=100000,
+        read_only=True,
+    ),
+    ParameterSpec(
+        'outputs.joint_state', 'bool', True, 'Publish legs/feedforward (sensor_msgs/JointState).'
+    ),
+    ParameterSpec(
+        'outputs.effort_command',
+        'bool',
+        True,
+        'Publish legs/effort_command (std_msgs/Float64MultiArray, the six forces Gamma_i [N]).',
+    ),
+)
+
+#: Every parameter the node declares, each name once.
+ALL_PARAMETERS: Tuple[ParameterSpec, ...] = (
+    PARAMETER_SPECS + CHECK_PARAMETER_SPECS + NODE_PARAMETER_SPECS
+)
+PARAMETERS_BY_NAME: Dict[str, ParameterSpec] = {p.name: p for p in ALL_PARAMETERS}
+assert len(PARAMETERS_BY_NAME) == len(ALL_PARAMETERS), 'a parameter name is listed twice'
+_CORE_NAMES = tuple(s.name for s in PARAMETER_SPECS)
+
+
+def plain_value(value: Any) -> Any:
+    """Return a parameter value as plain Python (array.array / ndarray / tuple -> list)."""
+    if isinstance(value, (array.array, np.ndarray, tuple)):
+        return list(value)
+    return value
+
+
+@dataclass(frozen=True, eq=False)
+class FeedforwardConfig:
+    """
+    Everything a setpoint needs, swapped as ONE reference on a parameter change.
+
+    ``values``: the flat parameter dict it was built from (every name of :data:`ALL_PARAMETERS`);
+    ``params`` / ``model``: the core; ``limits``: output checks; ``sync_capacity`` [-],
+    ``sync_timeout_ns`` [ns]; ``publish_joint_state``, ``publish_effort_command``: output switches;
+    ``setpoint_qos_depth`` [messages]. Never half-applied.
+    """
+
+    values: Dict[str, Any]
+    params: PlatformParameters
+    model: PlatformModel
+    limits: OutputLimits
+    sync_capacity: int
+    sync_timeout_ns: int
+    publish_joint_state: bool
+    publish_effort_command: bool
+    setpoint_qos_depth: int
+
+    @classmethod
+    def from_values(
+        cls,
+        values: Mapping[str, Any],
+        previous: Optional['FeedforwardConfig'] = None,
+        model_factory: Callable[[PlatformParameters], PlatformModel] = PlatformModel,
+    ) -> 'FeedforwardConfig':
+        """
+        Validate a flat parameter dict as one batch (missing names: defaults) and build the config.
+
+        Raises ``ParameterError`` naming the first invalid parameter (core rules, output limits,
+        node rules: the specs of :data:`ALL_PARAMETERS`); unknown names are refused by the core's
+        validator when they look like model parameters and ignored otherwise (the caller filters
+        what is not the node's). The model is rebuilt (and its kernel warmed) only when a core
+        parameter changed; otherwise the previous model is reused.
+        """
+        values = {k: plain_value(v) for k, v in values.items()}
+        params = PlatformParameters.from_flat_dict(
+            {k: values[k] for k in _CORE_NAMES if k in values}
+        )
+        limits = OutputLimits.from_parameters(values)
+        node = {
+            s.name: coerce_value(s, values.get(s.name, s.default)) for s in NODE_PARAMETER_SPECS
+        }
+        if previous is not None and previous.params.to_flat_dict() == params.to_flat_dict():
+            model = previous.model
+        else:
+            model = model_factory(params)
+        merged = {s.name: values.get(s.name, s.default) for s in ALL_PARAMETERS}
+        return cls(
+            values=merged,
+            params=params,
+            model=model,
+            limits=limits,
+            sync_capacity=node['sync.queue_size'],
+            sync_timeout_ns=int(round(node['sync.timeout'] * 1e9)),
+            publish_joint_state=node['outputs.joint_state'],
+            publish_effort_command=node['outputs.effort_command'],
+            setpoint_qos_depth=node['qos.setpoint_depth'],
+        )
+
+
+def _format_default(default: Any) -> str:
+    if isinstance(default, list) and len(default) > 6:
+        return f'{len(default)} values (see config/stewart_platform.yaml)'
+    if isinstance(default, list):
+        return '[' + ', '.join(repr(v) if isinstance(v, float) else str(v) for v in default) + ']'
+    if isinstance(default, bool):
+        return str(default).lower()
+    if isinstance(default, float):
+        return repr(default)
+    return str(default)
+
+
+def parameter_table_markdown() -> str:
+    """Return the parameters table of docs/node.md, generated from :data:`ALL_PARAMETERS`."""
+    rows = ['| name | type | default | range | description |', '|---|---|---|---|---|']
+    for p in ALL_PARAMETERS:
+        kind = p.kind + (f'[{p.length}]' if p.length else '')
+        kind += ' (read-only)' if p.read_only else ''
+        rng = p.range_text.replace('|', '\\|')
+        description = p.description.replace('|', '/')
+        rows.append(
+            f'| `{p.name}` | {kind} | {_format_default(p.default)} | {rng} | {description} |'
+        )
+    return '\n'.join(rows) + '\n'

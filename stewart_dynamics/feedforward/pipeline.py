@@ -1,0 +1,302 @@
+"""
+The one setpoint pipeline, shared by the node and the offline replay (pure Python, no ROS import).
+
+Path of a setpoint (docs/architecture.md)::
+
+    parts (pose, twist, accel) --> synchroniser --+--> stamp order --> queue --> compute()
+    trajectory points -----------------------------+                           |
+                                                   input checks -> model (batched) -> output checks
+                                                                                   |
+                                                  Outputs (stamps, InverseDynamicsResult rows)
+
+Feeding (stream order, one message at a time): :meth:`FeedforwardPipeline.add_part` (one of the
+three messages of a three-topic setpoint; ``now_ns`` is the receive time: the steady clock in the
+node, the log time in a replay), :meth:`~FeedforwardPipeline.add_trajectory` (a
+MultiDOFJointTrajectory), :meth:`~FeedforwardPipeline.add_setpoint` (a complete setpoint) and
+:meth:`~FeedforwardPipeline.expire` (timeouts of partial setpoints). Computing (batched):
+:meth:`~FeedforwardPipeline.compute` takes every queued setpoint through the input checks, the
+model in one batch and the output checks, and returns what may be published. Every refusal and drop
+is counted in :attr:`~FeedforwardPipeline.statistics` and kept for
+:meth:`~FeedforwardPipeline.take_refusals` (the node logs them). The node calls ``compute()`` after
+each executor callback, the replay after each chunk of a bag: the same code decides, so both answer
+the same stamps with the same values.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+import time
+from typing import Any, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from stewart_dynamics.core.model import InverseDynamicsResult
+from stewart_dynamics.feedforward import stamps
+from stewart_dynamics.feedforward.checks import input_rejections, output_rejections, StampOrder
+from stewart_dynamics.feedforward.config import FeedforwardConfig
+from stewart_dynamics.feedforward.reasons import (
+    Refusal,
+    REJECT_DUPLICATE_STAMP,
+    REJECT_MODEL_ERROR,
+    SetpointRejected,
+)
+from stewart_dynamics.feedforward.setpoints import (
+    PARTS,
+    Setpoint,
+    trajectory_setpoints,
+    WIDTH,
+)
+from stewart_dynamics.feedforward.statistics import FeedforwardStatistics
+from stewart_dynamics.feedforward.sync import Drop, StampSynchronizer
+
+__all__ = ['Outputs', 'FeedforwardPipeline', 'take_rows']
+
+
+def take_rows(result: InverseDynamicsResult, index: Any) -> InverseDynamicsResult:
+    """Return the rows ``index`` (mask or indices) of every (N, ...) field of a model result."""
+    return type(result)(
+        **{f.name: getattr(result, f.name)[index] for f in dataclasses.fields(result)}
+    )
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """
+    The setpoints a :meth:`FeedforwardPipeline.compute` lets through, in stream order.
+
+    ``stamps`` (M,) int64 [ns]; ``result``: the model's :class:`InverseDynamicsResult` for those M
+    setpoints (``lengths``, ``rates``, ``accelerations``, ``forces`` (M, 6) legs 1..6 [m, m/s,
+    m/s^2, N], ``condition`` (M,)).
+    """
+
+    stamps: np.ndarray
+    result: Optional[InverseDynamicsResult]
+
+    def __len__(self) -> int:
+        return int(self.stamps.shape[0])
+
+
+_NO_OUTPUTS = Outputs(np.zeros(0, dtype=np.int64), None)
+
+
+class FeedforwardPipeline:
+    """
+    Stamp order, synchronisation, input checks, model, output checks and statistics (module doc).
+
+    ``config``: the :class:`FeedforwardConfig` (swap it with :meth:`configure`); ``statistics``:
+    where counts go (a new :class:`FeedforwardStatistics` by default). Not thread-safe: one thread
+    (the node's single-threaded executor) calls it.
+    """
+
+    def __init__(
+        self, config: FeedforwardConfig, statistics: Optional[FeedforwardStatistics] = None
+    ):
+        self._config = config
+        self.statistics = statistics if statistics is not None else FeedforwardStatistics()
+        self._sync = StampSynchronizer(PARTS, config.sync_capacity, config.sync_timeout_ns)
+        self._order = StampOrder()
+        self._queue: List[Setpoint] = []
+        self._refusals: List[Refusal] = []
+
+    # configuration
+    # ---------------------------------------------------------------------------------
+    @property
+    def config(self) -> FeedforwardConfig:
+        """Return the configuration every setpoint is computed with."""
+        return self._config
+
+    def configure(self, config: FeedforwardConfig) -> None:
+        """Make ``config`` active (between setpoints); a smaller sync buffer drops the oldest."""
+        self._config = config
+        self._record_drops(self._sync.configure(config.sync_capacity, config.sync_timeout_ns))
+
+    @property
+    def pending_count(self) -> int:
+        """Partial setpoints waiting for their other parts."""
+        return self._sync.pending_count
+
+    # feeding, in stream order
+    # ----------------------------------------------------------------------
+    def add_part(
+        self, part: str, stamp_ns: int, frame_id: str, values: Tuple[float, ...], now_ns: int
+    ) -> None:
+        """
+        Add one part (``pose``, ``twist`` or ``accel``) of the setpoint stamped ``stamp_ns`` [ns].
+
+        ``values``: the numbers the part carries (:func:`~stewart_dynamics.feedforward.setpoints.
+        part_values`); ``frame_id``: its header frame id; ``now_ns``: receive time [ns] (steady
+        clock in the node, log time offline) for the timeout of partial setpoints.
+        """
+        result = self._sync.add(part, stamp_ns, (frame_id, values), now_ns)
+        if result.dropped:
+            self._record_drops(result.dropped)
+        if result.rejected is not None:
+            self._refuse(
+                result.rejected,
+                f'{part} message: '
+                + (
+                    'duplicate of an already received stamp'
+                    if result.rejected == REJECT_DUPLICATE_STAMP
+                    else 'older than the last completed setpoint'
+                ),
+                stamp_ns,
+            )
+            return
+        if result.complete is not None:
+            parts = result.complete[1]
+            (f_pose, pose), (f_twist, twist), (f_accel, accel) = (
+                parts['pose'],
+                parts['twist'],
+                parts['accel'],
+            )
+            self.add_setpoint(Setpoint(stamp_ns, pose + twist + accel, (f_pose, f_twist, f_accel)))
+
+    def add_setpoint(self, setpoint: Setpoint) -> None:
+        """Queue a complete setpoint for :meth:`compute` if its stamp is newer than the last."""
+        if self._accept_stamp(setpoint.stamp_ns):
+            self._queue.append(setpoint)
+
+    def add_trajectory(self, msg: Any, start_ns: int) -> None:
+        """
+        Add the points of a MultiDOFJointTrajectory (any object shaped like the message).
+
+        ``start_ns`` [ns]: the header stamp, or "now" for a zero stamp (the caller decides). A
+        malformed point still consumes its stamp (a later copy is a duplicate), unless its stamp
+        cannot be a ROS time at all: then it is refused without entering the stamp order, which it
+        would block.
+        """
+        for stamp_ns, item in trajectory_setpoints(msg, start_ns):
+            if not isinstance(item, SetpointRejected):
+                self.add_setpoint(item)
+            elif not stamps.representable(stamp_ns):
+                self._refuse(item.reason, item.detail, stamp_ns)
+            elif self._accept_stamp(stamp_ns):
+                self._refuse(item.reason, item.detail, stamp_ns)
+
+    def expire(self, now_ns: int) -> None:
+        """Drop the partial setpoints older than ``sync.timeout`` at ``now_ns`` [ns]."""
+        self._record_drops(self._sync.expire(now_ns))
+
+    # computing, batched
+    # ----------------------------------------------------------------------------
+    def compute(self) -> Outputs:
+        """
+        Check, compute and check every queued setpoint; return those that may be published.
+
+        Input checks (:func:`~stewart_dynamics.feedforward.checks.input_rejections`), the model in
+        one batch (a setpoint the core refuses is ``model_error``; the others are still computed),
+        the output checks (:func:`~stewart_dynamics.feedforward.checks.output_rejections`).
+        Published setpoints are counted with the compute time of the model call.
+        """
+        queue, self._queue = self._queue, []
+        if not queue:
+            return _NO_OUTPUTS
+        cfg = self._config
+        n = len(queue)
+        values = np.array([s.values for s in queue], dtype=float).reshape(n, WIDTH)
+        values, rejected = input_rejections(
+            values, [s.frame_ids for s in queue], cfg.params.base_frame
+        )
+        keep = self._indices_kept(queue, rejected)
+        t0 = time.perf_counter_ns()
+        result, keep = self._run_model(queue, values, keep)
+        compute_ns = time.perf_counter_ns() - t0
+        if result is None:
+            return _NO_OUTPUTS
+        rejected = output_rejections(
+            result.lengths,
+            result.rates,
+            result.accelerations,
+            result.forces,
+            result.condition,
+            cfg.limits,
+        )
+        published = self._indices_kept([queue[k] for k in keep], rejected)
+        if len(published) != len(keep):
+            result = take_rows(result, published)
+            keep = [keep[k] for k in published]
+        self.statistics.record_published(compute_ns, result.lengths, result.condition)
+        stamps_ = np.fromiter((queue[k].stamp_ns for k in keep), dtype=np.int64, count=len(keep))
+        return Outputs(stamps_, result)
+
+    def take_refusals(self) -> List[Refusal]:
+        """Return the refusals and drops since the last call (oldest first) and forget them."""
+        out, self._refusals = self._refusals, []
+        return out
+
+    def reset(self) -> None:
+        """Start a new stream: forget the stamp order and the partial setpoints (not counted)."""
+        self._order.reset()
+        self._sync.clear()
+
+    # internals
+    # -------------------------------------------------------------------------------------
+    def _accept_stamp(self, stamp_ns: int) -> bool:
+        try:
+            self._order.check(stamp_ns)
+        except SetpointRejected as rejection:
+            self._refuse(rejection.reason, rejection.detail, stamp_ns)
+            return False
+        self._order.accept(stamp_ns)
+        return True
+
+    def _indices_kept(
+        self, queue: Sequence[Setpoint], rejected: Sequence[Optional[SetpointRejected]]
+    ) -> List[int]:
+        keep = []
+        for k, rejection in enumerate(rejected):
+            if rejection is None:
+                keep.append(k)
+            else:
+                self._refuse(rejection.reason, rejection.detail, queue[k].stamp_ns)
+        return keep
+
+    def _run_model(
+        self, queue: Sequence[Setpoint], values: np.ndarray, keep: List[int]
+    ) -> Tuple[Optional[InverseDynamicsResult], List[int]]:
+        """Run the model on the rows ``keep``; isolate the rows the core refuses (model_error)."""
+        if not keep:
+            return None, keep
+        model = self._config.model
+        rows = values if len(keep) == values.shape[0] else values[keep]
+        try:
+            return model.inverse_dynamics(*_columns(rows)), keep
+        except ValueError:
+            pass
+        good = []
+        for k in keep:
+            try:
+                model.inverse_dynamics(*_columns(values[k:k + 1]))
+                good.append(k)
+            except ValueError as exc:
+                self._refuse(REJECT_MODEL_ERROR, str(exc), queue[k].stamp_ns)
+        if not good:
+            return None, good
+        return model.inverse_dynamics(*_columns(values[good])), good
+
+    def _refuse(self, reason: str, detail: str, stamp_ns: Optional[int] = None) -> None:
+        where = f' (stamp {stamp_ns} ns)' if stamp_ns is not None else ''
+        self.statistics.record_rejected(reason, detail + where)
+        self._refusals.append(Refusal(reason, detail, stamp_ns))
+
+    def _record_drops(self, drops: Sequence[Drop]) -> None:
+        for drop in drops:
+            text = (
+                f'partial setpoint stamp {drop.stamp_ns} ns with only {", ".join(drop.parts)} '
+                f'dropped ({drop.reason})'
+            )
+            self.statistics.record_dropped(drop.reason, 1, text)
+            self._refusals.append(Refusal(drop.reason, text, drop.stamp_ns, dropped=True))
+
+
+def _columns(rows: np.ndarray) -> Tuple[np.ndarray, ...]:
+    """Split (N, 19) setpoint rows into the model's six arguments (views)."""
+    return (
+        rows[:, 0:3],
+        rows[:, 3:7],
+        rows[:, 7:10],
+        rows[:, 10:13],
+        rows[:, 13:16],
+        rows[:, 16:19],
+    )

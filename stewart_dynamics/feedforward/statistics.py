@@ -1,0 +1,151 @@
+"""
+Counters of the feedforward and the per-period window behind /diagnostics (pure Python).
+
+The pipeline records every published, refused and dropped setpoint here; the node adds the latency
+and reports the window once per diagnostics period; the replay prints the totals. Level codes are
+the integers of diagnostic_msgs/DiagnosticStatus (0 OK, 1 WARN), so that nothing here imports ROS.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+
+from stewart_dynamics.feedforward.reasons import DROP_REASONS, REJECT_REASONS
+
+__all__ = ['LEVEL_OK', 'LEVEL_WARN', 'FeedforwardStatistics']
+
+#: diagnostic_msgs/DiagnosticStatus.OK and WARN as integers.
+LEVEL_OK = 0
+LEVEL_WARN = 1
+
+
+@dataclass
+class _Window:
+    published: int = 0
+    compute_ns_sum: int = 0
+    compute_ns_max: int = 0
+    latency_ns_sum: int = 0
+    latency_ns_max: Optional[int] = None
+    latency_count: int = 0
+    leg_min: float = math.inf
+    leg_max: float = -math.inf
+    worst_condition: float = -math.inf
+    rejected: int = 0
+    dropped: int = 0
+
+
+@dataclass
+class FeedforwardStatistics:
+    """
+    Totals since start and the window of the current diagnostics period.
+
+    Totals: ``published``, ``rejected[reason]`` (:data:`REJECT_REASONS`), ``dropped[reason]``
+    (:data:`DROP_REASONS`), ``parameter_updates`` and ``parameter_refusals``; ``last_error``. The
+    window (reset by :meth:`report`) holds the rate, compute time per setpoint [ns],
+    stamp-to-publish latency [ns], leg length range [m] and worst conditioning [-].
+    """
+
+    published: int = 0
+    rejected: Dict[str, int] = field(default_factory=lambda: {r: 0 for r in REJECT_REASONS})
+    dropped: Dict[str, int] = field(default_factory=lambda: {r: 0 for r in DROP_REASONS})
+    parameter_updates: int = 0
+    parameter_refusals: int = 0
+    last_error: str = 'none'
+    window: _Window = field(default_factory=_Window)
+
+    def record_published(
+        self, compute_ns: int, lengths: np.ndarray, condition: np.ndarray
+    ) -> None:
+        """
+        Count M published setpoints computed in ``compute_ns`` [ns] in all.
+
+        ``lengths`` (M, 6) [m] and ``condition`` (M,) [-] feed the window's range and worst value.
+        """
+        m = int(np.shape(condition)[0])
+        if m == 0:
+            return
+        w = self.window
+        self.published += m
+        w.published += m
+        per = compute_ns // m
+        w.compute_ns_sum += compute_ns
+        w.compute_ns_max = max(w.compute_ns_max, per)
+        w.leg_min = min(w.leg_min, float(np.min(lengths)))
+        w.leg_max = max(w.leg_max, float(np.max(lengths)))
+        w.worst_condition = max(w.worst_condition, float(np.max(condition)))
+
+    def record_latency(self, latency_ns: int) -> None:
+        """Record the stamp-to-publish latency [ns] of one published setpoint (node only)."""
+        w = self.window
+        w.latency_ns_sum += latency_ns
+        w.latency_count += 1
+        if w.latency_ns_max is None or latency_ns > w.latency_ns_max:
+            w.latency_ns_max = latency_ns
+
+    def record_rejected(self, reason: str, text: str) -> None:
+        """Count one refused setpoint (``reason`` of :data:`REJECT_REASONS`)."""
+        self.rejected[reason] = self.rejected.get(reason, 0) + 1
+        self.window.rejected += 1
+        self.last_error = f'{reason}: {text}'
+
+    def record_dropped(self, reason: str, count: int, text: str) -> None:
+        """Count ``count`` dropped partial setpoints (``reason`` of :data:`DROP_REASONS`)."""
+        self.dropped[reason] = self.dropped.get(reason, 0) + count
+        self.window.dropped += count
+        self.last_error = f'dropped ({reason}): {text}'
+
+    def counts(self) -> Dict[str, int]:
+        """Return ``{'rejected.<reason>': n, 'dropped.<reason>': n}``: the /diagnostics keys."""
+        out = {f'rejected.{r}': n for r, n in self.rejected.items()}
+        out.update({f'dropped.{r}': n for r, n in self.dropped.items()})
+        return out
+
+    def report(self, period_s: float, pending: int) -> Tuple[int, str, List[Tuple[str, str]]]:
+        """
+        Return ``(level, message, key/values)`` of the last period and reset the window.
+
+        Level: :data:`LEVEL_OK`; :data:`LEVEL_WARN` when a setpoint was refused or dropped during
+        the period. ``period_s`` [s] is the measured period; ``pending`` the partial setpoints
+        buffered.
+        """
+        w = self.window
+        self.window = _Window()
+        ms = 1e-6
+        n = w.published
+        values: List[Tuple[str, str]] = [
+            ('setpoint rate [Hz]', f'{n / period_s:.1f}'),
+            ('published setpoints (total)', str(self.published)),
+            ('compute time mean [ms]', f'{w.compute_ns_sum / n * ms:.4f}' if n else 'n/a'),
+            ('compute time max [ms]', f'{w.compute_ns_max * ms:.4f}' if n else 'n/a'),
+            (
+                'latency stamp to publish mean [ms]',
+                f'{w.latency_ns_sum / w.latency_count * ms:.3f}' if w.latency_count else 'n/a',
+            ),
+            (
+                'latency stamp to publish max [ms]',
+                f'{w.latency_ns_max * ms:.3f}' if w.latency_ns_max is not None else 'n/a',
+            ),
+            ('leg length min [m]', f'{w.leg_min:.6f}' if n else 'n/a'),
+            ('leg length max [m]', f'{w.leg_max:.6f}' if n else 'n/a'),
+            ('worst conditioning [-]', f'{w.worst_condition:.4g}' if n else 'n/a'),
+            ('rejected in period', str(w.rejected)),
+            ('dropped partial setpoints in period', str(w.dropped)),
+            ('pending partial setpoints', str(pending)),
+        ]
+        values += [(k, str(v)) for k, v in self.counts().items()]
+        values += [
+            ('parameter updates', str(self.parameter_updates)),
+            ('parameter refusals', str(self.parameter_refusals)),
+            ('last error', self.last_error),
+        ]
+        if w.rejected or w.dropped:
+            level = LEVEL_WARN
+            message = f'{w.rejected} setpoint(s) rejected, {w.dropped} partial setpoint(s) dropped'
+        else:
+            level = LEVEL_OK
+            message = 'ok' if n else 'ok, no setpoints'
+        return level, message, values

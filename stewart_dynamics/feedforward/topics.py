@@ -1,0 +1,93 @@
+"""
+The one topic table of the feedforward node: names, message types and directions (no ROS import).
+
+Names are relative (``platform/pose_setpoint``): the node resolves them in its namespace and with
+its remappings; bags store absolute names, which :func:`absolute` builds for a namespace (``''`` is
+the root namespace: ``/platform/pose_setpoint``; ``'/hexapod'`` gives
+``/hexapod/platform/pose_setpoint``). Types are ROS 2 type names
+(``geometry_msgs/msg/PoseStamped``) as bags record them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Dict, Tuple
+
+__all__ = [
+    'Topic',
+    'POSE',
+    'TWIST',
+    'ACCEL',
+    'TRAJECTORY',
+    'JOINT_STATE',
+    'EFFORT_COMMAND',
+    'DIAGNOSTICS',
+    'SETPOINT_PARTS',
+    'INPUTS',
+    'OUTPUTS',
+    'absolute',
+    'normalize_namespace',
+]
+
+
+@dataclass(frozen=True)
+class Topic:
+    """
+    One topic of the node: relative ``name``, ROS 2 ``type`` and ``direction`` (``in`` or ``out``).
+
+    ``part`` names the setpoint part a three-topic input carries (``pose``, ``twist``, ``accel``),
+    else ``''``.
+    """
+
+    name: str
+    type: str  # noqa: A003 - the ROS 2 word for it (topic name and type)
+    direction: str
+    part: str = ''
+
+
+POSE = Topic('platform/pose_setpoint', 'geometry_msgs/msg/PoseStamped', 'in', 'pose')
+TWIST = Topic('platform/twist_setpoint', 'geometry_msgs/msg/TwistStamped', 'in', 'twist')
+ACCEL = Topic('platform/accel_setpoint', 'geometry_msgs/msg/AccelStamped', 'in', 'accel')
+TRAJECTORY = Topic(
+    'platform/trajectory_setpoint', 'trajectory_msgs/msg/MultiDOFJointTrajectory', 'in'
+)
+JOINT_STATE = Topic('legs/feedforward', 'sensor_msgs/msg/JointState', 'out')
+EFFORT_COMMAND = Topic('legs/effort_command', 'std_msgs/msg/Float64MultiArray', 'out')
+#: Absolute by convention (every node publishes on the one /diagnostics).
+DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'out')
+
+#: The three topics of one setpoint, in part order (pose, twist, accel).
+SETPOINT_PARTS: Tuple[Topic, ...] = (POSE, TWIST, ACCEL)
+INPUTS: Tuple[Topic, ...] = SETPOINT_PARTS + (TRAJECTORY,)
+OUTPUTS: Tuple[Topic, ...] = (JOINT_STATE, EFFORT_COMMAND)
+
+
+def normalize_namespace(namespace: str) -> str:
+    """
+    Return ``namespace`` as ``''`` (root) or ``'/a/b'`` (leading slash, no trailing one).
+
+    Raises ValueError for a name with empty segments or characters ROS does not allow in names.
+    """
+    ns = (namespace or '').strip()
+    if ns in ('', '/'):
+        return ''
+    parts = ns.strip('/').split('/')
+    for p in parts:
+        if not p or not all(c.isalnum() or c == '_' for c in p) or p[0].isdigit():
+            raise ValueError(
+                f"namespace '{namespace}' is not a valid ROS namespace "
+                '(segments of letters, digits and _, not starting with a digit)'
+            )
+    return '/' + '/'.join(parts)
+
+
+def absolute(topic: Topic, namespace: str = '') -> str:
+    """Return the absolute name of ``topic`` in ``namespace`` (``/diagnostics`` stays absolute)."""
+    if topic.name.startswith('/'):
+        return topic.name
+    return f'{normalize_namespace(namespace)}/{topic.name}'
+
+
+def table(namespace: str = '') -> Dict[str, str]:
+    """Return ``{absolute name: type}`` of the inputs and outputs in ``namespace``."""
+    return {absolute(t, namespace): t.type for t in INPUTS + OUTPUTS}
