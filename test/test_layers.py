@@ -51,7 +51,7 @@ def _layer(module: str) -> str:
 
 
 def _top_level_imports(path: Path):
-    """Yield the absolute module names imported when ``path`` is imported (not inside functions)."""
+    """Yield the modules imported when ``path`` is imported (not those inside functions)."""
     tree = ast.parse(path.read_text())
     body = list(tree.body)
     while body:
