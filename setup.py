@@ -1,7 +1,7 @@
 """ament_python setup for stewart_dynamics."""
 
-import os
 from glob import glob
+import os
 
 from setuptools import find_packages, setup
 
@@ -9,7 +9,8 @@ package_name = 'stewart_dynamics'
 
 
 def _bag_data_files(root='bags'):
-    """Every file under bags/ (recursively) -> share/<pkg>/bags/<subdir>.
+    """
+    Every file under bags/ (recursively) -> share/<pkg>/bags/<subdir>.
 
     Globbed at build time; yields nothing if bags/ is empty or missing.
     """

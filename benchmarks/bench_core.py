@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
-"""Benchmark of the inverse dynamic model core: single-setpoint latency and batch throughput, one core.
+"""
+Benchmark of the inverse dynamic model core: single-setpoint latency, batch throughput, one core.
 
-Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_core.py [--batch 100000] [--single 20000]``.
+Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_core.py [--batch 100000] [--single
+20000]``.
 
-Reports medians (timings on a shared 2-core machine are noisy) and, as baselines measured in the same run,
-the NumPy reference and an empty numba call with the same argument list (the dispatch floor). The process
-is pinned to one core and BLAS to one thread before NumPy is imported.
+Reports medians (timings on a shared 2-core machine are noisy) and, as baselines measured in the
+same run, the NumPy reference and an empty numba call with the same argument list (the dispatch
+floor). The process is pinned to one core and BLAS to one thread before NumPy is imported.
 """
 
 from __future__ import annotations
@@ -46,7 +48,7 @@ def setpoints(n: int, seed: int = 0):
 
 def single_latency(fn, args, n: int) -> np.ndarray:
     """Per-call wall time [s] of ``fn`` on one setpoint at a time, ``n`` calls."""
-    rows = [tuple(x[k % x.shape[0] : k % x.shape[0] + 1] for x in args) for k in range(n)]
+    rows = [tuple(x[k % x.shape[0]:k % x.shape[0] + 1] for x in args) for k in range(n)]
     out = np.empty(n)
     for k, row in enumerate(rows):
         t0 = time.perf_counter()
@@ -95,20 +97,24 @@ def main(argv=None) -> int:
 
     us = 1e6
     print(
-        f'machine: {platform.machine()} {platform.processor() or ""} python {platform.python_version()} '
+        f'machine: {platform.machine()} {platform.processor() or ""} '
+        f'python {platform.python_version()} '
         f'numpy {np.__version__} numba {numba.__version__}, pinned to 1 core'
     )
     print(f'model construction (numba kernel load/compile + warm-up): {build:.2f} s')
     print('single setpoint, PlatformModel.inverse_dynamics with (1, .) arrays:')
     print(
-        f'  numba kernel      median {np.median(lat_fast) * us:7.2f} us   p99 {np.percentile(lat_fast, 99) * us:7.2f} us'
+        f'  numba kernel      median {np.median(lat_fast) * us:7.2f} us   '
+        f'p99 {np.percentile(lat_fast, 99) * us:7.2f} us'
         f'   (target <= 25 us median)'
     )
     print(
-        f'  NumPy reference   median {np.median(lat_ref) * us:7.2f} us   p99 {np.percentile(lat_ref, 99) * us:7.2f} us'
+        f'  NumPy reference   median {np.median(lat_ref) * us:7.2f} us   '
+        f'p99 {np.percentile(lat_ref, 99) * us:7.2f} us'
     )
     print(
-        f'  empty numba call  median {np.median(lat_empty) * us:7.2f} us   (dispatch floor, same arguments)'
+        f'  empty numba call  median {np.median(lat_empty) * us:7.2f} us   '
+        '(dispatch floor, same arguments)'
     )
     print(f'  ratio reference / kernel: {np.median(lat_ref) / np.median(lat_fast):.0f}x')
     print(f'batch N = {args.batch}:')

@@ -1,4 +1,5 @@
-"""Leg kinematics of the core (lengths, rates, accelerations) against geometry and finite differences.
+"""
+Leg kinematics of the core (lengths, rates, accelerations) against geometry and finite differences.
 
 Trajectory: reference_model.trajectory, p(t) = home + sinusoids (4 cm), R(t) = Rz(a)Ry(b)Rx(c) with
 sinusoidal angles (up to ~11 deg), omega and alpha from the analytic derivative (themselves checked
@@ -33,8 +34,12 @@ def _core_on_times(model, ts):
 
 
 def test_home_pose_lengths(core):
-    """Contract: home pose p_C=[0,0,0.78], identity -> all legs 0.83 m (exact value by the law of
-    cosines, 0.829815 m; |l-0.83| < 5e-4).  Wrong anchor angles or a wrong leg pairing change it."""
+    """
+    Check the home-pose leg lengths of the contract (0.829815 m).
+
+    Contract: home pose p_C=[0,0,0.78], identity -> all legs 0.83 m (exact value by the law of
+    cosines, 0.829815 m; |l-0.83| < 5e-4).  Wrong anchor angles or a wrong leg pairing change it.
+    """
     model, _ = core
     z = np.zeros((1, 3))
     r = model.inverse_dynamics(rm.HOME_POSITION[None], np.array([[0.0, 0, 0, 1]]), z, z, z, z)
@@ -46,8 +51,12 @@ def test_home_pose_lengths(core):
 
 
 def test_lengths_match_geometry(core):
-    """l_i = |p_C + R b_i - A_i| computed here (quaternion x,y,z,w), on random poses (rot. <= 15 deg)
-    and on the trajectory; 1e-12 m.  A transposed R or a (w,x,y,z) quaternion order fails."""
+    """
+    Check the leg lengths against |p_C + R b_i - A_i| computed here.
+
+    l_i = |p_C + R b_i - A_i| computed here (quaternion x,y,z,w), on random poses (rot. <= 15 deg)
+    and on the trajectory; 1e-12 m.  A transposed R or a (w,x,y,z) quaternion order fails.
+    """
     model, rp = core
     rng = np.random.default_rng(101)
     st = rm.random_states(rng, 20)
@@ -60,9 +69,13 @@ def test_lengths_match_geometry(core):
 
 
 def test_rates_match_fd_of_lengths(core):
-    """dl/dt = 8th-order central FD of the core's lengths (h=3e-3 s: truncation ~h^8 l^(9) < 1e-13,
+    """
+    Check dl/dt against finite differences of the lengths.
+
+    dl/dt = 8th-order central FD of the core's lengths (h=3e-3 s: truncation ~h^8 l^(9) < 1e-13,
     round-off ~eps*l/h ~ 1e-13; measured error on the reference ~5e-14 m/s) -> atol 1e-10 m/s,
-    while rates are ~0.1-0.3 m/s, so a sign error or a missing omega x r term fails."""
+    while rates are ~0.1-0.3 m/s, so a sign error or a missing omega x r term fails.
+    """
     model, _ = core
     h = 3e-3
     ts = T0S[:, None] + h * rm.FD_OFFSETS[None, :]
@@ -73,9 +86,13 @@ def test_rates_match_fd_of_lengths(core):
 
 
 def test_accelerations_match_fd(core):
-    """d2l/dt2 = 8th-order second central FD of the lengths (h=1e-2: error ~5e-12 on the reference;
+    """
+    Check d2l/dt2 against finite differences of lengths and rates.
+
+    d2l/dt2 = 8th-order second central FD of the lengths (h=1e-2: error ~5e-12 on the reference;
     atol 1e-9 m/s^2) and = 8th-order FD of the core's rates (h=3e-3: error ~1e-13; atol 1e-10).
-    Accelerations are ~0.5-1 m/s^2; a missing centripetal (|v|^2 - l'^2)/l term (~0.02) fails."""
+    Accelerations are ~0.5-1 m/s^2; a missing centripetal (|v|^2 - l'^2)/l term (~0.02) fails.
+    """
     model, _ = core
     h = 1e-2
     ts = T0S[:, None] + h * rm.FD_OFFSETS[None, :]

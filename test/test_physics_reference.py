@@ -1,9 +1,12 @@
-"""Core inverse dynamics vs. the independent reference (reference_model.ne_inverse_dynamics: 78x78
+"""
+Core inverse dynamics against the independent 78-unknown Newton-Euler reference.
+
+Core inverse dynamics vs. the independent reference (reference_model.ne_inverse_dynamics: 78x78
 Newton-Euler of the 13 bodies with explicit joint reactions, itself checked against a virtual-power
 assembly, power balance and virtual work in test_physics_selfcheck.py).
 
-With the contract's conventions (piston inertia at the current length, no dI/dt term) the forces are
-unique, so any correct formulation agrees to round-off: forces to 1e-9 of the force scale,
+With the contract's conventions (piston inertia at the current length, no dI/dt term) the forces
+are unique, so any correct formulation agrees to round-off: forces to 1e-9 of the force scale,
 lengths/rates/accelerations to 1e-12.  Random states near home (+-5 cm, <= 15 deg), twists up to
 0.3 m/s, 1 rad/s, accelerations up to 3 m/s^2, 10 rad/s^2: velocity-product terms are then ~1e-2 of
 the forces, far above tolerance, so any sign error in them fails.
@@ -45,8 +48,12 @@ CASES = {
 
 
 def test_default_parameters_are_contract_table1():
-    """PlatformParameters.default() and from_yaml(config/stewart_platform.yaml) equal Table 1 and the
-    default geometry of the contract (values typed independently in reference_model.RefParams)."""
+    """
+    Check that the default parameters are Table 1 and the contract geometry.
+
+    PlatformParameters.default() and from_yaml(config/stewart_platform.yaml) equal Table 1 and the
+    default geometry of the contract (values typed independently in reference_model.RefParams).
+    """
     import pathlib
 
     rm.assert_params_match(PlatformParameters.default(), rm.RefParams())
@@ -70,8 +77,12 @@ def test_core_matches_reference(case):
 
 @pytest.mark.parametrize('kind', ['pure_translation', 'pure_rotation', 'fast'])
 def test_core_matches_reference_special_motions(kind):
-    """Pure translation (R = I, omega = alpha = 0), pure rotation about C (v = a = 0) and a fast
-    motion (1 m/s, 4 rad/s: gyroscopic and centripetal terms of the legs are O(1) of the forces)."""
+    """
+    Check the core against the reference on special motions.
+
+    Pure translation (R = I, omega = alpha = 0), pure rotation about C (v = a = 0) and a fast
+    motion (1 m/s, 4 rad/s: gyroscopic and centripetal terms of the legs are O(1) of the forces).
+    """
     model, _, rp = rm.make_models(
         PlatformModel, PlatformParameters, platform_com=[0.01, -0.02, 0.03]
     )

@@ -1,4 +1,5 @@
-"""Internal consistency of the independent reference model (test/reference_model.py).
+"""
+Internal consistency of the independent reference model (test/reference_model.py).
 
 These tests do not touch the core: they make sure the reference is right before the core is
 judged against it.  Every golden value below is derived from the physics contract.
@@ -20,17 +21,25 @@ def _cols(S, key):
 
 
 def test_home_lengths_contract():
-    """Contract: at p_C=[0,0,0.78], no rotation, all six legs are ~0.83 m.  Exact value by the law
-    of cosines (anchor pairs 30 deg apart): l^2 = 0.5^2 + 0.3^2 - 2*0.5*0.3*cos(30deg) + 0.78^2."""
+    """
+    Check the reference's home-pose leg lengths (law of cosines).
+
+    Contract: at p_C=[0,0,0.78], no rotation, all six legs are ~0.83 m.  Exact value by the law
+    of cosines (anchor pairs 30 deg apart): l^2 = 0.5^2 + 0.3^2 - 2*0.5*0.3*cos(30deg) + 0.78^2.
+    """
     exact = np.sqrt(0.25 + 0.09 - 0.3 * np.cos(np.deg2rad(30)) + 0.78**2)
-    l = rm.lengths(P, rm.HOME_POSITION, np.eye(3))
-    np.testing.assert_allclose(l, exact, rtol=0, atol=1e-15)
+    lengths = rm.lengths(P, rm.HOME_POSITION, np.eye(3))
+    np.testing.assert_allclose(lengths, exact, rtol=0, atol=1e-15)
     assert abs(exact - 0.83) < 5e-4
 
 
 def test_quaternion_conventions():
-    """(x,y,z,w) order: a rotation of +90 deg about z is q=[0,0,sin45,cos45] and maps e_x to e_y.
-    A wrong order or sign would map e_x elsewhere."""
+    """
+    Check the (x, y, z, w) quaternion order of the reference.
+
+    (x,y,z,w) order: a rotation of +90 deg about z is q=[0,0,sin45,cos45] and maps e_x to e_y.
+    A wrong order or sign would map e_x elsewhere.
+    """
     q = np.array([0, 0, np.sin(np.pi / 4), np.cos(np.pi / 4)])
     np.testing.assert_allclose(rm.quat_to_matrix(q) @ [1, 0, 0], [0, 1, 0], atol=1e-15)
     rng = np.random.default_rng(3)
@@ -40,8 +49,12 @@ def test_quaternion_conventions():
 
 
 def test_trajectory_twist_is_consistent():
-    """The test trajectory's analytic omega/alpha/v/a equal finite differences of R(t), p(t):
-    dR/dt R^T = [omega]x (R_b), d omega/dt = alpha.  A sign error in omega would flip the skew."""
+    """
+    Check the test trajectory's twist against finite differences.
+
+    The test trajectory's analytic omega/alpha/v/a equal finite differences of R(t), p(t):
+    dR/dt R^T = [omega]x (R_b), d omega/dt = alpha.  A sign error in omega would flip the skew.
+    """
     for t0 in (0.0, 0.41, 1.7):
         p, R, v, w, a, al = rm.trajectory(t0)
         h = 1e-3
@@ -54,9 +67,13 @@ def test_trajectory_twist_is_consistent():
 
 @pytest.mark.parametrize('t0', [0.2, 1.1])
 def test_leg_kinematics_analytic_vs_fd(t0):
-    """Analytic leg kinematics (l', l'', beta', beta'', gamma', gamma'', n', n'', leg omega/alpha,
-    CoM velocities/accelerations, leg frame x = n, omega_leg x n = n', omega_leg . n = beta' sin gamma)
-    against 8th-order central differences in time (h=1e-3, truncation ~1e-20, round-off ~1e-13)."""
+    """
+    Check the reference's analytic leg kinematics by finite differences.
+
+    Analytic leg kinematics (l', l'', beta', beta'', gamma', gamma'', n', n'', leg omega/alpha, CoM
+    velocities/accelerations, leg frame x = n, omega_leg x n = n', omega_leg . n = beta' sin gamma)
+    against 8th-order central differences in time (h=1e-3, truncation ~1e-20, round-off ~1e-13).
+    """
     P2 = P.replace(platform_com=[0.01, -0.02, 0.03])
     S = rm.leg_state(P2, *rm.trajectory(t0))
     for L in S['legs']:
@@ -99,9 +116,13 @@ def test_leg_kinematics_analytic_vs_fd(t0):
     ],
 )
 def test_newton_euler_equals_kane(over):
-    """Two independent assemblies agree: 78x78 Newton-Euler with explicit joint reactions vs. the
+    """
+    Check that Newton-Euler and Kane assemblies of the reference agree.
+
+    Two independent assemblies agree: 78x78 Newton-Euler with explicit joint reactions vs. the
     6x6 virtual-power (Kane) projection that never sees a joint reaction.  A sign error in any
-    joint reaction or the U-joint moment direction breaks the agreement."""
+    joint reaction or the U-joint moment direction breaks the agreement.
+    """
     Pk = P.replace(**over)
     rng = np.random.default_rng(11)
     st = rm.random_states(rng, 6)
@@ -115,8 +136,12 @@ def test_newton_euler_equals_kane(over):
 
 @pytest.mark.parametrize('t0', [0.1, 0.77, 1.9])
 def test_reference_power_balance(t0):
-    """k=0: sum Gamma_i l_i' = d(T+V)/dt for the reference NE forces (energy by the reference's own
-    energy function, derivative by 8th-order FD, h=1e-3).  Tolerance 1e-9 of sum|Gamma_i l_i'|."""
+    """
+    Check the reference's power balance with k = 0.
+
+    k=0: sum Gamma_i l_i' = d(T+V)/dt for the reference NE forces (energy by the reference's own
+    energy function, derivative by 8th-order FD, h=1e-3).  Tolerance 1e-9 of sum|Gamma_i l_i'|.
+    """
     P0 = P.replace(piston_inertia_length_coeff=0.0, platform_com=[0.01, -0.02, 0.03])
     p, R, v, w, a, al = rm.trajectory(t0)
     G = rm.ne_inverse_dynamics(P0, p, R, v, w, a, al)
@@ -128,8 +153,12 @@ def test_reference_power_balance(t0):
 
 
 def test_k_term_is_detectable():
-    """k = Table 1 changes the forces by far more than the 1e-9 comparison tolerance, so the
-    reference comparison really tests the length-dependent piston inertia."""
+    """
+    Check that Table 1's k changes the forces far beyond the tolerance.
+
+    k = Table 1 changes the forces by far more than the 1e-9 comparison tolerance, so the
+    reference comparison really tests the length-dependent piston inertia.
+    """
     rng = np.random.default_rng(5)
     args = [x[0] for x in rm.random_states(rng, 1)]
     g1 = rm.ne_inverse_dynamics(P, *args)
@@ -138,8 +167,12 @@ def test_k_term_is_detectable():
 
 
 def test_reference_virtual_work_statics():
-    """Static poses: sum Gamma_i dl_i = dV for random virtual platform displacements
-    (dp, dtheta), directional 8th-order FD of the reference's V and lengths."""
+    """
+    Check the reference's static forces by virtual work.
+
+    Static poses: sum Gamma_i dl_i = dV for random virtual platform displacements
+    (dp, dtheta), directional 8th-order FD of the reference's V and lengths.
+    """
     rng = np.random.default_rng(7)
     st = rm.random_states(rng, 3)
     for s in range(3):
@@ -157,9 +190,13 @@ def test_reference_virtual_work_statics():
 
 
 def test_massless_linearity_equals_rigid_platform():
-    """Forces are affine-linear in the leg inertial parameters: 2*Gamma(x1) - Gamma(x2) equals the
+    """
+    Check the reference's massless-leg limit against a rigid platform.
+
+    Forces are affine-linear in the leg inertial parameters: 2*Gamma(x1) - Gamma(x2) equals the
     massless-leg rigid-platform solution J^-T * wrench; at the level home pose the vertical
-    components add up to the platform weight mp*|g| = 3*9.81 N (contract)."""
+    components add up to the platform weight mp*|g| = 3*9.81 N (contract).
+    """
     rng = np.random.default_rng(9)
     st = rm.random_states(rng, 4)
     Pc = P.replace(platform_com=[0.01, -0.02, 0.03])

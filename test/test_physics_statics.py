@@ -1,9 +1,10 @@
-"""Statics of the core (zero twist and acceleration).
+"""
+Statics of the core (zero twist and acceleration).
 
 Principle of virtual work: at equilibrium, for any virtual platform displacement (dp, dtheta),
 sum_i Gamma_i dl_i = dV, V = potential of platform, 6 cylinders and 6 pistons (independent
-reference_model.potential).  Both sides by directional 8th-order central differences (step 1e-2 on a
-~1 cm / ~0.6 deg direction; error ~1e-13).  Gamma > 0 extends the legs; a flipped sign or a wrong
+reference_model.potential).  Both sides by directional 8th-order central differences (step 1e-2 on
+a ~1 cm / ~0.6 deg direction; error ~1e-13).  Gamma > 0 extends the legs; a flipped sign or a wrong
 leg gravity load violates the identity by O(1).
 """
 
@@ -33,8 +34,12 @@ def _static(pos, quat):
 
 @pytest.mark.parametrize('case', list(CASES))
 def test_virtual_work(case):
-    """sum Gamma_i dl_i = dV for 5 random directions at each of 5 random static poses; tolerance
-    1e-9 * sum|Gamma_i dl_i|."""
+    """
+    Check static forces by virtual work: sum Gamma_i dl_i = dV.
+
+    sum Gamma_i dl_i = dV for 5 random directions at each of 5 random static poses; tolerance
+    1e-9 * sum|Gamma_i dl_i|.
+    """
     model, _, rp = rm.make_models(PlatformModel, PlatformParameters, **CASES[case])
     rng = np.random.default_rng(202)
     pos, quat = rm.random_states(rng, 5)[:2]
@@ -56,8 +61,12 @@ def test_virtual_work(case):
 
 
 def test_home_symmetry():
-    """Home pose, g_p = 0: the geometry is 3-fold symmetric with mirror pairs, so all six static
-    forces are equal and positive (legs push up); value = reference NE (15.4717 N for Table 1)."""
+    """
+    Check that the six static forces at the home pose are equal (15.4717 N).
+
+    Home pose, g_p = 0: the geometry is 3-fold symmetric with mirror pairs, so all six static
+    forces are equal and positive (legs push up); value = reference NE (15.4717 N for Table 1).
+    """
     model, _, rp = rm.make_models(PlatformModel, PlatformParameters)
     G = np.asarray(
         rm.run_core(model, _static(rm.HOME_POSITION[None], np.array([[0.0, 0, 0, 1]]))).forces
@@ -71,9 +80,13 @@ def test_home_symmetry():
 
 @pytest.mark.parametrize('pos', [[0.0, 0.0, 0.78], [0.03, -0.02, 0.75], [-0.04, 0.04, 0.82]])
 def test_massless_legs_carry_platform_weight(pos):
-    """Level pose, massless legs via linearity (Gamma0 = 2 Gamma(legs x1) - Gamma(legs x2)):
+    """
+    Check that massless legs carry the platform weight.
+
+    Level pose, massless legs via linearity (Gamma0 = 2 Gamma(legs x1) - Gamma(legs x2)):
     the leg forces on the platform, sum Gamma0_i n_i, equal -mp g: vertical sum = mp*9.81 = 29.43 N
-    (contract Table 1), horizontal sums zero.  A sign error gives -29.43."""
+    (contract Table 1), horizontal sums zero.  A sign error gives -29.43.
+    """
     _, cp, rp = rm.make_models(PlatformModel, PlatformParameters)
     m1 = PlatformModel(cp)
     m2 = PlatformModel(rm.core_scaled_legs(cp, 2.0))
