@@ -1,19 +1,22 @@
-"""The stewart-dynamics command, offline parts: trajectory, replay, compare, plot, bad input handling.
+"""
+Test the stewart-dynamics command, offline parts.
 
-Every bag the commands write is opened with rosbags (AnyReader) and mcap_ros2.reader."""
+Covers trajectory, replay, compare, plot and bad input handling. Every bag the commands write is
+opened with rosbags (AnyReader) and mcap_ros2.reader.
+"""
 
+from collections import Counter
 import os
+from pathlib import Path
 import subprocess
 import sys
 import warnings
-from collections import Counter
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from stewart_dynamics.tools import bags, cli
 from stewart_dynamics.core.model import PlatformModel
+from stewart_dynamics.tools import bags, cli
 from stewart_dynamics.tools.trajectory import paper_trajectory
 
 with warnings.catch_warnings():
@@ -31,7 +34,7 @@ def run(*argv):
 
 
 def both_readers(path):
-    """(rosbags messages, mcap_ros2 messages) as [(topic, decoded)]; both must read the same count."""
+    """Read a bag with rosbags and mcap_ros2: two lists of (topic, decoded), of the same length."""
     from rosbags.highlevel import AnyReader
 
     with AnyReader([Path(path)]) as r:
@@ -132,7 +135,7 @@ def test_replay_matches_the_core_and_the_node_fields(tmp_path, small_bag, model,
     peak = np.abs(r.forces).max(axis=0)
     rms = np.sqrt((r.forces**2).mean(axis=0))
     power = np.abs(r.forces * r.rates).max(axis=0)
-    line3 = next(l for l in text.splitlines() if l.strip().startswith('3 '))
+    line3 = next(x for x in text.splitlines() if x.strip().startswith('3 '))
     assert f'{peak[2]:.3f}' in line3 and f'{rms[2]:.3f}' in line3 and f'{power[2]:.4f}' in line3
     assert f'{r.lengths[:, 2].min():.4f}..{r.lengths[:, 2].max():.4f}' in line3
 
@@ -159,7 +162,16 @@ def test_replay_bare_mcap_in_and_out_and_trajectory_topic(tmp_path, small_bag):
     assert run('compare', tmp_path / 'a.mcap', tmp_path / 'b', '--rtol', 0, '--atol', 0) == 0
 
 
+@pytest.mark.regression
 def test_replay_of_the_repo_bag_equals_the_golden_bag(tmp_path, capsys):
+    """
+    Regression test: the offline replay of bags/paper_trajectory equals the golden bag.
+
+    bags/paper_feedforward is the package's own output (recorded through the node by
+    `stewart-dynamics golden`), so this detects a change of the output, not an error in it. The
+    golden bag itself is checked against the independent reference model by
+    test_physics_reference.py::test_golden_bag_matches_the_reference_model.
+    """
     if not GOLDEN_BAG.exists():
         pytest.fail('bags/paper_feedforward is missing: record it with `stewart-dynamics golden`')
     out = tmp_path / 'replay'
@@ -290,7 +302,7 @@ def test_bad_input_exit_2_one_line_no_output(tmp_path, small_bag, case, capsys):
         inp.write_bytes(data[: int(len(data) * 0.7)])
     elif case == 'corrupt':
         b = bytearray(data)
-        b[len(b) // 2 : len(b) // 2 + 100] = b'\xff' * 100
+        b[len(b) // 2:len(b) // 2 + 100] = b'\xff' * 100
         inp.write_bytes(bytes(b))
     elif case == 'no_topics':
         bags.write_bag(inp, bags.OUTPUT_TOPICS, [])
@@ -403,8 +415,12 @@ def test_progress_only_on_a_tty():
 
 
 def test_replay_reads_the_limits_under_the_namespace_key(tmp_path, small_bag, capsys):
-    """`/**/stewart_feedforward:` (the key for a node in a namespace) must set the output limits too, as
-    for the node: with l_max below every leg, replay refuses every setpoint."""
+    """
+    Read the output limits under the namespace key, as the node does.
+
+    `/**/stewart_feedforward:` is the key for a node in a namespace: with l_max below every leg,
+    replay refuses every setpoint.
+    """
     params = tmp_path / 'ns.yaml'
     params.write_text(
         '/**/stewart_feedforward:\n  ros__parameters:\n    leg_length_limits: [0.6, 0.7]\n'

@@ -1,13 +1,15 @@
-"""The stewart-dynamics command, live parts (DDS): play through a running node, demo, bounded waits.
+"""
+Test the stewart-dynamics command, live parts (DDS).
 
-The DDS domain is isolated per pytest session by test/conftest.py. Every wait is bounded (play's
---timeout/--grace, subprocess timeouts)."""
+Covers play through a running node, demo and bounded waits. The DDS domain is isolated per pytest
+session by test/conftest.py. Every wait is bounded (play's --timeout/--grace, subprocess timeouts).
+"""
 
 import os
+from pathlib import Path
 import re
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -30,7 +32,14 @@ def node(tmp_path_factory):
     assert code is not None, 'the node did not stop'
 
 
+@pytest.mark.regression
 def test_play_the_paper_trajectory_matches_the_golden_bag(node, tmp_path, capsys):
+    """
+    Regression test: the paper trajectory played through the live node gives the golden bag.
+
+    bags/paper_feedforward is the package's own output, so the comparison detects a change, not an
+    error; test_physics_reference.py checks a sample of the golden bag against the reference model.
+    """
     out = tmp_path / 'live'
     report = cli.play(
         TRAJECTORY_BAG, out, discovery_timeout=30.0, grace=5.0, node_process=node.proc
@@ -106,7 +115,14 @@ def test_play_without_a_node_fails_within_its_timeout(tmp_path, monkeypatch, cap
     assert not (tmp_path / 'o').exists()
 
 
+@pytest.mark.regression
 def test_demo_end_to_end(tmp_path):
+    """
+    Run `stewart-dynamics demo` end to end (regression test).
+
+    Its comparison of the live recording with the golden bag (the package's own output) is a
+    regression check.
+    """
     exe = Path(sys.executable).parent / 'stewart-dynamics'
     cmd = [str(exe)] if exe.exists() else [sys.executable, '-m', 'stewart_dynamics.tools.cli']
     # its own DDS domain: the module's node fixture is still running in the session's domain
