@@ -1,13 +1,16 @@
-"""The compiled kernel equals the NumPy reference; the core refuses bad input with a clear ValueError.
+"""
+Check that the compiled kernel equals the NumPy reference and that bad input is refused.
 
-The NumPy reference (kinematics.py / dynamics.py) evaluates eq. (73) as a matrix factorisation and the
-platform wrench with the spatial inertia about C; the kernel uses the closed forms (diagonal M_i, wrench about
-the CoM). Agreement to round-off therefore checks both against each other; the physics itself is checked
-against the independent formulations of test_physics_*.py.
+The NumPy reference (kinematics.py / dynamics.py) evaluates eq. (73) as a matrix factorisation and
+the platform wrench with the spatial inertia about C; the kernel uses the closed forms (diagonal
+M_i, wrench about the CoM). Agreement to round-off therefore checks both against each other; the
+physics itself is checked against the independent formulations of test_physics_*.py. The core
+refuses bad input with a clear ValueError.
 """
 
 import numpy as np
 import pytest
+import reference_model as rm
 
 from stewart_dynamics import PlatformModel, PlatformParameters
 from stewart_dynamics.core.kinematics import QUATERNION_NORM_TOL
@@ -33,14 +36,17 @@ def random_setpoints(rng, n, scale=1.0):
 
 PARAMETER_CASES = {
     'table1': {},
-    'com_offset_tilted_gravity': dict(platform_com=[0.02, -0.01, 0.05], gravity=[1.0, -2.0, -9.5]),
-    'unequal_leg_inertias': dict(
-        cylinder_inertia=[0.001, 0.002, 0.005],
-        piston_inertia=[0.003, 0.0011, 0.0017],
-        cylinder_com=0.2,
-        piston_com=0.31,
-        piston_inertia_length_coeff=2.0,
-    ),
+    'com_offset_tilted_gravity': {
+        'platform_com': [0.02, -0.01, 0.05],
+        'gravity': [1.0, -2.0, -9.5],
+    },
+    'unequal_leg_inertias': {
+        'cylinder_inertia': [0.001, 0.002, 0.005],
+        'piston_inertia': [0.003, 0.0011, 0.0017],
+        'cylinder_com': 0.2,
+        'piston_com': 0.31,
+        'piston_inertia_length_coeff': 2.0,
+    },
 }
 
 
@@ -74,14 +80,18 @@ def test_single_setpoint_fast_path_equals_batch(models):
     args = random_setpoints(rng, 20)
     batch = fast.inverse_dynamics(*args)
     for k in range(20):
-        one = fast.inverse_dynamics(*(x[k : k + 1] for x in args))
+        one = fast.inverse_dynamics(*(x[k:k + 1] for x in args))
         assert one.forces.shape == (1, 6) and one.condition.shape == (1,)
         np.testing.assert_array_equal(one.forces[0], batch.forces[k])
         np.testing.assert_array_equal(one.lengths[0], batch.lengths[k])
 
 
 def test_quaternion_sign_and_small_norm_error_do_not_change_the_result(models):
-    """q and -q are the same rotation; a norm error inside QUATERNION_NORM_TOL is normalised away."""
+    """
+    Check that q and -q give the same result, and a small norm error is normalised away.
+
+    q and -q are the same rotation; a norm error inside QUATERNION_NORM_TOL does not count.
+    """
     for model in models['table1']:
         rng = np.random.default_rng(13)
         p, q, v, w, a, al = random_setpoints(rng, 10)
@@ -106,7 +116,13 @@ def test_task_space_inertia_is_symmetric_positive_definite(models):
 
 
 def test_task_space_inertia_is_the_acceleration_part_of_inverse_dynamics(models):
-    """J_inv^t Gamma is affine in dV with slope Lambda: Gamma(dV1) - Gamma(dV0) = J^t Lambda (dV1 - dV0)."""
+    """
+    Check that Lambda is the slope of J_inv^t Gamma in the acceleration dV = [alpha; a_C].
+
+    Gamma(dV1) - Gamma(dV0) = J^t Lambda (dV1 - dV0). J_inv is built from the independent
+    reference model, not the package's kinematics: row i is dl_i/dt for each unit twist
+    [omega; v_C] (reference_model.leg_state), so a wrong J_inv in the core cannot cancel out.
+    """
     fast, ref = models['unequal_leg_inertias']
     rng = np.random.default_rng(15)
     p, q, v, w, a, al = random_setpoints(rng, 6)
@@ -114,16 +130,13 @@ def test_task_space_inertia_is_the_acceleration_part_of_inverse_dynamics(models)
     G1 = fast.inverse_dynamics(p, q, v, w, a, al).forces
     G2 = fast.inverse_dynamics(p, q, v, w, a2, al2).forces
     Lam = ref.task_space_inertia(p, q)
-    from stewart_dynamics.core.kinematics import (
-        inverse_jacobian,
-        inverse_kinematics,
-        quaternion_to_rotation,
-    )
-
-    r_b, _, n = inverse_kinematics(
-        ref.params.base_anchors, ref.params.platform_anchors, p, quaternion_to_rotation(q)
-    )
-    J_inv = inverse_jacobian(r_b, n)
+    rp = rm.RefParams().replace(**PARAMETER_CASES['unequal_leg_inertias'])
+    rm.assert_params_match(ref.params, rp)
+    J_inv = np.zeros((6, 6, 6))
+    for k in range(6):
+        for j, twist in enumerate(np.eye(6)):
+            legs = rm.leg_state(rp, p[k], q[k], twist[3:], twist[:3])['legs']
+            J_inv[k, :, j] = [leg['ld'] for leg in legs]
     dV = np.concatenate([al2 - al, a2 - a], axis=1)
     lhs = np.einsum('nji,nj->ni', J_inv, G2 - G1)
     np.testing.assert_allclose(
@@ -141,8 +154,8 @@ def test_condition_number_is_one_for_an_isotropic_matrix_and_grows_near_a_singul
     fast, _ = models['table1']
     z = np.zeros((2, 3))
     q = np.tile([0.0, 0.0, 0.0, 1.0], (2, 1))
-    # Legs nearly flat (platform 1 mm above the base plane): the vertical stiffness vanishes like z / l,
-    # so the conditioning grows like 1 / z (measured: 1.84 at home, 156 at 1 mm).
+    # Legs nearly flat (platform 1 mm above the base plane): the vertical stiffness vanishes like
+    # z / l, so the conditioning grows like 1 / z (measured: 1.84 at home, 156 at 1 mm).
     r = fast.inverse_dynamics(np.array([[0, 0, 0.78], [0, 0, 0.001]]), q, z, z, z, z)
     assert r.condition[0] < 3 and r.condition[1] > 50 * r.condition[0]
 
@@ -218,7 +231,7 @@ def test_wrong_shapes_are_refused(shape_case):
 
 
 def test_non_contiguous_and_integer_inputs_are_accepted_without_recompiling():
-    """The kernel is compiled for C-contiguous float64 only; the wrapper converts everything else."""
+    """Check that the wrapper converts inputs: the kernel is compiled for C-contiguous float64."""
     from stewart_dynamics.core import _kernel
 
     model = PlatformModel(PlatformParameters.default(), backend='numba')
