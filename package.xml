@@ -12,16 +12,36 @@
   <maintainer email="maintainer@example.com">stewart_dynamics maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- setup.py (ament_python) -->
+  <build_depend>python3-setuptools</build_depend>
+
+  <!-- ROS packages imported by stewart_dynamics -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+
+  <!-- Python packages (requirements.txt pins the tested versions). Keys from rosdistro's
+       rosdep/python.yaml. From the system packages: -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- numba: a Debian/Ubuntu package only; elsewhere pip install numba. llvmlite has no rosdep
+       key of its own: python3-numba depends on it (and pip's numba requires it). -->
+  <exec_depend>python3-numba</exec_depend>
+  <!-- From pip (rosdep's pip installer): mcap_ros2. Its PyPI dependency mcap (also imported by
+       the bag tools) has no rosdep key of its own and comes with it. -->
+  <exec_depend>mcap-ros2-support</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <!-- The tests read every bag the tools write with rosbags too (from pip); the package itself
+       does not import it. -->
+  <test_depend>python3-rosbags-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -1,8 +1,10 @@
-"""Checks of the ament_python package metadata (no ROS needed)."""
+"""Check the ament_python package metadata (no ROS needed)."""
 
 import ast
 import configparser
 import os
+import pathlib
+import re
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -14,6 +16,9 @@ PKG = 'stewart_dynamics'
 
 REQUIRED_EXEC_DEPENDS = {
     'rclpy',
+    'ament_index_python',
+    'builtin_interfaces',
+    'rcl_interfaces',
     'geometry_msgs',
     'sensor_msgs',
     'std_msgs',
@@ -21,7 +26,41 @@ REQUIRED_EXEC_DEPENDS = {
     'diagnostic_msgs',
     'python3-numpy',
     'python3-yaml',
+    'python3-matplotlib',
+    'python3-numba',
+    'mcap-ros2-support',
 }
+# ROS packages the code may import: the package name is the module name and the rosdep key.
+ROS_PACKAGES = {
+    'rclpy',
+    'ament_index_python',
+    'builtin_interfaces',
+    'rcl_interfaces',
+    'geometry_msgs',
+    'sensor_msgs',
+    'std_msgs',
+    'trajectory_msgs',
+    'diagnostic_msgs',
+}
+# requirements.txt distribution -> rosdep key (rosdistro rosdep/python.yaml, checked at commit
+# 8468e88ccd523427f9131e39d2af0938f1c298b2), or None where rosdistro has no key: package.xml must
+# then say so in a comment naming the distribution, and declare the key that brings it.
+REQUIREMENT_KEYS = {
+    'numpy': 'python3-numpy',
+    'pyyaml': 'python3-yaml',
+    'matplotlib': 'python3-matplotlib',
+    'numba': 'python3-numba',
+    'llvmlite': None,
+    'mcap-ros2-support': 'mcap-ros2-support',  # a pip key
+    'mcap': None,
+    'rosbags': 'python3-rosbags-pip',  # a pip key
+}
+# distribution without a key -> the key of the package that depends on it
+BROUGHT_BY = {'llvmlite': 'python3-numba', 'mcap': 'mcap-ros2-support'}
+# import name -> requirements.txt distribution, where they differ
+MODULE_DISTRIBUTIONS = {'yaml': 'pyyaml', 'mcap_ros2': 'mcap-ros2-support'}
+# build and test tooling imported by the tests: import name -> rosdep key
+TOOLING_KEYS = {'pytest': 'python3-pytest', 'setuptools': 'python3-setuptools'}
 CONSOLE_SCRIPTS = {
     'feedforward_node': 'stewart_dynamics.ros.node:main',
     'stewart-dynamics': 'stewart_dynamics.tools.cli:main',
@@ -50,6 +89,106 @@ def test_package_xml_depends(package_xml):
     assert not missing, f'missing exec_depend: {sorted(missing)}'
     test_deps = {e.text.strip() for e in package_xml.findall('test_depend')}
     assert 'python3-pytest' in test_deps
+
+
+def _depends(package_xml, *tags):
+    return {e.text.strip() for tag in tags for e in package_xml.findall(tag)}
+
+
+def _requirements():
+    """Distribution names of requirements.txt, normalised (lower case, '-' for '_' and '.')."""
+    names = []
+    for line in open(os.path.join(ROOT, 'requirements.txt')):
+        line = line.split('#', 1)[0].strip()
+        if line:
+            names.append(re.sub(r'[-_.]+', '-', re.split(r'[\s\[=<>!~;]', line, 1)[0]).lower())
+    return names
+
+
+def _third_party_imports(folder):
+    """Top-level modules imported by the .py files under ROOT/folder: not stdlib, not local."""
+    local = {PKG} | {f.stem for f in pathlib.Path(ROOT, folder).glob('*.py')}
+    found = {}
+    for path in sorted(pathlib.Path(ROOT, folder).rglob('*.py')):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                names = [node.module]
+            else:
+                continue
+            for name in names:
+                top = name.split('.')[0]
+                if top not in sys.stdlib_module_names and top not in local:
+                    found.setdefault(top, path.relative_to(ROOT).as_posix())
+    return found
+
+
+def test_every_requirement_is_declared_in_package_xml(package_xml):
+    """
+    Check that each requirements.txt entry has its rosdep key in package.xml, or a comment.
+
+    A new requirement must be added to REQUIREMENT_KEYS with its rosdep key (or None) and to
+    package.xml. Where rosdistro has no key, package.xml must say so in a comment naming it.
+    """
+    declared = _depends(package_xml, 'exec_depend', 'test_depend', 'depend')
+    comments = ' '.join(
+        c.lower()
+        for c in re.findall(r'<!--(.*?)-->', open(os.path.join(ROOT, 'package.xml')).read(), re.S)
+    )
+    requirements = _requirements()
+    assert 'numba' in requirements and 'mcap-ros2-support' in requirements
+    for dist in requirements:
+        assert dist in REQUIREMENT_KEYS, f'{dist}: add its rosdep key to package.xml and here'
+        key = REQUIREMENT_KEYS[dist]
+        if key is None:
+            assert re.search(rf'\b{re.escape(dist)}\b[^.]*\bno rosdep\s+key', comments), (
+                f'{dist} has no rosdep key: package.xml must say so in a comment'
+            )
+            key = BROUGHT_BY[dist]
+        assert key in declared, f'{dist}: package.xml does not declare {key}'
+
+
+def test_every_import_of_the_package_is_an_exec_depend(package_xml):
+    """
+    Check that every third-party module stewart_dynamics imports is an exec_depend.
+
+    A ROS package by its name, a Python package through requirements.txt and its rosdep key (or the
+    key of the package that brings it, for those without one).
+    """
+    exec_deps = _depends(package_xml, 'exec_depend', 'depend')
+    requirements = _requirements()
+    imports = _third_party_imports(PKG)
+    assert {'numpy', 'numba', 'rclpy', 'mcap_ros2'} <= set(imports)  # the scan works
+    for module, where in imports.items():
+        if module in ROS_PACKAGES:
+            assert module in exec_deps, f'{where} imports {module}: add <exec_depend>{module}'
+            continue
+        dist = MODULE_DISTRIBUTIONS.get(module, module)
+        assert dist in requirements, (
+            f'{where} imports {module}: a ROS package goes to ROS_PACKAGES and package.xml, a '
+            f'Python one to requirements.txt, REQUIREMENT_KEYS and package.xml'
+        )
+        key = REQUIREMENT_KEYS.get(dist) or BROUGHT_BY.get(dist)
+        assert key in exec_deps, f'{where} imports {module}: package.xml needs <exec_depend>{key}'
+
+
+def test_every_import_of_the_tests_is_declared(package_xml):
+    """Check that every third-party module the tests import is a declared dependency."""
+    declared = _depends(
+        package_xml, 'exec_depend', 'test_depend', 'depend', 'build_depend', 'buildtool_depend'
+    )
+    requirements = _requirements()
+    for module, where in _third_party_imports('test').items():
+        if module in ROS_PACKAGES:
+            key = module
+        elif module in TOOLING_KEYS:
+            key = TOOLING_KEYS[module]
+        else:
+            dist = MODULE_DISTRIBUTIONS.get(module, module)
+            assert dist in requirements, f'{where} imports {module}: add {dist} to requirements'
+            key = REQUIREMENT_KEYS.get(dist) or BROUGHT_BY.get(dist)
+        assert key in declared, f'{where} imports {module}: package.xml must declare {key}'
 
 
 def test_package_xml_build_type(package_xml):
@@ -127,7 +266,8 @@ def _run_setup_capture(monkeypatch, root):
 
 def test_setup_py_data_files(monkeypatch):
     kwargs = _run_setup_capture(monkeypatch, ROOT)
-    # Every folder of the package that holds an __init__.py (the layers) is installed, nothing else.
+    # Every folder of the package that holds an __init__.py (the layers) is installed, nothing
+    # else.
     expected = sorted(
         os.path.relpath(d, ROOT).replace(os.sep, '.')
         for d, _, files in os.walk(os.path.join(ROOT, PKG))
