@@ -74,7 +74,7 @@ def write_mcap(path, recs, topics, compression, chunk_size=64 * 1024, chunking=T
         w.start(profile='ros2', library='test')
         ids = {}
         for topic, ty in topics.items():
-            sid = w.register_schema(ty, 'ros2msg', bags.MSGDEFS[ty].encode())
+            sid = w.register_schema(ty, 'ros2msg', bags.MSGDEFS.get(ty, 'string data\n').encode())
             ids[topic] = w.register_channel(topic, 'cdr', sid, {})
         for seq, (topic, t, d) in enumerate(recs):
             w.add_message(ids[topic], t, d, t, seq)
@@ -271,6 +271,36 @@ def test_recorder_directory_without_metadata(tmp_path, sp):
         kinds = [w.kind for w in src.warnings]
     assert kinds == ['no_metadata', 'unfinished']
     assert 0 < sum(sizes) < 3 * N
+
+
+def test_split_bag_with_an_unfinished_last_file(tmp_path, sp):
+    recs = records(sp)
+    half = 3 * (N // 2)
+    path = write_split(tmp_path / 'b', [recs[:half], recs[half:]], three_topics(), 'mcap')
+    last = path / 'b_1.mcap'
+    last.write_bytes(last.read_bytes()[:-2000])  # summary and footer gone
+    with BagSource(path, input_topics()) as src:
+        got, sizes = read_all(src)
+        (w,) = src.warnings
+    assert w.path == last and w.kind == 'unfinished'
+    assert half < sum(sizes) <= 3 * N  # the cut may fall after the last chunk
+    m = min(len(got[t][1]) for t in three_topics())
+    check_setpoints({t: (lt[:m], d[:m]) for t, (lt, d) in got.items()}, sp, n=m)
+
+
+def test_chunk_decode_skips_types_without_a_codec(tmp_path):
+    s = series(100)
+    recs = records(s) + [('/chatter', T0 + k, b'\x00\x01\x00\x00\x02\x00\x00\x00a\x00')
+                         for k in range(10)]
+    recs.sort(key=lambda r: r[1])
+    path = write_mcap(tmp_path / 'c.mcap', recs, {**three_topics(), '/chatter': 'x/msg/Y'}, 'zstd')
+    with BagSource(path) as src:
+        decoded, other = {}, 0
+        for ch in src.chunks():
+            for topic, (lt, batch) in ch.decode().items():
+                decoded[topic] = decoded.get(topic, 0) + len(batch)
+            other += len(ch.select('/chatter')[1])
+    assert decoded == {t: 100 for t in three_topics()} and other == 10
 
 
 def test_namespace_selects_its_topics_only(tmp_path):

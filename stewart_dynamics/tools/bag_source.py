@@ -150,6 +150,21 @@ class RecordChunk:
         idx = np.flatnonzero(self.topic == self.topics.index(topic))
         return self.log_time[idx], _pick(self.data, idx)
 
+    def decode(self) -> dict[str, tuple[np.ndarray, Any]]:
+        """
+        Decode the records of every topic with a fast codec type (see ``cdr.FAST_TYPES``).
+
+        Returns ``{topic: (log_time (k,), batch)}`` with the ``cdr.*Batch`` of the topic's k
+        payloads; topics of other types are left out (their payloads stay in :meth:`select`).
+        """
+        from stewart_dynamics.tools import cdr
+
+        return {
+            topic: (lt, cdr.decode(ty, data))
+            for topic, (ty, lt, data) in self.by_topic().items()
+            if ty in cdr.FAST_TYPES
+        }
+
     def by_topic(self) -> dict[str, tuple[str, np.ndarray, list]]:
         """Return ``{topic: (ros_type, log_time (k,), payloads)}`` for the topics present."""
         out = {}
