@@ -28,7 +28,9 @@ skipped by the library without being copied.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
+import gc
 import heapq
 from itertools import islice
 from operator import attrgetter, itemgetter
@@ -249,6 +251,25 @@ class _Chunker:
             self.next = int(min(self.max_records, max(1, self.max_bytes // per)))
 
 
+@contextlib.contextmanager
+def _gc_paused() -> Iterator[None]:
+    """
+    Pause the cyclic garbage collector while a chunk is cut from a record iterator.
+
+    A chunk briefly holds ~10k record tuples; with the collector on, they trigger collections
+    that also walk every long-lived object of the process (numba, NumPy, the type stores), which
+    made chunking cost up to as much as rosbags' own iteration. Nothing cyclic is created inside;
+    the previous state is restored.
+    """
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
 def _fmt_exc(exc: BaseException) -> str:
     text = str(exc).splitlines()[0] if str(exc) else ''
     return f'{type(exc).__name__}{": " + text if text else ""}'
@@ -291,18 +312,23 @@ class _RosbagsFile:
         it = self.reader.messages(connections=conns)
         get_id = attrgetter('id')
         while True:
-            try:
-                recs = list(islice(it, chunker.size()))
-            except Exception as exc:  # noqa: BLE001 - rosbags raises many types for damage
-                raise BagError(f'{self.path}: cannot read records ({_fmt_exc(exc)})') from None
-            if not recs:
-                return
-            cs, ts, ds = zip(*recs)
-            n = len(recs)
-            ids = np.fromiter(map(get_id, cs), dtype=np.int64, count=n)
-            chunk = RecordChunk(
-                topics, types, lut[ids], np.fromiter(ts, dtype=np.int64, count=n), ds
-            )
+            with _gc_paused():
+                try:
+                    recs = list(islice(it, chunker.size()))
+                except Exception as exc:  # noqa: BLE001 - rosbags raises many types for damage
+                    raise BagError(
+                        f'{self.path}: cannot read records ({_fmt_exc(exc)})'
+                    ) from None
+                if not recs:
+                    return
+                cs, ts, ds = zip(*recs)
+                n = len(recs)
+                del recs
+                ids = np.fromiter(map(get_id, cs), dtype=np.int64, count=n)
+                del cs
+                chunk = RecordChunk(
+                    topics, types, lut[ids], np.fromiter(ts, dtype=np.int64, count=n), ds
+                )
             chunker.seen(n, chunk.nbytes)
             yield chunk
 
@@ -331,22 +357,24 @@ def _merged_chunks(
     merged = heapq.merge(*streams, key=itemgetter(0))
     topics, types = tuple(all_topics), tuple(all_topics.values())
     while True:
-        try:
-            recs = list(islice(merged, chunker.size()))
-        except Exception as exc:  # noqa: BLE001
-            where = files[0].path.parent
-            raise BagError(f'{where}: cannot read records ({_fmt_exc(exc)})') from None
-        if not recs:
-            return
-        ts, tops, ds = zip(*recs)
-        chunk = RecordChunk(
-            topics,
-            types,
-            np.asarray(tops, dtype=np.int32),
-            np.fromiter(ts, dtype=np.int64, count=len(ts)),
-            ds,
-        )
-        chunker.seen(len(recs), chunk.nbytes)
+        with _gc_paused():
+            try:
+                recs = list(islice(merged, chunker.size()))
+            except Exception as exc:  # noqa: BLE001
+                where = files[0].path.parent
+                raise BagError(f'{where}: cannot read records ({_fmt_exc(exc)})') from None
+            if not recs:
+                return
+            ts, tops, ds = zip(*recs)
+            del recs
+            chunk = RecordChunk(
+                topics,
+                types,
+                np.asarray(tops, dtype=np.int32),
+                np.fromiter(ts, dtype=np.int64, count=len(ts)),
+                ds,
+            )
+        chunker.seen(len(chunk), chunk.nbytes)
         yield chunk
 
 
@@ -396,21 +424,25 @@ class _McapIndexedFile:
             for _, ch, m in self.reader.iter_messages(topics=list(tmap), log_time_order=True)
         )
         while True:
-            try:
-                recs = list(islice(it, chunker.size()))
-            except Exception as exc:  # noqa: BLE001
-                raise BagError(f'{self.path}: cannot read records ({_fmt_exc(exc)})') from None
-            if not recs:
-                return
-            tops, ts, ds = zip(*recs)
-            chunk = RecordChunk(
-                topics,
-                types,
-                np.asarray(tops, dtype=np.int32),
-                np.fromiter(ts, dtype=np.int64, count=len(ts)),
-                ds,
-            )
-            chunker.seen(len(recs), chunk.nbytes)
+            with _gc_paused():
+                try:
+                    recs = list(islice(it, chunker.size()))
+                except Exception as exc:  # noqa: BLE001
+                    raise BagError(
+                        f'{self.path}: cannot read records ({_fmt_exc(exc)})'
+                    ) from None
+                if not recs:
+                    return
+                tops, ts, ds = zip(*recs)
+                del recs
+                chunk = RecordChunk(
+                    topics,
+                    types,
+                    np.asarray(tops, dtype=np.int32),
+                    np.fromiter(ts, dtype=np.int64, count=len(ts)),
+                    ds,
+                )
+            chunker.seen(len(chunk), chunk.nbytes)
             yield chunk
 
     def close(self) -> None:
