@@ -1,21 +1,23 @@
-"""Compiled (numba) kernel of the inverse dynamic model: the same equations as the NumPy reference.
+"""
+Compiled (numba) kernel of the inverse dynamic model: the same equations as the NumPy reference.
 
-The reference (:mod:`stewart_dynamics.kinematics`, :mod:`stewart_dynamics.dynamics`) defines the model; this
-kernel is the fast path, one setpoint per loop iteration in scalar code, tested equal to the reference to
-round-off (``test/test_core_backends.py``). It uses closed forms the reference derives in matrix form:
+The reference (:mod:`stewart_dynamics.kinematics`, :mod:`stewart_dynamics.dynamics`) defines the
+model; this kernel is the fast path, one setpoint per loop iteration in scalar code, tested equal
+to the reference to round-off (``test/test_core_backends.py``). It uses closed forms the reference
+derives in matrix form:
 
-* the leg inertia matrix of eq. (73) is diagonal in ``(l, beta, gamma)`` for principal link inertias in leg
-  axes: ``M = diag(m2, cg^2 (K + I1y + I2y) + sg^2 (I1x + I2x), K + I1z + I2z)`` with
-  ``K = m1 c1^2 + m2 (l - c2)^2``;
+* the leg inertia matrix of eq. (73) is diagonal in ``(l, beta, gamma)`` for principal link
+  inertias in leg axes: ``M = diag(m2, cg^2 (K + I1y + I2y) + sg^2 (I1x + I2x), K + I1z + I2z)``
+  with ``K = m1 c1^2 + m2 (l - c2)^2``;
 * the platform wrench of eq. (88) is evaluated about the CoM and moved to C (the reference uses the
   spatial inertia about C);
-* eq. (97) is solved by in-place Gauss-Jordan inversion of ``J_inv`` with partial pivoting; the inverse
-  also gives the conditioning.
+* eq. (97) is solved by in-place Gauss-Jordan inversion of ``J_inv`` with partial pivoting; the
+  inverse also gives the conditioning.
 
 Status codes per setpoint (``STATUS_*``); the Python wrapper turns them into ValueError messages.
-Compilation happens when :class:`stewart_dynamics.PlatformModel` is constructed (a warm-up call), never on
-the first real setpoint; ``cache=True`` keeps the machine code between processes where the package
-directory is writable.
+Compilation happens when :class:`stewart_dynamics.PlatformModel` is constructed (a warm-up call),
+never on the first real setpoint; ``cache=True`` keeps the machine code between processes where the
+package directory is writable.
 """
 
 from __future__ import annotations
@@ -25,8 +27,9 @@ import math
 import numba
 import numpy as np
 
-#: Only fused multiply-add contraction: it is at least as accurate as separate operations, and it leaves
-#: NaN/Inf semantics alone, so the kernel's finiteness checks keep working (no ``nnan``/``ninf``).
+#: Only fused multiply-add contraction: it is at least as accurate as separate operations, and it
+#: leaves NaN/Inf semantics alone, so the kernel's finiteness checks keep working (no
+#: ``nnan``/``ninf``).
 _FASTMATH = {'contract'}
 
 STATUS_OK = 0
@@ -37,8 +40,9 @@ STATUS_U_JOINT = 4
 STATUS_SINGULAR = 5
 STATUS_NON_FINITE_RESULT = 6
 
-#: Pivot magnitude (relative to the largest entry of J_inv) below which the elimination stops: J_inv is
-#: numerically singular. Less singular matrices are judged by their conditioning (``max_cond``).
+#: Pivot magnitude (relative to the largest entry of J_inv) below which the elimination stops:
+#: J_inv is numerically singular. Less singular matrices are judged by their conditioning
+#: (``max_cond``).
 SINGULAR_PIVOT_TOL = 1e-14
 
 
@@ -48,9 +52,13 @@ N_CONSTANTS = 63
 
 
 def pack_constants(A, b, L_char, gravity, leg, platform, qtol, min_leg, u_tol, max_cond):
-    """One contiguous float64 vector of everything the kernel needs: A (18), b (18), L_char, g (3),
-    leg = [m1, c1, I1x, I1y, I1z, m2, c2, I2x, I2y, I2z, k, l0], platform = [mp, g_p (3), I_p (3)], and the
-    tolerances [qtol, min_leg, u_tol, max_cond]. Fewer arguments make the numba call cheaper."""
+    """
+    Pack everything the kernel needs into one contiguous float64 vector.
+
+    A (18), b (18), L_char, g (3), leg = [m1, c1, I1x, I1y, I1z, m2, c2, I2x, I2y, I2z, k, l0],
+    platform = [mp, g_p (3), I_p (3)], and the tolerances [qtol, min_leg, u_tol, max_cond]. Fewer
+    arguments make the numba call cheaper.
+    """
     out = np.concatenate(
         [
             np.ravel(A),
@@ -70,9 +78,13 @@ def pack_constants(A, b, L_char, gravity, leg, platform, qtol, min_leg, u_tol, m
 def _inverse_dynamics_one(
     k, c, p, q, v, w, a, al, out, out_cond, status, R, Jinv, wrench, W, perm
 ):
-    """Setpoint ``k`` of the batch; ``c`` from :func:`pack_constants`; ``out`` (4, N, 6) receives lengths,
-    rates, accelerations and forces, ``out_cond`` (N,) the conditioning, ``status`` (N,) the status code.
-    ``R``, ``Jinv``, ``wrench``, ``W``, ``perm`` are scratch arrays (3, 3), (6, 6), (6,), (6, 6), (6,) int."""
+    """
+    Compute setpoint ``k`` of the batch.
+
+    ``c`` from :func:`pack_constants`; ``out`` (4, N, 6) receives lengths, rates, accelerations and
+    forces, ``out_cond`` (N,) the conditioning, ``status`` (N,) the status code. ``R``, ``Jinv``,
+    ``wrench``, ``W``, ``perm`` are scratch arrays (3, 3), (6, 6), (6,), (6, 6), (6,) int.
+    """
     qtol, min_leg, u_tol, max_cond = c[_TOL], c[_TOL + 1], c[_TOL + 2], c[_TOL + 3]
     L_char = c[_L]
     for j in range(3):
@@ -112,16 +124,16 @@ def _inverse_dynamics_one(
     for i in range(6):
         ax, ay, az = c[_A + 3 * i], c[_A + 3 * i + 1], c[_A + 3 * i + 2]
         bx, by, bz = c[_B + 3 * i], c[_B + 3 * i + 1], c[_B + 3 * i + 2]
-        # eqs. (3)-(5): r_b = R b_i, d = p + r_b - A_i, l, n
+        # eqs. (3)-(5): r_b = R b_i, d = p + r_b - A_i, l_i = |d|, n = d / l_i
         rbx = R[0, 0] * bx + R[0, 1] * by + R[0, 2] * bz
         rby = R[1, 0] * bx + R[1, 1] * by + R[1, 2] * bz
         rbz = R[2, 0] * bx + R[2, 1] * by + R[2, 2] * bz
         dx, dy, dz = p[k, 0] + rbx - ax, p[k, 1] + rby - ay, p[k, 2] + rbz - az
-        l = math.sqrt(dx * dx + dy * dy + dz * dz)
-        if not l > min_leg:
+        l_i = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if not l_i > min_leg:
             status[k] = STATUS_SHORT_LEG
             return
-        inv_l = 1.0 / l
+        inv_l = 1.0 / l_i
         nx, ny, nz = dx * inv_l, dy * inv_l, dz * inv_l
         # eq. (2): leg frame columns x = n, y, z
         sg = ny
@@ -157,10 +169,10 @@ def _inverse_dynamics_one(
         # leg angular velocity and its Q_ddot = 0 acceleration, leg frame
         ox, oy, oz = sg * dbeta, cg * dbeta, dgamma
         dox, doy = cg * dbeta * dgamma, -sg * dbeta * dgamma  # doz = 0
-        # dJ/dt Q_dot = 2 dl omega x e_x + l domega x e_x + l omega x (omega x e_x)
-        bBx = -l * (oy * oy + oz * oz)
-        bBy = 2.0 * dl * oz + l * ox * oy
-        bBz = -2.0 * dl * oy - l * doy + l * ox * oz
+        # dJ/dt Q_dot = 2 dl omega x e_x + l_i domega x e_x + l_i omega x (omega x e_x)
+        bBx = -l_i * (oy * oy + oz * oz)
+        bBy = 2.0 * dl * oz + l_i * ox * oy
+        bBz = -2.0 * dl * oy - l_i * doy + l_i * ox * oz
         # eq. (29): Q_ddot
         ex = nx * aBx + ny * aBy + nz * aBz - bBx
         ey = yx * aBx + yy * aBy + yz * aBz - bBy
@@ -168,11 +180,11 @@ def _inverse_dynamics_one(
         ddl = ex
         ddbeta = -ez * inv_lcg
         ddgamma = ey * inv_l
-        out[0, k, i], out[1, k, i], out[2, k, i] = l, dl, ddl
+        out[0, k, i], out[1, k, i], out[2, k, i] = l_i, dl, ddl
         # eq. (73), closed form (diagonal)
-        grow = kk * (l - l0) * (l - l0)
+        grow = kk * (l_i - l0) * (l_i - l0)
         I2y, I2z = I2y0 + grow, I2z0 + grow
-        K = m1 * c1 * c1 + m2 * (l - c2) * (l - c2)
+        K = m1 * c1 * c1 + m2 * (l_i - c2) * (l_i - c2)
         M11 = m2
         M22 = cg * cg * (K + I1y + I2y) + sg * sg * (I1x + I2x)
         M33 = K + I1z + I2z
@@ -182,7 +194,7 @@ def _inverse_dynamics_one(
         glz = zx * gx + zz * gz
         wwx, wwy, wwz = -(oy * oy + oz * oz), ox * oy, ox * oz  # omega x (omega x e_x)
         dwz = -doy  # (domega x e_x)_z; its y component is doz = 0
-        # (the cylinder's axial force passes through A_i: no moment about A_i, no generalised force)
+        # The cylinder's axial force passes through A_i: no moment about A_i, no generalised force.
         aC1y, aC1z = -gly + c1 * wwy, -glz + c1 * (dwz + wwz)
         aC2x = -glx + bBx - c2 * wwx
         aC2y = -gly + bBy - c2 * wwy
@@ -196,10 +208,11 @@ def _inverse_dynamics_one(
         n2x = I2x * dox + oy * I2z * oz - oz * I2y * oy
         n2y = I2y * doy + oz * I2x * ox - ox * I2z * oz
         n2z = ox * I2y * oy - oy * I2x * ox
-        # n_1 about A = n_C2 + S_2 x f_C2 + P_1 x f_2 + n_C1 + S_1 x f_C1 (S x f = s [0, -f_z, f_y] for S = s e_x)
+        # n_1 about A = n_C2 + S_2 x f_C2 + P_1 x f_2 + n_C1 + S_1 x f_C1,
+        # with S x f = s [0, -f_z, f_y] for S = s e_x
         Nx = n2x + n1x
-        Ny = n2y + c2 * f2z - l * f2z + n1y - c1 * f1z
-        Nz = n2z - c2 * f2y + l * f2y + n1z + c1 * f1y
+        Ny = n2y + c2 * f2z - l_i * f2z + n1y - c1 * f1z
+        Nz = n2z - c2 * f2y + l_i * f2y + n1z + c1 * f1y
         D1 = M11 * ddl + f2x
         D2 = M22 * ddbeta + sg * Nx + cg * Ny
         D3 = M33 * ddgamma + Nz
@@ -215,7 +228,8 @@ def _inverse_dynamics_one(
         wrench[4] += hy
         wrench[5] += hz
 
-    # eq. (88) about the CoM G, moved to C: f = m (a_G - g), n_C = I_G alpha + omega x I_G omega + r x f
+    # eq. (88) about the CoM G, moved to C:
+    # f = m (a_G - g), n_C = I_G alpha + omega x I_G omega + r x f
     mp, gpx, gpy, gpz = c[_PLAT], c[_PLAT + 1], c[_PLAT + 2], c[_PLAT + 3]
     Ipx, Ipy, Ipz = c[_PLAT + 4], c[_PLAT + 5], c[_PLAT + 6]
     rx = R[0, 0] * gpx + R[0, 1] * gpy + R[0, 2] * gpz
@@ -244,8 +258,9 @@ def _inverse_dynamics_one(
     wrench[4] += fy
     wrench[5] += fz
 
-    # eq. (97): Gamma = J^t wrench with J = J_inv^-1, inverted in place (Gauss-Jordan, partial pivoting:
-    # rows are swapped during the elimination and the columns of the inverse swapped back at the end).
+    # eq. (97): Gamma = J^t wrench with J = J_inv^-1, inverted in place (Gauss-Jordan, partial
+    # pivoting: rows are swapped during the elimination and the columns of the inverse swapped
+    # back at the end).
     scale = 0.0
     fro_J = 0.0
     for r in range(6):
@@ -309,8 +324,11 @@ def _inverse_dynamics_one(
 
 @numba.njit(cache=True, nogil=True, error_model='numpy', fastmath=_FASTMATH)
 def inverse_dynamics_batch(c, p, q, v, w, a, al, out, out_cond, status):
-    """Eqs. (3)-(97) for every setpoint of a batch; see :func:`_inverse_dynamics_one`. Returns the number
-    of setpoints whose status is not ``STATUS_OK``."""
+    """
+    Eqs. (3)-(97) for every setpoint of a batch; see :func:`_inverse_dynamics_one`.
+
+    Returns the number of setpoints whose status is not ``STATUS_OK``.
+    """
     R = np.empty((3, 3))
     Jinv = np.empty((6, 6))
     wrench = np.empty(6)

@@ -1,16 +1,18 @@
-"""Inverse and forward dynamics of the Gough-Stewart platform (paper section 7, eqs. 55-97).
+"""
+Inverse and forward dynamics of the Gough-Stewart platform (paper section 7, eqs. 55-97).
 
-Batched NumPy reference implementation; the readable definition of the model. ``_kernel.py`` computes the
-same numbers faster and is tested equal to this module.
+Batched NumPy reference implementation; the readable definition of the model. ``_kernel.py``
+computes the same numbers faster and is tested equal to this module.
 
 Conventions (frames as in :mod:`stewart_dynamics.kinematics`):
 
-* Gravity enters once, as a base acceleration ``-g`` (paper section 7.2 initialisation ``dv_0 = -g``) for the
-  legs, and as the term ``G_C`` (eq. 93) for the platform.
-* Each leg is a serial chain: link 1 (cylinder) after the U joint, origin ``A_i``; link 2 (piston) after the
-  prismatic joint, origin ``B_i``. Leg quantities are in leg-frame components.
-* ``phi_i`` (eq. 87) is the force exerted by leg i on the platform at ``B_i`` (the S joint transmits no
-  moment); ``F_{N+1}`` (eq. 89) the resulting wrench at C, ``[moment about C; force]`` in R_b.
+* Gravity enters once, as a base acceleration ``-g`` (paper section 7.2 initialisation
+  ``dv_0 = -g``) for the legs, and as the term ``G_C`` (eq. 93) for the platform.
+* Each leg is a serial chain: link 1 (cylinder) after the U joint, origin ``A_i``; link 2 (piston)
+  after the prismatic joint, origin ``B_i``. Leg quantities are in leg-frame components.
+* ``phi_i`` (eq. 87) is the force exerted by leg i on the platform at ``B_i`` (the S joint
+  transmits no moment); ``F_{N+1}`` (eq. 89) the resulting wrench at C, ``[moment about C; force]``
+  in R_b.
 * A spatial vector is ``[angular; linear]``; the platform twist is ``V_{N+1} = [omega; v_C]``.
 """
 
@@ -19,9 +21,9 @@ from __future__ import annotations
 import numpy as np
 
 from stewart_dynamics.core.kinematics import (
+    from_leg_frame,
     J_Bv_inv_transpose_apply,
     LegKinematics,
-    from_leg_frame,
     skew,
     to_leg_frame,
 )
@@ -43,10 +45,12 @@ __all__ = [
 
 
 def spatial_inertia(m: float, s: np.ndarray, I_c: np.ndarray) -> np.ndarray:
-    """Spatial inertia of a body about a point O, ``[[I_c - m s~ s~, m s~], [-m s~, m U]]`` (..., 6, 6).
+    """
+    Spatial inertia of a body about a point O, ``[[I_c - m s~ s~, m s~], [-m s~, m U]]``.
 
-    ``s`` (..., 3) is the CoM relative to O; ``I_c`` (..., 3, 3) the inertia about the CoM; same axes.
-    Maps ``[domega; a_O]`` to ``[moment about O; force]`` (eq. 58 without velocity terms).
+    Shape (..., 6, 6).
+    ``s`` (..., 3) is the CoM relative to O; ``I_c`` (..., 3, 3) the inertia about the CoM; same
+    axes. Maps ``[domega; a_O]`` to ``[moment about O; force]`` (eq. 58 without velocity terms).
     """
     s_x = skew(s)
     I_c = np.asarray(I_c, dtype=float)
@@ -59,27 +63,30 @@ def spatial_inertia(m: float, s: np.ndarray, I_c: np.ndarray) -> np.ndarray:
     return out
 
 
-def piston_inertia(params: PlatformParameters, l: np.ndarray) -> np.ndarray:
-    """Table 1: piston principal inertia at leg length ``l`` (N, 6) -> (N, 6, 3) [kg m^2], leg axes.
-
-    ``diag(I2x, I2y + k (l - l0)^2, I2z + k (l - l0)^2)``, evaluated at the current length (no dI/dt term
-    anywhere in the model, as in the paper).
+def piston_inertia(params: PlatformParameters, lengths: np.ndarray) -> np.ndarray:
     """
-    grow = params.piston_inertia_length_coeff * (l - params.piston_inertia_length_ref) ** 2
-    I2 = np.broadcast_to(params.piston_inertia, l.shape + (3,)).copy()
+    Table 1: piston principal inertia at leg lengths ``l`` (N, 6) -> (N, 6, 3) [kg m^2], leg axes.
+
+    ``diag(I2x, I2y + k (l - l0)^2, I2z + k (l - l0)^2)``, evaluated at the current length (no
+    dI/dt term anywhere in the model, as in the paper).
+    """
+    grow = params.piston_inertia_length_coeff * (lengths - params.piston_inertia_length_ref) ** 2
+    I2 = np.broadcast_to(params.piston_inertia, lengths.shape + (3,)).copy()
     I2[..., 1] += grow
     I2[..., 2] += grow
     return I2
 
 
 def _link_jacobians(kin: LegKinematics):
-    """Block rows of ``P_i^-t H_i`` (eqs. 14-22): spatial-velocity Jacobians of the two links, leg frame.
+    """
+    Block rows of ``P_i^-t H_i`` (eqs. 14-22): spatial-velocity Jacobians of the links, leg frame.
 
-    ``J_1`` (N, 6, 6, 3) maps ``Q_dot`` to ``[omega; v_A]`` of the cylinder about ``A_i`` (``v_A = 0``);
-    ``J_2`` to ``[omega; v_B]`` of the piston about ``B_i``, ``J_2 = P^_1^t J_1 + H_2`` with
-    ``P_1 = l e_x``. The angular rows are ``[[0, sg, 0], [0, cg, 0], [0, 0, 1]]`` (U joint, columns
-    ``dl, dbeta, dgamma``); the linear rows of ``J_2`` are ``J_Bi^v`` in leg components,
-    ``[[1, 0, 0], [0, 0, l], [0, -l cg, 0]]`` (eq. 25, corrected).
+    ``J_1`` (N, 6, 6, 3) maps ``Q_dot`` to ``[omega; v_A]`` of the cylinder about ``A_i``
+    (``v_A = 0``); ``J_2`` to ``[omega; v_B]`` of the piston about ``B_i``,
+    ``J_2 = P^_1^t J_1 + H_2`` with ``P_1 = l e_x``. The angular rows are
+    ``[[0, sg, 0], [0, cg, 0], [0, 0, 1]]`` (U joint, columns ``dl, dbeta, dgamma``); the linear
+    rows of ``J_2`` are ``J_Bi^v`` in leg components, ``[[1, 0, 0], [0, 0, l], [0, -l cg, 0]]``
+    (eq. 25, corrected).
     """
     shape = kin.l.shape
     J_w = np.zeros(shape + (3, 3))
@@ -96,12 +103,14 @@ def _link_jacobians(kin: LegKinematics):
 
 
 def segment_inertia_matrix(params: PlatformParameters, kin: LegKinematics) -> np.ndarray:
-    """Eq. (73): joint-space inertia ``M_i = H_i^t P_i^-1 I_i P_i^-t H_i`` of each leg, (N, 6, 3, 3).
+    """
+    Eq. (73): joint-space inertia ``M_i = H_i^t P_i^-1 I_i P_i^-t H_i`` of each leg, (N, 6, 3, 3).
 
-    The factorisation is evaluated by blocks: with ``J_j`` the block rows of ``P_i^-t H_i`` (the link
-    Jacobians of :func:`_link_jacobians`) and ``I_j`` the spatial inertia of link j about its origin
-    (``I_i = Diag(I_j)``), ``M_i = sum_j J_j^t I_j J_j``. Link 1: CoM at ``c1 e_x`` from ``A_i``; link 2:
-    CoM at ``-c2 e_x`` from ``B_i``, inertia at the current length. Units: kg, kg m, kg m^2.
+    The factorisation is evaluated by blocks: with ``J_j`` the block rows of ``P_i^-t H_i`` (the
+    link Jacobians of :func:`_link_jacobians`) and ``I_j`` the spatial inertia of link j about its
+    origin (``I_i = Diag(I_j)``), ``M_i = sum_j J_j^t I_j J_j``. Link 1: CoM at ``c1 e_x`` from
+    ``A_i``; link 2: CoM at ``-c2 e_x`` from ``B_i``, inertia at the current length. Units: kg, kg
+    m, kg m^2.
     """
     J_1, J_2 = _link_jacobians(kin)
     e_x = np.array([1.0, 0.0, 0.0])
@@ -116,18 +125,22 @@ def segment_inertia_matrix(params: PlatformParameters, kin: LegKinematics) -> np
 
 
 def segment_bias_forces(params: PlatformParameters, kin: LegKinematics) -> np.ndarray:
-    """Eqs. (74)-(82): ``C_i + G_i`` (N, 6, 3), the joint forces of each leg at ``Q_ddot = 0`` [N, N m, N m].
+    """
+    Eqs. (74)-(82): ``C_i + G_i`` (N, 6, 3), joint forces of each leg at ``Q_ddot = 0``.
 
+    Units [N, N m, N m].
     Newton-Euler recursion in leg-frame components, base acceleration ``-g``:
 
-    * forward (74-77): ``omega_1 = omega_2 = omega``, ``domega_j = omega_dot_bias``;
-      ``a_A = -g``, ``a_B = -g + dJ_Bi^v/dt Q_dot``; CoM accelerations ``a_Cj = a_Oj + domega x S_j +
-      omega x (omega x S_j)`` with ``S_1 = c1 e_x`` (from A_i), ``S_2 = -c2 e_x`` (from B_i).
+    * forward (74-77): ``omega_1 = omega_2 = omega``, ``domega_j = omega_dot_bias``; ``a_A = -g``,
+      ``a_B = -g + dJ_Bi^v/dt Q_dot``; CoM accelerations
+      ``a_Cj = a_Oj + domega x S_j + omega x (omega x S_j)`` with ``S_1 = c1 e_x`` (from A_i),
+      ``S_2 = -c2 e_x`` (from B_i).
     * link forces (78-79): ``f_Cj = m_j a_Cj``, ``n_Cj = I_j domega + omega x I_j omega``.
-    * backward (80-81): ``f_2 = f_C2``, ``n_2 = n_C2 + S_2 x f_C2`` (about B_i, nothing beyond the S joint);
-      ``f_1 = f_2 + f_C1``, ``n_1 = n_2 + P_1 x f_2 + n_C1 + S_1 x f_C1`` (about A_i), ``P_1 = l e_x``.
-    * projection (82): ``C + G = [e_x . f_2, e_y . n_1, z_bi . n_1]``, the prismatic axis and the two U-joint
-      axes (leg-frame components of ``e_y``: ``[sg, cg, 0]``).
+    * backward (80-81): ``f_2 = f_C2``, ``n_2 = n_C2 + S_2 x f_C2`` (about B_i, nothing beyond the
+      S joint); ``f_1 = f_2 + f_C1``, ``n_1 = n_2 + P_1 x f_2 + n_C1 + S_1 x f_C1`` (about A_i),
+      ``P_1 = l e_x``.
+    * projection (82): ``C + G = [e_x . f_2, e_y . n_1, z_bi . n_1]``, the prismatic axis and the
+      two U-joint axes (leg-frame components of ``e_y``: ``[sg, cg, 0]``).
     """
     shape = kin.l.shape + (3,)
     g_leg = to_leg_frame(kin.R_bi, np.broadcast_to(params.gravity, shape))
@@ -160,7 +173,8 @@ def segment_bias_forces(params: PlatformParameters, kin: LegKinematics) -> np.nd
 
 
 def leg_forces_at_B(params: PlatformParameters, kin: LegKinematics) -> np.ndarray:
-    """Eqs. (83)-(87): ``(J_Bi^v)^-t D_i`` in R_b (N, 6, 3) [N], with ``D_i = M_i Q_ddot_i + C_i + G_i``.
+    """
+    Eqs. (83)-(87): ``(J_Bi^v)^-t D_i`` in R_b (N, 6, 3) [N], ``D_i = M_i Q_ddot_i + C_i + G_i``.
 
     This is the force the platform must apply to leg i at ``B_i`` to move it; the leg applies
     ``phi_i = n_i Gamma_i - (J_Bi^v)^-t D_i`` to the platform (eq. 87).
@@ -171,8 +185,10 @@ def leg_forces_at_B(params: PlatformParameters, kin: LegKinematics) -> np.ndarra
 
 
 def _platform_com_and_inertia(params: PlatformParameters, R: np.ndarray):
-    """``r = R g_p`` (N, 3), the vector C->G in R_b, and ``I_C`` (N, 3, 3), the inertia about C in R_b.
+    """
+    Return ``r = R g_p`` (N, 3), the vector C->G, and ``I_C`` (N, 3, 3), the inertia about C.
 
+    Both in R_b.
     ``I_C = R I_p R^t - m r~ r~`` (eq. 91 plus the parallel-axis term, see docs/paper-errata.md).
     """
     r = R @ params.platform_com
@@ -182,10 +198,11 @@ def _platform_com_and_inertia(params: PlatformParameters, R: np.ndarray):
 
 
 def platform_spatial_inertia(params: PlatformParameters, R: np.ndarray) -> np.ndarray:
-    """Eq. (90), corrected: ``Lambda_C = [[I_C, m GC~], [-m GC~, m U]]`` (N, 6, 6), about C in R_b.
+    """
+    Eq. (90), corrected: ``Lambda_C = [[I_C, m GC~], [-m GC~, m U]]`` (N, 6, 6), about C in R_b.
 
-    ``GC`` is read as the vector from C to G (``r = R g_p``) and ``I_C`` is the inertia about C (parallel
-    axis theorem); with ``g_p = 0`` both readings coincide with the printed equation.
+    ``GC`` is read as the vector from C to G (``r = R g_p``) and ``I_C`` is the inertia about C
+    (parallel axis theorem); with ``g_p = 0`` both readings coincide with the printed equation.
     """
     r, I_C = _platform_com_and_inertia(params, R)
     m = params.platform_mass
@@ -198,10 +215,11 @@ def platform_spatial_inertia(params: PlatformParameters, R: np.ndarray) -> np.nd
 
 
 def platform_bias_forces(params: PlatformParameters, R: np.ndarray, omega_p: np.ndarray):
-    """Eqs. (92)-(93): ``C_C`` and ``G_C`` (N, 6) each, ``[moment about C; force]`` in R_b.
+    """
+    Eqs. (92)-(93): ``C_C`` and ``G_C`` (N, 6) each, ``[moment about C; force]`` in R_b.
 
-    ``C_C = [-omega~ I_C omega; m omega~ GC~ omega]`` (velocity terms with a minus sign: eq. 88 subtracts
-    them), ``G_C = [m GC~; m U] g``, with ``GC = r`` the vector C->G.
+    ``C_C = [-omega~ I_C omega; m omega~ GC~ omega]`` (velocity terms with a minus sign: eq. 88
+    subtracts them), ``G_C = [m GC~; m U] g``, with ``GC = r`` the vector C->G.
     """
     r, I_C = _platform_com_and_inertia(params, R)
     m = params.platform_mass
@@ -219,7 +237,11 @@ def platform_bias_forces(params: PlatformParameters, R: np.ndarray, omega_p: np.
 
 
 def platform_wrench(params: PlatformParameters, R, omega_p, a_C, alpha_p) -> np.ndarray:
-    """Eq. (88): ``F_{N+1} = Lambda_C dV_{N+1} - (G_C + C_C)`` (N, 6), the wrench the legs must apply at C."""
+    """
+    Eq. (88): ``F_{N+1} = Lambda_C dV_{N+1} - (G_C + C_C)`` (N, 6).
+
+    The wrench the legs must apply at C, ``[moment about C; force]`` in R_b.
+    """
     V_dot = np.concatenate([alpha_p, a_C], axis=-1)
     C_C, G_C = platform_bias_forces(params, R, omega_p)
     return np.einsum('nij,nj->ni', platform_spatial_inertia(params, R), V_dot) - (G_C + C_C)
@@ -228,10 +250,11 @@ def platform_wrench(params: PlatformParameters, R, omega_p, a_C, alpha_p) -> np.
 def total_wrench(
     params: PlatformParameters, kin: LegKinematics, R, omega_p, a_C, alpha_p
 ) -> np.ndarray:
-    """Eqs. (94)-(96): ``J^-t Gamma = F_{N+1} + sum_i [B_iC~^t; U] (J_Bi^v)^-t D_i`` (N, 6) in R_b.
+    """
+    Eqs. (94)-(96): ``J^-t Gamma = F_{N+1} + sum_i [B_iC~^t; U] (J_Bi^v)^-t D_i`` (N, 6) in R_b.
 
-    ``[B_iC~^t; U] f = [r_b,i x f; f]`` moves a force at ``B_i`` to C. The sign of the leg term is the
-    opposite of the printed eq. (97) (docs/paper-errata.md).
+    ``[B_iC~^t; U] f = [r_b,i x f; f]`` moves a force at ``B_i`` to C. The sign of the leg term is
+    the opposite of the printed eq. (97) (docs/paper-errata.md).
     """
     h = leg_forces_at_B(params, kin)
     legs = np.concatenate([np.cross(kin.r_b, h).sum(axis=1), h.sum(axis=1)], axis=-1)
@@ -239,7 +262,8 @@ def total_wrench(
 
 
 def actuator_forces(J_inv: np.ndarray, wrench: np.ndarray) -> np.ndarray:
-    """Eq. (97): ``Gamma = J^t wrench``, i.e. the solution of ``J_inv^t Gamma = wrench`` (N, 6) [N].
+    """
+    Eq. (97): ``Gamma = J^t wrench``, i.e. the solution of ``J_inv^t Gamma = wrench`` (N, 6) [N].
 
     ``J_inv`` (N, 6, 6) from eq. (9). Solved, not inverted, for accuracy.
     """
@@ -249,7 +273,8 @@ def actuator_forces(J_inv: np.ndarray, wrench: np.ndarray) -> np.ndarray:
 def task_space_inertia(
     params: PlatformParameters, kin: LegKinematics, R: np.ndarray
 ) -> np.ndarray:
-    """Task-space inertia ``Lambda`` (N, 6, 6) of the whole robot about C in R_b, for ``dV = [alpha; a_C]``.
+    """
+    Task-space inertia ``Lambda`` (N, 6, 6) of the robot about C in R_b, ``dV = [alpha; a_C]``.
 
     ``J_inv^t Gamma = Lambda dV + b(state)``, with
     ``Lambda = Lambda_C + sum_i B_i^t (J_Bi^v)^-t M_i (J_Bi^v)^-1 B_i`` (eqs. 53, 73, 87-96), where

@@ -1,4 +1,5 @@
-"""Kinematics of the Gough-Stewart platform and of its legs (paper sections 3-6, eqs. 1-54).
+"""
+Kinematics of the Gough-Stewart platform and of its legs (paper sections 3-6, eqs. 1-54).
 
 Batched NumPy reference implementation. Shapes: batch axis first, legs next: a per-leg vector is
 ``(N, 6, 3)``, a per-leg scalar ``(N, 6)``; shapes never depend on N.
@@ -7,16 +8,16 @@ Frames:
 
 * ``R_b`` base frame (fixed). Unless stated otherwise, vectors are expressed in ``R_b``.
 * ``R_p`` platform frame, origin C, orientation ``R`` (``R_p`` axes in ``R_b``).
-* ``R_bi`` leg frame of leg i, origin ``A_i``, ``R_bi = Ry(beta_i) Rz(gamma_i)`` (eq. 2, eq. 38): its x axis
-  is the leg direction ``n_i``, its z axis the second U-joint axis. "leg frame" components of a vector ``v``
-  are ``R_bi^T v``.
+* ``R_bi`` leg frame of leg i, origin ``A_i``, ``R_bi = Ry(beta_i) Rz(gamma_i)`` (eq. 2, eq. 38):
+  its x axis is the leg direction ``n_i``, its z axis the second U-joint axis. "leg frame"
+  components of a vector ``v`` are ``R_bi^T v``.
 
-Leg joint coordinates (eq. 10): ``Q_i = [l_i, beta_i, gamma_i]`` with ``l_i`` the leg length (the active
-prismatic joint, paper ``theta_i^a``), ``beta_i`` the rotation of the U joint about the base y axis and
-``gamma_i`` about the leg's z axis. The leg angular velocity is therefore
+Leg joint coordinates (eq. 10): ``Q_i = [l_i, beta_i, gamma_i]`` with ``l_i`` the leg length (the
+active prismatic joint, paper ``theta_i^a``), ``beta_i`` the rotation of the U joint about the base
+y axis and ``gamma_i`` about the leg's z axis. The leg angular velocity is therefore
 ``omega_i = dbeta_i/dt e_y + dgamma_i/dt z_bi``, whose leg-frame components are
-``[sin(gamma) dbeta, cos(gamma) dbeta, dgamma]`` (this is where eq. 23 of the paper is wrong: it has
-``[0, dbeta, dgamma]``, see ``docs/paper-errata.md``).
+``[sin(gamma) dbeta, cos(gamma) dbeta, dgamma]`` (this is where eq. 23 of the paper is wrong: it
+has ``[0, dbeta, dgamma]``, see ``docs/paper-errata.md``).
 """
 
 from __future__ import annotations
@@ -47,16 +48,21 @@ QUATERNION_NORM_TOL = 1e-3
 QUATERNION_ZERO_TOL = 1e-9
 #: A leg shorter than this [m] has no direction: the model is undefined.
 MIN_LEG_LENGTH = 1e-9
-#: |cos(gamma_i)| below this: the leg is aligned with the U joint's first (base y) axis, the U joint is
-#: singular (gimbal lock) and dbeta/dt is undefined.
+#: |cos(gamma_i)| below this: the leg is aligned with the U joint's first (base y) axis, the U
+#: joint is singular (gimbal lock) and dbeta/dt is undefined.
 U_JOINT_SINGULARITY_TOL = 1e-9
-#: Conditioning of the inverse Jacobian (:func:`stewart_dynamics.model.condition_number`) above which the
-#: platform is declared singular and no force is computed: the forces would be round-off noise.
+#: Conditioning of the inverse Jacobian (:func:`stewart_dynamics.model.condition_number`) above
+#: which the platform is declared singular and no force is computed: the forces would be round-off
+#: noise.
 SINGULAR_CONDITION = 1e12
 
 
 def skew(v: np.ndarray) -> np.ndarray:
-    """Skew-symmetric matrix ``v~`` of paper section 2.2, ``skew(v) @ w == cross(v, w)``. (..., 3) -> (..., 3, 3)."""
+    """
+    Section 2.2: the skew-symmetric matrix ``v~`` with ``v~ w == cross(v, w)``.
+
+    Shapes (..., 3) -> (..., 3, 3).
+    """
     v = np.asarray(v, dtype=float)
     out = np.zeros(v.shape + (3,))
     out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
@@ -66,10 +72,11 @@ def skew(v: np.ndarray) -> np.ndarray:
 
 
 def normalize_quaternions(q: np.ndarray) -> np.ndarray:
-    """Check and normalise unit quaternions (N, 4) in ROS order (x, y, z, w).
+    """
+    Check and normalise unit quaternions (N, 4) in ROS order (x, y, z, w).
 
-    Refuses (ValueError) a quaternion of norm below :data:`QUATERNION_ZERO_TOL` or whose norm differs from 1
-    by more than :data:`QUATERNION_NORM_TOL`; normalises the others exactly.
+    Refuses (ValueError) a quaternion of norm below :data:`QUATERNION_ZERO_TOL` or whose norm
+    differs from 1 by more than :data:`QUATERNION_NORM_TOL`; normalises the others exactly.
     """
     norm = np.linalg.norm(q, axis=-1)
     bad = ~(np.abs(norm - 1.0) <= QUATERNION_NORM_TOL)  # also catches NaN
@@ -84,10 +91,12 @@ def normalize_quaternions(q: np.ndarray) -> np.ndarray:
 
 
 def quaternion_to_rotation(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix ``R`` of ``R_p`` in ``R_b`` (eq. 1) from unit quaternions (N, 4) (x, y, z, w) -> (N, 3, 3).
+    """
+    Eq. (1): rotation ``R`` of ``R_p`` in ``R_b`` from unit quaternions (N, 4) (x, y, z, w).
 
-    The paper parameterises ``R`` by Bryan angles, ``R = Rx(alpha) Ry(beta) Rz(gamma)`` (eqs. 1, 46); ROS
-    setpoints carry quaternions, which have no singularity. Both give the same matrix.
+    Returns (N, 3, 3).
+    The paper parameterises ``R`` by Bryan angles, ``R = Rx(alpha) Ry(beta) Rz(gamma)`` (eqs. 1,
+    46); ROS setpoints carry quaternions, which have no singularity. Both give the same matrix.
     """
     x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
     R = np.empty((q.shape[0], 3, 3))
@@ -104,42 +113,46 @@ def quaternion_to_rotation(q: np.ndarray) -> np.ndarray:
 
 
 def inverse_kinematics(A: np.ndarray, b: np.ndarray, p_C: np.ndarray, R: np.ndarray):
-    """Eqs. (3)-(5): leg vectors, lengths and directions.
+    """
+    Eqs. (3)-(5): leg vectors, lengths and directions.
 
-    ``A`` (6, 3) base anchors in R_b; ``b`` (6, 3) platform anchors in R_p; ``p_C`` (N, 3) position of C in
-    R_b [m]; ``R`` (N, 3, 3). Returns ``(r_b, l, n)``: ``r_b = R b_i`` (N, 6, 3) the vector C->B_i in R_b,
-    ``l`` (N, 6) the leg lengths ``|A_i B_i|`` [m], ``n`` (N, 6, 3) the unit leg directions A_i->B_i.
-    Raises ValueError for a leg shorter than :data:`MIN_LEG_LENGTH`.
+    ``A`` (6, 3) base anchors in R_b; ``b`` (6, 3) platform anchors in R_p; ``p_C`` (N, 3) position
+    of C in R_b [m]; ``R`` (N, 3, 3). Returns ``(r_b, l, n)``: ``r_b = R b_i`` (N, 6, 3) the vector
+    C->B_i in R_b, ``l`` (N, 6) the leg lengths ``|A_i B_i|`` [m], ``n`` (N, 6, 3) the unit leg
+    directions A_i->B_i. Raises ValueError for a leg shorter than :data:`MIN_LEG_LENGTH`.
     """
     r_b = np.einsum('nij,kj->nki', R, b)
     d = p_C[:, None, :] + r_b - A[None, :, :]
-    l = np.linalg.norm(d, axis=-1)
-    if not (l > MIN_LEG_LENGTH).all():
-        k, i = np.argwhere(~(l > MIN_LEG_LENGTH))[0]
+    lengths = np.linalg.norm(d, axis=-1)
+    if not (lengths > MIN_LEG_LENGTH).all():
+        k, i = np.argwhere(~(lengths > MIN_LEG_LENGTH))[0]
         raise ValueError(
-            f'setpoint {k}: leg {i + 1} is shorter than {MIN_LEG_LENGTH:g} m ({l[k, i]:.3g} m); '
-            'its direction is undefined'
+            f'setpoint {k}: leg {i + 1} is shorter than {MIN_LEG_LENGTH:g} m '
+            f'({lengths[k, i]:.3g} m); its direction is undefined'
         )
-    return r_b, l, d / l[..., None]
+    return r_b, lengths, d / lengths[..., None]
 
 
 def inverse_jacobian(r_b: np.ndarray, n: np.ndarray) -> np.ndarray:
-    """Eq. (9): inverse Jacobian ``J_inv`` (N, 6, 6), ``dl/dt = J_inv @ [omega; v_C]``, legs in order 1..6.
+    """
+    Eq. (9): inverse Jacobian ``J_inv`` (N, 6, 6), ``dl/dt = J_inv @ [omega; v_C]``, legs 1..6.
 
-    Row i is ``[(n_i x B_iC)^T, n_i^T] = [(r_b,i x n_i)^T, n_i^T]`` (eq. 8), with ``B_iC = -r_b,i``. The
-    paper lists the rows from leg 6 to leg 1; here they are in leg order.
+    Row i is ``[(n_i x B_iC)^T, n_i^T] = [(r_b,i x n_i)^T, n_i^T]`` (eq. 8), with
+    ``B_iC = -r_b,i``. The paper lists the rows from leg 6 to leg 1; here they are in leg order.
     """
     return np.concatenate([np.cross(r_b, n), n], axis=-1)
 
 
 def leg_frames(n: np.ndarray):
-    """Eq. (2): leg frames ``R_bi = Ry(beta_i) Rz(gamma_i)`` (N, 6, 3, 3) whose x axis is ``n_i``.
+    """
+    Eq. (2): leg frames ``R_bi = Ry(beta_i) Rz(gamma_i)`` (N, 6, 3, 3) whose x axis is ``n_i``.
 
     ``gamma_i = asin(n_y)``, ``beta_i = atan2(-n_z, n_x)``; no trigonometric call is needed:
-    ``sin(gamma) = n_y``, ``cos(gamma) = sqrt(n_x^2 + n_z^2) >= 0``, ``cos(beta) = n_x / cos(gamma)``,
-    ``sin(beta) = -n_z / cos(gamma)``. Columns of ``R_bi``: ``x = n``, ``y = [-sg cb, cg, sg sb]``,
-    ``z = [sb, 0, cb]``. Returns ``(R_bi, s_gamma, c_gamma)``. Raises ValueError at the U-joint singularity
-    (leg along the base y axis, ``cos(gamma) ~ 0``).
+    ``sin(gamma) = n_y``, ``cos(gamma) = sqrt(n_x^2 + n_z^2) >= 0``,
+    ``cos(beta) = n_x / cos(gamma)``, ``sin(beta) = -n_z / cos(gamma)``. Columns of ``R_bi``:
+    ``x = n``, ``y = [-sg cb, cg, sg sb]``, ``z = [sb, 0, cb]``. Returns
+    ``(R_bi, s_gamma, c_gamma)``. Raises ValueError at the U-joint singularity (leg along the base
+    y axis, ``cos(gamma) ~ 0``).
     """
     s_g = n[..., 1]
     c_g = np.hypot(n[..., 0], n[..., 2])
@@ -160,19 +173,17 @@ def leg_frames(n: np.ndarray):
 
 @dataclass(frozen=True)
 class LegKinematics:
-    """Joint-space and link kinematics of the six legs (eqs. 10-54); leg-frame components unless noted.
+    """
+    Joint-space and link kinematics of the six legs (eqs. 10-54), in leg-frame components.
 
-    Attributes (N = samples, 6 legs):
-        r_b: (N, 6, 3) vector C->B_i in R_b [m].
-        n: (N, 6, 3) unit leg direction in R_b.
-        R_bi: (N, 6, 3, 3) leg frames (eq. 2).
-        l: (N, 6) leg lengths [m].
-        s_gamma, c_gamma: (N, 6) sin and cos of gamma_i.
-        Q_dot: (N, 6, 3) ``[dl/dt, dbeta/dt, dgamma/dt]`` [m/s, rad/s, rad/s] (eq. 11).
-        Q_ddot: (N, 6, 3) joint accelerations (eq. 12) [m/s^2, rad/s^2, rad/s^2].
-        omega: (N, 6, 3) leg angular velocity, leg frame [rad/s].
-        omega_dot_bias: (N, 6, 3) leg angular acceleration with ``Q_ddot = 0``, leg frame [rad/s^2].
-        a_B_bias: (N, 6, 3) ``dJ_Bi^v/dt Q_dot``: acceleration of B_i with ``Q_ddot = 0``, leg frame [m/s^2].
+    Attributes (N = samples, 6 legs): r_b: (N, 6, 3) vector C->B_i in R_b [m]. n: (N, 6, 3) unit
+        leg direction in R_b. R_bi: (N, 6, 3, 3) leg frames (eq. 2). l: (N, 6) leg lengths [m].
+        s_gamma, c_gamma: (N, 6) sin and cos of gamma_i. Q_dot: (N, 6, 3)
+        ``[dl/dt, dbeta/dt, dgamma/dt]`` [m/s, rad/s, rad/s] (eq. 11). Q_ddot: (N, 6, 3) joint
+        accelerations (eq. 12) [m/s^2, rad/s^2, rad/s^2]. omega: (N, 6, 3) leg angular velocity,
+        leg frame [rad/s]. omega_dot_bias: (N, 6, 3) leg angular acceleration with ``Q_ddot = 0``,
+        leg frame [rad/s^2]. a_B_bias: (N, 6, 3) ``dJ_Bi^v/dt Q_dot``: acceleration of B_i with
+        ``Q_ddot = 0``, leg frame [m/s^2].
     """
 
     r_b: np.ndarray
@@ -188,30 +199,34 @@ class LegKinematics:
     a_B_bias: np.ndarray
 
 
-def J_Bv_inv_apply(l: np.ndarray, c_gamma: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Eq. (26), corrected: ``Q_dot = (J_Bi^v)^-1 v_B`` with ``v_B`` in leg-frame components (N, 6, 3).
+def J_Bv_inv_apply(l_i: np.ndarray, c_gamma: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """
+    Eq. (26), corrected: ``Q_dot = (J_Bi^v)^-1 v_B``, ``v_B`` in leg-frame components (N, 6, 3).
 
     ``J_Bi^v`` maps ``Q_dot`` to ``v_B`` (eq. 25). With the leg angular velocity of this module,
-    ``v_B = dl n + omega x (l n)`` has leg-frame components ``[dl, l dgamma, -l cos(gamma) dbeta]``, so
-    ``J_Bi^v = R_bi [[1, 0, 0], [0, 0, l], [0, -l cos(gamma), 0]]`` (the paper omits ``cos(gamma)``) and
-    ``(J_Bi^v)^-1 v = [v_x, -v_z / (l cos(gamma)), v_y / l]``.
+    ``v_B = dl n + omega x (l n)`` has leg-frame components
+    ``[dl, l dgamma, -l cos(gamma) dbeta]``, so
+    ``J_Bi^v = R_bi [[1, 0, 0], [0, 0, l], [0, -l cos(gamma), 0]]`` (the paper omits
+    ``cos(gamma)``) and ``(J_Bi^v)^-1 v = [v_x, -v_z / (l cos(gamma)), v_y / l]``.
     """
     out = np.empty_like(v)
     out[..., 0] = v[..., 0]
-    out[..., 1] = -v[..., 2] / (l * c_gamma)
-    out[..., 2] = v[..., 1] / l
+    out[..., 1] = -v[..., 2] / (l_i * c_gamma)
+    out[..., 2] = v[..., 1] / l_i
     return out
 
 
-def J_Bv_inv_transpose_apply(l: np.ndarray, c_gamma: np.ndarray, D: np.ndarray) -> np.ndarray:
-    """``(J_Bi^v)^-t D`` in leg-frame components (N, 6, 3): the force at B_i equivalent to joint forces ``D``.
+def J_Bv_inv_transpose_apply(l_i: np.ndarray, c_gamma: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """
+    Eqs. (83)-(87): ``(J_Bi^v)^-t D`` in leg-frame components (N, 6, 3).
 
-    Transpose of :func:`J_Bv_inv_apply`: ``[D_1, D_3 / l, -D_2 / (l cos(gamma))]``. Eqs. (83)-(87).
+    The force at B_i equivalent to the joint forces ``D``.
+    Transpose of :func:`J_Bv_inv_apply`: ``[D_1, D_3 / l, -D_2 / (l cos(gamma))]``.
     """
     out = np.empty_like(D)
     out[..., 0] = D[..., 0]
-    out[..., 1] = D[..., 2] / l
-    out[..., 2] = -D[..., 1] / (l * c_gamma)
+    out[..., 1] = D[..., 2] / l_i
+    out[..., 2] = -D[..., 1] / (l_i * c_gamma)
     return out
 
 
@@ -226,29 +241,34 @@ def from_leg_frame(R_bi: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def segment_kinematics(A, b, p_C, R, v_C, omega_p, a_C, alpha_p) -> LegKinematics:
-    """Eqs. (3)-(54): leg lengths, joint rates and joint accelerations from the platform state.
+    """
+    Eqs. (3)-(54): leg lengths, joint rates and joint accelerations from the platform state.
 
-    Inputs in R_b: ``A`` (6, 3), ``b`` (6, 3) (in R_p), ``p_C`` (N, 3) [m], ``R`` (N, 3, 3), ``v_C`` (N, 3)
-    [m/s], ``omega_p`` (N, 3) [rad/s], ``a_C`` (N, 3) [m/s^2], ``alpha_p`` (N, 3) [rad/s^2].
+    Inputs in R_b: ``A`` (6, 3), ``b`` (6, 3) (in R_p), ``p_C`` (N, 3) [m], ``R`` (N, 3, 3),
+    ``v_C`` (N, 3) [m/s], ``omega_p`` (N, 3) [rad/s], ``a_C`` (N, 3) [m/s^2], ``alpha_p`` (N, 3)
+    [rad/s^2].
 
-    * Velocity of B_i (eqs. 6, 30-31): ``v_B = v_C + omega_p x r_b``; ``Q_dot = (J_Bi^v)^-1 v_B`` (eq. 41).
+    * Velocity of B_i (eqs. 6, 30-31): ``v_B = v_C + omega_p x r_b``; ``Q_dot = (J_Bi^v)^-1 v_B``
+      (eq. 41).
     * Acceleration of B_i (eq. 32): ``a_B = a_C + alpha_p x r_b + omega_p x (omega_p x r_b)``.
     * Eq. (29): ``Q_ddot = (J_Bi^v)^-1 (a_B - dJ_Bi^v/dt Q_dot)``. The velocity-product term
-      ``dJ_Bi^v/dt Q_dot`` is the acceleration of B_i at ``Q_ddot = 0``, computed like the paper's forward
-      Newton-Euler pass (eqs. 74-76) instead of the printed eqs. (43)-(45) (eq. 45 is not dimensionally
-      consistent): with ``omega`` the leg angular velocity and ``omega_dot_bias`` its acceleration at
-      ``Q_ddot = 0``, ``dJ/dt Q_dot = 2 dl omega x n + l omega_dot_bias x n + l omega x (omega x n)``.
+      ``dJ_Bi^v/dt Q_dot`` is the acceleration of B_i at ``Q_ddot = 0``, computed like the paper's
+      forward Newton-Euler pass (eqs. 74-76) instead of the printed eqs. (43)-(45) (eq. 45 is not
+      dimensionally consistent): with ``omega`` the leg angular velocity and ``omega_dot_bias`` its
+      acceleration at ``Q_ddot = 0``,
+      ``dJ/dt Q_dot = 2 dl omega x n + l omega_dot_bias x n + l omega x (omega x n)``.
     """
-    r_b, l, n = inverse_kinematics(A, b, p_C, R)
+    r_b, lengths, n = inverse_kinematics(A, b, p_C, R)
     R_bi, s_g, c_g = leg_frames(n)
 
     v_B = v_C[:, None, :] + np.cross(omega_p[:, None, :], r_b)
-    Q_dot = J_Bv_inv_apply(l, c_g, to_leg_frame(R_bi, v_B))
+    Q_dot = J_Bv_inv_apply(lengths, c_g, to_leg_frame(R_bi, v_B))
     dl, dbeta, dgamma = Q_dot[..., 0], Q_dot[..., 1], Q_dot[..., 2]
 
-    # Leg angular velocity omega = dbeta e_y + dgamma z_bi; e_y has leg-frame components [sg, cg, 0].
+    # Leg angular velocity omega = dbeta e_y + dgamma z_bi; e_y in the leg frame is [sg, cg, 0].
     omega = np.stack([s_g * dbeta, c_g * dbeta, dgamma], axis=-1)
-    # d/dt of (dbeta e_y + dgamma z_bi) at Q_ddot = 0 is dgamma dbeta (e_y x z_bi); e_y x z_bi = [cg, -sg, 0].
+    # d/dt of (dbeta e_y + dgamma z_bi) at Q_ddot = 0 is dgamma dbeta (e_y x z_bi), where
+    # e_y x z_bi = [cg, -sg, 0].
     omega_dot_bias = np.stack(
         [c_g * dbeta * dgamma, -s_g * dbeta * dgamma, np.zeros_like(dl)], axis=-1
     )
@@ -258,8 +278,8 @@ def segment_kinematics(A, b, p_C, R, v_C, omega_p, a_C, alpha_p) -> LegKinematic
     omega_x_n = np.cross(omega, e_x)
     a_B_bias = (
         2.0 * dl[..., None] * omega_x_n
-        + l[..., None] * np.cross(omega_dot_bias, e_x)
-        + l[..., None] * np.cross(omega, omega_x_n)
+        + lengths[..., None] * np.cross(omega_dot_bias, e_x)
+        + lengths[..., None] * np.cross(omega, omega_x_n)
     )
 
     a_B = (
@@ -267,12 +287,12 @@ def segment_kinematics(A, b, p_C, R, v_C, omega_p, a_C, alpha_p) -> LegKinematic
         + np.cross(alpha_p[:, None, :], r_b)
         + np.cross(omega_p[:, None, :], np.cross(omega_p[:, None, :], r_b))
     )
-    Q_ddot = J_Bv_inv_apply(l, c_g, to_leg_frame(R_bi, a_B) - a_B_bias)
+    Q_ddot = J_Bv_inv_apply(lengths, c_g, to_leg_frame(R_bi, a_B) - a_B_bias)
     return LegKinematics(
         r_b=r_b,
         n=n,
         R_bi=R_bi,
-        l=l,
+        l=lengths,
         s_gamma=s_g,
         c_gamma=c_g,
         Q_dot=Q_dot,

@@ -1,4 +1,5 @@
-"""The public model: :class:`PlatformModel` computes the inverse dynamic model of the paper, eq. (97).
+"""
+The public model: :class:`PlatformModel` computes the inverse dynamic model of the paper, eq. (97).
 
 Inputs of every call are batches, batch axis first, in the base frame R_b, SI units:
 
@@ -18,8 +19,8 @@ Outputs are ``(N, 6)`` arrays, legs in order 1..6, and a conditioning measure ``
 
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass
+import logging
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -38,7 +39,8 @@ __all__ = ['PlatformModel', 'InverseDynamicsResult', 'QUATERNION_NORM_TOL', 'con
 
 _log = logging.getLogger(__name__)
 
-try:  # the compiled kernel is optional at import time; asking for it explicitly without numba fails loudly
+# The compiled kernel is optional at import time; asking for it without numba fails loudly.
+try:
     from stewart_dynamics.core import _kernel
 except ImportError:  # pragma: no cover - numba is a pinned requirement of the venv
     _kernel = None
@@ -46,15 +48,18 @@ except ImportError:  # pragma: no cover - numba is a pinned requirement of the v
 
 @dataclass(frozen=True)
 class InverseDynamicsResult:
-    """Joint-space outputs of :meth:`PlatformModel.inverse_dynamics`, legs in order 1..6.
+    """
+    Joint-space outputs of :meth:`PlatformModel.inverse_dynamics`, legs in order 1..6.
 
-    Attributes:
-        lengths: (N, 6) leg lengths l_i = |A_i B_i| [m].
-        rates: (N, 6) dl_i/dt [m/s].
-        accelerations: (N, 6) d2l_i/dt2 [m/s^2].
-        forces: (N, 6) actuator forces Gamma_i along n_i [N]; positive extends the leg.
-        condition: (N,) homogenised Frobenius condition number of the inverse Jacobian (see
-            :func:`condition_number`); 1 is isotropic, it grows without bound near a singularity.
+    Attributes
+    ----------
+    lengths: (N, 6) leg lengths l_i = |A_i B_i| [m].
+    rates: (N, 6) dl_i/dt [m/s].
+    accelerations: (N, 6) d2l_i/dt2 [m/s^2].
+    forces: (N, 6) actuator forces Gamma_i along n_i [N]; positive extends the leg.
+    condition: (N,) homogenised Frobenius condition number of the inverse Jacobian (see
+        :func:`condition_number`); 1 is isotropic, it grows without bound near a singularity.
+
     """
 
     lengths: np.ndarray
@@ -65,13 +70,14 @@ class InverseDynamicsResult:
 
 
 def condition_number(J_inv: np.ndarray, L_char: float) -> np.ndarray:
-    """Homogenised Frobenius condition number of the inverse Jacobian (eq. 9), (N, 6, 6) -> (N,).
+    """
+    Homogenised Frobenius condition number of the inverse Jacobian (eq. 9), (N, 6, 6) -> (N,).
 
-    The angular columns of ``J_inv`` carry metres, the linear ones none; dividing the angular columns by a
-    characteristic length ``L_char`` (the RMS platform-anchor radius) makes the matrix dimensionless,
-    ``J_h = J_inv diag(1/L, 1/L, 1/L, 1, 1, 1)``. The measure is
-    ``kappa = ||J_h||_F ||J_h^-1||_F / 6``, which is >= 1, equals 1 for an isotropic matrix and bounds the
-    2-norm condition number: ``kappa_2 / 6 <= kappa <= kappa_2``.
+    The angular columns of ``J_inv`` carry metres, the linear ones none; dividing the angular
+    columns by a characteristic length ``L_char`` (the RMS platform-anchor radius) makes the matrix
+    dimensionless, ``J_h = J_inv diag(1/L, 1/L, 1/L, 1, 1, 1)``. The measure is
+    ``kappa = ||J_h||_F ||J_h^-1||_F / 6``, which is >= 1, equals 1 for an isotropic matrix and
+    bounds the 2-norm condition number: ``kappa_2 / 6 <= kappa <= kappa_2``.
     """
     J_h = J_inv.copy()
     J_h[..., :3] /= L_char
@@ -81,12 +87,14 @@ def condition_number(J_inv: np.ndarray, L_char: float) -> np.ndarray:
 
 
 class PlatformModel:
-    """Inverse (and forward) dynamic model of a 6-UPS Gough-Stewart platform.
+    """
+    Inverse (and forward) dynamic model of a 6-UPS Gough-Stewart platform.
 
     ``backend``: ``"numpy"`` runs the reference implementation (:mod:`stewart_dynamics.dynamics`);
-    ``"numba"`` the compiled kernel (:mod:`stewart_dynamics._kernel`), compiled here by a warm-up call so
-    that no compilation happens on the first real setpoint; ``"auto"`` (default) picks numba when it is
-    installed and logs a warning otherwise. Both give the same numbers to round-off.
+    ``"numba"`` the compiled kernel (:mod:`stewart_dynamics._kernel`), compiled here by a warm-up
+    call so that no compilation happens on the first real setpoint; ``"auto"`` (default) picks
+    numba when it is installed and logs a warning otherwise. Both give the same numbers to
+    round-off.
 
     The model is immutable: a parameter change builds a new model.
     """
@@ -101,14 +109,15 @@ class PlatformModel:
         if backend == 'auto':
             if _kernel is None:
                 _log.warning(
-                    'numba is not installed: using the NumPy reference (about 20x slower per setpoint)'
+                    'numba is not installed: using the NumPy reference '
+                    '(about 20x slower per setpoint)'
                 )
             backend = 'numpy' if _kernel is None else 'numba'
         if backend == 'numba' and _kernel is None:
             raise ImportError("backend='numba' needs the numba package (pip install numba)")
         self._params = params
         self._backend = backend
-        #: characteristic length [m] of the conditioning measure: RMS radius of the platform anchors
+        #: characteristic length [m] of the conditioning measure: RMS platform-anchor radius
         self.characteristic_length = float(
             np.sqrt(np.mean(np.sum(params.platform_anchors**2, axis=1)))
         )
@@ -139,20 +148,20 @@ class PlatformModel:
             )
             self._warm_up()
 
-    # --- construction -------------------------------------------------------------------------------
+    # --- construction ----------------------------------------------------------------------------
     @classmethod
     def from_yaml(cls, path: str | Path, backend: str = 'auto') -> 'PlatformModel':
-        """Model from the ``stewart_feedforward: ros__parameters:`` section of a ROS 2 parameter file."""
+        """Build a model from the ``stewart_feedforward: ros__parameters:`` section of a file."""
         return cls(PlatformParameters.from_yaml(path), backend=backend)
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, Any], backend: str = 'auto') -> 'PlatformModel':
-        """Model from a flat ``{ros_parameter_name: value}`` dict (missing names take their defaults)."""
+        """Build a model from a flat ``{ros_parameter_name: value}`` dict (missing: defaults)."""
         return cls(PlatformParameters.from_flat_dict(values), backend=backend)
 
     @property
     def params(self) -> PlatformParameters:
-        """The validated parameters of this model."""
+        """Return the validated parameters of this model."""
         return self._params
 
     @property
@@ -167,7 +176,7 @@ class PlatformModel:
         p = (self._A.mean(0) - self._b.mean(0) + [0.0, 0.0, 1.0])[None, :]
         self._run_kernel(p, q, z, z, z, z)
 
-    # --- inverse dynamics ---------------------------------------------------------------------------
+    # --- inverse dynamics ------------------------------------------------------------------------
     def inverse_dynamics(
         self,
         position,
@@ -177,13 +186,14 @@ class PlatformModel:
         linear_acceleration,
         angular_acceleration,
     ) -> InverseDynamicsResult:
-        """Eqs. (3)-(97): leg lengths, rates, accelerations and actuator forces for N setpoints.
+        """
+        Eqs. (3)-(97): leg lengths, rates, accelerations and actuator forces for N setpoints.
 
         Arguments are described in the module docstring (shapes (N, 3) and (N, 4), frame R_b, SI).
-        Quaternions within :data:`QUATERNION_NORM_TOL` of unit norm are normalised. Raises ValueError for
-        wrong shapes, non-finite numbers, a bad quaternion, a degenerate leg (length below
-        :data:`~stewart_dynamics.kinematics.MIN_LEG_LENGTH`), a U-joint singularity or a singular
-        inverse Jacobian; it never returns NaN.
+        Quaternions within :data:`QUATERNION_NORM_TOL` of unit norm are normalised. Raises
+        ValueError for wrong shapes, non-finite numbers, a bad quaternion, a degenerate leg (length
+        below :data:`~stewart_dynamics.kinematics.MIN_LEG_LENGTH`), a U-joint singularity or a
+        singular inverse Jacobian; it never returns NaN.
         """
         numba = self._backend == 'numba'
         args = _check_inputs(
@@ -233,12 +243,14 @@ class PlatformModel:
             raise ValueError(_status_message(6, int(np.flatnonzero(~finite)[0]), q[0]))
         return result
 
-    # --- task-space inertia and forward dynamics ----------------------------------------------------
+    # --- task-space inertia and forward dynamics -------------------------------------------------
     def task_space_inertia(self, position, orientation) -> np.ndarray:
-        """Task-space inertia ``Lambda`` (N, 6, 6) about C in R_b for ``dV = [alpha; a_C]``.
+        """
+        Task-space inertia ``Lambda`` (N, 6, 6) about C in R_b for ``dV = [alpha; a_C]``.
 
-        ``J_inv^t Gamma = Lambda dV + b``; see :func:`stewart_dynamics.dynamics.task_space_inertia`. Depends
-        on the pose only (the piston inertia depends on the leg length).
+        ``J_inv^t Gamma = Lambda dV + b``; see
+        :func:`stewart_dynamics.dynamics.task_space_inertia`. Depends on the pose only (the piston
+        inertia depends on the leg length).
         """
         z = np.zeros(np.shape(position))
         p, q, *_ = _check_inputs(position, orientation, z, z, z, z)
@@ -247,12 +259,14 @@ class PlatformModel:
         return dynamics.task_space_inertia(self._params, kin, R)
 
     def forward_dynamics(self, position, orientation, linear_velocity, angular_velocity, forces):
-        """Platform accelerations produced by actuator forces: the inverse of :meth:`inverse_dynamics`.
+        """
+        Compute the platform accelerations produced by actuator forces.
 
+        The inverse of :meth:`inverse_dynamics`.
         ``forces`` (N, 6) [N]; the state arguments as for :meth:`inverse_dynamics`. Solves
-        ``Lambda dV = J_inv^t Gamma - b``, with ``b`` the wrench of eqs. (88)-(96) at zero acceleration.
-        Returns ``(linear_acceleration, angular_acceleration)``, each (N, 3) in R_b [m/s^2, rad/s^2]. Uses the
-        NumPy reference.
+        ``Lambda dV = J_inv^t Gamma - b``, with ``b`` the wrench of eqs. (88)-(96) at zero
+        acceleration. Returns ``(linear_acceleration, angular_acceleration)``, each (N, 3) in R_b
+        [m/s^2, rad/s^2]. Uses the NumPy reference.
         """
         z = np.zeros(np.shape(position))
         p, q, v, w, _, _ = _check_inputs(
@@ -275,10 +289,12 @@ class PlatformModel:
 def _status_message(status: int, k: int, q: np.ndarray) -> str:
     reasons = {
         1: 'non-finite number in the setpoint',
-        2: f'orientation quaternion norm {np.linalg.norm(q):.6g} is not within {QUATERNION_NORM_TOL:g} of 1',
+        2: f'orientation quaternion norm {np.linalg.norm(q):.6g} is not within '
+        f'{QUATERNION_NORM_TOL:g} of 1',
         3: f'a leg is shorter than {MIN_LEG_LENGTH:g} m; its direction is undefined',
         4: "a leg is aligned with the U joint's first axis (base y): U-joint singularity",
-        5: f'the inverse Jacobian is singular (conditioning above {SINGULAR_CONDITION:g}: platform singularity)',
+        5: f'the inverse Jacobian is singular (conditioning above {SINGULAR_CONDITION:g}: '
+        'platform singularity)',
         6: 'the result is not finite (the inputs are too large for double precision)',
     }
     return f'setpoint {k}: {reasons[status]}'
@@ -287,7 +303,7 @@ def _status_message(status: int, k: int, q: np.ndarray) -> str:
 def _as_batch(
     name: str, x, width: int, n: int | None = None, check_finite: bool = True
 ) -> np.ndarray:
-    """``x`` as a C-contiguous float64 (N, width) array (the only layout the kernel is compiled for)."""
+    """Return ``x`` as a C-contiguous float64 (N, width) array (the kernel's only layout)."""
     a = np.ascontiguousarray(x, dtype=np.float64)
     if a.ndim != 2 or a.shape[1] != width or (n is not None and a.shape[0] != n):
         want = f'({"N" if n is None else n}, {width})'

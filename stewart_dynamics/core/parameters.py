@@ -1,31 +1,32 @@
-"""Model parameters of the Gough-Stewart platform: one table, one loader, one validator.
+"""
+Model parameters of the Gough-Stewart platform: one table, one loader, one validator.
 
-The table :data:`PARAMETER_SPECS` is the single source of truth for the parameter names, types, defaults,
-units, frames and ranges. The ROS node declares its parameters from it, the YAML loader reads the same names,
-and :func:`validate_parameters` checks a whole flat dict at once and names the parameter and the rule in
-every error.
+The table :data:`PARAMETER_SPECS` is the single source of truth for the parameter names, types,
+defaults, units, frames and ranges. The ROS node declares its parameters from it, the YAML loader
+reads the same names, and :func:`validate_parameters` checks a whole flat dict at once and names
+the parameter and the rule in every error.
 
 Frames (stated once, used everywhere):
 
-* ``R_b``: the fixed base frame (ROS frame id ``base_frame``). Gravity, base anchors ``A_i``, platform
-  position, velocities and accelerations are expressed in ``R_b``.
-* ``R_p``: the platform frame, origin ``C``. Platform anchors ``b_i``, the platform CoM offset ``g_p`` and
-  the platform principal inertia are expressed in ``R_p``.
-* ``R_bi``: the leg frame of leg i, x axis along the leg (paper eq. 2). Leg CoM distances are measured
-  along that axis and leg principal inertias are given in its axes.
+* ``R_b``: the fixed base frame (ROS frame id ``base_frame``). Gravity, base anchors ``A_i``,
+  platform position, velocities and accelerations are expressed in ``R_b``.
+* ``R_p``: the platform frame, origin ``C``. Platform anchors ``b_i``, the platform CoM offset
+  ``g_p`` and the platform principal inertia are expressed in ``R_p``.
+* ``R_bi``: the leg frame of leg i, x axis along the leg (paper eq. 2). Leg CoM distances are
+  measured along that axis and leg principal inertias are given in its axes.
 
 Units are SI: m, kg, kg m^2, m/s^2.
 
-Default values are the paper's Table 1 (Fried, Djouani, Borojeni, Iqbal) and the default geometry of
-``config/stewart_platform.yaml``: base anchors on a 0.5 m circle at [-15, 15, 105, 135, 225, 255] deg,
-platform anchors on a 0.3 m circle at [-45, 45, 75, 165, 195, 285] deg, both at z = 0.
+Default values are the paper's Table 1 (Fried, Djouani, Borojeni, Iqbal) and the default geometry
+of ``config/stewart_platform.yaml``: base anchors on a 0.5 m circle at [-15, 15, 105, 135, 225,
+255] deg, platform anchors on a 0.3 m circle at [-45, 45, 75, 165, 195, 285] deg, both at z = 0.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
+import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -48,13 +49,13 @@ NODE_NAME = 'stewart_feedforward'
 
 #: Two anchors closer than this [m] are considered the same point.
 ANCHOR_DISTINCT_TOL = 1e-6
-#: Smallest singular value of the home-pose inverse Jacobian, relative to the largest, below which the
-#: geometry is declared degenerate (anchors collinear, coplanar legs through one line, ...).
+#: Smallest singular value of the home-pose inverse Jacobian, relative to the largest, below which
+#: the geometry is declared degenerate (anchors collinear, coplanar legs through one line, ...).
 GEOMETRY_RANK_TOL = 1e-6
 
 
 class ParameterError(ValueError):
-    """An invalid parameter value. ``parameter`` names it; the message states the rule it breaks."""
+    """An invalid parameter value; ``parameter`` names it, the message states the broken rule."""
 
     def __init__(self, parameter: str, message: str):
         super().__init__(f"parameter '{parameter}': {message}")
@@ -64,11 +65,13 @@ class ParameterError(ValueError):
 
 @dataclass(frozen=True)
 class ParameterSpec:
-    """One model parameter: its ROS name, type, default and documentation.
+    """
+    One model parameter: its ROS name, type, default and documentation.
 
-    ``kind`` is one of ``"double"``, ``"double_array"``, ``"string"``, ``"string_array"``. ``length`` is the
-    required array length (``None`` for scalars). ``min_value``/``max_value`` bound every element (inclusive
-    unless ``exclusive_min``). ``description`` states units and frame.
+    ``kind`` is one of ``"double"``, ``"double_array"``, ``"string"``, ``"string_array"``.
+    ``length`` is the required array length (``None`` for scalars). ``min_value``/``max_value``
+    bound every element (inclusive unless ``exclusive_min``). ``description`` states units and
+    frame.
     """
 
     name: str
@@ -89,7 +92,7 @@ class ParameterSpec:
 def format_range(
     min_value: float | None, max_value: float | None, exclusive_min: bool = False
 ) -> str:
-    """The admissible range as text, e.g. ``(0, inf)`` or ``[1, 100000]``; empty if unbounded."""
+    """Format the admissible range, e.g. ``(0, inf)`` or ``[1, 100000]``; '' if unbounded."""
     if min_value is None and max_value is None:
         return ''
     lo = '-inf' if min_value is None else f'{min_value:g}'
@@ -129,7 +132,8 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         'gravity',
         'double_array',
         [0.0, 0.0, -9.81],
-        'Gravity acceleration vector g in R_b [m/s^2]. Enters the model as a base acceleration -g.',
+        'Gravity acceleration vector g in R_b [m/s^2]. Enters the model as a base acceleration '
+        '-g.',
         length=3,
     ),
     ParameterSpec(
@@ -251,7 +255,8 @@ def default_parameter_values() -> dict[str, Any]:
 
 
 def _coerce(spec: ParameterSpec, value: Any) -> Any:
-    """Check one value against its spec and return it in canonical Python form (float / list / str).
+    """
+    Check one value against its spec and return it in canonical Python form (float / list / str).
 
     A YAML or ROS integer where a double is expected (``0`` for ``0.0``) is accepted and converted:
     it is exact, and refusing it is the classic ROS 2 trap. Booleans are refused.
@@ -305,15 +310,17 @@ def _coerce(spec: ParameterSpec, value: Any) -> Any:
 
 
 def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list[str]]:
-    """Validate a complete flat parameter dict as one batch.
+    """
+    Validate a complete flat parameter dict as one batch.
 
-    ``values`` maps parameter names (``"piston.mass"``, ...) to values; missing names take their defaults,
-    unknown names are an error (a typo would otherwise be ignored silently). Returns ``(canonical, warnings)``:
-    the canonical dict (floats, lists) and human-readable warnings. Raises :class:`ParameterError` naming the
-    first parameter that breaks a rule. Rules: array lengths, finite numbers, masses > 0, principal moments
-    > 0, CoM distances >= 0, distinct anchors, a non-degenerate geometry (the inverse Jacobian at the nominal
-    pose has full rank). The triangle inequality of principal moments is only a warning: the paper's Table 1
-    piston breaks it (13 > 6.25 + 6.25, times 1e-4) and the paper's parameters must load.
+    ``values`` maps parameter names (``"piston.mass"``, ...) to values; missing names take their
+    defaults, unknown names are an error (a typo would otherwise be ignored silently). Returns
+    ``(canonical, warnings)``: the canonical dict (floats, lists) and human-readable warnings.
+    Raises :class:`ParameterError` naming the first parameter that breaks a rule. Rules: array
+    lengths, finite numbers, masses > 0, principal moments > 0, CoM distances >= 0, distinct
+    anchors, a non-degenerate geometry (the inverse Jacobian at the nominal pose has full rank).
+    The triangle inequality of principal moments is only a warning: the paper's Table 1 piston
+    breaks it (13 > 6.25 + 6.25, times 1e-4) and the paper's parameters must load.
     """
     unknown = sorted(set(values) - set(_SPECS_BY_NAME))
     if unknown:
@@ -328,8 +335,9 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
         for x, y, z, axis in ((a, b, c, 'x'), (b, c, a, 'y'), (c, a, b, 'z')):
             if x > y + z:
                 warnings.append(
-                    f"parameter '{name}': principal moment {axis}={x:g} exceeds the sum of the other two "
-                    f"({y:g} + {z:g}); no rigid body has such an inertia (Table 1's piston does)"
+                    f"parameter '{name}': principal moment {axis}={x:g} exceeds the sum of the "
+                    f"other two ({y:g} + {z:g}); no rigid body has such an inertia (Table 1's "
+                    'piston does)'
                 )
 
     for name in ('geometry.base_anchors', 'geometry.platform_anchors'):
@@ -348,12 +356,13 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
 
 
 def _check_geometry(canonical: Mapping[str, Any]) -> None:
-    """Refuse a geometry whose inverse Jacobian (eq. 9) is rank deficient at its nominal pose.
+    """
+    Refuse a geometry whose inverse Jacobian (eq. 9) is rank deficient at its nominal pose.
 
-    The nominal pose is the platform origin above the centroid of the base anchors, 1.5 times the larger
-    mean anchor radius (at least 1 mm) above the base, no rotation. Each row of the inverse
-    Jacobian is [(b_i x n_i)^T, n_i^T]; a rank-deficient matrix means the platform has an uncontrolled
-    motion at every pose near the nominal one (e.g. all anchors collinear).
+    The nominal pose is the platform origin above the centroid of the base anchors, 1.5 times the
+    larger mean anchor radius (at least 1 mm) above the base, no rotation. Each row of the inverse
+    Jacobian is [(b_i x n_i)^T, n_i^T]; a rank-deficient matrix means the platform has an
+    uncontrolled motion at every pose near the nominal one (e.g. all anchors collinear).
     """
     A = np.asarray(canonical['geometry.base_anchors']).reshape(6, 3)
     b = np.asarray(canonical['geometry.platform_anchors']).reshape(6, 3)
@@ -388,12 +397,15 @@ def _flatten(tree: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
 def load_parameter_file(
     path: str | Path, node_name: str = NODE_NAME, model_only: bool = True
 ) -> dict[str, Any]:
-    """Read the ``<node_name>: ros__parameters:`` section of a ROS 2 parameter YAML file as a flat dict.
+    """
+    Read the ``<node_name>: ros__parameters:`` section of a ROS 2 parameter file as a flat dict.
 
-    The section may also be under the wildcards ``/**`` or ``/**/<node_name>`` (the key to use when the node
-    runs in a namespace); all are merged, the more specific key winning, as rcl does. Nested keys become dotted names (``geometry: base_anchors:`` -> ``geometry.base_anchors``).
-    With ``model_only`` (default) only model parameters (those of :data:`PARAMETER_SPECS`) are returned;
-    otherwise the node-only parameters of the same file (limits, sync, QoS) are included too.
+    The section may also be under the wildcards ``/**`` or ``/**/<node_name>`` (the key to use when
+    the node runs in a namespace); all are merged, the more specific key winning, as rcl does.
+    Nested keys become dotted names (``geometry: base_anchors:`` -> ``geometry.base_anchors``).
+    With ``model_only`` (default) only model parameters (those of :data:`PARAMETER_SPECS`) are
+    returned; otherwise the node-only parameters of the same file (limits, sync, QoS) are included
+    too.
     """
     import yaml  # local: the core does not need yaml for anything else
 
@@ -427,14 +439,15 @@ def load_parameter_file(
 
 @dataclass(frozen=True, eq=False)
 class PlatformParameters:
-    """Validated geometry and inertial parameters, as NumPy arrays (read-only).
+    """
+    Validated geometry and inertial parameters, as NumPy arrays (read-only).
 
-    Build with :meth:`default`, :meth:`from_yaml`, :meth:`from_flat_dict` or :meth:`replace`; every path
-    runs :func:`validate_parameters`. Shapes and frames: ``base_anchors`` (6, 3) A_i in R_b [m];
-    ``platform_anchors`` (6, 3) b_i in R_p [m]; ``gravity`` (3,) g in R_b [m/s^2]; ``cylinder_inertia``,
-    ``piston_inertia`` (3,) principal moments in leg axes [kg m^2]; ``platform_com`` (3,) g_p in R_p [m];
-    ``platform_inertia`` (3,) principal moments about G in R_p axes [kg m^2]. ``warnings`` lists the
-    validator's warnings.
+    Build with :meth:`default`, :meth:`from_yaml`, :meth:`from_flat_dict` or :meth:`replace`; every
+    path runs :func:`validate_parameters`. Shapes and frames: ``base_anchors`` (6, 3) A_i in R_b
+    [m]; ``platform_anchors`` (6, 3) b_i in R_p [m]; ``gravity`` (3,) g in R_b [m/s^2];
+    ``cylinder_inertia``, ``piston_inertia`` (3,) principal moments in leg axes [kg m^2];
+    ``platform_com`` (3,) g_p in R_p [m]; ``platform_inertia`` (3,) principal moments about G in
+    R_p axes [kg m^2]. ``warnings`` lists the validator's warnings.
     """
 
     base_anchors: np.ndarray
@@ -477,7 +490,7 @@ class PlatformParameters:
 
     @classmethod
     def from_flat_dict(cls, values: Mapping[str, Any]) -> 'PlatformParameters':
-        """Validate a flat ``{ros_name: value}`` dict (missing names take defaults) and build the parameters."""
+        """Validate a flat ``{ros_name: value}`` dict (missing names: defaults) and build it."""
         canonical, warnings = validate_parameters(values)
 
         def arr(name: str, shape: tuple[int, ...]) -> np.ndarray:
@@ -507,16 +520,16 @@ class PlatformParameters:
 
     @classmethod
     def default(cls) -> 'PlatformParameters':
-        """Table 1 of the paper with the default geometry (the values of ``config/stewart_platform.yaml``)."""
+        """Return Table 1 with the default geometry (the values of the config/ parameter file)."""
         return cls.from_flat_dict({})
 
     @classmethod
     def from_yaml(cls, path: str | Path, node_name: str = NODE_NAME) -> 'PlatformParameters':
-        """Load and validate the ``<node_name>: ros__parameters:`` section of a ROS 2 parameter file."""
+        """Load and validate the ``<node_name>: ros__parameters:`` section of a parameter file."""
         return cls.from_flat_dict(load_parameter_file(path, node_name))
 
     def to_flat_dict(self) -> dict[str, Any]:
-        """The parameters as a flat ``{ros_name: value}`` dict of floats, lists and strings."""
+        """Return the parameters as a flat ``{ros_name: value}`` dict of floats, lists, strings."""
         out: dict[str, Any] = {}
         for field, name in self._FIELD_TO_PARAM.items():
             v = getattr(self, field)
@@ -528,7 +541,7 @@ class PlatformParameters:
         return out
 
     def replace(self, **changes: Any) -> 'PlatformParameters':
-        """A validated copy with some fields changed, by attribute name (``piston_mass=2.0``)."""
+        """Return a validated copy with some fields changed by attribute (``piston_mass=2.0``)."""
         unknown = set(changes) - set(self._FIELD_TO_PARAM)
         if unknown:
             raise TypeError(
