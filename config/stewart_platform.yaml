@@ -24,6 +24,15 @@ stewart_feedforward:
         -0.28977774788672046,  0.07764571353075628, 0.0,
         -0.28977774788672046, -0.07764571353075609, 0.0,
          0.07764571353075614, -0.28977774788672046, 0.0]
+      # Neutral axes of the passive joints, one vector per leg (any non-zero vector; the loader
+      # normalises it). The joint angle of leg i is the angle between the leg direction n_i and the
+      # axis: a_i of the U joint in R_b, c_i of the S joint in R_p (R c_i in R_b). docs/drive.md
+      base_joint_axes: [
+        0.0, 0.0, 1.0,  0.0, 0.0, 1.0,  0.0, 0.0, 1.0,
+        0.0, 0.0, 1.0,  0.0, 0.0, 1.0,  0.0, 0.0, 1.0]
+      platform_joint_axes: [
+        0.0, 0.0, 1.0,  0.0, 0.0, 1.0,  0.0, 0.0, 1.0,
+        0.0, 0.0, 1.0,  0.0, 0.0, 1.0,  0.0, 0.0, 1.0]
     cylinder:                               # paper link 1
       mass: 0.5                             # [kg]
       com: 0.25                             # c1: A_i to CoM along the leg [m]
@@ -38,3 +47,18 @@ stewart_feedforward:
       mass: 3.0                             # [kg]
       com: [0.0, 0.0, 0.0]                  # g_p: CoM G relative to C, in R_p [m]
       inertia: [0.375, 0.1875, 0.1875]      # about G, R_p axes [kg m^2]
+    # Drive of each leg (identical on all legs): motor -> gear -> ball screw -> leg (docs/drive.md).
+    # THESE ARE EXAMPLE VALUES of a small ball-screw actuator: replace them with your drive's data.
+    # They do not change the leg lengths, rates and forces Gamma_i, only the motor outputs.
+    actuator:
+      joint_names: [motor_1, motor_2, motor_3, motor_4, motor_5, motor_6]
+      screw_lead: 0.005                     # [m per screw revolution], > 0
+      gear_ratio: 1.0                       # [motor revolutions per screw revolution], > 0
+      efficiency: 0.9                       # gear and screw, both power directions, (0, 1]
+      rotor_inertia: 0.0001                 # [kg m^2 at the motor], >= 0 (reflected: 158 kg)
+      screw_inertia: 0.000005               # [kg m^2 at the screw], >= 0
+      viscous_friction: 20.0                # [N s/m at the leg], >= 0
+      coulomb_friction: 5.0                 # [N at the leg], >= 0
+      coulomb_velocity: 0.001               # [m/s], > 0: tanh smoothing speed of the Coulomb term
+      torque_constant: 0.1                  # K_t [N m/A], > 0
+      zero_length: 0.829815                 # leg length at motor angle 0 [m] (home pose: 0.829815)

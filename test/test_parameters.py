@@ -1,17 +1,17 @@
-"""The parameter loader and validator: Table 1 loads, every rule names its parameter, ints are accepted."""
+"""The parameter loader and validator: Table 1 loads, every rule names its parameter."""
 
 import math
-import re
 from pathlib import Path
+import re
 
 import numpy as np
 import pytest
 
 from stewart_dynamics import ParameterError, PlatformModel, PlatformParameters
 from stewart_dynamics.core.parameters import (
-    PARAMETER_SPECS,
     default_parameter_values,
     load_parameter_file,
+    PARAMETER_SPECS,
     validate_parameters,
 )
 
@@ -37,6 +37,17 @@ def test_config_file_holds_table1_and_the_default_geometry():
     assert p.base_frame == 'stewart_base' and p.joint_names == tuple(
         f'leg_{i}' for i in range(1, 7)
     )
+    # Passive-joint axes: base z and platform z (issue 10). Drive: the example values of the
+    # issue's brief (lead 5 mm, direct drive, eta 0.9, rotor 1e-4 kg m^2, v_c 1 mm/s, zero_length
+    # = the home-pose leg length 0.82981467 m rounded to 1 um).
+    np.testing.assert_array_equal(p.base_joint_axes, np.tile([0.0, 0.0, 1.0], (6, 1)))
+    np.testing.assert_array_equal(p.platform_joint_axes, np.tile([0.0, 0.0, 1.0], (6, 1)))
+    assert (p.actuator_screw_lead, p.actuator_gear_ratio, p.actuator_efficiency) == (0.005, 1, 0.9)
+    assert (p.actuator_rotor_inertia, p.actuator_screw_inertia) == (1e-4, 5e-6)
+    assert (p.actuator_viscous_friction, p.actuator_coulomb_friction) == (20.0, 5.0)
+    assert (p.actuator_coulomb_velocity, p.actuator_torque_constant) == (0.001, 0.1)
+    assert p.actuator_zero_length == 0.829815
+    assert p.actuator_joint_names == tuple(f'motor_{i}' for i in range(1, 7))
     # The file and the built-in defaults are the same model.
     d = PlatformParameters.default()
     for name, value in p.to_flat_dict().items():
@@ -77,6 +88,24 @@ def test_every_spec_has_a_description_with_a_unit_or_frame():
         ('joint_names', ['a', 'a', 'c', 'd', 'e', 'f'], 'distinct'),
         ('base_frame', 3, 'must be a string'),
         ('piston.massss', 1.0, 'unknown parameter'),
+        ('actuator.screw_lead', 0.0, 'must be > 0'),
+        ('actuator.gear_ratio', -2.0, 'must be > 0'),
+        ('actuator.efficiency', 0.0, 'must be > 0'),
+        ('actuator.efficiency', 1.01, 'must be <= 1'),
+        ('actuator.rotor_inertia', -1e-6, 'must be >= 0'),
+        ('actuator.screw_inertia', math.inf, 'must be finite'),
+        ('actuator.viscous_friction', -1.0, 'must be >= 0'),
+        ('actuator.coulomb_friction', -0.5, 'must be >= 0'),
+        ('actuator.coulomb_velocity', 0.0, 'must be > 0'),
+        ('actuator.torque_constant', 0.0, 'must be > 0'),
+        ('actuator.zero_length', -0.1, 'must be >= 0'),
+        ('actuator.zero_length', [0.8], 'single number'),
+        ('actuator.joint_names', ['m1', 'm2'], 'must have 6 entries'),
+        ('actuator.joint_names', ['m', 'm', 'a', 'b', 'c', 'd'], 'distinct'),
+        ('geometry.base_joint_axes', [0.0, 0.0, 1.0] * 5, 'must have 18 numbers, got 15'),
+        ('geometry.platform_joint_axes', [0.0, 0.0, math.nan] * 6, 'must be finite'),
+        ('geometry.base_joint_axes', [0.0, 0.0, 1.0] * 5 + [0.0] * 3, 'axis 6 .* zero vector'),
+        ('geometry.platform_joint_axes', [0.0] * 3 + [1.0] * 15, 'axis 1 .* zero vector'),
     ],
 )
 def test_each_rule_names_the_parameter(name, value, words):
@@ -84,6 +113,29 @@ def test_each_rule_names_the_parameter(name, value, words):
         PlatformParameters.from_flat_dict({name: value})
     assert info.value.parameter == name
     assert f"'{name}'" in str(info.value)
+
+
+def test_joint_axes_are_normalised_by_the_loader():
+    """Any non-zero vector is accepted and normalised; [3, 4, 0] -> [0.6, 0.8, 0] (by hand)."""
+    axes = [3.0, 4.0, 0.0, 0.0, 0.0, 2.0, 1e-300, 0.0, -1e-300, 1e300, 1e300, 1e300]
+    axes += [0.0, -7.0, 0.0, 1.0, 1.0, 1.0]
+    p = PlatformParameters.from_flat_dict({'geometry.base_joint_axes': axes})
+    s2, s3 = math.sqrt(0.5), math.sqrt(1.0 / 3.0)
+    expected = [[0.6, 0.8, 0], [0, 0, 1], [s2, 0, -s2], [s3, s3, s3], [0, -1, 0], [s3, s3, s3]]
+    np.testing.assert_allclose(p.base_joint_axes, expected, rtol=1e-15, atol=1e-16)
+    np.testing.assert_array_equal(p.platform_joint_axes, np.tile([0.0, 0.0, 1.0], (6, 1)))
+    assert not p.base_joint_axes.flags.writeable
+
+
+def test_normalised_joint_axes_round_trip_exactly():
+    """Normalising twice changes no bit: the node compares flat dicts to reuse its model."""
+    rng = np.random.default_rng(31)
+    for _ in range(200):
+        axes = rng.normal(size=(6, 3)) * 10.0 ** rng.uniform(-8, 8, (6, 1))
+        p = PlatformParameters.default().replace(platform_joint_axes=axes)
+        flat = p.to_flat_dict()
+        assert PlatformParameters.from_flat_dict(flat).to_flat_dict() == flat
+        np.testing.assert_allclose(np.linalg.norm(p.platform_joint_axes, axis=1), 1.0, rtol=1e-15)
 
 
 def test_coincident_anchors_are_refused():

@@ -15,11 +15,16 @@ Frames (stated once, used everywhere):
 * ``R_bi``: the leg frame of leg i, x axis along the leg (paper eq. 2). Leg CoM distances are
   measured along that axis and leg principal inertias are given in its axes.
 
-Units are SI: m, kg, kg m^2, m/s^2.
+Units are SI: m, kg, kg m^2, m/s^2, rad; the drive parameters (``actuator.*``, identical drives
+on all legs, see ``docs/drive.md``) add N s/m, N m/A and m per screw revolution.
 
 Default values are the paper's Table 1 (Fried, Djouani, Borojeni, Iqbal) and the default geometry
 of ``config/stewart_platform.yaml``: base anchors on a 0.5 m circle at [-15, 15, 105, 135, 225,
 255] deg, platform anchors on a 0.3 m circle at [-45, 45, 75, 165, 195, 285] deg, both at z = 0.
+The passive-joint neutral axes default to the base z axis (U joints, in R_b) and the platform z
+axis (S joints, in R_p). The drive defaults are examples of a small ball-screw actuator (5 mm
+lead, direct drive); the rigid-body results do not depend on them. Replace them with the data of
+the actual drive.
 """
 
 from __future__ import annotations
@@ -52,6 +57,10 @@ ANCHOR_DISTINCT_TOL = 1e-6
 #: Smallest singular value of the home-pose inverse Jacobian, relative to the largest, below which
 #: the geometry is declared degenerate (anchors collinear, coplanar legs through one line, ...).
 GEOMETRY_RANK_TOL = 1e-6
+#: A joint axis whose norm differs from 1 by at most this is kept as it is (it is already a unit
+#: vector to round-off), so that normalising is idempotent and a validated parameter set
+#: round-trips exactly through :meth:`PlatformParameters.to_flat_dict`.
+AXIS_UNIT_TOL = 4.0 * np.finfo(float).eps
 
 
 class ParameterError(ValueError):
@@ -152,6 +161,24 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         length=18,
     ),
     ParameterSpec(
+        'geometry.base_joint_axes',
+        'double_array',
+        [0.0, 0.0, 1.0] * 6,
+        'Neutral axis a_1..a_6 of each U joint in R_b [-]: the leg direction n_i at which the '
+        'base joint angle angle(n_i, a_i) is zero, flattened as a_1 x y z, ...; any non-zero '
+        'vector, normalised by the loader.',
+        length=18,
+    ),
+    ParameterSpec(
+        'geometry.platform_joint_axes',
+        'double_array',
+        [0.0, 0.0, 1.0] * 6,
+        'Neutral axis c_1..c_6 of each S joint in R_p [-]: the leg direction n_i at which the '
+        'platform joint angle angle(n_i, R c_i) is zero, flattened as c_1 x y z, ...; any '
+        'non-zero vector, normalised by the loader.',
+        length=18,
+    ),
+    ParameterSpec(
         'cylinder.mass',
         'double',
         0.5,
@@ -241,6 +268,100 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         min_value=0.0,
         exclusive_min=True,
     ),
+    # The drive of each leg (identical on all legs): motor, gear, ball screw. docs/drive.md.
+    ParameterSpec(
+        'actuator.screw_lead',
+        'double',
+        0.005,
+        'Lead of the ball screw: leg extension per screw revolution [m per screw revolution]. '
+        'Example value, replace with the drive data.',
+        min_value=0.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'actuator.gear_ratio',
+        'double',
+        1.0,
+        'Gear ratio between motor and screw [motor revolutions per screw revolution]; 1 is a '
+        'direct drive. Example value.',
+        min_value=0.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'actuator.efficiency',
+        'double',
+        0.9,
+        'Efficiency eta of gear and screw [-], the same in both power directions: the motor '
+        'torque is r F_load / eta when the motor drives the load and r F_load eta when the load '
+        'back-drives the motor. Example value.',
+        min_value=0.0,
+        max_value=1.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'actuator.rotor_inertia',
+        'double',
+        1e-4,
+        'Moment of inertia of the motor rotor (with brake, encoder, coupling) about its axis '
+        '[kg m^2 at the motor]. Example value.',
+        min_value=0.0,
+    ),
+    ParameterSpec(
+        'actuator.screw_inertia',
+        'double',
+        5e-6,
+        'Moment of inertia of the screw (with the gear stage on the screw side) about its axis '
+        '[kg m^2 at the screw]; reflected to the motor divided by gear_ratio^2. Example value.',
+        min_value=0.0,
+    ),
+    ParameterSpec(
+        'actuator.viscous_friction',
+        'double',
+        20.0,
+        'Viscous friction coefficient of the drive, referred to the leg [N s/m at the leg]. '
+        'Example value.',
+        min_value=0.0,
+    ),
+    ParameterSpec(
+        'actuator.coulomb_friction',
+        'double',
+        5.0,
+        'Coulomb friction force of the drive, referred to the leg [N at the leg], smoothed as '
+        'coulomb_friction tanh((dl/dt) / coulomb_velocity). Example value.',
+        min_value=0.0,
+    ),
+    ParameterSpec(
+        'actuator.coulomb_velocity',
+        'double',
+        0.001,
+        'Smoothing speed of the Coulomb friction [m/s]: at this leg rate the friction reaches '
+        'tanh(1) = 76% of coulomb_friction.',
+        min_value=0.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'actuator.torque_constant',
+        'double',
+        0.1,
+        'Motor torque constant K_t [N m/A]: current = torque / K_t. Example value.',
+        min_value=0.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'actuator.zero_length',
+        'double',
+        0.829815,
+        'Leg length at motor angle 0 [m]; the default is the home-pose leg length of the default '
+        'geometry (0.82981467 m at p_C = [0, 0, 0.78] m) rounded to 1 um. Example value.',
+        min_value=0.0,
+    ),
+    ParameterSpec(
+        'actuator.joint_names',
+        'string_array',
+        [f'motor_{i}' for i in range(1, 7)],
+        'Names of the six motors, legs 1..6.',
+        length=6,
+    ),
 )
 
 _SPECS_BY_NAME = {s.name: s for s in PARAMETER_SPECS}
@@ -318,7 +439,8 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
     ``(canonical, warnings)``: the canonical dict (floats, lists) and human-readable warnings.
     Raises :class:`ParameterError` naming the first parameter that breaks a rule. Rules: array
     lengths, finite numbers, masses > 0, principal moments > 0, CoM distances >= 0, distinct
-    anchors, a non-degenerate geometry (the inverse Jacobian at the nominal pose has full rank).
+    anchors, non-zero joint axes (returned normalised), the drive ranges of the table, a
+    non-degenerate geometry (the inverse Jacobian at the nominal pose has full rank).
     The triangle inequality of principal moments is only a warning: the paper's Table 1 piston
     breaks it (13 > 6.25 + 6.25, times 1e-4) and the paper's parameters must load.
     """
@@ -351,8 +473,36 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
                 f'{ANCHOR_DISTINCT_TOL:g} m); anchors must be distinct',
             )
 
+    for name in ('geometry.base_joint_axes', 'geometry.platform_joint_axes'):
+        canonical[name] = _unit_axes(name, canonical[name])
+
     _check_geometry(canonical)
     return canonical, warnings
+
+
+def _unit_axes(name: str, flat: Sequence[float]) -> list[float]:
+    """
+    Normalise six joint axes, flattened (18,) -> (18,) unit vectors; refuse a zero vector.
+
+    The axes are scaled by their largest component before the norm is taken, so that any finite
+    non-zero vector (even 1e-300 or 1e300 long) is normalised without underflow or overflow. A row
+    already of unit norm to :data:`AXIS_UNIT_TOL` is kept bit for bit (idempotent loader).
+    """
+    axes = np.asarray(flat, dtype=float).reshape(6, 3)
+    out = axes.copy()
+    for i in range(6):
+        big = float(np.abs(axes[i]).max())
+        if big == 0.0:
+            raise ParameterError(
+                name,
+                f'axis {i + 1} (elements {3 * i}..{3 * i + 2}) is the zero vector; a joint '
+                'axis must be a non-zero vector (it is normalised by the loader)',
+            )
+        if big <= 1.0 and abs(float(np.linalg.norm(axes[i])) - 1.0) <= AXIS_UNIT_TOL:
+            continue  # already a unit vector: kept bit for bit
+        scaled = axes[i] / big
+        out[i] = scaled / np.linalg.norm(scaled)
+    return out.reshape(-1).tolist()
 
 
 def _check_geometry(canonical: Mapping[str, Any]) -> None:
@@ -447,11 +597,15 @@ class PlatformParameters:
     [m]; ``platform_anchors`` (6, 3) b_i in R_p [m]; ``gravity`` (3,) g in R_b [m/s^2];
     ``cylinder_inertia``, ``piston_inertia`` (3,) principal moments in leg axes [kg m^2];
     ``platform_com`` (3,) g_p in R_p [m]; ``platform_inertia`` (3,) principal moments about G in
-    R_p axes [kg m^2]. ``warnings`` lists the validator's warnings.
+    R_p axes [kg m^2]; ``base_joint_axes`` (6, 3) unit a_i in R_b, ``platform_joint_axes`` (6, 3)
+    unit c_i in R_p; ``actuator_*`` the drive parameters (``actuator.*`` of the table, same units).
+    ``warnings`` lists the validator's warnings.
     """
 
     base_anchors: np.ndarray
     platform_anchors: np.ndarray
+    base_joint_axes: np.ndarray
+    platform_joint_axes: np.ndarray
     gravity: np.ndarray
     cylinder_mass: float
     cylinder_com: float
@@ -464,8 +618,19 @@ class PlatformParameters:
     platform_mass: float
     platform_com: np.ndarray
     platform_inertia: np.ndarray
+    actuator_screw_lead: float
+    actuator_gear_ratio: float
+    actuator_efficiency: float
+    actuator_rotor_inertia: float
+    actuator_screw_inertia: float
+    actuator_viscous_friction: float
+    actuator_coulomb_friction: float
+    actuator_coulomb_velocity: float
+    actuator_torque_constant: float
+    actuator_zero_length: float
     base_frame: str = 'stewart_base'
     joint_names: tuple[str, ...] = tuple(f'leg_{i}' for i in range(1, 7))
+    actuator_joint_names: tuple[str, ...] = tuple(f'motor_{i}' for i in range(1, 7))
     warnings: tuple[str, ...] = ()
 
     # attribute name <-> ROS parameter name
@@ -486,6 +651,19 @@ class PlatformParameters:
         'platform_mass': 'platform.mass',
         'platform_com': 'platform.com',
         'platform_inertia': 'platform.inertia',
+        'base_joint_axes': 'geometry.base_joint_axes',
+        'platform_joint_axes': 'geometry.platform_joint_axes',
+        'actuator_screw_lead': 'actuator.screw_lead',
+        'actuator_gear_ratio': 'actuator.gear_ratio',
+        'actuator_efficiency': 'actuator.efficiency',
+        'actuator_rotor_inertia': 'actuator.rotor_inertia',
+        'actuator_screw_inertia': 'actuator.screw_inertia',
+        'actuator_viscous_friction': 'actuator.viscous_friction',
+        'actuator_coulomb_friction': 'actuator.coulomb_friction',
+        'actuator_coulomb_velocity': 'actuator.coulomb_velocity',
+        'actuator_torque_constant': 'actuator.torque_constant',
+        'actuator_zero_length': 'actuator.zero_length',
+        'actuator_joint_names': 'actuator.joint_names',
     }
 
     @classmethod
@@ -501,6 +679,8 @@ class PlatformParameters:
         return cls(
             base_anchors=arr('geometry.base_anchors', (6, 3)),
             platform_anchors=arr('geometry.platform_anchors', (6, 3)),
+            base_joint_axes=arr('geometry.base_joint_axes', (6, 3)),
+            platform_joint_axes=arr('geometry.platform_joint_axes', (6, 3)),
             gravity=arr('gravity', (3,)),
             cylinder_mass=canonical['cylinder.mass'],
             cylinder_com=canonical['cylinder.com'],
@@ -513,8 +693,14 @@ class PlatformParameters:
             platform_mass=canonical['platform.mass'],
             platform_com=arr('platform.com', (3,)),
             platform_inertia=arr('platform.inertia', (3,)),
+            **{
+                field: canonical[name]
+                for field, name in cls._FIELD_TO_PARAM.items()
+                if name.startswith('actuator.') and name != 'actuator.joint_names'
+            },
             base_frame=canonical['base_frame'],
             joint_names=tuple(canonical['joint_names']),
+            actuator_joint_names=tuple(canonical['actuator.joint_names']),
             warnings=tuple(warnings),
         )
 
