@@ -1,15 +1,17 @@
-"""The compiled kernel equals the NumPy reference; the core refuses bad input with a clear ValueError.
+"""
+The compiled kernel equals the NumPy reference; the core refuses bad input with a clear ValueError.
 
-The NumPy reference (kinematics.py / dynamics.py) evaluates eq. (73) as a matrix factorisation and the
-platform wrench with the spatial inertia about C; the kernel uses the closed forms (diagonal M_i, wrench about
-the CoM). Agreement to round-off therefore checks both against each other; the physics itself is checked
-against the independent formulations of test_physics_*.py.
+The NumPy reference (kinematics.py / dynamics.py) evaluates eq. (73) as a matrix factorisation and
+the platform wrench with the spatial inertia about C; the kernel uses the closed forms (diagonal
+M_i, wrench about the CoM). Agreement to round-off therefore checks both against each other; the
+physics itself is checked against the independent formulations of test_physics_*.py.
 """
 
 import numpy as np
 import pytest
 
 from stewart_dynamics import PlatformModel, PlatformParameters
+from stewart_dynamics.core.drive import load_forces
 from stewart_dynamics.core.kinematics import QUATERNION_NORM_TOL
 
 HOME = np.array([0.0, 0.0, 0.78])  # [m], default geometry (config/stewart_platform.yaml)
@@ -33,15 +35,48 @@ def random_setpoints(rng, n, scale=1.0):
 
 PARAMETER_CASES = {
     'table1': {},
-    'com_offset_tilted_gravity': dict(platform_com=[0.02, -0.01, 0.05], gravity=[1.0, -2.0, -9.5]),
-    'unequal_leg_inertias': dict(
-        cylinder_inertia=[0.001, 0.002, 0.005],
-        piston_inertia=[0.003, 0.0011, 0.0017],
-        cylinder_com=0.2,
-        piston_com=0.31,
-        piston_inertia_length_coeff=2.0,
-    ),
+    'com_offset_tilted_gravity': {
+        'platform_com': [0.02, -0.01, 0.05],
+        'gravity': [1.0, -2.0, -9.5],
+    },
+    'unequal_leg_inertias': {
+        'cylinder_inertia': [0.001, 0.002, 0.005],
+        'piston_inertia': [0.003, 0.0011, 0.0017],
+        'cylinder_com': 0.2,
+        'piston_com': 0.31,
+        'piston_inertia_length_coeff': 2.0,
+    },
+    # a geared drive with large friction and tilted, non-unit joint axes (normalised by the loader)
+    'geared_drive_tilted_joint_axes': {
+        'actuator_screw_lead': 0.01,
+        'actuator_gear_ratio': 3.5,
+        'actuator_efficiency': 0.6,
+        'actuator_rotor_inertia': 3e-5,
+        'actuator_screw_inertia': 2e-4,
+        'actuator_viscous_friction': 150.0,
+        'actuator_coulomb_friction': 12.0,
+        'actuator_coulomb_velocity': 0.3,
+        'actuator_torque_constant': 0.07,
+        'actuator_zero_length': 0.7,
+        'base_joint_axes': np.random.default_rng(17).normal(size=(6, 3)) * [1.0, 2.0, 5.0],
+        'platform_joint_axes': np.random.default_rng(18).normal(size=(6, 3)) * 3.0,
+    },
 }
+
+#: Every (N, 6) field of InverseDynamicsResult, and the conditioning.
+RESULT_FIELDS = (
+    'lengths',
+    'rates',
+    'accelerations',
+    'forces',
+    'condition',
+    'motor_positions',
+    'motor_velocities',
+    'motor_torques',
+    'motor_currents',
+    'base_joint_angles',
+    'platform_joint_angles',
+)
 
 
 @pytest.fixture(scope='module')
@@ -62,10 +97,32 @@ def test_kernel_equals_numpy_reference(models, case):
     rng = np.random.default_rng(11)
     args = random_setpoints(rng, 300, scale=2.0)
     a, b = fast.inverse_dynamics(*args), ref.inverse_dynamics(*args)
-    for field in ('lengths', 'rates', 'accelerations', 'forces', 'condition'):
+    for field in RESULT_FIELDS:
         x, y = getattr(a, field), getattr(b, field)
         assert x.shape == y.shape
         np.testing.assert_allclose(x, y, rtol=RTOL, atol=RTOL * np.abs(y).max(), err_msg=field)
+    # The data exercise both branches of the efficiency law (motor drives / load back-drives),
+    # so a wrong branch in either backend would fail above.
+    p = ref.params
+    F_load = load_forces(
+        b.forces,
+        b.rates,
+        p.actuator_viscous_friction,
+        p.actuator_coulomb_friction,
+        p.actuator_coulomb_velocity,
+    )
+    assert (F_load * b.rates > 0).sum() > 20 and (F_load * b.rates < 0).sum() > 20
+
+
+def test_kernel_result_fields_are_views_into_one_buffer(models):
+    """The kernel fills one (10, N, 6) buffer; the result fields are views, not copies."""
+    fast, _ = models['table1']
+    r = fast.inverse_dynamics(*random_setpoints(np.random.default_rng(19), 3))
+    buffer = r.lengths.base
+    assert buffer is not None and buffer.shape == (10, 3, 6)
+    for field in RESULT_FIELDS:
+        if field != 'condition':
+            assert getattr(r, field).base is buffer, field
 
 
 def test_single_setpoint_fast_path_equals_batch(models):
@@ -74,14 +131,14 @@ def test_single_setpoint_fast_path_equals_batch(models):
     args = random_setpoints(rng, 20)
     batch = fast.inverse_dynamics(*args)
     for k in range(20):
-        one = fast.inverse_dynamics(*(x[k : k + 1] for x in args))
+        one = fast.inverse_dynamics(*(x[k:k + 1] for x in args))
         assert one.forces.shape == (1, 6) and one.condition.shape == (1,)
-        np.testing.assert_array_equal(one.forces[0], batch.forces[k])
-        np.testing.assert_array_equal(one.lengths[0], batch.lengths[k])
+        for field in RESULT_FIELDS:
+            np.testing.assert_array_equal(getattr(one, field)[0], getattr(batch, field)[k])
 
 
 def test_quaternion_sign_and_small_norm_error_do_not_change_the_result(models):
-    """q and -q are the same rotation; a norm error inside QUATERNION_NORM_TOL is normalised away."""
+    """Quaternions q and -q are one rotation; a norm error inside the tolerance is normalised."""
     for model in models['table1']:
         rng = np.random.default_rng(13)
         p, q, v, w, a, al = random_setpoints(rng, 10)
@@ -106,7 +163,11 @@ def test_task_space_inertia_is_symmetric_positive_definite(models):
 
 
 def test_task_space_inertia_is_the_acceleration_part_of_inverse_dynamics(models):
-    """J_inv^t Gamma is affine in dV with slope Lambda: Gamma(dV1) - Gamma(dV0) = J^t Lambda (dV1 - dV0)."""
+    """
+    J_inv^t Gamma is affine in dV with slope Lambda.
+
+    Gamma(dV1) - Gamma(dV0) = J^t Lambda (dV1 - dV0).
+    """
     fast, ref = models['unequal_leg_inertias']
     rng = np.random.default_rng(15)
     p, q, v, w, a, al = random_setpoints(rng, 6)
@@ -141,8 +202,8 @@ def test_condition_number_is_one_for_an_isotropic_matrix_and_grows_near_a_singul
     fast, _ = models['table1']
     z = np.zeros((2, 3))
     q = np.tile([0.0, 0.0, 0.0, 1.0], (2, 1))
-    # Legs nearly flat (platform 1 mm above the base plane): the vertical stiffness vanishes like z / l,
-    # so the conditioning grows like 1 / z (measured: 1.84 at home, 156 at 1 mm).
+    # Legs nearly flat (platform 1 mm above the base plane): the vertical stiffness vanishes like z
+    # / l, so the conditioning grows like 1 / z (measured: 1.84 at home, 156 at 1 mm).
     r = fast.inverse_dynamics(np.array([[0, 0, 0.78], [0, 0, 0.001]]), q, z, z, z, z)
     assert r.condition[0] < 3 and r.condition[1] > 50 * r.condition[0]
 
@@ -168,6 +229,22 @@ BAD_INPUTS = {
     # finite, but omega x (omega x r) overflows double precision
     'huge_angular_velocity': (lambda s: s[3].__setitem__(0, [1e160, 0.0, 0.0]), 'not finite'),
 }
+
+
+@pytest.mark.parametrize('backend', ['numba', 'numpy'])
+def test_a_drive_output_that_overflows_raises_instead_of_returning_inf(backend):
+    """
+    Valid but extreme drive parameters: r = 1e-300 / (2 pi 1e10) ~ 1.6e-311 m/rad (subnormal).
+
+    Lengths, rates and forces are ordinary numbers; theta_m = (l - zero_length) / r overflows.
+    """
+    params = PlatformParameters.default().replace(
+        actuator_screw_lead=1e-300, actuator_gear_ratio=1e10, actuator_zero_length=0.0
+    )
+    model = PlatformModel(params, backend=backend)
+    z = np.zeros((1, 3))
+    with pytest.raises(ValueError, match='not finite'):
+        model.inverse_dynamics(HOME[None, :], np.array([[0.0, 0.0, 0.0, 1.0]]), z, z, z, z)
 
 
 @pytest.mark.parametrize('backend', ['numba', 'numpy'])
@@ -218,7 +295,7 @@ def test_wrong_shapes_are_refused(shape_case):
 
 
 def test_non_contiguous_and_integer_inputs_are_accepted_without_recompiling():
-    """The kernel is compiled for C-contiguous float64 only; the wrapper converts everything else."""
+    """The kernel is compiled for C-contiguous float64 only; the wrapper converts the rest."""
     from stewart_dynamics.core import _kernel
 
     model = PlatformModel(PlatformParameters.default(), backend='numba')

@@ -12,7 +12,13 @@ derives in matrix form:
 * the platform wrench of eq. (88) is evaluated about the CoM and moved to C (the reference uses the
   spatial inertia about C);
 * eq. (97) is solved by in-place Gauss-Jordan inversion of ``J_inv`` with partial pivoting; the
-  inverse also gives the conditioning.
+  inverse also gives the conditioning;
+* the passive joint angles (:func:`stewart_dynamics.core.kinematics.base_joint_angles`,
+  :func:`~stewart_dynamics.core.kinematics.platform_joint_angles`) are computed in the leg loop,
+  the drive model (:mod:`stewart_dynamics.core.drive`) per leg once ``Gamma`` is known.
+
+All outputs go to ONE buffer ``out`` (:data:`N_OUTPUTS`, N, 6), rows in the order of
+:data:`OUTPUT_FIELDS`; the result fields are views into it (no allocation per output).
 
 Status codes per setpoint (``STATUS_*``); the Python wrapper turns them into ValueError messages.
 Compilation happens when :class:`stewart_dynamics.PlatformModel` is constructed (a warm-up call),
@@ -47,17 +53,37 @@ SINGULAR_PIVOT_TOL = 1e-14
 
 
 #: Layout of the packed constant vector (see :func:`pack_constants`).
-_A, _B, _L, _G, _LEG, _PLAT, _TOL = 0, 18, 36, 37, 40, 52, 59
-N_CONSTANTS = 63
+_A, _B, _L, _G, _LEG, _PLAT, _TOL, _AXA, _AXC, _DRV = 0, 18, 36, 37, 40, 52, 59, 63, 81, 99
+N_CONSTANTS = 107
+
+#: Rows of the output buffer ``out`` (N_OUTPUTS, N, 6), named as the result fields.
+OUTPUT_FIELDS = (
+    'lengths',
+    'rates',
+    'accelerations',
+    'forces',
+    'motor_positions',
+    'motor_velocities',
+    'motor_torques',
+    'motor_currents',
+    'base_joint_angles',
+    'platform_joint_angles',
+)
+N_OUTPUTS = len(OUTPUT_FIELDS)
+_LEN, _RATE, _ACC, _FORCE, _THETA, _OMEGA, _TAU, _CURRENT, _PHI_B, _PHI_P = range(N_OUTPUTS)
 
 
-def pack_constants(A, b, L_char, gravity, leg, platform, qtol, min_leg, u_tol, max_cond):
+def pack_constants(
+    A, b, L_char, gravity, leg, platform, qtol, min_leg, u_tol, max_cond, a_axes, c_axes, drive
+):
     """
     Pack everything the kernel needs into one contiguous float64 vector.
 
     A (18), b (18), L_char, g (3), leg = [m1, c1, I1x, I1y, I1z, m2, c2, I2x, I2y, I2z, k, l0],
-    platform = [mp, g_p (3), I_p (3)], and the tolerances [qtol, min_leg, u_tol, max_cond]. Fewer
-    arguments make the numba call cheaper.
+    platform = [mp, g_p (3), I_p (3)], the tolerances [qtol, min_leg, u_tol, max_cond], the unit
+    joint axes a_i (18, R_b) and c_i (18, R_p), and drive = [r, J_m, viscous_friction,
+    coulomb_friction, coulomb_velocity, efficiency, torque_constant, zero_length] with ``r`` and
+    ``J_m`` from :mod:`stewart_dynamics.core.drive`. Fewer arguments make the numba call cheaper.
     """
     out = np.concatenate(
         [
@@ -68,10 +94,20 @@ def pack_constants(A, b, L_char, gravity, leg, platform, qtol, min_leg, u_tol, m
             leg,
             platform,
             [qtol, min_leg, u_tol, max_cond],
+            np.ravel(a_axes),
+            np.ravel(c_axes),
+            drive,
         ]
     ).astype(np.float64)
     assert out.shape == (N_CONSTANTS,)
     return out
+
+
+@numba.njit(cache=True, nogil=True, error_model='numpy', fastmath=_FASTMATH)
+def _vector_angle(ux, uy, uz, vx, vy, vz):
+    """Angle between u and v, ``atan2(|u x v|, u . v)`` [rad] (kinematics.joint_angle)."""
+    cx, cy, cz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+    return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ux * vx + uy * vy + uz * vz)
 
 
 @numba.njit(cache=True, nogil=True, error_model='numpy', fastmath=_FASTMATH)
@@ -81,8 +117,9 @@ def _inverse_dynamics_one(
     """
     Compute setpoint ``k`` of the batch.
 
-    ``c`` from :func:`pack_constants`; ``out`` (4, N, 6) receives lengths, rates, accelerations and
-    forces, ``out_cond`` (N,) the conditioning, ``status`` (N,) the status code. ``R``, ``Jinv``,
+    ``c`` from :func:`pack_constants`; ``out`` (N_OUTPUTS, N, 6) receives the rows of
+    :data:`OUTPUT_FIELDS` (lengths, rates, accelerations, forces, the drive and the joint angles),
+    ``out_cond`` (N,) the conditioning, ``status`` (N,) the status code. ``R``, ``Jinv``,
     ``wrench``, ``W``, ``perm`` are scratch arrays (3, 3), (6, 6), (6,), (6, 6), (6,) int.
     """
     qtol, min_leg, u_tol, max_cond = c[_TOL], c[_TOL + 1], c[_TOL + 2], c[_TOL + 3]
@@ -180,7 +217,19 @@ def _inverse_dynamics_one(
         ddl = ex
         ddbeta = -ez * inv_lcg
         ddgamma = ey * inv_l
-        out[0, k, i], out[1, k, i], out[2, k, i] = l_i, dl, ddl
+        out[_LEN, k, i], out[_RATE, k, i], out[_ACC, k, i] = l_i, dl, ddl
+        # passive joint angles: angle(n_i, a_i) at the U joint, angle(n_i, R c_i) at the S joint
+        jx, jy, jz = c[_AXA + 3 * i], c[_AXA + 3 * i + 1], c[_AXA + 3 * i + 2]
+        out[_PHI_B, k, i] = _vector_angle(nx, ny, nz, jx, jy, jz)
+        jx, jy, jz = c[_AXC + 3 * i], c[_AXC + 3 * i + 1], c[_AXC + 3 * i + 2]
+        out[_PHI_P, k, i] = _vector_angle(
+            nx,
+            ny,
+            nz,
+            R[0, 0] * jx + R[0, 1] * jy + R[0, 2] * jz,
+            R[1, 0] * jx + R[1, 1] * jy + R[1, 2] * jz,
+            R[2, 0] * jx + R[2, 1] * jy + R[2, 2] * jz,
+        )
         # eq. (73), closed form (diagonal)
         grow = kk * (l_i - l0) * (l_i - l0)
         I2y, I2z = I2y0 + grow, I2z0 + grow
@@ -304,17 +353,31 @@ def _inverse_dynamics_one(
         for col in range(6):
             x = W[r, col] * sr
             fro_Ji += x * x
+    # drive model (drive.py), per leg: r, J_m, b, F_c, v_c, eta, K_t, zero_length
+    r_m, J_m, b_v, F_c, v_c = c[_DRV], c[_DRV + 1], c[_DRV + 2], c[_DRV + 3], c[_DRV + 4]
+    eta, K_t, l_zero = c[_DRV + 5], c[_DRV + 6], c[_DRV + 7]
     for i in range(6):
         s = 0.0
         for r in range(6):
             s += W[r, i] * wrench[r]
-        out[3, k, i] = s
+        out[_FORCE, k, i] = s
+        dl = out[_RATE, k, i]
+        F_load = s + b_v * dl + F_c * math.tanh(dl / v_c)
+        alpha_m = out[_ACC, k, i] / r_m
+        if F_load * dl >= 0.0:  # the motor drives the load
+            tau_m = J_m * alpha_m + r_m * F_load / eta
+        else:  # the load back-drives the motor
+            tau_m = J_m * alpha_m + r_m * F_load * eta
+        out[_THETA, k, i] = (out[_LEN, k, i] - l_zero) / r_m
+        out[_OMEGA, k, i] = dl / r_m
+        out[_TAU, k, i] = tau_m
+        out[_CURRENT, k, i] = tau_m / K_t
     cond = math.sqrt(fro_J * fro_Ji) / 6.0
     out_cond[k] = cond
     if not cond <= max_cond:
         status[k] = STATUS_SINGULAR
         return
-    for j in range(4):  # finite inputs can still overflow (e.g. |omega| ~ 1e160)
+    for j in range(N_OUTPUTS):  # finite inputs can still overflow (e.g. |omega| ~ 1e160)
         for i in range(6):
             if not math.isfinite(out[j, k, i]):
                 status[k] = STATUS_NON_FINITE_RESULT

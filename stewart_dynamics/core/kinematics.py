@@ -38,6 +38,9 @@ __all__ = [
     'inverse_kinematics',
     'inverse_jacobian',
     'leg_frames',
+    'joint_angle',
+    'base_joint_angles',
+    'platform_joint_angles',
     'LegKinematics',
     'segment_kinematics',
 ]
@@ -141,6 +144,60 @@ def inverse_jacobian(r_b: np.ndarray, n: np.ndarray) -> np.ndarray:
     ``B_iC = -r_b,i``. The paper lists the rows from leg 6 to leg 1; here they are in leg order.
     """
     return np.concatenate([np.cross(r_b, n), n], axis=-1)
+
+
+def joint_angle(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """
+    Angle between two vectors, ``angle(u, v) = atan2(|u x v|, u . v)`` in [0, pi] [rad].
+
+    ``u`` and ``v`` (..., 3), broadcast against each other, any non-zero length (the angle does
+    not depend on it). Unlike ``acos(u . v)`` this keeps full relative precision near 0 and pi,
+    where ``acos`` loses half the digits (``acos(1 - x^2/2)`` resolves ``x`` only to
+    ``sqrt(eps) ~ 1e-8``).
+    """
+    u = np.asarray(u, dtype=float)
+    v = np.asarray(v, dtype=float)
+    if u.shape[-1:] != (3,) or v.shape[-1:] != (3,):
+        raise ValueError(f'u and v must have shape (..., 3), got {u.shape} and {v.shape}')
+    return np.arctan2(np.linalg.norm(np.cross(u, v), axis=-1), np.sum(u * v, axis=-1))
+
+
+def base_joint_angles(n: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """
+    U-joint angles at the base, ``phi_b,i = angle(n_i, a_i)`` (N, 6) [rad], in [0, pi].
+
+    ``n`` (N, 6, 3) unit leg directions in R_b (eqs. 3-5), ``a`` (6, 3) the neutral axes of the U
+    joints in R_b (``geometry.base_joint_axes``). The angle is the total deflection of the U joint
+    from its neutral direction, whatever its two axes; it is 0 when the leg points along ``a_i``.
+    """
+    n = np.asarray(n, dtype=float)
+    a = np.asarray(a, dtype=float)
+    if n.ndim != 3 or n.shape[1:] != (6, 3) or a.shape != (6, 3):
+        raise ValueError(f'n must be (N, 6, 3) and a (6, 3), got {n.shape} and {a.shape}')
+    return joint_angle(n, a[None, :, :])
+
+
+def platform_joint_angles(n: np.ndarray, R: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """
+    S-joint angles at the platform, ``phi_p,i = angle(n_i, R c_i)`` (N, 6) [rad], in [0, pi].
+
+    ``n`` (N, 6, 3) unit leg directions in R_b, ``R`` (N, 3, 3) the platform orientation (eq. 1),
+    ``c`` (6, 3) the neutral axes of the S joints in R_p (``geometry.platform_joint_axes``), so
+    ``R c_i`` is the neutral axis in R_b. 0 when the leg points along ``R c_i``.
+    """
+    n = np.asarray(n, dtype=float)
+    R = np.asarray(R, dtype=float)
+    c = np.asarray(c, dtype=float)
+    if (
+        n.ndim != 3
+        or n.shape[1:] != (6, 3)
+        or R.shape != (n.shape[0], 3, 3)
+        or c.shape != (6, 3)
+    ):
+        raise ValueError(
+            f'n must be (N, 6, 3), R (N, 3, 3) and c (6, 3), got {n.shape}, {R.shape}, {c.shape}'
+        )
+    return joint_angle(n, np.einsum('nij,kj->nki', R, c))
 
 
 def leg_frames(n: np.ndarray):

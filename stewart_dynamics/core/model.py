@@ -14,7 +14,12 @@ linear_acceleration    (N, 3)  a_C = dv_C/dt [m/s^2]
 angular_acceleration   (N, 3)  alpha = domega/dt [rad/s^2]
 =====================  ======  ===================================================
 
-Outputs are ``(N, 6)`` arrays, legs in order 1..6, and a conditioning measure ``(N,)``.
+Outputs are ``(N, 6)`` arrays, legs in order 1..6, and a conditioning measure ``(N,)``: the leg
+motion and the actuator forces (eq. 97), the motor of each leg (drive model,
+:mod:`stewart_dynamics.core.drive`) and the passive joint angles
+(:func:`~stewart_dynamics.core.kinematics.base_joint_angles`,
+:func:`~stewart_dynamics.core.kinematics.platform_joint_angles`); see
+:class:`InverseDynamicsResult` and ``docs/drive.md``.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from stewart_dynamics.core import dynamics, kinematics
+from stewart_dynamics.core import drive, dynamics, kinematics
 from stewart_dynamics.core.kinematics import (
     MIN_LEG_LENGTH,
     QUATERNION_NORM_TOL,
@@ -56,9 +61,22 @@ class InverseDynamicsResult:
     lengths: (N, 6) leg lengths l_i = |A_i B_i| [m].
     rates: (N, 6) dl_i/dt [m/s].
     accelerations: (N, 6) d2l_i/dt2 [m/s^2].
-    forces: (N, 6) actuator forces Gamma_i along n_i [N]; positive extends the leg.
+    forces: (N, 6) actuator forces Gamma_i along n_i [N]; positive extends the leg. The
+        rigid-body force of eq. (97): the drive model does not change it.
     condition: (N,) homogenised Frobenius condition number of the inverse Jacobian (see
         :func:`condition_number`); 1 is isotropic, it grows without bound near a singularity.
+    motor_positions: (N, 6) motor angles theta_m = (l_i - zero_length) / r [rad], with
+        r = screw_lead / (2 pi gear_ratio) [m/rad].
+    motor_velocities: (N, 6) omega_m = (dl_i/dt) / r [rad/s].
+    motor_torques: (N, 6) tau_m = J_m alpha_m + r F_load / eta when the motor drives the load
+        (F_load dl_i/dt >= 0), J_m alpha_m + r F_load eta when the load back-drives it [N m];
+        F_load = Gamma_i + viscous and Coulomb friction, alpha_m = (d2l_i/dt2) / r.
+    motor_currents: (N, 6) tau_m / torque_constant [A].
+    base_joint_angles: (N, 6) U-joint angles angle(n_i, a_i) in [0, pi] [rad].
+    platform_joint_angles: (N, 6) S-joint angles angle(n_i, R c_i) in [0, pi] [rad].
+
+    Positive motor quantities extend the leg. With the numba backend all (N, 6) fields are views
+    into one buffer filled by the kernel.
 
     """
 
@@ -67,6 +85,12 @@ class InverseDynamicsResult:
     accelerations: np.ndarray
     forces: np.ndarray
     condition: np.ndarray
+    motor_positions: np.ndarray
+    motor_velocities: np.ndarray
+    motor_torques: np.ndarray
+    motor_currents: np.ndarray
+    base_joint_angles: np.ndarray
+    platform_joint_angles: np.ndarray
 
 
 def condition_number(J_inv: np.ndarray, L_char: float) -> np.ndarray:
@@ -145,6 +169,20 @@ class PlatformModel:
                 MIN_LEG_LENGTH,
                 U_JOINT_SINGULARITY_TOL,
                 SINGULAR_CONDITION,
+                p.base_joint_axes,
+                p.platform_joint_axes,
+                [
+                    drive.transmission_ratio(p.actuator_screw_lead, p.actuator_gear_ratio),
+                    drive.reflected_inertia(
+                        p.actuator_rotor_inertia, p.actuator_screw_inertia, p.actuator_gear_ratio
+                    ),
+                    p.actuator_viscous_friction,
+                    p.actuator_coulomb_friction,
+                    p.actuator_coulomb_velocity,
+                    p.actuator_efficiency,
+                    p.actuator_torque_constant,
+                    p.actuator_zero_length,
+                ],
             )
             self._warm_up()
 
@@ -174,7 +212,13 @@ class PlatformModel:
         q = np.array([[0.0, 0.0, 0.0, 1.0]])
         # A pose high above the base anchors keeps every leg well defined for any geometry.
         p = (self._A.mean(0) - self._b.mean(0) + [0.0, 0.0, 1.0])[None, :]
-        self._run_kernel(p, q, z, z, z, z)
+        try:
+            self._run_kernel(p, q, z, z, z, z)
+        except ValueError:
+            # The call compiled the kernel, which is all the warm-up is for. Valid but extreme
+            # parameters (e.g. a subnormal transmission ratio) can overflow even here; the
+            # setpoints will then be refused one by one, the model itself is fine.
+            pass
 
     # --- inverse dynamics ------------------------------------------------------------------------
     def inverse_dynamics(
@@ -187,13 +231,14 @@ class PlatformModel:
         angular_acceleration,
     ) -> InverseDynamicsResult:
         """
-        Eqs. (3)-(97): leg lengths, rates, accelerations and actuator forces for N setpoints.
+        Eqs. (3)-(97) and the drive: leg motion, forces, motors and joint angles of N setpoints.
 
         Arguments are described in the module docstring (shapes (N, 3) and (N, 4), frame R_b, SI).
         Quaternions within :data:`QUATERNION_NORM_TOL` of unit norm are normalised. Raises
         ValueError for wrong shapes, non-finite numbers, a bad quaternion, a degenerate leg (length
         below :data:`~stewart_dynamics.kinematics.MIN_LEG_LENGTH`), a U-joint singularity or a
-        singular inverse Jacobian; it never returns NaN.
+        singular inverse Jacobian; it never returns NaN. The fields of the result are listed in
+        :class:`InverseDynamicsResult`.
         """
         numba = self._backend == 'numba'
         args = _check_inputs(
@@ -209,13 +254,16 @@ class PlatformModel:
 
     def _run_kernel(self, p, q, v, w, a, al) -> InverseDynamicsResult:
         n = p.shape[0]
-        out = np.empty((4, n, 6))
+        out = np.empty((_kernel.N_OUTPUTS, n, 6))  # rows: _kernel.OUTPUT_FIELDS
         cond = np.empty(n)
         status = np.empty(n, dtype=np.int64)
         if _kernel.inverse_dynamics_batch(self._constants, p, q, v, w, a, al, out, cond, status):
             k = int(np.flatnonzero(status)[0])
             raise ValueError(_status_message(int(status[k]), k, q[k]))
-        return InverseDynamicsResult(out[0], out[1], out[2], out[3], cond)
+        lengths, rates, acc, forces, theta_m, omega_m, tau_m, i_m, phi_b, phi_p = out
+        return InverseDynamicsResult(
+            lengths, rates, acc, forces, cond, theta_m, omega_m, tau_m, i_m, phi_b, phi_p
+        )
 
     def _inverse_dynamics_numpy(self, p, q, v, w, a, al) -> InverseDynamicsResult:
         R = kinematics.quaternion_to_rotation(kinematics.normalize_quaternions(q))
@@ -235,10 +283,25 @@ class PlatformModel:
         ):  # overflow is detected below and raised as ValueError
             wrench = dynamics.total_wrench(self._params, kin, R, w, a, al)
             Gamma = dynamics.actuator_forces(J_inv, wrench)
-        result = InverseDynamicsResult(kin.l, kin.Q_dot[..., 0], kin.Q_ddot[..., 0], Gamma, cond)
-        finite = np.isfinite(
-            np.concatenate([result.rates, result.accelerations, result.forces], axis=1)
-        ).all(1)
+            lengths, rates, acc = kin.l, kin.Q_dot[..., 0], kin.Q_ddot[..., 0]
+            motors = drive.drive_state(self._params, lengths, rates, acc, Gamma)
+        result = InverseDynamicsResult(
+            lengths=lengths,
+            rates=rates,
+            accelerations=acc,
+            forces=Gamma,
+            condition=cond,
+            motor_positions=motors.positions,
+            motor_velocities=motors.velocities,
+            motor_torques=motors.torques,
+            motor_currents=motors.currents,
+            base_joint_angles=kinematics.base_joint_angles(kin.n, self._params.base_joint_axes),
+            platform_joint_angles=kinematics.platform_joint_angles(
+                kin.n, R, self._params.platform_joint_axes
+            ),
+        )
+        fields = [getattr(result, name) for name in _RESULT_LEG_FIELDS]
+        finite = np.isfinite(np.concatenate(fields, axis=1)).all(1)
         if not finite.all():  # finite inputs can still overflow (e.g. |omega| ~ 1e160)
             raise ValueError(_status_message(6, int(np.flatnonzero(~finite)[0]), q[0]))
         return result
@@ -284,6 +347,23 @@ class PlatformModel:
 
     def __repr__(self) -> str:
         return f'PlatformModel(backend={self._backend!r}, params={self._params!r})'
+
+
+#: The (N, 6) fields of :class:`InverseDynamicsResult`, in the kernel's row order.
+_RESULT_LEG_FIELDS = (
+    'lengths',
+    'rates',
+    'accelerations',
+    'forces',
+    'motor_positions',
+    'motor_velocities',
+    'motor_torques',
+    'motor_currents',
+    'base_joint_angles',
+    'platform_joint_angles',
+)
+if _kernel is not None:
+    assert _kernel.OUTPUT_FIELDS == _RESULT_LEG_FIELDS
 
 
 def _status_message(status: int, k: int, q: np.ndarray) -> str:
