@@ -7,10 +7,12 @@ M_i, wrench about the CoM). Agreement to round-off therefore checks both against
 physics itself is checked against the independent formulations of test_physics_*.py.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-from stewart_dynamics import PlatformModel, PlatformParameters
+from stewart_dynamics import InverseDynamicsResult, PlatformModel, PlatformParameters
 from stewart_dynamics.core.drive import load_forces
 from stewart_dynamics.core.kinematics import QUATERNION_NORM_TOL
 
@@ -123,6 +125,12 @@ def test_kernel_result_fields_are_views_into_one_buffer(models):
     for field in RESULT_FIELDS:
         if field != 'condition':
             assert getattr(r, field).base is buffer, field
+    # It is the same frozen dataclass as one built by its constructor.
+    assert tuple(f.name for f in dataclasses.fields(r)) == RESULT_FIELDS
+    rebuilt = InverseDynamicsResult(**{f: getattr(r, f) for f in RESULT_FIELDS})
+    assert repr(rebuilt) == repr(r)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        r.forces = r.lengths
 
 
 def test_single_setpoint_fast_path_equals_batch(models):

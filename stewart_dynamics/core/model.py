@@ -260,10 +260,7 @@ class PlatformModel:
         if _kernel.inverse_dynamics_batch(self._constants, p, q, v, w, a, al, out, cond, status):
             k = int(np.flatnonzero(status)[0])
             raise ValueError(_status_message(int(status[k]), k, q[k]))
-        lengths, rates, acc, forces, theta_m, omega_m, tau_m, i_m, phi_b, phi_p = out
-        return InverseDynamicsResult(
-            lengths, rates, acc, forces, cond, theta_m, omega_m, tau_m, i_m, phi_b, phi_p
-        )
+        return _result_from_buffer(out, cond)
 
     def _inverse_dynamics_numpy(self, p, q, v, w, a, al) -> InverseDynamicsResult:
         R = kinematics.quaternion_to_rotation(kinematics.normalize_quaternions(q))
@@ -364,6 +361,23 @@ _RESULT_LEG_FIELDS = (
 )
 if _kernel is not None:
     assert _kernel.OUTPUT_FIELDS == _RESULT_LEG_FIELDS
+assert set(_RESULT_LEG_FIELDS) | {'condition'} == set(InverseDynamicsResult.__dataclass_fields__)
+
+
+def _result_from_buffer(out: np.ndarray, condition: np.ndarray) -> InverseDynamicsResult:
+    """
+    Wrap the kernel's buffer ``out`` (N_OUTPUTS, N, 6) and ``condition`` (N,) as a result.
+
+    The fields are the row views of ``out`` (no copy). The frozen dataclass ``__init__`` sets each
+    of the 11 fields through ``object.__setattr__``, which costs about 1 us per call, a sixth of a
+    single-setpoint call; filling the instance dict directly gives the same object (the class has
+    no ``__post_init__``) at a fraction of that. The NumPy path uses the ordinary constructor.
+    """
+    result = object.__new__(InverseDynamicsResult)
+    fields = result.__dict__
+    fields.update(zip(_RESULT_LEG_FIELDS, out))
+    fields['condition'] = condition
+    return result
 
 
 def _status_message(status: int, k: int, q: np.ndarray) -> str:
