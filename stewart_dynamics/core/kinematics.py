@@ -2,7 +2,9 @@
 Kinematics of the Gough-Stewart platform and of its legs (paper sections 3-6, eqs. 1-54).
 
 Batched NumPy reference implementation. Shapes: batch axis first, legs next: a per-leg vector is
-``(N, 6, 3)``, a per-leg scalar ``(N, 6)``; shapes never depend on N.
+``(N, 6, 3)``, a per-leg scalar ``(N, 6)``; shapes never depend on N. Beyond the paper, the angles
+of the passive joints (:func:`base_joint_angles`, :func:`platform_joint_angles`, issue 10,
+``docs/drive.md``).
 
 Frames:
 
