@@ -1,18 +1,20 @@
 """
-Check that the compiled kernel equals the NumPy reference and that bad input is refused.
+The compiled kernel equals the NumPy reference; the core refuses bad input with a clear ValueError.
 
 The NumPy reference (kinematics.py / dynamics.py) evaluates eq. (73) as a matrix factorisation and
 the platform wrench with the spatial inertia about C; the kernel uses the closed forms (diagonal
 M_i, wrench about the CoM). Agreement to round-off therefore checks both against each other; the
-physics itself is checked against the independent formulations of test_physics_*.py. The core
-refuses bad input with a clear ValueError.
+physics itself is checked against the independent formulations of test_physics_*.py.
 """
+
+import dataclasses
 
 import numpy as np
 import pytest
 import reference_model as rm
 
-from stewart_dynamics import PlatformModel, PlatformParameters
+from stewart_dynamics import InverseDynamicsResult, PlatformModel, PlatformParameters
+from stewart_dynamics.core.drive import load_forces
 from stewart_dynamics.core.kinematics import QUATERNION_NORM_TOL
 
 HOME = np.array([0.0, 0.0, 0.78])  # [m], default geometry (config/stewart_platform.yaml)
@@ -47,7 +49,37 @@ PARAMETER_CASES = {
         'piston_com': 0.31,
         'piston_inertia_length_coeff': 2.0,
     },
+    # a geared drive with large friction and tilted, non-unit joint axes (normalised by the loader)
+    'geared_drive_tilted_joint_axes': {
+        'actuator_screw_lead': 0.01,
+        'actuator_gear_ratio': 3.5,
+        'actuator_efficiency': 0.6,
+        'actuator_rotor_inertia': 3e-5,
+        'actuator_screw_inertia': 2e-4,
+        'actuator_viscous_friction': 150.0,
+        'actuator_coulomb_friction': 12.0,
+        'actuator_coulomb_velocity': 0.3,
+        'actuator_torque_constant': 0.07,
+        'actuator_zero_length': 0.7,
+        'base_joint_axes': np.random.default_rng(17).normal(size=(6, 3)) * [1.0, 2.0, 5.0],
+        'platform_joint_axes': np.random.default_rng(18).normal(size=(6, 3)) * 3.0,
+    },
 }
+
+#: Every (N, 6) field of InverseDynamicsResult, and the conditioning.
+RESULT_FIELDS = (
+    'lengths',
+    'rates',
+    'accelerations',
+    'forces',
+    'condition',
+    'motor_positions',
+    'motor_velocities',
+    'motor_torques',
+    'motor_currents',
+    'base_joint_angles',
+    'platform_joint_angles',
+)
 
 
 @pytest.fixture(scope='module')
@@ -68,10 +100,38 @@ def test_kernel_equals_numpy_reference(models, case):
     rng = np.random.default_rng(11)
     args = random_setpoints(rng, 300, scale=2.0)
     a, b = fast.inverse_dynamics(*args), ref.inverse_dynamics(*args)
-    for field in ('lengths', 'rates', 'accelerations', 'forces', 'condition'):
+    for field in RESULT_FIELDS:
         x, y = getattr(a, field), getattr(b, field)
         assert x.shape == y.shape
         np.testing.assert_allclose(x, y, rtol=RTOL, atol=RTOL * np.abs(y).max(), err_msg=field)
+    # The data exercise both branches of the efficiency law (motor drives / load back-drives),
+    # so a wrong branch in either backend would fail above.
+    p = ref.params
+    F_load = load_forces(
+        b.forces,
+        b.rates,
+        p.actuator_viscous_friction,
+        p.actuator_coulomb_friction,
+        p.actuator_coulomb_velocity,
+    )
+    assert (F_load * b.rates > 0).sum() > 20 and (F_load * b.rates < 0).sum() > 20
+
+
+def test_kernel_result_fields_are_views_into_one_buffer(models):
+    """The kernel fills one (10, N, 6) buffer; the result fields are views, not copies."""
+    fast, _ = models['table1']
+    r = fast.inverse_dynamics(*random_setpoints(np.random.default_rng(19), 3))
+    buffer = r.lengths.base
+    assert buffer is not None and buffer.shape == (10, 3, 6)
+    for field in RESULT_FIELDS:
+        if field != 'condition':
+            assert getattr(r, field).base is buffer, field
+    # It is the same frozen dataclass as one built by its constructor.
+    assert tuple(f.name for f in dataclasses.fields(r)) == RESULT_FIELDS
+    rebuilt = InverseDynamicsResult(**{f: getattr(r, f) for f in RESULT_FIELDS})
+    assert repr(rebuilt) == repr(r)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        r.forces = r.lengths
 
 
 def test_single_setpoint_fast_path_equals_batch(models):
@@ -82,8 +142,8 @@ def test_single_setpoint_fast_path_equals_batch(models):
     for k in range(20):
         one = fast.inverse_dynamics(*(x[k:k + 1] for x in args))
         assert one.forces.shape == (1, 6) and one.condition.shape == (1,)
-        np.testing.assert_array_equal(one.forces[0], batch.forces[k])
-        np.testing.assert_array_equal(one.lengths[0], batch.lengths[k])
+        for field in RESULT_FIELDS:
+            np.testing.assert_array_equal(getattr(one, field)[0], getattr(batch, field)[k])
 
 
 def test_quaternion_sign_and_small_norm_error_do_not_change_the_result(models):
@@ -181,6 +241,22 @@ BAD_INPUTS = {
     # finite, but omega x (omega x r) overflows double precision
     'huge_angular_velocity': (lambda s: s[3].__setitem__(0, [1e160, 0.0, 0.0]), 'not finite'),
 }
+
+
+@pytest.mark.parametrize('backend', ['numba', 'numpy'])
+def test_a_drive_output_that_overflows_raises_instead_of_returning_inf(backend):
+    """
+    Valid but extreme drive parameters: r = 1e-300 / (2 pi 1e10) ~ 1.6e-311 m/rad (subnormal).
+
+    Lengths, rates and forces are ordinary numbers; theta_m = (l - zero_length) / r overflows.
+    """
+    params = PlatformParameters.default().replace(
+        actuator_screw_lead=1e-300, actuator_gear_ratio=1e10, actuator_zero_length=0.0
+    )
+    model = PlatformModel(params, backend=backend)
+    z = np.zeros((1, 3))
+    with pytest.raises(ValueError, match='not finite'):
+        model.inverse_dynamics(HOME[None, :], np.array([[0.0, 0.0, 0.0, 1.0]]), z, z, z, z)
 
 
 @pytest.mark.parametrize('backend', ['numba', 'numpy'])

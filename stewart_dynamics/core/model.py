@@ -1,4 +1,5 @@
-"""The public model: :class:`PlatformModel` computes the inverse dynamic model of the paper, eq. (97).
+"""
+The public model: :class:`PlatformModel` computes the inverse dynamic model of the paper, eq. (97).
 
 Inputs of every call are batches, batch axis first, in the base frame R_b, SI units:
 
@@ -13,19 +14,24 @@ linear_acceleration    (N, 3)  a_C = dv_C/dt [m/s^2]
 angular_acceleration   (N, 3)  alpha = domega/dt [rad/s^2]
 =====================  ======  ===================================================
 
-Outputs are ``(N, 6)`` arrays, legs in order 1..6, and a conditioning measure ``(N,)``.
+Outputs are ``(N, 6)`` arrays, legs in order 1..6, and a conditioning measure ``(N,)``: the leg
+motion and the actuator forces (eq. 97), the motor of each leg (drive model,
+:mod:`stewart_dynamics.core.drive`) and the passive joint angles
+(:func:`~stewart_dynamics.core.kinematics.base_joint_angles`,
+:func:`~stewart_dynamics.core.kinematics.platform_joint_angles`); see
+:class:`InverseDynamicsResult` and ``docs/drive.md``.
 """
 
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass
+import logging
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
-from stewart_dynamics.core import dynamics, kinematics
+from stewart_dynamics.core import drive, dynamics, kinematics
 from stewart_dynamics.core.kinematics import (
     MIN_LEG_LENGTH,
     QUATERNION_NORM_TOL,
@@ -38,7 +44,8 @@ __all__ = ['PlatformModel', 'InverseDynamicsResult', 'QUATERNION_NORM_TOL', 'con
 
 _log = logging.getLogger(__name__)
 
-try:  # the compiled kernel is optional at import time; asking for it explicitly without numba fails loudly
+# The compiled kernel is optional at import time; asking for it without numba fails loudly.
+try:
     from stewart_dynamics.core import _kernel
 except ImportError:  # pragma: no cover - numba is a pinned requirement of the venv
     _kernel = None
@@ -46,15 +53,31 @@ except ImportError:  # pragma: no cover - numba is a pinned requirement of the v
 
 @dataclass(frozen=True)
 class InverseDynamicsResult:
-    """Joint-space outputs of :meth:`PlatformModel.inverse_dynamics`, legs in order 1..6.
+    """
+    Joint-space outputs of :meth:`PlatformModel.inverse_dynamics`, legs in order 1..6.
 
-    Attributes:
-        lengths: (N, 6) leg lengths l_i = |A_i B_i| [m].
-        rates: (N, 6) dl_i/dt [m/s].
-        accelerations: (N, 6) d2l_i/dt2 [m/s^2].
-        forces: (N, 6) actuator forces Gamma_i along n_i [N]; positive extends the leg.
-        condition: (N,) homogenised Frobenius condition number of the inverse Jacobian (see
-            :func:`condition_number`); 1 is isotropic, it grows without bound near a singularity.
+    Attributes
+    ----------
+    lengths: (N, 6) leg lengths l_i = |A_i B_i| [m].
+    rates: (N, 6) dl_i/dt [m/s].
+    accelerations: (N, 6) d2l_i/dt2 [m/s^2].
+    forces: (N, 6) actuator forces Gamma_i along n_i [N]; positive extends the leg. The
+        rigid-body force of eq. (97): the drive model does not change it.
+    condition: (N,) homogenised Frobenius condition number of the inverse Jacobian (see
+        :func:`condition_number`); 1 is isotropic, it grows without bound near a singularity.
+    motor_positions: (N, 6) motor angles theta_m = (l_i - zero_length) / r [rad], with
+        r = screw_lead / (2 pi gear_ratio) [m/rad].
+    motor_velocities: (N, 6) omega_m = (dl_i/dt) / r [rad/s].
+    motor_torques: (N, 6) tau_m = J_m alpha_m + r F_load / eta when the motor drives the load
+        (F_load dl_i/dt >= 0), J_m alpha_m + r F_load eta when the load back-drives it [N m];
+        F_load = Gamma_i + viscous and Coulomb friction, alpha_m = (d2l_i/dt2) / r.
+    motor_currents: (N, 6) tau_m / torque_constant [A].
+    base_joint_angles: (N, 6) U-joint angles angle(n_i, a_i) in [0, pi] [rad].
+    platform_joint_angles: (N, 6) S-joint angles angle(n_i, R c_i) in [0, pi] [rad].
+
+    Positive motor quantities extend the leg. With the numba backend all (N, 6) fields are views
+    into one buffer filled by the kernel.
+
     """
 
     lengths: np.ndarray
@@ -62,16 +85,23 @@ class InverseDynamicsResult:
     accelerations: np.ndarray
     forces: np.ndarray
     condition: np.ndarray
+    motor_positions: np.ndarray
+    motor_velocities: np.ndarray
+    motor_torques: np.ndarray
+    motor_currents: np.ndarray
+    base_joint_angles: np.ndarray
+    platform_joint_angles: np.ndarray
 
 
 def condition_number(J_inv: np.ndarray, L_char: float) -> np.ndarray:
-    """Homogenised Frobenius condition number of the inverse Jacobian (eq. 9), (N, 6, 6) -> (N,).
+    """
+    Homogenised Frobenius condition number of the inverse Jacobian (eq. 9), (N, 6, 6) -> (N,).
 
-    The angular columns of ``J_inv`` carry metres, the linear ones none; dividing the angular columns by a
-    characteristic length ``L_char`` (the RMS platform-anchor radius) makes the matrix dimensionless,
-    ``J_h = J_inv diag(1/L, 1/L, 1/L, 1, 1, 1)``. The measure is
-    ``kappa = ||J_h||_F ||J_h^-1||_F / 6``, which is >= 1, equals 1 for an isotropic matrix and bounds the
-    2-norm condition number: ``kappa_2 / 6 <= kappa <= kappa_2``.
+    The angular columns of ``J_inv`` carry metres, the linear ones none; dividing the angular
+    columns by a characteristic length ``L_char`` (the RMS platform-anchor radius) makes the matrix
+    dimensionless, ``J_h = J_inv diag(1/L, 1/L, 1/L, 1, 1, 1)``. The measure is
+    ``kappa = ||J_h||_F ||J_h^-1||_F / 6``, which is >= 1, equals 1 for an isotropic matrix and
+    bounds the 2-norm condition number: ``kappa_2 / 6 <= kappa <= kappa_2``.
     """
     J_h = J_inv.copy()
     J_h[..., :3] /= L_char
@@ -81,12 +111,14 @@ def condition_number(J_inv: np.ndarray, L_char: float) -> np.ndarray:
 
 
 class PlatformModel:
-    """Inverse (and forward) dynamic model of a 6-UPS Gough-Stewart platform.
+    """
+    Inverse (and forward) dynamic model of a 6-UPS Gough-Stewart platform.
 
     ``backend``: ``"numpy"`` runs the reference implementation (:mod:`stewart_dynamics.dynamics`);
-    ``"numba"`` the compiled kernel (:mod:`stewart_dynamics._kernel`), compiled here by a warm-up call so
-    that no compilation happens on the first real setpoint; ``"auto"`` (default) picks numba when it is
-    installed and logs a warning otherwise. Both give the same numbers to round-off.
+    ``"numba"`` the compiled kernel (:mod:`stewart_dynamics._kernel`), compiled here by a warm-up
+    call so that no compilation happens on the first real setpoint; ``"auto"`` (default) picks
+    numba when it is installed and logs a warning otherwise. Both give the same numbers to
+    round-off.
 
     The model is immutable: a parameter change builds a new model.
     """
@@ -101,14 +133,15 @@ class PlatformModel:
         if backend == 'auto':
             if _kernel is None:
                 _log.warning(
-                    'numba is not installed: using the NumPy reference (about 20x slower per setpoint)'
+                    'numba is not installed: using the NumPy reference '
+                    '(about 20x slower per setpoint)'
                 )
             backend = 'numpy' if _kernel is None else 'numba'
         if backend == 'numba' and _kernel is None:
             raise ImportError("backend='numba' needs the numba package (pip install numba)")
         self._params = params
         self._backend = backend
-        #: characteristic length [m] of the conditioning measure: RMS radius of the platform anchors
+        #: characteristic length [m] of the conditioning measure: RMS platform-anchor radius
         self.characteristic_length = float(
             np.sqrt(np.mean(np.sum(params.platform_anchors**2, axis=1)))
         )
@@ -136,23 +169,37 @@ class PlatformModel:
                 MIN_LEG_LENGTH,
                 U_JOINT_SINGULARITY_TOL,
                 SINGULAR_CONDITION,
+                p.base_joint_axes,
+                p.platform_joint_axes,
+                [
+                    drive.transmission_ratio(p.actuator_screw_lead, p.actuator_gear_ratio),
+                    drive.reflected_inertia(
+                        p.actuator_rotor_inertia, p.actuator_screw_inertia, p.actuator_gear_ratio
+                    ),
+                    p.actuator_viscous_friction,
+                    p.actuator_coulomb_friction,
+                    p.actuator_coulomb_velocity,
+                    p.actuator_efficiency,
+                    p.actuator_torque_constant,
+                    p.actuator_zero_length,
+                ],
             )
             self._warm_up()
 
-    # --- construction -------------------------------------------------------------------------------
+    # --- construction ----------------------------------------------------------------------------
     @classmethod
     def from_yaml(cls, path: str | Path, backend: str = 'auto') -> 'PlatformModel':
-        """Model from the ``stewart_feedforward: ros__parameters:`` section of a ROS 2 parameter file."""
+        """Build a model from the ``stewart_feedforward: ros__parameters:`` section of a file."""
         return cls(PlatformParameters.from_yaml(path), backend=backend)
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, Any], backend: str = 'auto') -> 'PlatformModel':
-        """Model from a flat ``{ros_parameter_name: value}`` dict (missing names take their defaults)."""
+        """Build a model from a flat ``{ros_parameter_name: value}`` dict (missing: defaults)."""
         return cls(PlatformParameters.from_flat_dict(values), backend=backend)
 
     @property
     def params(self) -> PlatformParameters:
-        """The validated parameters of this model."""
+        """Return the validated parameters of this model."""
         return self._params
 
     @property
@@ -165,9 +212,15 @@ class PlatformModel:
         q = np.array([[0.0, 0.0, 0.0, 1.0]])
         # A pose high above the base anchors keeps every leg well defined for any geometry.
         p = (self._A.mean(0) - self._b.mean(0) + [0.0, 0.0, 1.0])[None, :]
-        self._run_kernel(p, q, z, z, z, z)
+        try:
+            self._run_kernel(p, q, z, z, z, z)
+        except ValueError:
+            # The call compiled the kernel, which is all the warm-up is for. Valid but extreme
+            # parameters (e.g. a subnormal transmission ratio) can overflow even here; the
+            # setpoints will then be refused one by one, the model itself is fine.
+            pass
 
-    # --- inverse dynamics ---------------------------------------------------------------------------
+    # --- inverse dynamics ------------------------------------------------------------------------
     def inverse_dynamics(
         self,
         position,
@@ -177,13 +230,15 @@ class PlatformModel:
         linear_acceleration,
         angular_acceleration,
     ) -> InverseDynamicsResult:
-        """Eqs. (3)-(97): leg lengths, rates, accelerations and actuator forces for N setpoints.
+        """
+        Eqs. (3)-(97) and the drive: leg motion, forces, motors and joint angles of N setpoints.
 
         Arguments are described in the module docstring (shapes (N, 3) and (N, 4), frame R_b, SI).
-        Quaternions within :data:`QUATERNION_NORM_TOL` of unit norm are normalised. Raises ValueError for
-        wrong shapes, non-finite numbers, a bad quaternion, a degenerate leg (length below
-        :data:`~stewart_dynamics.kinematics.MIN_LEG_LENGTH`), a U-joint singularity or a singular
-        inverse Jacobian; it never returns NaN.
+        Quaternions within :data:`QUATERNION_NORM_TOL` of unit norm are normalised. Raises
+        ValueError for wrong shapes, non-finite numbers, a bad quaternion, a degenerate leg (length
+        below :data:`~stewart_dynamics.kinematics.MIN_LEG_LENGTH`), a U-joint singularity or a
+        singular inverse Jacobian; it never returns NaN. The fields of the result are listed in
+        :class:`InverseDynamicsResult`.
         """
         numba = self._backend == 'numba'
         args = _check_inputs(
@@ -199,13 +254,13 @@ class PlatformModel:
 
     def _run_kernel(self, p, q, v, w, a, al) -> InverseDynamicsResult:
         n = p.shape[0]
-        out = np.empty((4, n, 6))
+        out = np.empty((_kernel.N_OUTPUTS, n, 6))  # rows: _kernel.OUTPUT_FIELDS
         cond = np.empty(n)
         status = np.empty(n, dtype=np.int64)
         if _kernel.inverse_dynamics_batch(self._constants, p, q, v, w, a, al, out, cond, status):
             k = int(np.flatnonzero(status)[0])
             raise ValueError(_status_message(int(status[k]), k, q[k]))
-        return InverseDynamicsResult(out[0], out[1], out[2], out[3], cond)
+        return _result_from_buffer(out, cond)
 
     def _inverse_dynamics_numpy(self, p, q, v, w, a, al) -> InverseDynamicsResult:
         R = kinematics.quaternion_to_rotation(kinematics.normalize_quaternions(q))
@@ -225,20 +280,37 @@ class PlatformModel:
         ):  # overflow is detected below and raised as ValueError
             wrench = dynamics.total_wrench(self._params, kin, R, w, a, al)
             Gamma = dynamics.actuator_forces(J_inv, wrench)
-        result = InverseDynamicsResult(kin.l, kin.Q_dot[..., 0], kin.Q_ddot[..., 0], Gamma, cond)
-        finite = np.isfinite(
-            np.concatenate([result.rates, result.accelerations, result.forces], axis=1)
-        ).all(1)
+            lengths, rates, acc = kin.l, kin.Q_dot[..., 0], kin.Q_ddot[..., 0]
+            motors = drive.drive_state(self._params, lengths, rates, acc, Gamma)
+        result = InverseDynamicsResult(
+            lengths=lengths,
+            rates=rates,
+            accelerations=acc,
+            forces=Gamma,
+            condition=cond,
+            motor_positions=motors.positions,
+            motor_velocities=motors.velocities,
+            motor_torques=motors.torques,
+            motor_currents=motors.currents,
+            base_joint_angles=kinematics.base_joint_angles(kin.n, self._params.base_joint_axes),
+            platform_joint_angles=kinematics.platform_joint_angles(
+                kin.n, R, self._params.platform_joint_axes
+            ),
+        )
+        fields = [getattr(result, name) for name in _RESULT_LEG_FIELDS]
+        finite = np.isfinite(np.concatenate(fields, axis=1)).all(1)
         if not finite.all():  # finite inputs can still overflow (e.g. |omega| ~ 1e160)
             raise ValueError(_status_message(6, int(np.flatnonzero(~finite)[0]), q[0]))
         return result
 
-    # --- task-space inertia and forward dynamics ----------------------------------------------------
+    # --- task-space inertia and forward dynamics -------------------------------------------------
     def task_space_inertia(self, position, orientation) -> np.ndarray:
-        """Task-space inertia ``Lambda`` (N, 6, 6) about C in R_b for ``dV = [alpha; a_C]``.
+        """
+        Task-space inertia ``Lambda`` (N, 6, 6) about C in R_b for ``dV = [alpha; a_C]``.
 
-        ``J_inv^t Gamma = Lambda dV + b``; see :func:`stewart_dynamics.dynamics.task_space_inertia`. Depends
-        on the pose only (the piston inertia depends on the leg length).
+        ``J_inv^t Gamma = Lambda dV + b``; see
+        :func:`stewart_dynamics.dynamics.task_space_inertia`. Depends on the pose only (the piston
+        inertia depends on the leg length).
         """
         z = np.zeros(np.shape(position))
         p, q, *_ = _check_inputs(position, orientation, z, z, z, z)
@@ -247,12 +319,14 @@ class PlatformModel:
         return dynamics.task_space_inertia(self._params, kin, R)
 
     def forward_dynamics(self, position, orientation, linear_velocity, angular_velocity, forces):
-        """Platform accelerations produced by actuator forces: the inverse of :meth:`inverse_dynamics`.
+        """
+        Compute the platform accelerations produced by actuator forces.
 
+        The inverse of :meth:`inverse_dynamics`.
         ``forces`` (N, 6) [N]; the state arguments as for :meth:`inverse_dynamics`. Solves
-        ``Lambda dV = J_inv^t Gamma - b``, with ``b`` the wrench of eqs. (88)-(96) at zero acceleration.
-        Returns ``(linear_acceleration, angular_acceleration)``, each (N, 3) in R_b [m/s^2, rad/s^2]. Uses the
-        NumPy reference.
+        ``Lambda dV = J_inv^t Gamma - b``, with ``b`` the wrench of eqs. (88)-(96) at zero
+        acceleration. Returns ``(linear_acceleration, angular_acceleration)``, each (N, 3) in R_b
+        [m/s^2, rad/s^2]. Uses the NumPy reference.
         """
         z = np.zeros(np.shape(position))
         p, q, v, w, _, _ = _check_inputs(
@@ -272,13 +346,49 @@ class PlatformModel:
         return f'PlatformModel(backend={self._backend!r}, params={self._params!r})'
 
 
+#: The (N, 6) fields of :class:`InverseDynamicsResult`, in the kernel's row order.
+_RESULT_LEG_FIELDS = (
+    'lengths',
+    'rates',
+    'accelerations',
+    'forces',
+    'motor_positions',
+    'motor_velocities',
+    'motor_torques',
+    'motor_currents',
+    'base_joint_angles',
+    'platform_joint_angles',
+)
+if _kernel is not None:
+    assert _kernel.OUTPUT_FIELDS == _RESULT_LEG_FIELDS
+assert set(_RESULT_LEG_FIELDS) | {'condition'} == set(InverseDynamicsResult.__dataclass_fields__)
+
+
+def _result_from_buffer(out: np.ndarray, condition: np.ndarray) -> InverseDynamicsResult:
+    """
+    Wrap the kernel's buffer ``out`` (N_OUTPUTS, N, 6) and ``condition`` (N,) as a result.
+
+    The fields are the row views of ``out`` (no copy). The frozen dataclass ``__init__`` sets each
+    of the 11 fields through ``object.__setattr__``, which costs about 1 us per call, a sixth of a
+    single-setpoint call; filling the instance dict directly gives the same object (the class has
+    no ``__post_init__``) at a fraction of that. The NumPy path uses the ordinary constructor.
+    """
+    result = object.__new__(InverseDynamicsResult)
+    fields = result.__dict__
+    fields.update(zip(_RESULT_LEG_FIELDS, out))
+    fields['condition'] = condition
+    return result
+
+
 def _status_message(status: int, k: int, q: np.ndarray) -> str:
     reasons = {
         1: 'non-finite number in the setpoint',
-        2: f'orientation quaternion norm {np.linalg.norm(q):.6g} is not within {QUATERNION_NORM_TOL:g} of 1',
+        2: f'orientation quaternion norm {np.linalg.norm(q):.6g} is not within '
+        f'{QUATERNION_NORM_TOL:g} of 1',
         3: f'a leg is shorter than {MIN_LEG_LENGTH:g} m; its direction is undefined',
         4: "a leg is aligned with the U joint's first axis (base y): U-joint singularity",
-        5: f'the inverse Jacobian is singular (conditioning above {SINGULAR_CONDITION:g}: platform singularity)',
+        5: f'the inverse Jacobian is singular (conditioning above {SINGULAR_CONDITION:g}: '
+        'platform singularity)',
         6: 'the result is not finite (the inputs are too large for double precision)',
     }
     return f'setpoint {k}: {reasons[status]}'
@@ -287,7 +397,7 @@ def _status_message(status: int, k: int, q: np.ndarray) -> str:
 def _as_batch(
     name: str, x, width: int, n: int | None = None, check_finite: bool = True
 ) -> np.ndarray:
-    """``x`` as a C-contiguous float64 (N, width) array (the only layout the kernel is compiled for)."""
+    """Return ``x`` as a C-contiguous float64 (N, width) array (the kernel's only layout)."""
     a = np.ascontiguousarray(x, dtype=np.float64)
     if a.ndim != 2 or a.shape[1] != width or (n is not None and a.shape[0] != n):
         want = f'({"N" if n is None else n}, {width})'

@@ -1,31 +1,37 @@
-"""Model parameters of the Gough-Stewart platform: one table, one loader, one validator.
+"""
+Model parameters of the Gough-Stewart platform: one table, one loader, one validator.
 
-The table :data:`PARAMETER_SPECS` is the single source of truth for the parameter names, types, defaults,
-units, frames and ranges. The ROS node declares its parameters from it, the YAML loader reads the same names,
-and :func:`validate_parameters` checks a whole flat dict at once and names the parameter and the rule in
-every error.
+The table :data:`PARAMETER_SPECS` is the single source of truth for the parameter names, types,
+defaults, units, frames and ranges. The ROS node declares its parameters from it, the YAML loader
+reads the same names, and :func:`validate_parameters` checks a whole flat dict at once and names
+the parameter and the rule in every error.
 
 Frames (stated once, used everywhere):
 
-* ``R_b``: the fixed base frame (ROS frame id ``base_frame``). Gravity, base anchors ``A_i``, platform
-  position, velocities and accelerations are expressed in ``R_b``.
-* ``R_p``: the platform frame, origin ``C``. Platform anchors ``b_i``, the platform CoM offset ``g_p`` and
-  the platform principal inertia are expressed in ``R_p``.
-* ``R_bi``: the leg frame of leg i, x axis along the leg (paper eq. 2). Leg CoM distances are measured
-  along that axis and leg principal inertias are given in its axes.
+* ``R_b``: the fixed base frame (ROS frame id ``base_frame``). Gravity, base anchors ``A_i``,
+  platform position, velocities and accelerations are expressed in ``R_b``.
+* ``R_p``: the platform frame, origin ``C``. Platform anchors ``b_i``, the platform CoM offset
+  ``g_p`` and the platform principal inertia are expressed in ``R_p``.
+* ``R_bi``: the leg frame of leg i, x axis along the leg (paper eq. 2). Leg CoM distances are
+  measured along that axis and leg principal inertias are given in its axes.
 
-Units are SI: m, kg, kg m^2, m/s^2.
+Units are SI: m, kg, kg m^2, m/s^2, rad; the drive parameters (``actuator.*``, identical drives
+on all legs, see ``docs/drive.md``) add N s/m, N m/A and m per screw revolution.
 
-Default values are the paper's Table 1 (Fried, Djouani, Borojeni, Iqbal) and the default geometry of
-``config/stewart_platform.yaml``: base anchors on a 0.5 m circle at [-15, 15, 105, 135, 225, 255] deg,
-platform anchors on a 0.3 m circle at [-45, 45, 75, 165, 195, 285] deg, both at z = 0.
+Default values are the paper's Table 1 (Fried, Djouani, Borojeni, Iqbal) and the default geometry
+of ``config/stewart_platform.yaml``: base anchors on a 0.5 m circle at [-15, 15, 105, 135, 225,
+255] deg, platform anchors on a 0.3 m circle at [-45, 45, 75, 165, 195, 285] deg, both at z = 0.
+The passive-joint neutral axes default to the base z axis (U joints, in R_b) and the platform z
+axis (S joints, in R_p). The drive defaults are examples of a small ball-screw actuator (5 mm
+lead, direct drive); the rigid-body results do not depend on them. Replace them with the data of
+the actual drive.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
+import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -50,13 +56,17 @@ NODE_NAME = 'stewart_feedforward'
 
 #: Two anchors closer than this [m] are considered the same point.
 ANCHOR_DISTINCT_TOL = 1e-6
-#: Smallest singular value of the home-pose inverse Jacobian, relative to the largest, below which the
-#: geometry is declared degenerate (anchors collinear, coplanar legs through one line, ...).
+#: Smallest singular value of the home-pose inverse Jacobian, relative to the largest, below which
+#: the geometry is declared degenerate (anchors collinear, coplanar legs through one line, ...).
 GEOMETRY_RANK_TOL = 1e-6
+#: A joint axis whose norm differs from 1 by at most this is kept as it is (it is already a unit
+#: vector to round-off), so that normalising is idempotent and a validated parameter set
+#: round-trips exactly through :meth:`PlatformParameters.to_flat_dict`.
+AXIS_UNIT_TOL = 4.0 * np.finfo(float).eps
 
 
 class ParameterError(ValueError):
-    """An invalid parameter value. ``parameter`` names it; the message states the rule it breaks."""
+    """An invalid parameter value; ``parameter`` names it, the message states the broken rule."""
 
     def __init__(self, parameter: str, message: str):
         super().__init__(f"parameter '{parameter}': {message}")
@@ -72,8 +82,8 @@ class ParameterSpec:
     ``kind`` is one of ``double``, ``double_array``, ``string``, ``string_array``, ``integer``,
     ``bool``. ``length`` is the required array length (``None`` for scalars). ``min_value`` /
     ``max_value`` bound every element (inclusive unless ``exclusive_min``). ``read_only``: fixed at
-    start-up (e.g. a QoS depth). ``description`` states units and frame. The same spec drives the ROS
-    descriptor, the validator (:func:`coerce_value`), the loader and the docs table.
+    start-up (e.g. a QoS depth). ``description`` states units and frame. The same spec drives the
+    ROS descriptor, the validator (:func:`coerce_value`), the loader and the docs table.
     """
 
     name: str
@@ -95,7 +105,7 @@ class ParameterSpec:
 def format_range(
     min_value: float | None, max_value: float | None, exclusive_min: bool = False
 ) -> str:
-    """The admissible range as text, e.g. ``(0, inf)`` or ``[1, 100000]``; empty if unbounded."""
+    """Format the admissible range, e.g. ``(0, inf)`` or ``[1, 100000]``; '' if unbounded."""
     if min_value is None and max_value is None:
         return ''
     lo = '-inf' if min_value is None else f'{min_value:g}'
@@ -135,7 +145,8 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         'gravity',
         'double_array',
         [0.0, 0.0, -9.81],
-        'Gravity acceleration vector g in R_b [m/s^2]. Enters the model as a base acceleration -g.',
+        'Gravity acceleration vector g in R_b [m/s^2]. Enters the model as a base acceleration '
+        '-g.',
         length=3,
     ),
     ParameterSpec(
@@ -151,6 +162,24 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         _circle(0.3, _PLATFORM_ANGLES_DEG),
         'S-joint centres b_1..b_6 in R_p [m] (relative to the platform origin C), flattened as '
         'b_1 x y z, ...; leg i joins A_i to b_i.',
+        length=18,
+    ),
+    ParameterSpec(
+        'geometry.base_joint_axes',
+        'double_array',
+        [0.0, 0.0, 1.0] * 6,
+        'Neutral axis a_1..a_6 of each U joint in R_b [-]: the leg direction n_i at which the '
+        'base joint angle angle(n_i, a_i) is zero, flattened as a_1 x y z, ...; any non-zero '
+        'vector, normalised by the loader.',
+        length=18,
+    ),
+    ParameterSpec(
+        'geometry.platform_joint_axes',
+        'double_array',
+        [0.0, 0.0, 1.0] * 6,
+        'Neutral axis c_1..c_6 of each S joint in R_p [-]: the leg direction n_i at which the '
+        'platform joint angle angle(n_i, R c_i) is zero, flattened as c_1 x y z, ...; any '
+        'non-zero vector, normalised by the loader.',
         length=18,
     ),
     ParameterSpec(
@@ -243,6 +272,100 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         min_value=0.0,
         exclusive_min=True,
     ),
+    # The drive of each leg (identical on all legs): motor, gear, ball screw. docs/drive.md.
+    ParameterSpec(
+        'actuator.screw_lead',
+        'double',
+        0.005,
+        'Lead of the ball screw: leg extension per screw revolution [m per screw revolution]. '
+        'Example value, replace with the drive data.',
+        min_value=0.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'actuator.gear_ratio',
+        'double',
+        1.0,
+        'Gear ratio between motor and screw [motor revolutions per screw revolution]; 1 is a '
+        'direct drive. Example value.',
+        min_value=0.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'actuator.efficiency',
+        'double',
+        0.9,
+        'Efficiency eta of gear and screw [-], the same in both power directions: the motor '
+        'torque is r F_load / eta when the motor drives the load and r F_load eta when the load '
+        'back-drives the motor. Example value.',
+        min_value=0.0,
+        max_value=1.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'actuator.rotor_inertia',
+        'double',
+        1e-4,
+        'Moment of inertia of the motor rotor (with brake, encoder, coupling) about its axis '
+        '[kg m^2 at the motor]. Example value.',
+        min_value=0.0,
+    ),
+    ParameterSpec(
+        'actuator.screw_inertia',
+        'double',
+        5e-6,
+        'Moment of inertia of the screw (with the gear stage on the screw side) about its axis '
+        '[kg m^2 at the screw]; reflected to the motor divided by gear_ratio^2. Example value.',
+        min_value=0.0,
+    ),
+    ParameterSpec(
+        'actuator.viscous_friction',
+        'double',
+        20.0,
+        'Viscous friction coefficient of the drive, referred to the leg [N s/m at the leg]. '
+        'Example value.',
+        min_value=0.0,
+    ),
+    ParameterSpec(
+        'actuator.coulomb_friction',
+        'double',
+        5.0,
+        'Coulomb friction force of the drive, referred to the leg [N at the leg], smoothed as '
+        'coulomb_friction tanh((dl/dt) / coulomb_velocity). Example value.',
+        min_value=0.0,
+    ),
+    ParameterSpec(
+        'actuator.coulomb_velocity',
+        'double',
+        0.001,
+        'Smoothing speed of the Coulomb friction [m/s]: at this leg rate the friction reaches '
+        'tanh(1) = 76% of coulomb_friction.',
+        min_value=0.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'actuator.torque_constant',
+        'double',
+        0.1,
+        'Motor torque constant K_t [N m/A]: current = torque / K_t. Example value.',
+        min_value=0.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'actuator.zero_length',
+        'double',
+        0.829815,
+        'Leg length at motor angle 0 [m]; the default is the home-pose leg length of the default '
+        'geometry (0.82981467 m at p_C = [0, 0, 0.78] m) rounded to 1 um. Example value.',
+        min_value=0.0,
+    ),
+    ParameterSpec(
+        'actuator.joint_names',
+        'string_array',
+        [f'motor_{i}' for i in range(1, 7)],
+        'Names of the six motors, legs 1..6.',
+        length=6,
+    ),
 )
 
 _SPECS_BY_NAME = {s.name: s for s in PARAMETER_SPECS}
@@ -290,9 +413,9 @@ def coerce_value(spec: ParameterSpec, value: Any) -> Any:
     """
     Check one value against its spec; return it in canonical form (float, int, bool, str or list).
 
-    A YAML or ROS integer where a double is expected (``0`` for ``0.0``) is accepted and converted: it is
-    exact, and refusing it is the classic ROS 2 trap. Booleans are refused where a number is expected.
-    Raises :class:`ParameterError` naming the parameter and the rule.
+    A YAML or ROS integer where a double is expected (``0`` for ``0.0``) is accepted and converted:
+    it is exact, and refusing it is the classic ROS 2 trap. Booleans are refused where a number is
+    expected. Raises :class:`ParameterError` naming the parameter and the rule.
     """
     name = spec.name
     if spec.kind == 'string':
@@ -338,15 +461,18 @@ def coerce_value(spec: ParameterSpec, value: Any) -> Any:
 
 
 def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list[str]]:
-    """Validate a complete flat parameter dict as one batch.
+    """
+    Validate a complete flat parameter dict as one batch.
 
-    ``values`` maps parameter names (``"piston.mass"``, ...) to values; missing names take their defaults,
-    unknown names are an error (a typo would otherwise be ignored silently). Returns ``(canonical, warnings)``:
-    the canonical dict (floats, lists) and human-readable warnings. Raises :class:`ParameterError` naming the
-    first parameter that breaks a rule. Rules: array lengths, finite numbers, masses > 0, principal moments
-    > 0, CoM distances >= 0, distinct anchors, a non-degenerate geometry (the inverse Jacobian at the nominal
-    pose has full rank). The triangle inequality of principal moments is only a warning: the paper's Table 1
-    piston breaks it (13 > 6.25 + 6.25, times 1e-4) and the paper's parameters must load.
+    ``values`` maps parameter names (``"piston.mass"``, ...) to values; missing names take their
+    defaults, unknown names are an error (a typo would otherwise be ignored silently). Returns
+    ``(canonical, warnings)``: the canonical dict (floats, lists) and human-readable warnings.
+    Raises :class:`ParameterError` naming the first parameter that breaks a rule. Rules: array
+    lengths, finite numbers, masses > 0, principal moments > 0, CoM distances >= 0, distinct
+    anchors, non-zero joint axes (returned normalised), the drive ranges of the table, a
+    non-degenerate geometry (the inverse Jacobian at the nominal pose has full rank).
+    The triangle inequality of principal moments is only a warning: the paper's Table 1 piston
+    breaks it (13 > 6.25 + 6.25, times 1e-4) and the paper's parameters must load.
     """
     unknown = sorted(set(values) - set(_SPECS_BY_NAME))
     if unknown:
@@ -361,8 +487,9 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
         for x, y, z, axis in ((a, b, c, 'x'), (b, c, a, 'y'), (c, a, b, 'z')):
             if x > y + z:
                 warnings.append(
-                    f"parameter '{name}': principal moment {axis}={x:g} exceeds the sum of the other two "
-                    f"({y:g} + {z:g}); no rigid body has such an inertia (Table 1's piston does)"
+                    f"parameter '{name}': principal moment {axis}={x:g} exceeds the sum of the "
+                    f"other two ({y:g} + {z:g}); no rigid body has such an inertia (Table 1's "
+                    'piston does)'
                 )
 
     for name in ('geometry.base_anchors', 'geometry.platform_anchors'):
@@ -376,17 +503,46 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
                 f'{ANCHOR_DISTINCT_TOL:g} m); anchors must be distinct',
             )
 
+    for name in ('geometry.base_joint_axes', 'geometry.platform_joint_axes'):
+        canonical[name] = _unit_axes(name, canonical[name])
+
     _check_geometry(canonical)
     return canonical, warnings
 
 
-def _check_geometry(canonical: Mapping[str, Any]) -> None:
-    """Refuse a geometry whose inverse Jacobian (eq. 9) is rank deficient at its nominal pose.
+def _unit_axes(name: str, flat: Sequence[float]) -> list[float]:
+    """
+    Normalise six joint axes, flattened (18,) -> (18,) unit vectors; refuse a zero vector.
 
-    The nominal pose is the platform origin above the centroid of the base anchors, 1.5 times the larger
-    mean anchor radius (at least 1 mm) above the base, no rotation. Each row of the inverse
-    Jacobian is [(b_i x n_i)^T, n_i^T]; a rank-deficient matrix means the platform has an uncontrolled
-    motion at every pose near the nominal one (e.g. all anchors collinear).
+    The axes are scaled by their largest component before the norm is taken, so that any finite
+    non-zero vector (even 1e-300 or 1e300 long) is normalised without underflow or overflow. A row
+    already of unit norm to :data:`AXIS_UNIT_TOL` is kept bit for bit (idempotent loader).
+    """
+    axes = np.asarray(flat, dtype=float).reshape(6, 3)
+    out = axes.copy()
+    for i in range(6):
+        big = float(np.abs(axes[i]).max())
+        if big == 0.0:
+            raise ParameterError(
+                name,
+                f'axis {i + 1} (elements {3 * i}..{3 * i + 2}) is the zero vector; a joint '
+                'axis must be a non-zero vector (it is normalised by the loader)',
+            )
+        if big <= 1.0 and abs(float(np.linalg.norm(axes[i])) - 1.0) <= AXIS_UNIT_TOL:
+            continue  # already a unit vector: kept bit for bit
+        scaled = axes[i] / big
+        out[i] = scaled / np.linalg.norm(scaled)
+    return out.reshape(-1).tolist()
+
+
+def _check_geometry(canonical: Mapping[str, Any]) -> None:
+    """
+    Refuse a geometry whose inverse Jacobian (eq. 9) is rank deficient at its nominal pose.
+
+    The nominal pose is the platform origin above the centroid of the base anchors, 1.5 times the
+    larger mean anchor radius (at least 1 mm) above the base, no rotation. Each row of the inverse
+    Jacobian is [(b_i x n_i)^T, n_i^T]; a rank-deficient matrix means the platform has an
+    uncontrolled motion at every pose near the nominal one (e.g. all anchors collinear).
     """
     A = np.asarray(canonical['geometry.base_anchors']).reshape(6, 3)
     b = np.asarray(canonical['geometry.platform_anchors']).reshape(6, 3)
@@ -421,12 +577,15 @@ def _flatten(tree: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
 def load_parameter_file(
     path: str | Path, node_name: str = NODE_NAME, model_only: bool = True
 ) -> dict[str, Any]:
-    """Read the ``<node_name>: ros__parameters:`` section of a ROS 2 parameter YAML file as a flat dict.
+    """
+    Read the ``<node_name>: ros__parameters:`` section of a ROS 2 parameter file as a flat dict.
 
-    The section may also be under the wildcards ``/**`` or ``/**/<node_name>`` (the key to use when the node
-    runs in a namespace); all are merged, the more specific key winning, as rcl does. Nested keys become dotted names (``geometry: base_anchors:`` -> ``geometry.base_anchors``).
-    With ``model_only`` (default) only model parameters (those of :data:`PARAMETER_SPECS`) are returned;
-    otherwise the node-only parameters of the same file (limits, sync, QoS) are included too.
+    The section may also be under the wildcards ``/**`` or ``/**/<node_name>`` (the key to use when
+    the node runs in a namespace); all are merged, the more specific key winning, as rcl does.
+    Nested keys become dotted names (``geometry: base_anchors:`` -> ``geometry.base_anchors``).
+    With ``model_only`` (default) only model parameters (those of :data:`PARAMETER_SPECS`) are
+    returned; otherwise the node-only parameters of the same file (limits, sync, QoS) are included
+    too.
     """
     import yaml  # local: the core does not need yaml for anything else
 
@@ -460,18 +619,23 @@ def load_parameter_file(
 
 @dataclass(frozen=True, eq=False)
 class PlatformParameters:
-    """Validated geometry and inertial parameters, as NumPy arrays (read-only).
+    """
+    Validated geometry and inertial parameters, as NumPy arrays (read-only).
 
-    Build with :meth:`default`, :meth:`from_yaml`, :meth:`from_flat_dict` or :meth:`replace`; every path
-    runs :func:`validate_parameters`. Shapes and frames: ``base_anchors`` (6, 3) A_i in R_b [m];
-    ``platform_anchors`` (6, 3) b_i in R_p [m]; ``gravity`` (3,) g in R_b [m/s^2]; ``cylinder_inertia``,
-    ``piston_inertia`` (3,) principal moments in leg axes [kg m^2]; ``platform_com`` (3,) g_p in R_p [m];
-    ``platform_inertia`` (3,) principal moments about G in R_p axes [kg m^2]. ``warnings`` lists the
-    validator's warnings.
+    Build with :meth:`default`, :meth:`from_yaml`, :meth:`from_flat_dict` or :meth:`replace`; every
+    path runs :func:`validate_parameters`. Shapes and frames: ``base_anchors`` (6, 3) A_i in R_b
+    [m]; ``platform_anchors`` (6, 3) b_i in R_p [m]; ``gravity`` (3,) g in R_b [m/s^2];
+    ``cylinder_inertia``, ``piston_inertia`` (3,) principal moments in leg axes [kg m^2];
+    ``platform_com`` (3,) g_p in R_p [m]; ``platform_inertia`` (3,) principal moments about G in
+    R_p axes [kg m^2]; ``base_joint_axes`` (6, 3) unit a_i in R_b, ``platform_joint_axes`` (6, 3)
+    unit c_i in R_p; ``actuator_*`` the drive parameters (``actuator.*`` of the table, same units).
+    ``warnings`` lists the validator's warnings.
     """
 
     base_anchors: np.ndarray
     platform_anchors: np.ndarray
+    base_joint_axes: np.ndarray
+    platform_joint_axes: np.ndarray
     gravity: np.ndarray
     cylinder_mass: float
     cylinder_com: float
@@ -484,8 +648,19 @@ class PlatformParameters:
     platform_mass: float
     platform_com: np.ndarray
     platform_inertia: np.ndarray
+    actuator_screw_lead: float
+    actuator_gear_ratio: float
+    actuator_efficiency: float
+    actuator_rotor_inertia: float
+    actuator_screw_inertia: float
+    actuator_viscous_friction: float
+    actuator_coulomb_friction: float
+    actuator_coulomb_velocity: float
+    actuator_torque_constant: float
+    actuator_zero_length: float
     base_frame: str = 'stewart_base'
     joint_names: tuple[str, ...] = tuple(f'leg_{i}' for i in range(1, 7))
+    actuator_joint_names: tuple[str, ...] = tuple(f'motor_{i}' for i in range(1, 7))
     warnings: tuple[str, ...] = ()
 
     # attribute name <-> ROS parameter name
@@ -506,11 +681,24 @@ class PlatformParameters:
         'platform_mass': 'platform.mass',
         'platform_com': 'platform.com',
         'platform_inertia': 'platform.inertia',
+        'base_joint_axes': 'geometry.base_joint_axes',
+        'platform_joint_axes': 'geometry.platform_joint_axes',
+        'actuator_screw_lead': 'actuator.screw_lead',
+        'actuator_gear_ratio': 'actuator.gear_ratio',
+        'actuator_efficiency': 'actuator.efficiency',
+        'actuator_rotor_inertia': 'actuator.rotor_inertia',
+        'actuator_screw_inertia': 'actuator.screw_inertia',
+        'actuator_viscous_friction': 'actuator.viscous_friction',
+        'actuator_coulomb_friction': 'actuator.coulomb_friction',
+        'actuator_coulomb_velocity': 'actuator.coulomb_velocity',
+        'actuator_torque_constant': 'actuator.torque_constant',
+        'actuator_zero_length': 'actuator.zero_length',
+        'actuator_joint_names': 'actuator.joint_names',
     }
 
     @classmethod
     def from_flat_dict(cls, values: Mapping[str, Any]) -> 'PlatformParameters':
-        """Validate a flat ``{ros_name: value}`` dict (missing names take defaults) and build the parameters."""
+        """Validate a flat ``{ros_name: value}`` dict (missing names: defaults) and build it."""
         canonical, warnings = validate_parameters(values)
 
         def arr(name: str, shape: tuple[int, ...]) -> np.ndarray:
@@ -521,6 +709,8 @@ class PlatformParameters:
         return cls(
             base_anchors=arr('geometry.base_anchors', (6, 3)),
             platform_anchors=arr('geometry.platform_anchors', (6, 3)),
+            base_joint_axes=arr('geometry.base_joint_axes', (6, 3)),
+            platform_joint_axes=arr('geometry.platform_joint_axes', (6, 3)),
             gravity=arr('gravity', (3,)),
             cylinder_mass=canonical['cylinder.mass'],
             cylinder_com=canonical['cylinder.com'],
@@ -533,23 +723,29 @@ class PlatformParameters:
             platform_mass=canonical['platform.mass'],
             platform_com=arr('platform.com', (3,)),
             platform_inertia=arr('platform.inertia', (3,)),
+            **{
+                field: canonical[name]
+                for field, name in cls._FIELD_TO_PARAM.items()
+                if name.startswith('actuator.') and name != 'actuator.joint_names'
+            },
             base_frame=canonical['base_frame'],
             joint_names=tuple(canonical['joint_names']),
+            actuator_joint_names=tuple(canonical['actuator.joint_names']),
             warnings=tuple(warnings),
         )
 
     @classmethod
     def default(cls) -> 'PlatformParameters':
-        """Table 1 of the paper with the default geometry (the values of ``config/stewart_platform.yaml``)."""
+        """Return Table 1 with the default geometry (the values of the config/ parameter file)."""
         return cls.from_flat_dict({})
 
     @classmethod
     def from_yaml(cls, path: str | Path, node_name: str = NODE_NAME) -> 'PlatformParameters':
-        """Load and validate the ``<node_name>: ros__parameters:`` section of a ROS 2 parameter file."""
+        """Load and validate the ``<node_name>: ros__parameters:`` section of a parameter file."""
         return cls.from_flat_dict(load_parameter_file(path, node_name))
 
     def to_flat_dict(self) -> dict[str, Any]:
-        """The parameters as a flat ``{ros_name: value}`` dict of floats, lists and strings."""
+        """Return the parameters as a flat ``{ros_name: value}`` dict of floats, lists, strings."""
         out: dict[str, Any] = {}
         for field, name in self._FIELD_TO_PARAM.items():
             v = getattr(self, field)
@@ -561,7 +757,7 @@ class PlatformParameters:
         return out
 
     def replace(self, **changes: Any) -> 'PlatformParameters':
-        """A validated copy with some fields changed, by attribute name (``piston_mass=2.0``)."""
+        """Return a validated copy with some fields changed by attribute (``piston_mass=2.0``)."""
         unknown = set(changes) - set(self._FIELD_TO_PARAM)
         if unknown:
             raise TypeError(
