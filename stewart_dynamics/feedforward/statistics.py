@@ -10,17 +10,29 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, Iterable, List, Optional, Tuple
 
 import numpy as np
 
 from stewart_dynamics.feedforward.reasons import DROP_REASONS, REJECT_REASONS
 
-__all__ = ['LEVEL_OK', 'LEVEL_WARN', 'FeedforwardStatistics']
+__all__ = [
+    'LEVEL_OK',
+    'LEVEL_WARN',
+    'KEY_PUBLISHED_TOTAL',
+    'KEY_PENDING',
+    'FeedforwardStatistics',
+    'ReportTotals',
+    'report_totals',
+]
 
 #: diagnostic_msgs/DiagnosticStatus.OK and WARN as integers.
 LEVEL_OK = 0
 LEVEL_WARN = 1
+#: Report keys of the published total and of the partial setpoints buffered (besides the counts
+#: ``rejected.<reason>`` and ``dropped.<reason>``).
+KEY_PUBLISHED_TOTAL = 'published setpoints (total)'
+KEY_PENDING = 'pending partial setpoints'
 
 
 @dataclass
@@ -118,7 +130,7 @@ class FeedforwardStatistics:
         n = w.published
         values: List[Tuple[str, str]] = [
             ('setpoint rate [Hz]', f'{n / period_s:.1f}'),
-            ('published setpoints (total)', str(self.published)),
+            (KEY_PUBLISHED_TOTAL, str(self.published)),
             ('compute time mean [ms]', f'{w.compute_ns_sum / n * ms:.4f}' if n else 'n/a'),
             ('compute time max [ms]', f'{w.compute_ns_max * ms:.4f}' if n else 'n/a'),
             (
@@ -134,7 +146,7 @@ class FeedforwardStatistics:
             ('worst conditioning [-]', f'{w.worst_condition:.4g}' if n else 'n/a'),
             ('rejected in period', str(w.rejected)),
             ('dropped partial setpoints in period', str(w.dropped)),
-            ('pending partial setpoints', str(pending)),
+            (KEY_PENDING, str(pending)),
         ]
         values += [(k, str(v)) for k, v in self.counts().items()]
         values += [
@@ -149,3 +161,44 @@ class FeedforwardStatistics:
             level = LEVEL_OK
             message = 'ok' if n else 'ok, no setpoints'
         return level, message, values
+
+
+@dataclass(frozen=True)
+class ReportTotals:
+    """
+    The totals a report (:meth:`FeedforwardStatistics.report`) carries, read back from its values.
+
+    ``published`` and ``pending`` setpoints; ``counts``: ``{'rejected.<reason>': n,
+    'dropped.<reason>': n}`` as :meth:`FeedforwardStatistics.counts` returns them.
+    """
+
+    published: int
+    pending: int
+    counts: Dict[str, int]
+
+    def minus(self, baseline: 'ReportTotals') -> 'ReportTotals':
+        """Return what happened since ``baseline`` (``pending`` stays the current one)."""
+        keys = list(self.counts) + [k for k in baseline.counts if k not in self.counts]
+        return ReportTotals(
+            self.published - baseline.published,
+            self.pending,
+            {k: self.counts.get(k, 0) - baseline.counts.get(k, 0) for k in keys},
+        )
+
+
+def report_totals(values: Iterable[Tuple[str, str]]) -> Optional[ReportTotals]:
+    """
+    Read the totals back from a report's key/value strings (e.g. a /diagnostics status).
+
+    Returns ``None`` when the values are not a report of this module (a key is missing).
+    """
+    table = dict(values)
+    try:
+        published = int(table[KEY_PUBLISHED_TOTAL])
+        pending = int(table[KEY_PENDING])
+        counts = {
+            k: int(v) for k, v in table.items() if k.startswith(('rejected.', 'dropped.'))
+        }
+    except (KeyError, ValueError):
+        return None
+    return ReportTotals(published, pending, counts)
