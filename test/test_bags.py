@@ -1,17 +1,28 @@
-"""rosbag2 MCAP reading/writing (stewart_dynamics.tools.bags), checked against two independent readers:
-rosbags (AnyReader, reads metadata.yaml) and mcap_ros2.reader."""
+"""
+rosbag2 MCAP reading and writing (stewart_dynamics.tools.bags).
+
+Checked against two independent readers: rosbags (AnyReader, reads metadata.yaml) and
+mcap_ros2.reader. Topic names come from the one topic table.
+"""
 
 import os
-import warnings
 from pathlib import Path
+import warnings
 
 import numpy as np
 import pytest
-import yaml
-
+from stewart_dynamics.feedforward import topics
 from stewart_dynamics.tools import bags
 from stewart_dynamics.tools.bags import BagError
 from stewart_dynamics.tools.trajectory import paper_trajectory
+import yaml
+
+SETPOINT_TOPICS = bags.topic_map(topics.SETPOINT_PARTS)
+TRAJECTORY_TOPICS = bags.topic_map((topics.TRAJECTORY,))
+OUTPUT_TOPICS = bags.topic_map(topics.OUTPUTS)
+POSE, TWIST, ACCEL, TRAJECTORY, FEEDFORWARD, EFFORT = (
+    topics.absolute(t) for t in topics.INPUTS + topics.OUTPUTS
+)
 
 with warnings.catch_warnings():
     warnings.simplefilter('ignore', DeprecationWarning)
@@ -54,13 +65,13 @@ def test_msgdefs_and_hashes_match_the_jazzy_typestore(msgtype):
 
 @pytest.mark.parametrize('name', ['sp', 'sp.mcap'])
 def test_setpoint_bag_opens_with_both_readers(tmp_path, series, name):
-    out = bags.write_bag(tmp_path / name, bags.SETPOINT_TOPICS, bags.setpoint_messages(series))
+    out = bags.write_bag(tmp_path / name, SETPOINT_TOPICS, bags.setpoint_messages(series))
     n = len(series)
     for read in (rosbags_read, mcap_read):
         msgs = read(out)
         assert len(msgs) == 3 * n
-        poses = [m for m in msgs if m[0] == bags.POSE_TOPIC]
-        assert [m[1] for m in poses] == [bags.POSE_TYPE] * n
+        poses = [m for m in msgs if m[0] == POSE]
+        assert [m[1] for m in poses] == [topics.POSE.type] * n
         stamps = [m[3].header.stamp.sec * 10**9 + m[3].header.stamp.nanosec for m in poses]
         assert stamps == series.stamps.tolist()
         assert [m[2] for m in poses] == series.stamps.tolist()  # log time = stamp
@@ -72,7 +83,7 @@ def test_setpoint_bag_opens_with_both_readers(tmp_path, series, name):
             [
                 [m[3].accel.linear.x, m[3].accel.linear.y, m[3].accel.linear.z]
                 for m in msgs
-                if m[0] == bags.ACCEL_TOPIC
+                if m[0] == ACCEL
             ]
         )
         np.testing.assert_array_equal(acc, series.linear_acceleration)
@@ -80,7 +91,7 @@ def test_setpoint_bag_opens_with_both_readers(tmp_path, series, name):
 
 
 def test_directory_layout_and_metadata(tmp_path, series):
-    out = bags.write_bag(tmp_path / 'bag', bags.SETPOINT_TOPICS, bags.setpoint_messages(series))
+    out = bags.write_bag(tmp_path / 'bag', SETPOINT_TOPICS, bags.setpoint_messages(series))
     assert sorted(os.listdir(out)) == ['bag_0.mcap', 'metadata.yaml']
     assert os.listdir(tmp_path) == ['bag']  # no temporary left behind
     info = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
@@ -92,7 +103,7 @@ def test_directory_layout_and_metadata(tmp_path, series):
     counts = {
         t['topic_metadata']['name']: t['message_count'] for t in info['topics_with_message_count']
     }
-    assert counts == {t: len(series) for t in bags.SETPOINT_TOPICS}
+    assert counts == {t: len(series) for t in SETPOINT_TOPICS}
     for t in info['topics_with_message_count']:
         assert t['topic_metadata']['serialization_format'] == 'cdr'
     from rosbags.highlevel import AnyReader
@@ -108,13 +119,13 @@ def test_output_messages_open_with_both_readers(tmp_path):
     V, F = L + 1, L * 100 - 3
     out = bags.write_bag(
         tmp_path / 'ff.mcap',
-        bags.OUTPUT_TOPICS,
+        OUTPUT_TOPICS,
         bags.feedforward_messages(stamps, L, V, F, [f'leg_{i}' for i in range(1, 7)], 'base'),
     )
     for read in (rosbags_read, mcap_read):
         msgs = read(out)
-        js = [m[3] for m in msgs if m[0] == bags.FEEDFORWARD_TOPIC]
-        ef = [m[3] for m in msgs if m[0] == bags.EFFORT_TOPIC]
+        js = [m[3] for m in msgs if m[0] == FEEDFORWARD]
+        ef = [m[3] for m in msgs if m[0] == EFFORT]
         assert len(js) == 2 and len(ef) == 2
         np.testing.assert_array_equal(np.array([list(m.position) for m in js]), L)
         np.testing.assert_array_equal(np.array([list(m.velocity) for m in js]), V)
@@ -132,15 +143,15 @@ def test_output_messages_open_with_both_readers(tmp_path):
 
 
 def test_trajectory_message_form_reads_as_the_same_setpoints(tmp_path, series):
-    a = bags.write_bag(tmp_path / 'three', bags.SETPOINT_TOPICS, bags.setpoint_messages(series))
+    a = bags.write_bag(tmp_path / 'three', SETPOINT_TOPICS, bags.setpoint_messages(series))
     b = bags.write_bag(
         tmp_path / 'traj',
-        {bags.TRAJECTORY_TOPIC: bags.TRAJECTORY_TYPE},
+        TRAJECTORY_TOPICS,
         bags.multidof_messages(series, points_per_message=7),
     )
     assert len(rosbags_read(b)) == -(-len(series) // 7)
     ra, rb = bags.read_setpoints(a), bags.read_setpoints(b)
-    assert ra.source == 'three_topics' and rb.source == 'trajectory'
+    assert ra.frame_id == rb.frame_id == 'stewart_base'
     np.testing.assert_array_equal(ra.stamps, series.stamps)
     np.testing.assert_array_equal(rb.stamps, series.stamps)
     for name in (
@@ -158,20 +169,20 @@ def test_trajectory_message_form_reads_as_the_same_setpoints(tmp_path, series):
 def test_writer_is_atomic(tmp_path, series):
     target = tmp_path / 'bag'
     with pytest.raises(RuntimeError):
-        with bags.BagWriter(target, bags.SETPOINT_TOPICS) as w:
+        with bags.BagWriter(target, SETPOINT_TOPICS) as w:
             for topic, t, msg in bags.setpoint_messages(series):
                 w.write(topic, t, msg)
             raise RuntimeError('boom')
     assert os.listdir(tmp_path) == []
     # an existing bag is replaced only on success
-    bags.write_bag(target, bags.SETPOINT_TOPICS, bags.setpoint_messages(series))
+    bags.write_bag(target, SETPOINT_TOPICS, bags.setpoint_messages(series))
     before = (target / 'bag_0.mcap').read_bytes()
     with pytest.raises(RuntimeError):
-        with bags.BagWriter(target, bags.SETPOINT_TOPICS) as w:
+        with bags.BagWriter(target, SETPOINT_TOPICS) as w:
             raise RuntimeError('boom')
     assert (target / 'bag_0.mcap').read_bytes() == before
     short = paper_trajectory(10.0, 1.0)
-    bags.write_bag(target, bags.SETPOINT_TOPICS, bags.setpoint_messages(short))
+    bags.write_bag(target, SETPOINT_TOPICS, bags.setpoint_messages(short))
     assert len(bags.read_setpoints(target)) == len(short)
     assert sorted(os.listdir(tmp_path)) == ['bag']
 
@@ -195,11 +206,14 @@ def test_pairing_by_stamp():
     P = [_msg('p', s) for s in (30, 10, 20)]
     T = [_msg('t', s) for s in (10, 20, 30)]
     A = [_msg('a', s) for s in (20, 30, 10)]
-    raw = bags.pair_setpoints(P, T, A)
-    assert raw.stamps.tolist() == [10, 20, 30]
+    setpoints = bags.pair_setpoints(P, T, A)
+    assert [sp.stamp_ns for sp in setpoints] == [10, 20, 30]
+    assert setpoints[0].values[3:7] == (0.0, 0.0, 0.0, 1.0)
+    assert setpoints[0].frame_ids == ('stewart_base',) * 3
     with pytest.raises(
         BagError,
-        match=r'1 unpaired setpoint stamp\(s\); first at 0.000000020 s has pose\+accel but no twist',
+        match=r'1 unpaired setpoint stamp\(s\); first at 0.000000020 s has pose\+accel but no '
+        'twist',
     ):
         bags.pair_setpoints(P, T[:1] + T[2:], A)
     with pytest.raises(BagError, match='duplicate twist setpoint'):
@@ -207,7 +221,7 @@ def test_pairing_by_stamp():
 
 
 def test_bad_inputs_raise_one_line_bag_errors(tmp_path, series):
-    good = bags.write_bag(tmp_path / 'good', bags.SETPOINT_TOPICS, bags.setpoint_messages(series))
+    good = bags.write_bag(tmp_path / 'good', SETPOINT_TOPICS, bags.setpoint_messages(series))
     mcap = good / 'good_0.mcap'
     data = mcap.read_bytes()
 
@@ -225,7 +239,7 @@ def test_bad_inputs_raise_one_line_bag_errors(tmp_path, series):
     )
     corrupt = bytearray(data)
     mid = len(data) // 3
-    corrupt[mid : mid + 64] = bytes(64)
+    corrupt[mid:mid + 64] = bytes(64)
     (tmp_path / 'corrupt.mcap').write_bytes(bytes(corrupt))
     assert 'corrupt or truncated' in err(tmp_path / 'corrupt.mcap')
     (tmp_path / 'text.mcap').write_text('not a bag')
@@ -234,14 +248,14 @@ def test_bad_inputs_raise_one_line_bag_errors(tmp_path, series):
     assert 'no metadata.yaml' in err(tmp_path / 'emptydir')
     os.remove(mcap)
     assert 'missing' in err(good)
-    other = bags.write_bag(tmp_path / 'other.mcap', bags.OUTPUT_TOPICS, [])
+    other = bags.write_bag(tmp_path / 'other.mcap', OUTPUT_TOPICS, [])
     assert 'no setpoint topics' in err(other)
     wrong = bags.write_bag(
         tmp_path / 'wrong.mcap',
         {
-            bags.POSE_TOPIC: bags.TWIST_TYPE,
-            bags.TWIST_TOPIC: bags.TWIST_TYPE,
-            bags.ACCEL_TOPIC: bags.ACCEL_TYPE,
+            POSE: topics.TWIST.type,
+            TWIST: topics.TWIST.type,
+            ACCEL: topics.ACCEL.type,
         },
         [],
     )
@@ -249,7 +263,49 @@ def test_bad_inputs_raise_one_line_bag_errors(tmp_path, series):
         'has type geometry_msgs/msg/TwistStamped, expected geometry_msgs/msg/PoseStamped'
         in err(wrong)
     )
-    partial = bags.write_bag(tmp_path / 'partial.mcap', {bags.POSE_TOPIC: bags.POSE_TYPE}, [])
+    partial = bags.write_bag(tmp_path / 'partial.mcap', {POSE: topics.POSE.type}, [])
     assert 'missing' in err(partial)
-    empty = bags.write_bag(tmp_path / 'empty.mcap', bags.SETPOINT_TOPICS, [])
+    empty = bags.write_bag(tmp_path / 'empty.mcap', SETPOINT_TOPICS, [])
     assert 'hold no messages' in err(empty)
+
+
+def test_input_topics_of_mixed_and_namespaced_bags(tmp_path, series):
+    both = bags.write_bag(
+        tmp_path / 'both.mcap',
+        dict(SETPOINT_TOPICS, **TRAJECTORY_TOPICS),
+        list(bags.setpoint_messages(series.select(slice(0, 50))))
+        + list(bags.multidof_messages(series.select(slice(50, None)), 7)),
+    )
+    assert set(bags.input_topics(both)) == {POSE, TWIST, ACCEL, TRAJECTORY}
+    np.testing.assert_array_equal(bags.read_setpoints(both).values, series.values)
+    assert bags.message_counts(both)[POSE] == 50
+    ns = bags.write_bag(
+        tmp_path / 'ns',
+        bags.topic_map(topics.SETPOINT_PARTS, '/hexapod'),
+        bags.setpoint_messages(series, namespace='/hexapod'),
+    )
+    assert set(bags.input_topics(ns, '/hexapod/')) == {
+        '/hexapod/platform/pose_setpoint',
+        '/hexapod/platform/twist_setpoint',
+        '/hexapod/platform/accel_setpoint',
+    }
+    np.testing.assert_array_equal(bags.read_setpoints(ns, '/hexapod').stamps, series.stamps)
+    with pytest.raises(BagError, match='no setpoint topics'):
+        bags.input_topics(ns)
+
+
+def test_messages_use_the_stamp_codec(tmp_path):
+    assert bags.time_dict(1_000_000_005) == {'sec': 1, 'nanosec': 5}
+    assert bags.time_dict(-1) == {'sec': -1, 'nanosec': 999_999_999}
+    s = paper_trajectory(10.0, 1.0, start_ns=7)
+    (_, _, msg), = bags.multidof_messages(s, points_per_message=100)
+    assert msg['header']['stamp'] == {'sec': 0, 'nanosec': 7}
+    assert msg['points'][-1]['time_from_start'] == {'sec': 1, 'nanosec': 0}
+    entries = list(
+        bags.feedforward_messages(
+            np.array([-5, 3]), np.zeros((2, 6)), np.zeros((2, 6)), np.ones((2, 6)), 'abcdef', 'b',
+            effort_command=False,
+        )
+    )  # fmt: skip
+    assert [(t, log) for t, log, _ in entries] == [(FEEDFORWARD, 0), (FEEDFORWARD, 3)]
+    assert entries[0][2]['header']['stamp'] == {'sec': -1, 'nanosec': 999_999_995}

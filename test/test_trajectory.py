@@ -1,17 +1,21 @@
-"""The paper's section 8 setpoint stream (stewart_dynamics.tools.trajectory): exact ends, consistent derivatives,
-the stated orientation, sensible leg lengths, integer stamps."""
+"""
+The paper's section 8 setpoint stream (stewart_dynamics.tools.trajectory).
+
+Exact ends, consistent derivatives, the stated orientation (through the core's one quaternion
+helper), sensible leg lengths, integer stamps, and the setpoint batch it is.
+"""
 
 import math
 
 import numpy as np
 import pytest
 
+from stewart_dynamics.core.kinematics import quaternion_to_rotation
+from stewart_dynamics.feedforward.setpoints import LAYOUT, SetpointBatch
 from stewart_dynamics.tools.trajectory import (
     DEFAULT_START_NS,
     HOME_POSITION,
-    SetpointSeries,
     paper_trajectory,
-    quaternion_to_matrix,
     quaternion_xyz,
     quintic,
 )
@@ -34,7 +38,7 @@ def _rz(a):
 
 def test_orientation_is_rx_ry_rz_of_the_paper():
     s = paper_trajectory(100.0, 1.0)
-    R = quaternion_to_matrix(s.orientation)
+    R = quaternion_to_rotation(s.orientation)
     expected = _rx(math.radians(15)) @ _ry(math.radians(10)) @ _rz(math.radians(5))
     np.testing.assert_allclose(R, np.broadcast_to(expected, R.shape), atol=1e-14)
     np.testing.assert_allclose(np.linalg.norm(s.orientation, axis=1), 1.0, atol=1e-15)
@@ -42,14 +46,10 @@ def test_orientation_is_rx_ry_rz_of_the_paper():
 
 
 def test_quaternion_xyz_single_axes():
+    for q, R in ((quaternion_xyz(0.3, 0, 0), _rx(0.3)), (quaternion_xyz(0, 0.3, 0), _ry(0.3))):
+        np.testing.assert_allclose(quaternion_to_rotation(q[None])[0], R, atol=1e-15)
     np.testing.assert_allclose(
-        quaternion_to_matrix(quaternion_xyz(0.3, 0, 0)), _rx(0.3), atol=1e-15
-    )
-    np.testing.assert_allclose(
-        quaternion_to_matrix(quaternion_xyz(0, 0.3, 0)), _ry(0.3), atol=1e-15
-    )
-    np.testing.assert_allclose(
-        quaternion_to_matrix(quaternion_xyz(0, 0, 0.3)), _rz(0.3), atol=1e-15
+        quaternion_to_rotation(quaternion_xyz(0, 0, 0.3)[None])[0], _rz(0.3), atol=1e-15
     )
 
 
@@ -105,7 +105,7 @@ def test_leg_lengths_stay_well_inside_the_default_limits():
 
     p = PlatformParameters.default()
     s = paper_trajectory(200.0, 4.0)
-    R = quaternion_to_matrix(s.orientation)
+    R = quaternion_to_rotation(s.orientation)
     B = s.position[:, None, :] + np.einsum('nij,kj->nki', R, p.platform_anchors)
     L = np.linalg.norm(B - p.base_anchors[None], axis=2)
     assert L.min() > 0.7 and L.max() < 0.95  # node limits are [0.6, 1.1] m
@@ -118,20 +118,23 @@ def test_bad_rate_or_duration(rate, duration):
         paper_trajectory(rate, duration)
 
 
-def test_series_validates_shapes_and_order():
+def test_the_stream_is_a_setpoint_batch_with_increasing_stamps():
+    s = paper_trajectory(10.0, 1.0, frame_id='base')
+    assert isinstance(s, SetpointBatch) and s.frame_id == 'base'
+    assert s.values.shape == (11, 19) and np.all(np.diff(s.stamps) > 0)
+    start = 0
+    for name, width in LAYOUT:  # the views are the columns of the one layout
+        np.testing.assert_array_equal(getattr(s, name), s.values[:, start:start + width])
+        start += width
+    first = next(iter(s))
+    assert first.stamp_ns == s.stamps[0] and first.values == tuple(s.values[0])
+    assert first.frame_ids == ('base',)
+
+
+def test_batch_validates_shapes():
     s = paper_trajectory(10.0, 1.0)
-    with pytest.raises(ValueError, match='strictly increasing'):
-        SetpointSeries(
-            s.stamps[::-1].copy(),
-            s.position,
-            s.orientation,
-            s.linear_velocity,
-            s.angular_velocity,
-            s.linear_acceleration,
-            s.angular_acceleration,
-        )
     with pytest.raises(ValueError, match='orientation'):
-        SetpointSeries(
+        SetpointBatch.from_vectors(
             s.stamps,
             s.position,
             s.orientation[:, :3],
@@ -140,3 +143,5 @@ def test_series_validates_shapes_and_order():
             s.linear_acceleration,
             s.angular_acceleration,
         )
+    with pytest.raises(ValueError, match='integer'):
+        SetpointBatch(s.stamps.astype(float), s.values)

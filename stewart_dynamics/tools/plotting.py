@@ -1,37 +1,46 @@
-"""The equivalents of the paper's Figs. 3-9 as one PNG (matplotlib, Agg backend, no display needed).
+"""
+The equivalents of the paper's Figs. 3-9 as one PNG (matplotlib, Agg backend, no display needed).
 
 Panels, against time since the first setpoint [s]:
 
-* Fig. 3 platform position C in R_b, relative to the first setpoint [m]; Fig. 4 platform velocity [m/s]; Fig. 5 platform acceleration
-  [m/s^2] (from the setpoint bag);
-* Fig. 6 leg lengths l_i [m]; Fig. 7 leg rates dl_i/dt [m/s]; Fig. 9 actuator forces Gamma_i [N] (from the
-  output bag when given, else recomputed);
+* Fig. 3 platform position C in R_b, relative to the first setpoint [m]; Fig. 4 platform velocity
+  [m/s]; Fig. 5 platform acceleration [m/s^2] (from the setpoints);
+* Fig. 6 leg lengths l_i [m]; Fig. 7 leg rates dl_i/dt [m/s]; Fig. 9 actuator forces Gamma_i [N]
+  (from the output bag when given, else recomputed);
 * Fig. 8 leg accelerations d2l_i/dt2 [m/s^2]: always recomputed with the core from the setpoints
   (JointState has no acceleration field);
 * an extra panel: the path of C seen from above (x-y in R_b) [m].
+
+matplotlib is imported by :func:`plot_figures` only.
 """
 
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
-from typing import Any
+import tempfile
+from typing import Any, Dict, Optional
 
 import numpy as np
 
-from stewart_dynamics.tools.bags import BagError, FeedforwardSeries, RawSetpoints
+from stewart_dynamics.feedforward.setpoints import SetpointBatch
+from stewart_dynamics.tools.bags import BagError, FeedforwardSeries
 
 __all__ = ['figure_data', 'plot_figures']
 
 
-def figure_data(raw: RawSetpoints, ff: FeedforwardSeries | None, model: Any) -> dict:
-    """The arrays of the figure (pure): ``t`` (N,) [s] and the platform quantities of every setpoint;
-    ``t_legs`` (M,) [s] with leg ``lengths``, ``rates``, ``forces`` (from ``ff`` if given, at its stamps)
-    and ``accelerations`` (core, at the same stamps). Stamps of ``ff`` absent from the setpoints raise
-    :class:`BagError`."""
-    t0 = int(raw.stamps[0])
-    t = (raw.stamps - t0).astype(float) / 1e9
+def figure_data(
+    raw: SetpointBatch, ff: Optional[FeedforwardSeries], model: Any
+) -> Dict[str, Any]:
+    """
+    Return the arrays of the figure (pure).
+
+    ``t`` (N,) [s] and the platform quantities of every setpoint of ``raw``; ``t_legs`` (M,) [s]
+    with leg ``lengths``, ``rates``, ``forces`` (from ``ff`` if given, at its stamps) and
+    ``accelerations`` (the core, at the same stamps). Stamps of ``ff`` absent from the setpoints
+    raise :class:`BagError`; a setpoint the core refuses raises ValueError.
+    """
+    t = raw.times
     q = raw.orientation  # the core normalises within QUATERNION_NORM_TOL and refuses the rest
     if ff is not None and len(ff):
         index = {int(s): k for k, s in enumerate(raw.stamps)}
@@ -68,7 +77,7 @@ def figure_data(raw: RawSetpoints, ff: FeedforwardSeries | None, model: Any) -> 
 
 
 def plot_figures(
-    raw: RawSetpoints, ff: FeedforwardSeries | None, model: Any, output: Path
+    raw: SetpointBatch, ff: Optional[FeedforwardSeries], model: Any, output: Path
 ) -> Path:
     """Draw the figure of :func:`figure_data` and write it atomically to ``output`` (PNG)."""
     import matplotlib

@@ -1,49 +1,49 @@
-"""Setpoint streams for the platform: the data type and the paper's section 8 trajectory (pure NumPy).
+"""
+The paper's section 8 setpoint stream, as a setpoint batch (pure NumPy).
 
-A :class:`SetpointSeries` is N platform setpoints, each at its own integer-nanosecond stamp, everything
-expressed in the base frame ``R_b`` (ROS frame id ``frame_id``) in SI units:
+:func:`paper_trajectory` returns a
+:class:`~stewart_dynamics.feedforward.setpoints.SetpointBatch`: one setpoint per integer-nanosecond
+stamp, stamps strictly increasing, everything in the base frame ``R_b`` (header frame id
+``frame_id``), SI units.
 
-* ``position`` (N, 3): platform origin C in R_b [m]
-* ``orientation`` (N, 4): unit quaternion (x, y, z, w) of the platform frame R_p in R_b
-* ``linear_velocity`` / ``linear_acceleration`` (N, 3): dC/dt, d2C/dt2 in R_b [m/s, m/s^2]
-* ``angular_velocity`` / ``angular_acceleration`` (N, 3): omega_p, d omega_p/dt in R_b [rad/s, rad/s^2]
+Paper trajectory (section 8 of Fried, Djouani, Borojeni, Iqbal). The paper states the constant
+orientation (alpha = 15 deg, beta = 10 deg, gamma = 5 deg, ``R = Rx(alpha) Ry(beta) Rz(gamma)``)
+and the home pose ``p_C = [0, 0, 0.78] m`` but gives no numbers for the Cartesian motion, so this
+module chooses one (documented in docs/tools.md):
 
-Paper trajectory (section 8 of Fried, Djouani, Borojeni, Iqbal). The paper states the constant orientation
-(alpha = 15 deg, beta = 10 deg, gamma = 5 deg, ``R = Rx(alpha) Ry(beta) Rz(gamma)``) and the home pose
-``p_C = [0, 0, 0.78] m`` but gives no numbers for the Cartesian motion, so this module chooses one
-(documented in docs/tools.md):
-
-    tau = t / T in [0, 1],   s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5        (quintic, "minimum jerk")
-    theta(t) = 2 pi s(t / T)                                               (one loop, rad)
+    tau = t / T in [0, 1],   s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5   (quintic, "minimum jerk")
+    theta(t) = 2 pi s(t / T)                                          (one loop, rad)
     x = p_C,x + a_x sin(theta)
     y = p_C,y + a_y sin(2 theta)
     z = p_C,z + a_z (1 - cos(theta)) / 2
 
-a figure-of-eight in x-y that rises by ``a_z`` half way, with ``a = (0.04, 0.03, 0.02) m`` by default.
-The path is closed, starts and stops at the home pose; since ``dtheta/dt`` and ``d2theta/dt2`` vanish at
-t = 0 and t = T, velocity and acceleration are exactly zero at both ends. Velocity and acceleration are the
-analytic chain-rule derivatives (``p' = p_theta theta'``, ``p'' = p_thetatheta theta'^2 + p_theta
-theta''``), mutually consistent to rounding. The orientation is constant: zero angular velocity and
-acceleration.
+a figure-of-eight in x-y that rises by ``a_z`` half way, with ``a = (0.04, 0.03, 0.02) m`` by
+default. The path is closed, starts and stops at the home pose; since ``dtheta/dt`` and
+``d2theta/dt2`` vanish at t = 0 and t = T, velocity and acceleration are exactly zero at both ends.
+Velocity and acceleration are the analytic chain-rule derivatives (``p' = p_theta theta'``, ``p'' =
+p_thetatheta theta'^2 + p_theta theta''``), mutually consistent to rounding. The orientation is
+constant: zero angular velocity and acceleration.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import Sequence, Tuple
 
 import numpy as np
 
+from stewart_dynamics.feedforward.setpoints import SetpointBatch
+from stewart_dynamics.feedforward.stamps import NS_PER_S
+
 __all__ = [
-    'SetpointSeries',
     'HOME_POSITION',
     'PAPER_ANGLES_DEG',
     'DEFAULT_AMPLITUDE',
     'DEFAULT_RATE_HZ',
     'DEFAULT_DURATION_S',
     'DEFAULT_START_NS',
+    'DEFAULT_FRAME_ID',
     'quaternion_xyz',
-    'quaternion_to_matrix',
     'quintic',
     'paper_trajectory',
 ]
@@ -54,77 +54,19 @@ HOME_POSITION = (0.0, 0.0, 0.78)
 PAPER_ANGLES_DEG = (15.0, 10.0, 5.0)
 #: Amplitudes (a_x, a_y, a_z) of the figure-of-eight [m].
 DEFAULT_AMPLITUDE = (0.04, 0.03, 0.02)
+#: Setpoint rate [Hz] and duration [s] of the default stream (4001 setpoints).
 DEFAULT_RATE_HZ = 1000.0
 DEFAULT_DURATION_S = 4.0
-#: First stamp of generated streams [ns since the epoch]: fixed, so that generated bags are reproducible
-#: (2023-11-14T22:13:20Z; any non-zero stamp would do).
-DEFAULT_START_NS = 1_700_000_000 * 1_000_000_000
-
-_NS = 1_000_000_000
-
-
-@dataclass(frozen=True, eq=False)
-class SetpointSeries:
-    """N platform setpoints at integer-nanosecond stamps, in the base frame R_b, SI units.
-
-    See the module docstring for shapes and frames. ``stamps`` (N,) int64 are the header stamps [ns since
-    the epoch] and must be strictly increasing.
-    """
-
-    stamps: np.ndarray
-    position: np.ndarray
-    orientation: np.ndarray
-    linear_velocity: np.ndarray
-    angular_velocity: np.ndarray
-    linear_acceleration: np.ndarray
-    angular_acceleration: np.ndarray
-    frame_id: str = 'stewart_base'
-
-    def __post_init__(self) -> None:
-        stamps = np.asarray(self.stamps)
-        if stamps.ndim != 1 or not np.issubdtype(stamps.dtype, np.integer):
-            raise ValueError('stamps must be a 1-D integer array of nanoseconds')
-        n = stamps.shape[0]
-        for name, width in (
-            ('position', 3),
-            ('orientation', 4),
-            ('linear_velocity', 3),
-            ('angular_velocity', 3),
-            ('linear_acceleration', 3),
-            ('angular_acceleration', 3),
-        ):
-            a = np.asarray(getattr(self, name))
-            if a.shape != (n, width):
-                raise ValueError(f'{name} must have shape ({n}, {width}), got {a.shape}')
-        if n > 1 and not np.all(np.diff(stamps) > 0):
-            raise ValueError('stamps must be strictly increasing')
-
-    def __len__(self) -> int:
-        return int(np.asarray(self.stamps).shape[0])
-
-    @property
-    def times(self) -> np.ndarray:
-        """Seconds since the first stamp, (N,) float (exact integer difference first, then scaled)."""
-        s = np.asarray(self.stamps, dtype=np.int64)
-        return (s - s[0]).astype(float) / _NS if len(s) else np.zeros(0)
-
-    def select(self, mask: np.ndarray) -> 'SetpointSeries':
-        """The setpoints where the boolean ``mask`` (N,) is true."""
-        mask = np.asarray(mask, dtype=bool)
-        return SetpointSeries(
-            stamps=np.asarray(self.stamps)[mask],
-            position=self.position[mask],
-            orientation=self.orientation[mask],
-            linear_velocity=self.linear_velocity[mask],
-            angular_velocity=self.angular_velocity[mask],
-            linear_acceleration=self.linear_acceleration[mask],
-            angular_acceleration=self.angular_acceleration[mask],
-            frame_id=self.frame_id,
-        )
+#: First stamp of generated streams [ns since the epoch]: fixed, so that generated bags are
+#: reproducible (2023-11-14T22:13:20Z; any non-zero stamp would do).
+DEFAULT_START_NS = 1_700_000_000 * NS_PER_S
+#: Header frame id of generated setpoints (the default ``base_frame``).
+DEFAULT_FRAME_ID = 'stewart_base'
 
 
 def quaternion_xyz(alpha: float, beta: float, gamma: float) -> np.ndarray:
-    """Unit quaternion (x, y, z, w) of ``R = Rx(alpha) Ry(beta) Rz(gamma)`` (angles in rad).
+    """
+    Return the unit quaternion (x, y, z, w) of ``R = Rx(alpha) Ry(beta) Rz(gamma)`` [rad].
 
     Hamilton product ``q = qx(alpha) * qy(beta) * qz(gamma)``; rotating a vector of R_p into R_b.
     """
@@ -143,25 +85,9 @@ def quaternion_xyz(alpha: float, beta: float, gamma: float) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
-def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix (..., 3, 3) of unit quaternions (..., 4) in (x, y, z, w) order."""
-    q = np.asarray(q, dtype=float)
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    out = np.empty(q.shape[:-1] + (3, 3))
-    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    out[..., 0, 1] = 2 * (x * y - z * w)
-    out[..., 0, 2] = 2 * (x * z + y * w)
-    out[..., 1, 0] = 2 * (x * y + z * w)
-    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    out[..., 1, 2] = 2 * (y * z - x * w)
-    out[..., 2, 0] = 2 * (x * z - y * w)
-    out[..., 2, 1] = 2 * (y * z + x * w)
-    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
-    return out
-
-
-def quintic(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Quintic time scaling s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 and its tau-derivatives s', s''.
+def quintic(tau: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Return s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 (quintic time scaling), s' and s''.
 
     s(0) = 0, s(1) = 1, s' = s'' = 0 at both ends. ``tau`` is clipped to [0, 1].
     """
@@ -176,18 +102,20 @@ def paper_trajectory(
     rate_hz: float = DEFAULT_RATE_HZ,
     duration_s: float = DEFAULT_DURATION_S,
     *,
-    amplitude=DEFAULT_AMPLITUDE,
-    home=HOME_POSITION,
-    angles_deg=PAPER_ANGLES_DEG,
+    amplitude: Sequence[float] = DEFAULT_AMPLITUDE,
+    home: Sequence[float] = HOME_POSITION,
+    angles_deg: Sequence[float] = PAPER_ANGLES_DEG,
     start_ns: int = DEFAULT_START_NS,
-    frame_id: str = 'stewart_base',
-) -> SetpointSeries:
-    """The section 8 setpoint stream (see the module docstring), sampled at ``rate_hz`` for ``duration_s``.
+    frame_id: str = DEFAULT_FRAME_ID,
+) -> SetpointBatch:
+    """
+    Return the section 8 setpoint stream (module docstring) at ``rate_hz`` for ``duration_s``.
 
-    Setpoint k has stamp ``start_ns + round(k * 1e9 / rate_hz)`` for k = 0..K with K = round(duration_s *
-    rate_hz): both ends (t = 0 and t = duration_s, rest at the home pose) are included. Positions in R_b [m],
-    velocities [m/s], accelerations [m/s^2]; the orientation is the constant ``Rx Ry Rz`` of ``angles_deg``.
-    Raises ValueError for a non-positive or non-finite rate or duration, or fewer than two samples.
+    Setpoint k has stamp ``start_ns + round(k * 1e9 / rate_hz)`` for k = 0..K with K =
+    round(duration_s * rate_hz): both ends (t = 0 and t = duration_s, rest at the home pose) are
+    included. Positions in R_b [m], velocities [m/s], accelerations [m/s^2]; the orientation is the
+    constant ``Rx Ry Rz`` of ``angles_deg``; header frame id ``frame_id``. Raises ValueError for a
+    non-positive or non-finite rate or duration, or fewer than two samples.
     """
     for name, v in (('rate_hz', rate_hz), ('duration_s', duration_s)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -201,7 +129,7 @@ def paper_trajectory(
     offsets = np.rint(k * (1e9 / rate_hz)).astype(np.int64)
     stamps = np.int64(start_ns) + offsets
     T = n_steps / rate_hz  # the exact span of the samples [s]
-    t = offsets.astype(float) / _NS
+    t = offsets.astype(float) / NS_PER_S
 
     s, ds, dds = quintic(t / T)
     theta = 2.0 * math.pi * s
@@ -222,13 +150,13 @@ def paper_trajectory(
     q = quaternion_xyz(*(math.radians(a) for a in angles_deg))
     n = len(stamps)
     zeros = np.zeros((n, 3))
-    return SetpointSeries(
-        stamps=stamps,
-        position=position,
-        orientation=np.tile(q, (n, 1)),
-        linear_velocity=velocity,
-        angular_velocity=zeros.copy(),
-        linear_acceleration=acceleration,
-        angular_acceleration=zeros.copy(),
+    return SetpointBatch.from_vectors(
+        stamps,
+        position,
+        np.tile(q, (n, 1)),
+        velocity,
+        zeros,
+        acceleration,
+        zeros,
         frame_id=frame_id,
     )
