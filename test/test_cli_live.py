@@ -1,106 +1,151 @@
-"""The stewart-dynamics command, live parts (DDS): play through a running node, demo, bounded waits.
+"""
+The stewart-dynamics command, live parts (DDS): play through the node, parity, demo, bounded waits.
 
-The DDS domain is isolated per pytest session by test/conftest.py. Every wait is bounded (play's
---timeout/--grace, subprocess timeouts)."""
+The DDS domain is unique per pytest session (test/conftest.py); the nodes these tests start run in
+namespaces unique to the session, with localhost discovery, so that two sessions (or the node
+tests' own node) never answer each other's setpoints. Every wait is bounded (the player's
+discovery timeout and grace, subprocess timeouts).
+"""
 
 import os
+from pathlib import Path
 import re
 import subprocess
 import sys
-from pathlib import Path
 
+from bad_setpoints import (
+    assert_sizing_rows,
+    bad_setpoint_bag,
+    EXPECTED_COUNTS,
+    nonzero,
+    printed_counts,
+)
 import numpy as np
 import pytest
 
+from stewart_dynamics.feedforward import topics
 from stewart_dynamics.tools import bags, cli
+from stewart_dynamics.tools.compare import compare_feedforward, format_compare
+from stewart_dynamics.tools.node_process import NodeProcess
 from stewart_dynamics.tools.trajectory import paper_trajectory
 
 REPO = Path(__file__).resolve().parent.parent
 PARAMS = REPO / 'config' / 'stewart_platform.yaml'
 TRAJECTORY_BAG = REPO / 'bags' / 'paper_trajectory'
 GOLDEN_BAG = REPO / 'bags' / 'paper_feedforward'
+#: Namespace of this module's nodes: under the session's namespace (test/conftest.py, when it sets
+#: one), not the node tests' own, so that their node and these never answer each other.
+NAMESPACE = os.environ.get('STEWART_TEST_NAMESPACE', f'/stewart_test_{os.getpid()}') + '_cli'
+
+
+@pytest.fixture(scope='module', autouse=True)
+def localhost_discovery():
+    """Discover on this machine only, in the player (this process) and in the nodes it starts."""
+    old = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    yield
+    if old is None:
+        os.environ.pop('ROS_AUTOMATIC_DISCOVERY_RANGE', None)
+    else:
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = old
 
 
 @pytest.fixture(scope='module')
-def node(tmp_path_factory):
-    log = tmp_path_factory.mktemp('node') / 'node.log'
-    proc = cli.NodeProcess(PARAMS, log, dict(os.environ))
+def node(localhost_discovery, tmp_path_factory):
+    proc = NodeProcess(
+        PARAMS, tmp_path_factory.mktemp('node') / 'node.log', os.environ, namespace=NAMESPACE
+    )
     yield proc
     code = proc.stop()
     assert code is not None, 'the node did not stop'
 
 
 def test_play_the_paper_trajectory_matches_the_golden_bag(node, tmp_path, capsys):
+    from stewart_dynamics.ros.player import play
+
     out = tmp_path / 'live'
-    report = cli.play(
-        TRAJECTORY_BAG, out, discovery_timeout=30.0, grace=5.0, node_process=node.proc
+    report = play(
+        TRAJECTORY_BAG,
+        out,
+        discovery_timeout=30.0,
+        grace=10.0,
+        namespace=NAMESPACE,
+        node_process=node.proc,
     )
-    assert report.lost == [] and report.unexpected == []
-    assert report.received == report.sent == len(bags.read_setpoints(TRAJECTORY_BAG))
-    assert report.latencies_ns.size == report.sent and (report.latencies_ns > 0).all()
+    n = len(bags.read_setpoints(TRAJECTORY_BAG))
+    assert report.unanswered == [] and report.unexpected == [] and report.duplicates == []
+    assert report.received == len(report.sent) == n and report.lost == 0 and report.settled
+    assert report.totals.published == n and nonzero(report.totals.counts) == {}
+    assert report.latencies_ns.size == n and (report.latencies_ns > 0).all()
     assert cli.main(['compare', str(out), str(GOLDEN_BAG)]) == 0
     assert 'compare: OK' in capsys.readouterr().out
-    # the recording opens with both readers
-    from rosbags.highlevel import AnyReader
+    from rosbags.highlevel import AnyReader  # the recording opens with both readers
 
     with AnyReader([out]) as r:
-        assert r.message_count == 2 * report.sent
-    assert len(bags.read_feedforward(out)) == report.sent
+        assert r.message_count == 2 * n
+    assert len(bags.read_feedforward(out)) == n
 
 
 def test_play_command_with_trajectory_messages_equals_offline_replay(node, tmp_path, capsys):
     series = paper_trajectory(500.0, 0.4, start_ns=1_800_000_000 * 10**9)
     inp = bags.write_bag(
         tmp_path / 'md.mcap',
-        {bags.TRAJECTORY_TOPIC: bags.TRAJECTORY_TYPE},
+        bags.topic_map((topics.TRAJECTORY,)),
         bags.multidof_messages(series, 20),
     )
-    assert (
-        cli.main(
-            [
-                'play',
-                str(inp),
-                '--output',
-                str(tmp_path / 'live.mcap'),
-                '--rate-factor',
-                '2',
-                '--timeout',
-                '30',
-                '--strict',
-            ]
-        )
-        == 0
-    )
+    argv = ['play', str(inp), '--output', str(tmp_path / 'live.mcap'), '--rate-factor', '2']
+    assert cli.main(argv + ['--timeout', '30', '--namespace', NAMESPACE, '--strict']) == 0
     text = capsys.readouterr().out
-    assert f'{len(series)} setpoints sent' in text and 'lost (no output for the stamp): 0' in text
-    assert (
-        cli.main(['replay', str(inp), '--params', str(PARAMS), '--output', str(tmp_path / 'off')])
-        == 0
-    )
-    assert (
-        cli.main(
-            [
-                'compare',
-                str(tmp_path / 'live.mcap'),
-                str(tmp_path / 'off'),
-                '--rtol',
-                '1e-12',
-                '--atol',
-                '1e-12',
-            ]
-        )
-        == 0
-    )
+    assert f'{len(series)} setpoints (' in text
+    assert 'unanswered (refused, dropped or lost): 0' in text
+    off = tmp_path / 'off'
+    assert cli.main(['replay', str(inp), '--params', str(PARAMS), '--output', str(off)]) == 0
+    argv = ['compare', str(tmp_path / 'live.mcap'), str(off), '--rtol', '1e-12', '--atol', '1e-12']
+    assert cli.main(argv) == 0
 
 
-def test_play_without_a_node_fails_within_its_timeout(tmp_path, monkeypatch, capsys):
-    monkeypatch.setenv(
-        'ROS_DOMAIN_ID', str((int(os.environ.get('ROS_DOMAIN_ID', '0')) + 50) % 200 + 1)
+def test_parity_of_replay_and_play_with_bad_setpoints(tmp_path, capsys):
+    """
+    The same bag with one of each bad setpoint, replayed offline and played through the node.
+
+    Both exit 0, answer exactly the same stamps once each, with the same values, and report the
+    same counts by reason (the /diagnostics keys); the node is this test's own.
+    """
+    bag, answered = bad_setpoint_bag(tmp_path / 'bad')
+    offline = tmp_path / 'offline'
+    capsys.readouterr()
+    assert cli.main(['replay', str(bag), '--params', str(PARAMS), '--output', str(offline)]) == 0
+    offline_text = capsys.readouterr().out
+    namespace = f'{NAMESPACE}_parity'
+    node = NodeProcess(PARAMS, tmp_path / 'node.log', os.environ, namespace=namespace)
+    live = tmp_path / 'live'
+    try:
+        argv = ['play', str(bag), '--output', str(live), '--namespace', namespace]
+        code = cli.main(argv + ['--timeout', '30', '--grace', '10'])
+    finally:
+        assert node.stop() is not None
+    live_text = capsys.readouterr().out
+    assert code == 0, live_text + node.log_tail(20)
+    assert 'did not settle' not in live_text, live_text
+    assert printed_counts(live_text) == printed_counts(offline_text) == EXPECTED_COUNTS, (
+        live_text + offline_text
     )
+    live_ff, offline_ff = bags.read_feedforward(live), bags.read_feedforward(offline)
+    assert len(set(live_ff.stamps.tolist())) == len(live_ff)  # each answered once
+    assert sorted(live_ff.stamps.tolist()) == offline_ff.stamps.tolist() == answered
+    result = compare_feedforward(live_ff, offline_ff, rtol=1e-12, atol=1e-15)
+    assert result.ok, format_compare(result, 'live', 'offline', 1e-12, 1e-15)
+    np.testing.assert_array_equal(live_ff.effort_commands.shape, offline_ff.effort_commands.shape)
+
+
+def test_play_without_a_node_fails_within_its_timeout(tmp_path, capsys):
     small = bags.write_bag(
-        tmp_path / 's', bags.SETPOINT_TOPICS, bags.setpoint_messages(paper_trajectory(10.0, 0.5))
+        tmp_path / 's',
+        bags.topic_map(topics.SETPOINT_PARTS),
+        bags.setpoint_messages(paper_trajectory(10.0, 0.5)),
     )
-    assert cli.main(['play', str(small), '--output', str(tmp_path / 'o'), '--timeout', '1']) == 2
+    argv = ['play', str(small), '--output', str(tmp_path / 'o'), '--timeout', '1']
+    assert cli.main(argv + ['--namespace', f'{NAMESPACE}_nobody']) == 2
     err = capsys.readouterr().err
     assert 'no stewart_feedforward node answered within 1 s' in err
     assert not (tmp_path / 'o').exists()
@@ -109,12 +154,9 @@ def test_play_without_a_node_fails_within_its_timeout(tmp_path, monkeypatch, cap
 def test_demo_end_to_end(tmp_path):
     exe = Path(sys.executable).parent / 'stewart-dynamics'
     cmd = [str(exe)] if exe.exists() else [sys.executable, '-m', 'stewart_dynamics.tools.cli']
-    # its own DDS domain: the module's node fixture is still running in the session's domain
-    env = dict(
-        os.environ, ROS_DOMAIN_ID=str((int(os.environ.get('ROS_DOMAIN_ID', '0')) + 25) % 200 + 1)
-    )
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     p = subprocess.run(
-        cmd + ['demo', '--workdir', str(tmp_path / 'demo')],
+        cmd + ['demo', '--workdir', str(tmp_path / 'demo'), '--namespace', f'{NAMESPACE}_demo'],
         capture_output=True,
         text=True,
         timeout=120,
@@ -122,10 +164,7 @@ def test_demo_end_to_end(tmp_path):
     )
     assert p.returncode == 0, p.stdout + p.stderr
     assert 'demo: OK' in p.stdout
-    assert (
-        p.stdout.count('compare: OK') == 2
-    )  # against the offline replay and against the golden bag
-    assert re.search(r'leg\s+length min\.\.max', p.stdout)
+    assert p.stdout.count('compare: OK') == 2  # against the offline replay and the golden bag
     pid = int(re.search(r'started stewart_feedforward \(pid (\d+)', p.stdout).group(1))
     with pytest.raises(ProcessLookupError):
         os.kill(pid, 0)  # the node it started is gone
@@ -134,3 +173,6 @@ def test_demo_end_to_end(tmp_path):
     live = bags.read_feedforward(tmp_path / 'demo' / 'paper_feedforward_live')
     golden = bags.read_feedforward(GOLDEN_BAG)
     np.testing.assert_array_equal(live.stamps, golden.stamps)
+    # the sizing summary: all six rows against per-leg values of the live recording
+    sizing = p.stdout[p.stdout.index('actuator sizing (live node)'):]
+    assert_sizing_rows(sizing, live.lengths, live.rates, live.forces)

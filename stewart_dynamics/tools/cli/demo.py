@@ -1,0 +1,108 @@
+"""``stewart-dynamics demo``: trajectory -> node -> record -> compare -> plot -> sizing summary."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+import time
+
+from stewart_dynamics.tools.cli.common import (
+    add_params_option,
+    default_file,
+    EXIT_MISMATCH,
+    non_negative,
+    PROG,
+)
+from stewart_dynamics.tools.cli.play import add_live_options
+
+__all__ = ['add_parser', 'run', 'add_run_options']
+
+
+def add_run_options(parser: argparse.ArgumentParser) -> None:
+    """Add what ``demo`` and ``golden`` share: parameters, trajectory, golden bag, live options."""
+    add_params_option(parser)
+    parser.add_argument(
+        '--trajectory',
+        default=str(default_file('bags/paper_trajectory')),
+        help='setpoint bag; generated if missing (default: %(default)s)',
+    )
+    parser.add_argument(
+        '--golden',
+        default=str(default_file('bags/paper_feedforward')),
+        help='golden output bag (default: %(default)s)',
+    )
+    add_live_options(parser, timeout=30.0)
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add the ``demo`` verb to the subcommands ``sub``."""
+    text = 'trajectory -> node -> record -> compare with the golden bag -> plot -> sizing summary'
+    d = sub.add_parser(
+        'demo',
+        help=text,
+        description=text + '. Starts the node as a subprocess and stops everything it started, '
+        'also on Ctrl-C or error.',
+    )
+    add_run_options(d)
+    d.add_argument(
+        '--workdir',
+        default='demo_output',
+        help='where the recording and the figure go (default: %(default)s)',
+    )
+    d.add_argument('--rtol', type=non_negative, default=1e-6)
+    d.add_argument('--atol', type=non_negative, default=1e-9)
+    d.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the demo; exit 1 if a setpoint got no output or a comparison fails."""
+    from stewart_dynamics.tools import bags, plotting
+    from stewart_dynamics.tools.compare import compare_feedforward, format_compare
+    from stewart_dynamics.tools.live import run_live
+    from stewart_dynamics.tools.params import load_config
+    from stewart_dynamics.tools.replay import replay_bag
+    from stewart_dynamics.tools.sizing import sizing_report, sizing_table
+
+    t0 = time.monotonic()
+    workdir = Path(args.workdir)
+    workdir.mkdir(parents=True, exist_ok=True)
+    live_out = workdir / 'paper_feedforward_live'
+    report = run_live(
+        Path(args.params),
+        Path(args.trajectory),
+        live_out,
+        workdir,
+        namespace=args.namespace,
+        rate_factor=args.rate_factor,
+        timeout=args.timeout,
+        grace=args.grace,
+        say=lambda text: print(f'{PROG}: {text}'),
+    )
+    print(report.text())
+    status = EXIT_MISMATCH if (report.unanswered or report.lost) else 0
+    replay_out = workdir / 'paper_feedforward_replay'
+    replay_bag(Path(args.trajectory), Path(args.params), replay_out)
+    live_ff = bags.read_feedforward(live_out)
+    for name, reference in (('offline replay', replay_out), (str(args.golden), args.golden)):
+        if not Path(reference).exists():
+            print(f'{PROG}: no golden bag at {reference}; record it with `{PROG} golden`')
+            status = EXIT_MISMATCH
+            continue
+        cmp = compare_feedforward(live_ff, bags.read_feedforward(reference), args.rtol, args.atol)
+        print(format_compare(cmp, 'live', name, args.rtol, args.atol))
+        status |= 0 if cmp.ok else EXIT_MISMATCH
+    fig = plotting.plot_figures(
+        bags.read_setpoints(args.trajectory),
+        live_ff,
+        load_config(args.params).model,
+        workdir / 'paper_figures.png',
+    )
+    print(f'actuator sizing (live node): {len(live_ff)} setpoints')
+    print('\n'.join(sizing_table(sizing_report(live_ff.lengths, live_ff.rates, live_ff.forces))))
+    print(f'{PROG} demo: {"OK" if status == 0 else "FAILED"} in {time.monotonic() - t0:.1f} s')
+    print(
+        f'  setpoints      {args.trajectory}\n  live output    {live_out}\n'
+        f'  offline replay {replay_out}\n  golden         {args.golden}\n'
+        f'  figure         {fig}\n  node log       {workdir / "node.log"}'
+    )
+    return status

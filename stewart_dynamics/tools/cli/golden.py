@@ -1,0 +1,75 @@
+"""``stewart-dynamics golden``: re-record the golden bag through the live node."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+import tempfile
+
+from stewart_dynamics.tools.cli.common import CliError, PROG
+from stewart_dynamics.tools.cli.demo import add_run_options
+
+__all__ = ['add_parser', 'run']
+
+#: The recording must equal the offline replay to these tolerances to become the golden bag.
+GOLDEN_RTOL = 1e-9
+GOLDEN_ATOL = 1e-12
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add the ``golden`` verb to the subcommands ``sub``."""
+    text = 're-record the golden bag bags/paper_feedforward through the live node'
+    g = sub.add_parser(
+        'golden',
+        help=text,
+        description=text + '. Starts the node as a subprocess and stops everything it started, '
+        'also on Ctrl-C or error. The golden bag is replaced only if every setpoint was answered '
+        'and the recording equals the offline replay within 1e-9 relative.',
+    )
+    add_run_options(g)
+    g.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Record, check against the offline replay, replace the golden bag (or leave it)."""
+    from stewart_dynamics.tools import bags
+    from stewart_dynamics.tools.compare import compare_feedforward, format_compare
+    from stewart_dynamics.tools.live import replace_golden, run_live
+    from stewart_dynamics.tools.replay import replay_bag
+
+    golden = Path(args.golden)
+    with tempfile.TemporaryDirectory(prefix='stewart_golden_') as tmp:
+        tmpd = Path(tmp)
+        report = run_live(
+            Path(args.params),
+            Path(args.trajectory),
+            tmpd / 'live',
+            tmpd,
+            namespace=args.namespace,
+            rate_factor=args.rate_factor,
+            timeout=args.timeout,
+            grace=args.grace,
+            say=lambda text: print(f'{PROG}: {text}'),
+        )
+        print(report.text())
+        if report.unanswered or report.unexpected or report.duplicates or report.lost:
+            raise CliError(
+                f'{len(report.unanswered)} setpoint(s) unanswered, {len(report.unexpected)} '
+                f'unexpected: golden bag {golden} left unchanged'
+            )
+        replay_bag(Path(args.trajectory), Path(args.params), tmpd / 'replay')
+        cmp = compare_feedforward(
+            bags.read_feedforward(tmpd / 'live'),
+            bags.read_feedforward(tmpd / 'replay'),
+            GOLDEN_RTOL,
+            GOLDEN_ATOL,
+        )
+        print(format_compare(cmp, 'live', 'offline replay', GOLDEN_RTOL, GOLDEN_ATOL))
+        if not cmp.ok:
+            raise CliError(
+                f'the live node disagrees with the offline replay: golden bag {golden} left '
+                'unchanged'
+            )
+        replace_golden(tmpd / 'live', golden)
+    print(f'{PROG} golden: wrote {golden}')
+    return 0

@@ -1,0 +1,76 @@
+"""``stewart-dynamics play``: publish a setpoint bag to a running node and record its outputs."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from stewart_dynamics.tools.cli.common import (
+    add_namespace_option,
+    EXIT_MISMATCH,
+    non_negative,
+    positive,
+)
+
+__all__ = ['add_parser', 'run', 'add_live_options']
+
+
+def add_live_options(parser: argparse.ArgumentParser, timeout: float) -> None:
+    """Add the options of a live run: ``--rate-factor``, ``--timeout``, ``--grace``, namespace."""
+    parser.add_argument(
+        '--rate-factor',
+        type=positive,
+        default=1.0,
+        help='playback speed factor (default: %(default)g)',
+    )
+    parser.add_argument(
+        '--timeout',
+        type=positive,
+        default=timeout,
+        help='wait at most this long for the node [s] (default: %(default)g)',
+    )
+    parser.add_argument(
+        '--grace',
+        type=non_negative,
+        default=5.0,
+        help='after the last setpoint, wait at most this long for the node to settle: every '
+        'output received, its /diagnostics counts final [s] (default: %(default)g)',
+    )
+    add_namespace_option(parser)
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add the ``play`` verb to the subcommands ``sub``."""
+    pl = sub.add_parser(
+        'play',
+        help='live: publish a setpoint bag to a running node and record its outputs',
+        description="Publish the bag's input messages, as recorded, to a running "
+        'stewart_feedforward node at their recorded timing (scaled by --rate-factor), record '
+        'legs/feedforward and legs/effort_command to OUT, report the counts by reason from the '
+        "node's /diagnostics, unanswered and lost setpoints and the latency.",
+    )
+    pl.add_argument('input', help='setpoint bag')
+    pl.add_argument('--output', '-o', required=True, help='recording (directory, or .mcap file)')
+    add_live_options(pl, timeout=15.0)
+    pl.add_argument(
+        '--strict',
+        action='store_true',
+        help='exit 1 if any setpoint of the bag got no output (refused, dropped or lost)',
+    )
+    pl.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Play, print the report; ``--strict``: exit 1 if a setpoint got no output."""
+    from stewart_dynamics.ros.player import play
+
+    report = play(
+        Path(args.input),
+        Path(args.output),
+        rate_factor=args.rate_factor,
+        discovery_timeout=args.timeout,
+        grace=args.grace,
+        namespace=args.namespace,
+    )
+    print(report.text())
+    return EXIT_MISMATCH if (args.strict and report.unanswered) else 0
