@@ -25,10 +25,10 @@ T3    trajectory point without velocity                               rejected.m
 T6    trajectory point with position y = inf                          rejected.non_finite
 ====  ==============================================================  ===========================
 
-Every other setpoint (85 + 9) is answered once. Events of the same kind are separated by at least
-5 ms of log time and no gap is near sync.timeout (0.5 s), so that the outcome does not depend on
-the order in which DDS delivers messages of different topics published together, nor on the phase
-of the node's diagnostics timer.
+Every other setpoint (92 of the three topics, 9 trajectory points) is answered once. Events of the
+same kind are separated by at least 5 ms of log time and no gap is near sync.timeout (0.5 s), so
+that the outcome does not depend on the order in which DDS delivers messages of different topics
+published together, nor on the phase of the node's diagnostics timer.
 """
 
 import copy
