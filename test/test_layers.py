@@ -1,6 +1,9 @@
 """
 The layers of docs/architecture.md: imports only go down, and the ROS layer is one folder.
 
+Order: core <- feedforward <- tools <- ros. The tools reach the ROS layer only inside a live command
+(an import in a function body), so importing any tool never loads rclpy.
+
 Static part: every module's top-level imports (the ones that run when it is imported) are read with
 ``ast`` and checked against what its layer may import. Dynamic part: each module outside
 ``stewart_dynamics/ros/`` is imported in a fresh interpreter, which must then hold no rclpy and no
@@ -29,8 +32,8 @@ THIRD_PARTY = {
 LAYERS = {
     'core': {'core'},
     'feedforward': {'core', 'feedforward'},
-    'ros': {'core', 'feedforward', 'ros'},
     'tools': {'core', 'feedforward', 'tools'},
+    'ros': {'core', 'feedforward', 'tools', 'ros'},
 }
 ROS_MODULES = {'rclpy', 'rcl_interfaces', 'builtin_interfaces', 'geometry_msgs', 'sensor_msgs',
                'std_msgs', 'trajectory_msgs', 'diagnostic_msgs', 'lifecycle_msgs'}
