@@ -16,7 +16,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / 'stewart_dynamics'
-#: Most lines a module of the tools layer may have (issue 7: "no module over 500 lines").
+#: Most lines a module of the package may have (issue 7: "no module over 500 lines").
 MAX_LINES = 500
 
 _PROBE = (
@@ -76,9 +76,7 @@ def test_no_module_outside_ros_loads_rclpy_or_a_message_package():
 
 
 @pytest.mark.parametrize(
-    'path',
-    sorted(p for p in (PACKAGE / 'tools').rglob('*.py')) + [PACKAGE / 'ros' / 'player.py'],
-    ids=lambda p: str(p.relative_to(PACKAGE)),
+    'path', sorted(PACKAGE.rglob('*.py')), ids=lambda p: str(p.relative_to(PACKAGE))
 )
-def test_tools_modules_stay_small(path):
+def test_modules_stay_small(path):
     assert len(path.read_text().splitlines()) <= MAX_LINES

@@ -1,18 +1,15 @@
 """
 The layers of docs/architecture.md: imports only go down, and the ROS layer is one folder.
 
-Order: core <- feedforward <- tools <- ros. The tools reach the ROS layer only inside a live command
-(an import in a function body), so importing any tool never loads rclpy.
+Order: core <- feedforward <- tools <- ros. The tools reach the ROS layer only inside a live
+command (an import in a function body), so importing any tool never loads rclpy.
 
-Static part: every module's top-level imports (the ones that run when it is imported) are read with
-``ast`` and checked against what its layer may import. Dynamic part: each module outside
-``stewart_dynamics/ros/`` is imported in a fresh interpreter, which must then hold no rclpy and no
-message package.
+Every module's top-level imports (the ones that run when it is imported) are read with ``ast`` and
+checked against what its layer may import; test_imports.py checks what importing actually loads.
 """
 
 import ast
 from pathlib import Path
-import subprocess
 import sys
 
 import pytest
@@ -35,8 +32,6 @@ LAYERS = {
     'tools': {'core', 'feedforward', 'tools'},
     'ros': {'core', 'feedforward', 'tools', 'ros'},
 }
-ROS_MODULES = {'rclpy', 'rcl_interfaces', 'builtin_interfaces', 'geometry_msgs', 'sensor_msgs',
-               'std_msgs', 'trajectory_msgs', 'diagnostic_msgs', 'lifecycle_msgs'}
 
 
 def _modules():
@@ -92,28 +87,3 @@ def test_imports_go_down_the_layers(path, module):
             continue
         else:
             assert top in allowed_third, f'{module} ({layer}) imports {name} at module level'
-
-
-def _loaded_after_import(module: str):
-    code = (
-        'import sys, importlib; importlib.import_module(sys.argv[1]); '
-        'print("\\n".join(sorted(sys.modules)))'
-    )
-    p = subprocess.run([sys.executable, '-c', code, module], capture_output=True, text=True,
-                       timeout=120, cwd=str(ROOT))
-    assert p.returncode == 0, p.stderr
-    return set(p.stdout.split())
-
-
-def test_import_stewart_dynamics_is_light():
-    loaded = {m.split('.')[0] for m in _loaded_after_import('stewart_dynamics')}
-    heavy = ROS_MODULES | {'mcap', 'mcap_ros2', 'rosbags', 'matplotlib'}
-    assert not loaded & heavy, f'import stewart_dynamics loads {sorted(loaded & heavy)}'
-
-
-@pytest.mark.parametrize(
-    'module', [m for _, m in _modules() if _layer(m) in ('core', 'feedforward', 'tools', 'root')]
-)
-def test_no_ros_outside_the_ros_layer(module):
-    loaded = {m.split('.')[0] for m in _loaded_after_import(module)}
-    assert not loaded & ROS_MODULES, f'{module} loads {sorted(loaded & ROS_MODULES)}'
