@@ -1,0 +1,1 @@
+"""Closed-loop simulation: the MuJoCo plant, the servo drives and the ``simulate`` function."""
