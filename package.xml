@@ -37,6 +37,10 @@
   <!-- From pip (rosdep's pip installer): mcap_ros2. Its PyPI dependency mcap (also imported by
        the bag tools) has no rosdep key of its own and comes with it. -->
   <exec_depend>mcap-ros2-support</exec_depend>
+  <!-- mujoco (the closed-loop simulation plant, stewart_dynamics.tools.simulation): rosdistro's
+       pip key python3-mujoco-pip, defined for debian and ubuntu only. Its PyPI dependencies
+       (mujoco-core, glfw, pyopengl) come with it. -->
+  <exec_depend>python3-mujoco-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <!-- The tests read every bag the tools write with rosbags too (from pip); the package itself

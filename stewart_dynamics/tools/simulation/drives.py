@@ -119,8 +119,8 @@ def default_gains(
     With ``J`` = :func:`load_inertia_at_motor` and ``w = 2 pi bandwidth_hz``, the loop
     ``J theta'' = kp (theta_ref - theta) + kd (omega_ref - omega)`` has the natural frequency
     ``w`` and damping ``zeta`` for ``kp = J w^2`` [N m/rad] and ``kd = 2 zeta J w`` [N m s/rad].
-    Default drive: ``J = 1.064e-4 kg m^2``, 20 Hz, ``zeta = 1``: ``kp = 1.68 N m/rad``,
-    ``kd = 0.0267 N m s/rad``.
+    Default drive: ``J = 1.0595e-4 kg m^2``, 20 Hz, ``zeta = 1``: ``kp = 1.673 N m/rad``,
+    ``kd = 0.02663 N m s/rad`` (at the leg: ``kp / r^2 = 2.64e6 N/m``).
     """
     if not (math.isfinite(bandwidth_hz) and bandwidth_hz > 0):
         raise ValueError(f'bandwidth_hz must be > 0, got {bandwidth_hz!r}')

@@ -55,9 +55,10 @@ Public methods take and return ROS conventions: quaternions (x, y, z, w), angula
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 import math
-from typing import Sequence
+from typing import Iterator, Sequence
 
 import mujoco
 import numpy as np
@@ -75,10 +76,34 @@ __all__ = [
     'physical_inertia',
     'leg_coordinates',
     'plant_xml',
+    'quiet_mujoco',
 ]
 
 #: |cos(gamma_i)| below this: the leg lies along the base y axis, the U joint is singular.
 U_JOINT_SINGULARITY_TOL = 1e-9
+
+
+@contextlib.contextmanager
+def quiet_mujoco() -> Iterator[None]:
+    """
+    Keep MuJoCo from printing warnings and from writing ``MUJOCO_LOG.TXT`` into the cwd.
+
+    The plant detects a diverged state itself (:meth:`StewartPlant.advance` raises); MuJoCo's own
+    log would be a stray file. MuJoCo's log settings are process-wide: they are restored on exit.
+    """
+    saved = mujoco.MjLogConfig.get()
+    to_file, to_console = saved.logto_file, saved.logto_console
+    quiet = mujoco.MjLogConfig.get()
+    quiet.logto_file = False
+    quiet.logto_console = False
+    quiet.set()
+    try:
+        yield
+    finally:
+        restore = mujoco.MjLogConfig.get()
+        restore.logto_file = to_file
+        restore.logto_console = to_console
+        restore.set()
 
 
 def transmission_ratio(params: PlatformParameters) -> float:
@@ -512,25 +537,27 @@ class StewartPlant:
         Step the plant by ``duration`` [s] with the held torques; return the number of steps.
 
         The duration is cut into ``ceil(duration / max_timestep)`` equal steps of MuJoCo's
-        integrator. Raises :class:`FloatingPointError` if MuJoCo reports a diverged or non-finite
-        state (MuJoCo would otherwise reset the state silently).
+        integrator. Raises :class:`FloatingPointError` if the state diverges (MuJoCo would
+        otherwise reset it to the model's rest configuration and carry on).
         """
         if not duration > 0:
             raise ValueError(f'duration must be > 0, got {duration!r}')
         steps = max(1, math.ceil(duration / self.options.max_timestep - 1e-9))
         m, d = self.model, self.data
-        m.opt.timestep = duration / steps
-        bad = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+        dt = duration / steps
+        m.opt.timestep = dt
         for _ in range(steps):
             self._update_losses()
+            before = d.time
             mujoco.mj_step(m, d)
-        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number != bad or not np.isfinite(
-            d.qpos
-        ).all():
-            raise FloatingPointError(
-                f'the plant diverged at t = {self.time + duration:.6g} s (MuJoCo: bad '
-                'acceleration); check the gains and the parameters'
-            )
+            # MuJoCo resets the data (time 0) instead of failing when the state blows up.
+            if not d.time > before + 0.5 * dt:
+                raise FloatingPointError(
+                    f'the plant diverged at t = {self.time:.6g} s (MuJoCo found a bad '
+                    'position, velocity or acceleration); check the gains and the parameters'
+                )
+        if not np.isfinite(d.qpos).all():
+            raise FloatingPointError(f'the plant state is not finite at t = {self.time:.6g} s')
         self.time += duration
         return steps
 

@@ -41,7 +41,7 @@ from stewart_dynamics.core.model import PlatformModel
 from stewart_dynamics.core.parameters import PlatformParameters
 from stewart_dynamics.feedforward.setpoints import SetpointBatch
 from stewart_dynamics.tools.simulation.drives import CspServo, default_gains, ServoGains
-from stewart_dynamics.tools.simulation.plant import PlantOptions, StewartPlant
+from stewart_dynamics.tools.simulation.plant import PlantOptions, quiet_mujoco, StewartPlant
 
 __all__ = [
     'MOTOR_STATES_TOPIC',
@@ -314,24 +314,25 @@ def simulate(
     quat = np.empty((n, 4))
     gaps = np.empty(n)
     steps = 0
-    for k in range(n):
-        state = plant.read()
-        l_true[k] = state.leg_lengths
-        pos[k] = state.position
-        quat[k] = state.orientation
-        gaps[k] = plant.closure_gaps().max()
-        theta[k] = state.motor_positions + enc_noise[k]
-        omega[k] = state.motor_velocities + speed_noise[k]
-        tau[k] = servo.update(
-            ff.motor_positions[k], ff.motor_velocities[k], tau_ff[k], theta[k], omega[k]
-        )
-        if k == n - 1:
-            break
-        plant.apply_motor_torques(tau[k])
-        try:
-            steps += plant.advance(times[k + 1] - times[k])
-        except FloatingPointError as exc:
-            raise SimulationError(str(exc)) from None
+    with quiet_mujoco():
+        for k in range(n):
+            state = plant.read()
+            l_true[k] = state.leg_lengths
+            pos[k] = state.position
+            quat[k] = state.orientation
+            gaps[k] = plant.closure_gaps().max()
+            theta[k] = state.motor_positions + enc_noise[k]
+            omega[k] = state.motor_velocities + speed_noise[k]
+            tau[k] = servo.update(
+                ff.motor_positions[k], ff.motor_velocities[k], tau_ff[k], theta[k], omega[k]
+            )
+            if k == n - 1:
+                break
+            plant.apply_motor_torques(tau[k])
+            try:
+                steps += plant.advance(times[k + 1] - times[k])
+            except FloatingPointError as exc:
+                raise SimulationError(str(exc)) from None
     r = plant.ratio
     tau_meas = tau + torque_noise
     errors = tracking_errors(

@@ -64,7 +64,7 @@ def bryan_quaternions(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray) -> np
 
 def rotating_trajectory(
     rate_hz: float = 1000.0,
-    duration_s: float = 2.0,
+    duration_s: float = 3.0,
     *,
     amplitude: Sequence[float] = DEFAULT_AMPLITUDE,
     angle_amplitude_deg: Sequence[float] = DEFAULT_ANGLE_AMPLITUDE_DEG,
@@ -78,8 +78,9 @@ def rotating_trajectory(
 
     Setpoint k is at ``start_ns + round(k 1e9 / rate_hz)`` [ns], k = 0..round(duration_s
     rate_hz) (both ends included, at rest). ``amplitude`` [m], ``angle_amplitude_deg`` and
-    ``angles_deg`` [deg]; values in R_b, SI units. With the defaults over 2 s the peaks are about
-    1.1 m/s^2 and 9 rad/s^2 (default geometry: leg accelerations up to 2.6 m/s^2).
+    ``angles_deg`` [deg]; values in R_b, SI units. With the defaults (3 s) the peaks are 0.28 m/s,
+    1.8 m/s^2, 1.26 rad/s and 6.8 rad/s^2; with the default geometry and drive, leg accelerations
+    reach 2.6 m/s^2 and the motors 5000 rpm and 0.35 N m (2 s: 5.9 m/s^2, 7500 rpm, 0.80 N m).
     """
     for name, v in (('rate_hz', rate_hz), ('duration_s', duration_s)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
