@@ -97,6 +97,22 @@ def test_feedforward_still_helps_on_a_30_percent_heavier_platform(fast, exact_ru
     assert with_ff.errors.leg_rms > exact_runs[0].errors.leg_rms
 
 
+def test_the_plant_loses_what_the_model_efficiency_says(fast, exact_runs):
+    """
+    Check the plant's screw friction against the model's efficiency.
+
+    The model's feedforward divides the load torque by eta = 0.9; the plant loses ``(1 - eta)
+    |F_s|`` in the screw. The same feedforward tracks a plant without that loss (the ideal
+    screw) worse: measured 0.84 um against 0.34 um RMS.
+    """
+    ideal = simulate(fast, MODEL, options=PlantOptions(efficiency='ideal'))
+    assert ideal.errors.leg_rms > 1.5 * exact_runs[0].errors.leg_rms
+    # and the model without efficiency fits the ideal screw better than the model with it
+    lossless = simulate(fast, MODEL.replace(actuator_efficiency=1.0), MODEL,
+                        options=PlantOptions(efficiency='ideal'))
+    assert lossless.errors.leg_rms < ideal.errors.leg_rms
+
+
 def test_the_s_joints_stay_closed_during_the_run(exact_runs):
     """The constraint gap of the soft S joints stays below 50 nm (measured 9.2 nm) in the loop."""
     for run in exact_runs:
@@ -194,6 +210,13 @@ def test_sensor_noise_is_seeded_and_enters_the_loop(fast):
     assert 0.5e-3 < tq.std() < 2e-3
     with pytest.raises(ValueError, match='encoder'):
         SensorNoise(encoder=-1.0)
+    assert SensorNoise.from_text('torque=1e-3, encoder=2e-6,seed=4') == SensorNoise(
+        encoder=2e-6, speed=0.0, torque=1e-3, seed=4
+    )
+    assert SensorNoise.from_text('') == SensorNoise()
+    for bad in ('encoder=-1', 'noise=1', 'speed', 'seed=1.5', 'speed=1,speed=2'):
+        with pytest.raises(ValueError):
+            SensorNoise.from_text(bad)
 
 
 def test_irregular_stamps_and_a_finer_plant_step(fast):

@@ -89,6 +89,30 @@ class SensorNoise:
         if not isinstance(self.seed, (int, np.integer)) or isinstance(self.seed, bool):
             raise ValueError(f'noise seed must be an integer, got {self.seed!r}')
 
+    @classmethod
+    def from_text(cls, text: str) -> 'SensorNoise':
+        """
+        Parse ``encoder=S,speed=S,torque=S,seed=N`` (any subset, any order; the CLI's ``--noise``).
+
+        ``S`` are standard deviations [rad, rad/s, N m], ``N`` an integer; missing keys are 0.
+        Raises ValueError naming the bad item, e.g. for ``'encoder=-1'`` or ``'noise=1'``.
+        """
+        values: dict = {}
+        for item in (part.strip() for part in str(text).split(',')):
+            if not item:
+                continue
+            key, sep, value = (x.strip() for x in item.partition('='))
+            if not sep or key not in ('encoder', 'speed', 'torque', 'seed') or key in values:
+                raise ValueError(
+                    f"noise item {item!r}: expected encoder=S, speed=S, torque=S or seed=N, "
+                    'each at most once'
+                )
+            try:
+                values[key] = int(value) if key == 'seed' else float(value)
+            except ValueError:
+                raise ValueError(f'noise item {item!r}: {value!r} is not a number') from None
+        return cls(**values)
+
     def draw(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return the (n, 6) encoder, speed and torque noise samples."""
         rng = np.random.default_rng(self.seed)
