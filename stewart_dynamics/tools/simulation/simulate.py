@@ -104,7 +104,7 @@ class SensorNoise:
             key, sep, value = (x.strip() for x in item.partition('='))
             if not sep or key not in ('encoder', 'speed', 'torque', 'seed') or key in values:
                 raise ValueError(
-                    f"noise item {item!r}: expected encoder=S, speed=S, torque=S or seed=N, "
+                    f'noise item {item!r}: expected encoder=S, speed=S, torque=S or seed=N, '
                     'each at most once'
                 )
             try:
