@@ -162,6 +162,10 @@ def test_servo_law_hold_and_limit():
     np.testing.assert_array_equal(servo.torque, out)  # held
     with pytest.raises(ValueError, match='kp'):
         ServoGains(kp=-1.0, kd=0.0)
+    g = ServoGains(kp=np.arange(6.0), kd=np.float64(0.5))
+    assert g.kp == (0.0, 1.0, 2.0, 3.0, 4.0, 5.0) and g.kd == 0.5 and hash(g)
+    with pytest.raises(ValueError, match='kp'):
+        ServoGains(kp=[1.0, 2.0], kd=0.0)
     with pytest.raises(ValueError, match='kd'):
         ServoGains(kp=1.0, kd=[0.1] * 5 + [math.nan])
 
@@ -249,7 +253,7 @@ def test_tracking_errors_figures():
 # --- bad input -------------------------------------------------------------------------------
 
 
-def test_bad_input_is_refused_with_a_one_line_reason(fast):
+def test_bad_input_is_refused_with_a_one_line_reason(fast, tmp_path, monkeypatch):
     with pytest.raises(SimulationError, match='at least two'):
         simulate(fast.select([0]), MODEL)
     swapped = SetpointBatch(fast.stamps[[0, 2, 1]], fast.values[[0, 2, 1]], fast.frame_id)
@@ -265,8 +269,13 @@ def test_bad_input_is_refused_with_a_one_line_reason(fast):
         simulate(SetpointBatch(fast.stamps[:5], values, fast.frame_id), MODEL)
     with pytest.raises(ValueError, match='kp'):
         simulate(fast.select([0, 1]), MODEL, kp=-1.0)
+    monkeypatch.chdir(tmp_path)
     with pytest.raises(SimulationError, match='diverged'):
         simulate(fast.select(np.arange(50)), MODEL, kp=1e4, kd=10.0)
+    assert list(tmp_path.iterdir()) == []  # MuJoCo wrote no MUJOCO_LOG.TXT
+    import mujoco
+
+    assert mujoco.MjLogConfig.get().logto_file  # and its settings are back
 
 
 # --- the log bag -----------------------------------------------------------------------------

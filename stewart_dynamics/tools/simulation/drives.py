@@ -42,7 +42,10 @@ DEFAULT_DAMPING_RATIO = 1.0
 
 
 def _per_motor(name: str, value) -> np.ndarray:
-    a = np.broadcast_to(np.asarray(value, dtype=float), (6,)).copy()
+    try:
+        a = np.broadcast_to(np.asarray(value, dtype=float), (6,)).copy()
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} must be one number or six, got {value!r}') from None
     if not (np.isfinite(a).all() and (a >= 0).all()):
         raise ValueError(f'{name} must be finite and >= 0, got {value!r}')
     return a
@@ -61,8 +64,14 @@ class ServoGains:
     kd: float | tuple = 0.0
 
     def __post_init__(self) -> None:
-        _per_motor('kp', self.kp)
-        _per_motor('kd', self.kd)
+        for name in ('kp', 'kd'):
+            value = getattr(self, name)
+            _per_motor(name, value)
+            # canonical form: a float, or a tuple of six floats (hashable, comparable)
+            canonical = (
+                float(value) if np.ndim(value) == 0 else tuple(float(v) for v in value)
+            )
+            object.__setattr__(self, name, canonical)
 
     @property
     def kp_array(self) -> np.ndarray:

@@ -144,14 +144,15 @@ class PlantOptions:
     Numerical and modelling settings of the plant (defaults: those of ``docs/simulation.md``).
 
     ``max_timestep`` [s]: the plant never steps longer; an interval between two setpoints is cut
-    into ``ceil(interval / max_timestep)`` equal steps. ``integrator``: MuJoCo's ``implicitfast``
-    (the viscous damping is integrated implicitly). ``iterations``, ``ls_iterations``,
-    ``tolerance``: MuJoCo's Newton constraint solver. ``eq_solref``, ``eq_solimp``: the S-joint
-    constraints (MuJoCo's ``solref``/``solimp``); the default is the stiff direct form
-    ``(-stiffness, -damping)`` [N/m, N s/m per unit of constraint mass] with an impedance of
-    0.9999, i.e. nearly hard constraints. ``friction_solref``, ``friction_solimp``: the dry-
-    friction constraints of the drives. ``drive``: False leaves out armature, damping, friction
-    and losses (the bare rigid body). ``efficiency``: ``'screw_friction'`` (module docstring) or
+    into ``ceil(interval / max_timestep)`` equal steps. ``integrator``: MuJoCo's ``RK4`` (the
+    semi-implicit ``implicitfast`` is first order: 30x the open-loop drift at 1 ms).
+    ``iterations``, ``ls_iterations``, ``tolerance``: MuJoCo's Newton constraint solver.
+    ``eq_solref``, ``eq_solimp``: the S-joint constraints (MuJoCo's ``solref``/``solimp``); the
+    default ``solref`` (None) is ``(2 max_timestep, 1)``, the stiffest time constant MuJoCo
+    accepts at that step, critically damped, and the impedance 0.9999 makes the constraints
+    nearly hard. ``friction_solref``, ``friction_solimp``: the dry-friction constraints of the
+    drives. ``drive``: False leaves out armature, damping, friction and losses (the bare rigid
+    body). ``efficiency``: ``'screw_friction'`` (module docstring) or
     ``'ideal'`` (no loss).
     """
 
