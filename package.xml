@@ -41,11 +41,11 @@
        pip key python3-mujoco-pip, defined for debian and ubuntu only. Its PyPI dependencies
        (mujoco-core, glfw, pyopengl) come with it. -->
   <exec_depend>python3-mujoco-pip</exec_depend>
+  <!-- rosbags (from pip): reads every rosbag2 shape (sqlite3 storage, split and compressed bags)
+       for the bag tools; the tests read every bag the tools write with it too. -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
-  <!-- The tests read every bag the tools write with rosbags too (from pip); the package itself
-       does not import it. -->
-  <test_depend>python3-rosbags-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -54,6 +54,7 @@ REQUIREMENT_KEYS = {
     'mcap-ros2-support': 'mcap-ros2-support',  # a pip key
     'mcap': None,
     'rosbags': 'python3-rosbags-pip',  # a pip key
+    'mujoco': 'python3-mujoco-pip',  # a pip key
 }
 # distribution without a key -> the key of the package that depends on it
 BROUGHT_BY = {'llvmlite': 'python3-numba', 'mcap': 'mcap-ros2-support'}

@@ -15,8 +15,10 @@ import math
 import numpy as np
 import pytest
 
+from stewart_dynamics.core.kinematics import quaternion_to_rotation
 from stewart_dynamics.core.model import PlatformModel
 from stewart_dynamics.core.parameters import PlatformParameters
+from stewart_dynamics.feedforward import stamps as stamps_codec
 from stewart_dynamics.feedforward.setpoints import SetpointBatch
 from stewart_dynamics.tools import bags
 from stewart_dynamics.tools.bags import BagError
@@ -39,7 +41,6 @@ from stewart_dynamics.tools.simulation.simulate import (
     write_simulation_bag,
 )
 from stewart_dynamics.tools.simulation.trajectories import rotating_trajectory
-from stewart_dynamics.tools.trajectory import quaternion_to_matrix
 
 MODEL = PlatformParameters.default()
 HEAVY = MODEL.replace(
@@ -296,7 +297,7 @@ def test_the_log_bag_holds_the_three_topics(tmp_path, fast):
         by_topic.setdefault(m.topic, []).append(m)
     for topic, msgs in by_topic.items():
         assert len(msgs) == len(short)
-        stamps = [bags.time_to_ns(m.msg.header.stamp) for m in msgs]
+        stamps = [stamps_codec.to_ns(m.msg.header.stamp) for m in msgs]
         np.testing.assert_array_equal(stamps, short.stamps)
         np.testing.assert_array_equal([m.log_time for m in msgs], short.stamps)
         assert {m.msg.header.frame_id for m in msgs} == {MODEL.base_frame}
@@ -318,8 +319,10 @@ def test_the_log_bag_holds_the_three_topics(tmp_path, fast):
         r.platform_orientation[7],
     )
     # ground truth: the setpoint's pose up to the tracking error
-    R = quaternion_to_matrix(r.platform_orientation[7:8])[0]
-    np.testing.assert_allclose(R, quaternion_to_matrix(short.orientation[7:8])[0], atol=1e-5)
+    R = quaternion_to_rotation(np.asarray(r.platform_orientation[7:8]))[0]
+    np.testing.assert_allclose(
+        R, quaternion_to_rotation(np.asarray(short.orientation[7:8]))[0], atol=1e-5
+    )
     # rosbags reads it too (the bag is a standard rosbag2 directory)
     from rosbags.highlevel import AnyReader
 

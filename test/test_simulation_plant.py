@@ -21,6 +21,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from stewart_dynamics.core.kinematics import quaternion_to_rotation
 from stewart_dynamics.core.model import PlatformModel
 from stewart_dynamics.core.parameters import PlatformParameters
 from stewart_dynamics.tools.simulation.plant import (
@@ -32,7 +33,6 @@ from stewart_dynamics.tools.simulation.plant import (
     transmission_ratio,
 )
 from stewart_dynamics.tools.simulation.trajectories import rotating_trajectory
-from stewart_dynamics.tools.trajectory import quaternion_to_matrix
 
 
 def _rigid(params: PlatformParameters) -> PlatformParameters:
@@ -71,7 +71,7 @@ def _sampled(rate: float = 1000.0, duration: float = 2.0, every: int = 20):
 def test_leg_coordinates_rebuild_the_leg_vectors_and_match_finite_differences():
     s = rotating_trajectory(2000.0, 2.0)
     p = TABLE1
-    R = quaternion_to_matrix(s.orientation)
+    R = quaternion_to_rotation(np.asarray(s.orientation))
     legs = leg_coordinates(
         p.base_anchors, p.platform_anchors, s.position, R, s.linear_velocity,
         s.angular_velocity, s.linear_acceleration, s.angular_acceleration,

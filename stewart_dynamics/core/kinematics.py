@@ -97,23 +97,23 @@ def normalize_quaternions(q: np.ndarray) -> np.ndarray:
 
 def quaternion_to_rotation(q: np.ndarray) -> np.ndarray:
     """
-    Eq. (1): rotation ``R`` of ``R_p`` in ``R_b`` from unit quaternions (N, 4) (x, y, z, w).
+    Eq. (1): rotation ``R`` of ``R_p`` in ``R_b`` from unit quaternions (..., 4) (x, y, z, w).
 
-    Returns (N, 3, 3).
+    Returns (..., 3, 3): (N, 4) gives (N, 3, 3), a single (4,) gives (3, 3).
     The paper parameterises ``R`` by Bryan angles, ``R = Rx(alpha) Ry(beta) Rz(gamma)`` (eqs. 1,
     46); ROS setpoints carry quaternions, which have no singularity. Both give the same matrix.
     """
-    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    R = np.empty((q.shape[0], 3, 3))
-    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    R[:, 0, 1] = 2 * (x * y - z * w)
-    R[:, 0, 2] = 2 * (x * z + y * w)
-    R[:, 1, 0] = 2 * (x * y + z * w)
-    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    R[:, 1, 2] = 2 * (y * z - x * w)
-    R[:, 2, 0] = 2 * (x * z - y * w)
-    R[:, 2, 1] = 2 * (y * z + x * w)
-    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    R = np.empty(q.shape[:-1] + (3, 3))
+    R[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    R[..., 0, 1] = 2 * (x * y - z * w)
+    R[..., 0, 2] = 2 * (x * z + y * w)
+    R[..., 1, 0] = 2 * (x * y + z * w)
+    R[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    R[..., 1, 2] = 2 * (y * z - x * w)
+    R[..., 2, 0] = 2 * (x * z - y * w)
+    R[..., 2, 1] = 2 * (y * z + x * w)
+    R[..., 2, 2] = 1 - 2 * (x * x + y * y)
     return R
 
 

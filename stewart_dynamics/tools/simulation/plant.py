@@ -63,8 +63,8 @@ from typing import Iterator, Sequence
 import mujoco
 import numpy as np
 
+from stewart_dynamics.core.kinematics import quaternion_to_rotation
 from stewart_dynamics.core.parameters import PlatformParameters
-from stewart_dynamics.tools.trajectory import quaternion_to_matrix
 
 __all__ = [
     'PlantOptions',
@@ -462,7 +462,7 @@ class StewartPlant:
         q = q / np.linalg.norm(q)
         v = np.asarray(linear_velocity, dtype=float).reshape(3)
         w = np.asarray(angular_velocity, dtype=float).reshape(3)
-        R = quaternion_to_matrix(q)
+        R = quaternion_to_rotation(q)
         legs = leg_coordinates(
             self.params.base_anchors, self.params.platform_anchors, p[None], R[None], v[None],
             w[None],
@@ -497,7 +497,7 @@ class StewartPlant:
         p = np.asarray(position, dtype=float)
         q = np.asarray(orientation, dtype=float)
         q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-        R = quaternion_to_matrix(q)
+        R = quaternion_to_rotation(q)
         w = np.asarray(angular_velocity, dtype=float)
         al = np.asarray(angular_acceleration, dtype=float)
         legs = leg_coordinates(
@@ -572,7 +572,7 @@ class StewartPlant:
         wq = d.qpos[f + 3:f + 7]
         q = np.array([wq[1], wq[2], wq[3], wq[0]])
         q /= np.linalg.norm(q)
-        R = quaternion_to_matrix(q)
+        R = quaternion_to_rotation(q)
         return PlantState(
             time=self.time,
             leg_lengths=length,

@@ -401,18 +401,19 @@ def write_simulation_bag(path: str | os.PathLike, result: SimulationResult) -> P
     ``/platform/pose`` (the true pose of R_p in R_b). Atomic (``bags.BagWriter``): nothing is
     left at ``path`` on error.
     """
+    from stewart_dynamics.feedforward import topics
     from stewart_dynamics.tools import bags
 
-    topics = {
-        MOTOR_STATES_TOPIC: bags.JOINT_STATE_TYPE,
-        LEG_STATES_TOPIC: bags.JOINT_STATE_TYPE,
-        PLATFORM_POSE_TOPIC: bags.POSE_TYPE,
+    types = {
+        MOTOR_STATES_TOPIC: topics.JOINT_STATE.type,
+        LEG_STATES_TOPIC: topics.JOINT_STATE.type,
+        PLATFORM_POSE_TOPIC: topics.POSE.type,
     }
     motors, legs = list(result.motor_names), list(result.joint_names)
-    with bags.BagWriter(path, topics) as w:
+    with bags.BagWriter(path, types) as w:
         for k in range(len(result)):
             s = int(result.stamps[k])
-            header = {'stamp': bags.ns_to_time(s), 'frame_id': result.frame_id}
+            header = {'stamp': bags.time_dict(s), 'frame_id': result.frame_id}
             w.write(MOTOR_STATES_TOPIC, s, {
                 'header': header, 'name': motors,
                 'position': result.motor_positions[k].tolist(),
