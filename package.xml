@@ -31,6 +31,9 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- scipy: Savitzky-Golay differentiation, QR with column pivoting and the constrained fit of
+       the parameter identification (stewart_dynamics/tools/identification.py). -->
+  <exec_depend>python3-scipy</exec_depend>
   <!-- numba: a Debian/Ubuntu package only; elsewhere pip install numba. llvmlite has no rosdep
        key of its own: python3-numba depends on it (and pip's numba requires it). -->
   <exec_depend>python3-numba</exec_depend>

@@ -23,7 +23,7 @@ THIRD_PARTY = {
     'feedforward': {'numpy'},
     'ros': {'numpy', 'rclpy', 'builtin_interfaces', 'diagnostic_msgs', 'geometry_msgs',
             'lifecycle_msgs', 'rcl_interfaces', 'sensor_msgs', 'std_msgs', 'trajectory_msgs'},
-    'tools': {'numpy', 'yaml', 'mcap', 'mcap_ros2', 'rosbags', 'matplotlib'},
+    'tools': {'numpy', 'scipy', 'yaml', 'mcap', 'mcap_ros2', 'rosbags', 'matplotlib'},
 }
 #: Package layers each layer may import (its own included), in the order of the table.
 LAYERS = {

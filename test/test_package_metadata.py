@@ -28,6 +28,7 @@ REQUIRED_EXEC_DEPENDS = {
     'python3-yaml',
     'python3-matplotlib',
     'python3-numba',
+    'python3-scipy',
     'mcap-ros2-support',
 }
 # ROS packages the code may import: the package name is the module name and the rosdep key.
@@ -50,6 +51,7 @@ REQUIREMENT_KEYS = {
     'pyyaml': 'python3-yaml',
     'matplotlib': 'python3-matplotlib',
     'numba': 'python3-numba',
+    'scipy': 'python3-scipy',
     'llvmlite': None,
     'mcap-ros2-support': 'mcap-ros2-support',  # a pip key
     'mcap': None,
