@@ -31,7 +31,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from stewart_dynamics.core import drive, dynamics, kinematics
+from stewart_dynamics.core import drive, dynamics, forward_kinematics as fk, kinematics
 from stewart_dynamics.core.kinematics import (
     MIN_LEG_LENGTH,
     QUATERNION_NORM_TOL,
@@ -302,6 +302,51 @@ class PlatformModel:
         if not finite.all():  # finite inputs can still overflow (e.g. |omega| ~ 1e160)
             raise ValueError(_status_message(6, int(np.flatnonzero(~finite)[0]), q[0]))
         return result
+
+    # --- forward kinematics ----------------------------------------------------------------------
+    def forward_kinematics(
+        self,
+        lengths,
+        position_guess,
+        orientation_guess,
+        *,
+        tol: float = fk.FK_LENGTH_TOL,
+        max_iterations: int = fk.FK_MAX_ITERATIONS,
+        max_condition: float = fk.FK_MAX_CONDITION,
+    ):
+        """
+        Return the platform poses that give the leg lengths: ``(positions, orientations)``.
+
+        ``lengths`` (N, 6) [m], legs 1..6; ``position_guess`` (N, 3) p_C in R_b [m] and
+        ``orientation_guess`` (N, 4) unit quaternions (x, y, z, w) of R_p in R_b: one starting
+        pose per sample (for a log, the previous sample's pose). Newton iteration on the inverse
+        kinematics (eqs. 3-5) with the inverse Jacobian (eq. 9) and rotation updates
+        ``q <- exp(dtheta / 2) q`` on SO(3) (:mod:`stewart_dynamics.core.forward_kinematics`).
+        Returns ``positions`` (N, 3) [m] and ``orientations`` (N, 4) (x, y, z, w) with ``w >=
+        0``, whose inverse kinematics reproduces ``lengths`` to ``tol`` (default 1e-12 m). Raises
+        ValueError naming the first sample for bad shapes or non-finite input, and where a sample
+        does not converge within ``max_iterations`` or reaches a pose whose conditioning
+        (:func:`condition_number`) exceeds ``max_condition`` (default 1e6: the lengths no longer
+        determine the pose). The solution is the assembly mode the guess leads to.
+        """
+        sol = fk.solve_forward_kinematics(
+            self._A,
+            self._b,
+            self.characteristic_length,
+            lengths,
+            position_guess,
+            orientation_guess,
+            tol=tol,
+            max_iterations=max_iterations,
+            max_condition=max_condition,
+        )
+        if not sol.converged.all():
+            k = int(np.flatnonzero(~sol.converged)[0])
+            raise ValueError(
+                f'forward kinematics, sample {k}: {sol.reason[k]} '
+                f'(leg residual {sol.residual[k]:.3g} m)'
+            )
+        return sol.positions, sol.orientations
 
     # --- task-space inertia and forward dynamics -------------------------------------------------
     def task_space_inertia(self, position, orientation) -> np.ndarray:
