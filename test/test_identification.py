@@ -10,6 +10,7 @@ identified model must recover the true base parameters, say how well it knows th
 unseen trajectory.
 """
 
+import json
 import time
 
 import numpy as np
@@ -263,6 +264,9 @@ def test_refused_samples_are_reported_and_left_out(log):
     assert result.used.sum() > 10000 - 4 * result.window
     error = np.abs(result.estimate - true_base(result)) / result.scale
     assert error.max() < 1e-2
+    summary = json.loads(json.dumps(result.summary()))  # plain data for the CLI
+    assert summary['refused'][1][0] == 6000 and summary['used'] == result.used.sum()
+    assert len(summary['base']) == result.base.rank and summary['consistent']['piston.mass'] > 0
 
 
 def test_savgol_window_follows_the_rate():

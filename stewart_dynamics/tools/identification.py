@@ -483,6 +483,48 @@ class IdentificationResult:
     branch_changes: tuple
     timings: dict = field(default_factory=dict)
 
+    def summary(self) -> dict:
+        """
+        Return the result as plain Python data (JSON or YAML ready).
+
+        Keys: ``kind``, ``samples``, ``used``, ``refused`` (list of ``[index, reason]``),
+        ``window`` and ``window_seconds``, ``condition``, ``rank`` and ``structural_rank``,
+        ``poorly_excited``, ``warnings``, ``noise_std`` (per channel), ``relative_rms``,
+        ``base`` (list of dicts: ``label``, ``estimate``, ``std`` (None if not determined),
+        ``start``, ``consistent``, ``unit``), ``consistent`` (the flat ROS parameter dict of the
+        consistent set, or None) and ``timings``.
+        """
+        unit = {p.name: p.unit for p in regressor.TORQUE_PARAMETERS}
+        base = []
+        for k, label in enumerate(self.base.labels):
+            base.append({
+                'label': label,
+                'estimate': float(self.estimate[k]),
+                'std': float(self.std[k]) if self.determined[k] else None,
+                'start': float(self.start[k]),
+                'consistent': (None if self.consistent_base is None
+                               else float(self.consistent_base[k])),
+                'unit': unit[self.names[self.base.independent[k]]],
+            })
+        return {
+            'kind': self.kind,
+            'samples': int(self.samples),
+            'used': int(np.sum(self.used)),
+            'refused': [[int(k), str(r)] for k, r in zip(self.refused, self.refusal_reasons)],
+            'window': self.window,
+            'window_seconds': self.window_seconds,
+            'condition': float(self.condition),
+            'rank': int(self.base.rank),
+            'structural_rank': int(self.structural.rank),
+            'poorly_excited': bool(self.poorly_excited),
+            'warnings': list(self.excitation_warnings),
+            'noise_std': [float(x) for x in self.noise_std],
+            'relative_rms': [float(x) for x in self.relative_rms],
+            'base': base,
+            'consistent': None if self.consistent is None else self.consistent.to_flat_dict(),
+            'timings': {k: float(v) for k, v in self.timings.items()},
+        }
+
     def table(self) -> str:
         """
         Return the base parameters as a plain-text table.
@@ -841,6 +883,7 @@ def consistent_parameters(
     output_rms: float = 1.0,
     pull: float = 1e-6,
     dependent_pull: float = 1e-2,
+    physical_pull: float = 1e-4,
 ) -> PlatformParameters:
     """
     Return a physically consistent parameter set whose base parameters reproduce ``estimate``.
@@ -854,7 +897,11 @@ def consistent_parameters(
     size of parameter k that moves the output by its RMS (1 without ``column_rms``); ``w_k`` is
     ``pull`` for the free base representatives and ``dependent_pull`` for the dependent
     parameters and the representatives the log does not determine, so
-    that what the log determines is fitted and the rest stays at START. ``cylinder_mass``,
+    that what the log determines is fitted and the rest stays at START. A third term,
+    ``physical_pull`` times the squared relative change of the physical values (masses, CoM,
+    principal moments, ``k``, drive) from START's, decides among the sets with the same ``phi``:
+    how a lumped moment ``I2 + m2 c2^2`` splits, for instance, or which valid inertia replaces an
+    invalid START one (Table 1's piston). ``cylinder_mass``,
     ``piston_inertia_length_ref`` and the screw inertia are not free (only ``m1 c1``, ``k`` and
     ``J_m`` enter). Returns a validated :class:`PlatformParameters` (START with the fitted values).
     """
@@ -892,11 +939,35 @@ def consistent_parameters(
     U = np.asarray(information_root, dtype=float)
     target = np.asarray(estimate, dtype=float)[free]
     x_scale = np.maximum(np.abs(theta0), 1e-3)
+    L = float(np.sqrt(np.mean(np.sum(start.platform_anchors**2, axis=1))))
+    l0 = start.piston_inertia_length_ref if start.piston_inertia_length_ref > 0 else L
+
+    def physical(theta):
+        out = [theta[0:4], _moments(theta[4:7]), theta[7:8], _moments(theta[8:11]),
+               theta[11:13], _moments(theta[13:16]), theta[16:]]
+        return np.concatenate(out)
+
+    phys_start = np.array([
+        start.platform_mass, *start.platform_com, *start.platform_inertia, start.cylinder_com,
+        *start.cylinder_inertia, start.piston_mass, start.piston_com, *start.piston_inertia,
+        start.piston_inertia_length_coeff,
+        J_start, start.actuator_viscous_friction, start.actuator_coulomb_friction,
+    ])[:theta0.size]
+    phys_scale = np.array([
+        start.platform_mass, L, L, L, *[np.mean(start.platform_inertia)] * 3, l0,
+        *[np.mean(start.cylinder_inertia)] * 3, start.piston_mass, l0,
+        *[np.mean(start.piston_inertia)] * 3,
+        max(start.piston_inertia_length_coeff, start.piston_mass / 12.0),
+        max(J_start, 1e-9), max(start.actuator_viscous_friction, 1.0),
+        max(start.actuator_coulomb_friction, 1.0),
+    ])[:theta0.size]
+    sqrt_p = math.sqrt(physical_pull) / phys_scale
 
     def residual(theta):
         phi = _phi_of_theta(theta, m1, with_drive)
         return np.concatenate([U @ (base.base_vector(phi)[free] - target),
-                               sqrt_w * (phi - phi_start)])
+                               sqrt_w * (phi - phi_start),
+                               sqrt_p * (physical(theta) - phys_start)])
 
     sol = optimize.least_squares(residual, theta0, bounds=(lower, upper), x_scale=x_scale,
                                  method='trf', xtol=1e-12, ftol=1e-12, gtol=1e-12,
