@@ -269,6 +269,47 @@ def test_refused_samples_are_reported_and_left_out(log):
     assert len(summary['base']) == result.base.rank and summary['consistent']['piston.mass'] > 0
 
 
+@pytest.mark.parametrize('window', [51, 101, 201])
+def test_savgol_is_exact_on_polynomials_even_for_long_windows(window):
+    """
+    A polynomial of the filter's order comes out exact, offset included, at every window.
+
+    ``scipy.signal.savgol_coeffs`` fits on the raw sample indices; from window 101 at order 6 its
+    second-derivative weights no longer sum to zero (2e-3, scipy issue 20825), which turns the
+    0.8 m mean leg position of a 1 kHz log into an acceleration offset and biased the mass by
+    25 sigma. ``savgol_coefficients`` scales the abscissa first.
+    """
+    dt = 1e-3
+    t = np.arange(3 * window) * dt
+    tc = t - t.mean()
+    c = np.array([0.8, 0.1, -0.3, 0.2, 0.5, -0.4, 0.3])  # y = sum c_k tc^k
+    y = sum(ck * tc**k for k, ck in enumerate(c))
+    dy = sum(k * ck * tc**(k - 1) for k, ck in enumerate(c) if k >= 1)
+    d2y = sum(k * (k - 1) * ck * tc**(k - 2) for k, ck in enumerate(c) if k >= 2)
+    h = window // 2
+    inner = slice(h, -h)
+    for d, expect in ((0, y), (1, dy), (2, d2y)):
+        got = ident.savgol(y, window, 6, d, dt)
+        np.testing.assert_allclose(got[inner], expect[inner], rtol=0, atol=1e-9)
+    w2 = ident.savgol_coefficients(window, 6, 2, dt)
+    assert abs(w2.sum()) < 1e-12 * np.abs(w2).max()
+    assert ident.savgol_coefficients(window, 6, 0).sum() == pytest.approx(1.0, abs=1e-14)
+
+
+def test_a_1khz_log_is_identified_as_well(truth):
+    """The window follows the rate (101 samples at 1 kHz); the result is as good as at 500 Hz."""
+    trajectory = multisine_excitation(START, duration=20.0, rate=1000.0, seed=5)
+    out = truth.inverse_dynamics(*trajectory.state())
+    result = ident.identify_motor_log(START, 1000.0, out.motor_positions, out.motor_torques,
+                                      out.motor_velocities)
+    assert result.window == 101
+    error = np.abs(result.estimate - true_base(result)) / result.scale
+    platform_or_drive = np.array([result.names[i].split('.')[0] in ('platform', 'drive')
+                                  for i in result.base.independent])
+    assert error[platform_or_drive].max() < 2e-4
+    assert error.max() < 1e-2
+
+
 def test_savgol_window_follows_the_rate():
     assert ident.savgol_window(500.0) == 51
     assert ident.savgol_window(1000.0) == 101

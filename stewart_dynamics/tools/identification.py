@@ -11,29 +11,39 @@ set the caller gives, and are taken as known. From a log at a fixed rate:
 2. the platform pose of every sample by forward kinematics, warm started along the log
    (:func:`stewart_dynamics.core.forward_kinematics.solve_forward_kinematics_series`); samples
    where it does not converge or the pose is singular are refused and reported;
-3. the twist and acceleration by a Savitzky-Golay differentiator (zero phase) on the pose series:
+3. the twist and acceleration by a Savitzky-Golay differentiator (zero phase, :func:`savgol`, with
+   weights computed on a scaled abscissa) on the pose series:
    ``v_C = dp/dt``, ``a_C = d2p/dt2``, ``omega = 2 vec(dq/dt q^*)``,
    ``alpha = 2 vec(d2q/dt2 q^*)``;
    the window spans ``window_seconds`` (default 0.1 s, so ``round(0.1 rate)`` samples, odd) with a
    polynomial of order 6; half a window at each end of every run of valid samples is dropped;
 4. the regressor of every sample, stacked (6 N rows, one per motor and sample);
-5. the base parameters: QR with column pivoting of the column-equilibrated stacked regressor gives
-   the rank (tolerance :data:`BASE_RANK_TOL` on ``|R_kk| / |R_00|``) and the condition number; the
-   base parameters are the first independent columns in the order of the parameter vector, each
-   with the combination of dependent parameters it absorbs (:class:`BaseParameters`);
+5. the base parameters: QR with column pivoting of the stacked regressor, its columns scaled by
+   the plausible size of each parameter (``regressor.parameter_scales``), gives the rank
+   (tolerance :data:`BASE_RANK_TOL` on ``|R_kk| / |R_00|``); the base parameters are the first
+   independent columns in the order of the parameter vector, each with the combination of
+   dependent parameters it absorbs (:class:`BaseParameters`); the condition number is that of the
+   equilibrated base regressor;
 6. least squares on the base parameters, first unweighted, then weighted per motor by the inverse
    of that motor's residual standard deviation; the covariance ``s^2 (A^t A)^-1`` gives the
-   standard deviation of each estimate. For motor torques the efficiency branch (``/ eta`` where
-   the motor drives the load, ``* eta`` where it is back-driven) depends on the sign of
-   ``F_load dl/dt``, which depends on the parameters: it is taken from START, then from each new
-   estimate, until it no longer changes;
+   standard deviation of each estimate. A base parameter whose standard deviation exceeds
+   :data:`DETERMINED_RATIO` (10) times its plausible size is not determined by the log and is
+   held at START's value; if START is within one plausible size of the truth, this biases the
+   estimates correlated with it by at most about a tenth of their standard deviation. For motor
+   torques the efficiency branch (``/ eta`` where the motor drives the load, ``* eta`` where it
+   is back-driven) depends on the sign of ``F_load dl/dt``, which depends on the parameters: it
+   is taken from START, then from each new estimate, until it no longer changes. The log is
+   reported poorly excited when its rank is below the structural rank, its condition number
+   above :data:`POOR_EXCITATION_CONDITION` or a platform or drive base parameter has a standard
+   deviation above :data:`POORLY_DETERMINED_RATIO` (1) times its plausible size;
 7. a physically consistent parameter set that reproduces the estimate: a bounded nonlinear least
    squares on the model's own parameters (masses > 0, principal moments from non-negative second
    moments, so positive and satisfying the triangle inequality, CoM distances, ``k``, friction and
    rotor inertia >= 0), minimising the whitened distance of its base parameters to the estimate
-   plus a small pull to START that only decides what the log does not: the directions the base
+   plus small pulls to START that only decide what the log does not: the directions the base
    parameters do not see stay at START, and the parameters grouped into another one (the
-   dependent ones) are held at START more firmly than the base ones that absorb them.
+   dependent ones) and the undetermined base parameters are held at START more firmly than the
+   base ones that absorb them.
 
 ``docs/identification.md`` describes the method and the figures of the synthetic tests.
 """
@@ -46,7 +56,7 @@ import math
 import time
 
 import numpy as np
-from scipy import linalg, optimize, signal
+from scipy import linalg, ndimage, optimize
 
 from stewart_dynamics.core import drive, regressor
 from stewart_dynamics.core.forward_kinematics import (
@@ -63,9 +73,12 @@ __all__ = [
     'BASE_RANK_TOL',
     'POOR_EXCITATION_CONDITION',
     'DETERMINED_RATIO',
+    'POORLY_DETERMINED_RATIO',
     'DEFAULT_WINDOW_SECONDS',
     'DEFAULT_POLYORDER',
     'savgol_window',
+    'savgol_coefficients',
+    'savgol',
     'LogStates',
     'states_from_lengths',
     'BaseParameters',
@@ -88,8 +101,12 @@ BASE_RANK_TOL = 1e-8
 #: 50; the same motion at a tenth of its amplitude about 600.
 POOR_EXCITATION_CONDITION = 200.0
 #: A base parameter whose standard deviation exceeds this many times its plausible size is not
-#: determined by the log and is held at START's value.
-DETERMINED_RATIO = 1.0
+#: determined by the log and is held at START's value (an unexcited direction with noisy encoders
+#: has hundreds; the weakest leg parameters of a good excitation a few).
+DETERMINED_RATIO = 10.0
+#: A platform or drive base parameter whose standard deviation exceeds this many times its
+#: plausible size makes the log poorly excited.
+POORLY_DETERMINED_RATIO = 1.0
 #: Span of the Savitzky-Golay window [s]; the window in samples follows from the rate.
 DEFAULT_WINDOW_SECONDS = 0.1
 #: Polynomial order of the Savitzky-Golay differentiator.
@@ -108,6 +125,48 @@ def savgol_window(rate: float, window_seconds: float = DEFAULT_WINDOW_SECONDS,
         raise ValueError(f'rate and window_seconds must be > 0, got {rate}, {window_seconds}')
     w = max(int(round(window_seconds * rate)), polyorder + 3)
     return w if w % 2 else w + 1
+
+
+def savgol_coefficients(window: int, polyorder: int, deriv: int = 0,
+                        delta: float = 1.0) -> np.ndarray:
+    """
+    Return the Savitzky-Golay weights (window,) of the ``deriv``-th derivative at the centre.
+
+    The least-squares polynomial of order ``polyorder`` through ``window`` (odd) samples
+    ``k = -h .. h`` spaced ``delta`` [s], evaluated at ``k = 0``: ``y_d(t) = sum_k c_k y(t + k
+    delta)`` (correlation order). The abscissa is scaled to ``[-1, 1]`` before the fit, so the
+    Vandermonde matrix stays well conditioned: ``scipy.signal.savgol_coeffs`` fits on the raw
+    integers, whose conditioning grows as ``h^polyorder`` (scipy issue 20825); at window 101,
+    order 6 its second-derivative weights sum to 2e-3 instead of 0, which turns a 0.78 m mean
+    position into a 1.5e-3 m/s^2 acceleration offset. Here they sum to 0 within 1e-12 of their
+    size.
+    """
+    if window % 2 != 1 or window <= polyorder:
+        raise ValueError(f'window must be odd and longer than polyorder, got {window}')
+    h = window // 2
+    x = np.arange(-h, h + 1) / h
+    V = np.vander(x, polyorder + 1, increasing=True)
+    fit = np.linalg.pinv(V)  # (polyorder + 1, window): polynomial coefficients of the data
+    if deriv > polyorder:
+        return np.zeros(window)
+    return math.factorial(deriv) * fit[deriv] / (h * delta) ** deriv
+
+
+def savgol(x: np.ndarray, window: int, polyorder: int, deriv: int = 0,
+           delta: float = 1.0) -> np.ndarray:
+    """
+    Savitzky-Golay smoothing or differentiation of ``x`` (N, ...) along axis 0 (zero phase).
+
+    Weights from :func:`savgol_coefficients`. The first ``h = window // 2`` and last ``h`` rows
+    are computed with mirrored data and are not reliable: the callers drop them. The mean of the
+    series is taken out before and put back after smoothing, so that a large offset (a position
+    near 0.8 m) does not cost precision.
+    """
+    x = np.asarray(x, dtype=float)
+    mean = x.mean(axis=0)
+    c = savgol_coefficients(window, polyorder, deriv, delta)
+    out = ndimage.correlate1d(x - mean, c, axis=0, mode='mirror')
+    return out + mean if deriv == 0 else out
 
 
 def _cutoff_hz(rate: float, window: int, polyorder: int) -> float:
@@ -228,8 +287,7 @@ def states_from_lengths(
         q[1:] *= flip[:, None]
 
         def sg(x, d):
-            return signal.savgol_filter(x, window, polyorder, deriv=d, delta=dt, axis=0,
-                                        mode='interp')
+            return savgol(x, window, polyorder, d, dt)
         q_s = sg(q, 0)
         q_s /= np.linalg.norm(q_s, axis=1, keepdims=True)
         q_conj = q_s * np.array([-1.0, -1.0, -1.0, 1.0])
@@ -432,8 +490,9 @@ class IdentificationResult:
     * ``condition``: condition number of the column-equilibrated weighted base regressor.
     * ``poorly_excited`` and ``excitation_warnings`` (why): rank below the structural rank,
       condition above :data:`POOR_EXCITATION_CONDITION`, or a platform or drive base parameter
-      left undetermined (the leg parameters have small effects and often are; they are listed
-      but do not make the log poorly excited).
+      undetermined or with a standard deviation above :data:`POORLY_DETERMINED_RATIO` times its
+      plausible size (the leg parameters have small effects and often are poorly determined;
+      that does not make the log poorly excited).
     * ``noise_std`` (6,) residual standard deviation per channel after the weighted fit (the
       weights are the inverse of the unweighted fit's), ``relative_rms`` (6,) residual RMS over
       signal RMS per channel.
@@ -638,6 +697,7 @@ def identify_states(
     rates=None,
     rank_tol: float = BASE_RANK_TOL,
     determined_ratio: float = DETERMINED_RATIO,
+    poorly_determined: float = POORLY_DETERMINED_RATIO,
     poor_condition: float = POOR_EXCITATION_CONDITION,
     max_branch_iterations: int = 10,
     consistent: bool = True,
@@ -651,7 +711,8 @@ def identify_states(
     optional measured leg rates [m/s] for the friction and branch terms (motor torques only).
     START supplies the known constants and the values of what the log cannot determine. Steps
     4-7 of the module docstring; ``determined_ratio`` is the largest standard deviation, in
-    plausible sizes, of a base parameter the log determines.
+    plausible sizes, of a base parameter the log determines, ``poorly_determined`` the largest of
+    a platform or drive one in a log that is not poorly excited.
     """
     t0 = time.perf_counter()
     if kind not in ('motor_torques', 'leg_forces'):
@@ -702,8 +763,9 @@ def identify_states(
         Rc = _compress(Y, y)
         P = len(names)
         base = base_parameters(Rc[:, :, :P].reshape(-1, P), names, scales, rank_tol)
-        fit = _weighted_fit(Rc, base.independent, n, base.base_vector(phi_start),
-                            scales[base.independent], determined_ratio, y_ms)
+        scale_b = scales[base.independent]
+        fit = _weighted_fit(Rc, base.independent, n, base.base_vector(phi_start), scale_b,
+                            determined_ratio, y_ms)
         phi = base.full_vector(fit.estimate, phi_start)
         timings['fit'] += time.perf_counter() - t1
         if not with_drive:
@@ -718,12 +780,19 @@ def identify_states(
                         f'does not excite {", ".join(lost) or "some combinations"}')
     if fit.condition > poor_condition:
         warnings.append(f'condition number {fit.condition:.3g} above {poor_condition:g}')
-    essential = [k for k in np.flatnonzero(~fit.free)
-                 if names[base.independent[k]].split('.')[0] in ('platform', 'drive')]
-    if essential:
-        names_text = ', '.join(base.labels[k] for k in essential)
-        warnings.append(f'the log does not determine {names_text} (standard deviation above '
-                        f'{determined_ratio:g} of its plausible size; held at START)')
+    essential = np.array([names[i].split('.')[0] in ('platform', 'drive')
+                          for i in base.independent])
+    lost = np.flatnonzero(essential & ~fit.free)
+    if lost.size:
+        text = ', '.join(base.labels[k] for k in lost)
+        warnings.append(f'the log does not determine {text} (standard deviation above '
+                        f'{determined_ratio:g} plausible sizes; held at START)')
+    with np.errstate(invalid='ignore'):
+        poor = np.flatnonzero(essential & fit.free & (fit.std > poorly_determined * scale_b))
+    if poor.size:
+        text = ', '.join(f'{base.labels[k]} ({fit.std[k] / scale_b[k]:.2g})' for k in poor)
+        warnings.append(f'the log determines {text} poorly (standard deviation in plausible '
+                        'sizes)')
     t1 = time.perf_counter()
     cons = cons_base = cons_dev = None
     if consistent:
