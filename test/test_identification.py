@@ -297,11 +297,14 @@ def test_savgol_is_exact_on_polynomials_even_for_long_windows(window):
 
 
 def test_a_1khz_log_is_identified_as_well(truth):
-    """The window follows the rate (101 samples at 1 kHz); the result is as good as at 500 Hz."""
+    """
+    The window follows the rate (101 samples at 1 kHz); the result is as good as at 500 Hz.
+
+    Without measured motor velocities: the friction and branch terms use the differentiated legs.
+    """
     trajectory = multisine_excitation(START, duration=20.0, rate=1000.0, seed=5)
     out = truth.inverse_dynamics(*trajectory.state())
-    result = ident.identify_motor_log(START, 1000.0, out.motor_positions, out.motor_torques,
-                                      out.motor_velocities)
+    result = ident.identify_motor_log(START, 1000.0, out.motor_positions, out.motor_torques)
     assert result.window == 101
     error = np.abs(result.estimate - true_base(result)) / result.scale
     platform_or_drive = np.array([result.names[i].split('.')[0] in ('platform', 'drive')
