@@ -116,6 +116,15 @@ class FeedforwardPipeline:
         """Partial setpoints waiting for their other parts."""
         return self._sync.pending_count
 
+    def missing_parts(self, stamp_ns: int) -> Tuple[str, ...]:
+        """
+        Return the parts the partial setpoint stamped ``stamp_ns`` [ns] still lacks.
+
+        ``()`` when no partial setpoint has that stamp (it completed, was dropped or never began).
+        The node takes only these from the middleware's queues after a part arrived.
+        """
+        return self._sync.missing(stamp_ns)
+
     # feeding, in stream order
     # ----------------------------------------------------------------------
     def add_part(

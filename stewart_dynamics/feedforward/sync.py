@@ -115,6 +115,13 @@ class StampSynchronizer:
         """Stamp [ns] of the last completed setpoint, ``None`` before the first one."""
         return self._last_completed_ns
 
+    def missing(self, stamp_ns: int) -> Tuple[str, ...]:
+        """Return the parts the partial setpoint stamped ``stamp_ns`` lacks (``()``: none)."""
+        pending = self._pending.get(stamp_ns)
+        if pending is None:
+            return ()
+        return tuple(n for n in self.parts if n not in pending.parts)
+
     def pending_stamps(self) -> List[int]:
         """Stamps [ns] of the buffered partial setpoints, oldest first."""
         return sorted(self._pending)
