@@ -1,16 +1,31 @@
-"""Session-wide test setup for stewart_dynamics.
+"""
+Session-wide DDS isolation of the test suite.
 
-A unique ROS_DOMAIN_ID is put into os.environ at import time (before any
-test imports rclpy), so that in-process rclpy and subprocess nodes started by
-the same pytest session share one DDS domain, while parallel sessions on the
-same machine (e.g. `make test` and `colcon test`) do not see each other.
+Set in ``os.environ`` at import time, before any test imports rclpy, so that the in-process rclpy
+clients and the node subprocesses of one pytest session share one DDS domain and nothing else:
+
+* ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``: discovery stays on this machine (without it, a
+  session could discover, and talk to, a node on another host of the same network and domain);
+  ``ROS_STATIC_PEERS`` is removed for the same reason.
+* ``ROS_DOMAIN_ID``: one per session, derived from the pid over the valid Fast DDS range 0..232
+  (the ports of a domain id above 232 overflow), without 0 (every ROS process that sets nothing)
+  and 77 (the benchmarks' default). Whether a domain is already in use cannot be checked before
+  joining it, so two sessions can still draw the same id (1 in 231 for two sessions); the
+  namespace below keeps them apart then.
+* ``STEWART_TEST_NAMESPACE``: a namespace unique to the session (``/stewart_test_<pid>``); every
+  DDS test runs its node and client in it (test/node_helpers.py), so even two sessions on one
+  domain do not see each other's topics or parameter services.
 """
 
 import os
 
 _MARKER = '_STEWART_DYNAMICS_TEST_DOMAIN_SET'
+#: Domain ids a session may draw: Fast DDS's valid range without 0 and 77 (see above).
+DOMAIN_IDS = tuple(d for d in range(0, 233) if d not in (0, 77))
 
 if os.environ.get(_MARKER) != str(os.getpid()):
-    # Domain ids 100..199: valid for Fast DDS (0..232) and away from 0.
-    os.environ['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)
+    os.environ['ROS_DOMAIN_ID'] = str(DOMAIN_IDS[os.getpid() % len(DOMAIN_IDS)])
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ.pop('ROS_STATIC_PEERS', None)  # static peers would reach beyond localhost
+    os.environ['STEWART_TEST_NAMESPACE'] = f'/stewart_test_{os.getpid()}'
     os.environ[_MARKER] = str(os.getpid())

@@ -1,15 +1,19 @@
-"""Helpers of the DDS tests of the feedforward node (test/test_node_*.py).
+"""
+Helpers of the DDS tests of the feedforward node (test/test_node_*.py).
 
 * :class:`NodeProcess` - the node started as a subprocess (``python -m stewart_dynamics.ros.node
-  --ros-args --params-file config/stewart_platform.yaml ...``), log captured to a file, stopped with SIGINT.
-* :class:`TestClient` - an rclpy node in the test process, in its OWN rclpy Context: publishers of the
-  four setpoint topics, subscribers of the outputs and /diagnostics, parameter service clients. Every
-  wait is bounded (:meth:`TestClient.wait_for`).
-* :func:`make_setpoint` - deterministic, non-trivial setpoints; :func:`StampClock` - strictly increasing
-  stamps shared by the tests of one module (the node refuses stamps going backwards).
+  --ros-args --params-file config/stewart_platform.yaml ...``), log captured to a file, stopped
+  with SIGINT.
+* :class:`TestClient` - an rclpy node in the test process, in its OWN rclpy Context: publishers
+  of the four setpoint topics, subscribers of the outputs and /diagnostics, parameter service
+  clients. Every wait is bounded (:meth:`TestClient.wait_for`).
+* :func:`make_setpoint` - deterministic, non-trivial setpoints (the feedforward layer's
+  :class:`~stewart_dynamics.feedforward.setpoints.Setpoint`); :class:`StampClock` - strictly
+  increasing stamps shared by the tests of one module (the node refuses stamps going backwards).
 
-The DDS domain is isolated per pytest session by test/conftest.py (ROS_DOMAIN_ID in os.environ, inherited
-by the subprocess).
+DDS isolation (test/conftest.py): a domain id per pytest session, discovery limited to localhost,
+and the session's namespace :data:`NAMESPACE` for every node and client (inherited by the
+subprocesses through the environment).
 """
 
 from __future__ import annotations
@@ -17,12 +21,12 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
@@ -35,9 +39,10 @@ NODE_NAME = 'stewart_feedforward'
 WAIT_TIMEOUT_S = 10.0
 #: Time to start the node (imports, numba warm-up from cache, discovery) [s].
 STARTUP_TIMEOUT_S = 30.0
-#: Namespace of the node under test and of the test client: unique per pytest session, so that even two
-#: sessions that drew the same ROS_DOMAIN_ID do not talk to each other's node (and remapping is exercised).
-NAMESPACE = f'/stewart_test_{os.getpid()}'
+#: Namespace of the node under test and of the test client: unique per pytest session
+#: (test/conftest.py), so that even two sessions that drew the same ROS_DOMAIN_ID do not talk to
+#: each other's node (and remapping is exercised).
+NAMESPACE = os.environ.get('STEWART_TEST_NAMESPACE', f'/stewart_test_{os.getpid()}')
 #: Outputs must equal the core to this absolute tolerance [m, m/s, N].
 CORE_MATCH_TOL = 1e-12
 
@@ -47,7 +52,7 @@ HOME = np.array([0.0, 0.0, 0.78])
 def node_command(
     *extra: str, params_file: Optional[Path] = PARAMS_FILE, namespace: str = NAMESPACE
 ) -> List[str]:
-    """Command line of the node: the module run by this interpreter (works in the venv and under colcon)."""
+    """Return the node's command line: the module run by this interpreter (venv and colcon)."""
     cmd = [
         sys.executable,
         '-m',
@@ -64,8 +69,12 @@ def node_command(
 
 
 def _namespaced_params(path: Path) -> Path:
-    """A copy of a parameter file whose node section ``stewart_feedforward:`` is keyed ``/**/stewart_feedforward``
-    (rcl matches a plain key against ``/stewart_feedforward`` only, not inside a namespace)."""
+    """
+    Copy a parameter file, its node section ``stewart_feedforward:`` keyed ``/**/...``.
+
+    rcl matches a plain key against ``/stewart_feedforward`` only, not inside a namespace; the copy
+    is keyed ``/**/stewart_feedforward``.
+    """
     import yaml
 
     doc = yaml.safe_load(Path(path).read_text())
@@ -78,7 +87,7 @@ def _namespaced_params(path: Path) -> Path:
 
 
 def _interrupt_when_parent_dies() -> None:
-    """In the child (Linux): SIGINT when the test process dies, so a killed pytest leaves no node behind."""
+    """Ask for SIGINT when the test process dies (Linux), so a killed pytest leaves no node."""
     if sys.platform.startswith('linux'):
         import ctypes
 
@@ -150,7 +159,7 @@ class NodeProcess:
 
 
 class StampClock:
-    """Strictly increasing stamps [ns] for one module's tests (1 ms apart, starting at a fixed epoch)."""
+    """Strictly increasing stamps [ns] for one module's tests (1 ms apart, from a fixed epoch)."""
 
     def __init__(self, start_ns: int = 1_700_000_000 * 10**9, step_ns: int = 1_000_000):
         self._next = start_ns
@@ -163,7 +172,7 @@ class StampClock:
 
 
 def quaternion_from_rotvec(r: Sequence[float]) -> np.ndarray:
-    """Unit quaternion (x, y, z, w) of the rotation vector r [rad]."""
+    """Return the unit quaternion (x, y, z, w) of the rotation vector r [rad]."""
     r = np.asarray(r, dtype=float)
     angle = float(np.linalg.norm(r))
     if angle == 0.0:
@@ -173,30 +182,37 @@ def quaternion_from_rotvec(r: Sequence[float]) -> np.ndarray:
 
 
 def make_setpoint(stamp_ns: int, k: float = 0.0, frame: str = 'stewart_base', **overrides):
-    """A deterministic setpoint near the home pose; ``overrides`` replace Setpoint fields."""
-    from stewart_dynamics.feedforward.checks import Setpoint
+    """
+    Return a deterministic setpoint near the home pose.
 
-    fields = dict(
-        stamp_ns=stamp_ns,
-        position=HOME + 0.02 * np.array([math.sin(k), math.cos(k), 0.5 * math.sin(2 * k)]),
-        orientation=quaternion_from_rotvec([0.05 * math.sin(k), 0.04 * math.cos(k), 0.03]),
-        linear_velocity=np.array([0.1 * math.cos(k), -0.05, 0.02]),
-        angular_velocity=np.array([0.2, -0.1 * math.sin(k), 0.05]),
-        linear_acceleration=np.array([0.5, 0.3 * math.cos(k), -0.4]),
-        angular_acceleration=np.array([-0.3, 0.6, 0.2 * math.sin(k)]),
-        frame_ids=(frame,),
-    )
-    fields.update(overrides)
-    return Setpoint(**fields)
+    ``overrides`` replace some of its six vectors (``position=...``, names of
+    :data:`~stewart_dynamics.feedforward.setpoints.LAYOUT`); ``frame`` is its one frame id.
+    """
+    from stewart_dynamics.feedforward.setpoints import Setpoint
+
+    vectors = {
+        'position': HOME + 0.02 * np.array([math.sin(k), math.cos(k), 0.5 * math.sin(2 * k)]),
+        'orientation': quaternion_from_rotvec([0.05 * math.sin(k), 0.04 * math.cos(k), 0.03]),
+        'linear_velocity': np.array([0.1 * math.cos(k), -0.05, 0.02]),
+        'angular_velocity': np.array([0.2, -0.1 * math.sin(k), 0.05]),
+        'linear_acceleration': np.array([0.5, 0.3 * math.cos(k), -0.4]),
+        'angular_acceleration': np.array([-0.3, 0.6, 0.2 * math.sin(k)]),
+    }
+    unknown = set(overrides) - set(vectors)
+    assert not unknown, f'not a setpoint vector: {unknown}'
+    vectors.update(overrides)
+    return Setpoint.from_vectors(stamp_ns, frame_ids=(frame,), **vectors)
 
 
 def core_result(model, setpoint):
-    """The core's inverse dynamics of one setpoint (the quaternion as sent)."""
-    return model.inverse_dynamics(*setpoint.model_inputs())
+    """Return the core's inverse dynamics of one setpoint (the quaternion as sent)."""
+    from stewart_dynamics.feedforward.setpoints import SetpointBatch
+
+    return model.inverse_dynamics(*SetpointBatch.from_setpoints([setpoint]).model_inputs())
 
 
 class TestClient:
-    """An rclpy node (own Context) that talks to the node under test. Call :meth:`close` at the end."""
+    """An rclpy node (own Context) that talks to the node under test; :meth:`close` it."""
 
     __test__ = False  # not a pytest class
 
@@ -244,7 +260,8 @@ class TestClient:
         )
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, 10)
 
-    # spinning --------------------------------------------------------------------------------------
+    # spinning
+    # --------------------------------------------------------------------------------------
     def spin_for(self, seconds: float) -> None:
         deadline = time.monotonic() + seconds
         while time.monotonic() < deadline:
@@ -266,7 +283,7 @@ class TestClient:
         )
 
     def wait_connected(self, timeout: float = STARTUP_TIMEOUT_S) -> None:
-        """Until the node's subscriptions match our publishers and its publishers ours subscribers."""
+        """Wait until the node's subscriptions match our publishers and its publishers ours."""
 
         def connected():
             return (
@@ -279,7 +296,8 @@ class TestClient:
         self.wait_for(connected, timeout, "discovery of the node's topics")
         self.spin_for(0.3)  # let the reliable writer/reader handshakes finish
 
-    # publishing ------------------------------------------------------------------------------------
+    # publishing
+    # ------------------------------------------------------------------------------------
     def publish_parts(
         self,
         setpoint,
@@ -287,8 +305,12 @@ class TestClient:
         gap_s: float = 0.0,
         frames: Optional[Dict[str, str]] = None,
     ) -> None:
-        """Publish the parts of ``setpoint`` in ``order`` (a part may be left out), ``gap_s`` apart (spinning
-        meanwhile, so that the node receives them in this order); ``frames`` overrides frame ids."""
+        """
+        Publish the parts of ``setpoint`` in ``order`` (a part may be left out), ``gap_s`` apart.
+
+        It spins meanwhile, so that the node receives them in this order; ``frames`` overrides
+        frame ids.
+        """
         from stewart_dynamics.ros.messages import setpoint_messages
 
         frame = setpoint.frame_ids[0] if setpoint.frame_ids else ''
@@ -307,13 +329,14 @@ class TestClient:
         self.pub['trajectory'].publish(msg)
         return msg
 
-    # outputs ---------------------------------------------------------------------------------------
+    # outputs
+    # ---------------------------------------------------------------------------------------
     def joint_state_for(self, stamp_ns: int):
-        """The received JointState of that stamp, or None."""
-        from stewart_dynamics.ros.messages import stamp_to_ns
+        """Return the received JointState of that stamp, or None."""
+        from stewart_dynamics.feedforward.stamps import to_ns
 
         for m in self.joint_states:
-            if stamp_to_ns(m.header.stamp) == stamp_ns:
+            if to_ns(m.header.stamp) == stamp_ns:
                 return m
         return None
 
@@ -356,7 +379,8 @@ class TestClient:
         d = self.latest_diagnostics()
         return int(d[key]) if d and key in d else 0
 
-    # parameters ------------------------------------------------------------------------------------
+    # parameters
+    # ------------------------------------------------------------------------------------
     def _call(self, srv_type, service: str, request, timeout: float = WAIT_TIMEOUT_S):
         client = self.node.create_client(srv_type, service)
         try:
@@ -369,7 +393,7 @@ class TestClient:
             self.node.destroy_client(client)
 
     def set_parameters(self, values: Dict[str, object], atomically: bool = False):
-        """Set parameters of the node; returns the list of SetParametersResult (one if atomically)."""
+        """Set parameters of the node; return the SetParametersResults (one if atomically)."""
         from rcl_interfaces.srv import SetParameters, SetParametersAtomically
         from rclpy.parameter import Parameter
 
@@ -418,7 +442,7 @@ class TestClient:
 def assert_matches_core(
     msg, result, joint_names, base_frame='stewart_base', tol=CORE_MATCH_TOL
 ) -> None:
-    """A JointState equals the core's result (lengths, rates, forces) to ``tol``, names and frame."""
+    """Assert a JointState equals the core's result (lengths, rates, forces), names and frame."""
     assert list(msg.name) == list(joint_names)
     assert msg.header.frame_id == base_frame
     np.testing.assert_allclose(np.array(msg.position), result.lengths[0], rtol=0, atol=tol)
@@ -428,8 +452,12 @@ def assert_matches_core(
 
 @contextlib.contextmanager
 def running_node(*node_args: str, client_name: str = 'stewart_test_client'):
-    """A node subprocess (``NodeProcess(*node_args)``) and a connected :class:`TestClient`, torn down at
-    exit; at a normal exit the node must still be alive (it never dies on what a test sent)."""
+    """
+    Run a node subprocess (``NodeProcess(*node_args)``) and a connected :class:`TestClient`.
+
+    Both are torn down at exit; at a normal exit the node must still be alive (it never dies on
+    what a test sent).
+    """
     node = NodeProcess(*node_args)
     client = None
     try:

@@ -1,21 +1,21 @@
-"""DDS tests of the node's runtime parameters through rclpy's parameter service clients (no ros2 CLI).
+"""
+DDS tests of the node's runtime parameters through rclpy's parameter service clients (no CLI).
 
 Valid change -> outputs change as the core predicts; invalid -> refused with a reason naming the
-parameter, outputs unchanged; atomic batches; integers for doubles; read-only QoS depth; descriptors.
-One node subprocess for the module; every wait bounded.
+parameter, outputs unchanged; atomic batches; integers for doubles; read-only QoS depth;
+descriptors. One node subprocess for the module; every wait bounded.
 """
 
-import numpy as np
-import pytest
-
 from node_helpers import (
-    PARAMS_FILE,
-    StampClock,
     assert_matches_core,
     core_result,
     make_setpoint,
+    PARAMS_FILE,
     running_node,
+    StampClock,
 )
+import numpy as np
+import pytest
 
 
 @pytest.fixture(scope='module')
@@ -187,7 +187,7 @@ def test_read_only_qos_depth(system):
 
 def test_descriptors(system):
     _, client = system
-    from stewart_dynamics.ros.node import ALL_PARAMETERS
+    from stewart_dynamics.feedforward.config import ALL_PARAMETERS
 
     descs = client.describe_parameters([p.name for p in ALL_PARAMETERS])
     by_name = {d.name: d for d in descs}
@@ -203,8 +203,22 @@ def test_descriptors(system):
 
 
 def test_parameter_counters_in_diagnostics(system):
+    """One accepted and one refused change of its own, each counted once (any test order)."""
     _, client = system
+    # the baseline: a message published after every earlier change (the second one from now)
+    n = len(client.diagnostics)
+    client.wait_for(lambda: len(client.diagnostics) >= n + 2, what='two diagnostics messages')
+    before = client.latest_diagnostics()
+    updates, refusals = int(before['parameter updates']), int(before['parameter refusals'])
+    assert client.set_parameters({'max_condition_number': 99.0})[0].successful
+    # refused by the node's validator (rclpy's own range checks refuse before it, uncounted)
+    assert not client.set_parameters({'leg_length_limits': [1.0, 0.5]})[0].successful
     d = client.wait_diagnostics(
-        lambda d: int(d['parameter refusals']) >= 1 and int(d['parameter updates']) >= 1
+        lambda d: d['max_condition_number'] == '99'
+        and int(d['parameter refusals']) >= refusals + 1,
+        what='the update and the refusal counted',
     )
+    assert int(d['parameter updates']) == updates + 1
+    assert int(d['parameter refusals']) == refusals + 1
     assert 'parameter warnings' in d
+    assert client.set_parameters({'max_condition_number': 100.0})[0].successful

@@ -1,23 +1,23 @@
-"""DDS tests of the feedforward node: setpoints in, JointState/effort out, bad inputs, diagnostics.
+"""
+DDS tests of the feedforward node: setpoints in, JointState/effort out, bad inputs, diagnostics.
 
-One node subprocess for the whole module (params file + small sync buffer/timeout so that floods and
-timeouts are quick to provoke); stamps strictly increase across the tests (StampClock). Every wait is
-bounded. ROS_DOMAIN_ID is isolated by conftest.py.
+One node subprocess for the whole module (params file + small sync buffer/timeout so that floods
+and timeouts are quick to provoke); stamps strictly increase across the tests (StampClock). Every
+wait is bounded. ROS_DOMAIN_ID is isolated by conftest.py.
 """
 
 import math
 
-import numpy as np
-import pytest
-
 from node_helpers import (
-    PARAMS_FILE,
-    StampClock,
     assert_matches_core,
     core_result,
     make_setpoint,
+    PARAMS_FILE,
     running_node,
+    StampClock,
 )
+import numpy as np
+import pytest
 
 SYNC_TIMEOUT_S = 0.3
 SYNC_QUEUE = 20
@@ -62,7 +62,7 @@ def test_setpoints_match_core(system, stamps, model):
     for sp, msg in zip(sps, msgs):
         assert_matches_core(msg, core_result(model, sp), names, frame)
     client.wait_for(lambda: len(client.efforts) >= n_eff + 5, what='effort commands')
-    for sp, eff in zip(sps, client.efforts[n_eff : n_eff + 5]):
+    for sp, eff in zip(sps, client.efforts[n_eff:n_eff + 5]):
         assert len(eff.data) == 6
         np.testing.assert_allclose(eff.data, core_result(model, sp).forces[0], rtol=0, atol=1e-12)
 
@@ -108,7 +108,7 @@ def test_trajectory_input(system, stamps, model):
 def test_near_unit_quaternion_normalised_and_empty_frame_accepted(system, stamps, model):
     _, client = system
     s1, s2 = stamps.take(2)
-    q = make_setpoint(s1).orientation * (1 + 5e-4)
+    q = make_setpoint(s1).vector('orientation') * (1 + 5e-4)
     a = make_setpoint(s1, orientation=q)
     b = make_setpoint(s2, frame='')
     client.publish_parts(a)
@@ -119,22 +119,36 @@ def test_near_unit_quaternion_normalised_and_empty_frame_accepted(system, stamps
 
 
 def _bad_cases():
+    """Return ``{case: (reason, setpoint vectors, text the refusal must contain)}``."""
     nan = math.nan
     home_q = np.array([0.0, 0.0, 0.0, 1.0])
     return {
-        'non_finite_position': ('non_finite', dict(position=np.array([0.0, nan, 0.78]))),
-        'non_finite_accel': ('non_finite', dict(angular_acceleration=np.array([math.inf, 0, 0]))),
-        'zero_quaternion': ('bad_quaternion', dict(orientation=np.zeros(4))),
-        'far_quaternion': ('bad_quaternion', dict(orientation=home_q * 1.01)),
-        'outside_leg_limits': ('leg_length_limits', dict(position=np.array([0.0, 0.0, 1.6]))),
-        'wrong_frame': ('wrong_frame', {}),  # the twist's frame_id is set to "world" below
+        'non_finite_position': (
+            'non_finite',
+            {'position': np.array([0.0, nan, 0.78])},
+            'position [0.0, nan, 0.78] is not finite',
+        ),
+        'non_finite_accel': (
+            'non_finite',
+            {'angular_acceleration': np.array([math.inf, 0, 0])},
+            'angular_acceleration [inf, 0.0, 0.0] is not finite',
+        ),
+        'zero_quaternion': ('bad_quaternion', {'orientation': np.zeros(4)}, 'has norm 0'),
+        'far_quaternion': ('bad_quaternion', {'orientation': home_q * 1.01}, 'has norm 1.01'),
+        'outside_leg_limits': (
+            'leg_length_limits',
+            {'position': np.array([0.0, 0.0, 1.6])},
+            'is outside leg_length_limits [0.6, 1.1] m',
+        ),
+        # the twist's frame_id is set to "world" below
+        'wrong_frame': ('wrong_frame', {}, "frame_id 'world' is not the base frame"),
     }
 
 
 @pytest.mark.parametrize('case', list(_bad_cases()))
 def test_bad_setpoint_refused_and_node_keeps_running(system, stamps, model, case):
     _, client = system
-    reason, fields = _bad_cases()[case]
+    reason, fields, text = _bad_cases()[case]
     bad_stamp, good_stamp = stamps.take(2)
     before = client.wait_diagnostics(lambda d: True, what='a first diagnostics message')
     bad = make_setpoint(bad_stamp, **fields)
@@ -149,7 +163,10 @@ def test_bad_setpoint_refused_and_node_keeps_running(system, stamps, model, case
     assert client.joint_state_for(bad_stamp) is None  # nothing published for the bad one
     key = f'rejected.{reason}'
     d = client.wait_diagnostics(lambda d: int(d[key]) >= int(before[key]) + 1, what=key)
-    assert reason in d['last error'] or int(d[key]) > int(before[key])
+    # the refusal of THIS setpoint is the last error: its reason, its stamp, why
+    assert d['last error'].startswith(f'{reason}: '), d['last error']
+    assert f'(stamp {bad_stamp} ns)' in d['last error'], d['last error']
+    assert text in d['last error'], d['last error']
 
 
 def test_duplicate_and_backwards_stamps(system, stamps, model):
@@ -187,8 +204,8 @@ def test_partial_setpoint_times_out(system, stamps):
         timeout=SYNC_TIMEOUT_S + 4.0,
         what='dropped.timeout',
     )
-    assert 'timeout' in d['last error'] or int(d['dropped.timeout']) > int(
-        before['dropped.timeout']
+    assert d['last error'] == (
+        f'dropped (timeout): partial setpoint stamp {s} ns with only pose, twist dropped (timeout)'
     )
     assert client.joint_state_for(s) is None
 
@@ -227,11 +244,15 @@ def test_flood_beyond_capacity(system, stamps, model):
 
 @pytest.mark.parametrize('source', ['three_topics', 'trajectory'])
 def test_a_burst_is_answered_completely_and_in_order(system, stamps, model, source):
-    """A burst queues many messages at once: the callbacks' queue drain must take every one of them, keep
-    each topic's order, and not mix up parts of different stamps (each output equals the core's). The two
-    inputs are burst separately: stamps must increase across them (one stamp order is shared)."""
+    """
+    Answer a burst completely, in order, each output equal to the core's.
+
+    A burst queues many messages at once: the callbacks' queue drain must take every one of them,
+    keep each topic's order, and not mix up parts of different stamps. The two inputs are burst
+    separately: stamps must increase across them (one stamp order is shared).
+    """
     _, client = system
-    from stewart_dynamics.ros.messages import stamp_to_ns
+    from stewart_dynamics.feedforward.stamps import to_ns
 
     n_before = len(client.joint_states)
     sps = [
@@ -246,7 +267,7 @@ def test_a_burst_is_answered_completely_and_in_order(system, stamps, model, sour
     msgs = client.wait_joint_states([sp.stamp_ns for sp in sps])
     for sp, msg in zip(sps, msgs):
         assert_matches_core(msg, core_result(model, sp), *_params(model))
-    received = [stamp_to_ns(m.header.stamp) for m in client.joint_states[n_before:]]
+    received = [to_ns(m.header.stamp) for m in client.joint_states[n_before:]]
     assert received == [sp.stamp_ns for sp in sps], 'an output missing, repeated or out of order'
 
 
@@ -271,10 +292,16 @@ def test_malformed_trajectory_point(system, stamps, model):
 def test_trajectory_point_beyond_the_time_range_is_refused_and_does_not_block(
     system, stamps, model
 ):
-    """header.stamp + time_from_start past int32 seconds cannot be published as a stamp: the point is
-    refused as malformed and must not enter the stamp order (else every later setpoint is 'backwards')."""
+    """
+    Refuse a point stamped beyond int32 seconds as malformed, outside the stamp order.
+
+    header.stamp + time_from_start past int32 seconds cannot be published as a stamp: the point is
+    refused as malformed and must not enter the stamp order (else every later setpoint is
+    'backwards').
+    """
     _, client = system
-    from stewart_dynamics.ros.messages import STAMP_LIMIT_NS, ns_to_duration, trajectory_message
+    from stewart_dynamics.feedforward.stamps import STAMP_LIMIT_NS
+    from stewart_dynamics.ros.messages import ns_to_duration, trajectory_message
 
     (t1,) = stamps.take(1)
     before = client.wait_diagnostics(lambda d: True)
@@ -332,7 +359,7 @@ def test_diagnostics_content(system, stamps, model):
     assert int(d['published setpoints (total)']) >= 20
     # a period with the 20 setpoints: find it and check its window values against the core
     windows = []
-    for a in client.diagnostics[n0 - 2 if n0 >= 2 else 0 :]:
+    for a in client.diagnostics[max(n0 - 2, 0):]:
         for st in a.status:
             v = {kv.key: kv.value for kv in st.values}
             if v.get('leg length min [m]', 'n/a') != 'n/a':

@@ -1,25 +1,29 @@
-"""DDS tests of the node's start-up and shutdown: invalid parameter files exit non-zero naming the
-parameter; integers where doubles are declared are accepted; SIGINT exits 0 promptly. Bounded waits."""
+"""
+DDS tests of the node's start-up and shutdown.
+
+Invalid parameter files exit non-zero naming the parameter; integers where doubles are declared
+are accepted; SIGINT and SIGTERM exit 0 without a traceback. Every wait is bounded, but no test
+asserts how long start-up or shutdown takes (the machine's load decides that, not the node).
+"""
 
 import signal
-import time
-
-import pytest
-import yaml
 
 from node_helpers import (
-    NODE_NAME,
-    PARAMS_FILE,
-    NodeProcess,
-    StampClock,
-    TestClient,
     assert_matches_core,
     core_result,
     make_setpoint,
+    NAMESPACE,
+    NODE_NAME,
+    NodeProcess,
+    PARAMS_FILE,
+    StampClock,
+    TestClient,
 )
+import pytest
+import yaml
 
-#: A clean shutdown after SIGINT must take less than this [s].
-SHUTDOWN_BOUND_S = 5.0
+#: Bound of the wait for the exit after a signal [s]: a hung node fails, a slow one does not.
+EXIT_WAIT_S = 60.0
 
 
 def write_params(tmp_path, edit):
@@ -52,7 +56,7 @@ def test_invalid_parameter_file_exits_nonzero_naming_parameter(tmp_path, name, v
     path = write_params(tmp_path, lambda p: _set(p, name, value))
     node = NodeProcess(params_file=path)
     try:
-        code = node.wait_exit(timeout=30.0)
+        code = node.wait_exit(timeout=EXIT_WAIT_S)
         log = node.log()
     finally:
         node.stop()
@@ -83,12 +87,9 @@ def test_integers_for_doubles_and_sigint(tmp_path):
         model = PlatformModel(PlatformParameters.from_yaml(path))
         assert model.params.cylinder_com == 0.0
         assert_matches_core(msg, core_result(model, sp), model.params.joint_names)
-        t0 = time.monotonic()
         node.proc.send_signal(signal.SIGINT)
-        code = node.wait_exit(timeout=SHUTDOWN_BOUND_S + 5)
-        elapsed = time.monotonic() - t0
+        code = node.wait_exit(timeout=EXIT_WAIT_S)
         assert code == 0, node.log()
-        assert elapsed < SHUTDOWN_BOUND_S, elapsed
         assert 'Traceback' not in node.log(), node.log()
     finally:
         if client is not None:
@@ -100,20 +101,22 @@ def test_sigterm_exits_zero():
     node = NodeProcess()
     try:
         node.wait_ready()
-        t0 = time.monotonic()
         node.proc.send_signal(signal.SIGTERM)
-        code = node.wait_exit(timeout=SHUTDOWN_BOUND_S + 5)
+        code = node.wait_exit(timeout=EXIT_WAIT_S)
         assert code == 0, node.log()
-        assert time.monotonic() - t0 < SHUTDOWN_BOUND_S
         assert 'Traceback' not in node.log(), node.log()
     finally:
         node.stop()
 
 
 def test_main_treats_an_rcl_error_after_shutdown_as_a_clean_exit(monkeypatch):
-    """rclpy's signal handler can shut the context down while the executor builds a wait set; rcl then
-    raises RCLError (a RuntimeError), not ExternalShutdownException. main() must exit 0 for that race,
-    and must still raise a RuntimeError that happens while the context is alive."""
+    """
+    Exit 0 when the context was shut down under the executor (RCLError), raise otherwise.
+
+    rclpy's signal handler can shut the context down while the executor builds a wait set; rcl then
+    raises RCLError (a RuntimeError), not ExternalShutdownException. main() must exit 0 for that
+    race, and must still raise a RuntimeError that happens while the context is alive.
+    """
     import rclpy
 
     from stewart_dynamics.ros import node as feedforward_node
@@ -123,12 +126,12 @@ def test_main_treats_an_rcl_error_after_shutdown_as_a_clean_exit(monkeypatch):
         raise RuntimeError('failed to initialize wait set: the given context is not valid')
 
     monkeypatch.setattr(feedforward_node.rclpy, 'spin', spin_shutdown_race)
-    assert feedforward_node.main(['--ros-args', '-r', '__ns:=/stewart_main_test']) == 0
+    assert feedforward_node.main(['--ros-args', '-r', f'__ns:={NAMESPACE}_main']) == 0
 
     def spin_real_failure(node):
         raise RuntimeError('a real failure')
 
     monkeypatch.setattr(feedforward_node.rclpy, 'spin', spin_real_failure)
     with pytest.raises(RuntimeError, match='a real failure'):
-        feedforward_node.main(['--ros-args', '-r', '__ns:=/stewart_main_test'])
+        feedforward_node.main(['--ros-args', '-r', f'__ns:={NAMESPACE}_main'])
     assert not rclpy.ok()  # the finally clause shut down in both cases

@@ -1,22 +1,25 @@
-"""ROS message <-> NumPy conversions of the feedforward node (the only module besides the node that imports
-message types).
+"""
+Conversions to and from ROS message types: the node's outputs, time stamps, test and tool inputs.
 
-Frames and units: every setpoint is in the base frame R_b (frame id ``base_frame``), SI units; quaternions
-(x, y, z, w). A stamp is handled as an integer number of nanoseconds (``sec * 10**9 + nanosec``), so that
-equal stamps compare equal exactly.
+Reading setpoints from messages is not here: :mod:`stewart_dynamics.feedforward.setpoints` reads
+rclpy and decoded-bag messages alike by attribute access. This module builds ROS objects only:
 
-Inputs: :func:`setpoint_from_messages` (PoseStamped + TwistStamped + AccelStamped of one stamp) and
-:func:`setpoints_from_trajectory` (MultiDOFJointTrajectory, one setpoint per point). Outputs:
-:func:`joint_state` (legs/feedforward), :func:`effort_command` (legs/effort_command),
-:func:`diagnostic_array` (/diagnostics). The inverse conversions (:func:`setpoint_messages`,
-:func:`trajectory_message`) build inputs for tests and tools.
+* stamps: :func:`ns_to_stamp` (builtin_interfaces/Time) and :func:`ns_to_duration`
+  (builtin_interfaces/Duration), from the integer nanoseconds of the stamp codec
+  (:mod:`stewart_dynamics.feedforward.stamps`, which also reads them back: ``stamps.to_ns``);
+* outputs: :class:`OutputMessages` (legs/feedforward and legs/effort_command for a batch of model
+  results, one conversion per array) and :func:`diagnostic_array` (/diagnostics);
+* inputs for tests and tools: :func:`setpoint_messages` (the three messages of a
+  :class:`~stewart_dynamics.feedforward.setpoints.Setpoint`) and :func:`trajectory_message`.
+
+Frames and units: every setpoint is in the base frame R_b, SI units, quaternions (x, y, z, w).
 """
 
 from __future__ import annotations
 
-from typing import Iterable, List, Sequence, Tuple, Union
+import array
+from typing import Iterable, Iterator, Sequence, Tuple, Union
 
-import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import (
@@ -28,151 +31,151 @@ from geometry_msgs.msg import (
     TwistStamped,
     Vector3,
 )
+import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from stewart_dynamics.core.model import InverseDynamicsResult
+from stewart_dynamics.feedforward import stamps
+from stewart_dynamics.feedforward.setpoints import Setpoint
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from stewart_dynamics.feedforward.checks import REJECT_MALFORMED, Setpoint, SetpointRejected
-
 __all__ = [
-    'NS_PER_S',
-    'STAMP_LIMIT_NS',
-    'stamp_representable',
-    'stamp_to_ns',
     'ns_to_stamp',
-    'duration_to_ns',
     'ns_to_duration',
-    'setpoint_from_messages',
-    'setpoints_from_trajectory',
-    'setpoint_messages',
-    'trajectory_message',
+    'OutputMessages',
     'joint_state',
     'effort_command',
     'diagnostic_array',
+    'setpoint_messages',
+    'trajectory_message',
 ]
 
-NS_PER_S = 1_000_000_000
-#: builtin_interfaces/Time holds ``int32 sec``: stamps [ns] at or beyond this cannot be published.
-STAMP_LIMIT_NS = 2**31 * NS_PER_S
-
-
-def stamp_representable(stamp_ns: int) -> bool:
-    """Whether ``stamp_ns`` fits a builtin_interfaces/Time (0 <= sec < 2**31)."""
-    return 0 <= stamp_ns < STAMP_LIMIT_NS
-
-
-def stamp_to_ns(stamp: Time) -> int:
-    """builtin_interfaces/Time -> integer nanoseconds."""
-    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+#: Bytes of six float64 values (one output row).
+_ROW_BYTES = 6 * 8
 
 
 def ns_to_stamp(stamp_ns: int) -> Time:
-    """Integer nanoseconds (>= 0) -> builtin_interfaces/Time."""
-    sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
+    """Return the builtin_interfaces/Time of ``stamp_ns`` [ns] (>= 0)."""
+    sec, nanosec = stamps.split_ns(stamp_ns)
     return Time(sec=sec, nanosec=nanosec)
 
 
-def duration_to_ns(duration: Duration) -> int:
-    """builtin_interfaces/Duration -> integer nanoseconds (may be negative)."""
-    return int(duration.sec) * NS_PER_S + int(duration.nanosec)
-
-
 def ns_to_duration(duration_ns: int) -> Duration:
-    """Integer nanoseconds -> builtin_interfaces/Duration (nanosec in [0, 1e9), sec may be negative)."""
-    sec, nanosec = divmod(int(duration_ns), NS_PER_S)
+    """Return the builtin_interfaces/Duration of ``duration_ns`` [ns] (``sec`` may be < 0)."""
+    sec, nanosec = stamps.split_ns(duration_ns)
     return Duration(sec=sec, nanosec=nanosec)
 
 
-def _vec(v: Vector3) -> np.ndarray:
-    return np.array((v.x, v.y, v.z), dtype=float)
+def _rows(values: np.ndarray) -> Iterator[array.array]:
+    """Yield each row of an (M, 6) float array as an ``array.array('d')`` (one copy)."""
+    data = np.ascontiguousarray(values, dtype=np.float64).tobytes()
+    for start in range(0, len(data), _ROW_BYTES):
+        yield array.array('d', data[start:start + _ROW_BYTES])
 
 
-def _quat(q: Quaternion) -> np.ndarray:
-    return np.array((q.x, q.y, q.z, q.w), dtype=float)
-
-
-def setpoint_from_messages(
-    pose: PoseStamped, twist: TwistStamped, accel: AccelStamped
-) -> Setpoint:
-    """One setpoint from the three messages of one stamp (the stamp is taken from ``pose``).
-
-    pose.pose.position -> C in R_b [m]; pose.pose.orientation -> q (x, y, z, w) of R_p in R_b;
-    twist.twist.linear/angular -> dC/dt [m/s], omega_p [rad/s]; accel.accel.linear/angular -> d2C/dt2
-    [m/s^2], d omega_p/dt [rad/s^2], all in R_b. The three frame ids are kept for :func:`check_input`.
+class OutputMessages:
     """
-    p = pose.pose.position
-    return Setpoint(
-        stamp_ns=stamp_to_ns(pose.header.stamp),
-        position=np.array((p.x, p.y, p.z), dtype=float),
-        orientation=_quat(pose.pose.orientation),
-        linear_velocity=_vec(twist.twist.linear),
-        angular_velocity=_vec(twist.twist.angular),
-        linear_acceleration=_vec(accel.accel.linear),
-        angular_acceleration=_vec(accel.accel.angular),
-        frame_ids=(pose.header.frame_id, twist.header.frame_id, accel.header.frame_id),
+    The two output messages of the node, built for a batch of model results.
+
+    ``frame_id``: the base frame (``header.frame_id`` of every JointState); ``names``: the six
+    joint names (legs 1..6). :meth:`joint_states` and :meth:`effort_commands` yield one message per
+    row. Each array field is an ``array.array('d')`` made from the result's bytes in one
+    conversion; the message objects are new for every row, so a publisher may keep them.
+    """
+
+    def __init__(self, frame_id: str, names: Sequence[str]):
+        self.frame_id = frame_id
+        self.names = list(names)
+        self._legs = [MultiArrayDimension(label='legs', size=6, stride=6)]
+
+    def joint_states(
+        self, stamps_ns: np.ndarray, result: InverseDynamicsResult
+    ) -> Iterator[JointState]:
+        """
+        Yield legs/feedforward for each row: the setpoint stamp, the base frame, the joint names.
+
+        ``position`` = l_i [m], ``velocity`` = dl_i/dt [m/s], ``effort`` = Gamma_i [N] (> 0 extends
+        the leg), legs 1..6.
+        """
+        rows = zip(
+            stamps_ns.tolist(), _rows(result.lengths), _rows(result.rates), _rows(result.forces)
+        )
+        for stamp_ns, lengths, rates, forces in rows:
+            msg = JointState()
+            header = msg.header
+            header.stamp.sec, header.stamp.nanosec = divmod(stamp_ns, stamps.NS_PER_S)
+            header.frame_id = self.frame_id
+            msg.name = self.names
+            msg.position = lengths
+            msg.velocity = rates
+            msg.effort = forces
+            yield msg
+
+    def effort_commands(self, result: InverseDynamicsResult) -> Iterator[Float64MultiArray]:
+        """
+        Yield legs/effort_command for each row: Gamma_1..Gamma_6 [N].
+
+        One layout dimension labelled ``legs`` (size 6), as ros2_control's
+        forward_command_controller expects.
+        """
+        for forces in _rows(result.forces):
+            msg = Float64MultiArray()
+            msg.layout.dim = self._legs
+            msg.data = forces
+            yield msg
+
+
+def joint_state(
+    stamp_ns: int,
+    frame_id: str,
+    names: Sequence[str],
+    lengths: np.ndarray,
+    rates: np.ndarray,
+    forces: np.ndarray,
+) -> JointState:
+    """Return one legs/feedforward message (the six values of each of l_i, dl_i/dt, Gamma_i)."""
+    result = InverseDynamicsResult(
+        np.reshape(lengths, (1, 6)),
+        np.reshape(rates, (1, 6)),
+        np.zeros((1, 6)),
+        np.reshape(forces, (1, 6)),
+        np.ones(1),
     )
+    (msg,) = OutputMessages(frame_id, names).joint_states(np.array([stamp_ns]), result)
+    return msg
 
 
-def setpoints_from_trajectory(
-    msg: MultiDOFJointTrajectory, start_ns: int
-) -> List[Tuple[int, Union[Setpoint, SetpointRejected]]]:
-    """The points of a MultiDOFJointTrajectory of the single platform DOF, as setpoints.
+def effort_command(forces: np.ndarray) -> Float64MultiArray:
+    """Return one legs/effort_command message of the six forces Gamma_i [N], legs 1..6."""
+    f = np.reshape(forces, (1, 6))
+    result = InverseDynamicsResult(f, f, f, f, np.ones(1))
+    (msg,) = OutputMessages('', ()).effort_commands(result)
+    return msg
 
-    Point k is the setpoint at stamp ``start_ns + time_from_start`` [ns]; ``start_ns`` is the header stamp
-    (the caller substitutes "now" for a zero stamp, the trajectory_msgs convention). Each point must carry
-    exactly one transform (translation = C [m], rotation = q), one velocity twist and one acceleration twist
-    (the platform DOF), in the frame ``msg.header.frame_id``; ``joint_names`` may be empty or hold the one
-    platform DOF name. A point that does not have this shape, or whose stamp does not fit a
-    builtin_interfaces/Time, gives a ``malformed`` rejection instead of a setpoint (no velocity or
-    acceleration is assumed to be zero). Returns ``[(stamp_ns, setpoint or
-    rejection), ...]`` in message order.
+
+def diagnostic_array(
+    stamp_ns: int,
+    statuses: Iterable[Tuple[str, Union[bytes, int], str, str, Sequence[Tuple[str, str]]]],
+) -> DiagnosticArray:
     """
-    out: List[Tuple[int, Union[Setpoint, SetpointRejected]]] = []
-    n_joints = len(msg.joint_names)
-    for k, point in enumerate(msg.points):
-        stamp_ns = int(start_ns) + duration_to_ns(point.time_from_start)
-        if not stamp_representable(stamp_ns):
-            out.append(
-                (
-                    stamp_ns,
-                    SetpointRejected(
-                        REJECT_MALFORMED,
-                        f'trajectory point {k}: stamp header.stamp + time_from_start = {stamp_ns} ns '
-                        'is outside the range of builtin_interfaces/Time',
-                    ),
-                )
-            )
-            continue
-        shape = (len(point.transforms), len(point.velocities), len(point.accelerations))
-        if n_joints > 1 or shape != (1, 1, 1):
-            out.append(
-                (
-                    stamp_ns,
-                    SetpointRejected(
-                        REJECT_MALFORMED,
-                        f'trajectory point {k} has (transforms, velocities, accelerations) = {shape} for '
-                        f'{n_joints} joint name(s); exactly one of each (the platform DOF) is required',
-                    ),
-                )
-            )
-            continue
-        t, v, a = point.transforms[0], point.velocities[0], point.accelerations[0]
-        out.append(
-            (
-                stamp_ns,
-                Setpoint(
-                    stamp_ns=stamp_ns,
-                    position=_vec(t.translation),
-                    orientation=_quat(t.rotation),
-                    linear_velocity=_vec(v.linear),
-                    angular_velocity=_vec(v.angular),
-                    linear_acceleration=_vec(a.linear),
-                    angular_acceleration=_vec(a.angular),
-                    frame_ids=(msg.header.frame_id,),
-                ),
+    Return the /diagnostics message of ``(name, level, message, hardware_id, key/values)`` tuples.
+
+    ``level``: DiagnosticStatus.OK / WARN / ERROR / STALE (bytes) or the same as an int 0..3 (the
+    pure statistics report ints).
+    """
+    msg = DiagnosticArray()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    for name, level, message, hardware_id, values in statuses:
+        msg.status.append(
+            DiagnosticStatus(
+                level=level if isinstance(level, bytes) else bytes([int(level)]),
+                name=name,
+                message=message,
+                hardware_id=hardware_id,
+                values=[KeyValue(key=str(k), value=str(v)) for k, v in values],
             )
         )
-    return out
+    return msg
 
 
 def _v3(x: Sequence[float]) -> Vector3:
@@ -186,97 +189,43 @@ def _q4(q: Sequence[float]) -> Quaternion:
 def setpoint_messages(
     setpoint: Setpoint, frame_id: str
 ) -> Tuple[PoseStamped, TwistStamped, AccelStamped]:
-    """The three stamped messages of a setpoint (inverse of :func:`setpoint_from_messages`)."""
-    stamp = ns_to_stamp(setpoint.stamp_ns)
-    pose = PoseStamped()
-    pose.header.stamp, pose.header.frame_id = stamp, frame_id
-    pos = setpoint.position
-    pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (
-        float(pos[0]),
-        float(pos[1]),
-        float(pos[2]),
-    )
-    pose.pose.orientation = _q4(setpoint.orientation)
-    twist = TwistStamped()
-    twist.header.stamp, twist.header.frame_id = stamp, frame_id
-    twist.twist.linear, twist.twist.angular = (
-        _v3(setpoint.linear_velocity),
-        _v3(setpoint.angular_velocity),
-    )
-    accel = AccelStamped()
-    accel.header.stamp, accel.header.frame_id = stamp, frame_id
-    accel.accel.linear = _v3(setpoint.linear_acceleration)
-    accel.accel.angular = _v3(setpoint.angular_acceleration)
+    """
+    Return the three stamped messages of a setpoint (the inverse of ``part_values``).
+
+    Header: the setpoint stamp and ``frame_id``; pose = (p_C, q), twist = (v_C, omega_p), accel =
+    (a_C, alpha_p), in :data:`~stewart_dynamics.feedforward.setpoints.LAYOUT` order.
+    """
+    v = setpoint.values
+    pose, twist, accel = PoseStamped(), TwistStamped(), AccelStamped()
+    for msg in (pose, twist, accel):
+        msg.header.stamp = ns_to_stamp(setpoint.stamp_ns)
+        msg.header.frame_id = frame_id
+    pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = map(float, v[0:3])
+    pose.pose.orientation = _q4(v[3:7])
+    twist.twist.linear, twist.twist.angular = _v3(v[7:10]), _v3(v[10:13])
+    accel.accel.linear, accel.accel.angular = _v3(v[13:16]), _v3(v[16:19])
     return pose, twist, accel
 
 
 def trajectory_message(
     setpoints: Iterable[Setpoint], frame_id: str, start_ns: int, joint_name: str = 'platform'
 ) -> MultiDOFJointTrajectory:
-    """A MultiDOFJointTrajectory of the platform DOF: header.stamp = ``start_ns``, point k at
-    ``time_from_start = setpoint.stamp_ns - start_ns`` (inverse of :func:`setpoints_from_trajectory`)."""
+    """
+    Return a MultiDOFJointTrajectory of the platform DOF (the inverse of trajectory_setpoints).
+
+    ``header.stamp`` = ``start_ns`` [ns], ``header.frame_id`` = ``frame_id``; point k has
+    ``time_from_start = setpoint.stamp_ns - start_ns``, one transform (p_C, q), one velocity twist
+    and one acceleration twist.
+    """
     msg = MultiDOFJointTrajectory()
     msg.header.stamp, msg.header.frame_id = ns_to_stamp(start_ns), frame_id
     msg.joint_names = [joint_name]
     for sp in setpoints:
+        v = sp.values
         point = MultiDOFJointTrajectoryPoint()
-        point.transforms = [Transform(translation=_v3(sp.position), rotation=_q4(sp.orientation))]
-        point.velocities = [
-            Twist(linear=_v3(sp.linear_velocity), angular=_v3(sp.angular_velocity))
-        ]
-        point.accelerations = [
-            Twist(linear=_v3(sp.linear_acceleration), angular=_v3(sp.angular_acceleration))
-        ]
+        point.transforms = [Transform(translation=_v3(v[0:3]), rotation=_q4(v[3:7]))]
+        point.velocities = [Twist(linear=_v3(v[7:10]), angular=_v3(v[10:13]))]
+        point.accelerations = [Twist(linear=_v3(v[13:16]), angular=_v3(v[16:19]))]
         point.time_from_start = ns_to_duration(sp.stamp_ns - start_ns)
         msg.points.append(point)
-    return msg
-
-
-def joint_state(
-    stamp_ns: int,
-    frame_id: str,
-    names: Sequence[str],
-    lengths: np.ndarray,
-    rates: np.ndarray,
-    forces: np.ndarray,
-) -> JointState:
-    """legs/feedforward: name = joint names, position = l_i [m], velocity = dl_i/dt [m/s],
-    effort = Gamma_i [N] (> 0 extends the leg), legs 1..6; header = (setpoint stamp, base frame)."""
-    msg = JointState()
-    msg.header.stamp, msg.header.frame_id = ns_to_stamp(stamp_ns), frame_id
-    msg.name = list(names)
-    msg.position = np.asarray(lengths, dtype=float).reshape(-1).tolist()
-    msg.velocity = np.asarray(rates, dtype=float).reshape(-1).tolist()
-    msg.effort = np.asarray(forces, dtype=float).reshape(-1).tolist()
-    return msg
-
-
-def effort_command(forces: np.ndarray) -> Float64MultiArray:
-    """legs/effort_command: the six forces Gamma_i [N], legs 1..6, as ros2_control's
-    forward_command_controller expects (one dimension labelled "legs")."""
-    data = np.asarray(forces, dtype=float).reshape(-1).tolist()
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label='legs', size=len(data), stride=len(data))]
-    msg.data = data
-    return msg
-
-
-def diagnostic_array(
-    stamp_ns: int,
-    statuses: Iterable[Tuple[str, Union[bytes, int], str, str, Sequence[Tuple[str, str]]]],
-) -> DiagnosticArray:
-    """/diagnostics message from ``(name, level, message, hardware_id, [(key, value), ...])`` tuples;
-    ``level`` is DiagnosticStatus.OK / WARN / ERROR / STALE (bytes) or the same as an int 0..3."""
-    msg = DiagnosticArray()
-    msg.header.stamp = ns_to_stamp(stamp_ns)
-    for name, level, message, hardware_id, values in statuses:
-        msg.status.append(
-            DiagnosticStatus(
-                level=level if isinstance(level, bytes) else bytes([int(level)]),
-                name=name,
-                message=message,
-                hardware_id=hardware_id,
-                values=[KeyValue(key=str(k), value=str(v)) for k, v in values],
-            )
-        )
     return msg
