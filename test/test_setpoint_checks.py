@@ -4,11 +4,17 @@ import math
 
 import numpy as np
 import pytest
-
 from stewart_dynamics import PlatformModel, PlatformParameters
 from stewart_dynamics.core.parameters import ParameterError
 from stewart_dynamics.feedforward.checks import (
+    check_input,
+    input_rejections,
+    output_rejections,
+    OutputLimits,
     QUATERNION_NORM_TOL,
+    StampOrder,
+)
+from stewart_dynamics.feedforward.reasons import (
     REJECT_BAD_QUATERNION,
     REJECT_CONDITIONING,
     REJECT_DUPLICATE_STAMP,
@@ -18,32 +24,26 @@ from stewart_dynamics.feedforward.checks import (
     REJECT_REASONS,
     REJECT_STAMP_BACKWARDS,
     REJECT_WRONG_FRAME,
-    OutputLimits,
-    Setpoint,
     SetpointRejected,
-    StampOrder,
-    check_frame_ids,
-    check_input,
-    check_output,
-    output_rejections,
 )
+from stewart_dynamics.feedforward.setpoints import LAYOUT, Setpoint, SetpointBatch
 
 BASE = 'stewart_base'
+VECTORS = [name for name, _ in LAYOUT]
 
 
-def setpoint(**kw):
-    f = dict(
-        stamp_ns=1,
-        position=np.array([0.0, 0.0, 0.78]),
-        orientation=np.array([0.0, 0.0, 0.0, 1.0]),
-        linear_velocity=np.zeros(3),
-        angular_velocity=np.zeros(3),
-        linear_acceleration=np.zeros(3),
-        angular_acceleration=np.zeros(3),
-        frame_ids=(BASE, BASE, BASE),
-    )
-    f.update(kw)
-    return Setpoint(**f)
+def setpoint(frame_ids=(BASE, BASE, BASE), **vectors):
+    """Return the home setpoint at rest, with some of its six vectors replaced."""
+    v = {
+        'position': np.array([0.0, 0.0, 0.78]),
+        'orientation': np.array([0.0, 0.0, 0.0, 1.0]),
+        'linear_velocity': np.zeros(3),
+        'angular_velocity': np.zeros(3),
+        'linear_acceleration': np.zeros(3),
+        'angular_acceleration': np.zeros(3),
+    }
+    v.update(vectors)
+    return Setpoint.from_vectors(1, frame_ids=frame_ids, **v)
 
 
 @pytest.fixture(scope='module')
@@ -58,27 +58,43 @@ def reason_of(fn, *args):
     return exc.value.reason
 
 
+def check_output(lengths, rates, accelerations, forces, condition, limits):
+    """Raise the rejection of one model result, as the pipeline would refuse it."""
+    (rejection,) = output_rejections(
+        np.atleast_2d(lengths),
+        np.atleast_2d(rates),
+        np.atleast_2d(accelerations),
+        np.atleast_2d(forces),
+        np.atleast_1d(condition),
+        limits,
+    )
+    if rejection is not None:
+        raise rejection
+
+
 def test_valid_setpoint_passes_unchanged():
     sp = setpoint()
     out = check_input(sp, BASE)
-    np.testing.assert_array_equal(out.orientation, sp.orientation)
-    np.testing.assert_array_equal(out.position, sp.position)
+    assert out == sp
 
 
 def test_empty_frame_counts_as_base_frame_and_other_frames_are_refused():
-    check_frame_ids(('', BASE, ''), BASE)
+    assert check_input(setpoint(frame_ids=('', BASE, '')), BASE).frame_ids == ('', BASE, '')
     assert (
         reason_of(check_input, setpoint(frame_ids=(BASE, 'world', BASE)), BASE)
         == REJECT_WRONG_FRAME
     )
 
 
-@pytest.mark.parametrize('field', Setpoint.VECTORS)
+@pytest.mark.parametrize('field', VECTORS)
 @pytest.mark.parametrize('bad', [math.nan, math.inf, -math.inf])
 def test_non_finite_anywhere_is_refused(field, bad):
-    v = np.array(getattr(setpoint(), field), dtype=float)
+    v = setpoint().vector(field)
     v[0] = bad
-    assert reason_of(check_input, setpoint(**{field: v}), BASE) in (REJECT_NON_FINITE,)
+    with pytest.raises(SetpointRejected) as exc:
+        check_input(setpoint(**{field: v}), BASE)
+    assert exc.value.reason == REJECT_NON_FINITE
+    assert exc.value.detail.startswith(f'{field} [')
 
 
 @pytest.mark.parametrize(
@@ -100,9 +116,9 @@ def test_bad_quaternion_refused(q):
 def test_near_unit_quaternion_is_normalised():
     q = np.array([0.1, 0.2, 0.3, 0.9])
     q = q / np.linalg.norm(q) * (1 + 0.5 * QUATERNION_NORM_TOL)
-    out = check_input(setpoint(orientation=q), BASE)
-    assert abs(np.linalg.norm(out.orientation) - 1) < 1e-15
-    np.testing.assert_allclose(out.orientation, q / np.linalg.norm(q), rtol=0, atol=1e-16)
+    out = check_input(setpoint(orientation=q), BASE).vector('orientation')
+    assert abs(np.linalg.norm(out) - 1) < 1e-15
+    np.testing.assert_allclose(out, q / np.linalg.norm(q), rtol=0, atol=1e-16)
 
 
 def test_check_order_frame_first():
@@ -110,11 +126,37 @@ def test_check_order_frame_first():
     assert reason_of(check_input, sp, BASE) == REJECT_WRONG_FRAME
 
 
+def test_input_rejections_batch():
+    sps = [
+        setpoint(),
+        setpoint(position=np.array([0.0, math.inf, 0.78])),
+        setpoint(orientation=np.array([0.0, 0.0, 0.0, 2.0])),
+        setpoint(frame_ids=('world',)),
+        setpoint(orientation=np.array([0.0, 0.0, 0.0, 1.0005])),
+    ]
+    batch = SetpointBatch.from_setpoints(sps)
+    values, out = input_rejections(batch.values, [s.frame_ids for s in sps], BASE)
+    assert [r.reason if r else None for r in out] == [
+        None,
+        REJECT_NON_FINITE,
+        REJECT_BAD_QUATERNION,
+        REJECT_WRONG_FRAME,
+        None,
+    ]
+    np.testing.assert_allclose(values[4, 3:7], [0, 0, 0, 1], rtol=0, atol=1e-15)
+    assert values[2, 6] == 2.0  # refused rows are not normalised
+    np.testing.assert_array_equal(batch.values[4, 3:7], [0, 0, 0, 1.0005])  # input untouched
+
+
 LIMITS = OutputLimits(0.6, 1.1, 100.0)
 
 
+def core(model, sp):
+    return model.inverse_dynamics(*SetpointBatch.from_setpoints([sp]).model_inputs())
+
+
 def test_output_checks(model):
-    r = model.inverse_dynamics(*setpoint().model_inputs())
+    r = core(model, setpoint())
     args = (r.lengths[0], r.rates[0], r.accelerations[0], r.forces[0], float(r.condition[0]))
     check_output(*args, LIMITS)
     assert (

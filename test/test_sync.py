@@ -142,3 +142,14 @@ def test_clear_forgets_last_stamp():
     s.clear()
     assert s.last_completed_ns is None
     assert s.add('pose', 5, None, 0).rejected is None
+
+
+def test_missing_parts_of_a_partial():
+    s = make()
+    assert s.missing(5) == ()  # nothing pending
+    s.add('twist', 5, None, 0)
+    assert s.missing(5) == ('pose', 'accel')  # part order, whatever the arrival order
+    s.add('accel', 5, None, 0)
+    assert s.missing(5) == ('pose',) and s.missing(6) == ()
+    s.add('pose', 5, None, 0)
+    assert s.missing(5) == ()  # complete: no longer pending
