@@ -1,26 +1,27 @@
 """
-The node's ROS layer without DDS traffic: descriptors, docs table, messages, warnings, losses.
+The node's ROS layer without DDS traffic: descriptors, docs table, messages, warnings, events.
 
 Descriptors and the docs table from the one parameter table, the message conversions, the
-throttled warnings and the message-lost poll.
+throttled warnings and the polled middleware events.
 
 The pure logic (config, statistics, pipeline) is tested in test_feedforward_config.py and
 test_pipeline.py; here only what turns it into ROS objects.
 """
 
 from pathlib import Path
+from types import SimpleNamespace
 
 from node_helpers import make_setpoint, NAMESPACE
 import numpy as np
-import pytest
 from stewart_dynamics.core.model import InverseDynamicsResult
 from stewart_dynamics.core.parameters import PARAMETER_SPECS
 from stewart_dynamics.feedforward import stamps
 from stewart_dynamics.feedforward.config import ALL_PARAMETERS, parameter_table_markdown
 from stewart_dynamics.feedforward.reasons import REJECT_MALFORMED, SetpointRejected
 from stewart_dynamics.feedforward.setpoints import part_values, trajectory_setpoints
-from stewart_dynamics.ros import messages
-from stewart_dynamics.ros.node import MessageLostPoll, ThrottledWarnings
+from stewart_dynamics.ros import events, messages
+from stewart_dynamics.ros.events import EventPoll
+from stewart_dynamics.ros.node import ThrottledWarnings
 from stewart_dynamics.ros.parameters import descriptor, proposed_values, unknown_overrides
 
 DOCS = Path(__file__).resolve().parents[1] / 'docs' / 'node.md'
@@ -121,17 +122,21 @@ def test_output_messages_of_a_batch():
     result = result_of(f)
     names = [f'leg_{i}' for i in range(1, 7)]
     out = messages.OutputMessages('stewart_base', names)
-    js = list(out.joint_states(np.array([42, 10**9 + 7]), result))
-    ec = list(out.effort_commands(result))
-    assert [stamps.to_ns(m.header.stamp) for m in js] == [42, 10**9 + 7]
+    # one message object, refilled per row: read each one before taking the next (as publish does)
+    js = [
+        (stamps.to_ns(m.header.stamp), m.header.frame_id, list(m.name))
+        + (list(m.position), list(m.velocity), list(m.effort))
+        for m in out.joint_states(np.array([42, 10**9 + 7]), result)
+    ]
+    ec = [
+        (list(m.data), [(d.label, d.size, d.stride) for d in m.layout.dim])
+        for m in out.effort_commands(result)
+    ]
+    assert [j[0] for j in js] == [42, 10**9 + 7]
     for k in range(2):
-        assert js[k].header.frame_id == 'stewart_base' and list(js[k].name) == names
-        assert list(js[k].position) == (f[k] + 1).tolist()
-        assert list(js[k].velocity) == (f[k] * 2).tolist()
-        assert list(js[k].effort) == f[k].tolist()
-        assert list(ec[k].data) == f[k].tolist()
-        assert [(d.label, d.size, d.stride) for d in ec[k].layout.dim] == [('legs', 6, 6)]
-    assert js[0] is not js[1] and ec[0] is not ec[1]
+        assert js[k][1:3] == ('stewart_base', names)
+        assert js[k][3:] == ((f[k] + 1).tolist(), (f[k] * 2).tolist(), f[k].tolist())
+        assert ec[k] == (f[k].tolist(), [('legs', 6, 6)])
 
 
 def test_single_output_messages_and_diagnostics():
@@ -170,10 +175,11 @@ def test_throttled_warnings():
 
 
 class FakeEvent:
-    """An event handle as rclpy has it: a context manager whose take_event gives the change."""
+    """An rcl event handle: a context manager whose take_event gives the change since the last."""
 
-    def __init__(self, changes):
+    def __init__(self, changes, policy=None):
         self.changes = list(changes)
+        self.policy = policy
         self.inside = False
         self.destroyed = False
 
@@ -185,29 +191,51 @@ class FakeEvent:
 
     def take_event(self):
         assert self.inside, 'take_event outside the handle context'
-
-        class Status:
-            total_count_change = self.changes.pop(0) if self.changes else 0
-
-        return Status()
+        return SimpleNamespace(
+            total_count_change=self.changes.pop(0) if self.changes else 0,
+            last_policy_kind=self.policy,
+        )
 
     def destroy_when_not_in_use(self):
         self.destroyed = True
 
 
-def test_message_lost_poll_counts_the_change_since_the_last_poll():
+def test_event_poll_reports_the_change_since_the_last_poll():
     pose, twist = FakeEvent([0, 3, 0]), FakeEvent([2, 0, 1])
-    poll = MessageLostPoll([('/a/pose', pose), ('/a/twist', twist)])
-    assert poll.poll() == [('/a/twist', 2)]
-    assert poll.poll() == [('/a/pose', 3)]
-    assert poll.poll() == [('/a/twist', 1)]
+    lost = events.MESSAGE_LOST
+    poll = EventPoll([('/a/pose', True, lost, pose), ('/a/twist', True, lost, twist)])
+    assert [(e.topic, e.count) for e in poll.poll()] == [('/a/twist', 2)]
+    (event,) = poll.poll()
+    assert (event.topic, event.kind, event.count) == ('/a/pose', events.MESSAGE_LOST, 3)
+    assert event.warning() == '3 message(s) lost by the middleware on /a/pose (flood?)'
+    assert [(e.topic, e.count) for e in poll.poll()] == [('/a/twist', 1)]
     assert poll.poll() == []
     poll.destroy()
     assert pose.destroyed and twist.destroyed and poll.poll() == []
 
 
-def test_message_lost_poll_on_real_subscriptions():
-    """The poll reads rclpy's own event handles (outside every wait set) without error."""
+def test_event_poll_warnings_are_rclpy_s():
+    from rclpy.qos import QoSPolicyKind
+
+    reliability = QoSPolicyKind.RELIABILITY.value
+    poll = EventPoll(
+        [
+            ('/t', True, events.INCOMPATIBLE_QOS, FakeEvent([1], reliability)),
+            ('/t', False, events.INCOMPATIBLE_QOS, FakeEvent([1], reliability)),
+            ('/t', True, events.INCOMPATIBLE_TYPE, FakeEvent([1])),
+        ]
+    )
+    assert [e.warning() for e in poll.poll()] == [
+        "New publisher discovered on topic '/t', offering incompatible QoS. No messages will be "
+        'received from it. Last incompatible policy: RELIABILITY',
+        "New subscription discovered on topic '/t', requesting incompatible QoS. No messages will "
+        'be sent to it. Last incompatible policy: RELIABILITY',
+        "Incompatible type on topic '/t', no messages will be sent to it.",
+    ]
+
+
+def test_event_poll_on_real_endpoints_adds_nothing_to_the_wait_sets():
+    """The poll reads rclpy's own event handles; endpoints without handlers add no waitables."""
     import rclpy
     from rclpy.qos import QoSProfile
     from std_msgs.msg import Float64MultiArray
@@ -216,25 +244,23 @@ def test_message_lost_poll_on_real_subscriptions():
     rclpy.init(context=context)
     node = None
     try:
-        node = rclpy.create_node('stewart_lost_poll_test', context=context, namespace=NAMESPACE)
+        node = rclpy.create_node('stewart_event_poll_test', context=context, namespace=NAMESPACE)
         waitables = len(list(node.waitables))
+        qos = QoSProfile(depth=1)
+        off = events.SUBSCRIPTION_EVENTS_OFF
         subs = [
-            node.create_subscription(Float64MultiArray, f't{k}', print, QoSProfile(depth=1))
+            node.create_subscription(Float64MultiArray, f't{k}', print, qos, event_callbacks=off)
             for k in range(2)
         ]
-        added = len(list(node.waitables)) - waitables
-        poll = MessageLostPoll.for_subscriptions(subs)
-        assert len(list(node.waitables)) - waitables == added  # nothing added to the wait sets
-        assert len(poll._events) == 2
+        pub = node.create_publisher(
+            Float64MultiArray, 'out', qos, event_callbacks=events.PUBLISHER_EVENTS_OFF
+        )
+        poll = EventPoll.for_endpoints(subs, [pub])
+        assert len(list(node.waitables)) == waitables  # nothing added to the wait sets
+        assert poll.size == 2 * 3 + 2  # lost, QoS, type per subscription; QoS, type per publisher
         assert poll.poll() == []
         poll.destroy()
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
-
-
-@pytest.mark.parametrize('count', [0, 5])
-def test_message_lost_poll_ignores_a_status_without_a_change(count):
-    event = FakeEvent([count])
-    assert MessageLostPoll([('/t', event)]).poll() == ([('/t', 5)] if count else [])

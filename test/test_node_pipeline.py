@@ -12,6 +12,7 @@ from node_helpers import (
     assert_matches_core,
     core_result,
     make_setpoint,
+    NAMESPACE,
     PARAMS_FILE,
     running_node,
     StampClock,
@@ -372,3 +373,28 @@ def test_diagnostics_content(system, stamps, model):
     assert any(float(w['leg length max [m]']) >= lmax - 1e-6 for w in windows)
     assert all(float(w['worst conditioning [-]']) >= 1.0 for w in windows)
     assert all(float(w['compute time max [ms]']) > 0 for w in windows)
+
+
+def test_an_incompatible_publisher_is_logged_from_the_polled_events(system, stamps, model):
+    """The node's endpoints have no event handlers in the wait set; the 1 s poll still warns."""
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    node, client = system
+    topic = f'{NAMESPACE}/platform/pose_setpoint'
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+    pub = client.node.create_publisher(PoseStamped, topic, qos)
+    try:
+        client.wait_for(
+            lambda: f"New publisher discovered on topic '{topic}', offering incompatible QoS"
+            in node.log(),
+            what='the incompatible QoS warning of the node',
+        )
+        assert 'Last incompatible policy: RELIABILITY' in node.log()
+    finally:
+        client.node.destroy_publisher(pub)
+    (s,) = stamps.take(1)
+    sp = make_setpoint(s)
+    client.publish_parts(sp)  # the reliable inputs still work
+    (msg,) = client.wait_joint_states([s])
+    assert_matches_core(msg, core_result(model, sp), *_params(model))

@@ -75,18 +75,23 @@ def _rows(values: np.ndarray) -> Iterator[array.array]:
 
 class OutputMessages:
     """
-    The two output messages of the node, built for a batch of model results.
+    The two output messages of the node, filled for each row of a batch of model results.
 
     ``frame_id``: the base frame (``header.frame_id`` of every JointState); ``names``: the six
     joint names (legs 1..6). :meth:`joint_states` and :meth:`effort_commands` yield one message per
-    row. Each array field is an ``array.array('d')`` made from the result's bytes in one
-    conversion; the message objects are new for every row, so a publisher may keep them.
+    row: the SAME message object each time, refilled (publish it before taking the next one;
+    rclpy serialises it in ``publish``). Only the stamp and the values change per row; each array
+    is an ``array.array('d')`` made from the result's bytes in one conversion.
     """
 
     def __init__(self, frame_id: str, names: Sequence[str]):
         self.frame_id = frame_id
         self.names = list(names)
-        self._legs = [MultiArrayDimension(label='legs', size=6, stride=6)]
+        self._joint_state = JointState()
+        self._joint_state.header.frame_id = frame_id
+        self._joint_state.name = self.names
+        self._effort_command = Float64MultiArray()
+        self._effort_command.layout.dim = [MultiArrayDimension(label='legs', size=6, stride=6)]
 
     def joint_states(
         self, stamps_ns: np.ndarray, result: InverseDynamicsResult
@@ -97,15 +102,13 @@ class OutputMessages:
         ``position`` = l_i [m], ``velocity`` = dl_i/dt [m/s], ``effort`` = Gamma_i [N] (> 0 extends
         the leg), legs 1..6.
         """
+        msg = self._joint_state
+        stamp = msg.header.stamp
         rows = zip(
             stamps_ns.tolist(), _rows(result.lengths), _rows(result.rates), _rows(result.forces)
         )
         for stamp_ns, lengths, rates, forces in rows:
-            msg = JointState()
-            header = msg.header
-            header.stamp.sec, header.stamp.nanosec = divmod(stamp_ns, stamps.NS_PER_S)
-            header.frame_id = self.frame_id
-            msg.name = self.names
+            stamp.sec, stamp.nanosec = divmod(stamp_ns, stamps.NS_PER_S)
             msg.position = lengths
             msg.velocity = rates
             msg.effort = forces
@@ -118,9 +121,8 @@ class OutputMessages:
         One layout dimension labelled ``legs`` (size 6), as ros2_control's
         forward_command_controller expects.
         """
+        msg = self._effort_command
         for forces in _rows(result.forces):
-            msg = Float64MultiArray()
-            msg.layout.dim = self._legs
             msg.data = forces
             yield msg
 

@@ -24,15 +24,13 @@ from __future__ import annotations
 import functools
 import sys
 import time
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
-from rclpy.event_handler import QoSSubscriptionEventType, UnsupportedEventTypeError
 from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -43,11 +41,11 @@ from stewart_dynamics.feedforward.config import FeedforwardConfig
 from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs
 from stewart_dynamics.feedforward.reasons import DROP_MIDDLEWARE_LOST, Refusal
 from stewart_dynamics.feedforward.setpoints import part_values
-from stewart_dynamics.ros import messages
+from stewart_dynamics.ros import events, messages
 from stewart_dynamics.ros.parameters import declare_parameters, proposed_values
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-__all__ = ['FeedforwardNode', 'StartupError', 'ThrottledWarnings', 'MessageLostPoll', 'main']
+__all__ = ['FeedforwardNode', 'StartupError', 'ThrottledWarnings', 'main']
 
 #: Period of the /diagnostics message [s] (diagnostic_updater's default).
 DIAGNOSTICS_PERIOD_S = 1.0
@@ -96,53 +94,6 @@ class ThrottledWarnings:
         self._warn(text + (f" [+{more} more '{key}' since the last warning]" if more else ''))
 
 
-class MessageLostPoll:
-    """
-    The middleware's message-lost counts of the input subscriptions, read when asked.
-
-    ``events``: ``(topic, event)`` pairs, ``event`` an rclpy event handle (``take_event()`` returns
-    the status since the last take, ``total_count_change`` lost messages; a context manager). The
-    events are not in the executor's wait set: that would add one waitable per input to every
-    executor pass. The node polls them once per diagnostics period instead, so a loss is counted
-    at most a period late. Build from subscriptions with :meth:`for_subscriptions`.
-    """
-
-    def __init__(self, events: Sequence[Tuple[str, Any]]):
-        self._events = list(events)
-
-    @classmethod
-    def for_subscriptions(cls, subscriptions: Sequence[Any]) -> 'MessageLostPoll':
-        """Create the message-lost event of each subscription (skipped where the RMW has none)."""
-        events = []
-        for sub in subscriptions:
-            try:
-                with sub.handle:
-                    event = _rclpy.EventHandle(
-                        sub.handle, QoSSubscriptionEventType.RCL_SUBSCRIPTION_MESSAGE_LOST
-                    )
-            except UnsupportedEventTypeError:
-                continue
-            events.append((sub.topic_name, event))
-        return cls(events)
-
-    def poll(self) -> List[Tuple[str, int]]:
-        """Return ``(topic, messages lost since the last poll)`` of every input that lost some."""
-        out = []
-        for topic, event in self._events:
-            with event:
-                status = event.take_event()
-            count = int(getattr(status, 'total_count_change', 0) or 0)
-            if count > 0:
-                out.append((topic, count))
-        return out
-
-    def destroy(self) -> None:
-        """Release the events (before their subscriptions are destroyed)."""
-        for _, event in self._events:
-            event.destroy_when_not_in_use()
-        self._events = []
-
-
 class FeedforwardNode(Node):
     """The ``stewart_feedforward`` node (see the module docstring and docs/node.md)."""
 
@@ -181,28 +132,44 @@ class FeedforwardNode(Node):
             reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.VOLATILE,
         )
-        self._joint_state_pub = self.create_publisher(JointState, topics.JOINT_STATE.name, qos)
-        self._effort_pub = self.create_publisher(
-            Float64MultiArray, topics.EFFORT_COMMAND.name, qos
-        )
-        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, diag_qos)
+        # No event handlers in the wait sets: self._events polls them (ros/events.py).
+        pub_events, sub_events = events.PUBLISHER_EVENTS_OFF, events.SUBSCRIPTION_EVENTS_OFF
+        publishers = [
+            self.create_publisher(
+                JointState, topics.JOINT_STATE.name, qos, event_callbacks=pub_events
+            ),
+            self.create_publisher(
+                Float64MultiArray, topics.EFFORT_COMMAND.name, qos, event_callbacks=pub_events
+            ),
+            self.create_publisher(
+                DiagnosticArray, topics.DIAGNOSTICS.name, diag_qos, event_callbacks=pub_events
+            ),
+        ]
+        self._joint_state_pub, self._effort_pub, self._diag_pub = publishers
         subscriptions = [
             self.create_subscription(
                 _MESSAGE_TYPES[topic],
                 topic.name,
                 functools.partial(self._on_part, topic.part),
                 qos,
+                event_callbacks=sub_events,
             )
             for topic in topics.SETPOINT_PARTS
         ]
         self._trajectory_sub = self.create_subscription(
-            MultiDOFJointTrajectory, topics.TRAJECTORY.name, self._on_trajectory, qos
+            MultiDOFJointTrajectory,
+            topics.TRAJECTORY.name,
+            self._on_trajectory,
+            qos,
+            event_callbacks=sub_events,
         )
         # (handle, type) per part, for the drain's own take_message calls
         self._takers = {
             t.part: (s.handle, s.msg_type) for t, s in zip(topics.SETPOINT_PARTS, subscriptions)
         }
-        self._lost = MessageLostPoll.for_subscriptions(subscriptions + [self._trajectory_sub])
+        self._events = events.EventPoll.for_endpoints(
+            subscriptions + [self._trajectory_sub], publishers
+        )
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics_timer)
         self._last_report_ns = time.monotonic_ns()
         names = ' + '.join(t.name for t in topics.SETPOINT_PARTS)
@@ -212,8 +179,8 @@ class FeedforwardNode(Node):
         )
 
     def destroy_node(self) -> None:
-        """Release the message-lost events, then destroy the node."""
-        self._lost.destroy()
+        """Release the polled events, then destroy the node."""
+        self._events.destroy()
         super().destroy_node()
 
     # parameters
@@ -288,7 +255,7 @@ class FeedforwardNode(Node):
     def _add_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
         start_ns = stamps.to_ns(msg.header.stamp)
         if start_ns == 0:  # trajectory_msgs convention: a zero stamp means "start now"
-            start_ns = self.get_clock().now().nanoseconds
+            start_ns = self._now_ns()
         self._pipeline.add_trajectory(msg, start_ns)
 
     def _drain_parts(self, stamp_ns: int) -> None:
@@ -333,13 +300,17 @@ class FeedforwardNode(Node):
                 publish = self._effort_pub.publish
                 for msg in self._outputs.effort_commands(out.result):
                     publish(msg)
-            now_ns = self.get_clock().now().nanoseconds
+            now_ns = self._now_ns()
             record = self._statistics.record_latency
             for stamp_ns in out.stamps.tolist():
                 record(now_ns - stamp_ns)
         refusals = self._pipeline.take_refusals()
         if refusals:
             self._log_refusals(refusals)
+
+    def _now_ns(self) -> int:
+        """Return the node clock's time [ns] (ROS time: simulated under use_sim_time)."""
+        return self.get_clock().now().nanoseconds
 
     def _log_refusals(self, refusals: Sequence[Refusal]) -> None:
         for r in refusals:
@@ -352,13 +323,20 @@ class FeedforwardNode(Node):
     # diagnostics
     # ---------------------------------------------------------------------------------------
     def _on_diagnostics_timer(self) -> None:
-        for topic, count in self._lost.poll():
-            text = f'{count} message(s) lost by the middleware on {topic} (flood?)'
-            self._statistics.record_dropped(DROP_MIDDLEWARE_LOST, count, text)
-            self._warn(DROP_MIDDLEWARE_LOST, text)
+        self.poll_events()
         self._pipeline.expire(time.monotonic_ns())
         self._log_refusals(self._pipeline.take_refusals())
         self._diag_pub.publish(self.diagnostics_message())
+
+    def poll_events(self) -> None:
+        """Count the messages the middleware lost; log the QoS and type incompatibilities."""
+        for event in self._events.poll():
+            if event.kind == events.MESSAGE_LOST:
+                text = event.warning()
+                self._statistics.record_dropped(DROP_MIDDLEWARE_LOST, event.count, text)
+                self._warn(DROP_MIDDLEWARE_LOST, text)
+            else:
+                self._log.warning(event.warning())
 
     def diagnostics_message(self) -> DiagnosticArray:
         """
@@ -384,7 +362,7 @@ class FeedforwardNode(Node):
         ]
         name = f'{self.get_fully_qualified_name()}: inverse dynamics feedforward'
         return messages.diagnostic_array(
-            self.get_clock().now().nanoseconds,
+            self._now_ns(),
             [(name, level, message, cfg.params.base_frame, values)],
         )
 
