@@ -232,3 +232,54 @@ def test_stamp_order():
     o.check(6)
     o.reset()
     o.check(1)
+
+
+def _random_batch(rng, n):
+    """Return (values, frame ids, results) of ``n`` random setpoints, some of them bad."""
+    values = np.tile([0.0, 0.0, 0.78, 0, 0, 0, 1.0] + [0.1] * 12, (n, 1))
+    values[:, 3:7] += rng.normal(0, 3e-4, (n, 4))  # near unit: normalised
+    frames = [(BASE, BASE, BASE) for _ in range(n)]
+    lengths = rng.uniform(0.7, 1.0, (n, 6))
+    rates, accelerations, forces = (rng.normal(0, 1, (n, 6)) for _ in range(3))
+    condition = rng.uniform(1, 50, n)
+    for k in range(n):
+        case = rng.integers(0, 40)  # 6 bad cases in 40: small batches often pass
+        if case == 0:
+            values[k, rng.integers(0, 19)] = rng.choice([math.nan, math.inf, -math.inf])
+        elif case == 1:
+            values[k, 3:7] *= 1.01
+        elif case == 2:
+            frames[k] = (BASE, 'world', '')
+        elif case == 3:
+            lengths[k, rng.integers(0, 6)] = rng.choice([0.5, 1.2, math.nan, math.inf])
+        elif case == 4:
+            condition[k] = rng.choice([150.0, math.inf, math.nan, -math.inf])
+        elif case == 5:
+            (rates, accelerations, forces)[rng.integers(0, 3)][k, 0] = math.nan
+    return values, frames, (lengths, rates, accelerations, forces, condition)
+
+
+def _as_list(rejections):
+    return [None if r is None else (r.reason, r.detail) for r in rejections]
+
+
+@pytest.mark.parametrize('n', [1, 2, 5, 8, 9])
+def test_small_batches_decide_as_the_numpy_checks(monkeypatch, n):
+    """The plain Python pass/fail of a small batch never changes a decision or a value."""
+    from stewart_dynamics.feedforward import checks
+
+    limits = OutputLimits(0.6, 1.1, 100.0)
+    rng = np.random.default_rng(n)
+    passed = failed = 0
+    for _ in range(300):
+        values, frames, results = _random_batch(rng, n)
+        fast = input_rejections(values, frames, BASE), output_rejections(*results, limits)
+        monkeypatch.setattr(checks, 'SMALL_BATCH', 0)  # the NumPy path only
+        slow = input_rejections(values, frames, BASE), output_rejections(*results, limits)
+        monkeypatch.undo()
+        assert _as_list(fast[0][1]) == _as_list(slow[0][1])
+        np.testing.assert_array_equal(fast[0][0], slow[0][0])
+        assert _as_list(fast[1]) == _as_list(slow[1])
+        every = not any(fast[0][1]) and not any(fast[1])
+        passed, failed = passed + every, failed + (not every)
+    assert passed > 20 and failed > 20  # both paths taken

@@ -18,6 +18,7 @@ quaternion) it is refused. Nothing is clamped: a value out of range is refused, 
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 from typing import Any, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
@@ -52,6 +53,11 @@ __all__ = [
 DEFAULT_LEG_LENGTH_LIMITS = (0.6, 1.1)
 #: Default largest admissible conditioning of J^-1 [-].
 DEFAULT_MAX_CONDITION_NUMBER = 100.0
+#: A batch of at most this many setpoints (the node's usual batch is one) first tries a pass/fail
+#: of every check in plain Python on ``tolist()`` values: the same IEEE comparisons as the NumPy
+#: checks, for a fraction of the cost of their twenty-odd small NumPy calls. A batch where
+#: anything fails, and every larger batch, takes the NumPy path, which names the reasons.
+SMALL_BATCH = 8
 
 #: The parameters of the output checks (part of the one parameter table).
 CHECK_PARAMETER_SPECS: Tuple[ParameterSpec, ...] = (
@@ -123,6 +129,15 @@ def input_rejections(
     n = values.shape[0]
     q = values[:, 3:7]
     norm = np.sqrt(np.einsum('ij,ij->i', q, q))
+    if (
+        n <= SMALL_BATCH
+        and {f for ids in frame_ids for f in ids} <= {base_frame, ''}
+        and all(map(math.isfinite, values.ravel().tolist()))
+        and all(abs(x - 1.0) <= QUATERNION_NORM_TOL for x in norm.tolist())
+    ):  # small batch, everything passes (the same normalisation as below)
+        normalised = values.copy()
+        normalised[:, 3:7] /= norm[:, None]
+        return normalised, [None] * n
     finite = np.isfinite(values).all(axis=1)
     with np.errstate(invalid='ignore'):
         unit = np.abs(norm - 1.0) <= QUATERNION_NORM_TOL
@@ -192,6 +207,10 @@ def output_rejections(
     """
     lengths = np.atleast_2d(np.asarray(lengths, dtype=float))
     condition = np.atleast_1d(np.asarray(condition, dtype=float))
+    if lengths.shape[0] <= SMALL_BATCH and _all_outputs_pass(
+        lengths, rates, accelerations, forces, condition, limits
+    ):
+        return [None] * lengths.shape[0]
     finite = (
         np.isfinite(lengths).all(1)
         & np.isfinite(np.atleast_2d(rates)).all(1)
@@ -226,6 +245,28 @@ def output_rejections(
                 '(pose too close to a singularity)',
             )
     return out
+
+
+def _all_outputs_pass(
+    lengths: np.ndarray,
+    rates: np.ndarray,
+    accelerations: np.ndarray,
+    forces: np.ndarray,
+    condition: np.ndarray,
+    limits: OutputLimits,
+) -> bool:
+    """Tell in plain Python whether every output check passes (see :data:`SMALL_BATCH`)."""
+    lo, hi = limits.leg_length_min, limits.leg_length_max
+    values = lengths.ravel().tolist()
+    if not all(lo <= x <= hi for x in values):  # False for NaN, and so for infinities
+        return False
+    conditions = condition.tolist()
+    if not all(math.isfinite(c) and c <= limits.max_condition_number for c in conditions):
+        return False
+    for x in (rates, accelerations, forces):
+        if not all(map(math.isfinite, np.ravel(x).tolist())):
+            return False
+    return True
 
 
 class StampOrder:

@@ -74,9 +74,9 @@ class FeedforwardStatistics:
         per = compute_ns // m
         w.compute_ns_sum += compute_ns
         w.compute_ns_max = max(w.compute_ns_max, per)
-        w.leg_min = min(w.leg_min, float(np.min(lengths)))
-        w.leg_max = max(w.leg_max, float(np.max(lengths)))
-        w.worst_condition = max(w.worst_condition, float(np.max(condition)))
+        w.leg_min = min(w.leg_min, float(lengths.min()))
+        w.leg_max = max(w.leg_max, float(lengths.max()))
+        w.worst_condition = max(w.worst_condition, float(condition.max()))
 
     def record_latency(self, latency_ns: int) -> None:
         """Record the stamp-to-publish latency [ns] of one published setpoint (node only)."""
