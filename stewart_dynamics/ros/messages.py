@@ -50,9 +50,6 @@ __all__ = [
     'trajectory_message',
 ]
 
-#: Bytes of six float64 values (one output row).
-_ROW_BYTES = 6 * 8
-
 
 def ns_to_stamp(stamp_ns: int) -> Time:
     """Return the builtin_interfaces/Time of ``stamp_ns`` [ns] (>= 0)."""
@@ -67,10 +64,14 @@ def ns_to_duration(duration_ns: int) -> Duration:
 
 
 def _rows(values: np.ndarray) -> Iterator[array.array]:
-    """Yield each row of an (M, 6) float array as an ``array.array('d')`` (one copy)."""
-    data = np.ascontiguousarray(values, dtype=np.float64).tobytes()
-    for start in range(0, len(data), _ROW_BYTES):
-        yield array.array('d', data[start:start + _ROW_BYTES])
+    """
+    Yield each row of an (M, 6) float array as an ``array.array('d')``.
+
+    One ``tolist()`` for the batch; an ``array.array`` skips the element checks a list gets from
+    the message's setters (it is already float64).
+    """
+    for row in values.tolist():
+        yield array.array('d', row)
 
 
 class OutputMessages:
@@ -81,7 +82,7 @@ class OutputMessages:
     joint names (legs 1..6). :meth:`joint_states` and :meth:`effort_commands` yield one message per
     row: the SAME message object each time, refilled (publish it before taking the next one;
     rclpy serialises it in ``publish``). Only the stamp and the values change per row; each array
-    is an ``array.array('d')`` made from the result's bytes in one conversion.
+    is an ``array.array('d')``, one conversion per result array.
     """
 
     def __init__(self, frame_id: str, names: Sequence[str]):
