@@ -1,25 +1,29 @@
 #!/usr/bin/env python3
-"""Baseline node of the node benchmark: same interface as ``stewart_feedforward``, no dynamics.
+"""
+Baseline node of the node benchmark: same interface as ``stewart_feedforward``, no dynamics.
 
-Same three setpoint subscriptions (``platform/pose_setpoint`` PoseStamped, ``platform/twist_setpoint``
-TwistStamped, ``platform/accel_setpoint`` AccelStamped), same QoS (RELIABLE, VOLATILE, KEEP_LAST
-``qos.setpoint_depth``, default 1000, as the feedforward node), the same pairing by stamp (minimal: a dict
-keyed by the integer stamp [ns]) and the same outputs: ``legs/feedforward`` sensor_msgs/JointState (6
-names, 6 positions/velocities/efforts, header.stamp = setpoint stamp, frame_id = base frame) and
-``legs/effort_command`` std_msgs/Float64MultiArray (6 values, one "legs" dimension). The values are copied
-from the setpoint (no model): it measures the cost of rclpy + DDS for this message pattern.
+Same three setpoint subscriptions (``platform/pose_setpoint`` PoseStamped,
+``platform/twist_setpoint`` TwistStamped, ``platform/accel_setpoint`` AccelStamped), same QoS
+(RELIABLE, VOLATILE, KEEP_LAST ``qos.setpoint_depth``, default 1000, as the feedforward node), the
+same pairing by stamp (minimal: a dict keyed by the integer stamp [ns]) and the same outputs:
+``legs/feedforward`` sensor_msgs/JointState (6 names, 6 positions/velocities/efforts, header.stamp
+= setpoint stamp, frame_id = base frame) and ``legs/effort_command`` std_msgs/Float64MultiArray (6
+values, one "legs" dimension). The values are copied from the setpoint (no model): it measures the
+cost of rclpy + DDS for this message pattern.
 
 Run (from the repo root)::
 
     .venv/bin/python benchmarks/echo_node.py [--executor single|multi|events] --ros-args \
         [-p qos.setpoint_depth:=1000] [-r __node:=stewart_echo]
 
-``--input trajectory``: subscribe to ``platform/trajectory_setpoint`` (trajectory_msgs/MultiDOFJointTrajectory,
-one point) instead of the three topics and echo one JointState + Float64MultiArray per message.
-``--mimic-entities``: same executor entity count as the feedforward node (see --help).
-``--executor``: SingleThreadedExecutor (default, as the feedforward node), MultiThreadedExecutor (2 threads,
-the callbacks in one MutuallyExclusiveCallbackGroup, so the dict needs no lock) or
-rclpy.experimental.EventsExecutor. Prints ``ready:`` once the topics exist. Stops on SIGINT/SIGTERM.
+``--input trajectory``: subscribe to ``platform/trajectory_setpoint``
+(trajectory_msgs/MultiDOFJointTrajectory, one point) instead of the three topics and echo one
+JointState + Float64MultiArray per message. ``--mimic-entities``: the executor entities of the
+feedforward node (see --help), to tell its model and pipeline from its wait sets.
+``--executor``: SingleThreadedExecutor (default, as the feedforward node), MultiThreadedExecutor
+(2 threads, the callbacks in one MutuallyExclusiveCallbackGroup, so the dict needs no lock) or
+rclpy.experimental.EventsExecutor. Prints ``ready:`` once the topics
+exist. Stops on SIGINT/SIGTERM.
 """
 
 from __future__ import annotations
@@ -29,8 +33,9 @@ import signal
 import sys
 from typing import Dict, List, Optional
 
-import rclpy
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
+import rclpy
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import (
     ExternalShutdownException,
     MultiThreadedExecutor,
@@ -45,12 +50,12 @@ NODE_NAME = 'stewart_echo'
 JOINT_NAMES = [f'leg_{i}' for i in range(1, 7)]
 BASE_FRAME = 'stewart_base'
 NS_PER_S = 1_000_000_000
-#: Partial stamps kept at most (the feedforward node's sync.queue_size default); oldest dropped beyond.
+#: Partial stamps kept at most (the node's sync.queue_size default); the oldest dropped beyond.
 MAX_PENDING = 100
 
 
 class EchoNode(Node):
-    """Pairs the three setpoint parts by stamp and publishes a JointState and a Float64MultiArray."""
+    """Pairs the three setpoint parts by stamp; publishes a JointState and a Float64MultiArray."""
 
     def __init__(self, mimic: bool = False, input_mode: str = 'three-topics') -> None:
         super().__init__(NODE_NAME)
@@ -64,16 +69,19 @@ class EchoNode(Node):
         self._pending: Dict[int, List[Optional[object]]] = {}
         self.published = 0
         self.dropped = 0
-        self._js_pub = self.create_publisher(JointState, 'legs/feedforward', qos)
-        self._ec_pub = self.create_publisher(Float64MultiArray, 'legs/effort_command', qos)
-        kw = {}
-        if mimic:  # the feedforward node's extra executor entities (same counts, callbacks that do nothing)
+        kw, pub_kw = {}, {}
+        if mimic:  # no event handler in the wait set, as in the feedforward node
+            kw = {'event_callbacks': SubscriptionEventCallbacks(use_default_callbacks=False)}
+            pub_kw = {'event_callbacks': PublisherEventCallbacks(use_default_callbacks=False)}
+        self._js_pub = self.create_publisher(JointState, 'legs/feedforward', qos, **pub_kw)
+        self._ec_pub = self.create_publisher(
+            Float64MultiArray, 'legs/effort_command', qos, **pub_kw
+        )
+        if mimic:  # the feedforward node's other entities (callbacks that do nothing)
             from diagnostic_msgs.msg import DiagnosticArray
-            from rclpy.event_handler import SubscriptionEventCallbacks
             from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-            kw = dict(event_callbacks=SubscriptionEventCallbacks(message_lost=lambda info: None))
-            self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+            self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10, **pub_kw)
             if input_mode == 'three-topics':
                 self._traj_sub = self.create_subscription(
                     MultiDOFJointTrajectory,
@@ -168,7 +176,7 @@ class EchoNode(Node):
 
 
 def make_executor(kind: str):
-    """The executor named ``kind``: single, multi (2 threads) or events (rclpy.experimental)."""
+    """Return the executor named ``kind``: single, multi (2 threads) or events (experimental)."""
     if kind == 'single':
         return SingleThreadedExecutor()
     if kind == 'multi':
@@ -181,8 +189,11 @@ def make_executor(kind: str):
 
 
 def spin(make_node, executor_kind: str) -> int:
-    """Build the node with ``make_node()`` (after rclpy.init) and spin it on ``executor_kind`` until
-    SIGINT/SIGTERM; always destroys the node and shuts down. Returns the exit code 0."""
+    """
+    Build the node with ``make_node()`` (after rclpy.init) and spin it on ``executor_kind``.
+
+    Until SIGINT/SIGTERM; always destroys the node and shuts down. Returns the exit code 0.
+    """
     # SIGTERM -> same clean path as SIGINT (rclpy installs its SIGINT handler at init)
     signal.signal(signal.SIGTERM, lambda *_: signal.raise_signal(signal.SIGINT))
     node = executor = None
@@ -204,13 +215,13 @@ def spin(make_node, executor_kind: str) -> int:
 
 def main(argv: Optional[List[str]] = None) -> int:
     argv = sys.argv if argv is None else argv
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--executor', choices=('single', 'multi', 'events'), default='single')
     ap.add_argument(
         '--mimic-entities',
         action='store_true',
-        help="also create the feedforward node's extra executor entities (trajectory subscription, "
-        'message_lost event handlers, /diagnostics publisher, 1 Hz timer), callbacks empty',
+        help="the feedforward node's executor entities: trajectory subscription, /diagnostics "
+        'publisher, 1 Hz timer (callbacks empty), no event handlers in the wait set',
     )
     ap.add_argument(
         '--input',
