@@ -111,7 +111,13 @@ def median(vals: Sequence[float]) -> float:
 class Child:
     """A subprocess with its output in a temp file; stop() = SIGINT, bounded wait, then SIGKILL."""
 
-    def __init__(self, cmd: List[str], name: str, env: Optional[Dict[str, str]] = None):
+    def __init__(
+        self,
+        cmd: List[str],
+        name: str,
+        env: Optional[Dict[str, str]] = None,
+        cwd: Optional[Path] = None,
+    ):
         self.name = name
         self.log_path = Path(tempfile.mkstemp(prefix=f'bench_{name}_', suffix='.log')[1])
         self._log = open(self.log_path, 'wb')
@@ -126,7 +132,7 @@ class Child:
             stdout=self._log,
             stderr=subprocess.STDOUT,
             env=env,
-            cwd=str(REPO),
+            cwd=str(cwd or REPO),
             start_new_session=True,
         )  # Ctrl-C reaches us only; we stop it ourselves
 

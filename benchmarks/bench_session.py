@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import os
+from pathlib import Path
 import sys
 import threading
 import time
@@ -96,7 +97,7 @@ class Session:
         raw: bool = True,
         node_params: Sequence[str] = (),
         input_mode: str = 'three-topics',
-        env: Optional[Dict[str, str]] = None,
+        source: Optional[Path] = None,
     ):
         import rclpy
         from rclpy.context import Context
@@ -107,7 +108,9 @@ class Session:
         self.node_proc = Child(
             node_command(target, executor, depth, node_params, input_mode),
             f'{target}_{executor}',
-            env=env,
+            # python -m puts the working directory first on sys.path: run in the other tree
+            env=None if source is None else {'PYTHONPATH': str(source)},
+            cwd=source,
         )
         self.recorder = Recorder(receiver, depth, raw)
         self.driver: Optional[Driver] = None
@@ -259,7 +262,7 @@ def run_session(
         not args.no_raw,
         args.param,
         args.input,
-        env={'PYTHONPATH': str(args.reference)} if target == 'reference' else None,
+        source=args.reference.resolve() if target == 'reference' else None,
     )
     results, sents = [], []
     try:
