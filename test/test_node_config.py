@@ -264,3 +264,48 @@ def test_event_poll_on_real_endpoints_adds_nothing_to_the_wait_sets():
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def test_the_node_counts_polled_losses_in_its_diagnostics():
+    """A message-lost event read by the diagnostics timer becomes dropped.middleware_lost."""
+    import rclpy
+    from rclpy.qos import QoSPolicyKind
+    from stewart_dynamics.ros.node import FeedforwardNode
+
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    node = None
+    try:
+        node = FeedforwardNode(context=context, namespace=f'{NAMESPACE}_events')
+        assert node._events.size == 4 * 3 + 3 * 2  # every endpoint's events are polled
+        node._events.destroy()
+        logged = []
+        node._log = SimpleNamespace(warning=logged.append)
+        node._warn = ThrottledWarnings(logged.append, 10**9)
+        qos = FakeEvent([1], QoSPolicyKind.RELIABILITY.value)
+        node._events = EventPoll(
+            [
+                ('/ns/platform/pose_setpoint', True, events.MESSAGE_LOST, FakeEvent([3, 0])),
+                ('/ns/platform/twist_setpoint', True, events.INCOMPATIBLE_QOS, qos),
+            ]
+        )
+        node._on_diagnostics_timer()
+        d = {kv.key: kv.value for kv in node.diagnostics_message().status[0].values}
+        assert node._statistics.dropped['middleware_lost'] == 3
+        assert d['dropped.middleware_lost'] == '3'
+        assert d['last error'] == (
+            'dropped (middleware_lost): 3 message(s) lost by the middleware on '
+            '/ns/platform/pose_setpoint (flood?)'
+        )
+        assert logged[0] == (
+            '3 message(s) lost by the middleware on /ns/platform/pose_setpoint (flood?)'
+        )
+        assert logged[1].startswith(
+            "New publisher discovered on topic '/ns/platform/twist_setpoint'"
+        )
+        node._on_diagnostics_timer()  # nothing new
+        assert node._statistics.dropped['middleware_lost'] == 3 and len(logged) == 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
