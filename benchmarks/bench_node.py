@@ -64,6 +64,8 @@ from bench_common import (
 from bench_session import run_session
 
 SWEEP_RATES = (1000, 1500, 2000, 2500, 3000)
+#: A pair of runs is "quiet" when other processes used less than this [% of one core] in both.
+QUIET_PCT = 15.0
 
 
 def serve_feedforward(executor_kind: str) -> int:
@@ -128,7 +130,9 @@ def ratio_lines(
 
     CPU: the ratio of the median CPU seconds, and the median of the ratios of the runs paired by
     repeat (run k of the target against run k of echo, measured one after the other, so a slow
-    drift of the machine's load cancels out); the target is <= 1.15. Latency: p50, p95, p99 (the
+    drift of the machine's load cancels out), also over the pairs where other processes used less
+    than :data:`QUIET_PCT` of a core during both runs (contention changes how an rclpy node
+    batches its work, and so its CPU time); the target is <= 1.15. Latency: p50, p95, p99 (the
     target p99 <= 1.5x the echo's).
     """
     out = []
@@ -137,14 +141,16 @@ def ratio_lines(
         if t != target or b is None:
             continue
         pairs = [
-            x.node_cpu_s / y.node_cpu_s
+            (x.node_cpu_s / y.node_cpu_s, max(x.foreign_cpu_pct, y.foreign_cpu_pct))
             for x, y in zip(groups[(t, e, rate)], groups[('echo', e, rate)])
             if y.node_cpu_s > 0
         ]
-        cpu, paired = m['cpu_s'] / b['cpu_s'], median(pairs)
+        cpu, paired = m['cpu_s'] / b['cpu_s'], median([r for r, _ in pairs])
+        quiet = [r for r, other in pairs if other < QUIET_PCT]
+        quiet_text = f'{median(quiet):.2f}x of {len(quiet)}' if quiet else 'none'
         out.append(
             f'  {e:<7}{rate:>6.0f} Hz: CPU time {m["cpu_s"]:.2f} s / {b["cpu_s"]:.2f} s = '
-            f'{cpu:.2f}x (runs paired: {paired:.2f}x; target <= 1.15: '
+            f'{cpu:.2f}x (runs paired: {paired:.2f}x; quiet pairs: {quiet_text}; target <= 1.15: '
             f'{"met" if max(cpu, paired) <= 1.15 else "MISSED"})'
         )
         out.append(
