@@ -113,8 +113,11 @@ def test_trajectory_roundtrip_and_malformed_point():
 
 
 def result_of(rows):
+    """Return a result whose lengths, rates, forces are f + 1, 2 f, f (other fields distinct)."""
     f = np.asarray(rows, dtype=float)
-    return InverseDynamicsResult(f + 1, f * 2, f * 3, f, np.ones(f.shape[0]))
+    return InverseDynamicsResult(
+        f + 1, f * 2, f * 3, f, np.ones(f.shape[0]), *(f * (4 + k) for k in range(6))
+    )
 
 
 def test_output_messages_of_a_batch():

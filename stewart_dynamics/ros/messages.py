@@ -18,6 +18,7 @@ Frames and units: every setpoint is in the base frame R_b, SI units, quaternions
 from __future__ import annotations
 
 import array
+from types import SimpleNamespace
 from typing import Iterable, Iterator, Sequence, Tuple, Union
 
 from builtin_interfaces.msg import Duration, Time
@@ -137,22 +138,19 @@ def joint_state(
     forces: np.ndarray,
 ) -> JointState:
     """Return one legs/feedforward message (the six values of each of l_i, dl_i/dt, Gamma_i)."""
-    result = InverseDynamicsResult(
-        np.reshape(lengths, (1, 6)),
-        np.reshape(rates, (1, 6)),
-        np.zeros((1, 6)),
-        np.reshape(forces, (1, 6)),
-        np.ones(1),
+    row = SimpleNamespace(  # the three fields joint_states() reads, as a one-row result
+        lengths=np.reshape(lengths, (1, 6)),
+        rates=np.reshape(rates, (1, 6)),
+        forces=np.reshape(forces, (1, 6)),
     )
-    (msg,) = OutputMessages(frame_id, names).joint_states(np.array([stamp_ns]), result)
+    (msg,) = OutputMessages(frame_id, names).joint_states(np.array([stamp_ns]), row)
     return msg
 
 
 def effort_command(forces: np.ndarray) -> Float64MultiArray:
     """Return one legs/effort_command message of the six forces Gamma_i [N], legs 1..6."""
-    f = np.reshape(forces, (1, 6))
-    result = InverseDynamicsResult(f, f, f, f, np.ones(1))
-    (msg,) = OutputMessages('', ()).effort_commands(result)
+    row = SimpleNamespace(forces=np.reshape(forces, (1, 6)))  # the field effort_commands() reads
+    (msg,) = OutputMessages('', ()).effort_commands(row)
     return msg
 
 
