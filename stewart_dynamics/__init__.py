@@ -1,7 +1,9 @@
-"""stewart_dynamics: inverse dynamic model of a Gough-Stewart platform (6 UPS legs) for ROS 2.
+"""
+Stewart_dynamics: inverse dynamic model of a Gough-Stewart platform (6 UPS legs) for ROS 2.
 
 After G. Fried, K. Djouani, D. Borojeni, S. Iqbal, "An Inverse Dynamic Model of the Gough-Stewart
-Platform". The core (this package's top level, :mod:`.parameters`, :mod:`.kinematics`, :mod:`.dynamics`,
+Platform". The core (this package's top level, :mod:`.parameters`, :mod:`.kinematics`,
+:mod:`.dynamics`,
 :mod:`.model`) is pure NumPy and imports no ROS module::
 
     from stewart_dynamics import PlatformModel

@@ -1,4 +1,5 @@
-"""Independent reference model of the 6-UPS Gough-Stewart platform.
+"""
+Independent reference model of the 6-UPS Gough-Stewart platform.
 
 Written from the physics contract only (never from the core package's source),
 so that the tests built on it do not share the core's mistakes.
@@ -7,7 +8,8 @@ Contents
 --------
 * ``RefParams``                - parameters (same field names as the core's PlatformParameters)
 * ``leg_state``                - exact analytic kinematics of the 13 bodies (positions, velocities,
-                                 accelerations, angular velocities/accelerations), no finite differences
+                                 accelerations, angular velocities/accelerations), no finite
+                                 differences
 * ``ne_inverse_dynamics``      - (a) per-body Newton-Euler of the 13 bodies with explicit joint
                                  reactions: 78 unknowns, 78 equations, solved for Gamma
 * ``kane_inverse_dynamics``    - (a') second, independent assembly: virtual power (Kane) with the
@@ -93,7 +95,7 @@ class RefParams:
         return dataclasses.replace(self, **kw)
 
     def scaled_legs(self, s: float) -> 'RefParams':
-        """All leg inertial parameters (masses, moments, k) multiplied by s (CoM distances kept)."""
+        """Return the parameters with every leg inertial parameter (masses, moments, k) times s."""
         return self.replace(
             cylinder_mass=self.cylinder_mass * s,
             cylinder_inertia=np.asarray(self.cylinder_inertia) * s,
@@ -104,7 +106,11 @@ class RefParams:
 
 
 def core_scaled_legs(core_params, s):
-    """Same leg scaling applied to a core PlatformParameters through its public replace()."""
+    """
+    Return core parameters with the same leg scaling, through the public replace().
+
+    Same leg scaling applied to a core PlatformParameters through its public replace().
+    """
     return core_params.replace(
         cylinder_mass=float(core_params.cylinder_mass) * s,
         cylinder_inertia=list(np.asarray(core_params.cylinder_inertia, float) * s),
@@ -204,7 +210,8 @@ def _as_R(orientation):
 
 # ----------------------------------------------------------------------------- kinematics
 def leg_state(P: RefParams, p, orientation, v, w, a=None, al=None):
-    """Exact kinematics of the platform and of the 12 leg bodies.
+    """
+    Exact kinematics of the platform and of the 12 leg bodies.
 
     orientation: (x,y,z,w) quaternion or 3x3 matrix.  Returns a dict with platform data and a
     list ``legs`` of per-leg dicts.  Everything analytic (chain rule), no finite differences.
@@ -223,15 +230,15 @@ def leg_state(P: RefParams, p, orientation, v, w, a=None, al=None):
     I2 = np.asarray(P.piston_inertia, float)
 
     rg = R @ np.asarray(P.platform_com, float)
-    plat = dict(
-        R=R,
-        G=p + rg,
-        vG=v + np.cross(w, rg),
-        aG=a + np.cross(al, rg) + np.cross(w, np.cross(w, rg)),
-        omega=w,
-        alpha=al,
-        Iw=R @ np.diag(np.asarray(P.platform_inertia, float)) @ R.T,
-    )
+    plat = {
+        'R': R,
+        'G': p + rg,
+        'vG': v + np.cross(w, rg),
+        'aG': a + np.cross(al, rg) + np.cross(w, np.cross(w, rg)),
+        'omega': w,
+        'alpha': al,
+        'Iw': R @ np.diag(np.asarray(P.platform_inertia, float)) @ R.T,
+    }
     legs = []
     for i in range(6):
         A = A_all[i]
@@ -240,12 +247,12 @@ def leg_state(P: RefParams, p, orientation, v, w, a=None, al=None):
         vB = v + np.cross(w, r)
         aB = a + np.cross(al, r) + np.cross(w, np.cross(w, r))
         d = B - A
-        l = np.linalg.norm(d)
-        n = d / l
+        l_i = np.linalg.norm(d)
+        n = d / l_i
         ld = n @ vB
-        nd = (vB - ld * n) / l
-        ldd = n @ aB + (vB @ vB - ld * ld) / l
-        ndd = (aB - ldd * n - 2 * ld * nd) / l
+        nd = (vB - ld * n) / l_i
+        ldd = n @ aB + (vB @ vB - ld * ld) / l_i
+        ndd = (aB - ldd * n - 2 * ld * nd) / l_i
         # gamma = asin(n_y)
         gam = np.arcsin(n[1])
         cg, sg = np.cos(gam), np.sin(gam)
@@ -267,40 +274,40 @@ def leg_state(P: RefParams, p, orientation, v, w, a=None, al=None):
         alp = bdd * EY + gdd * zL + gd * np.cross(bd * EY, zL)
         h = np.cross(EY, zL)
         h = h / np.linalg.norm(h)
-        I2l = I2 + np.array([0.0, k * (l - l0) ** 2, k * (l - l0) ** 2])
+        I2l = I2 + np.array([0.0, k * (l_i - l0) ** 2, k * (l_i - l0) ** 2])
         legs.append(
-            dict(
-                A=A,
-                B=B,
-                vB=vB,
-                aB=aB,
-                l=l,
-                n=n,
-                ld=ld,
-                ldd=ldd,
-                nd=nd,
-                ndd=ndd,
-                beta=bet,
-                gamma=gam,
-                bd=bd,
-                bdd=bdd,
-                gd=gd,
-                gdd=gdd,
-                RL=RL,
-                omega=om,
-                alpha=alp,
-                h=h,
-                C1=A + c1 * n,
-                vC1=c1 * nd,
-                aC1=c1 * ndd,
-                C2=B - c2 * n,
-                vC2=vB - c2 * nd,
-                aC2=aB - c2 * ndd,
-                I1w=RL @ np.diag(I1) @ RL.T,
-                I2w=RL @ np.diag(I2l) @ RL.T,
-            )
+            {
+                'A': A,
+                'B': B,
+                'vB': vB,
+                'aB': aB,
+                'l': l_i,
+                'n': n,
+                'ld': ld,
+                'ldd': ldd,
+                'nd': nd,
+                'ndd': ndd,
+                'beta': bet,
+                'gamma': gam,
+                'bd': bd,
+                'bdd': bdd,
+                'gd': gd,
+                'gdd': gdd,
+                'RL': RL,
+                'omega': om,
+                'alpha': alp,
+                'h': h,
+                'C1': A + c1 * n,
+                'vC1': c1 * nd,
+                'aC1': c1 * ndd,
+                'C2': B - c2 * n,
+                'vC2': vB - c2 * nd,
+                'aC2': aB - c2 * ndd,
+                'I1w': RL @ np.diag(I1) @ RL.T,
+                'I2w': RL @ np.diag(I2l) @ RL.T,
+            }
         )
-    return dict(platform=plat, legs=legs)
+    return {'platform': plat, 'legs': legs}
 
 
 def lengths(P: RefParams, p, orientation):
@@ -313,10 +320,12 @@ def _inertial(m, acc, g, Iw, om, alp):
     """(m (a - g), I alpha + omega x I omega): what the applied forces must supply."""
     return m * (acc - g), Iw @ alp + np.cross(om, Iw @ om)
 
-
 # ----------------------------------------------------------------------------- (a) Newton-Euler
+
+
 def ne_inverse_dynamics(P: RefParams, p, orientation, v, w, a, al, return_all=False):
-    """Per-body Newton-Euler of the 13 bodies with explicit joint reactions.
+    """
+    Per-body Newton-Euler of the 13 bodies with explicit joint reactions.
 
     Unknowns per leg i (offset 13 i):
       0:3  F_U  force of the base on the cylinder at A_i
@@ -342,28 +351,28 @@ def ne_inverse_dynamics(P: RefParams, p, orientation, v, w, a, al, return_all=Fa
         Pmat = np.column_stack([yL, zL, n])  # prismatic force + Gamma: Pmat @ [fy, fz, Gamma]
         cols_P = [o + 4, o + 5, o + 9]
         # cylinder force: F_U - (fy yL + fz zL + Gamma n) = m1 (a1 - g)
-        M[e : e + 3, o : o + 3] = np.eye(3)
-        M[e : e + 3, cols_P] = -Pmat
+        M[e:e + 3, o:o + 3] = np.eye(3)
+        M[e:e + 3, cols_P] = -Pmat
         F1, M1 = _inertial(m1, L['aC1'], g, L['I1w'], L['omega'], L['alpha'])
-        rhs[e : e + 3] = F1
+        rhs[e:e + 3] = F1
         # cylinder moment about C1: (A-C1) x F_U + M_U h - M_P - (C2-C1) x (prismatic + Gamma) = M1
-        M[e + 3 : e + 6, o : o + 3] = skew(L['A'] - L['C1'])
-        M[e + 3 : e + 6, o + 3] = L['h']
-        M[e + 3 : e + 6, o + 6 : o + 9] = -np.eye(3)
-        M[e + 3 : e + 6, cols_P] = -skew(L['C2'] - L['C1']) @ Pmat
-        rhs[e + 3 : e + 6] = M1
+        M[e + 3:e + 6, o:o + 3] = skew(L['A'] - L['C1'])
+        M[e + 3:e + 6, o + 3] = L['h']
+        M[e + 3:e + 6, o + 6:o + 9] = -np.eye(3)
+        M[e + 3:e + 6, cols_P] = -skew(L['C2'] - L['C1']) @ Pmat
+        rhs[e + 3:e + 6] = M1
         # piston force: prismatic + Gamma n - F_S = m2 (a2 - g)
-        M[e + 6 : e + 9, cols_P] = Pmat
-        M[e + 6 : e + 9, o + 10 : o + 13] = -np.eye(3)
+        M[e + 6:e + 9, cols_P] = Pmat
+        M[e + 6:e + 9, o + 10:o + 13] = -np.eye(3)
         F2, M2 = _inertial(m2, L['aC2'], g, L['I2w'], L['omega'], L['alpha'])
-        rhs[e + 6 : e + 9] = F2
+        rhs[e + 6:e + 9] = F2
         # piston moment about C2: M_P + (B-C2) x (-F_S) = M2
-        M[e + 9 : e + 12, o + 6 : o + 9] = np.eye(3)
-        M[e + 9 : e + 12, o + 10 : o + 13] = -skew(L['B'] - L['C2'])
-        rhs[e + 9 : e + 12] = M2
+        M[e + 9:e + 12, o + 6:o + 9] = np.eye(3)
+        M[e + 9:e + 12, o + 10:o + 13] = -skew(L['B'] - L['C2'])
+        rhs[e + 9:e + 12] = M2
         # platform: sum F_S, sum (B-G) x F_S
-        M[72:75, o + 10 : o + 13] = np.eye(3)
-        M[75:78, o + 10 : o + 13] = skew(L['B'] - pl['G'])
+        M[72:75, o + 10:o + 13] = np.eye(3)
+        M[75:78, o + 10:o + 13] = skew(L['B'] - pl['G'])
     Fp, Mp = _inertial(mp, pl['aG'], g, pl['Iw'], pl['omega'], pl['alpha'])
     rhs[72:75] = Fp
     rhs[75:78] = Mp
@@ -379,9 +388,10 @@ def ne_inverse_dynamics(P: RefParams, p, orientation, v, w, a, al, return_all=Fa
     return gam
 
 
-# ----------------------------------------------------------------------------- (a') Kane / virtual power
+# ----------------------------------------------------------------------------- (a') Kane / virtual
+# power
 def _partial_velocities(P, p, R):
-    """For each of the 6 unit platform twists (v then omega, in R_b): leg rates and body velocities."""
+    """Return leg rates and body velocities for each of the 6 unit platform twists (R_b)."""
     out = []
     for j in range(6):
         t = np.zeros(6)
@@ -392,8 +402,12 @@ def _partial_velocities(P, p, R):
 
 
 def kane_inverse_dynamics(P: RefParams, p, orientation, v, w, a, al):
-    """Virtual-power assembly: sum_i Gamma_i dl_i^j = sum_bodies F*.v^j + M*.omega^j for each
-    partial twist j.  Independent of any joint-reaction bookkeeping."""
+    """
+    Return the actuator forces by the virtual-power (Kane) assembly.
+
+    Virtual-power assembly: sum_i Gamma_i dl_i^j = sum_bodies F*.v^j + M*.omega^j for each
+    partial twist j.  Independent of any joint-reaction bookkeeping.
+    """
     R = _as_R(orientation)
     S = leg_state(P, p, R, v, w, a, al)
     g = np.asarray(P.gravity, float)
@@ -426,8 +440,12 @@ def kane_inverse_dynamics(P: RefParams, p, orientation, v, w, a, al):
 
 # ----------------------------------------------------------------------------- massless legs
 def rigid_platform_forces(P: RefParams, p, orientation, v, w, a, al):
-    """Massless legs (two-force members): sum Gamma_i n_i = mp (aG - g),
-    sum (B_i - G) x Gamma_i n_i = Ip alpha + omega x Ip omega."""
+    """
+    Return the actuator forces of massless legs (two-force members).
+
+    Massless legs (two-force members): sum Gamma_i n_i = mp (aG - g),
+    sum (B_i - G) x Gamma_i n_i = Ip alpha + omega x Ip omega.
+    """
     S = leg_state(P, p, orientation, v, w, a, al)
     pl = S['platform']
     F, Mo = _inertial(
@@ -447,8 +465,12 @@ def rigid_platform_forces(P: RefParams, p, orientation, v, w, a, al):
 
 # ----------------------------------------------------------------------------- (b) energies
 def energy(P: RefParams, p, orientation, v, w):
-    """(T, V) of the 13 bodies; V = -sum m g . x_CoM (zero at the base origin).
-    The piston inertia is taken at the current length (meaningful as energy only for k = 0)."""
+    """
+    Return (T, V), the kinetic and potential energy of the 13 bodies.
+
+    (T, V) of the 13 bodies; V = -sum m g . x_CoM (zero at the base origin).
+    The piston inertia is taken at the current length (meaningful as energy only for k = 0).
+    """
     S = leg_state(P, p, orientation, v, w)
     g = np.asarray(P.gravity, float)
     m1, m2, mp = float(P.cylinder_mass), float(P.piston_mass), float(P.platform_mass)
@@ -564,8 +586,9 @@ def fd2(f, x, h):
     """8th-order central second derivative."""
     return sum(c * np.asarray(f(x + k * h)) for c, k in zip(FD2, FD_OFFSETS)) / h**2
 
+# ----------------------------------------------------------------------------- test helpers
 
-# ----------------------------------------------------------------------------- helpers for the tests
+
 def add_paths():
     """Make ``reference_model`` and the repository root importable from a test file."""
     import pathlib
@@ -578,7 +601,11 @@ def add_paths():
 
 
 def assert_params_match(core_params, ref: RefParams, rtol=1e-15):
-    """The core's public parameter fields equal the reference's (contract values + overrides)."""
+    """
+    Check that the core's public parameter fields equal the reference's.
+
+    The core's public parameter fields equal the reference's (contract values + overrides).
+    """
     got = params_from_core(core_params)
     for f in PARAM_FIELDS:
         np.testing.assert_allclose(
@@ -591,8 +618,12 @@ def assert_params_match(core_params, ref: RefParams, rtol=1e-15):
 
 
 def make_models(PlatformModel, PlatformParameters, **overrides):
-    """(core model, core params, reference params) with identical overrides applied to the
-    contract defaults; checks that both parameter sets agree."""
+    """
+    Return (core model, core params, reference params) with the same overrides.
+
+    (core model, core params, reference params) with identical overrides applied to the
+    contract defaults; checks that both parameter sets agree.
+    """
     cp = PlatformParameters.default()
     if overrides:
         cp = cp.replace(**overrides)
