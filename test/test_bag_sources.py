@@ -1,169 +1,40 @@
 """
-Raw record sources of every bag shape (stewart_dynamics.tools.bag_source), decoded with the codec.
+Raw record sources of every bag shape (tools.bags.BagSource), decoded with the codec.
 
-Each shape is generated in tmp_path with the libraries (tools.bags.BagWriter and mcap's Writer
-for MCAP with zstd/lz4/no chunk compression, rosbags' Writer for sqlite3 and for the parts of
-split bags, a cut copy for an unfinished recording) and must give back exactly the records that
-were written, in log-time order.
+Each shape is generated in tmp_path with the libraries (test/bag_shapes.py: tools.bags.BagWriter
+and mcap's Writer for MCAP with zstd/lz4/no chunk compression, rosbags' Writer for sqlite3 and for
+the parts of split bags, a cut copy for an unfinished recording) and must give back exactly the
+records that were written, in log-time order.
 """
 
 import os
 from pathlib import Path
-import shutil
 import subprocess
 import sys
 import textwrap
 
+from bag_shapes import (
+    check_setpoints,
+    input_names,
+    make_shape,
+    read_all,
+    records,
+    series,
+    SHAPES,
+    T0,
+    three_topics,
+    write_bagwriter,
+    write_mcap,
+    write_split,
+)
 import numpy as np
 import pytest
-from stewart_dynamics.tools import bag_source, bags, cdr
-from stewart_dynamics.tools.bag_source import BagSource, input_topics, output_topics
-from stewart_dynamics.tools.bags import BagError
-import yaml
 
-T0 = 1_700_000_000 * 10**9
+from stewart_dynamics.feedforward import topics
+from stewart_dynamics.tools import bags, cdr
+from stewart_dynamics.tools.bags import BagError, BagSource
+
 REPO = Path(__file__).resolve().parents[1]
-
-
-def series(n, seed=0, t0=T0, dt=10**6):
-    """Return setpoint arrays of n stamps (values random: the sources do not interpret them)."""
-    rng = np.random.default_rng(seed)
-    return {
-        'stamp': t0 + dt * np.arange(n, dtype=np.int64),
-        'position': rng.normal(size=(n, 3)),
-        'orientation': rng.normal(size=(n, 4)),
-        'linear_velocity': rng.normal(size=(n, 3)),
-        'angular_velocity': rng.normal(size=(n, 3)),
-        'linear_acceleration': rng.normal(size=(n, 3)),
-        'angular_acceleration': rng.normal(size=(n, 3)),
-    }
-
-
-def records(s, namespace='', frame='stewart_base'):
-    """Return the (topic, log_time, payload) records of the three setpoint topics, time-ordered."""
-    topics = list(input_topics(namespace))
-    st = s['stamp']
-    pose = cdr.encode_pose_stamped(st, frame, s['position'], s['orientation'])
-    twist = cdr.encode_twist_stamped(st, frame, s['linear_velocity'], s['angular_velocity'])
-    accel = cdr.encode_accel_stamped(
-        st, frame, s['linear_acceleration'], s['angular_acceleration']
-    )
-    out = []
-    for k, t in enumerate(st.tolist()):
-        out += [(topics[0], t, pose[k]), (topics[1], t, twist[k]), (topics[2], t, accel[k])]
-    return out
-
-
-def three_topics(namespace=''):
-    return dict(list(input_topics(namespace).items())[:3])
-
-
-def write_bagwriter(path, recs, topics, compress=True):
-    with bags.BagWriter(path, topics, compress=compress) as w:
-        for topic, t, d in recs:
-            w.write_raw(topic, t, d)
-    return Path(path)
-
-
-def write_mcap(path, recs, topics, compression, chunk_size=64 * 1024, chunking=True):
-    from mcap.writer import CompressionType, Writer
-
-    kind = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4, '': CompressionType.NONE}
-    with open(path, 'wb') as fh:
-        w = Writer(fh, compression=kind[compression], chunk_size=chunk_size, use_chunking=chunking)
-        w.start(profile='ros2', library='test')
-        ids = {}
-        for topic, ty in topics.items():
-            sid = w.register_schema(ty, 'ros2msg', bags.MSGDEFS.get(ty, 'string data\n').encode())
-            ids[topic] = w.register_channel(topic, 'cdr', sid, {})
-        for seq, (topic, t, d) in enumerate(recs):
-            w.add_message(ids[topic], t, d, t, seq)
-        w.finish()
-    return Path(path)
-
-
-def write_rosbags(path, recs, topics, storage='sqlite3', message_compression=False):
-    from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
-    from rosbags.typesys import get_typestore, Stores
-
-    ts = get_typestore(Stores.ROS2_JAZZY)
-    plugin = {'sqlite3': StoragePlugin.SQLITE3, 'mcap': StoragePlugin.MCAP}[storage]
-    w = Writer(path, version=9, storage_plugin=plugin)
-    if message_compression:
-        w.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
-    with w:
-        conns = {t: w.add_connection(t, ty, typestore=ts) for t, ty in topics.items()}
-        for topic, t, d in recs:
-            w.write(conns[topic], t, d)
-    return Path(path)
-
-
-def write_split(path, parts, topics, storage):
-    """Write each part as its own rosbags bag and join them in one directory, one metadata.yaml."""
-    path.mkdir()
-    metas = []
-    for i, recs in enumerate(parts):
-        tmp = path.parent / f'{path.name}_part{i}'
-        write_rosbags(tmp, recs, topics, storage)
-        meta = yaml.safe_load((tmp / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-        (f,) = meta['relative_file_paths']
-        new = f'{path.name}_{i}{Path(f).suffix}'
-        shutil.move(tmp / f, path / new)
-        shutil.rmtree(tmp)
-        meta['files'][0]['path'] = new
-        metas.append(meta)
-    info = metas[0]
-    info['relative_file_paths'] = [m['files'][0]['path'] for m in metas]
-    info['files'] = [m['files'][0] for m in metas]
-    info['message_count'] = sum(m['message_count'] for m in metas)
-    for k, entry in enumerate(info['topics_with_message_count']):
-        entry['message_count'] = sum(
-            m['topics_with_message_count'][k]['message_count'] for m in metas
-        )
-    starts = [m['starting_time']['nanoseconds_since_epoch'] for m in metas]
-    start = min(starts)
-    end = max(s + m['duration']['nanoseconds'] for s, m in zip(starts, metas))
-    info['starting_time'] = {'nanoseconds_since_epoch': start}
-    info['duration'] = {'nanoseconds': end - start}
-    (path / 'metadata.yaml').write_text(yaml.safe_dump({'rosbag2_bagfile_information': info}))
-    return path
-
-
-def read_all(src):
-    """Return ``{topic: (log_times, payloads)}`` of every chunk, and the chunk sizes."""
-    got, sizes, last = {}, [], None
-    for ch in src.chunks():
-        sizes.append(len(ch))
-        if len(ch):
-            assert np.all(np.diff(ch.log_time) >= 0)
-            assert last is None or ch.log_time[0] >= last
-            last = int(ch.log_time[-1])
-        for topic, (ty, lt, data) in ch.by_topic().items():
-            t0, d0 = got.setdefault(topic, ([], []))
-            t0.append(lt)
-            d0.extend(data)
-    return {t: (np.concatenate(v[0]), v[1]) for t, v in got.items()}, sizes
-
-
-def check_setpoints(got, s, namespace='', n=None):
-    """Check decoded records of the three topics against the first n setpoints of the series."""
-    n = len(s['stamp']) if n is None else n
-    pose_t, twist_t, accel_t = list(input_topics(namespace))[:3]
-    assert set(got) == {pose_t, twist_t, accel_t}
-    pose = cdr.decode(bags.POSE_TYPE, got[pose_t][1])
-    twist = cdr.decode(bags.TWIST_TYPE, got[twist_t][1])
-    accel = cdr.decode(bags.ACCEL_TYPE, got[accel_t][1])
-    for b, (lt, _) in ((pose, got[pose_t]), (twist, got[twist_t]), (accel, got[accel_t])):
-        assert len(b) == n and b.fallback == 0
-        assert b.stamp.tolist() == s['stamp'][:n].tolist() == lt.tolist()
-    np.testing.assert_array_equal(pose.position, s['position'][:n])
-    np.testing.assert_array_equal(pose.orientation, s['orientation'][:n])
-    np.testing.assert_array_equal(twist.linear, s['linear_velocity'][:n])
-    np.testing.assert_array_equal(twist.angular, s['angular_velocity'][:n])
-    np.testing.assert_array_equal(accel.linear, s['linear_acceleration'][:n])
-    np.testing.assert_array_equal(accel.angular, s['angular_acceleration'][:n])
-    assert set(pose.frame_id.tolist()) == {'stewart_base'}
-
 
 N = 2500  # setpoints per generated bag: several MCAP chunks at the chunk sizes used here
 
@@ -173,47 +44,10 @@ def sp():
     return series(N)
 
 
-SHAPES = [
-    'rosbag2-mcap-zstd',
-    'rosbag2-mcap-uncompressed',
-    'bare-mcap-zstd',
-    'bare-mcap-lz4',
-    'bare-mcap-unchunked',
-    'rosbag2-sqlite3',
-    'bare-db3',
-    'rosbag2-mcap-message-compressed',
-    'split-mcap',
-    'split-sqlite3',
-]
-
-
-def make_shape(shape, tmp_path, recs, topics):
-    if shape == 'rosbag2-mcap-zstd':
-        return write_bagwriter(tmp_path / 'b', recs, topics)
-    if shape == 'rosbag2-mcap-uncompressed':
-        return write_bagwriter(tmp_path / 'b', recs, topics, compress=False)
-    if shape == 'bare-mcap-zstd':
-        return write_mcap(tmp_path / 'b.mcap', recs, topics, 'zstd')
-    if shape == 'bare-mcap-lz4':
-        return write_mcap(tmp_path / 'b.mcap', recs, topics, 'lz4')
-    if shape == 'bare-mcap-unchunked':
-        return write_mcap(tmp_path / 'b.mcap', recs, topics, '', chunking=False)
-    if shape == 'rosbag2-sqlite3':
-        return write_rosbags(tmp_path / 'b', recs, topics)
-    if shape == 'bare-db3':
-        d = write_rosbags(tmp_path / 'b', recs, topics)
-        return next(d.glob('*.db3'))
-    if shape == 'rosbag2-mcap-message-compressed':
-        return write_rosbags(tmp_path / 'b', recs, topics, 'mcap', message_compression=True)
-    storage = shape.split('-')[1]
-    half = 3 * (len(recs) // 6)
-    return write_split(tmp_path / 'b', [recs[:half], recs[half:]], topics, storage)
-
-
 @pytest.mark.parametrize('shape', SHAPES)
 def test_every_shape_gives_the_records_back(tmp_path, sp, shape):
     path = make_shape(shape, tmp_path, records(sp), three_topics())
-    with BagSource(path, input_topics()) as src:
+    with BagSource(path, input_names()) as src:
         assert src.topics == three_topics()
         assert src.warnings == []
         got, sizes = read_all(src)
@@ -229,7 +63,7 @@ def test_split_files_that_overlap_in_time_are_merged(tmp_path, sp):
     even = [r for k in range(0, N, 2) for r in by_k[k]]
     odd = [r for k in range(1, N, 2) for r in by_k[k]]
     path = write_split(tmp_path / 'b', [even, odd], three_topics(), 'mcap')
-    with BagSource(path, input_topics()) as src:
+    with BagSource(path, input_names()) as src:
         assert len(src.files) == 2  # read file by file, merged
         got, sizes = read_all(src)
     check_setpoints(got, sp)
@@ -240,12 +74,12 @@ def test_unfinished_mcap_recovers_what_it_can(tmp_path, sp):
     cut = tmp_path / 'cut.mcap'
     data = full.read_bytes()
     cut.write_bytes(data[: int(len(data) * 0.6)])
-    with BagSource(cut, input_topics()) as src:
+    with BagSource(cut, input_names()) as src:
         assert src.kind == 'mcap-stream'
         assert src.topics == three_topics()  # found by reading the file (no summary)
         got, sizes = read_all(src)
         (w,) = src.warnings
-    n = len(got[bags.POSE_TOPIC][1])
+    n = len(got[topics.absolute(topics.POSE)][1])
     assert 0 < n < N
     assert w.file_size == cut.stat().st_size
     assert w.records == sum(sizes) and 0 < w.stop_offset <= cut.stat().st_size
@@ -266,7 +100,7 @@ def test_recorder_directory_without_metadata(tmp_path, sp):
     full = write_mcap(d / 'rec_0.mcap', records(sp), three_topics(), 'lz4', 16 * 1024)
     data = full.read_bytes()
     full.write_bytes(data[: len(data) // 2])
-    with BagSource(d, input_topics()) as src:
+    with BagSource(d, input_names()) as src:
         got, sizes = read_all(src)
         kinds = [w.kind for w in src.warnings]
     assert kinds == ['no_metadata', 'unfinished']
@@ -279,7 +113,7 @@ def test_split_bag_with_an_unfinished_last_file(tmp_path, sp):
     path = write_split(tmp_path / 'b', [recs[:half], recs[half:]], three_topics(), 'mcap')
     last = path / 'b_1.mcap'
     last.write_bytes(last.read_bytes()[:-2000])  # summary and footer gone
-    with BagSource(path, input_topics()) as src:
+    with BagSource(path, input_names()) as src:
         got, sizes = read_all(src)
         (w,) = src.warnings
     assert w.path == last and w.kind == 'unfinished'
@@ -311,32 +145,25 @@ def test_namespace_selects_its_topics_only(tmp_path):
     )
     recs += [('/hexapod/legs/feedforward', int(t), d) for t, d in zip(other['stamp'], js)]
     recs.sort(key=lambda r: r[1])
-    topics = {**three_topics('hexapod'), **three_topics(), **three_topics('/other_robot/')}
-    topics['/hexapod/legs/feedforward'] = bags.JOINT_STATE_TYPE
-    path = write_bagwriter(tmp_path / 'ns', recs, topics)
-    with BagSource(path, input_topics('/hexapod')) as src:
-        assert set(src.topics) == set(topics)
+    names = {**three_topics('hexapod'), **three_topics(), **three_topics('/other_robot/')}
+    names['/hexapod/legs/feedforward'] = topics.JOINT_STATE.type
+    path = write_bagwriter(tmp_path / 'ns', recs, names)
+    with BagSource(path, input_names('/hexapod')) as src:
+        assert set(src.topics) == set(names)
         got, _ = read_all(src)
     check_setpoints(got, mine, 'hexapod')
 
 
 def test_namespace_names():
-    assert bag_source.normalize_namespace(None) == ''
-    assert bag_source.normalize_namespace('/') == ''
-    assert bag_source.normalize_namespace('hexapod/') == '/hexapod'
-    assert bag_source.normalize_namespace('/a/b_2') == '/a/b_2'
-    for bad in ('a//b', '1abc', 'a b', '~/x'):
-        with pytest.raises(ValueError):
-            bag_source.normalize_namespace(bad)
-    assert list(input_topics('hexapod')) == [
+    assert list(input_names('hexapod')) == [
         '/hexapod/platform/pose_setpoint',
         '/hexapod/platform/twist_setpoint',
         '/hexapod/platform/accel_setpoint',
         '/hexapod/platform/trajectory_setpoint',
     ]
-    assert output_topics('/hexapod') == {
-        '/hexapod/legs/feedforward': bags.JOINT_STATE_TYPE,
-        '/hexapod/legs/effort_command': bags.FLOAT64_ARRAY_TYPE,
+    assert bags.topic_map(topics.OUTPUTS, '/hexapod') == {
+        '/hexapod/legs/feedforward': 'sensor_msgs/msg/JointState',
+        '/hexapod/legs/effort_command': 'std_msgs/msg/Float64MultiArray',
     }
 
 
@@ -352,15 +179,15 @@ def test_chunks_are_bounded(tmp_path, sp):
         T0 + 10**8 * np.arange(n), 'b', ['platform'], 10**6 * np.tile(np.arange(p), (n, 1)),
         rng.normal(size=(n, p, 7)), rng.normal(size=(n, p, 6)), rng.normal(size=(n, p, 6)),
     )
-    topic = bags.TRAJECTORY_TOPIC
+    topic = topics.absolute(topics.TRAJECTORY)
     path = write_bagwriter(
         tmp_path / 't', [(topic, T0 + 10**8 * k, d) for k, d in enumerate(tr)],
-        {topic: bags.TRAJECTORY_TYPE},
+        {topic: topics.TRAJECTORY.type},
     )
     with BagSource(path, chunk_bytes=len(tr[0]) * 5) as src:
         got, sizes = read_all(src)
     assert sizes[0] <= 64 and max(sizes[1:]) <= 5 and sum(sizes) == n
-    batch = cdr.decode(bags.TRAJECTORY_TYPE, got[topic][1])
+    batch = cdr.decode(topics.TRAJECTORY.type, got[topic][1])
     assert batch.time_from_start.to_dense(p).shape == (n, p)
 
 
@@ -380,8 +207,8 @@ def test_repository_bags_match_mcap_ros2(name):
         assert list(data) == [m.data for m in msgs]
         batch = cdr.decode(types[topic], data)
         assert batch.fallback == 0
-        if types[topic] == bags.TRAJECTORY_TYPE:
-            raw = bags.unpack_trajectories(msgs)
+        if types[topic] == topics.TRAJECTORY.type:
+            raw = bags.read_setpoints(path)
             tfs = batch.time_from_start
             stamps = np.repeat(batch.stamp, tfs.lengths) + tfs.values
             assert stamps.tolist() == raw.stamps.tolist()
@@ -389,7 +216,7 @@ def test_repository_bags_match_mcap_ros2(name):
             np.testing.assert_array_equal(batch.transforms.values[:, 3:], raw.orientation)
             np.testing.assert_array_equal(batch.accelerations.values[:, 3:],
                                           raw.angular_acceleration)
-        elif types[topic] == bags.JOINT_STATE_TYPE:
+        elif types[topic] == topics.JOINT_STATE.type:
             ff = bags.feedforward_arrays(msgs, [])
             np.testing.assert_array_equal(batch.effort.to_dense(6), ff.forces)
             np.testing.assert_array_equal(batch.position.to_dense(6), ff.lengths)
@@ -404,9 +231,10 @@ def test_written_outputs_read_back_with_both_libraries(tmp_path):
     names = [f'leg_{i}' for i in range(1, 7)]
     js = cdr.encode_joint_state(stamps, 'stewart_base', names, L, V, F)
     ef = cdr.encode_float64_multi_array(F)
-    with bags.BagWriter(tmp_path / 'out', output_topics()) as w:
-        bag_source.write_raw_batch(w, bags.FEEDFORWARD_TOPIC, stamps, js)
-        bag_source.write_raw_batch(w, bags.EFFORT_TOPIC, stamps, ef)
+    js_topic, ef_topic = (topics.absolute(t) for t in topics.OUTPUTS)
+    with bags.BagWriter(tmp_path / 'out', bags.topic_map(topics.OUTPUTS)) as w:
+        w.write_batch(js_topic, stamps, js)
+        w.write_batch(ef_topic, stamps, ef)
     ff = bags.read_feedforward(tmp_path / 'out')  # mcap + mcap_ros2
     assert ff.stamps.tolist() == stamps.tolist()
     np.testing.assert_array_equal(ff.lengths, L)
@@ -419,7 +247,7 @@ def test_written_outputs_read_back_with_both_libraries(tmp_path):
     with AnyReader([tmp_path / 'out']) as r:
         msgs = [(c.topic, r.deserialize(d, c.msgtype)) for c, t, d in r.messages()]
     assert len(msgs) == 2 * n
-    eff = np.array([m.data for t, m in msgs if t == bags.EFFORT_TOPIC])
+    eff = np.array([m.data for t, m in msgs if t == ef_topic])
     np.testing.assert_array_equal(eff, F)
 
 
@@ -445,7 +273,8 @@ RSS_SCRIPT = textwrap.dedent(
     """
     import sys
     from stewart_dynamics.tools import cdr
-    from stewart_dynamics.tools.bag_source import BagSource, input_topics
+    from stewart_dynamics.feedforward import topics
+    from stewart_dynamics.tools.bags import BagSource
 
     def status(key):
         for line in open('/proc/self/status'):
@@ -453,7 +282,7 @@ RSS_SCRIPT = textwrap.dedent(
                 return int(line.split()[1]) * 1024
 
     n = 0
-    with BagSource(sys.argv[1], input_topics()) as src:
+    with BagSource(sys.argv[1], [topics.absolute(t) for t in topics.INPUTS]) as src:
         for ch in src.chunks():
             for topic, (ty, lt, data) in ch.by_topic().items():
                 n += len(cdr.decode(ty, data))
@@ -464,8 +293,7 @@ RSS_SCRIPT = textwrap.dedent(
 
 def rss_bag(path, seconds):
     """Write a 1 kHz three-topic bag block by block (bounded memory here too)."""
-    topics = three_topics()
-    with bags.BagWriter(path, topics) as w:
+    with bags.BagWriter(path, three_topics()) as w:
         for start in range(0, seconds * 1000, 5000):
             s = series(5000, seed=start, t0=T0 + start * 10**6)
             for topic, t, d in records(s):

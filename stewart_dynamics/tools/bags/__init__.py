@@ -35,12 +35,15 @@ from stewart_dynamics.tools.bags.reader import (
     read_feedforward,
     read_setpoints,
 )
+from stewart_dynamics.tools.bags.records import RecordChunk, SourceWarning
 from stewart_dynamics.tools.bags.schemas import MSGDEFS, TYPE_HASHES
+from stewart_dynamics.tools.bags.source import BagSource
 from stewart_dynamics.tools.bags.writer import BagWriter, write_bag
 
 __all__ = [
     'BagError',
     'BagMessage',
+    'BagSource',
     'BagWriter',
     'FeedforwardSeries',
     'MSGDEFS',
@@ -55,8 +58,10 @@ __all__ = [
     'read_feedforward',
     'read_messages',
     'read_setpoints',
+    'RecordChunk',
     'resolve_mcap',
     'setpoint_messages',
+    'SourceWarning',
     'time_dict',
     'topic_map',
     'write_bag',

@@ -15,7 +15,9 @@ import os
 from pathlib import Path
 import shutil
 import tempfile
-from typing import Any, Dict, Iterable, Mapping, Optional, Tuple
+from typing import Any, Dict, Iterable, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
 
 from stewart_dynamics.tools.bags.container import BagError, PathLike
 from stewart_dynamics.tools.bags.schemas import MSGDEFS, OFFERED_QOS, TYPE_HASHES
@@ -111,6 +113,20 @@ class BagWriter:
         self._counts[topic] += 1
         self._t_min = log_time if self._t_min is None else min(self._t_min, log_time)
         self._t_max = log_time if self._t_max is None else max(self._t_max, log_time)
+
+    def write_batch(self, topic: str, log_times: Any, payloads: Sequence[bytes]) -> None:
+        """
+        Write N already serialised messages of ``topic`` (e.g. from the vectorised codec).
+
+        ``log_times`` (N,) int [ns] (also the publish times). The MCAP writer streams: chunks go to
+        disk as they fill, so memory stays bounded whatever the bag length.
+        """
+        times = np.asarray(log_times, dtype=np.int64).reshape(-1)
+        if times.shape[0] != len(payloads):
+            raise ValueError(f'{times.shape[0]} log times for {len(payloads)} payloads')
+        write = self.write_raw
+        for t, d in zip(times.tolist(), payloads):
+            write(topic, t, d)
 
     def _metadata(self) -> dict:
         n = sum(self._counts.values())
