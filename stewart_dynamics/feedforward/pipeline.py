@@ -27,12 +27,13 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 import time
-from typing import Any, List, Optional, Sequence, Tuple
+from typing import Any, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from stewart_dynamics.core.model import InverseDynamicsResult
 from stewart_dynamics.feedforward import stamps
+from stewart_dynamics.feedforward.batching import regular_runs, SetpointBlock
 from stewart_dynamics.feedforward.checks import input_rejections, output_rejections, StampOrder
 from stewart_dynamics.feedforward.config import FeedforwardConfig
 from stewart_dynamics.feedforward.reasons import (
@@ -42,6 +43,7 @@ from stewart_dynamics.feedforward.reasons import (
     SetpointRejected,
 )
 from stewart_dynamics.feedforward.setpoints import (
+    PART_SLICES,
     PARTS,
     Setpoint,
     trajectory_setpoints,
@@ -96,7 +98,7 @@ class FeedforwardPipeline:
         self.statistics = statistics if statistics is not None else FeedforwardStatistics()
         self._sync = StampSynchronizer(PARTS, config.sync_capacity, config.sync_timeout_ns)
         self._order = StampOrder()
-        self._queue: List[Setpoint] = []
+        self._queue: List[Union[Setpoint, SetpointBlock]] = []
         self._refusals: List[Refusal] = []
 
     # configuration
@@ -152,6 +154,49 @@ class FeedforwardPipeline:
             )
             self.add_setpoint(Setpoint(stamp_ns, pose + twist + accel, (f_pose, f_twist, f_accel)))
 
+    def add_parts(
+        self,
+        parts: np.ndarray,
+        stamps_ns: np.ndarray,
+        frame_ids: Sequence[str],
+        values: np.ndarray,
+        now_ns: np.ndarray,
+    ) -> None:
+        """
+        Add N part messages in stream order: the same decisions as N :meth:`add_part` calls.
+
+        ``parts`` (N,) int index into ``PARTS`` (0 pose, 1 twist, 2 accel); ``stamps_ns`` (N,)
+        int64 [ns]; ``frame_ids`` N header frame ids; ``values`` (N, 7) float64, the part's numbers
+        first (7 for a pose, 6 for a twist or an accel, the rest ignored); ``now_ns`` (N,) int64
+        receive times [ns]. Runs of regular triples (:mod:`~stewart_dynamics.feedforward.batching`)
+        are queued as blocks while no partial setpoint is pending and their first stamp is new to
+        the synchroniser and the stamp order; every other message goes through :meth:`add_part`.
+        """
+        parts = np.asarray(parts, dtype=np.int64)
+        stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
+        now_ns = np.asarray(now_ns, dtype=np.int64)
+        values = np.asarray(values, dtype=np.float64)
+        frames = np.asarray(frame_ids, dtype=object)
+        n = parts.shape[0]
+        runs = regular_runs(parts, stamps_ns, now_ns, self._config.sync_timeout_ns)
+        i = 0
+        while i < n:
+            k = int(runs[i])
+            if k and self._block_may_start(int(stamps_ns[i])):
+                self._add_block(parts, stamps_ns, frames, values, i, k)
+                i += 3 * k
+                continue
+            part = PARTS[int(parts[i])]
+            width = PART_SLICES[part].stop - PART_SLICES[part].start
+            self.add_part(
+                part,
+                int(stamps_ns[i]),
+                frames[i],
+                tuple(values[i, :width].tolist()),
+                int(now_ns[i]),
+            )
+            i += 1
+
     def add_setpoint(self, setpoint: Setpoint) -> None:
         """Queue a complete setpoint for :meth:`compute` if its stamp is newer than the last."""
         if self._accept_stamp(setpoint.stamp_ns):
@@ -193,14 +238,11 @@ class FeedforwardPipeline:
         if not queue:
             return _NO_OUTPUTS
         cfg = self._config
-        n = len(queue)
-        values = np.array([s.values for s in queue], dtype=float).reshape(n, WIDTH)
-        values, rejected = input_rejections(
-            values, [s.frame_ids for s in queue], cfg.params.base_frame
-        )
-        keep = self._indices_kept(queue, rejected)
+        stamps_, values, frame_ids = _stack(queue)
+        values, rejected = input_rejections(values, frame_ids, cfg.params.base_frame)
+        keep = self._indices_kept(stamps_, rejected)
         t0 = time.perf_counter_ns()
-        result, keep = self._run_model(queue, values, keep)
+        result, keep = self._run_model(stamps_, values, keep)
         compute_ns = time.perf_counter_ns() - t0
         if result is None:
             return _NO_OUTPUTS
@@ -212,13 +254,12 @@ class FeedforwardPipeline:
             result.condition,
             cfg.limits,
         )
-        published = self._indices_kept([queue[k] for k in keep], rejected)
+        published = self._indices_kept(stamps_[keep], rejected)
         if len(published) != len(keep):
             result = take_rows(result, published)
             keep = [keep[k] for k in published]
         self.statistics.record_published(compute_ns, result.lengths, result.condition)
-        stamps_ = np.fromiter((queue[k].stamp_ns for k in keep), dtype=np.int64, count=len(keep))
-        return Outputs(stamps_, result)
+        return Outputs(stamps_[keep], result)
 
     def take_refusals(self) -> List[Refusal]:
         """Return the refusals and drops since the last call (oldest first) and forget them."""
@@ -232,6 +273,39 @@ class FeedforwardPipeline:
 
     # internals
     # -------------------------------------------------------------------------------------
+    def _block_may_start(self, stamp_ns: int) -> bool:
+        """Tell whether a run of regular triples at ``stamp_ns`` decides as the parts would."""
+        if self._sync.pending_count:
+            return False
+        last = self._sync.last_completed_ns
+        if last is not None and stamp_ns <= last:
+            return False
+        return self._order.last_ns is None or stamp_ns > self._order.last_ns
+
+    def _add_block(
+        self,
+        parts: np.ndarray,
+        stamps_ns: np.ndarray,
+        frames: np.ndarray,
+        values: np.ndarray,
+        i: int,
+        k: int,
+    ) -> None:
+        """Queue the ``k`` setpoints of the run of regular triples at message ``i``."""
+        rows = np.arange(i, i + 3 * k).reshape(k, 3)
+        p = parts[rows]  # (k, 3): which message of each triple is which part
+        order = np.argsort(p, axis=1, kind='stable')
+        at = np.take_along_axis(rows, order, axis=1)  # (k, 3) message of pose, twist, accel
+        block_values = np.concatenate(
+            [values[at[:, 0], :7], values[at[:, 1], :6], values[at[:, 2], :6]], axis=1
+        )
+        block_frames = frames[at]
+        block_stamps = stamps_ns[rows[:, 0]]
+        last = int(block_stamps[-1])
+        self._sync.mark_completed(last)
+        self._order.accept(last)
+        self._queue.append(SetpointBlock(block_stamps, block_values, block_frames))
+
     def _accept_stamp(self, stamp_ns: int) -> bool:
         try:
             self._order.check(stamp_ns)
@@ -242,18 +316,20 @@ class FeedforwardPipeline:
         return True
 
     def _indices_kept(
-        self, queue: Sequence[Setpoint], rejected: Sequence[Optional[SetpointRejected]]
+        self, stamps_ns: np.ndarray, rejected: Sequence[Optional[SetpointRejected]]
     ) -> List[int]:
+        if rejected.count(None) == len(rejected):
+            return list(range(len(rejected)))
         keep = []
         for k, rejection in enumerate(rejected):
             if rejection is None:
                 keep.append(k)
             else:
-                self._refuse(rejection.reason, rejection.detail, queue[k].stamp_ns)
+                self._refuse(rejection.reason, rejection.detail, int(stamps_ns[k]))
         return keep
 
     def _run_model(
-        self, queue: Sequence[Setpoint], values: np.ndarray, keep: List[int]
+        self, stamps_ns: np.ndarray, values: np.ndarray, keep: List[int]
     ) -> Tuple[Optional[InverseDynamicsResult], List[int]]:
         """Run the model on the rows ``keep``; isolate the rows the core refuses (model_error)."""
         if not keep:
@@ -270,7 +346,7 @@ class FeedforwardPipeline:
                 model.inverse_dynamics(*_columns(values[k:k + 1]))
                 good.append(k)
             except ValueError as exc:
-                self._refuse(REJECT_MODEL_ERROR, str(exc), queue[k].stamp_ns)
+                self._refuse(REJECT_MODEL_ERROR, str(exc), int(stamps_ns[k]))
         if not good:
             return None, good
         return model.inverse_dynamics(*_columns(values[good])), good
@@ -288,6 +364,37 @@ class FeedforwardPipeline:
             )
             self.statistics.record_dropped(drop.reason, 1, text)
             self._refusals.append(Refusal(drop.reason, text, drop.stamp_ns, dropped=True))
+
+
+def _stack(
+    queue: Sequence[Union[Setpoint, SetpointBlock]]
+) -> Tuple[np.ndarray, np.ndarray, List[Tuple[str, ...]]]:
+    """Return the stamps (N,), values (N, 19) and frame ids of queued setpoints and blocks."""
+    if len(queue) == 1 and isinstance(queue[0], SetpointBlock):
+        b = queue[0]
+        return b.stamps, b.values, list(map(tuple, b.frame_ids.tolist()))
+    st: List[np.ndarray] = []
+    vals: List[np.ndarray] = []
+    frames: List[Tuple[str, ...]] = []
+    singles: List[Setpoint] = []
+
+    def flush() -> None:
+        if singles:
+            st.append(np.fromiter((s.stamp_ns for s in singles), np.int64, len(singles)))
+            vals.append(np.array([s.values for s in singles], dtype=float).reshape(-1, WIDTH))
+            frames.extend(s.frame_ids for s in singles)
+            singles.clear()
+
+    for item in queue:
+        if isinstance(item, SetpointBlock):
+            flush()
+            st.append(item.stamps)
+            vals.append(item.values)
+            frames.extend(map(tuple, item.frame_ids.tolist()))
+        else:
+            singles.append(item)
+    flush()
+    return np.concatenate(st), np.concatenate(vals), frames
 
 
 def _columns(rows: np.ndarray) -> Tuple[np.ndarray, ...]:

@@ -150,6 +150,18 @@ class StampSynchronizer:
         dropped.extend(self._enforce_capacity())
         return SyncResult(dropped=tuple(dropped))
 
+    def mark_completed(self, stamp_ns: int) -> None:
+        """
+        Record ``stamp_ns`` as the last completed stamp of setpoints completed in a row outside.
+
+        For the pipeline's batched feed (runs of triples that each complete at once): nothing may
+        be pending and ``stamp_ns`` must be newer than the last completed stamp (ValueError).
+        """
+        last = self._last_completed_ns
+        if self._pending or (last is not None and stamp_ns <= last):
+            raise ValueError('mark_completed needs an empty buffer and a newer stamp')
+        self._last_completed_ns = stamp_ns
+
     def expire(self, now_ns: int) -> Tuple[Drop, ...]:
         """Drop the partial setpoints older than the timeout at ``now_ns``; returns them."""
         return tuple(self._expire(now_ns))
