@@ -2,23 +2,27 @@
 """
 Benchmark of bag reading/writing at the speed of the disk (issue 9), stage by stage, one core.
 
-Usage: ``.venv/bin/python benchmarks/bench_bags.py [--seconds 300] [--minutes 60] [--stages ...]``.
+Usage: ``.venv/bin/python benchmarks/bench_bags.py [--seconds 300] [--minutes 60] [--repeat 3]
+[--stages raw,replay,decode,encode]``.
 
 Generates a three-topic setpoint bag (PoseStamped, TwistStamped, AccelStamped at ``--rate`` Hz,
-rosbag2 MCAP with zstd chunks as tools.bags writes it) in a temporary directory, then runs each
-stage in its own subprocess (so each has its own peak RSS, VmHWM) on the same input, in one run:
+valid setpoints near the home pose, rosbag2 MCAP with zstd chunks as tools.bags writes it) in a
+temporary directory, then runs each stage in its own subprocess (so each has its own peak RSS) on
+the same input, ``--repeat`` times in turn (raw, replay, ..., raw, replay, ...), in one run:
 
-* ``raw``: ``rosbags`` iterating the raw records of the input (the reference: no decoding);
-* ``decode``: :class:`~stewart_dynamics.tools.bag_source.BagSource` chunks + the vectorised CDR
-  decode (:func:`stewart_dynamics.tools.cdr.decode`) of every record;
+* ``raw``: ``rosbags`` iterating the raw records of the input (the reference: no decoding), wall
+  time of the work only;
+* ``replay``: ``stewart-dynamics replay IN --output OUT`` end to end, process start included (the
+  issue's figure: at most 5x ``raw``, goal 3x), its peak RSS (the child's ``ru_maxrss``);
+* ``decode``: :class:`~stewart_dynamics.tools.bags.BagSource` chunks + the vectorised CDR decode
+  (:func:`stewart_dynamics.tools.cdr.decode`) of every record;
 * ``encode``: encode one JointState + one Float64MultiArray per setpoint with the vectorised
-  encoder and write them (BagWriter, zstd) chunk by chunk, as replay streams its outputs;
-* ``replay`` (not run by default): ``stewart-dynamics replay`` end to end on the input. Add it to
-  ``--stages`` once replay is wired to the streaming modules; its ratio to ``raw`` is the issue's
-  figure (at most 5x, goal 3x).
+  encoder and write them (BagWriter, zstd) block by block, as replay streams its outputs.
 
-Prints per stage: wall time of the work (imports excluded), records per second, the ratio to
-``raw`` and peak RSS. Timings on a shared machine are noisy: compare ratios from one run.
+Prints per stage the median wall time over the repeats, records per second, the ratio of the
+medians to ``raw`` and the peak RSS; with ``--minutes`` a second, longer input gives the same
+table (the RSS of replay must not grow with the bag's length). Timings on a shared machine are
+noisy: compare ratios from one run, never absolute times.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ import json
 import os
 from pathlib import Path
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -62,13 +67,14 @@ def make_bag(path: Path, seconds: float, rate: float) -> int:
     """Write the three-topic setpoint bag, block by block; return the number of setpoints."""
     import numpy as np
 
+    from stewart_dynamics.feedforward import topics
     from stewart_dynamics.tools import bags, cdr
 
     n = int(round(seconds * rate))
     dt = int(round(1e9 / rate))
-    topics = dict(bags.SETPOINT_TOPICS)
+    pose_t, twist_t, accel_t = (topics.absolute(t) for t in topics.SETPOINT_PARTS)
     rng = np.random.default_rng(0)
-    with bags.BagWriter(path, topics) as w:
+    with bags.BagWriter(path, bags.topic_map(topics.SETPOINT_PARTS)) as w:
         for start in range(0, n, BLOCK):
             k = min(BLOCK, n - start)
             st = T0 + dt * np.arange(start, start + k, dtype=np.int64)
@@ -76,16 +82,12 @@ def make_bag(path: Path, seconds: float, rate: float) -> int:
             q = np.tile([0.0, 0.0, 0.0, 1.0], (k, 1))
             pose = cdr.encode_pose_stamped(st, 'stewart_base', p, q)
             twist = cdr.encode_twist_stamped(
-                st, 'stewart_base', rng.normal(size=(k, 3)), rng.normal(size=(k, 3))
+                st, 'stewart_base', 0.1 * rng.normal(size=(k, 3)), 0.1 * rng.normal(size=(k, 3))
             )
             accel = cdr.encode_accel_stamped(
                 st, 'stewart_base', rng.normal(size=(k, 3)), rng.normal(size=(k, 3))
             )
-            write = w.write_raw
-            for t, a, b, c in zip(st.tolist(), pose, twist, accel):
-                write(bags.POSE_TOPIC, t, a)
-                write(bags.TWIST_TOPIC, t, b)
-                write(bags.ACCEL_TOPIC, t, c)
+            w.write_rows(st, [(pose_t, pose), (twist_t, twist), (accel_t, accel)])
     return n
 
 
@@ -106,13 +108,14 @@ def stage_raw(bag: Path, work: Path) -> dict:
 
 def stage_decode(bag: Path, work: Path) -> dict:
     """Read the setpoint topics with BagSource and decode every record with the fast codec."""
+    from stewart_dynamics.feedforward import topics
     from stewart_dynamics.tools import cdr
-    from stewart_dynamics.tools.bag_source import BagSource, input_topics
+    from stewart_dynamics.tools.bags import BagSource
 
     t0 = time.perf_counter()
     n = fallback = 0
     t_decode = 0.0
-    with BagSource(bag, input_topics()) as src:
+    with BagSource(bag, [topics.absolute(t) for t in topics.INPUTS]) as src:
         for ch in src.chunks():
             t1 = time.perf_counter()
             for _, (ty, _, data) in ch.by_topic().items():
@@ -129,18 +132,19 @@ def stage_decode(bag: Path, work: Path) -> dict:
 
 
 def stage_encode(bag: Path, work: Path, setpoints: int = 0) -> dict:
-    """Encode a JointState and a Float64MultiArray per setpoint and write them, chunk by chunk."""
+    """Encode a JointState and a Float64MultiArray per setpoint and write them, block by block."""
     import numpy as np
 
+    from stewart_dynamics.feedforward import topics
     from stewart_dynamics.tools import bags, cdr
-    from stewart_dynamics.tools.bag_source import output_topics, write_raw_batch
 
     rng = np.random.default_rng(1)
     names = [f'leg_{i}' for i in range(1, 7)]
+    js_t, ef_t = (topics.absolute(t) for t in topics.OUTPUTS)
     out = work / 'encoded'
     t_enc = t_write = 0.0
     t0 = time.perf_counter()
-    with bags.BagWriter(out, output_topics()) as w:
+    with bags.BagWriter(out, bags.topic_map(topics.OUTPUTS)) as w:
         for start in range(0, setpoints, BLOCK):
             k = min(BLOCK, setpoints - start)
             st = T0 + 10**6 * np.arange(start, start + k, dtype=np.int64)
@@ -149,8 +153,7 @@ def stage_encode(bag: Path, work: Path, setpoints: int = 0) -> dict:
             js = cdr.encode_joint_state(st, 'stewart_base', names, L, V, F)
             ef = cdr.encode_float64_multi_array(F)
             t2 = time.perf_counter()
-            write_raw_batch(w, bags.FEEDFORWARD_TOPIC, st, js)
-            write_raw_batch(w, bags.EFFORT_TOPIC, st, ef)
+            w.write_rows(st, [(js_t, js), (ef_t, ef)])
             t3 = time.perf_counter()
             t_enc += t2 - t1
             t_write += t3 - t2
@@ -163,16 +166,30 @@ def stage_encode(bag: Path, work: Path, setpoints: int = 0) -> dict:
 
 
 def stage_replay(bag: Path, work: Path) -> dict:
-    """Run ``stewart-dynamics replay`` end to end: the issue's figure (opt-in, see the top)."""
+    """Run ``stewart-dynamics replay`` end to end, process start included: the issue's figure."""
     exe = Path(sys.executable).with_name('stewart-dynamics')
     params = REPO / 'config' / 'stewart_platform.yaml'
-    cmd = [str(exe), 'replay', str(bag), '--params', str(params), '--output', str(work / 'out')]
+    out = work / 'replayed'
+    shutil.rmtree(out, ignore_errors=True)
+    cmd = [str(exe), 'replay', str(bag), '--params', str(params), '--output', str(out)]
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _, status, usage = os.wait4(proc.pid, 0)
     seconds = time.perf_counter() - t0
+    stdout, stderr = proc.stdout.read(), proc.stderr.read()
+    proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
-        raise RuntimeError(f'replay failed ({proc.returncode}): {proc.stderr.strip()[-500:]}')
-    return {'seconds': seconds, 'records': None, 'note': 'child process wall time'}
+        raise RuntimeError(f'replay failed ({proc.returncode}): {stderr.strip()[-500:]}')
+    head = stdout.splitlines()[0]
+    if ' 0 rejected, 0 dropped' not in head:
+        raise RuntimeError(f'replay refused setpoints of the benchmark input: {head}')
+    return {
+        'seconds': seconds,
+        'records': int(head.split('(')[1].split()[0]),
+        'peak_rss': usage.ru_maxrss * 1024,
+        'base_rss': 0,
+        'note': stdout.splitlines()[-1],
+    }
 
 
 STAGES = {'raw': stage_raw, 'decode': stage_decode, 'encode': stage_encode, 'replay': stage_replay}
@@ -181,8 +198,8 @@ STAGES = {'raw': stage_raw, 'decode': stage_decode, 'encode': stage_encode, 'rep
 #: Modules each stage imports before its baseline RSS is taken (so the growth is the work's).
 PRELOAD = {
     'raw': ['rosbags.rosbag2'],
-    'decode': ['stewart_dynamics.tools.bag_source', 'stewart_dynamics.tools.cdr'],
-    'encode': ['stewart_dynamics.tools.bag_source', 'stewart_dynamics.tools.cdr'],
+    'decode': ['stewart_dynamics.tools.bags', 'stewart_dynamics.tools.cdr'],
+    'encode': ['stewart_dynamics.tools.bags', 'stewart_dynamics.tools.cdr'],
     'replay': [],
 }
 
@@ -195,18 +212,15 @@ def _child(stage: str, bag: Path, work: Path, setpoints: int) -> None:
     if stage in ('decode', 'encode'):
         from stewart_dynamics.tools import cdr
 
-        cdr._typestore()  # rosbags' type store: loaded once per process, not per chunk
+        cdr.typestore()  # rosbags' type store: loaded once per process, not per chunk
     base = _status('VmRSS:')
     if stage == 'encode':
         result = STAGES[stage](bag, work, setpoints)
     else:
         result = STAGES[stage](bag, work)
-    result['peak_rss'] = _status('VmHWM:')
-    result['base_rss'] = base
-    if stage == 'replay':  # the work ran in a grandchild: its peak is not ours
-        import resource
-
-        result['peak_rss'] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
+    if stage != 'replay':  # replay's peak is its own process's (stage_replay)
+        result['peak_rss'] = _status('VmHWM:')
+        result['base_rss'] = base
     print(json.dumps(result))
 
 
@@ -224,8 +238,8 @@ def run_stage(stage: str, bag: Path, work: Path, setpoints: int) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def bench(seconds: float, rate: float, stages: list[str], keep: bool) -> list[dict]:
-    """Generate one input and run the stages on it; print and return the results."""
+def bench(seconds: float, rate: float, stages: list[str], keep: bool, repeat: int) -> list[dict]:
+    """Generate one input and run the stages on it ``repeat`` times; print and return medians."""
     tmp = Path(tempfile.mkdtemp(prefix='bench_bags.'))
     rows = []
     try:
@@ -234,14 +248,22 @@ def bench(seconds: float, rate: float, stages: list[str], keep: bool) -> list[di
         n = make_bag(bag, seconds, rate)
         size = sum(f.stat().st_size for f in bag.iterdir())
         print(f'\ninput: {seconds:g} s at {rate:g} Hz = {n} setpoints, {3 * n} records, '
-              f'{size / 2**20:.1f} MiB ({time.perf_counter() - t0:.1f} s to generate)')
-        raw_s = None
+              f'{size / 2**20:.1f} MiB ({time.perf_counter() - t0:.1f} s to generate), '
+              f'{repeat} run(s) of each stage in turn')
+        runs: dict[str, list[dict]] = {s: [] for s in stages}
+        for _ in range(repeat):
+            for stage in stages:
+                runs[stage].append(run_stage(stage, bag, tmp, n))
+        raw_s = statistics.median(r['seconds'] for r in runs['raw']) if 'raw' in runs else None
         for stage in stages:
-            r = run_stage(stage, bag, tmp, n)
+            rs = runs[stage]
+            r = dict(rs[-1])
             r['stage'] = stage
-            if stage == 'raw':
-                raw_s = r['seconds']
+            r['seconds'] = statistics.median(x['seconds'] for x in rs)
+            r['all_seconds'] = [x['seconds'] for x in rs]
+            r['peak_rss'] = max(x['peak_rss'] for x in rs)
             r['ratio'] = r['seconds'] / raw_s if raw_s else None
+            r['input_setpoints'] = n
             rows.append(r)
             rate_s = f'{r["records"] / r["seconds"]:>12,.0f}' if r.get('records') else ' ' * 12
             ratio = f'{r["ratio"]:6.2f}x' if r['ratio'] is not None else '      -'
@@ -254,9 +276,15 @@ def bench(seconds: float, rate: float, stages: list[str], keep: bool) -> list[di
                 extra = (f'  (encode {r["encode_seconds"]:.2f} s = '
                          f'{r["records"] / max(r["encode_seconds"], 1e-9):,.0f} msg/s, '
                          f'write {r["write_seconds"]:.2f} s)')
+            if stage == 'replay':
+                extra = f'  ({n / r["seconds"]:,.0f} setpoints/s end to end)'
+            growth = (
+                f'(+{(r["peak_rss"] - r["base_rss"]) / 2**20:.1f} over imports)'
+                if r.get('base_rss') else '(whole process)'
+            )
+            runs_s = ', '.join(f'{x:.2f}' for x in r['all_seconds'])
             print(f'  {stage:<7} {r["seconds"]:7.2f} s {rate_s} rec/s  {ratio} of raw  '
-                  f'peak RSS {r["peak_rss"] / 2**20:7.1f} MiB '
-                  f'(+{(r["peak_rss"] - r["base_rss"]) / 2**20:.1f} over imports){extra}')
+                  f'peak RSS {r["peak_rss"] / 2**20:7.1f} MiB {growth}{extra}  [runs: {runs_s}]')
     finally:
         if keep:
             print(f'kept {tmp}')
@@ -271,8 +299,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--minutes', type=float, default=None,
                     help='also run a second input of this length [min] (e.g. 60)')
     ap.add_argument('--rate', type=float, default=1000.0, help='setpoint rate [Hz] (1000)')
-    ap.add_argument('--stages', default='raw,decode,encode',
-                    help=f'comma-separated, from {",".join(STAGES)} (raw first for the ratios)')
+    ap.add_argument('--stages', default='raw,replay,decode,encode',
+                    help=f'comma-separated, from {",".join(STAGES)} (raw for the ratios)')
+    ap.add_argument('--repeat', type=int, default=3, help='runs of each stage (medians; 3)')
     ap.add_argument('--keep', action='store_true', help='keep the temporary bags')
     ap.add_argument('--child', help=argparse.SUPPRESS)
     ap.add_argument('--bag', help=argparse.SUPPRESS)
@@ -287,9 +316,9 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         ap.error(f'unknown stage(s) {unknown}')
     print(f'bench_bags: python {sys.version.split()[0]}, one core, stages {", ".join(stages)}')
-    bench(args.seconds, args.rate, stages, args.keep)
+    bench(args.seconds, args.rate, stages, args.keep, args.repeat)
     if args.minutes:
-        bench(args.minutes * 60.0, args.rate, stages, args.keep)
+        bench(args.minutes * 60.0, args.rate, stages, args.keep, args.repeat)
     return 0
 
 

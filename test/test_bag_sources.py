@@ -193,34 +193,37 @@ def test_chunks_are_bounded(tmp_path, sp):
 
 @pytest.mark.parametrize('name', ['paper_trajectory', 'paper_feedforward'])
 def test_repository_bags_match_mcap_ros2(name):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
     path = REPO / 'bags' / name
     with BagSource(path) as src:
         got, _ = read_all(src)
         types = src.topics
     ref = {}
-    for m in bags.read_messages(path):
-        ref.setdefault(m.topic, []).append(m)
+    with open(bags.resolve_mcap(path), 'rb') as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        for _, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
+            ref.setdefault(channel.topic, []).append((message, decoded))
     assert set(got) == set(ref)
     for topic, msgs in ref.items():
         lt, data = got[topic]
-        assert lt.tolist() == [m.log_time for m in msgs]
-        assert list(data) == [m.data for m in msgs]
+        assert lt.tolist() == [m.log_time for m, _ in msgs]
+        assert list(data) == [bytes(m.data) for m, _ in msgs]
         batch = cdr.decode(types[topic], data)
         assert batch.fallback == 0
-        if types[topic] == topics.TRAJECTORY.type:
-            raw = bags.read_setpoints(path)
-            tfs = batch.time_from_start
-            stamps = np.repeat(batch.stamp, tfs.lengths) + tfs.values
-            assert stamps.tolist() == raw.stamps.tolist()
-            np.testing.assert_array_equal(batch.transforms.values[:, :3], raw.position)
-            np.testing.assert_array_equal(batch.transforms.values[:, 3:], raw.orientation)
-            np.testing.assert_array_equal(batch.accelerations.values[:, 3:],
-                                          raw.angular_acceleration)
-        elif types[topic] == topics.JOINT_STATE.type:
-            ff = bags.feedforward_arrays(msgs, [])
-            np.testing.assert_array_equal(batch.effort.to_dense(6), ff.forces)
-            np.testing.assert_array_equal(batch.position.to_dense(6), ff.lengths)
-            assert list(batch.name) == ff.names
+        if types[topic] == topics.JOINT_STATE.type:
+            js = [d for _, d in msgs]
+            np.testing.assert_array_equal(batch.effort.to_dense(6), [m.effort for m in js])
+            np.testing.assert_array_equal(batch.position.to_dense(6), [m.position for m in js])
+            assert list(batch.name) == [tuple(m.name) for m in js]
+        elif types[topic] == topics.POSE.type:
+            poses = [d.pose for _, d in msgs]
+            np.testing.assert_array_equal(
+                batch.orientation,
+                [[p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w]
+                 for p in poses],
+            )
 
 
 def test_written_outputs_read_back_with_both_libraries(tmp_path):

@@ -233,7 +233,12 @@ def test_bad_inputs_raise_one_line_bag_errors(tmp_path, series):
         return msg
 
     assert 'no such file' in err(tmp_path / 'missing')
-    (tmp_path / 'trunc.mcap').write_bytes(data[: len(data) // 2])
+    from mcap.reader import make_reader
+
+    with open(mcap, 'rb') as fh:
+        chunk = min(c.chunk_start_offset for c in make_reader(fh).get_summary().chunk_indexes)
+    # cut inside the first chunk: nothing to recover (a later cut recovers: test_replay_shapes.py)
+    (tmp_path / 'trunc.mcap').write_bytes(data[:chunk + 100])
     assert 'corrupt or truncated' in err(tmp_path / 'trunc.mcap') or 'no summary' in err(
         tmp_path / 'trunc.mcap'
     )

@@ -66,6 +66,15 @@ def both_readers(path):
     return a, b
 
 
+def first_chunk_offset(bag):
+    """Return the byte offset of the first MCAP chunk of a bag this package wrote."""
+    from mcap.reader import make_reader
+
+    with open(bags.resolve_mcap(bag), 'rb') as fh:
+        summary = make_reader(fh).get_summary()
+    return min(c.chunk_start_offset for c in summary.chunk_indexes)
+
+
 def core(model, batch):
     return model.inverse_dynamics(*batch.model_inputs())
 
@@ -366,8 +375,8 @@ def test_bad_input_exit_2_one_line_no_output(tmp_path, small_bag, case, capsys):
     params = PARAMS
     if case == 'missing':
         inp = tmp_path / 'nope'
-    elif case == 'truncated':
-        inp.write_bytes(data[: int(len(data) * 0.7)])
+    elif case == 'truncated':  # cut inside the first chunk: nothing to recover (issue 9)
+        inp.write_bytes(data[:first_chunk_offset(small_bag) + 100])
     elif case == 'corrupt':
         b = bytearray(data)
         b[len(b) // 2:len(b) // 2 + 100] = b'\xff' * 100

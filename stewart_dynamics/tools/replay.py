@@ -10,8 +10,9 @@ time:
   part_values(part, msg), log time)``;
 * a MultiDOFJointTrajectory is ``add_trajectory(msg, start)``, ``start`` = its header stamp, or
   its log time for a zero stamp (the node's "now");
-* ``compute()`` runs every :data:`CHUNK_MESSAGES` messages (results do not depend on the chunking:
-  stamp order and synchronisation are decided as messages arrive, the model is row by row);
+* ``compute()`` runs every :data:`CHUNK_MESSAGES` messages, or once per chunk of a bag (results do
+  not depend on the chunking: stamp order and synchronisation are decided as messages arrive, the
+  model is row by row);
 * at the end of the bag time passes, as it does for a live node after the last message: every
   partial setpoint still pending is dropped as ``timeout`` (``expire`` at the last log time plus
   ``sync.timeout``), which is what the node does ``sync.timeout`` after the partial's arrival.
@@ -21,27 +22,37 @@ never-completed setpoint, a duplicate, a backward stamp, a pose outside the work
 trajectory point) is answered, refused and dropped as the live node does, and the counts by reason
 are the node's /diagnostics keys (``rejected.<reason>``, ``dropped.<reason>``).
 
+Reading a bag (:func:`replay_bag`) goes chunk by chunk (:meth:`StreamReplay.feed_chunk`): the
+records of the three setpoint topics are decoded with the vectorised codec
+(:mod:`stewart_dynamics.tools.cdr`) and fed with the pipeline's batched feed
+(:meth:`~stewart_dynamics.feedforward.pipeline.FeedforwardPipeline.add_parts`: the same decisions
+as one ``add_part`` per message), trajectory messages one by one (decoded by ``rosbags``), always
+in log-time order; ``compute()`` runs once per chunk and its outputs are encoded and written as
+they come (:mod:`stewart_dynamics.tools.replay_output`). Memory does not grow with the bag: the summary
+accumulates counts and sizing (:mod:`stewart_dynamics.tools.replay_summary`).
+
 :func:`replay_messages` is the pure part (messages in, :class:`ReplaySummary` out);
-:func:`replay_bag` reads a bag and writes what the node would publish.
+:func:`replay_bag` reads a bag of any shape and writes what the node would publish.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Callable, Dict, Iterable, List, Optional, Set, TextIO, Tuple
+import time
+from typing import Any, Callable, Dict, Iterable, List, Optional, TextIO, Tuple
 
 import numpy as np
 
 from stewart_dynamics.feedforward import stamps, topics
 from stewart_dynamics.feedforward.config import FeedforwardConfig
 from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs
-from stewart_dynamics.feedforward.setpoints import part_values
+from stewart_dynamics.feedforward.setpoints import part_values, PARTS
 from stewart_dynamics.tools import bags
 from stewart_dynamics.tools.bags.container import PathLike
+from stewart_dynamics.tools.bags.records import pick
 from stewart_dynamics.tools.params import load_config
 from stewart_dynamics.tools.progress import Progress
-from stewart_dynamics.tools.sizing import LegSizing, sizing_report, sizing_table
+from stewart_dynamics.tools.replay_output import check_output_path, OutputWriter
+from stewart_dynamics.tools.replay_summary import DistinctStamps, OutputCollector, ReplaySummary
 
 __all__ = [
     'CHUNK_MESSAGES',
@@ -51,11 +62,13 @@ __all__ = [
     'replay_bag',
 ]
 
-#: Input messages between two ``compute()`` calls.
+#: Input messages between two ``compute()`` calls of :func:`replay_messages`.
 CHUNK_MESSAGES = 4096
 
 #: A callback that takes the outputs of one ``compute()`` (stamps and model rows).
 OutputSink = Callable[[Outputs], None]
+
+_TRAJECTORY = len(PARTS)  # code of the trajectory topic in a chunk (0..2: the parts)
 
 
 def _trajectory_start(msg: Any, log_time: int) -> int:
@@ -64,8 +77,8 @@ def _trajectory_start(msg: Any, log_time: int) -> int:
     return start if start != 0 else int(log_time)
 
 
-def _points(msg: Any, start_ns: int) -> Iterable[int]:
-    return (start_ns + stamps.to_ns(p.time_from_start) for p in msg.points)
+def _points(msg: Any, start_ns: int) -> List[int]:
+    return [start_ns + stamps.to_ns(p.time_from_start) for p in msg.points]
 
 
 class StreamReplay:
@@ -73,8 +86,10 @@ class StreamReplay:
     Feed input messages, in log-time order, to the pipeline as the node receives them.
 
     ``config``: the node's configuration; ``namespace``: the namespace of the input topic names
-    (``''``: ``/platform/...``). Messages of other topics are ignored. Counts seen messages and
-    setpoint stamps, and keeps the first refusal detail per /diagnostics key.
+    (``''``: ``/platform/...``). Messages of other topics are ignored. Counts fed messages,
+    distinct setpoint stamps and payload bytes, and keeps the first refusal detail per
+    /diagnostics key.
+    Feed decoded messages one by one (:meth:`feed`) or raw record chunks (:meth:`feed_chunk`).
     """
 
     def __init__(self, config: FeedforwardConfig, namespace: str = ''):
@@ -82,8 +97,12 @@ class StreamReplay:
         self.pipeline = FeedforwardPipeline(config)
         self._parts = {topics.absolute(t, namespace): t.part for t in topics.SETPOINT_PARTS}
         self._trajectory = topics.absolute(topics.TRAJECTORY, namespace)
+        self._codes = {name: PARTS.index(part) for name, part in self._parts.items()}
+        self._codes[self._trajectory] = _TRAJECTORY
         self.messages = 0
-        self.stamps: Set[int] = set()
+        self.input_bytes = 0
+        self.distinct = DistinctStamps()
+        self._new_stamps: List[int] = []
         self.last_log_time: Optional[int] = None
         self.examples: Dict[str, str] = {}
 
@@ -91,6 +110,12 @@ class StreamReplay:
     def topic_names(self) -> Tuple[str, ...]:
         """Return the absolute names of the four inputs this replay reads."""
         return tuple(self._parts) + (self._trajectory,)
+
+    @property
+    def setpoints(self) -> int:
+        """Return the distinct setpoint stamps the fed messages carry."""
+        self._flush_stamps()
+        return self.distinct.count
 
     def feed(self, topic: str, log_time: int, msg: Any) -> None:
         """Add one message received at ``log_time`` [ns] (a decoded bag or rclpy message)."""
@@ -102,18 +127,81 @@ class StreamReplay:
         self.last_log_time = log_time
         if part is not None:
             stamp_ns = stamps.to_ns(msg.header.stamp)
-            self.stamps.add(stamp_ns)
+            self._new_stamps.append(stamp_ns)
             self.pipeline.add_part(
                 part, stamp_ns, msg.header.frame_id, part_values(part, msg), log_time
             )
         else:
-            start = _trajectory_start(msg, log_time)
-            self.stamps.update(_points(msg, start))
-            self.pipeline.expire(log_time)  # the node's timer runs between messages too
-            self.pipeline.add_trajectory(msg, start)
+            self._feed_trajectory(log_time, msg)
+
+    def _feed_trajectory(self, log_time: int, msg: Any) -> None:
+        start = _trajectory_start(msg, log_time)
+        self._new_stamps.extend(_points(msg, start))
+        self.pipeline.expire(log_time)  # the node's timer runs between messages too
+        self.pipeline.add_trajectory(msg, start)
+
+    def feed_chunk(self, chunk: bags.RecordChunk) -> None:
+        """
+        Add the records of a chunk (raw CDR, log-time order), decoded in batches.
+
+        Part records of a topic are decoded together with the vectorised codec and go to the
+        pipeline's batched feed; a trajectory record is decoded by ``rosbags`` and added where it
+        lies in the stream. Records of other topics are ignored.
+        """
+        from stewart_dynamics.tools import cdr
+
+        lut = np.array([self._codes.get(t, -1) for t in chunk.topics] + [-1], dtype=np.int64)
+        codes = lut[chunk.topic]
+        fed = np.flatnonzero(codes >= 0)
+        if fed.size == 0:
+            return
+        n = len(chunk)
+        st = np.zeros(n, dtype=np.int64)
+        frames = np.empty(n, dtype=object)
+        values = np.zeros((n, 7))
+        for j, name in enumerate(chunk.topics):
+            code = int(lut[j])
+            if not 0 <= code < _TRAJECTORY:
+                continue
+            idx = np.flatnonzero(chunk.topic == j)
+            if idx.size == 0:
+                continue
+            b = cdr.decode(chunk.msgtypes[j], pick(chunk.data, idx))
+            st[idx] = b.stamp
+            frames[idx] = b.frame_id
+            if code == 0:
+                values[idx, 0:3] = b.position
+                values[idx, 3:7] = b.orientation
+            else:
+                values[idx, 0:3] = b.linear
+                values[idx, 3:6] = b.angular
+        self._new_stamps.extend(st[codes[fed] < _TRAJECTORY].tolist())
+        log_time = chunk.log_time
+        cuts = [int(i) for i in fed if codes[i] == _TRAJECTORY]
+        start = 0
+        for stop in cuts + [n]:
+            seg = fed[(fed >= start) & (fed < stop)]
+            if seg.size:
+                self.pipeline.add_parts(
+                    codes[seg], st[seg], frames[seg], values[seg], log_time[seg]
+                )
+            if stop < n:
+                raw = bytes(chunk.data[stop])
+                msg = cdr.typestore().deserialize_cdr(raw, topics.TRAJECTORY.type)
+                self._feed_trajectory(int(log_time[stop]), msg)
+            start = stop + 1
+        self.messages += int(fed.size)
+        self.input_bytes += sum(map(len, chunk.data if fed.size == n else pick(chunk.data, fed)))
+        self.last_log_time = int(log_time[fed[-1]])
+
+    def _flush_stamps(self) -> None:
+        if self._new_stamps:
+            self.distinct.add(np.asarray(self._new_stamps, dtype=np.int64))
+            self._new_stamps = []
 
     def compute(self) -> Outputs:
         """Run the pipeline on what is queued; note the first refusal detail per key."""
+        self._flush_stamps()
         outputs = self.pipeline.compute()
         for refusal in self.pipeline.take_refusals():
             key = f'{"dropped" if refusal.dropped else "rejected"}.{refusal.reason}'
@@ -136,102 +224,11 @@ class StreamReplay:
         """Return the counts by /diagnostics key (``rejected.<reason>``, ``dropped.<reason>``)."""
         return self.pipeline.statistics.counts()
 
-
-@dataclass
-class ReplaySummary:
-    """
-    The outcome of a replay: what was published, what was refused or dropped, and why.
-
-    ``messages``: input messages fed; ``setpoints``: distinct setpoint stamps they carry;
-    ``stamps`` (M,) int64 [ns] of the published setpoints, in publishing order (strictly
-    increasing), with the model's ``lengths``, ``rates``, ``accelerations``, ``forces`` (M, 6) [m,
-    m/s, m/s^2, N] and ``condition`` (M,); ``counts``: every /diagnostics key -> count;
-    ``examples``: key -> the first refusal's detail; ``output``: the bag written, if any.
-    """
-
-    messages: int
-    setpoints: int
-    stamps: np.ndarray
-    lengths: np.ndarray
-    rates: np.ndarray
-    accelerations: np.ndarray
-    forces: np.ndarray
-    condition: np.ndarray
-    counts: Dict[str, int]
-    examples: Dict[str, str] = field(default_factory=dict)
-    output: Optional[Path] = None
-
-    @property
-    def published(self) -> int:
-        """Return the number of setpoints published."""
-        return int(self.stamps.shape[0])
-
-    @property
-    def rejected(self) -> int:
-        """Return the number of refusals (``rejected.*``)."""
-        return sum(n for k, n in self.counts.items() if k.startswith('rejected.'))
-
-    @property
-    def dropped(self) -> int:
-        """Return the number of dropped partial setpoints (``dropped.*``)."""
-        return sum(n for k, n in self.counts.items() if k.startswith('dropped.'))
-
-    def reasons(self) -> Dict[str, int]:
-        """Return the non-zero counts by /diagnostics key, in the diagnostics' order."""
-        return {k: n for k, n in self.counts.items() if n}
-
-    def sizing(self) -> List[LegSizing]:
-        """Return the actuator sizing report of the published setpoints."""
-        return sizing_report(self.lengths, self.rates, self.forces)
-
-    def text(self, title: str = 'replay') -> str:
-        """Return the summary: counts, the non-zero counts by reason, the sizing table."""
-        lines = [
-            f'{title}: {self.setpoints} setpoints ({self.messages} messages), '
-            f'{self.published} published, {self.rejected} rejected, {self.dropped} dropped'
-        ]
-        for key, n in self.reasons().items():
-            lines.append(f'  {key}: {n} (first: {self.examples.get(key, "")})')
-        return '\n'.join(lines + sizing_table(self.sizing()))
-
-
-class _Collector:
-    """Keep the published rows of every ``compute()`` and pass them on to a sink."""
-
-    def __init__(self, sink: Optional[OutputSink]):
-        self.sink = sink
-        self.chunks: List[Outputs] = []
-
-    def __call__(self, outputs: Outputs) -> None:
-        if not len(outputs):
-            return
-        self.chunks.append(outputs)
-        if self.sink is not None:
-            self.sink(outputs)
-
-    def summary(self, replay: StreamReplay, output: Optional[Path]) -> ReplaySummary:
-        def cat(name: str, width: int) -> np.ndarray:
-            if not self.chunks:
-                return np.zeros((0, width)) if width else np.zeros(0)
-            return np.concatenate([getattr(c.result, name) for c in self.chunks])
-
-        return ReplaySummary(
-            messages=replay.messages,
-            setpoints=len(replay.stamps),
-            stamps=(
-                np.concatenate([c.stamps for c in self.chunks])
-                if self.chunks
-                else np.zeros(0, dtype=np.int64)
-            ),
-            lengths=cat('lengths', 6),
-            rates=cat('rates', 6),
-            accelerations=cat('accelerations', 6),
-            forces=cat('forces', 6),
-            condition=cat('condition', 0),
-            counts=replay.counts(),
-            examples=dict(replay.examples),
-            output=output,
-        )
+    def summary(self, collect: OutputCollector) -> ReplaySummary:
+        """Return the :class:`ReplaySummary` of what was fed and what ``collect`` took."""
+        out = collect.summary(self.messages, self.setpoints, self.counts(), self.examples)
+        out.input_bytes = self.input_bytes
+        return out
 
 
 def replay_messages(
@@ -241,15 +238,17 @@ def replay_messages(
     on_outputs: Optional[OutputSink] = None,
     chunk: int = CHUNK_MESSAGES,
     on_message: Optional[Callable[[int], None]] = None,
+    keep_outputs: bool = True,
 ) -> ReplaySummary:
     """
     Replay input messages (objects with ``topic``, ``log_time`` [ns], ``msg``, in log-time order).
 
     ``on_outputs`` receives the outputs of every ``compute()`` as they come (e.g. a bag writer);
-    ``on_message`` the running message count (progress). Returns the :class:`ReplaySummary`.
+    ``on_message`` the running message count (progress); ``keep_outputs``: keep the published rows
+    in the summary. Returns the :class:`ReplaySummary`.
     """
     replay = StreamReplay(config, namespace)
-    collect = _Collector(on_outputs)
+    collect = OutputCollector(on_outputs, keep_outputs)
     for k, m in enumerate(messages, 1):
         replay.feed(m.topic, m.log_time, m.msg)
         if k % chunk == 0:
@@ -257,7 +256,7 @@ def replay_messages(
             if on_message is not None:
                 on_message(k)
     collect(replay.finish())
-    return collect.summary(replay, None)
+    return replay.summary(collect)
 
 
 def replay_bag(
@@ -267,58 +266,66 @@ def replay_bag(
     *,
     namespace: str = '',
     stream: Optional[TextIO] = None,
+    motor_feedforward: bool = False,
+    keep_outputs: bool = True,
+    chunk_records: int = 10_000,
 ) -> ReplaySummary:
     """
     Replay the bag ``input_path`` and write what the node would publish to ``output`` (atomic).
 
+    ``input_path``: a bag of any shape :class:`~stewart_dynamics.tools.bags.BagSource` reads (an
+    unfinished MCAP file gives what it holds, with a warning in ``summary.warnings``).
     ``params``: a parameter file path or a :class:`FeedforwardConfig`. The inputs are read under
-    ``namespace``; the outputs are written under the root names (``/legs/feedforward``: JointState,
-    header.stamp = setpoint stamp, frame_id = ``base_frame``, names = ``joint_names``;
-    ``/legs/effort_command``: the six forces), log time = setpoint stamp, as the node's
-    ``outputs.*`` switches select. ``output=None`` writes nothing. A progress line goes to
-    ``stream`` (stderr) when it is a terminal. Raises
+    ``namespace`` (``NS/platform/...``; other topics are ignored) and the outputs written under it
+    (``NS/legs/feedforward``: JointState, header.stamp = setpoint stamp, frame_id =
+    ``base_frame``, names = ``joint_names``; ``NS/legs/effort_command``: the six forces), log time
+    = setpoint stamp, as the node's ``outputs.*`` switches select; ``motor_feedforward=True`` also
+    writes ``NS/motors/feedforward`` (:class:`~stewart_dynamics.tools.replay_output.OutputWriter`).
+    ``output=None`` writes nothing; an output that is the input, inside it or containing it is
+    refused before anything is read
+    (:class:`~stewart_dynamics.tools.replay_output.OutputPathError`). ``keep_outputs``: keep the
+    published rows in the summary (memory grows with the bag; the command passes False). A
+    progress line goes to ``stream`` (stderr) when it is a terminal. Raises
     :class:`~stewart_dynamics.tools.bags.BagError` for a missing, damaged or wrong bag (no input
     topic, wrong types, no message) and :class:`~stewart_dynamics.tools.params.ParameterFileError`
     for a bad parameter file; bad setpoints inside are counted, not raised.
     """
-    config = params if isinstance(params, FeedforwardConfig) else load_config(params)
-    wanted = bags.input_topics(input_path, namespace)
-    total = sum(n for t, n in bags.message_counts(input_path).items() if t in wanted)
-    progress = Progress(f'replay: {input_path}', total, stream)
-    writer = None
+    t0 = time.perf_counter()
+    ns = topics.normalize_namespace(namespace)
     if output is not None:
-        writer = bags.BagWriter(output, bags.topic_map(topics.OUTPUTS))
-
-    def write(outputs: Outputs) -> None:
-        r = outputs.result
-        for topic, log_time, msg in bags.feedforward_messages(
-            outputs.stamps,
-            r.lengths,
-            r.rates,
-            r.forces,
-            config.params.joint_names,
-            config.params.base_frame,
-            joint_state=config.publish_joint_state,
-            effort_command=config.publish_effort_command,
-        ):
-            writer.write(topic, log_time, msg)
-
-    try:
-        summary = replay_messages(
-            bags.read_messages(input_path, wanted),
-            config,
-            namespace,
-            on_outputs=write if writer is not None else None,
-            on_message=progress.update,
-        )
-        if summary.messages == 0:
-            raise bags.BagError(f'{input_path}: the setpoint topics hold no messages')
-        if writer is not None:
-            summary.output = writer.close()
-    except BaseException:
-        if writer is not None:
-            writer.abort()
-        raise
-    finally:
-        progress.done()
+        check_output_path(output, [input_path])
+    config = params if isinstance(params, FeedforwardConfig) else load_config(params)
+    replay = StreamReplay(config, ns)
+    with bags.BagSource(input_path, replay.topic_names, chunk_records=chunk_records) as src:
+        wanted = bags.select_inputs(src.topics, ns, input_path)
+        src.wanted = set(wanted)
+        counts = src.message_counts or {}
+        total = sum(n for t, n in counts.items() if t in wanted)
+        progress = Progress(f'replay: {input_path}', total, stream)
+        writer = sink = None
+        if output is not None:
+            names = bags.topic_map(topics.OUTPUTS, ns)
+            sink = OutputWriter(None, config, ns, motor_feedforward)
+            names.update({name: t.type for name, t in sink.topics})
+            writer = sink.writer = bags.BagWriter(output, names)
+        collect = OutputCollector(sink, keep_outputs)
+        try:
+            for chunk in src.chunks():
+                replay.feed_chunk(chunk)
+                collect(replay.compute())
+                progress.update(replay.messages, replay.input_bytes)
+            collect(replay.finish())
+            if replay.messages == 0:
+                raise bags.BagError(f'{input_path}: the setpoint topics hold no messages')
+            summary = replay.summary(collect)
+            summary.warnings = [str(w) for w in src.warnings]
+            if writer is not None:
+                summary.output = writer.close()
+        except BaseException:
+            if writer is not None:
+                writer.abort()
+            raise
+        finally:
+            progress.done()
+    summary.seconds = time.perf_counter() - t0
     return summary

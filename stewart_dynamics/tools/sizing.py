@@ -12,7 +12,7 @@ from typing import List
 
 import numpy as np
 
-__all__ = ['LegSizing', 'sizing_report', 'SIZING_HEADER', 'sizing_table']
+__all__ = ['LegSizing', 'sizing_report', 'SizingAccumulator', 'SIZING_HEADER', 'sizing_table']
 
 #: Header line of :func:`sizing_table` (column units in brackets).
 SIZING_HEADER = (
@@ -59,6 +59,58 @@ def sizing_report(lengths: np.ndarray, rates: np.ndarray, forces: np.ndarray) ->
         )
         for i in range(6)
     ]
+
+
+class SizingAccumulator:
+    """
+    The figures of :func:`sizing_report`, accumulated block by block in constant memory.
+
+    :meth:`add` takes (N, 6) lengths, rates and forces of the next setpoints; :meth:`report`
+    returns the six :class:`LegSizing` of everything added (the RMS from the running sum of
+    squares, equal to :func:`sizing_report` on all rows to rounding).
+    """
+
+    def __init__(self) -> None:
+        self.n = 0
+        self._lo = np.full(6, np.inf)
+        self._hi = np.full(6, -np.inf)
+        self._peak_force = np.zeros(6)
+        self._sum_sq = np.zeros(6)
+        self._peak_power = np.zeros(6)
+        self._peak_rate = np.zeros(6)
+
+    def add(self, lengths: np.ndarray, rates: np.ndarray, forces: np.ndarray) -> None:
+        """Add (N, 6) lengths [m], rates [m/s] and forces [N] (legs 1..6 in column order)."""
+        lengths, rates, forces = (
+            np.asarray(x, dtype=float).reshape(-1, 6) for x in (lengths, rates, forces)
+        )
+        if lengths.shape[0] == 0:
+            return
+        self.n += lengths.shape[0]
+        self._lo = np.minimum(self._lo, lengths.min(axis=0))
+        self._hi = np.maximum(self._hi, lengths.max(axis=0))
+        self._peak_force = np.maximum(self._peak_force, np.abs(forces).max(axis=0))
+        self._sum_sq += (forces**2).sum(axis=0)
+        self._peak_power = np.maximum(self._peak_power, np.abs(forces * rates).max(axis=0))
+        self._peak_rate = np.maximum(self._peak_rate, np.abs(rates).max(axis=0))
+
+    def report(self) -> List[LegSizing]:
+        """Return the six :class:`LegSizing` of what was added ([] when nothing was)."""
+        if self.n == 0:
+            return []
+        rms = np.sqrt(self._sum_sq / self.n)
+        return [
+            LegSizing(
+                i + 1,
+                float(self._lo[i]),
+                float(self._hi[i]),
+                float(self._peak_force[i]),
+                float(rms[i]),
+                float(self._peak_power[i]),
+                float(self._peak_rate[i]),
+            )
+            for i in range(6)
+        ]
 
 
 def sizing_table(sizing: List[LegSizing], indent: str = '  ') -> List[str]:

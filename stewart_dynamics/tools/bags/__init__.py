@@ -34,6 +34,7 @@ from stewart_dynamics.tools.bags.reader import (
     pair_setpoints,
     read_feedforward,
     read_setpoints,
+    select_inputs,
 )
 from stewart_dynamics.tools.bags.records import RecordChunk, SourceWarning
 from stewart_dynamics.tools.bags.schemas import MSGDEFS, TYPE_HASHES
@@ -59,6 +60,7 @@ __all__ = [
     'read_messages',
     'read_setpoints',
     'RecordChunk',
+    'select_inputs',
     'resolve_mcap',
     'setpoint_messages',
     'SourceWarning',

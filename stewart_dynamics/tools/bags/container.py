@@ -1,10 +1,11 @@
 """
 Opening bags: the MCAP file of a bag, its topics, its messages in log-time order.
 
-A bag is a rosbag2 directory (``metadata.yaml``, format version 9 as written by ROS 2 Jazzy, plus
-one ``.mcap``) or a bare ``.mcap`` file. Messages are CDR with embedded ``ros2msg`` schemas and are
-decoded with ``mcap_ros2`` (imported when a bag is read, not with this module). Every problem with
-an input bag raises :class:`BagError` with a one-line message naming the path and the problem.
+A bag is anything :class:`~stewart_dynamics.tools.bags.source.BagSource` reads: a rosbag2
+directory (mcap or sqlite3 storage, one or several files, compressed or not), a bare ``.mcap`` or
+``.db3`` file, an unfinished ``.mcap``. :func:`resolve_mcap` is the one function here that wants
+the single MCAP file of a bag this package writes. Every problem with an input bag raises
+:class:`BagError` with a one-line message naming the path and the problem.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ class BagMessage:
     """
     One message of a bag: topic, ROS 2 type, log time [ns], the decoded message, the CDR bytes.
 
-    ``msg`` is the message decoded by ``mcap_ros2`` (attribute access, like an rclpy message);
+    ``msg`` is the message decoded by ``rosbags`` (attribute access, like an rclpy message);
     ``data`` the serialised bytes as stored (empty when built by hand).
     """
 
@@ -88,78 +89,47 @@ def resolve_mcap(path: PathLike) -> Path:
     return resolve_mcap(f)
 
 
-def _corrupt(path: Path, exc: BaseException) -> BagError:
-    detail = str(exc).splitlines()[0] if str(exc) else ''
-    return BagError(
-        f'{path}: corrupt or truncated MCAP file ({type(exc).__name__}'
-        f'{": " + detail if detail else ""})'
-    )
+def _source(path: PathLike, topics: Optional[Iterable[str]] = None) -> Any:
+    from stewart_dynamics.tools.bags.source import BagSource
 
-
-def _no_summary(path: Path) -> BagError:
-    return BagError(f'{path}: MCAP file has no summary section (truncated or still being written)')
-
-
-def _summary(path: PathLike) -> Any:
-    from mcap.reader import make_reader
-
-    f = resolve_mcap(path)
-    try:
-        with open(f, 'rb') as fh:
-            summary = make_reader(fh).get_summary()
-    except Exception as exc:  # noqa: BLE001 - mcap raises many types for damaged files
-        raise _corrupt(f, exc) from None
-    if summary is None:
-        raise _no_summary(f)
-    return summary
+    return BagSource(path, topics)
 
 
 def bag_topics(path: PathLike) -> Dict[str, str]:
-    """Return ``{topic: ROS 2 type}`` of every channel of a bag (from the MCAP summary)."""
-    summary = _summary(path)
-    out = {}
-    for ch in summary.channels.values():
-        schema = summary.schemas.get(ch.schema_id)
-        out[ch.topic] = schema.name if schema is not None else ''
-    return out
+    """Return ``{topic: ROS 2 type}`` of every topic of a bag of any shape (BagSource)."""
+    with _source(path) as src:
+        return src.topics
 
 
 def message_counts(path: PathLike) -> Dict[str, int]:
-    """Return ``{topic: messages}`` of a bag from its MCAP summary (0 when not recorded there)."""
-    summary = _summary(path)
-    stats = summary.statistics
-    per_channel = dict(stats.channel_message_counts) if stats is not None else {}
-    return {ch.topic: int(per_channel.get(cid, 0)) for cid, ch in summary.channels.items()}
+    """Return ``{topic: messages}`` from the bag's index (empty when it has none: unfinished)."""
+    with _source(path) as src:
+        return src.message_counts or {}
 
 
 def read_messages(path: PathLike, topics: Optional[Iterable[str]] = None) -> Iterator[BagMessage]:
     """
-    Yield the decoded messages of ``topics`` (all when ``None``) in log-time order.
+    Yield the messages of ``topics`` (all when ``None``) of a bag of any shape, in log-time order.
 
-    CRCs are validated; a damaged file raises :class:`BagError`, possibly after some messages were
-    yielded (a consumer that must not act on a partial bag collects first or writes atomically).
+    Records come from :class:`~stewart_dynamics.tools.bags.source.BagSource` and are decoded one
+    by one with ``rosbags``' Jazzy type store (``msg`` is ``None`` for a type it does not know;
+    ``data`` holds the bytes). A damaged file raises :class:`BagError`, possibly after some
+    messages were yielded (a consumer that must not act on a partial bag collects first or writes
+    atomically). For many messages, decode chunks with :mod:`stewart_dynamics.tools.cdr`.
     """
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
+    from stewart_dynamics.tools.cdr import typestore
 
-    f = resolve_mcap(path)
-    wanted = None if topics is None else list(topics)
-    try:
-        with open(f, 'rb') as fh:
-            reader = make_reader(fh, validate_crcs=True, decoder_factories=[DecoderFactory()])
-            if reader.get_summary() is None:
-                raise _no_summary(f)
-            for schema, channel, message, decoded in reader.iter_decoded_messages(
-                topics=wanted, log_time_order=True
-            ):
-                yield BagMessage(
-                    channel.topic,
-                    schema.name if schema else '',
-                    message.log_time,
-                    decoded,
-                    message.data,
-                )
-    except BagError:
-        raise
-    except Exception as exc:  # noqa: BLE001 - mcap raises many types for damaged files
-        raise _corrupt(f, exc) from None
+    ts = typestore()
+    with _source(path, topics) as src:
+        for chunk in src.chunks():
+            known = [t in ts.types for t in chunk.msgtypes]
+            for k, t, d in zip(chunk.topic.tolist(), chunk.log_time.tolist(), chunk.data):
+                ty = chunk.msgtypes[k]
+                try:
+                    msg = ts.deserialize_cdr(bytes(d), ty) if known[k] else None
+                except Exception as exc:  # noqa: BLE001 - rosbags raises several types
+                    raise BagError(
+                        f'{path}: a {ty} message on {chunk.topics[k]} cannot be decoded '
+                        f'({type(exc).__name__})'
+                    ) from None
+                yield BagMessage(chunk.topics[k], ty, t, msg, bytes(d))

@@ -42,6 +42,7 @@ from stewart_dynamics.tools.bags.container import (
 
 __all__ = [
     'input_topics',
+    'select_inputs',
     'read_setpoints',
     'pair_setpoints',
     'FeedforwardSeries',
@@ -71,13 +72,23 @@ def input_topics(path: PathLike, namespace: str = '') -> Dict[str, topics.Topic]
     trajectory topic may come alone or with them. Raises :class:`BagError` for a missing or
     damaged bag, a bag without any input topic and a topic of the wrong type.
     """
-    found = bag_topics(path)
+    return select_inputs(bag_topics(path), namespace, path)
+
+
+def select_inputs(
+    found: Dict[str, str], namespace: str = '', where: Any = 'bag'
+) -> Dict[str, topics.Topic]:
+    """
+    Return ``{absolute name: Topic}`` of the inputs among a bag's ``{topic: type}``, as above.
+
+    ``where`` names the bag in the errors. Topics outside ``namespace`` are ignored.
+    """
     parts = {topics.absolute(t, namespace): t for t in topics.SETPOINT_PARTS}
     have = [name for name in parts if name in found]
     if have and len(have) < len(parts):
         missing = [name for name in parts if name not in found]
         raise BagError(
-            f'{path}: setpoint topic(s) {", ".join(missing)} missing (bag has {", ".join(have)})'
+            f'{where}: setpoint topic(s) {", ".join(missing)} missing (bag has {", ".join(have)})'
         )
     wanted = dict(parts) if have else {}
     trajectory = topics.absolute(topics.TRAJECTORY, namespace)
@@ -85,10 +96,10 @@ def input_topics(path: PathLike, namespace: str = '') -> Dict[str, topics.Topic]
         wanted[trajectory] = topics.TRAJECTORY
     if not wanted:
         raise BagError(
-            f'{path}: no setpoint topics (need {_names(topics.SETPOINT_PARTS, namespace)} or '
+            f'{where}: no setpoint topics (need {_names(topics.SETPOINT_PARTS, namespace)} or '
             f'{trajectory}; bag has {", ".join(sorted(found)) or "no topics"})'
         )
-    _check_types(path, found, wanted)
+    _check_types(where, found, wanted)
     return wanted
 
 

@@ -18,7 +18,7 @@ from typing import Any, Iterable, Iterator, Sequence
 
 import numpy as np
 
-__all__ = ['RecordChunk', 'SourceWarning']
+__all__ = ['RecordChunk', 'SourceWarning', 'pick']
 
 _NS = 1_000_000_000
 
@@ -53,7 +53,7 @@ class RecordChunk:
         if topic not in self.topics:
             return np.empty(0, dtype=np.int64), []
         idx = np.flatnonzero(self.topic == self.topics.index(topic))
-        return self.log_time[idx], _pick(self.data, idx)
+        return self.log_time[idx], pick(self.data, idx)
 
     def decode(self) -> dict[str, tuple[np.ndarray, Any]]:
         """
@@ -79,11 +79,12 @@ class RecordChunk:
         cuts = np.flatnonzero(np.diff(self.topic[order])) + 1
         for idx in np.split(order, cuts):
             j = int(self.topic[idx[0]])
-            out[self.topics[j]] = (self.msgtypes[j], self.log_time[idx], _pick(self.data, idx))
+            out[self.topics[j]] = (self.msgtypes[j], self.log_time[idx], pick(self.data, idx))
         return out
 
 
-def _pick(data: Sequence, idx: np.ndarray) -> list:
+def pick(data: Sequence, idx: np.ndarray) -> list:
+    """Return the items ``idx`` (an index array) of a sequence as a list (one C call)."""
     if idx.size == 0:
         return []
     if idx.size == len(data):

@@ -196,7 +196,22 @@ class BagSource:
         return out
 
     def chunks(self) -> Iterator[RecordChunk]:
-        """Yield the wanted records as :class:`RecordChunk` s, in log-time order."""
+        """
+        Yield the wanted records as :class:`RecordChunk` s, in log-time order.
+
+        When nothing at all could be read and a file was unfinished, raises
+        :class:`~stewart_dynamics.tools.bags.BagError` with the warning (a cut inside the first
+        MCAP chunk leaves nothing to recover).
+        """
+        n = 0
+        for chunk in self._chunks():
+            n += len(chunk)
+            yield chunk
+        cut = [w for w in self.warnings if w.kind == 'unfinished']
+        if n == 0 and cut:
+            raise BagError(str(cut[0]))
+
+    def _chunks(self) -> Iterator[RecordChunk]:
         if self._merge:
             yield from merged_chunks(self._files, self.wanted, self._chunker)
             return

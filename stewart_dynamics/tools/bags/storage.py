@@ -24,8 +24,8 @@ from stewart_dynamics.tools.bags.records import (
     _Chunker,
     _fmt_exc,
     _gc_paused,
-    _pick,
     _wanted_map,
+    pick,
     RecordChunk,
     SourceWarning,
 )
@@ -77,7 +77,7 @@ class RosbagsFile:
                     recs = list(islice(it, chunker.size()))
                 except Exception as exc:  # noqa: BLE001 - rosbags raises many types for damage
                     raise BagError(
-                        f'{self.path}: cannot read records ({_fmt_exc(exc)})'
+                        f'{self.path}: corrupt or truncated, cannot read records ({_fmt_exc(exc)})'
                     ) from None
                 if not recs:
                     return
@@ -122,7 +122,9 @@ def merged_chunks(
                 recs = list(islice(merged, chunker.size()))
             except Exception as exc:  # noqa: BLE001
                 where = files[0].path.parent
-                raise BagError(f'{where}: cannot read records ({_fmt_exc(exc)})') from None
+                raise BagError(
+                    f'{where}: corrupt or truncated, cannot read records ({_fmt_exc(exc)})'
+                ) from None
             if not recs:
                 return
             ts, tops, ds = zip(*recs)
@@ -189,7 +191,7 @@ class McapIndexedFile:
                     recs = list(islice(it, chunker.size()))
                 except Exception as exc:  # noqa: BLE001
                     raise BagError(
-                        f'{self.path}: cannot read records ({_fmt_exc(exc)})'
+                        f'{self.path}: corrupt or truncated, cannot read records ({_fmt_exc(exc)})'
                     ) from None
                 if not recs:
                     return
@@ -247,11 +249,19 @@ class McapStreamFile:
             out['size'] = os.fstat(fh.fileno()).st_size
 
     def _scan(self) -> None:
+        """Read the file once for its topics and counts; nothing readable at all is an error."""
         topics: dict[str, str] = {}
         counts: dict[str, int] = {}
-        for t, ty, _, _ in self._records({}):
+        info: dict = {}
+        last = None
+        for t, ty, lt, _ in self._records(info):
             topics.setdefault(t, ty)
             counts[t] = counts.get(t, 0) + 1
+            last = lt if last is None else max(last, lt)
+        if not topics and info.get('reason') is not None:
+            raise BagError(
+                str(SourceWarning(self.path, 0, info['stop'], info['size'], last, info['reason']))
+            )
         self._topics, self._counts = topics, counts
 
     def topics(self) -> dict[str, str]:
@@ -283,11 +293,11 @@ class McapStreamFile:
             take, keep = order[:n], np.sort(order[n:])
             ks = np.asarray(buf_k, dtype=np.int32)
             chunk = RecordChunk(
-                tuple(tmap), tuple(types), ks[take], ts[take], _pick(buf_d, take)
+                tuple(tmap), tuple(types), ks[take], ts[take], pick(buf_d, take)
             )
             buf_t = ts[keep].tolist()
             buf_k = ks[keep].tolist()
-            buf_d = _pick(buf_d, keep)
+            buf_d = pick(buf_d, keep)
             chunker.seen(len(chunk), chunk.nbytes)
             return chunk
 

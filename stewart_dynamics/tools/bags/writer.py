@@ -121,12 +121,43 @@ class BagWriter:
         ``log_times`` (N,) int [ns] (also the publish times). The MCAP writer streams: chunks go to
         disk as they fill, so memory stays bounded whatever the bag length.
         """
+        self.write_rows(log_times, [(topic, payloads)])
+
+    def write_rows(
+        self, log_times: Any, columns: Sequence[Tuple[str, Sequence[bytes]]]
+    ) -> None:
+        """
+        Write N rows of already serialised messages: row k is one message of each column.
+
+        ``log_times`` (N,) int [ns] (also the publish times); ``columns``: ``(topic, N
+        payloads)`` pairs, written in this order within a row (e.g. a JointState and an effort
+        command per setpoint, as the node publishes them).
+        """
         times = np.asarray(log_times, dtype=np.int64).reshape(-1)
-        if times.shape[0] != len(payloads):
-            raise ValueError(f'{times.shape[0]} log times for {len(payloads)} payloads')
-        write = self.write_raw
-        for t, d in zip(times.tolist(), payloads):
-            write(topic, t, d)
+        n = times.shape[0]
+        for topic, payloads in columns:
+            if len(payloads) != n:
+                raise ValueError(f'{n} log times for {len(payloads)} payloads of {topic}')
+        if n == 0 or not columns:
+            return
+        add = self._writer.add_message
+        ids = [self._channels[t] for t, _ in columns]
+        seqs = [self._counts[t] for t, _ in columns]
+        tl = times.tolist()
+        if len(columns) == 1:
+            (cid,), (seq,), ((_, data),) = ids, seqs, columns
+            for k, (t, d) in enumerate(zip(tl, data), seq):
+                add(cid, t, d, t, k)
+        else:
+            for k, row in enumerate(zip(*(d for _, d in columns))):
+                t = tl[k]
+                for cid, seq, d in zip(ids, seqs, row):
+                    add(cid, t, d, t, seq + k)  # channel, log time, data, publish time, sequence
+        for topic, _ in columns:
+            self._counts[topic] += n
+        lo, hi = int(times.min()), int(times.max())
+        self._t_min = lo if self._t_min is None else min(self._t_min, lo)
+        self._t_max = hi if self._t_max is None else max(self._t_max, hi)
 
     def _metadata(self) -> dict:
         n = sum(self._counts.values())

@@ -13,7 +13,9 @@ Verbs (``stewart-dynamics VERB --help`` for each), one module each under this pa
 
 Exit status: 0 success; 1 ``compare``/``demo`` found a mismatch, or ``play --strict``: a setpoint
 got no output; 2 bad input (missing path, corrupt bag, wrong topics or types, bad parameters, no
-node answering) -- a one-line error on stderr and no output file left behind; 130 interrupted.
+node answering, an output path that is an input, inside it or containing it) -- a one-line error on
+stderr and no output file left behind; 130 interrupted; 141 stdout was closed by its reader (e.g.
+``| head``: the command ends quietly, as if killed by SIGPIPE).
 
 This module only assembles the parser and maps errors to exit codes; each verb module parses its
 arguments and prints, the work is done by library functions (:mod:`stewart_dynamics.tools.replay`,
@@ -24,6 +26,7 @@ arguments and prints, the work is done by library functions (:mod:`stewart_dynam
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from typing import Optional, Sequence
 
@@ -39,6 +42,7 @@ from stewart_dynamics.tools.cli import (
 from stewart_dynamics.tools.cli.common import (
     CliError,
     EXIT_BAD_INPUT,
+    EXIT_BROKEN_PIPE,
     EXIT_INTERRUPTED,
     EXIT_MISMATCH,
     PROG,
@@ -73,10 +77,29 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run the console script ``stewart-dynamics``; return the exit status."""
     args = build_parser().parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not at exit
+        return code
+    except BrokenPipeError:
+        return _closed_stdout()
     except ToolError as exc:
         print(f'{PROG} {args.command}: error: {exc}', file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print(f'{PROG} {args.command}: interrupted', file=sys.stderr)
         return EXIT_INTERRUPTED
+
+
+def _closed_stdout() -> int:
+    """
+    End quietly when the reader of stdout went away (``stewart-dynamics replay ... | head``).
+
+    Python would report the BrokenPipeError again when it flushes stdout at exit: point stdout at
+    /dev/null first. The exit status is the shell's for a command killed by SIGPIPE.
+    """
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # no real file descriptor (captured output)
+        pass
+    return EXIT_BROKEN_PIPE

@@ -23,6 +23,7 @@ __all__ = [
     'EXIT_MISMATCH',
     'EXIT_BAD_INPUT',
     'EXIT_INTERRUPTED',
+    'EXIT_BROKEN_PIPE',
     'CliError',
     'number_type',
     'positive',
@@ -42,6 +43,8 @@ EXIT_OK = 0
 EXIT_MISMATCH = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
+#: stdout closed by its reader (``| head``): quiet, as a command killed by SIGPIPE.
+EXIT_BROKEN_PIPE = 141
 
 
 class CliError(ToolError):
@@ -133,12 +136,14 @@ def add_params_option(parser: argparse.ArgumentParser, default: bool = True) -> 
         )
 
 
-def add_namespace_option(parser: argparse.ArgumentParser) -> None:
-    """Add ``--namespace`` (the node's ROS namespace; the root by default)."""
+def add_namespace_option(parser: argparse.ArgumentParser, text: Optional[str] = None) -> None:
+    """Add ``--namespace NS`` (the node's ROS namespace; the root by default)."""
     parser.add_argument(
         '--namespace',
+        metavar='NS',
         type=namespace_type,
         default='',
-        help='ROS namespace of the node: its topics are <namespace>/platform/... and '
-        '<namespace>/legs/... (default: the root namespace)',
+        help=text
+        or 'ROS namespace of the node: its topics are NS/platform/... and NS/legs/... '
+        '(default: the root namespace)',
     )
