@@ -28,8 +28,8 @@ records of the three setpoint topics are decoded with the vectorised codec
 (:meth:`~stewart_dynamics.feedforward.pipeline.FeedforwardPipeline.add_parts`: the same decisions
 as one ``add_part`` per message), trajectory messages one by one (decoded by ``rosbags``), always
 in log-time order; ``compute()`` runs once per chunk and its outputs are encoded and written as
-they come (:mod:`stewart_dynamics.tools.replay_output`). Memory does not grow with the bag: the summary
-accumulates counts and sizing (:mod:`stewart_dynamics.tools.replay_summary`).
+they come (:mod:`stewart_dynamics.tools.replay_output`). Memory does not grow with the bag: the
+summary accumulates counts and sizing (:mod:`stewart_dynamics.tools.replay_summary`).
 
 :func:`replay_messages` is the pure part (messages in, :class:`ReplaySummary` out);
 :func:`replay_bag` reads a bag of any shape and writes what the node would publish.
