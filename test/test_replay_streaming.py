@@ -286,3 +286,18 @@ def test_replay_memory_is_flat_with_the_bag_length(tmp_path):
     growth = peaks[120] - peaks[20]
     print(f'peak RSS 20 s: {peaks[20] / 2**20:.1f} MiB, 120 s: {peaks[120] / 2**20:.1f} MiB')
     assert growth < 24 * 2**20, f'peak RSS grew by {growth / 2**20:.1f} MiB for 6x the setpoints'
+
+
+def test_the_trajectory_command_streams_both_message_forms(tmp_path):
+    three, traj = tmp_path / 'three', tmp_path / 'traj.mcap'
+    assert run('trajectory', '--output', three, '--rate', 1000, '--duration', 25) == 0
+    argv = ['--rate', 1000, '--duration', 25, '--message', 'trajectory']
+    assert run('trajectory', '--output', traj, *argv, '--points-per-message', 30) == 0
+    ref = paper_trajectory(1000.0, 25.0)
+    for bag in (three, traj):  # blocks of 10 000 setpoints: three blocks, joined exactly
+        got = bags.read_setpoints(bag)
+        np.testing.assert_array_equal(got.stamps, ref.stamps)
+        np.testing.assert_array_equal(got.values, ref.values)
+    for bag, out in ((three, tmp_path / 'o3'), (traj, tmp_path / 'ot')):
+        assert run('replay', bag, '--params', PARAMS, '--output', out) == 0
+    assert run('compare', tmp_path / 'ot', tmp_path / 'o3', '--rtol', 0, '--atol', 0) == 0

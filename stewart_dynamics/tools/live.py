@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any, Callable, Optional
+from typing import Any, Callable, Iterable, Optional
 
 from stewart_dynamics.feedforward import topics
 from stewart_dynamics.tools import bags
@@ -19,7 +19,13 @@ from stewart_dynamics.tools.errors import LiveError
 from stewart_dynamics.tools.node_process import isolated_environment, NodeProcess
 from stewart_dynamics.tools.trajectory import paper_trajectory
 
-__all__ = ['ensure_trajectory', 'run_live', 'replace_golden', 'write_setpoint_bag']
+__all__ = [
+    'ensure_trajectory',
+    'run_live',
+    'replace_golden',
+    'write_setpoint_bag',
+    'write_setpoint_blocks',
+]
 
 #: Where a run tells what it does (``print`` in the CLI).
 Say = Callable[[str], None]
@@ -34,15 +40,58 @@ def write_setpoint_bag(
     ``message``: ``three-topics`` (PoseStamped, TwistStamped, AccelStamped per setpoint) or
     ``trajectory`` (MultiDOFJointTrajectory of ``points_per_message`` points).
     """
-    if message == 'trajectory':
-        return bags.write_bag(
-            output,
-            bags.topic_map((topics.TRAJECTORY,)),
-            bags.multidof_messages(batch, points_per_message),
-        )
-    return bags.write_bag(
-        output, bags.topic_map(topics.SETPOINT_PARTS), bags.setpoint_messages(batch)
-    )
+    return write_setpoint_blocks(output, [batch], message, points_per_message)
+
+
+def write_setpoint_blocks(
+    output: Path,
+    blocks: Iterable[Any],
+    message: str = 'three-topics',
+    points_per_message: int = 100,
+    namespace: str = '',
+) -> Path:
+    """
+    Write consecutive setpoint batches as one bag, block by block (atomic, bounded memory).
+
+    The messages are those of :func:`write_setpoint_bag`, encoded with the vectorised codec: per
+    setpoint a PoseStamped, TwistStamped and AccelStamped with its stamp (log time = stamp), or
+    MultiDOFJointTrajectory messages of ``points_per_message`` points (header stamp = the first
+    point's stamp = log time, ``time_from_start`` the offset of each point, one DOF ``platform``);
+    a message never spans two blocks unless blocks are multiples of ``points_per_message``
+    (:func:`~stewart_dynamics.tools.trajectory.paper_trajectory_blocks` with such a block).
+    """
+    from stewart_dynamics.tools import cdr
+
+    table = (topics.TRAJECTORY,) if message == 'trajectory' else topics.SETPOINT_PARTS
+    names = [topics.absolute(t, namespace) for t in table]
+    with bags.BagWriter(output, bags.topic_map(table, namespace)) as w:
+        for b in blocks:
+            if message != 'trajectory':
+                st, f = b.stamps, b.frame_id
+                w.write_rows(
+                    st,
+                    [
+                        (names[0], cdr.encode_pose_stamped(st, f, b.position, b.orientation)),
+                        (names[1], cdr.encode_twist_stamped(
+                            st, f, b.linear_velocity, b.angular_velocity)),
+                        (names[2], cdr.encode_accel_stamped(
+                            st, f, b.linear_acceleration, b.angular_acceleration)),
+                    ],
+                )  # fmt: skip
+                continue
+            p = points_per_message
+            full = len(b) // p * p
+            for lo, hi, k in ((0, full, p), (full, len(b), len(b) - full)):
+                if hi <= lo:
+                    continue
+                st = b.stamps[lo:hi].reshape(-1, k)
+                v = b.values[lo:hi].reshape(-1, k, 19)
+                data = cdr.encode_multidof_joint_trajectory(
+                    st[:, 0], b.frame_id, ['platform'], st - st[:, :1],
+                    v[:, :, 0:7], v[:, :, 7:13], v[:, :, 13:19],
+                )  # fmt: skip
+                w.write_batch(names[0], st[:, 0], data)
+    return w.path
 
 
 def ensure_trajectory(path: Path) -> Optional[int]:

@@ -28,7 +28,7 @@ constant: zero angular velocity and acceleration.
 from __future__ import annotations
 
 import math
-from typing import Sequence, Tuple
+from typing import Iterator, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -46,6 +46,7 @@ __all__ = [
     'quaternion_xyz',
     'quintic',
     'paper_trajectory',
+    'paper_trajectory_blocks',
 ]
 
 #: Home position p_C of the platform origin C in R_b [m] (paper section 8).
@@ -117,6 +118,37 @@ def paper_trajectory(
     constant ``Rx Ry Rz`` of ``angles_deg``; header frame id ``frame_id``. Raises ValueError for a
     non-positive or non-finite rate or duration, or fewer than two samples.
     """
+    (batch,) = paper_trajectory_blocks(
+        rate_hz,
+        duration_s,
+        block=None,
+        amplitude=amplitude,
+        home=home,
+        angles_deg=angles_deg,
+        start_ns=start_ns,
+        frame_id=frame_id,
+    )
+    return batch
+
+
+def paper_trajectory_blocks(
+    rate_hz: float = DEFAULT_RATE_HZ,
+    duration_s: float = DEFAULT_DURATION_S,
+    *,
+    block: Optional[int] = 10_000,
+    amplitude: Sequence[float] = DEFAULT_AMPLITUDE,
+    home: Sequence[float] = HOME_POSITION,
+    angles_deg: Sequence[float] = PAPER_ANGLES_DEG,
+    start_ns: int = DEFAULT_START_NS,
+    frame_id: str = DEFAULT_FRAME_ID,
+) -> Iterator[SetpointBatch]:
+    """
+    Yield :func:`paper_trajectory` in consecutive blocks of ``block`` setpoints (None: one block).
+
+    Every number is computed from its own sample index, so the blocks joined are the whole stream
+    bit for bit; memory is one block whatever the duration. The arguments are checked before the
+    first block.
+    """
     for name, v in (('rate_hz', rate_hz), ('duration_s', duration_s)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise ValueError(f'{name} must be a positive finite number, got {v!r}')
@@ -125,7 +157,38 @@ def paper_trajectory(
         raise ValueError(f'duration {duration_s} s at {rate_hz} Hz gives fewer than two setpoints')
     if not isinstance(start_ns, (int, np.integer)) or start_ns < 0:
         raise ValueError('start_ns must be a non-negative integer [ns]')
-    k = np.arange(n_steps + 1, dtype=np.int64)
+    return _blocks(
+        rate_hz, n_steps, block or n_steps + 1, amplitude, home, angles_deg, start_ns, frame_id
+    )
+
+
+def _blocks(
+    rate_hz: float,
+    n_steps: int,
+    block: int,
+    amplitude: Sequence[float],
+    home: Sequence[float],
+    angles_deg: Sequence[float],
+    start_ns: int,
+    frame_id: str,
+) -> Iterator[SetpointBatch]:
+    q = quaternion_xyz(*(math.radians(a) for a in angles_deg))
+    for first in range(0, n_steps + 1, block):
+        k = np.arange(first, min(first + block, n_steps + 1), dtype=np.int64)
+        yield _samples(k, rate_hz, n_steps, amplitude, home, q, start_ns, frame_id)
+
+
+def _samples(
+    k: np.ndarray,
+    rate_hz: float,
+    n_steps: int,
+    amplitude: Sequence[float],
+    home: Sequence[float],
+    q: np.ndarray,
+    start_ns: int,
+    frame_id: str,
+) -> SetpointBatch:
+    """Return the samples ``k`` (indices 0..n_steps) of the stream (module docstring)."""
     offsets = np.rint(k * (1e9 / rate_hz)).astype(np.int64)
     stamps = np.int64(start_ns) + offsets
     T = n_steps / rate_hz  # the exact span of the samples [s]
@@ -147,7 +210,6 @@ def paper_trajectory(
     position = np.asarray(home, dtype=float)[None, :] + p
     velocity = p1 * dtheta[:, None]
     acceleration = p2 * (dtheta**2)[:, None] + p1 * ddtheta[:, None]
-    q = quaternion_xyz(*(math.radians(a) for a in angles_deg))
     n = len(stamps)
     zeros = np.zeros((n, 3))
     return SetpointBatch.from_vectors(

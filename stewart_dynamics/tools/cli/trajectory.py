@@ -10,7 +10,7 @@ from stewart_dynamics.tools.trajectory import (
     DEFAULT_DURATION_S,
     DEFAULT_FRAME_ID,
     DEFAULT_RATE_HZ,
-    paper_trajectory,
+    paper_trajectory_blocks,
 )
 
 __all__ = ['add_parser', 'run']
@@ -23,7 +23,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="write the paper's section 8 setpoint stream as a bag",
         description='Write the section 8 trajectory (constant orientation Rx(15)Ry(10)Rz(5) deg, '
         'figure-of-eight around p_C = [0, 0, 0.78] m with quintic timing; docs/tools.md) to a '
-        'bag.',
+        'bag, block by block (bounded memory for any duration).',
     )
     t.add_argument(
         '--output',
@@ -65,14 +65,24 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Write the bag and say how many setpoints it holds."""
-    from stewart_dynamics.tools.live import write_setpoint_bag
+    from stewart_dynamics.tools.live import write_setpoint_blocks
 
-    try:
-        batch = paper_trajectory(args.rate, args.duration, frame_id=args.frame_id)
+    p = args.points_per_message
+    try:  # blocks of whole messages: ~10 000 setpoints, memory bounded whatever the duration
+        blocks = paper_trajectory_blocks(
+            args.rate, args.duration, block=max(1, 10_000 // p) * p, frame_id=args.frame_id
+        )
     except ValueError as exc:
         raise CliError(str(exc)) from None
-    out = write_setpoint_bag(Path(args.output), batch, args.message, args.points_per_message)
+    count = [0]
+
+    def counted():
+        for b in blocks:
+            count[0] += len(b)
+            yield b
+
+    out = write_setpoint_blocks(Path(args.output), counted(), args.message, p)
     print(
-        f'trajectory: {len(batch)} setpoints at {args.rate:g} Hz over {args.duration:g} s -> {out}'
+        f'trajectory: {count[0]} setpoints at {args.rate:g} Hz over {args.duration:g} s -> {out}'
     )
     return 0
