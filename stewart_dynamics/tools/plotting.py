@@ -26,7 +26,7 @@ import numpy as np
 from stewart_dynamics.feedforward.setpoints import SetpointBatch
 from stewart_dynamics.tools.bags import BagError, FeedforwardSeries
 
-__all__ = ['figure_data', 'plot_figures']
+__all__ = ['figure_data', 'plot_figures', 'draw_figure']
 
 
 def figure_data(
@@ -80,6 +80,15 @@ def plot_figures(
     raw: SetpointBatch, ff: Optional[FeedforwardSeries], model: Any, output: Path
 ) -> Path:
     """Draw the figure of :func:`figure_data` and write it atomically to ``output`` (PNG)."""
+    output = Path(output)
+    parent = output.parent if str(output.parent) else Path('.')
+    if not parent.is_dir():
+        raise BagError(f'{output}: output directory {parent} does not exist')
+    return draw_figure(figure_data(raw, ff, model), output)
+
+
+def draw_figure(d: Dict[str, Any], output: Path) -> Path:
+    """Draw the arrays of :func:`figure_data` (or of a streamed, decimated run) to a PNG."""
     import matplotlib
 
     matplotlib.use('Agg')
@@ -89,7 +98,6 @@ def plot_figures(
     parent = output.parent if str(output.parent) else Path('.')
     if not parent.is_dir():
         raise BagError(f'{output}: output directory {parent} does not exist')
-    d = figure_data(raw, ff, model)
     fig, axes = plt.subplots(4, 2, figsize=(13, 14), constrained_layout=True)
     axes = axes.ravel()
     xyz = ('x', 'y', 'z')

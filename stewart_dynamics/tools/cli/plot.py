@@ -5,7 +5,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from stewart_dynamics.tools.cli.common import add_params_option, CliError, default_params
+from stewart_dynamics.tools.cli.common import (
+    add_namespace_option,
+    add_params_option,
+    CliError,
+    default_params,
+)
 
 __all__ = ['add_parser', 'run']
 
@@ -17,7 +22,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="the paper's Figs. 3-9 from a setpoint bag (and its output bag)",
         description='Platform position, velocity, acceleration; leg lengths, rates, accelerations '
         'and forces against time. Leg accelerations (and, without --feedforward, everything in '
-        'joint space) are recomputed with the core from the setpoints, which must all be valid.',
+        'joint space) are recomputed with the core from the setpoints, which must all be valid. '
+        'The bags are streamed; a long run is decimated for drawing (at most ~40 000 points per '
+        'curve).',
     )
     g.add_argument('setpoints', help='setpoint bag')
     g.add_argument(
@@ -25,19 +32,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     add_params_option(g, default=False)
     g.add_argument('--output', '-o', required=True, help='figure file (.png)')
+    add_namespace_option(g, 'read NS/platform/... and NS/legs/... (default: the root namespace)')
     g.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Read the bags, draw, say where the figure is."""
-    from stewart_dynamics.tools import bags, plotting
     from stewart_dynamics.tools.params import load_config
+    from stewart_dynamics.tools.plot_stream import plot_bags
 
-    setpoints = bags.read_setpoints(args.setpoints)
-    ff = bags.read_feedforward(args.feedforward) if args.feedforward else None
     model = load_config(args.params or default_params()).model
     try:
-        out = plotting.plot_figures(setpoints, ff, model, Path(args.output))
+        out = plot_bags(
+            args.setpoints, args.feedforward, model, Path(args.output), args.namespace
+        )
     except ValueError as exc:  # the core refuses a setpoint (non-finite, bad quaternion, ...)
         raise CliError(f'{args.setpoints}: cannot plot: {exc}') from None
     print(f'plot: wrote {out}')
