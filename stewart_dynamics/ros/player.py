@@ -21,11 +21,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import importlib
+import itertools
 import os
 from pathlib import Path
 import threading
 import time
-from typing import Any, Dict, List, Optional, Sequence, Set, Tuple
+from typing import Any, Dict, Iterable, List, Optional, Tuple
 
 import numpy as np
 
@@ -35,7 +36,9 @@ from stewart_dynamics.feedforward.statistics import report_totals, ReportTotals
 from stewart_dynamics.tools import bags
 from stewart_dynamics.tools.bags.container import PathLike
 from stewart_dynamics.tools.errors import LiveError
+from stewart_dynamics.tools.play_input import PlayChunk, PlayInput, PlayTally
 from stewart_dynamics.tools.progress import Progress
+from stewart_dynamics.tools.replay_output import check_output_path
 
 __all__ = ['PlayError', 'PlayReport', 'play', 'sent_stamps', 'message_type']
 
@@ -58,8 +61,9 @@ class PlayReport:
     """
     The outcome of :func:`play`.
 
-    ``messages``: input messages published; ``sent``: the setpoint stamps they carry [ns] (sorted;
-    trajectory points of a zero-stamp message are left out, the node stamps them with its "now");
+    ``messages``: input messages published; ``sent``: the setpoint stamps they carry [ns] (a
+    sorted int64 array; trajectory points of a zero-stamp message are left out, the node stamps
+    them with its "now");
     ``received`` / ``effort_commands``: outputs recorded; ``unanswered``: sent stamps without a
     JointState (refused, dropped or lost); ``unexpected``: JointState stamps not sent;
     ``duplicates``: stamps answered more than once; ``totals``: the node's published setpoints and
@@ -71,7 +75,7 @@ class PlayReport:
     """
 
     messages: int
-    sent: List[int]
+    sent: np.ndarray
     received: int
     effort_commands: int
     unanswered: List[int]
@@ -137,24 +141,40 @@ def sent_stamps(msg: Any, part: str) -> List[int]:
 
 
 class _Recorder:
-    """The callbacks' side: outputs as (receive time, CDR bytes) and the node's reports."""
+    """
+    The callbacks' side: outputs as (receive time, CDR bytes) and the node's reports.
+
+    The main thread takes the outputs received so far with :meth:`take` (to the recording) while
+    the play goes on; ``n_joint_states`` / ``n_efforts`` count them all.
+    """
 
     def __init__(self, node_name: str):
         self.lock = threading.Lock()
         self.joint_states: List[Tuple[int, bytes]] = []
         self.efforts: List[Tuple[int, bytes]] = []
+        self.n_joint_states = 0
+        self.n_efforts = 0
         self.reports: List[Tuple[int, ReportTotals]] = []  # (report stamp [ns], totals)
         self._name = node_name  # fully qualified; its status is named '<name>: ...'
 
     def on_joint_state(self, data: bytes) -> None:
-        t = time.time_ns()  # decoding happens after the run: the callbacks stay minimal
+        t = time.time_ns()  # decoding happens in the main thread: the callbacks stay minimal
         with self.lock:
             self.joint_states.append((t, data))
+            self.n_joint_states += 1
 
     def on_effort(self, data: bytes) -> None:
         t = time.time_ns()
         with self.lock:
             self.efforts.append((t, data))
+            self.n_efforts += 1
+
+    def take(self) -> Tuple[List[Tuple[int, bytes]], List[Tuple[int, bytes]]]:
+        """Return and forget the outputs received since the last call."""
+        with self.lock:
+            js, ef = self.joint_states, self.efforts
+            self.joint_states, self.efforts = [], []
+        return js, ef
 
     def on_diagnostics(self, msg: Any) -> None:
         stamp_ns = stamps.to_ns(msg.header.stamp)
@@ -173,7 +193,7 @@ class _Recorder:
         """Tell whether the node is idle, nothing pending, every published output received."""
         with self.lock:
             late = [t for s, t in self.reports if s > after_ns]
-            outputs = max(len(self.joint_states), len(self.efforts))
+            outputs = max(self.n_joint_states, self.n_efforts)
         if len(late) < SETTLE_REPORTS:
             return False
         last = late[-SETTLE_REPORTS:]
@@ -197,89 +217,105 @@ def play(
     """
     Play the input messages of ``input_path`` to the node in ``namespace``; record to ``output``.
 
-    The bag's inputs are read under the root names (``/platform/...``) and published under the
-    node's (``<namespace>/platform/...``).
+    The bag is read and published chunk by chunk, and the outputs are written to the recording as
+    they come (bounded memory: the tallies are arrays of 16 bytes per setpoint). The bag's inputs
+    are read under ``<namespace>/platform/...`` when it has them, else under the root names (a bag
+    recorded without a namespace), and published under the node's
+    (``<namespace>/platform/...``); the recording uses the names the inputs were read under.
 
     Waits at most ``discovery_timeout`` s for the node (its subscriptions, its output publishers
     and a first /diagnostics report), and at most ``grace`` s after the last message for the node
     to settle (module docstring). ``node_process`` (a Popen), when given, is watched: if it exits,
     :class:`PlayError`. Every wait is bounded. Stamps are the recorded ones (the node echoes them),
     so the recording compares stamp by stamp with an offline replay or the golden bag; it is
-    written under the root names (``/legs/feedforward``, ``/legs/effort_command``), atomically.
-    Raises :class:`~stewart_dynamics.tools.bags.BagError` for a bad bag, :class:`PlayError` when
-    no node (or more than one) answers.
+    written atomically (``legs/feedforward``, ``legs/effort_command``). Raises
+    :class:`~stewart_dynamics.tools.bags.BagError` for a bad bag, :class:`PlayError` when no node
+    (or more than one) answers,
+    :class:`~stewart_dynamics.tools.replay_output.OutputPathError` for an output that is the
+    input, inside it or containing it.
     """
     ns = topics.normalize_namespace(namespace)
-    wanted = bags.input_topics(input_path)  # the bag's names (root), published into ``ns``
-    msgs = list(bags.read_messages(input_path, wanted))
-    if not msgs:
-        raise bags.BagError(f'{input_path}: the setpoint topics hold no messages')
-    carried = [sent_stamps(m.msg, wanted[m.topic].part) for m in msgs]
-    sent: Set[int] = {s for c in carried for s in c}
-    recorder = _Recorder(f'{ns}/{NODE_NAME}')
-    run = _Session(recorder, wanted, ns, len(msgs), node_process)
-    try:
-        run.wait_for_node(discovery_timeout)
-        baseline = recorder.last_report()[1]
-        sent_at, max_late, wall, t_end = run.publish(msgs, carried, rate_factor, input_path)
-        settled = run.wait_settled(t_end, baseline, grace)
-    finally:
-        run.close()
-    return _report(recorder, msgs, sent, sent_at, baseline, settled, max_late, wall, output)
+    check_output_path(output, [input_path])
+    with PlayInput(input_path, ns) as source:
+        chunks = source.chunks()
+        first = next(chunks, None)  # a bag without input messages: refused before DDS starts
+        if first is None:
+            raise bags.BagError(f'{input_path}: the setpoint topics hold no messages')
+        recorder = _Recorder(f'{ns}/{NODE_NAME}')
+        writer = bags.BagWriter(output, bags.topic_map(topics.OUTPUTS, source.namespace))
+        rec = _Recording(recorder, writer, source.namespace)
+        try:
+            run = _Session(recorder, source.wanted, ns, max(source.total, 1), node_process)
+            try:
+                run.wait_for_node(discovery_timeout)
+                baseline = recorder.last_report()[1]
+                max_late, wall, t_end = run.publish(
+                    itertools.chain([first], chunks), rec, rate_factor, input_path, source.total
+                )
+                settled = run.wait_settled(t_end, baseline, grace, rec.drain)
+            finally:
+                run.close()
+            rec.drain()
+            writer.close()
+        except BaseException:
+            writer.abort()
+            raise
+    return _report(recorder, rec.tally, baseline, settled, max_late, wall, writer.path)
+
+
+class _Recording:
+    """The main thread's side of the recording: outputs to the bag, stamps to the tally."""
+
+    def __init__(self, recorder: _Recorder, writer: Any, namespace: str):
+        self.recorder = recorder
+        self.writer = writer
+        self.tally = PlayTally()
+        self.js_topic, self.ef_topic = (topics.absolute(t, namespace) for t in topics.OUTPUTS)
+
+    def drain(self) -> None:
+        """Write what was received since the last call; note the JointState stamps."""
+        from stewart_dynamics.tools import cdr
+
+        js, ef = self.recorder.take()
+        for t, data in js:
+            self.writer.write_raw(self.js_topic, t, data)
+        for t, data in ef:
+            self.writer.write_raw(self.ef_topic, t, data)
+        if js:
+            st = cdr.decode(topics.JOINT_STATE.type, [d for _, d in js]).stamp
+            self.tally.received(st, np.array([t for t, _ in js], dtype=np.int64))
 
 
 def _report(
     recorder: _Recorder,
-    msgs: Sequence[bags.BagMessage],
-    sent: Set[int],
-    sent_at: Dict[int, int],
+    tally: PlayTally,
     baseline: ReportTotals,
     settled: bool,
     max_late: int,
     wall: float,
     output: PathLike,
 ) -> PlayReport:
-    from rclpy.serialization import deserialize_message
-    from sensor_msgs.msg import JointState
-
     with recorder.lock:
-        js, ef = list(recorder.joint_states), list(recorder.efforts)
+        n_js, n_ef = recorder.n_joint_states, recorder.n_efforts
         last = recorder.reports[-1][1] if recorder.reports else None
-    first_rx: Dict[int, int] = {}
-    duplicates: Set[int] = set()
-    for t, data in js:
-        s = stamps.to_ns(deserialize_message(data, JointState).header.stamp)
-        if s in first_rx:
-            duplicates.add(s)
-        else:
-            first_rx[s] = t
-    root = bags.topic_map(topics.OUTPUTS)
-    js_topic, ef_topic = (topics.absolute(t) for t in topics.OUTPUTS)
-    with bags.BagWriter(output, root) as w:
-        for t, data in js:
-            w.write_raw(js_topic, t, data)
-        for t, data in ef:
-            w.write_raw(ef_topic, t, data)
     totals = last.minus(baseline) if last is not None else None
     lost = 0
     if totals is not None:
-        lost = max(0, totals.published - max(len(js), len(ef)))
+        lost = max(0, totals.published - max(n_js, n_ef))
         lost += totals.counts.get('dropped.middleware_lost', 0)
-    latencies = np.array(
-        [first_rx[s] - sent_at[s] for s in first_rx if s in sent_at], dtype=np.int64
-    )
+    r = tally.results()
     return PlayReport(
-        messages=len(msgs),
-        sent=sorted(sent),
-        received=len(js),
-        effort_commands=len(ef),
-        unanswered=sorted(sent - set(first_rx)),
-        unexpected=sorted(set(first_rx) - sent),
-        duplicates=sorted(duplicates),
+        messages=tally.messages,
+        sent=r['sent'],
+        received=n_js,
+        effort_commands=n_ef,
+        unanswered=r['unanswered'],
+        unexpected=r['unexpected'],
+        duplicates=r['duplicates'],
         totals=totals,
         settled=settled,
         lost=lost,
-        latencies_ns=latencies,
+        latencies_ns=r['latencies_ns'],
         max_lateness_ns=int(max_late),
         output=Path(output),
         wall_s=wall,
@@ -382,42 +418,54 @@ class _Session:
 
     def publish(
         self,
-        msgs: Sequence[bags.BagMessage],
-        carried: Sequence[Sequence[int]],
+        chunks: Iterable[PlayChunk],
+        rec: '_Recording',
         rate_factor: float,
         label: Any,
-    ) -> Tuple[Dict[int, int], int, float, int]:
-        """Publish at the recorded spacing; return (sent_at, worst lateness, wall s, end time)."""
-        log0 = msgs[0].log_time
-        sent_at: Dict[int, int] = {}
-        progress = Progress(f'play: {label}', len(msgs))
+        total: int,
+    ) -> Tuple[int, float, int]:
+        """Publish at the recorded spacing, recording as it goes; (worst lateness, wall s, end)."""
+        progress = Progress(f'play: {label}', total)
         t_start = time.monotonic_ns()
         wall_start = time.time()
         max_late = 0
-        for i, (bm, carries) in enumerate(zip(msgs, carried)):
-            target = t_start + int((bm.log_time - log0) / rate_factor)
-            now = time.monotonic_ns()
-            if target > now:
-                time.sleep((target - now) / 1e9)
-            else:
-                max_late = max(max_late, now - target)
-            t_pub = time.time_ns()  # before publish(): the answer may come before it returns
-            self.pubs[bm.topic].publish(bm.data)
-            for s in carries:
-                sent_at[s] = t_pub  # the last message of a stamp completes its setpoint
-            if i % 100 == 0:
-                progress.update(i)
-                self._alive()
+        log0 = None
+        i = 0
+        for chunk in chunks:
+            if log0 is None:
+                log0 = int(chunk.log_time[0])
+            published = np.zeros(len(chunk), dtype=np.int64)
+            for k, (name, log_time, data) in enumerate(
+                zip(chunk.names, chunk.log_time.tolist(), chunk.data)
+            ):
+                target = t_start + int((log_time - log0) / rate_factor)
+                now = time.monotonic_ns()
+                if target > now:
+                    time.sleep((target - now) / 1e9)
+                else:
+                    max_late = max(max_late, now - target)
+                published[k] = time.time_ns()  # before publish(): the answer may come first
+                self.pubs[name].publish(data)
+                i += 1
+                if i % 100 == 0:
+                    progress.update(i)
+                    self._alive()
+                    rec.drain()
+            rec.tally.sent(chunk, published)
         progress.done()
-        return sent_at, max_late, time.time() - wall_start, time.time_ns()
+        return max_late, time.time() - wall_start, time.time_ns()
 
-    def wait_settled(self, t_end: int, baseline: ReportTotals, grace: float) -> bool:
+    def wait_settled(
+        self, t_end: int, baseline: ReportTotals, grace: float, drain: Any = None
+    ) -> bool:
         """Wait at most ``grace`` s for the node to settle (module docstring)."""
         deadline = time.monotonic() + grace
         while time.monotonic() < deadline:
             if self.recorder.settled(t_end, baseline):
                 return True
             self._alive()
+            if drain is not None:
+                drain()
             time.sleep(0.02)
         return self.recorder.settled(t_end, baseline)
 

@@ -47,7 +47,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Publish the bag's input messages, as recorded, to a running "
         'stewart_feedforward node at their recorded timing (scaled by --rate-factor), record '
         'legs/feedforward and legs/effort_command to OUT, report the counts by reason from the '
-        "node's /diagnostics, unanswered and lost setpoints and the latency.",
+        "node's /diagnostics, unanswered and lost setpoints and the latency. The bag is read "
+        'and the recording written as the play goes (bounded memory). With --namespace NS the '
+        'node is NS/stewart_feedforward and the bag is read under NS/platform/... (or, if it '
+        'has none, the root names); the recording uses the names the bag was read under. An '
+        'output that is the input, inside it or containing it is refused.',
     )
     pl.add_argument('input', help='setpoint bag')
     pl.add_argument('--output', '-o', required=True, help='recording (directory, or .mcap file)')
