@@ -301,3 +301,27 @@ def test_the_trajectory_command_streams_both_message_forms(tmp_path):
     for bag, out in ((three, tmp_path / 'o3'), (traj, tmp_path / 'ot')):
         assert run('replay', bag, '--params', PARAMS, '--output', out) == 0
     assert run('compare', tmp_path / 'ot', tmp_path / 'o3', '--rtol', 0, '--atol', 0) == 0
+
+
+def test_feed_chunk_ignores_other_topics_in_a_chunk(config):
+    from stewart_dynamics.tools.replay import StreamReplay
+
+    s = paper_trajectory(100.0, 0.3)
+    recs = records(as_series(s))
+    recs = [
+        x for k, r in enumerate(recs) for x in ([r, ('/chatter', r[1], b'x')] if k % 2 else [r])
+    ]
+    names = tuple(three_topics()) + ('/chatter',)
+    index = {n: k for k, n in enumerate(names)}
+    chunk = bags.RecordChunk(
+        names,
+        tuple(three_topics().values()) + ('std_msgs/msg/String',),
+        np.array([index[t] for t, _, _ in recs], dtype=np.int32),
+        np.array([t for _, t, _ in recs], dtype=np.int64),
+        [d for _, _, d in recs],
+    )
+    fast = StreamReplay(config)
+    fast.feed_chunk(chunk)
+    out = fast.finish()
+    assert fast.messages == 3 * len(s) and fast.setpoints == len(s)
+    np.testing.assert_array_equal(out.stamps, s.stamps)

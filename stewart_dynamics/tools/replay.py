@@ -102,7 +102,7 @@ class StreamReplay:
         self.messages = 0
         self.input_bytes = 0
         self.distinct = DistinctStamps()
-        self._new_stamps: List[int] = []
+        self._new_stamps: List[np.ndarray] = []
         self.last_log_time: Optional[int] = None
         self.examples: Dict[str, str] = {}
 
@@ -127,7 +127,7 @@ class StreamReplay:
         self.last_log_time = log_time
         if part is not None:
             stamp_ns = stamps.to_ns(msg.header.stamp)
-            self._new_stamps.append(stamp_ns)
+            self._new_stamps.append(np.array([stamp_ns], dtype=np.int64))
             self.pipeline.add_part(
                 part, stamp_ns, msg.header.frame_id, part_values(part, msg), log_time
             )
@@ -136,7 +136,7 @@ class StreamReplay:
 
     def _feed_trajectory(self, log_time: int, msg: Any) -> None:
         start = _trajectory_start(msg, log_time)
-        self._new_stamps.extend(_points(msg, start))
+        self._new_stamps.append(np.asarray(_points(msg, start), dtype=np.int64))
         self.pipeline.expire(log_time)  # the node's timer runs between messages too
         self.pipeline.add_trajectory(msg, start)
 
@@ -175,7 +175,7 @@ class StreamReplay:
             else:
                 values[idx, 0:3] = b.linear
                 values[idx, 3:6] = b.angular
-        self._new_stamps.extend(st[codes[fed] < _TRAJECTORY].tolist())
+        self._new_stamps.append(st[fed[codes[fed] < _TRAJECTORY]])
         log_time = chunk.log_time
         cuts = [int(i) for i in fed if codes[i] == _TRAJECTORY]
         start = 0
@@ -196,7 +196,7 @@ class StreamReplay:
 
     def _flush_stamps(self) -> None:
         if self._new_stamps:
-            self.distinct.add(np.asarray(self._new_stamps, dtype=np.int64))
+            self.distinct.add(np.concatenate(self._new_stamps))
             self._new_stamps = []
 
     def compute(self) -> Outputs:

@@ -148,6 +148,11 @@ class BagWriter:
             (cid,), (seq,), ((_, data),) = ids, seqs, columns
             for k, (t, d) in enumerate(zip(tl, data), seq):
                 add(cid, t, d, t, k)
+        elif len(columns) == 2 and seqs[0] == seqs[1]:  # the replay's rows, unrolled
+            (c0, c1), ((_, d0), (_, d1)) = ids, columns
+            for k, (t, a, b) in enumerate(zip(tl, d0, d1), seqs[0]):
+                add(c0, t, a, t, k)  # channel, log time, data, publish time, sequence
+                add(c1, t, b, t, k)
         else:
             for k, row in enumerate(zip(*(d for _, d in columns))):
                 t = tl[k]
