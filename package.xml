@@ -37,11 +37,11 @@
   <!-- From pip (rosdep's pip installer): mcap_ros2. Its PyPI dependency mcap (also imported by
        the bag tools) has no rosdep key of its own and comes with it. -->
   <exec_depend>mcap-ros2-support</exec_depend>
+  <!-- rosbags (from pip): the bag tools read every rosbag2 shape with it (mcap and sqlite3
+       storage, split, compressed) and use its Jazzy type store as the reference CDR codec. -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
-  <!-- The tests read every bag the tools write with rosbags too (from pip); the package itself
-       does not import it. -->
-  <test_depend>python3-rosbags-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
