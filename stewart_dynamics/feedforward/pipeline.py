@@ -12,8 +12,9 @@ Path of a setpoint (docs/architecture.md)::
 Feeding (stream order, one message at a time): :meth:`FeedforwardPipeline.add_part` (one of the
 three messages of a three-topic setpoint; ``now_ns`` is the receive time: the steady clock in the
 node, the log time in a replay), :meth:`~FeedforwardPipeline.add_parts` (many part messages at
-once, with exactly the decisions of one ``add_part`` each: :mod:`.batching`), :meth:`~FeedforwardPipeline.add_trajectory` (a
-MultiDOFJointTrajectory), :meth:`~FeedforwardPipeline.add_setpoint` (a complete setpoint) and
+once, with exactly the decisions of one ``add_part`` each: :mod:`.batching`),
+:meth:`~FeedforwardPipeline.add_trajectory` (a MultiDOFJointTrajectory),
+:meth:`~FeedforwardPipeline.add_setpoint` (a complete setpoint) and
 :meth:`~FeedforwardPipeline.expire` (timeouts of partial setpoints). Computing (batched):
 :meth:`~FeedforwardPipeline.compute` takes every queued setpoint through the input checks, the
 model in one batch and the output checks, and returns what may be published. Every refusal and drop
