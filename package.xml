@@ -44,8 +44,8 @@
        pip key python3-mujoco-pip, defined for debian and ubuntu only. Its PyPI dependencies
        (mujoco-core, glfw, pyopengl) come with it. -->
   <exec_depend>python3-mujoco-pip</exec_depend>
-  <!-- rosbags (from pip): reads every rosbag2 shape (sqlite3 storage, split and compressed bags)
-       for the bag tools; the tests read every bag the tools write with it too. -->
+  <!-- rosbags (from pip): the bag tools read every rosbag2 shape with it (mcap and sqlite3
+       storage, split, compressed) and use its Jazzy type store as the reference CDR codec. -->
   <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

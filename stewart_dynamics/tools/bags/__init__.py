@@ -34,13 +34,17 @@ from stewart_dynamics.tools.bags.reader import (
     pair_setpoints,
     read_feedforward,
     read_setpoints,
+    select_inputs,
 )
+from stewart_dynamics.tools.bags.records import RecordChunk, SourceWarning
 from stewart_dynamics.tools.bags.schemas import MSGDEFS, TYPE_HASHES
+from stewart_dynamics.tools.bags.source import BagSource
 from stewart_dynamics.tools.bags.writer import BagWriter, write_bag
 
 __all__ = [
     'BagError',
     'BagMessage',
+    'BagSource',
     'BagWriter',
     'FeedforwardSeries',
     'MSGDEFS',
@@ -55,8 +59,11 @@ __all__ = [
     'read_feedforward',
     'read_messages',
     'read_setpoints',
+    'RecordChunk',
+    'select_inputs',
     'resolve_mcap',
     'setpoint_messages',
+    'SourceWarning',
     'time_dict',
     'topic_map',
     'write_bag',

@@ -15,7 +15,9 @@ import os
 from pathlib import Path
 import shutil
 import tempfile
-from typing import Any, Dict, Iterable, Mapping, Optional, Tuple
+from typing import Any, Dict, Iterable, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
 
 from stewart_dynamics.tools.bags.container import BagError, PathLike
 from stewart_dynamics.tools.bags.schemas import MSGDEFS, OFFERED_QOS, TYPE_HASHES
@@ -111,6 +113,56 @@ class BagWriter:
         self._counts[topic] += 1
         self._t_min = log_time if self._t_min is None else min(self._t_min, log_time)
         self._t_max = log_time if self._t_max is None else max(self._t_max, log_time)
+
+    def write_batch(self, topic: str, log_times: Any, payloads: Sequence[bytes]) -> None:
+        """
+        Write N already serialised messages of ``topic`` (e.g. from the vectorised codec).
+
+        ``log_times`` (N,) int [ns] (also the publish times). The MCAP writer streams: chunks go to
+        disk as they fill, so memory stays bounded whatever the bag length.
+        """
+        self.write_rows(log_times, [(topic, payloads)])
+
+    def write_rows(
+        self, log_times: Any, columns: Sequence[Tuple[str, Sequence[bytes]]]
+    ) -> None:
+        """
+        Write N rows of already serialised messages: row k is one message of each column.
+
+        ``log_times`` (N,) int [ns] (also the publish times); ``columns``: ``(topic, N
+        payloads)`` pairs, written in this order within a row (e.g. a JointState and an effort
+        command per setpoint, as the node publishes them).
+        """
+        times = np.asarray(log_times, dtype=np.int64).reshape(-1)
+        n = times.shape[0]
+        for topic, payloads in columns:
+            if len(payloads) != n:
+                raise ValueError(f'{n} log times for {len(payloads)} payloads of {topic}')
+        if n == 0 or not columns:
+            return
+        add = self._writer.add_message
+        ids = [self._channels[t] for t, _ in columns]
+        seqs = [self._counts[t] for t, _ in columns]
+        tl = times.tolist()
+        if len(columns) == 1:
+            (cid,), (seq,), ((_, data),) = ids, seqs, columns
+            for k, (t, d) in enumerate(zip(tl, data), seq):
+                add(cid, t, d, t, k)
+        elif len(columns) == 2 and seqs[0] == seqs[1]:  # the replay's rows, unrolled
+            (c0, c1), ((_, d0), (_, d1)) = ids, columns
+            for k, (t, a, b) in enumerate(zip(tl, d0, d1), seqs[0]):
+                add(c0, t, a, t, k)  # channel, log time, data, publish time, sequence
+                add(c1, t, b, t, k)
+        else:
+            for k, row in enumerate(zip(*(d for _, d in columns))):
+                t = tl[k]
+                for cid, seq, d in zip(ids, seqs, row):
+                    add(cid, t, d, t, seq + k)  # channel, log time, data, publish time, sequence
+        for topic, _ in columns:
+            self._counts[topic] += n
+        lo, hi = int(times.min()), int(times.max())
+        self._t_min = lo if self._t_min is None else min(self._t_min, lo)
+        self._t_max = hi if self._t_max is None else max(self._t_max, hi)
 
     def _metadata(self) -> dict:
         n = sum(self._counts.values())
