@@ -13,6 +13,7 @@ from types import SimpleNamespace
 
 from node_helpers import make_setpoint, NAMESPACE
 import numpy as np
+import pytest
 from stewart_dynamics.core.model import InverseDynamicsResult
 from stewart_dynamics.core.parameters import PARAMETER_SPECS
 from stewart_dynamics.feedforward import stamps
@@ -305,6 +306,77 @@ def test_the_node_counts_polled_losses_in_its_diagnostics():
         )
         node._on_diagnostics_timer()  # nothing new
         assert node._statistics.dropped['middleware_lost'] == 3 and len(logged) == 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+class FakeQueue:
+    """A subscription handle whose take_message pops queued ``(message, received ns)`` pairs."""
+
+    def __init__(self, items=()):
+        self.items = list(items)
+        self.takes = 0
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def take_message(self, msg_type, raw):
+        self.takes += 1
+        if not self.items:
+            return None
+        msg, received_ns = self.items.pop(0)
+        return msg, {'received_timestamp': received_ns}
+
+
+def _drain_node(context):
+    from stewart_dynamics.ros.node import FeedforwardNode
+
+    node = FeedforwardNode(context=context, namespace=f'{NAMESPACE}_drain')
+    published = []
+    node._joint_state_pub = SimpleNamespace(
+        publish=lambda m: published.append(stamps.to_ns(m.header.stamp))
+    )
+    node._effort_pub = SimpleNamespace(publish=lambda m: None)
+    return node, published
+
+
+@pytest.mark.parametrize('behind', [False, True])
+def test_the_drain_takes_what_a_setpoint_lacks_and_clears_a_backlog(behind):
+    """In time: one setpoint per callback, one empty take at most; behind: the whole backlog."""
+    import time
+
+    import rclpy
+
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    node = None
+    try:
+        node, published = _drain_node(context)
+        t0 = 1_700_000_000 * 10**9
+        sps = [make_setpoint(t0 + k * 10**6, k) for k in range(5)]
+        msgs = [
+            dict(zip(('pose', 'twist', 'accel'), messages.setpoint_messages(sp, ''))) for sp in sps
+        ]
+        received = time.time_ns() - (10**9 if behind else 0)  # waited 1 s, or just now
+        queues = {
+            part: FakeQueue([(m[part], received) for m in msgs[1:]] if part == 'pose' else [])
+            for part in ('pose', 'twist', 'accel')
+        }
+        for part in ('twist', 'accel'):
+            queues[part].items = [(m[part], received) for m in msgs]
+        node._takers = {part: (q, None) for part, q in queues.items()}
+        node._on_part('pose', msgs[0]['pose'])  # the executor hands over the first pose
+        if behind:
+            assert published == [sp.stamp_ns for sp in sps]  # one callback, every setpoint
+            assert [q.takes for q in queues.values()] == [5, 5, 5]  # and one empty pose take
+        else:
+            assert published == [sps[0].stamp_ns]  # the executor delivers the next pose
+            assert [q.takes for q in queues.values()] == [0, 1, 1]  # only what it lacked
     finally:
         if node is not None:
             node.destroy_node()

@@ -24,7 +24,7 @@ from __future__ import annotations
 import functools
 import sys
 import time
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
@@ -49,8 +49,13 @@ __all__ = ['FeedforwardNode', 'StartupError', 'ThrottledWarnings', 'main']
 
 #: Period of the /diagnostics message [s] (diagnostic_updater's default).
 DIAGNOSTICS_PERIOD_S = 1.0
-#: Rounds of the queue drain per executor callback (a bound, so a flood still lets timers run).
-MAX_DRAIN_PER_CALLBACK = 50
+#: Messages one executor callback takes from the queues at most (so a flood still lets the
+#: timer and the parameter services run): 50 setpoints of three parts.
+MAX_TAKES_PER_CALLBACK = 150
+#: A part that waited longer than this in its queue (the middleware's receive time against the
+#: system clock) means the node is behind: the callback then clears the backlog [s].
+BACKLOG_S = 0.002
+BACKLOG_NS = int(BACKLOG_S * 1e9)
 #: At most one warning per refusal/drop reason per this period [s]; the others are counted.
 WARN_THROTTLE_S = 1.0
 #: Depth of the /diagnostics publisher (KEEP_LAST).
@@ -228,21 +233,41 @@ class FeedforwardNode(Node):
     # inputs: executor callbacks
     # ------------------------------------------------------------------------------------
     def _on_part(self, part: str, msg: Any) -> None:
-        """Add the part, take the parts its setpoint still lacks from their queues, publish."""
-        self._drain_parts(self._add_part(part, msg))
+        """
+        Add the part, take the parts its setpoint still lacks, publish; catch up if behind.
+
+        A part taken by the drain that waited in its queue longer than :data:`BACKLOG_S` means
+        the node is behind (a scheduling stall): then the callback also takes the next message of
+        its own topic, and so on, so that one executor pass clears a backlog, at most
+        :data:`MAX_TAKES_PER_CALLBACK` messages, and one ``compute()`` answers all of it.
+        """
+        budget = [MAX_TAKES_PER_CALLBACK]
+        stamp_ns = self._add_part(part, msg)
+        while self._drain_parts(stamp_ns, budget) > BACKLOG_NS and budget[0] > 0:
+            taken = self._take(part, budget)
+            if taken is None:
+                break
+            stamp_ns = self._add_part(part, taken[0])
         self._publish(self._pipeline.compute())
 
     def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
         """Add the trajectory and the ones already queued behind it, publish."""
         self._add_trajectory(msg)
         handle, msg_type = self._trajectory_sub.handle, self._trajectory_sub.msg_type
-        for _ in range(MAX_DRAIN_PER_CALLBACK):
+        for _ in range(MAX_TAKES_PER_CALLBACK):
             with handle:
                 taken = handle.take_message(msg_type, False)
             if taken is None:
                 break
             self._add_trajectory(taken[0])
         self._publish(self._pipeline.compute())
+
+    def _take(self, part: str, budget: List[int]) -> Optional[Tuple[Any, Dict[str, Any]]]:
+        """Take one message of ``part`` from its queue: ``(message, info)`` or None if empty."""
+        budget[0] -= 1
+        handle, msg_type = self._takers[part]
+        with handle:
+            return handle.take_message(msg_type, False)
 
     def _add_part(self, part: str, msg: Any) -> int:
         header = msg.header
@@ -258,7 +283,7 @@ class FeedforwardNode(Node):
             start_ns = self._now_ns()
         self._pipeline.add_trajectory(msg, start_ns)
 
-    def _drain_parts(self, stamp_ns: int) -> None:
+    def _drain_parts(self, stamp_ns: int, budget: List[int]) -> int:
         """
         Take from the queues only the parts the setpoint stamped ``stamp_ns`` still lacks.
 
@@ -267,24 +292,27 @@ class FeedforwardNode(Node):
         ``take_message`` call the executor uses, serves a setpoint in one executor pass; an empty
         queue ends the drain (the executor delivers that part when it comes), and a queue that
         held a part of another stamp makes the next round look for that one. Order within a
-        topic is kept; across topics it does not matter (parts are joined by stamp).
+        topic is kept; across topics it does not matter (parts are joined by stamp). ``budget``:
+        messages this callback may still take. Returns how long the last part taken had waited
+        in its queue [ns] (0 if none was taken).
         """
-        pipeline, takers = self._pipeline, self._takers
-        for _ in range(MAX_DRAIN_PER_CALLBACK):
+        pipeline = self._pipeline
+        waited_ns = 0
+        while budget[0] > 0:
             missing = pipeline.missing_parts(stamp_ns)
             if not missing:
-                return
+                break
             took = None
             for part in missing:
-                handle, msg_type = takers[part]
-                with handle:
-                    taken = handle.take_message(msg_type, False)
+                taken = self._take(part, budget)
                 if taken is not None:
                     took = self._add_part(part, taken[0])
+                    waited_ns = time.time_ns() - taken[1]['received_timestamp']
             if took is None:
-                return
+                break
             if not pipeline.missing_parts(stamp_ns):
                 stamp_ns = took
+        return waited_ns
 
     # outputs
     # ---------------------------------------------------------------------------------------
