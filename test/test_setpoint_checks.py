@@ -66,6 +66,8 @@ def check_output(lengths, rates, accelerations, forces, condition, limits):
         np.atleast_2d(accelerations),
         np.atleast_2d(forces),
         np.atleast_1d(condition),
+        np.zeros((1, 6)),
+        np.zeros((1, 6)),
         limits,
     )
     if rejection is not None:
@@ -199,7 +201,16 @@ def test_output_rejections_batch_and_leg_named(model):
     pos = np.array([[0, 0, 0.78], [0, 0, 1.3], [0, 0, 0.8]])
     q = np.tile([0.0, 0, 0, 1], (3, 1))
     r = model.inverse_dynamics(pos, q, z, z, z, z)
-    out = output_rejections(r.lengths, r.rates, r.accelerations, r.forces, r.condition, LIMITS)
+    out = output_rejections(
+        r.lengths,
+        r.rates,
+        r.accelerations,
+        r.forces,
+        r.condition,
+        r.base_joint_angles,
+        r.platform_joint_angles,
+        LIMITS,
+    )
     assert out[0] is None and out[2] is None
     assert out[1].reason == REJECT_LEG_LENGTH_LIMITS and 'leg 1 ' in out[1].detail
 
@@ -242,8 +253,9 @@ def _random_batch(rng, n):
     lengths = rng.uniform(0.7, 1.0, (n, 6))
     rates, accelerations, forces = (rng.normal(0, 1, (n, 6)) for _ in range(3))
     condition = rng.uniform(1, 50, n)
+    base, platform = rng.uniform(0, 0.7, (n, 6)), rng.uniform(0, 1.0, (n, 6))
     for k in range(n):
-        case = rng.integers(0, 40)  # 6 bad cases in 40: small batches often pass
+        case = rng.integers(0, 40)  # 7 bad cases in 40: small batches often pass
         if case == 0:
             values[k, rng.integers(0, 19)] = rng.choice([math.nan, math.inf, -math.inf])
         elif case == 1:
@@ -256,7 +268,11 @@ def _random_batch(rng, n):
             condition[k] = rng.choice([150.0, math.inf, math.nan, -math.inf])
         elif case == 5:
             (rates, accelerations, forces)[rng.integers(0, 3)][k, 0] = math.nan
-    return values, frames, (lengths, rates, accelerations, forces, condition)
+        elif case == 6:
+            (base, platform)[rng.integers(0, 2)][k, rng.integers(0, 6)] = rng.choice(
+                [0.9, 1.2, math.nan]
+            )
+    return values, frames, (lengths, rates, accelerations, forces, condition, base, platform)
 
 
 def _as_list(rejections):
@@ -268,7 +284,7 @@ def test_small_batches_decide_as_the_numpy_checks(monkeypatch, n):
     """The plain Python pass/fail of a small batch never changes a decision or a value."""
     from stewart_dynamics.feedforward import checks
 
-    limits = OutputLimits(0.6, 1.1, 100.0)
+    limits = OutputLimits(0.6, 1.1, 100.0, 0.8, 1.1)
     rng = np.random.default_rng(n)
     passed = failed = 0
     for _ in range(300):

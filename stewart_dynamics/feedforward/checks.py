@@ -6,7 +6,8 @@ offline replay alike, so both refuse exactly the same setpoints for the same rea
 (:mod:`~stewart_dynamics.feedforward.reasons`).
 
 Check order (the first failing check gives the reason): input - ``wrong_frame``, ``non_finite``,
-``bad_quaternion``; output - ``non_finite_output``, ``leg_length_limits``, ``conditioning``.
+``bad_quaternion``; output - ``non_finite_output``, ``leg_length_limits``, ``joint_limit``,
+``conditioning``.
 
 Conventions: quaternions are (x, y, z, w), ROS order. An empty ``frame_id`` counts as
 ``base_frame`` (a ROS publisher that does not fill the header). A quaternion whose norm differs
@@ -29,6 +30,7 @@ from stewart_dynamics.feedforward.reasons import (
     REJECT_BAD_QUATERNION,
     REJECT_CONDITIONING,
     REJECT_DUPLICATE_STAMP,
+    REJECT_JOINT_LIMIT,
     REJECT_LEG_LENGTH_LIMITS,
     REJECT_NON_FINITE,
     REJECT_NON_FINITE_OUTPUT,
@@ -51,6 +53,10 @@ __all__ = [
 
 #: Default leg length limits [min, max] of l_i [m]; the paper's home pose has l_i = 0.83 m.
 DEFAULT_LEG_LENGTH_LIMITS = (0.6, 1.1)
+#: Default largest admissible passive joint angles [rad]: 45 deg at the base (U) joints, 60 deg at
+#: the platform (S) joints (docs/drive.md, "Joint limits": the default geometry's workspace).
+DEFAULT_BASE_MAX_ANGLE = math.radians(45.0)
+DEFAULT_PLATFORM_MAX_ANGLE = math.radians(60.0)
 #: Default largest admissible conditioning of J^-1 [-].
 DEFAULT_MAX_CONDITION_NUMBER = 100.0
 #: A batch of at most this many setpoints (the node's usual batch is one) first tries a pass/fail
@@ -79,6 +85,28 @@ CHECK_PARAMETER_SPECS: Tuple[ParameterSpec, ...] = (
         '>= 1, large near singularities) [-]; a setpoint above it is refused.',
         min_value=1.0,
     ),
+    ParameterSpec(
+        'joint_limits.base_max_angle',
+        'double',
+        DEFAULT_BASE_MAX_ANGLE,
+        'Largest admissible base (U) joint angle of every leg [rad]: the angle between the leg '
+        'direction n_i (A_i to B_i, in R_b) and the joint axis a_i (geometry.base_joint_axes, '
+        'R_b); a setpoint with any angle above it is refused (joint_limit). pi: no limit.',
+        min_value=0.0,
+        max_value=math.pi,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'joint_limits.platform_max_angle',
+        'double',
+        DEFAULT_PLATFORM_MAX_ANGLE,
+        'Largest admissible platform (S) joint angle of every leg [rad]: the angle between n_i '
+        'and R c_i (c_i = geometry.platform_joint_axes in R_p, R the platform orientation), '
+        'both in R_b; a setpoint with any angle above it is refused (joint_limit). pi: no limit.',
+        min_value=0.0,
+        max_value=math.pi,
+        exclusive_min=True,
+    ),
 )
 _SPECS = {s.name: s for s in CHECK_PARAMETER_SPECS}
 
@@ -86,23 +114,27 @@ _SPECS = {s.name: s for s in CHECK_PARAMETER_SPECS}
 @dataclass(frozen=True)
 class OutputLimits:
     """
-    Limits of the output checks: leg lengths and conditioning.
+    Limits of the output checks: leg lengths, conditioning and passive joint angles.
 
-    ``leg_length_min`` < ``leg_length_max`` [m]; ``max_condition_number`` >= 1 [-]. Build from
-    parameter values with :meth:`from_parameters`.
+    ``leg_length_min`` < ``leg_length_max`` [m]; ``max_condition_number`` >= 1 [-];
+    ``base_max_angle`` (U joints) and ``platform_max_angle`` (S joints) in (0, pi] [rad] (pi
+    admits every angle: the angles are in [0, pi]). Build from parameter values with
+    :meth:`from_parameters`.
     """
 
     leg_length_min: float
     leg_length_max: float
     max_condition_number: float
+    base_max_angle: float = math.pi
+    platform_max_angle: float = math.pi
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, Any]) -> 'OutputLimits':
         """
-        Validate ``leg_length_limits`` and ``max_condition_number`` (missing: the defaults).
+        Validate the limits: ``leg_length_limits``, ``max_condition_number``, ``joint_limits.*``.
 
-        Raises ``ParameterError`` naming the parameter (the rules of :data:`CHECK_PARAMETER_SPECS`,
-        and l_min < l_max).
+        A missing name takes its default. Raises ``ParameterError`` naming the parameter (the rules
+        of :data:`CHECK_PARAMETER_SPECS`, and l_min < l_max).
         """
         spec = _SPECS['leg_length_limits']
         lo, hi = coerce_value(spec, values.get(spec.name, spec.default))
@@ -110,8 +142,15 @@ class OutputLimits:
             raise ParameterError(
                 spec.name, f'must satisfy 0 < min < max [m], got [{lo:g}, {hi:g}]'
             )
-        spec = _SPECS['max_condition_number']
-        return cls(lo, hi, coerce_value(spec, values.get(spec.name, spec.default)))
+        rest = [
+            coerce_value(spec, values.get(spec.name, spec.default))
+            for spec in (
+                _SPECS['max_condition_number'],
+                _SPECS['joint_limits.base_max_angle'],
+                _SPECS['joint_limits.platform_max_angle'],
+            )
+        ]
+        return cls(lo, hi, *rest)
 
 
 def input_rejections(
@@ -197,18 +236,25 @@ def output_rejections(
     accelerations: np.ndarray,
     forces: np.ndarray,
     condition: np.ndarray,
+    base_joint_angles: np.ndarray,
+    platform_joint_angles: np.ndarray,
     limits: OutputLimits,
 ) -> List[Optional[SetpointRejected]]:
     """
     Check N model results; return per setpoint ``None`` (publishable) or the first failing check.
 
-    Inputs: (N, 6) lengths [m], rates [m/s], accelerations [m/s^2], forces [N], (N,) condition.
-    Checks in order: ``non_finite_output``, ``leg_length_limits``, ``conditioning``.
+    Inputs: (N, 6) lengths [m], rates [m/s], accelerations [m/s^2], forces [N], (N,) condition
+    [-], (N, 6) base (U) and platform (S) joint angles [rad] (the core's ``base_joint_angles``,
+    ``platform_joint_angles``). Checks in order: ``non_finite_output``, ``leg_length_limits``,
+    ``joint_limit`` (an angle above ``base_max_angle`` / ``platform_max_angle``; the detail names
+    the leg and the joint, the base joints of legs 1..6 first), ``conditioning``.
     """
     lengths = np.atleast_2d(np.asarray(lengths, dtype=float))
     condition = np.atleast_1d(np.asarray(condition, dtype=float))
+    base = np.atleast_2d(np.asarray(base_joint_angles, dtype=float))
+    platform = np.atleast_2d(np.asarray(platform_joint_angles, dtype=float))
     if lengths.shape[0] <= SMALL_BATCH and _all_outputs_pass(
-        lengths, rates, accelerations, forces, condition, limits
+        lengths, rates, accelerations, forces, condition, base, platform, limits
     ):
         return [None] * lengths.shape[0]
     finite = (
@@ -217,18 +263,25 @@ def output_rejections(
         & np.isfinite(np.atleast_2d(accelerations)).all(1)
         & np.isfinite(np.atleast_2d(forces)).all(1)
         & np.isfinite(condition)
+        & np.isfinite(base).all(1)
+        & np.isfinite(platform).all(1)
     )
     inside = (lengths >= limits.leg_length_min) & (lengths <= limits.leg_length_max)
+    base_ok = base <= limits.base_max_angle
+    platform_ok = platform <= limits.platform_max_angle
     conditioned = condition <= limits.max_condition_number
     out: List[Optional[SetpointRejected]] = [None] * lengths.shape[0]
-    if finite.all() and inside.all() and conditioned.all():  # fast path: everything passes
+    if (
+        finite.all() and inside.all() and base_ok.all() and platform_ok.all()
+        and conditioned.all()
+    ):  # fast path: everything passes
         return out
     for k in range(lengths.shape[0]):
         if not finite[k]:
             out[k] = SetpointRejected(
                 REJECT_NON_FINITE_OUTPUT,
-                'the model returned a non-finite length, rate, acceleration, force or '
-                'condition number',
+                'the model returned a non-finite length, rate, acceleration, force, '
+                'condition number or joint angle',
             )
         elif not inside[k].all():
             i = int(np.flatnonzero(~inside[k])[0])
@@ -237,6 +290,8 @@ def output_rejections(
                 f'leg {i + 1} length {lengths[k, i]:.6g} m is outside leg_length_limits '
                 f'[{limits.leg_length_min:g}, {limits.leg_length_max:g}] m',
             )
+        elif not (base_ok[k].all() and platform_ok[k].all()):
+            out[k] = _joint_limit_rejection(base[k], platform[k], base_ok[k], limits)
         elif not conditioned[k]:
             out[k] = SetpointRejected(
                 REJECT_CONDITIONING,
@@ -247,18 +302,44 @@ def output_rejections(
     return out
 
 
+def _joint_limit_rejection(
+    base: np.ndarray, platform: np.ndarray, base_ok: np.ndarray, limits: OutputLimits
+) -> SetpointRejected:
+    """Name the first joint above its limit: the base (U) joints of legs 1..6, then the S ones."""
+    if not base_ok.all():
+        i = int(np.flatnonzero(~base_ok)[0])
+        angle, joint, name, limit = base[i], 'base (U)', 'base_max_angle', limits.base_max_angle
+    else:
+        i = int(np.flatnonzero(~(platform <= limits.platform_max_angle))[0])
+        angle, joint, name = platform[i], 'platform (S)', 'platform_max_angle'
+        limit = limits.platform_max_angle
+    return SetpointRejected(
+        REJECT_JOINT_LIMIT,
+        f'leg {i + 1} {joint} joint angle {angle:.6g} rad ({math.degrees(angle):.4g} deg) is '
+        f'above joint_limits.{name} {limit:.6g} rad ({math.degrees(limit):.4g} deg)',
+    )
+
+
 def _all_outputs_pass(
     lengths: np.ndarray,
     rates: np.ndarray,
     accelerations: np.ndarray,
     forces: np.ndarray,
     condition: np.ndarray,
+    base: np.ndarray,
+    platform: np.ndarray,
     limits: OutputLimits,
 ) -> bool:
     """Tell in plain Python whether every output check passes (see :data:`SMALL_BATCH`)."""
     lo, hi = limits.leg_length_min, limits.leg_length_max
     values = lengths.ravel().tolist()
     if not all(lo <= x <= hi for x in values):  # False for NaN, and so for infinities
+        return False
+    top = limits.base_max_angle
+    if not all(x <= top for x in base.ravel().tolist()):  # False for NaN
+        return False
+    top = limits.platform_max_angle
+    if not all(x <= top for x in platform.ravel().tolist()):
         return False
     conditions = condition.tolist()
     if not all(math.isfinite(c) and c <= limits.max_condition_number for c in conditions):

@@ -22,6 +22,7 @@ __all__ = [
     'REJECT_MODEL_ERROR',
     'REJECT_NON_FINITE_OUTPUT',
     'REJECT_LEG_LENGTH_LIMITS',
+    'REJECT_JOINT_LIMIT',
     'REJECT_CONDITIONING',
     'REJECT_REASONS',
     'DROP_TIMEOUT',
@@ -51,6 +52,8 @@ REJECT_MODEL_ERROR = 'model_error'
 REJECT_NON_FINITE_OUTPUT = 'non_finite_output'
 #: A leg length l_i outside ``leg_length_limits``.
 REJECT_LEG_LENGTH_LIMITS = 'leg_length_limits'
+#: A passive joint angle above ``joint_limits.base_max_angle`` (U) or ``platform_max_angle`` (S).
+REJECT_JOINT_LIMIT = 'joint_limit'
 #: The inverse Jacobian's conditioning is above ``max_condition_number`` (near a singularity).
 REJECT_CONDITIONING = 'conditioning'
 
@@ -65,6 +68,7 @@ REJECT_REASONS: Tuple[str, ...] = (
     REJECT_MODEL_ERROR,
     REJECT_NON_FINITE_OUTPUT,
     REJECT_LEG_LENGTH_LIMITS,
+    REJECT_JOINT_LIMIT,
     REJECT_CONDITIONING,
 )
 
