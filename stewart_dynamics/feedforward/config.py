@@ -81,6 +81,28 @@ NODE_PARAMETER_SPECS: Tuple[ParameterSpec, ...] = (
         True,
         'Publish legs/effort_command (std_msgs/Float64MultiArray, the six forces Gamma_i [N]).',
     ),
+    ParameterSpec(
+        'outputs.motor_feedforward',
+        'bool',
+        False,
+        'Publish motors/feedforward (sensor_msgs/JointState, names actuator.joint_names: '
+        'position = motor angle theta [rad], velocity = omega [rad/s], effort = motor torque '
+        'tau [N m]; the stamp of legs/feedforward).',
+    ),
+    ParameterSpec(
+        'outputs.motor_effort_command',
+        'bool',
+        False,
+        'Publish motors/effort_command (std_msgs/Float64MultiArray, the six motor torques tau '
+        '[N m]).',
+    ),
+    ParameterSpec(
+        'outputs.motor_current_command',
+        'bool',
+        False,
+        'Publish motors/current_command (std_msgs/Float64MultiArray, the six motor currents '
+        'tau / torque_constant [A]).',
+    ),
 )
 
 #: Every parameter the node declares, each name once.
@@ -106,8 +128,10 @@ class FeedforwardConfig:
 
     ``values``: the flat parameter dict it was built from (every name of :data:`ALL_PARAMETERS`);
     ``params`` / ``model``: the core; ``limits``: output checks; ``sync_capacity`` [-],
-    ``sync_timeout_ns`` [ns]; ``publish_joint_state``, ``publish_effort_command``: output switches;
-    ``setpoint_qos_depth`` [messages]. Never half-applied.
+    ``sync_timeout_ns`` [ns]; ``publish_joint_state``, ``publish_effort_command``,
+    ``publish_motor_feedforward``, ``publish_motor_effort_command``,
+    ``publish_motor_current_command``: output switches; ``setpoint_qos_depth`` [messages]. Never
+    half-applied.
     """
 
     values: Dict[str, Any]
@@ -118,6 +142,9 @@ class FeedforwardConfig:
     sync_timeout_ns: int
     publish_joint_state: bool
     publish_effort_command: bool
+    publish_motor_feedforward: bool
+    publish_motor_effort_command: bool
+    publish_motor_current_command: bool
     setpoint_qos_depth: int
 
     @classmethod
@@ -158,6 +185,9 @@ class FeedforwardConfig:
             sync_timeout_ns=int(round(node['sync.timeout'] * 1e9)),
             publish_joint_state=node['outputs.joint_state'],
             publish_effort_command=node['outputs.effort_command'],
+            publish_motor_feedforward=node['outputs.motor_feedforward'],
+            publish_motor_effort_command=node['outputs.motor_effort_command'],
+            publish_motor_current_command=node['outputs.motor_current_command'],
             setpoint_qos_depth=node['qos.setpoint_depth'],
         )
 

@@ -219,13 +219,23 @@ class FeedforwardPipeline:
             result.accelerations,
             result.forces,
             result.condition,
+            result.base_joint_angles,
+            result.platform_joint_angles,
             cfg.limits,
         )
         published = self._indices_kept([queue[k] for k in keep], rejected)
         if len(published) != len(keep):
             result = take_rows(result, published)
             keep = [keep[k] for k in published]
-        self.statistics.record_published(compute_ns, result.lengths, result.condition)
+        self.statistics.record_published(
+            compute_ns,
+            result.lengths,
+            result.condition,
+            result.base_joint_angles,
+            result.platform_joint_angles,
+            result.motor_torques,
+            result.motor_velocities,
+        )
         stamps_ = np.fromiter((queue[k].stamp_ns for k in keep), dtype=np.int64, count=len(keep))
         return Outputs(stamps_, result)
 

@@ -46,6 +46,10 @@ class _Window:
     leg_min: float = math.inf
     leg_max: float = -math.inf
     worst_condition: float = -math.inf
+    worst_base_angle: float = -math.inf
+    worst_platform_angle: float = -math.inf
+    peak_motor_torque: float = -math.inf
+    peak_motor_speed: float = -math.inf
     rejected: int = 0
     dropped: int = 0
 
@@ -58,7 +62,9 @@ class FeedforwardStatistics:
     Totals: ``published``, ``rejected[reason]`` (:data:`REJECT_REASONS`), ``dropped[reason]``
     (:data:`DROP_REASONS`), ``parameter_updates`` and ``parameter_refusals``; ``last_error``. The
     window (reset by :meth:`report`) holds the rate, compute time per setpoint [ns],
-    stamp-to-publish latency [ns], leg length range [m] and worst conditioning [-].
+    stamp-to-publish latency [ns], leg length range [m], worst conditioning [-], the largest base
+    (U) and platform (S) joint angles [rad], the peak |motor torque| [N m] and |motor speed|
+    [rad/s].
     """
 
     published: int = 0
@@ -70,12 +76,22 @@ class FeedforwardStatistics:
     window: _Window = field(default_factory=_Window)
 
     def record_published(
-        self, compute_ns: int, lengths: np.ndarray, condition: np.ndarray
+        self,
+        compute_ns: int,
+        lengths: np.ndarray,
+        condition: np.ndarray,
+        base_joint_angles: Optional[np.ndarray] = None,
+        platform_joint_angles: Optional[np.ndarray] = None,
+        motor_torques: Optional[np.ndarray] = None,
+        motor_velocities: Optional[np.ndarray] = None,
     ) -> None:
         """
         Count M published setpoints computed in ``compute_ns`` [ns] in all.
 
-        ``lengths`` (M, 6) [m] and ``condition`` (M,) [-] feed the window's range and worst value.
+        ``lengths`` (M, 6) [m] and ``condition`` (M,) [-] feed the window's range and worst value;
+        the (M, 6) joint angles [rad], motor torques [N m] and motor speeds [rad/s] (the core's
+        result fields) its worst angles and peaks (the pipeline passes them all; one not given
+        reads ``n/a`` in the report).
         """
         m = int(np.shape(condition)[0])
         if m == 0:
@@ -89,6 +105,16 @@ class FeedforwardStatistics:
         w.leg_min = min(w.leg_min, float(lengths.min()))
         w.leg_max = max(w.leg_max, float(lengths.max()))
         w.worst_condition = max(w.worst_condition, float(condition.max()))
+        if base_joint_angles is not None:
+            w.worst_base_angle = max(w.worst_base_angle, float(np.max(base_joint_angles)))
+        if platform_joint_angles is not None:
+            w.worst_platform_angle = max(
+                w.worst_platform_angle, float(np.max(platform_joint_angles))
+            )
+        if motor_torques is not None:
+            w.peak_motor_torque = max(w.peak_motor_torque, float(np.abs(motor_torques).max()))
+        if motor_velocities is not None:
+            w.peak_motor_speed = max(w.peak_motor_speed, float(np.abs(motor_velocities).max()))
 
     def record_latency(self, latency_ns: int) -> None:
         """Record the stamp-to-publish latency [ns] of one published setpoint (node only)."""
@@ -144,6 +170,13 @@ class FeedforwardStatistics:
             ('leg length min [m]', f'{w.leg_min:.6f}' if n else 'n/a'),
             ('leg length max [m]', f'{w.leg_max:.6f}' if n else 'n/a'),
             ('worst conditioning [-]', f'{w.worst_condition:.4g}' if n else 'n/a'),
+            ('worst base joint angle [rad]', _max_text(w.worst_base_angle, 1.0)),
+            ('worst base joint angle [deg]', _max_text(w.worst_base_angle, _DEG)),
+            ('worst platform joint angle [rad]', _max_text(w.worst_platform_angle, 1.0)),
+            ('worst platform joint angle [deg]', _max_text(w.worst_platform_angle, _DEG)),
+            ('peak motor torque [N m]', _max_text(w.peak_motor_torque, 1.0)),
+            ('peak motor speed [rad/s]', _max_text(w.peak_motor_speed, 1.0)),
+            ('peak motor speed [rpm]', _max_text(w.peak_motor_speed, _RPM)),
             ('rejected in period', str(w.rejected)),
             ('dropped partial setpoints in period', str(w.dropped)),
             (KEY_PENDING, str(pending)),
@@ -161,6 +194,16 @@ class FeedforwardStatistics:
             level = LEVEL_OK
             message = 'ok' if n else 'ok, no setpoints'
         return level, message, values
+
+
+_DEG = 180.0 / math.pi
+#: [rad/s] -> [rpm]
+_RPM = 60.0 / (2.0 * math.pi)
+
+
+def _max_text(value: float, scale: float) -> str:
+    """Format a window maximum times ``scale`` (``n/a`` when nothing was recorded)."""
+    return f'{value * scale:.6g}' if value > -math.inf else 'n/a'
 
 
 @dataclass(frozen=True)

@@ -21,10 +21,14 @@ __all__ = [
     'TRAJECTORY',
     'JOINT_STATE',
     'EFFORT_COMMAND',
+    'MOTOR_FEEDFORWARD',
+    'MOTOR_EFFORT_COMMAND',
+    'MOTOR_CURRENT_COMMAND',
     'DIAGNOSTICS',
     'SETPOINT_PARTS',
     'INPUTS',
     'OUTPUTS',
+    'MOTOR_OUTPUTS',
     'absolute',
     'normalize_namespace',
 ]
@@ -53,13 +57,24 @@ TRAJECTORY = Topic(
 )
 JOINT_STATE = Topic('legs/feedforward', 'sensor_msgs/msg/JointState', 'out')
 EFFORT_COMMAND = Topic('legs/effort_command', 'std_msgs/msg/Float64MultiArray', 'out')
+#: The drive model's outputs (docs/drive.md): motor angle, speed, torque; torque and current.
+MOTOR_FEEDFORWARD = Topic('motors/feedforward', 'sensor_msgs/msg/JointState', 'out')
+MOTOR_EFFORT_COMMAND = Topic('motors/effort_command', 'std_msgs/msg/Float64MultiArray', 'out')
+MOTOR_CURRENT_COMMAND = Topic('motors/current_command', 'std_msgs/msg/Float64MultiArray', 'out')
 #: Absolute by convention (every node publishes on the one /diagnostics).
 DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'out')
 
 #: The three topics of one setpoint, in part order (pose, twist, accel).
 SETPOINT_PARTS: Tuple[Topic, ...] = (POSE, TWIST, ACCEL)
 INPUTS: Tuple[Topic, ...] = SETPOINT_PARTS + (TRAJECTORY,)
+#: The leg outputs (published by default; what a replay always writes).
 OUTPUTS: Tuple[Topic, ...] = (JOINT_STATE, EFFORT_COMMAND)
+#: The motor outputs, each behind its ``outputs.motor_*`` flag (default off).
+MOTOR_OUTPUTS: Tuple[Topic, ...] = (
+    MOTOR_FEEDFORWARD,
+    MOTOR_EFFORT_COMMAND,
+    MOTOR_CURRENT_COMMAND,
+)
 
 
 def normalize_namespace(namespace: str) -> str:
@@ -90,4 +105,4 @@ def absolute(topic: Topic, namespace: str = '') -> str:
 
 def table(namespace: str = '') -> Dict[str, str]:
     """Return ``{absolute name: type}`` of the inputs and outputs in ``namespace``."""
-    return {absolute(t, namespace): t.type for t in INPUTS + OUTPUTS}
+    return {absolute(t, namespace): t.type for t in INPUTS + OUTPUTS + MOTOR_OUTPUTS}

@@ -7,8 +7,9 @@ rclpy and decoded-bag messages alike by attribute access. This module builds ROS
 * stamps: :func:`ns_to_stamp` (builtin_interfaces/Time) and :func:`ns_to_duration`
   (builtin_interfaces/Duration), from the integer nanoseconds of the stamp codec
   (:mod:`stewart_dynamics.feedforward.stamps`, which also reads them back: ``stamps.to_ns``);
-* outputs: :class:`OutputMessages` (legs/feedforward and legs/effort_command for a batch of model
-  results, one conversion per array) and :func:`diagnostic_array` (/diagnostics);
+* outputs: :class:`OutputMessages` (legs/feedforward, legs/effort_command, motors/feedforward,
+  motors/effort_command, motors/current_command for a batch of model results, one conversion per
+  array) and :func:`diagnostic_array` (/diagnostics);
 * inputs for tests and tools: :func:`setpoint_messages` (the three messages of a
   :class:`~stewart_dynamics.feedforward.setpoints.Setpoint`) and :func:`trajectory_message`.
 
@@ -77,23 +78,38 @@ def _rows(values: np.ndarray) -> Iterator[array.array]:
 
 class OutputMessages:
     """
-    The two output messages of the node, filled for each row of a batch of model results.
+    The output messages of the node, filled for each row of a batch of model results.
 
     ``frame_id``: the base frame (``header.frame_id`` of every JointState); ``names``: the six
-    joint names (legs 1..6). :meth:`joint_states` and :meth:`effort_commands` yield one message per
-    row: the SAME message object each time, refilled (publish it before taking the next one;
-    rclpy serialises it in ``publish``). Only the stamp and the values change per row; each array
-    is an ``array.array('d')``, one conversion per result array.
+    joint names (legs 1..6); ``motor_names``: the six motor joint names (``actuator.joint_names``,
+    motors 1..6). Each method yields one message per row: the SAME message object each time,
+    refilled (publish it before taking the next one; rclpy serialises it in ``publish``). Only the
+    stamp and the values change per row; each array is an ``array.array('d')``, one conversion
+    per result array.
     """
 
-    def __init__(self, frame_id: str, names: Sequence[str]):
+    def __init__(
+        self,
+        frame_id: str,
+        names: Sequence[str],
+        motor_names: Sequence[str] = tuple(f'motor_{i}' for i in range(1, 7)),
+    ):
         self.frame_id = frame_id
         self.names = list(names)
+        self.motor_names = list(motor_names)
         self._joint_state = JointState()
         self._joint_state.header.frame_id = frame_id
         self._joint_state.name = self.names
         self._effort_command = Float64MultiArray()
         self._effort_command.layout.dim = [MultiArrayDimension(label='legs', size=6, stride=6)]
+        self._motor_state = JointState()
+        self._motor_state.header.frame_id = frame_id
+        self._motor_state.name = self.motor_names
+        motors = [MultiArrayDimension(label='motors', size=6, stride=6)]
+        self._motor_effort = Float64MultiArray()
+        self._motor_effort.layout.dim = motors
+        self._motor_current = Float64MultiArray()
+        self._motor_current.layout.dim = list(motors)
 
     def joint_states(
         self, stamps_ns: np.ndarray, result: InverseDynamicsResult
@@ -126,6 +142,46 @@ class OutputMessages:
         msg = self._effort_command
         for forces in _rows(result.forces):
             msg.data = forces
+            yield msg
+
+    def motor_states(
+        self, stamps_ns: np.ndarray, result: InverseDynamicsResult
+    ) -> Iterator[JointState]:
+        """
+        Yield motors/feedforward for each row: the setpoint stamp (that of legs/feedforward).
+
+        ``name`` = the motor names, ``position`` = motor angle theta_m [rad], ``velocity`` =
+        omega_m [rad/s], ``effort`` = motor torque tau_m [N m] (docs/drive.md), motors 1..6.
+        """
+        msg = self._motor_state
+        stamp = msg.header.stamp
+        rows = zip(
+            stamps_ns.tolist(),
+            _rows(result.motor_positions),
+            _rows(result.motor_velocities),
+            _rows(result.motor_torques),
+        )
+        for stamp_ns, theta, omega, tau in rows:
+            stamp.sec, stamp.nanosec = divmod(stamp_ns, stamps.NS_PER_S)
+            msg.position = theta
+            msg.velocity = omega
+            msg.effort = tau
+            yield msg
+
+    def motor_effort_commands(self, result: InverseDynamicsResult) -> Iterator[Float64MultiArray]:
+        """Yield motors/effort_command for each row: tau_1..tau_6 [N m] (dimension ``motors``)."""
+        msg = self._motor_effort
+        for tau in _rows(result.motor_torques):
+            msg.data = tau
+            yield msg
+
+    def motor_current_commands(
+        self, result: InverseDynamicsResult
+    ) -> Iterator[Float64MultiArray]:
+        """Yield motors/current_command for each row: i_1..i_6 = tau / K_t [A] (``motors``)."""
+        msg = self._motor_current
+        for current in _rows(result.motor_currents):
+            msg.data = current
             yield msg
 
 

@@ -22,6 +22,7 @@ between two setpoints.
 from __future__ import annotations
 
 import functools
+import math
 import sys
 import time
 from typing import Any, Dict, List, Optional, Sequence
@@ -109,7 +110,9 @@ class FeedforwardNode(Node):
         self._pipeline = FeedforwardPipeline(config)
         self._statistics = self._pipeline.statistics
         self._outputs = messages.OutputMessages(
-            config.params.base_frame, config.params.joint_names
+            config.params.base_frame,
+            config.params.joint_names,
+            config.params.actuator_joint_names,
         )
         self._staged: Optional[FeedforwardConfig] = None
         self._warn = ThrottledWarnings(self._log.warning, int(WARN_THROTTLE_S * stamps.NS_PER_S))
@@ -144,8 +147,32 @@ class FeedforwardNode(Node):
             self.create_publisher(
                 DiagnosticArray, topics.DIAGNOSTICS.name, diag_qos, event_callbacks=pub_events
             ),
+            # motor outputs: created always (a flag can be switched on at run time, like
+            # outputs.joint_state), published only while their flag is on
+            self.create_publisher(
+                JointState, topics.MOTOR_FEEDFORWARD.name, qos, event_callbacks=pub_events
+            ),
+            self.create_publisher(
+                Float64MultiArray,
+                topics.MOTOR_EFFORT_COMMAND.name,
+                qos,
+                event_callbacks=pub_events,
+            ),
+            self.create_publisher(
+                Float64MultiArray,
+                topics.MOTOR_CURRENT_COMMAND.name,
+                qos,
+                event_callbacks=pub_events,
+            ),
         ]
-        self._joint_state_pub, self._effort_pub, self._diag_pub = publishers
+        (
+            self._joint_state_pub,
+            self._effort_pub,
+            self._diag_pub,
+            self._motor_state_pub,
+            self._motor_effort_pub,
+            self._motor_current_pub,
+        ) = publishers
         subscriptions = [
             self.create_subscription(
                 _MESSAGE_TYPES[topic],
@@ -214,7 +241,9 @@ class FeedforwardNode(Node):
         model_changed = staged.model is not self._pipeline.config.model
         self._pipeline.configure(staged)
         self._outputs = messages.OutputMessages(
-            staged.params.base_frame, staged.params.joint_names
+            staged.params.base_frame,
+            staged.params.joint_names,
+            staged.params.actuator_joint_names,
         )
         self._statistics.parameter_updates += 1
         for warning in staged.params.warnings if model_changed else ():
@@ -300,6 +329,18 @@ class FeedforwardNode(Node):
                 publish = self._effort_pub.publish
                 for msg in self._outputs.effort_commands(out.result):
                     publish(msg)
+            if cfg.publish_motor_feedforward:
+                publish = self._motor_state_pub.publish
+                for msg in self._outputs.motor_states(out.stamps, out.result):
+                    publish(msg)
+            if cfg.publish_motor_effort_command:
+                publish = self._motor_effort_pub.publish
+                for msg in self._outputs.motor_effort_commands(out.result):
+                    publish(msg)
+            if cfg.publish_motor_current_command:
+                publish = self._motor_current_pub.publish
+                for msg in self._outputs.motor_current_commands(out.result):
+                    publish(msg)
             now_ns = self._now_ns()
             record = self._statistics.record_latency
             for stamp_ns in out.stamps.tolist():
@@ -358,6 +399,11 @@ class FeedforwardNode(Node):
                 f'[{cfg.limits.leg_length_min:g}, {cfg.limits.leg_length_max:g}]',
             ),
             ('max_condition_number', f'{cfg.limits.max_condition_number:g}'),
+            (
+                'joint_limits base/platform [deg]',
+                f'{math.degrees(cfg.limits.base_max_angle):.4g} / '
+                f'{math.degrees(cfg.limits.platform_max_angle):.4g}',
+            ),
             ('parameter warnings', '; '.join(cfg.params.warnings) or 'none'),
         ]
         name = f'{self.get_fully_qualified_name()}: inverse dynamics feedforward'
