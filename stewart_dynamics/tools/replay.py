@@ -145,7 +145,9 @@ class ReplaySummary:
     ``messages``: input messages fed; ``setpoints``: distinct setpoint stamps they carry;
     ``stamps`` (M,) int64 [ns] of the published setpoints, in publishing order (strictly
     increasing), with the model's ``lengths``, ``rates``, ``accelerations``, ``forces`` (M, 6) [m,
-    m/s, m/s^2, N] and ``condition`` (M,); ``counts``: every /diagnostics key -> count;
+    m/s, m/s^2, N], ``condition`` (M,), the drive's ``motor_velocities``, ``motor_torques``,
+    ``motor_currents`` (M, 6) [rad/s, N m, A] and the ``base_joint_angles``,
+    ``platform_joint_angles`` (M, 6) [rad]; ``counts``: every /diagnostics key -> count;
     ``examples``: key -> the first refusal's detail; ``output``: the bag written, if any.
     """
 
@@ -158,6 +160,11 @@ class ReplaySummary:
     forces: np.ndarray
     condition: np.ndarray
     counts: Dict[str, int]
+    motor_velocities: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    motor_torques: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    motor_currents: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    base_joint_angles: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    platform_joint_angles: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
     examples: Dict[str, str] = field(default_factory=dict)
     output: Optional[Path] = None
 
@@ -229,6 +236,11 @@ class _Collector:
             forces=cat('forces', 6),
             condition=cat('condition', 0),
             counts=replay.counts(),
+            motor_velocities=cat('motor_velocities', 6),
+            motor_torques=cat('motor_torques', 6),
+            motor_currents=cat('motor_currents', 6),
+            base_joint_angles=cat('base_joint_angles', 6),
+            platform_joint_angles=cat('platform_joint_angles', 6),
             examples=dict(replay.examples),
             output=output,
         )
@@ -267,6 +279,7 @@ def replay_bag(
     *,
     namespace: str = '',
     stream: Optional[TextIO] = None,
+    motor_feedforward: bool = False,
 ) -> ReplaySummary:
     """
     Replay the bag ``input_path`` and write what the node would publish to ``output`` (atomic).
@@ -279,7 +292,9 @@ def replay_bag(
     ``stream`` (stderr) when it is a terminal. Raises
     :class:`~stewart_dynamics.tools.bags.BagError` for a missing, damaged or wrong bag (no input
     topic, wrong types, no message) and :class:`~stewart_dynamics.tools.params.ParameterFileError`
-    for a bad parameter file; bad setpoints inside are counted, not raised.
+    for a bad parameter file; bad setpoints inside are counted, not raised. ``motor_feedforward``
+    also writes ``/motors/feedforward`` (JointState: names ``actuator.joint_names``, position
+    theta_m [rad], velocity omega_m [rad/s], effort tau_m [N m], the stamp of the leg message).
     """
     config = params if isinstance(params, FeedforwardConfig) else load_config(params)
     wanted = bags.input_topics(input_path, namespace)
@@ -287,7 +302,8 @@ def replay_bag(
     progress = Progress(f'replay: {input_path}', total, stream)
     writer = None
     if output is not None:
-        writer = bags.BagWriter(output, bags.topic_map(topics.OUTPUTS))
+        table = topics.OUTPUTS + ((topics.MOTOR_FEEDFORWARD,) if motor_feedforward else ())
+        writer = bags.BagWriter(output, bags.topic_map(table))
 
     def write(outputs: Outputs) -> None:
         r = outputs.result
@@ -302,6 +318,8 @@ def replay_bag(
             effort_command=config.publish_effort_command,
         ):
             writer.write(topic, log_time, msg)
+        if motor_feedforward:
+            _write_motor_states(writer, outputs, config)
 
     try:
         summary = replay_messages(
@@ -322,3 +340,20 @@ def replay_bag(
     finally:
         progress.done()
     return summary
+
+
+def _write_motor_states(writer: Any, outputs: Outputs, config: FeedforwardConfig) -> None:
+    """Write /motors/feedforward for each published row (log time = the setpoint stamp)."""
+    r, names = outputs.result, list(config.params.actuator_joint_names)
+    topic = topics.absolute(topics.MOTOR_FEEDFORWARD)
+    rows = zip(
+        outputs.stamps.tolist(),
+        r.motor_positions.tolist(),
+        r.motor_velocities.tolist(),
+        r.motor_torques.tolist(),
+    )
+    for s, theta, omega, tau in rows:
+        header = {'stamp': bags.time_dict(s), 'frame_id': config.params.base_frame}
+        msg = {'header': header, 'name': names, 'position': theta, 'velocity': omega,
+               'effort': tau}
+        writer.write(topic, max(s, 0), msg)
