@@ -19,7 +19,7 @@ k     what                                                            the node's
 40    its pose twice                                                  rejected.duplicate_stamp
 45    only the pose, then 1 s without messages (> sync.timeout)       dropped.timeout
 50    a platform anchor on its base anchor: a leg of length zero      rejected.model_error
-55    rotated 89.75 deg about z at z = 0.5 m (near a singularity)     rejected.conditioning
+55    rotated 89.75 deg about z at z = 0.8 m (near a singularity)     rejected.conditioning
 100   no accel, last of the three topics: dropped when time passes    dropped.timeout
 T3    trajectory point without velocity                               rejected.malformed
 T6    trajectory point with position y = inf                          rejected.non_finite
@@ -97,7 +97,8 @@ def bad_setpoint_bag(path, start_ns=1_900_000_000 * 10**9):
     p50 = params.base_anchors[0] - quaternion_to_rotation(q50)[0] @ params.platform_anchors[0]
     entry(50, pose)['pose']['position'] = dict(zip('xyz', p50.tolist()))
     half = math.radians(89.75) / 2
-    entry(55, pose)['pose']['position'] = {'x': 0.0, 'y': 0.0, 'z': 0.5}
+    # at z = 0.8 m the joint angles (41 deg) are within joint_limits: refused for conditioning
+    entry(55, pose)['pose']['position'] = {'x': 0.0, 'y': 0.0, 'z': 0.8}
     entry(55, pose)['pose']['orientation'] = {
         'x': 0.0, 'y': 0.0, 'z': math.sin(half), 'w': math.cos(half)
     }  # fmt: skip
