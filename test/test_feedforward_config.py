@@ -167,3 +167,36 @@ def test_statistics_count_parameter_changes_and_ignore_empty_batches():
     d = dict(s.report(1.0, 0)[2])
     assert d['published setpoints (total)'] == '0'
     assert (d['parameter updates'], d['parameter refusals']) == ('1', '2')
+
+
+@pytest.mark.parametrize('rows', [1, 8, 9, 200])  # the plain Python and the NumPy reductions
+def test_statistics_window_of_joint_angles_and_motor_peaks(rows):
+    rng = np.random.default_rng(rows)
+    base, platform = rng.uniform(0, 1, (rows, 6)), rng.uniform(0, 1.5, (rows, 6))
+    tau, omega = rng.normal(0, 0.05, (rows, 6)), rng.normal(0, 80, (rows, 6))
+    s = FeedforwardStatistics()
+    half = max(rows // 2, 1)
+    for part in (slice(0, half), slice(half, rows)):  # two batches in one window
+        s.record_published(
+            1000,
+            np.full((len(range(rows)[part]), 6), 0.8),
+            np.ones(len(range(rows)[part])),
+            base[part],
+            platform[part],
+            tau[part],
+            omega[part],
+        )
+    d = dict(s.report(1.0, 0)[2])
+    b = max(base.ravel().tolist())
+    p = max(platform.ravel().tolist())
+    t = max(abs(x) for x in tau.ravel().tolist())
+    w = max(abs(x) for x in omega.ravel().tolist())
+    assert d['worst base joint angle [rad]'] == f'{b:.6g}'
+    assert d['worst base joint angle [deg]'] == f'{math.degrees(b):.6g}'
+    assert d['worst platform joint angle [rad]'] == f'{p:.6g}'
+    assert d['worst platform joint angle [deg]'] == f'{math.degrees(p):.6g}'
+    assert d['peak motor torque [N m]'] == f'{t:.6g}'
+    assert d['peak motor speed [rad/s]'] == f'{w:.6g}'
+    assert d['peak motor speed [rpm]'] == f'{w * 60 / (2 * math.pi):.6g}'
+    d = dict(s.report(1.0, 0)[2])  # a new window without setpoints
+    assert d['worst base joint angle [rad]'] == d['peak motor speed [rpm]'] == 'n/a'

@@ -106,15 +106,15 @@ class FeedforwardStatistics:
         w.leg_max = max(w.leg_max, float(lengths.max()))
         w.worst_condition = max(w.worst_condition, float(condition.max()))
         if base_joint_angles is not None:
-            w.worst_base_angle = max(w.worst_base_angle, float(np.max(base_joint_angles)))
+            w.worst_base_angle = max(w.worst_base_angle, _largest(base_joint_angles, False))
         if platform_joint_angles is not None:
             w.worst_platform_angle = max(
-                w.worst_platform_angle, float(np.max(platform_joint_angles))
+                w.worst_platform_angle, _largest(platform_joint_angles, False)
             )
         if motor_torques is not None:
-            w.peak_motor_torque = max(w.peak_motor_torque, float(np.abs(motor_torques).max()))
+            w.peak_motor_torque = max(w.peak_motor_torque, _largest(motor_torques, True))
         if motor_velocities is not None:
-            w.peak_motor_speed = max(w.peak_motor_speed, float(np.abs(motor_velocities).max()))
+            w.peak_motor_speed = max(w.peak_motor_speed, _largest(motor_velocities, True))
 
     def record_latency(self, latency_ns: int) -> None:
         """Record the stamp-to-publish latency [ns] of one published setpoint (node only)."""
@@ -194,6 +194,19 @@ class FeedforwardStatistics:
             level = LEVEL_OK
             message = 'ok' if n else 'ok, no setpoints'
         return level, message, values
+
+
+#: Up to this many values, :func:`_largest` reduces in plain Python on ``tolist()`` (the node's
+#: one-setpoint batch: a fraction of the cost of a NumPy reduction); beyond it, NumPy.
+_SMALL = 48
+
+
+def _largest(values: np.ndarray, absolute: bool) -> float:
+    """Return max(values), or max(|values|) if ``absolute``, of an array (published: finite)."""
+    if values.size <= _SMALL:
+        flat = values.ravel().tolist()
+        return float(max(map(abs, flat)) if absolute else max(flat))
+    return float(np.abs(values).max() if absolute else values.max())
 
 
 _DEG = 180.0 / math.pi
