@@ -263,13 +263,23 @@ class FeedforwardPipeline:
             result.accelerations,
             result.forces,
             result.condition,
+            result.base_joint_angles,
+            result.platform_joint_angles,
             cfg.limits,
         )
         published = self._indices_kept(stamps_[keep], rejected)
         if len(published) != len(keep):
             result = take_rows(result, published)
             keep = [keep[k] for k in published]
-        self.statistics.record_published(compute_ns, result.lengths, result.condition)
+        self.statistics.record_published(
+            compute_ns,
+            result.lengths,
+            result.condition,
+            result.base_joint_angles,
+            result.platform_joint_angles,
+            result.motor_torques,
+            result.motor_velocities,
+        )
         return Outputs(stamps_[keep], result)
 
     def take_refusals(self) -> List[Refusal]:

@@ -12,13 +12,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Optional
+from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
 from stewart_dynamics.feedforward.pipeline import Outputs
 from stewart_dynamics.feedforward.stamps import NS_PER_S
-from stewart_dynamics.tools.sizing import LegSizing, sizing_table, SizingAccumulator
+from stewart_dynamics.tools.sizing import (
+    LegSizing,
+    MotorSizing,
+    MotorSizingAccumulator,
+    sizing_table,
+    SizingAccumulator,
+)
 
 __all__ = ['DistinctStamps', 'ReplaySummary', 'OutputCollector']
 
@@ -95,6 +101,7 @@ class ReplaySummary:
     output: Optional[Path] = None
     published_count: Optional[int] = None
     sizing_rows: Optional[List[LegSizing]] = None
+    motor_sizing_acc: Optional[MotorSizingAccumulator] = None
     warnings: List[str] = field(default_factory=list)
     seconds: float = 0.0
     input_bytes: int = 0
@@ -127,6 +134,18 @@ class ReplaySummary:
         acc = SizingAccumulator()
         acc.add(self.lengths, self.rates, self.forces)
         return acc.report()
+
+    def motor_sizing(
+        self, limits: Any, names: Optional[Sequence[str]] = None
+    ) -> List[MotorSizing]:
+        """
+        Return the motor sizing report of the published setpoints (tools.sizing.MotorSizing).
+
+        ``limits``: the output checks' limits (the joint-limit margins); ``names``: the motors'.
+        """
+        if self.motor_sizing_acc is None:
+            return []
+        return self.motor_sizing_acc.report(limits, names)
 
     def text(self, title: str = 'replay') -> str:
         """Return the summary: counts, the non-zero counts by reason, the sizing table."""
@@ -163,6 +182,7 @@ class OutputCollector:
         self.keep = keep
         self.published = 0
         self.sizing = SizingAccumulator()
+        self.motor_sizing = MotorSizingAccumulator()
         self.chunks: List[Outputs] = []
 
     def __call__(self, outputs: Outputs) -> None:
@@ -172,6 +192,13 @@ class OutputCollector:
         r = outputs.result
         self.published += len(outputs)
         self.sizing.add(r.lengths, r.rates, r.forces)
+        self.motor_sizing.add(
+            r.motor_velocities,
+            r.motor_torques,
+            r.motor_currents,
+            r.base_joint_angles,
+            r.platform_joint_angles,
+        )
         if self.keep:
             self.chunks.append(outputs)
         if self.sink is not None:
@@ -200,5 +227,6 @@ class OutputCollector:
             examples=dict(examples),
             published_count=self.published,
             sizing_rows=self.sizing.report(),
+            motor_sizing_acc=self.motor_sizing,
             **{name: cat(name, width) for name, width in _FIELDS},
         )
