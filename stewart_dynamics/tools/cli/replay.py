@@ -24,7 +24,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         'print the counts by reason (the /diagnostics keys), the actuator sizing summary (per '
         'leg, and per motor: peak and RMS torque, peak speed, peak current, peak shaft power, '
         'the smallest margins to the joint limits) and the throughput. No DDS. Any bag shape: '
-        'a rosbag2 directory (mcap or sqlite3, split, compressed), a bare .mcap or .db3, an unfinished .mcap (what it holds, with a warning). '
+        'a rosbag2 directory (mcap or sqlite3, split, compressed), a bare .mcap or .db3, an '
+        'unfinished .mcap (what it holds, with a warning). '
         'An output that is the input, inside it or containing it is refused.',
     )
     r.add_argument('input', help='setpoint bag (rosbag2 directory, .mcap or .db3)')
