@@ -10,6 +10,7 @@ Verbs (``stewart-dynamics VERB --help`` for each), one module each under this pa
     plot SETPOINTS [--feedforward OUT] --output FIG.png
     demo                                         trajectory -> node -> record -> compare -> plot
     golden                                       re-record bags/paper_feedforward through the node
+    identify LOG --params START --output ID.yaml [--validate LOG2]   parameters from a log
 
 Exit status: 0 success; 1 ``compare``/``demo`` found a mismatch, or ``play --strict``: a setpoint
 got no output; 2 bad input (missing path, corrupt bag, wrong topics or types, bad parameters, no
@@ -31,6 +32,7 @@ from stewart_dynamics.tools.cli import (
     compare,
     demo,
     golden,
+    identify,
     play,
     plot,
     replay,
@@ -48,7 +50,7 @@ from stewart_dynamics.tools.errors import ToolError
 __all__ = ['main', 'build_parser', 'CliError', 'PROG', 'EXIT_MISMATCH', 'EXIT_BAD_INPUT']
 
 #: The verbs, in the order of ``--help``.
-VERBS = (trajectory, replay, play, compare, plot, demo, golden)
+VERBS = (trajectory, replay, play, compare, plot, demo, golden, identify)
 
 
 def build_parser() -> argparse.ArgumentParser:

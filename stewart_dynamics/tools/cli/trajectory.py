@@ -1,11 +1,24 @@
-"""``stewart-dynamics trajectory``: write the paper's section 8 setpoint stream as a bag."""
+"""
+``stewart-dynamics trajectory``: write a setpoint stream as a bag.
+
+``--profile paper`` (default): the paper's section 8 trajectory; ``--profile excitation``: the
+periodic multi-sine of :func:`~stewart_dynamics.tools.excitation.multisine_excitation` for
+identification, inside the leg-length limits and the conditioning bound of ``--params``.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
-from stewart_dynamics.tools.cli.common import CliError, default_file, positive, positive_int
+from stewart_dynamics.tools.cli.common import (
+    add_params_option,
+    CliError,
+    default_file,
+    positive,
+    positive_int,
+)
 from stewart_dynamics.tools.trajectory import (
     DEFAULT_DURATION_S,
     DEFAULT_FRAME_ID,
@@ -60,6 +73,23 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default=100,
         help='setpoints per MultiDOFJointTrajectory message (default: %(default)s)',
     )
+    t.add_argument(
+        '--profile',
+        choices=('paper', 'excitation'),
+        default='paper',
+        help="paper: section 8's figure-of-eight; excitation: a periodic multi-sine in all six "
+        'DOF for identification (docs/identification.md), inside the leg_length_limits and '
+        'max_condition_number of --params, its regressor condition number printed '
+        '(default: %(default)s)',
+    )
+    add_params_option(t)
+    t.add_argument(
+        '--max-joint-angles',
+        type=positive,
+        nargs=2,
+        metavar=('BASE', 'PLATFORM'),
+        help='excitation: largest U and S joint angles [deg] (default: not bounded)',
+    )
     t.set_defaults(func=run)
 
 
@@ -67,12 +97,47 @@ def run(args: argparse.Namespace) -> int:
     """Write the bag and say how many setpoints it holds."""
     from stewart_dynamics.tools.live import write_setpoint_bag
 
+    note = ''
     try:
-        batch = paper_trajectory(args.rate, args.duration, frame_id=args.frame_id)
+        if args.profile == 'excitation':
+            batch, note = _excitation(args)
+        else:
+            batch = paper_trajectory(args.rate, args.duration, frame_id=args.frame_id)
     except ValueError as exc:
         raise CliError(str(exc)) from None
     out = write_setpoint_bag(Path(args.output), batch, args.message, args.points_per_message)
     print(
         f'trajectory: {len(batch)} setpoints at {args.rate:g} Hz over {args.duration:g} s -> {out}'
     )
+    if note:
+        print(note)
     return 0
+
+
+def _excitation(args: argparse.Namespace):
+    """Return the excitation batch and the line describing it (limits from ``--params``)."""
+    from stewart_dynamics.feedforward.setpoints import SetpointBatch
+    from stewart_dynamics.tools.excitation import multisine_excitation
+    from stewart_dynamics.tools.params import load_config
+
+    config = load_config(args.params)
+    joints = (
+        None if args.max_joint_angles is None else tuple(map(math.radians, args.max_joint_angles))
+    )
+    ex = multisine_excitation(
+        config.params,
+        duration=args.duration,
+        rate=args.rate,
+        leg_limits=(config.limits.leg_length_min, config.limits.leg_length_max),
+        joint_limits=joints,
+        max_condition=config.limits.max_condition_number,
+    )
+    stamps = (ex.time * 1e9).round().astype('int64')
+    batch = SetpointBatch.from_vectors(stamps, *ex.state(), frame_id=args.frame_id)
+    note = (
+        f'excitation: period {ex.period:g} s, scale {ex.scale:.3g}, legs '
+        f'[{ex.leg_range[0]:.4f}, {ex.leg_range[1]:.4f}] m, joint angles up to '
+        f'{math.degrees(ex.joint_range[0]):.1f} / {math.degrees(ex.joint_range[1]):.1f} deg, '
+        f'regressor condition number {ex.regressor_condition:.4g} (rank {ex.regressor_rank})'
+    )
+    return batch, note

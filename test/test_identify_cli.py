@@ -1,0 +1,264 @@
+"""
+``stewart-dynamics identify`` on closed-loop logs of the MuJoCo plant (issue 12, parts 1-5).
+
+The machine (the plant of ``simulate``) differs from START in payload (platform mass and inertia
++30 %), viscous friction (30 against 20 N s/m) and rotor inertia (1.5e-4 against 1e-4 kg m^2);
+the log is the closed loop of ``simulate`` (PD + feedforward from START) along the excitation of
+``trajectory --profile excitation`` (40 s at 500 Hz), with sensor noise from a seed, written as a
+robot's bag. The unseen motion is another multi-sine (other period, phases and amplitudes), 20 s.
+
+What makes the comparison fair: the plant cannot be what the model describes in three ways
+(docs/simulation.md), so START and the truth share the choices that remove them: ``k = 0`` (a
+MuJoCo body has a constant inertia), the piston's physical inertia (Table 1's breaks the triangle
+inequality and the plant would raise it), efficiency 1 (the plant's screw loss in back-driving is
+1 % from the model's). The fourth, the plant's dry friction (MuJoCo's frictionloss constraint,
+with stiction, against the model's ``F_c tanh(v / v_c)``), is a real departure: the frictional
+machine (Coulomb 8 N, START 5 N) must be predicted within the figures, and its platform and leg
+parameters must hold the truth within 3 sigma; the drive's three are compared within the plant's
+own departure from the model (see the test).
+"""
+
+from pathlib import Path
+import time
+
+import numpy as np
+import pytest
+
+from stewart_dynamics.core import regressor
+from stewart_dynamics.core.model import PlatformModel
+from stewart_dynamics.feedforward.setpoints import SetpointBatch
+from stewart_dynamics.tools import bags
+from stewart_dynamics.tools.cli import main
+from stewart_dynamics.tools.excitation import multisine_excitation
+from stewart_dynamics.tools.identify_log import (
+    held_to_midpoints,
+    identify_bag,
+    read_joint_log,
+    write_parameters,
+)
+from stewart_dynamics.tools.params import load_config
+from stewart_dynamics.tools.simulation.simulate import (
+    SensorNoise,
+    simulate,
+    write_simulation_bag,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+RATE = 500.0
+START = load_config(ROOT / 'config' / 'stewart_platform.yaml').params.replace(
+    piston_inertia=[0.0013, 0.00065, 0.00065],
+    piston_inertia_length_coeff=0.0,
+    actuator_efficiency=1.0,
+)
+FRICTIONAL = START.replace(
+    platform_mass=1.3 * START.platform_mass,
+    platform_inertia=1.3 * START.platform_inertia,
+    actuator_viscous_friction=30.0,
+    actuator_coulomb_friction=8.0,
+    actuator_rotor_inertia=1.5e-4,
+)
+#: Encoder [rad] (about 18 bits per revolution), speed [rad/s], torque [N m] (0.25 % of the RMS).
+NOISE = {'encoder': 2e-5, 'speed': 0.02, 'torque': 1e-3}
+
+
+def as_setpoints(trajectory):
+    """Convert an excitation trajectory to a setpoint batch (stamps k / rate)."""
+    stamps = (trajectory.time * 1e9).round().astype(np.int64)
+    return SetpointBatch.from_vectors(stamps, *trajectory.state(), frame_id='stewart_base')
+
+
+@pytest.fixture(scope='module')
+def files(tmp_path_factory):
+    """Write START and the excitation bag (by the verb); return them and the unseen motion."""
+    d = tmp_path_factory.mktemp('identify')
+    start = write_parameters(d / 'start.yaml', ROOT / 'config' / 'stewart_platform.yaml', START)
+    assert load_config(start).params.to_flat_dict() == START.to_flat_dict()
+    excitation = d / 'excitation.mcap'
+    assert main(['trajectory', '--profile', 'excitation', '--duration', '40', '--rate', '500',
+                 '--params', str(start), '--output', str(excitation)]) == 0
+    unseen = multisine_excitation(START, duration=20.0, rate=RATE, period=8.0, seed=11,
+                                  amplitudes=(0.06, 0.07, 0.05, 0.25, 0.2, 0.3),
+                                  report_condition=False)
+    return d, start, bags.read_setpoints(excitation), as_setpoints(unseen)
+
+
+def run(files, plant, name, seed):
+    """Simulate the log and the unseen motion on ``plant``, write both bags, identify."""
+    d, start, setpoints, unseen = files
+    log, other = d / f'{name}.mcap', d / f'{name}_unseen.mcap'
+    write_simulation_bag(log, simulate(setpoints, START, plant,
+                                       noise=SensorNoise(**NOISE, seed=seed)))
+    write_simulation_bag(other, simulate(unseen, START, plant,
+                                         noise=SensorNoise(**NOISE, seed=seed + 1)))
+    t0 = time.perf_counter()
+    report = identify_bag(log, start, validate=other)
+    return report, time.perf_counter() - t0
+
+
+@pytest.fixture(scope='module')
+def frictional(files):
+    return run(files, FRICTIONAL, 'frictional', 3)
+
+
+def z_scores(report, truth):
+    r = report.result
+    return (r.estimate - r.base.base_vector(regressor.parameter_vector(truth))) / r.std
+
+
+def test_frictional_machine_predicts_an_unseen_motion(frictional):
+    report, seconds = frictional
+    r = report.result
+    assert not r.poorly_excited and r.condition < 100.0
+    assert seconds < 120.0
+    # The unseen motion's motor torques (measured, with noise) within 1.5 % RMS.
+    assert report.validation.rms < 0.015, report.validation.relative_rms
+    assert report.fit.rms < 0.015
+    # Its leg forces Gamma within 3 % of the truth's, on the states of the unseen log.
+    from stewart_dynamics.tools.identification import states_from_lengths
+
+    log = report.validation_log
+    lengths = START.actuator_zero_length + regressor_r() * log.positions
+    states = states_from_lengths(START, lengths, log.rate)
+    x = states.state(states.valid)
+    got = PlatformModel(r.consistent).inverse_dynamics(*x).forces
+    want = PlatformModel(FRICTIONAL).inverse_dynamics(*x).forces
+    assert np.sqrt(np.mean((got - want) ** 2) / np.mean(want**2)) < 0.03
+    # START itself is far off: the test would fail without identification.
+    assert np.sqrt(np.mean((PlatformModel(START).inverse_dynamics(*x).forces - want) ** 2)
+                   / np.mean(want**2)) > 0.05
+
+
+def regressor_r():
+    from stewart_dynamics.core import drive
+
+    return drive.transmission_ratio(START.actuator_screw_lead, START.actuator_gear_ratio)
+
+
+def test_platform_and_leg_parameters_hold_the_truth_within_three_sigma(frictional):
+    report, _ = frictional
+    r = report.result
+    drive = np.array([r.names[i].startswith('drive') for i in r.base.independent])
+    ok = r.determined & ~drive
+    assert ok.sum() >= 14
+    z = z_scores(report, FRICTIONAL)
+    assert np.all(np.abs(z[ok]) < 3.0), dict(zip(np.array(r.base.labels)[ok], z[ok]))
+
+
+def test_drive_parameters_within_the_plants_departure(frictional):
+    """
+    The drive's base parameters against the truth, within what the plant itself departs by.
+
+    The MuJoCo plant departs from the model by about 0.15 % RMS torque even without noise (dry
+    friction as a constraint with stiction, the soft closure of the S joints); on a noise-free
+    log of this machine without dry friction the fit gives b = 28.96 N s/m for 30 and
+    F_c = 0.29 N for 0, i.e. 30 and 70 of that log's sigmas, so 3 sigma cannot hold for b and
+    F_c on this plant. The bounds are that departure: J_m within 0.05 % (1.3e-4 here), b within
+    5 %, F_c within 0.5 N.
+    """
+    report, _ = frictional
+    r = report.result
+    truth = r.base.base_vector(regressor.parameter_vector(FRICTIONAL))
+    k = {r.names[i]: n for n, i in enumerate(r.base.independent)}
+    J, b, Fc = (k['drive.J'], k['drive.b'], k['drive.Fc'])
+    assert r.determined[[J, b, Fc]].all()
+    assert abs(r.estimate[J] / truth[J] - 1.0) < 5e-4
+    assert abs(r.estimate[b] / truth[b] - 1.0) < 0.05
+    assert abs(r.estimate[Fc] - truth[Fc]) < 0.5
+    # START's values are outside these bounds: the drive was identified.
+    assert abs(r.start[b] / truth[b] - 1.0) > 0.05 and abs(r.start[Fc] - truth[Fc]) > 0.5
+
+
+def test_output_file_is_start_with_the_identified_values(frictional, files, tmp_path, capsys):
+    from stewart_dynamics.tools.identify_log import write_parameter_file
+
+    report, _ = frictional
+    out = write_parameter_file(tmp_path / 'id.yaml', files[1], report)
+    text = out.read_text()
+    assert text.startswith('# Identified by stewart-dynamics identify on ')
+    assert 'validation:' in text.splitlines()[3]
+    got = load_config(out).params.to_flat_dict()
+    assert got == report.result.consistent.to_flat_dict()
+    # Geometry and drive kinematics are START's.
+    for key in ('geometry.base_anchors', 'actuator.screw_lead', 'actuator.zero_length'):
+        assert got[key] == START.to_flat_dict()[key]
+
+
+def test_names_in_any_order_and_empty_speeds(tmp_path):
+    names = list(START.actuator_joint_names)
+    rng = np.random.default_rng(0)
+    theta = rng.normal(size=(8, 6))
+    tau = rng.normal(size=(8, 6))
+    types = {'/motors/joint_states': 'sensor_msgs/msg/JointState'}
+    path = tmp_path / 'shuffled.mcap'
+    with bags.BagWriter(path, types) as w:
+        for k in range(8):
+            perm = rng.permutation(6)
+            s = 1_000_000_000 + k * 2_000_000
+            w.write('/motors/joint_states', s, {
+                'header': {'stamp': bags.time_dict(s), 'frame_id': ''},
+                'name': [names[i] for i in perm], 'position': theta[k, perm].tolist(),
+                'velocity': [], 'effort': tau[k, perm].tolist()})
+    log = read_joint_log(path, START)
+    assert log.velocities is None and log.rate == pytest.approx(500.0, rel=1e-12)
+    np.testing.assert_array_equal(log.positions, theta)
+    np.testing.assert_array_equal(log.efforts, tau)
+    mid = held_to_midpoints(log)
+    np.testing.assert_allclose(
+        mid.positions[0], (-theta[0] + 9 * theta[1] + 9 * theta[2] - theta[3]) / 16, rtol=1e-15)
+    np.testing.assert_array_equal(mid.efforts, tau[1:-2])
+
+
+def test_poor_excitation_is_reported(files, tmp_path, capsys):
+    d, start, _, _ = files
+    poor = multisine_excitation(START, duration=6.0, rate=RATE, seed=1, dofs=(2,),
+                                report_condition=False)
+    log = tmp_path / 'poor.mcap'
+    write_simulation_bag(log, simulate(as_setpoints(poor), START, FRICTIONAL,
+                                       noise=SensorNoise(**NOISE, seed=9)))
+    out = tmp_path / 'poor.yaml'
+    assert main(['identify', str(log), '--params', str(start), '--output', str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert 'warning: poor excitation: condition number' in printed
+    assert 'POORLY EXCITED' in out.read_text()
+
+
+def _bad_bag(path, stamps, names=None, values=None):
+    names = list(START.actuator_joint_names) if names is None else names
+    with bags.BagWriter(path, {'/motors/joint_states': 'sensor_msgs/msg/JointState'}) as w:
+        for k, s in enumerate(stamps):
+            v = [0.1 * k] * len(names) if values is None else values(k, len(names))
+            w.write('/motors/joint_states', int(s), {
+                'header': {'stamp': bags.time_dict(int(s)), 'frame_id': ''}, 'name': names,
+                'position': v, 'velocity': v, 'effort': v})
+    return path
+
+
+@pytest.mark.parametrize('case, message', [
+    ('missing_joint', "joint(s) ['motor_6'] missing"),
+    ('nan', 'is not finite'),
+    ('non_monotonic', 'stamps are not strictly increasing'),
+    ('irregular', 'the rate is not fixed'),
+    ('no_topic', 'neither /motors/joint_states nor /legs/joint_states'),
+])
+def test_bad_logs_exit_2(files, tmp_path, capsys, case, message):
+    start = files[1]
+    regular = 1_000_000_000 + 2_000_000 * np.arange(50)
+    path = tmp_path / f'{case}.mcap'
+    if case == 'missing_joint':
+        _bad_bag(path, regular, names=list(START.actuator_joint_names)[:5])
+    elif case == 'nan':
+        _bad_bag(path, regular, values=lambda k, n: [float('nan') if k == 7 else 0.0] * n)
+    elif case == 'non_monotonic':
+        _bad_bag(path, np.r_[regular[:10], regular[9], regular[11:]])
+    elif case == 'irregular':
+        _bad_bag(path, np.r_[regular[:10], regular[10:] + 300_000])
+    else:
+        with bags.BagWriter(path, {'/other': 'sensor_msgs/msg/JointState'}) as w:
+            w.write('/other', 1, {'header': {'stamp': bags.time_dict(1), 'frame_id': ''},
+                                  'name': [], 'position': [], 'velocity': [], 'effort': []})
+    out = tmp_path / 'out.yaml'
+    assert main(['identify', str(path), '--params', str(start), '--output', str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('stewart-dynamics identify: error: ') and message in err, err
+    assert len(err.strip().splitlines()) == 1
+    assert not out.exists()
