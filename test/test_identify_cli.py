@@ -262,3 +262,43 @@ def test_bad_logs_exit_2(files, tmp_path, capsys, case, message):
     assert err.startswith('stewart-dynamics identify: error: ') and message in err, err
     assert len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_excitation_profile_stays_inside_the_files_limits(files, tmp_path, capsys):
+    start = files[1]
+    out = tmp_path / 'short.mcap'
+    assert main(['trajectory', '--profile', 'excitation', '--duration', '10', '--rate', '100',
+                 '--params', str(start), '--output', str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert 'regressor condition number' in printed
+    condition = float(printed.split('regressor condition number ')[1].split()[0])
+    assert 1.0 < condition < 100.0
+    config = load_config(start)
+    setpoints = bags.read_setpoints(out)
+    assert len(setpoints) == 1000
+    lengths = PlatformModel(START).inverse_dynamics(*setpoints.model_inputs()).lengths
+    assert lengths.min() >= config.limits.leg_length_min + 0.02 - 1e-12
+    assert lengths.max() <= config.limits.leg_length_max - 0.02 + 1e-12
+
+
+def test_leg_force_log_identifies_without_the_drive(files, tmp_path, capsys):
+    """A load-cell log (Gamma measured at the stamp) of the model itself: no drive terms."""
+    start = files[1]
+    ex = multisine_excitation(START, duration=12.0, rate=RATE, seed=2, report_condition=False)
+    out = PlatformModel(FRICTIONAL).inverse_dynamics(*ex.state())
+    path = tmp_path / 'legs.mcap'
+    names = list(START.joint_names)
+    with bags.BagWriter(path, {'/legs/joint_states': 'sensor_msgs/msg/JointState'}) as w:
+        for k in range(len(ex.time)):
+            s = 1_000_000_000 + k * 2_000_000
+            w.write('/legs/joint_states', s, {
+                'header': {'stamp': bags.time_dict(s), 'frame_id': ''}, 'name': names[::-1],
+                'position': out.lengths[k, ::-1].tolist(), 'velocity': [],
+                'effort': out.forces[k, ::-1].tolist()})
+    report = identify_bag(path, start, hold='sample')
+    assert report.result.kind == 'leg_forces'
+    assert not any(n.startswith('drive') for n in report.result.names)
+    assert report.fit.rms < 1e-4  # the model's own forces, no noise: the derivative error only
+    assert main(['identify', str(path), '--params', str(start), '--output',
+                 str(tmp_path / 'legs.yaml'), '--effort-hold', 'sample']) == 0
+    assert 'RMS force residual on the log' in capsys.readouterr().out
