@@ -1,15 +1,29 @@
-"""``stewart-dynamics trajectory``: write the paper's section 8 setpoint stream as a bag."""
+"""
+``stewart-dynamics trajectory``: write a setpoint stream as a bag.
+
+``--profile paper`` (default): the paper's section 8 trajectory; ``--profile excitation``: the
+periodic multi-sine of :func:`~stewart_dynamics.tools.excitation.multisine_excitation` for
+identification, inside the leg-length limits and the conditioning bound of ``--params``.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
-from stewart_dynamics.tools.cli.common import CliError, default_file, positive, positive_int
+from stewart_dynamics.tools.cli.common import (
+    add_params_option,
+    CliError,
+    default_file,
+    positive,
+    positive_int,
+)
 from stewart_dynamics.tools.trajectory import (
     DEFAULT_DURATION_S,
     DEFAULT_FRAME_ID,
     DEFAULT_RATE_HZ,
+    DEFAULT_START_NS,
     paper_trajectory_blocks,
 )
 
@@ -60,6 +74,24 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default=100,
         help='setpoints per MultiDOFJointTrajectory message (default: %(default)s)',
     )
+    t.add_argument(
+        '--profile',
+        choices=('paper', 'excitation'),
+        default='paper',
+        help="paper: section 8's figure-of-eight; excitation: a periodic multi-sine in all six "
+        'DOF for identification (docs/identification.md), inside the leg_length_limits and '
+        'max_condition_number of --params, its regressor condition number printed '
+        '(default: %(default)s)',
+    )
+    add_params_option(t)
+    t.add_argument(
+        '--max-joint-angles',
+        type=positive,
+        nargs=2,
+        metavar=('BASE', 'PLATFORM'),
+        help='excitation: largest U and S joint angles [deg] (default: the joint_limits of '
+        '--params)',
+    )
     t.set_defaults(func=run)
 
 
@@ -68,10 +100,15 @@ def run(args: argparse.Namespace) -> int:
     from stewart_dynamics.tools.live import write_setpoint_blocks
 
     p = args.points_per_message
-    try:  # blocks of whole messages: ~10 000 setpoints, memory bounded whatever the duration
-        blocks = paper_trajectory_blocks(
-            args.rate, args.duration, block=max(1, 10_000 // p) * p, frame_id=args.frame_id
-        )
+    note = ''
+    try:
+        if args.profile == 'excitation':
+            batch, note = _excitation(args)
+            blocks = iter([batch])
+        else:  # blocks of whole messages: ~10 000 setpoints, bounded memory for any duration
+            blocks = paper_trajectory_blocks(
+                args.rate, args.duration, block=max(1, 10_000 // p) * p, frame_id=args.frame_id
+            )
     except ValueError as exc:
         raise CliError(str(exc)) from None
     count = [0]
@@ -85,4 +122,37 @@ def run(args: argparse.Namespace) -> int:
     print(
         f'trajectory: {count[0]} setpoints at {args.rate:g} Hz over {args.duration:g} s -> {out}'
     )
+    if note:
+        print(note)
     return 0
+
+
+def _excitation(args: argparse.Namespace):
+    """Return the excitation batch and the line describing it (limits from ``--params``)."""
+    from stewart_dynamics.feedforward.setpoints import SetpointBatch
+    from stewart_dynamics.tools.excitation import multisine_excitation
+    from stewart_dynamics.tools.params import load_config
+
+    config = load_config(args.params)
+    joints = (
+        (config.limits.base_max_angle, config.limits.platform_max_angle)
+        if args.max_joint_angles is None
+        else tuple(map(math.radians, args.max_joint_angles))
+    )
+    ex = multisine_excitation(
+        config.params,
+        duration=args.duration,
+        rate=args.rate,
+        leg_limits=(config.limits.leg_length_min, config.limits.leg_length_max),
+        joint_limits=joints,
+        max_condition=config.limits.max_condition_number,
+    )
+    stamps = DEFAULT_START_NS + (ex.time * 1e9).round().astype('int64')
+    batch = SetpointBatch.from_vectors(stamps, *ex.state(), frame_id=args.frame_id)
+    note = (
+        f'excitation: period {ex.period:g} s, scale {ex.scale:.3g}, legs '
+        f'[{ex.leg_range[0]:.4f}, {ex.leg_range[1]:.4f}] m, joint angles up to '
+        f'{math.degrees(ex.joint_range[0]):.1f} / {math.degrees(ex.joint_range[1]):.1f} deg, '
+        f'regressor condition number {ex.regressor_condition:.4g} (rank {ex.regressor_rank})'
+    )
+    return batch, note
