@@ -5,6 +5,8 @@ Verbs (``stewart-dynamics VERB --help`` for each), one module each under this pa
 
     trajectory --output DIR|FILE.mcap [--rate HZ] [--duration S] [--message trajectory]
     replay IN [--params P.yaml] --output OUT     offline: the node's pipeline on every message
+    simulate IN [--params MODEL.yaml] [--plant PLANT.yaml] --output OUT [--kp KP --kd KD]
+             [--no-feedforward] [--noise encoder=S,speed=S,torque=S,seed=N]   closed loop, MuJoCo
     play IN --output OUT [--rate-factor F]       live: through a running stewart_feedforward node
     compare A B [--rtol R] [--atol A]            two output bags, stamp by stamp
     plot SETPOINTS [--feedforward OUT] --output FIG.png
@@ -34,6 +36,7 @@ from stewart_dynamics.tools.cli import (
     play,
     plot,
     replay,
+    simulate,
     trajectory,
 )
 from stewart_dynamics.tools.cli.common import (
@@ -48,7 +51,7 @@ from stewart_dynamics.tools.errors import ToolError
 __all__ = ['main', 'build_parser', 'CliError', 'PROG', 'EXIT_MISMATCH', 'EXIT_BAD_INPUT']
 
 #: The verbs, in the order of ``--help``.
-VERBS = (trajectory, replay, play, compare, plot, demo, golden)
+VERBS = (trajectory, replay, simulate, play, compare, plot, demo, golden)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -39,6 +39,7 @@ import numpy as np
 
 from stewart_dynamics.core.model import PlatformModel
 from stewart_dynamics.core.parameters import PlatformParameters
+from stewart_dynamics.feedforward import topics
 from stewart_dynamics.feedforward.setpoints import SetpointBatch
 from stewart_dynamics.tools.simulation.drives import CspServo, default_gains, ServoGains
 from stewart_dynamics.tools.simulation.plant import PlantOptions, quiet_mujoco, StewartPlant
@@ -56,9 +57,9 @@ __all__ = [
     'write_simulation_bag',
 ]
 
-MOTOR_STATES_TOPIC = '/motors/joint_states'
-LEG_STATES_TOPIC = '/legs/joint_states'
-PLATFORM_POSE_TOPIC = '/platform/pose'
+MOTOR_STATES_TOPIC = topics.absolute(topics.MOTOR_STATES)
+LEG_STATES_TOPIC = topics.absolute(topics.LEG_STATES)
+PLATFORM_POSE_TOPIC = topics.absolute(topics.PLATFORM_POSE)
 
 
 class SimulationError(ValueError):
