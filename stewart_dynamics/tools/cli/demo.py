@@ -1,4 +1,9 @@
-"""``stewart-dynamics demo``: trajectory -> node -> record -> compare -> plot -> sizing summary."""
+"""
+``stewart-dynamics demo``: trajectory -> node -> record -> compare -> plot -> sizing summary.
+
+Then the closed loop offline: the trajectory through the MuJoCo plant with PD alone and with PD +
+feedforward (exact plant and a 30 % heavier payload), the table and ``tracking_error.png``.
+"""
 
 from __future__ import annotations
 
@@ -54,6 +59,29 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     d.set_defaults(func=run)
 
 
+#: The least RMS leg-error ratio PD alone / PD + FF the closed-loop part accepts (measured: 30x).
+MIN_FEEDFORWARD_GAIN = 10.0
+
+
+def _closed_loop(args: argparse.Namespace, workdir: Path) -> tuple:
+    """
+    Simulate the trajectory offline with PD alone and PD + FF (exact and 30 % heavier plant).
+
+    Prints the table, writes ``tracking_error.png``; returns (figure path, exact-plant ratio).
+    """
+    from stewart_dynamics.tools import bags
+    from stewart_dynamics.tools.params import load_config
+    from stewart_dynamics.tools.simulation.comparison import write_comparison
+    from stewart_dynamics.tools.simulation.run import checked_setpoints
+
+    model = load_config(args.params).params
+    setpoints = checked_setpoints(bags.read_setpoints(args.trajectory), model.base_frame)
+    figure = workdir / 'tracking_error.png'
+    print(f'{PROG}: closed loop offline (MuJoCo plant, default gains), leg tracking error:')
+    cmp = write_comparison(setpoints, model, figure, 'paper trajectory')
+    return figure, cmp.ratio('exact')
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the demo; exit 1 if a setpoint got no output or a comparison fails."""
     from stewart_dynamics.tools import bags, plotting
@@ -97,12 +125,15 @@ def run(args: argparse.Namespace) -> int:
         load_config(args.params).model,
         workdir / 'paper_figures.png',
     )
+    tracking = _closed_loop(args, workdir)
+    status |= 0 if tracking[1] >= MIN_FEEDFORWARD_GAIN else EXIT_MISMATCH
     print(f'actuator sizing (live node): {len(live_ff)} setpoints')
     print('\n'.join(sizing_table(sizing_report(live_ff.lengths, live_ff.rates, live_ff.forces))))
     print(f'{PROG} demo: {"OK" if status == 0 else "FAILED"} in {time.monotonic() - t0:.1f} s')
     print(
         f'  setpoints      {args.trajectory}\n  live output    {live_out}\n'
         f'  offline replay {replay_out}\n  golden         {args.golden}\n'
-        f'  figure         {fig}\n  node log       {workdir / "node.log"}'
+        f'  figure         {fig}\n  tracking error {tracking[0]}\n'
+        f'  node log       {workdir / "node.log"}'
     )
     return status
