@@ -25,6 +25,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
 
   <!-- Python packages (requirements.txt pins the tested versions). Keys from rosdistro's
        rosdep/python.yaml. From the system packages: -->

@@ -51,6 +51,7 @@ setup(
         'console_scripts': [
             'feedforward_node = stewart_dynamics.ros.node:main',
             'stewart-dynamics = stewart_dynamics.tools.cli:main',
+            'stewart_sim_node = stewart_dynamics.ros.sim_node:main',
         ],
     },
 )

@@ -22,7 +22,8 @@ THIRD_PARTY = {
     'core': {'numpy', 'numba', 'yaml'},
     'feedforward': {'numpy'},
     'ros': {'numpy', 'rclpy', 'builtin_interfaces', 'diagnostic_msgs', 'geometry_msgs',
-            'lifecycle_msgs', 'rcl_interfaces', 'sensor_msgs', 'std_msgs', 'trajectory_msgs'},
+            'lifecycle_msgs', 'rcl_interfaces', 'rosgraph_msgs', 'sensor_msgs', 'std_msgs',
+            'trajectory_msgs'},
     'tools': {'numpy', 'scipy', 'yaml', 'mcap', 'mcap_ros2', 'rosbags', 'matplotlib', 'mujoco'},
 }
 #: Package layers each layer may import (its own included), in the order of the table.

@@ -41,6 +41,7 @@ ROS_PACKAGES = {
     'sensor_msgs',
     'std_msgs',
     'trajectory_msgs',
+    'rosgraph_msgs',
     'diagnostic_msgs',
 }
 # requirements.txt distribution -> rosdep key (rosdistro rosdep/python.yaml, checked at commit
@@ -67,6 +68,7 @@ TOOLING_KEYS = {'pytest': 'python3-pytest', 'setuptools': 'python3-setuptools'}
 CONSOLE_SCRIPTS = {
     'feedforward_node': 'stewart_dynamics.ros.node:main',
     'stewart-dynamics': 'stewart_dynamics.tools.cli:main',
+    'stewart_sim_node': 'stewart_dynamics.ros.sim_node:main',
 }
 
 
@@ -258,6 +260,7 @@ def test_setup_py_egg_info_entry_points(tmp_path):
 def _run_setup_capture(monkeypatch, root):
     """Execute setup.py with setuptools.setup() replaced by a recorder."""
     import runpy
+
     import setuptools
 
     captured = {}

@@ -1,0 +1,233 @@
+"""
+``stewart_sim_node``: the MuJoCo plant and its six drives as a ROS 2 node, for closed-loop graphs.
+
+Subscribes ``motors/feedforward`` (``sensor_msgs/JointState``, names ``actuator.joint_names``:
+position theta_ref [rad], velocity omega_ref [rad/s], effort tau_ff [N m]); publishes
+``motors/joint_states`` (theta, omega, the applied tau), ``legs/joint_states`` (names
+``joint_names``: l [m], dl/dt [m/s], tau / r [N]) and ``platform/pose`` (the true pose of R_p in
+R_b, ``geometry_msgs/PoseStamped``), frame id ``base_frame``. The plant and the drives are
+:class:`~stewart_dynamics.tools.simulation.loop.DriveLoop`, the same code as ``stewart-dynamics
+simulate``.
+
+The node's ROS parameters:
+
+* ``plant_file`` (string): the machine, a parameter file of the feedforward node (default: the
+  package's ``config/stewart_platform.yaml``).
+* ``kp`` [N m/rad], ``kd`` [N m s/rad] at the motor; negative (the default): the plant's
+  ``default_gains`` (20 Hz, critically damped). ``feedforward`` (bool, true): false drops tau_ff.
+* ``initial_position`` [m] (3) and ``initial_orientation`` (x, y, z, w) (4): the start pose, at
+  rest (default: the paper trajectory's start, ``(0, 0, 0.78)`` and Bryan angles (15, 10, 5) deg).
+* ``clock`` (string): ``wall`` - a wall timer at ``rate_hz`` steps the plant by ``1 / rate_hz``
+  each tick (real time) and the messages carry the node's clock; ``feedforward`` - each
+  ``motors/feedforward`` message steps the plant from the previous message's stamp to its own
+  and the outputs carry that stamp (lock-step: the same sequence as ``simulate``, independent of
+  the machine's speed).
+* ``publish_clock`` (bool, false): publish ``/clock`` (rosgraph_msgs/Clock) with the plant's time
+  (wall: start + k / rate_hz; lock-step: the stamps), so a graph with ``use_sim_time`` follows the
+  plant.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any, Optional, Sequence
+
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from stewart_dynamics.feedforward import stamps, topics
+from stewart_dynamics.ros.messages import ns_to_stamp
+from stewart_dynamics.tools.errors import ToolError
+
+__all__ = ['SIM_NODE_NAME', 'StewartSimNode', 'main']
+
+SIM_NODE_NAME = 'stewart_sim'
+
+
+def _default_plant_file() -> str:
+    from stewart_dynamics.tools.cli.common import default_params
+
+    return str(default_params())
+
+
+def _default_orientation() -> list:
+    from stewart_dynamics.tools.simulation.trajectories import bryan_quaternions
+    from stewart_dynamics.tools.trajectory import PAPER_ANGLES_DEG
+
+    a = np.radians(np.asarray(PAPER_ANGLES_DEG, dtype=float)).reshape(3, 1)
+    return bryan_quaternions(a[0], a[1], a[2])[0].tolist()
+
+
+class StewartSimNode(Node):
+    """The plant node (module docstring); raises ValueError for bad parameters at start."""
+
+    def __init__(self, **kwargs: Any):
+        super().__init__(SIM_NODE_NAME, **kwargs)
+        from stewart_dynamics.tools.params import load_config
+        from stewart_dynamics.tools.simulation.drives import default_gains, ServoGains
+        from stewart_dynamics.tools.simulation.loop import DriveLoop
+        from stewart_dynamics.tools.trajectory import HOME_POSITION
+
+        p = {
+            name: self.declare_parameter(name, default).value
+            for name, default in (
+                ('plant_file', _default_plant_file()),
+                ('kp', -1.0),
+                ('kd', -1.0),
+                ('feedforward', True),
+                ('initial_position', list(HOME_POSITION)),
+                ('initial_orientation', _default_orientation()),
+                ('clock', 'wall'),
+                ('rate_hz', 1000.0),
+                ('publish_clock', False),
+            )
+        }
+        if p['clock'] not in ('wall', 'feedforward'):
+            raise ValueError(f"clock must be 'wall' or 'feedforward', got {p['clock']!r}")
+        if not (math.isfinite(p['rate_hz']) and p['rate_hz'] > 0):
+            raise ValueError(f"rate_hz must be > 0, got {p['rate_hz']!r}")
+        self.params = load_config(p['plant_file']).params
+        defaults = default_gains(self.params)
+        gains = ServoGains(
+            kp=defaults.kp if p['kp'] < 0 else p['kp'], kd=defaults.kd if p['kd'] < 0 else p['kd']
+        )
+        self.loop = DriveLoop(
+            self.params, gains, p['initial_position'], p['initial_orientation'],
+            feedforward=bool(p['feedforward']),
+        )
+        self.motor_names = list(self.params.actuator_joint_names)
+        self.leg_names = list(self.params.joint_names)
+        self.frame_id = self.params.base_frame
+        self.lockstep = p['clock'] == 'feedforward'
+        self.period_ns = int(round(1e9 / p['rate_hz']))
+        self.last_stamp_ns: Optional[int] = None
+        self.ticks = 0
+        self.start_ns = self.get_clock().now().nanoseconds
+        self.refused = 0
+        self.pub_motors = self.create_publisher(JointState, topics.MOTOR_STATES.name, 100)
+        self.pub_legs = self.create_publisher(JointState, topics.LEG_STATES.name, 100)
+        self.pub_pose = self.create_publisher(PoseStamped, topics.PLATFORM_POSE.name, 100)
+        self.pub_clock = (
+            self.create_publisher(Clock, '/clock', 10) if p['publish_clock'] else None
+        )
+        self.create_subscription(JointState, topics.PLANT_COMMAND.name, self._on_command, 100)
+        if not self.lockstep:
+            from rclpy.clock import Clock as RosClock
+            from rclpy.clock import ClockType
+
+            self.timer = self.create_timer(
+                1.0 / p['rate_hz'], self._on_tick, clock=RosClock(clock_type=ClockType.STEADY_TIME)
+            )
+        self.get_logger().info(
+            f'plant ready: {p["plant_file"]}, kp {gains.kp} N m/rad, kd {gains.kd} N m s/rad, '
+            f'clock {p["clock"]}'
+        )
+
+    def _reference(self, msg: JointState) -> Optional[tuple]:
+        """Return (theta, omega, tau) in ``actuator.joint_names`` order, or None (logged)."""
+        try:
+            index = [list(msg.name).index(n) for n in self.motor_names] if msg.name else range(6)
+            ref = tuple(np.asarray([f[i] for i in index], dtype=float)
+                        for f in (msg.position, msg.velocity, msg.effort))
+            if not all(np.isfinite(v).all() for v in ref):
+                raise ValueError('not finite')
+            return ref
+        except (ValueError, IndexError, TypeError) as exc:
+            self.refused += 1
+            self.get_logger().warning(
+                f'motors/feedforward refused ({exc}): six finite positions, velocities and '
+                f'efforts named {self.motor_names} are required', throttle_duration_sec=1.0
+            )
+            return None
+
+    def _on_command(self, msg: JointState) -> None:
+        ref = self._reference(msg)
+        if ref is None:
+            return
+        if not self.lockstep:
+            self.loop.set_reference(*ref)
+            return
+        stamp = stamps.to_ns(msg.header.stamp)
+        if self.last_stamp_ns is not None:
+            if stamp <= self.last_stamp_ns:
+                self.refused += 1
+                self.get_logger().warning(
+                    f'motors/feedforward at {stamps.format_ns(stamp)} refused: not later than '
+                    'the last', throttle_duration_sec=1.0
+                )
+                return
+            self.loop.advance((stamp - self.last_stamp_ns) * 1e-9)
+        self.last_stamp_ns = stamp
+        self.loop.set_reference(*ref)
+        self._cycle(stamp)
+
+    def _on_tick(self) -> None:
+        if self.ticks:
+            self.loop.advance(self.period_ns * 1e-9)
+        self.ticks += 1
+        if self.pub_clock is not None:
+            stamp = self.start_ns + (self.ticks - 1) * self.period_ns
+        else:
+            stamp = self.get_clock().now().nanoseconds
+        self._cycle(stamp)
+
+    def _cycle(self, stamp_ns: int) -> None:
+        """Control one cycle and publish the measured state at ``stamp_ns``."""
+        state, tau = self.loop.control()
+        if self.pub_clock is not None:
+            self.pub_clock.publish(Clock(clock=ns_to_stamp(stamp_ns)))
+        r, l0 = self.loop.plant.ratio, self.loop.plant.zero_length
+        header_stamp = ns_to_stamp(stamp_ns)
+        m = JointState()
+        m.header.stamp, m.header.frame_id = header_stamp, self.frame_id
+        m.name = self.motor_names
+        m.position = state.motor_positions.tolist()
+        m.velocity = state.motor_velocities.tolist()
+        m.effort = tau.tolist()
+        g = JointState()
+        g.header.stamp, g.header.frame_id = header_stamp, self.frame_id
+        g.name = self.leg_names
+        g.position = (l0 + r * state.motor_positions).tolist()
+        g.velocity = (r * state.motor_velocities).tolist()
+        g.effort = (tau / r).tolist()
+        pose = PoseStamped()
+        pose.header.stamp, pose.header.frame_id = header_stamp, self.frame_id
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = state.position.tolist()
+        q = pose.pose.orientation
+        q.x, q.y, q.z, q.w = state.orientation.tolist()
+        self.pub_motors.publish(m)
+        self.pub_legs.publish(g)
+        self.pub_pose.publish(pose)
+
+
+def main(args: Optional[Sequence[str]] = None) -> int:
+    """Run ``stewart_sim_node`` (console script): 0 on SIGINT/SIGTERM, 1 on bad parameters."""
+    rclpy.init(args=args)
+    node: Optional[StewartSimNode] = None
+    code = 0
+    try:
+        node = StewartSimNode()
+        rclpy.spin(node)
+    except (ValueError, ToolError) as exc:  # bad parameters, a bad plant file
+        rclpy.logging.get_logger(SIM_NODE_NAME).fatal(str(exc))
+        code = 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RuntimeError:
+        if rclpy.ok():  # a shutdown landing in the wait set (as in the feedforward node)
+            raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())
