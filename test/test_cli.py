@@ -88,7 +88,7 @@ def small_bag(tmp_path):
 
 
 @pytest.mark.parametrize(
-    'sub', ['trajectory', 'replay', 'play', 'compare', 'plot', 'demo', 'golden']
+    'sub', ['trajectory', 'replay', 'simulate', 'play', 'compare', 'plot', 'demo', 'golden']
 )
 def test_help_of_every_subcommand(sub, capsys):
     with pytest.raises(SystemExit) as e:
