@@ -219,3 +219,18 @@ def test_wall_clock_holds_the_start_pose(client):
                     for p in got['pose'][-50:]])
     np.testing.assert_allclose(pos, np.broadcast_to(sp.position[0], pos.shape), rtol=0,
                                atol=20e-6)
+
+
+@pytest.mark.parametrize('override, message', [
+    ('clock:=bogus', "clock must be 'wall' or 'feedforward'"),
+    ('plant_file:=/nonexistent/plant.yaml', 'no such file'),
+])
+def test_bad_parameter_exits_1_with_the_reason(override, message):
+    sim = SimProcess(override)
+    try:
+        code = sim.proc.wait(timeout=STARTUP_TIMEOUT_S)
+        log = sim.log()
+    finally:
+        sim.stop()
+    assert code == 1, log
+    assert message in log, log
