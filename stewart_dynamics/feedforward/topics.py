@@ -56,6 +56,21 @@ EFFORT_COMMAND = Topic('legs/effort_command', 'std_msgs/msg/Float64MultiArray', 
 #: Absolute by convention (every node publishes on the one /diagnostics).
 DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'out')
 
+# --- the plant node (stewart_sim_node) and the log of `stewart-dynamics simulate`
+#: The motor reference the plant's drives follow: names ``actuator.joint_names``, position theta
+#: [rad], velocity omega [rad/s], effort tau [N m] (the feedforward node's ``motors/feedforward``).
+PLANT_COMMAND = Topic('motors/feedforward', 'sensor_msgs/msg/JointState', 'in')
+#: The motors as measured: theta [rad], omega [rad/s], the applied tau [N m].
+MOTOR_STATES = Topic('motors/joint_states', 'sensor_msgs/msg/JointState', 'out')
+#: The legs as measured: l [m], dl/dt [m/s], the actuator force at the leg tau / r [N].
+LEG_STATES = Topic('legs/joint_states', 'sensor_msgs/msg/JointState', 'out')
+#: The platform's true pose (R_p in R_b).
+PLATFORM_POSE = Topic('platform/pose', 'geometry_msgs/msg/PoseStamped', 'out')
+#: What the plant publishes (and the simulation log holds), in this order.
+PLANT_OUTPUTS: Tuple[Topic, ...] = (MOTOR_STATES, LEG_STATES, PLATFORM_POSE)
+
+__all__ += ['PLANT_COMMAND', 'MOTOR_STATES', 'LEG_STATES', 'PLATFORM_POSE', 'PLANT_OUTPUTS']
+
 #: The three topics of one setpoint, in part order (pose, twist, accel).
 SETPOINT_PARTS: Tuple[Topic, ...] = (POSE, TWIST, ACCEL)
 INPUTS: Tuple[Topic, ...] = SETPOINT_PARTS + (TRAJECTORY,)
@@ -91,19 +106,3 @@ def absolute(topic: Topic, namespace: str = '') -> str:
 def table(namespace: str = '') -> Dict[str, str]:
     """Return ``{absolute name: type}`` of the inputs and outputs in ``namespace``."""
     return {absolute(t, namespace): t.type for t in INPUTS + OUTPUTS}
-
-
-# --- the plant node (stewart_sim_node) and the log of `stewart-dynamics simulate`
-#: The motor reference the plant's drives follow: names ``actuator.joint_names``, position theta
-#: [rad], velocity omega [rad/s], effort tau [N m] (the feedforward node's ``motors/feedforward``).
-PLANT_COMMAND = Topic('motors/feedforward', 'sensor_msgs/msg/JointState', 'in')
-#: The motors as measured: theta [rad], omega [rad/s], the applied tau [N m].
-MOTOR_STATES = Topic('motors/joint_states', 'sensor_msgs/msg/JointState', 'out')
-#: The legs as measured: l [m], dl/dt [m/s], the actuator force at the leg tau / r [N].
-LEG_STATES = Topic('legs/joint_states', 'sensor_msgs/msg/JointState', 'out')
-#: The platform's true pose (R_p in R_b).
-PLATFORM_POSE = Topic('platform/pose', 'geometry_msgs/msg/PoseStamped', 'out')
-#: What the plant publishes (and the simulation log holds), in this order.
-PLANT_OUTPUTS: Tuple[Topic, ...] = (MOTOR_STATES, LEG_STATES, PLATFORM_POSE)
-
-__all__ += ['PLANT_COMMAND', 'MOTOR_STATES', 'LEG_STATES', 'PLATFORM_POSE', 'PLANT_OUTPUTS']
