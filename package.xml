@@ -22,10 +22,11 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <!-- rosgraph_msgs/Clock: stewart_sim_node publishes /clock (publish_clock) -->
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
 
   <!-- Python packages (requirements.txt pins the tested versions). Keys from rosdistro's
        rosdep/python.yaml. From the system packages: -->
