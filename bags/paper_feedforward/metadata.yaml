@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 4756649408
+    nanoseconds: 4000898941
   starting_time:
-    nanoseconds_since_epoch: 1797212963399488268
+    nanoseconds_since_epoch: 1797276801317720289
   message_count: 8002
   topics_with_message_count:
   - topic_metadata:
@@ -58,9 +58,9 @@ rosbag2_bagfile_information:
   files:
   - path: paper_feedforward_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797212963399488268
+      nanoseconds_since_epoch: 1797276801317720289
     duration:
-      nanoseconds: 4756649408
+      nanoseconds: 4000898941
     message_count: 8002
   custom_data:
     writer: stewart_dynamics.bags

@@ -54,8 +54,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default='demo_output',
         help='where the recording and the figure go (default: %(default)s)',
     )
-    d.add_argument('--rtol', type=non_negative, default=1e-6)
-    d.add_argument('--atol', type=non_negative, default=1e-9)
+    d.add_argument('--rtol', type=non_negative, default=1e-12)
+    d.add_argument('--atol', type=non_negative, default=1e-12)
     d.set_defaults(func=run)
 
 
