@@ -2,7 +2,7 @@
 # Model: Fried, Djouani, Borojeni, Iqbal, "An Inverse Dynamic Model of the Gough-Stewart Platform";
 # inertias are the paper's Table 1. SI units throughout. Frames: R_b = fixed base (frame id base_frame),
 # R_p = platform frame (origin C), R_bi = leg frame (x axis along the leg, paper eq. 2).
-stewart_feedforward:
+/**/stewart_feedforward:  # any namespace (a plain key matches /stewart_feedforward only)
   ros__parameters:
     base_frame: stewart_base
     joint_names: [leg_1, leg_2, leg_3, leg_4, leg_5, leg_6]

@@ -98,13 +98,15 @@ def _interrupt_when_parent_dies() -> None:
 class NodeProcess:
     """The node as a subprocess; ``log()`` returns its stdout+stderr so far."""
 
-    def __init__(self, *overrides: str, params_file: Optional[Path] = PARAMS_FILE):
+    def __init__(
+        self, *overrides: str, params_file: Optional[Path] = PARAMS_FILE, rekey: bool = True
+    ):
         self._logfile = tempfile.NamedTemporaryFile(
             prefix='stewart_node_', suffix='.log', delete=False
         )
         self._params_copy = None
         if (
-            params_file is not None
+            params_file is not None and rekey
         ):  # the file's "stewart_feedforward:" key must also match in NAMESPACE
             params_file = self._params_copy = _namespaced_params(params_file)
         env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_LOGGING_BUFFERED_STREAM='0')
@@ -451,14 +453,19 @@ def assert_matches_core(
 
 
 @contextlib.contextmanager
-def running_node(*node_args: str, client_name: str = 'stewart_test_client'):
+def running_node(
+    *node_args: str,
+    client_name: str = 'stewart_test_client',
+    params_file: Optional[Path] = PARAMS_FILE,
+    rekey: bool = True,
+):
     """
-    Run a node subprocess (``NodeProcess(*node_args)``) and a connected :class:`TestClient`.
+    Run a node subprocess (``NodeProcess(*node_args, ...)``) and a connected :class:`TestClient`.
 
     Both are torn down at exit; at a normal exit the node must still be alive (it never dies on
     what a test sent).
     """
-    node = NodeProcess(*node_args)
+    node = NodeProcess(*node_args, params_file=params_file, rekey=rekey)
     client = None
     try:
         node.wait_ready()

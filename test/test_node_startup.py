@@ -28,7 +28,7 @@ EXIT_WAIT_S = 60.0
 
 def write_params(tmp_path, edit):
     doc = yaml.safe_load(PARAMS_FILE.read_text())
-    edit(doc[NODE_NAME]['ros__parameters'])
+    edit(doc[f'/**/{NODE_NAME}']['ros__parameters'])
     path = tmp_path / 'params.yaml'
     path.write_text(yaml.safe_dump(doc))
     return path
@@ -48,7 +48,6 @@ def _set(tree, dotted, value):
         ('platform.inertia', [0.1, 0.2]),
         ('joint_names', 'leg_1'),
         ('leg_length_limits', [1.2, 0.6]),
-        ('piston.mas', 1.0),  # a typo is refused, not ignored
         ('sync.queue_size', 1.5),
     ],
 )

@@ -34,8 +34,8 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         'base_frame',
         'string',
         'stewart_base',
-        'ROS frame id of the fixed base frame R_b; every setpoint must be expressed in it '
-        '(an empty frame_id counts as this frame).',
+        'ROS frame id of the fixed base frame R_b (non-empty, no leading /); every setpoint '
+        'must be expressed in it (an empty frame_id counts as this frame).',
     ),
     ParameterSpec(
         'joint_names',

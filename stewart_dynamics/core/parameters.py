@@ -94,7 +94,8 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
     Raises :class:`ParameterError` naming the first parameter that breaks a rule. Rules: array
     lengths, finite numbers, masses > 0, principal moments > 0, CoM distances >= 0, distinct
     anchors, non-zero joint axes (returned normalised), the drive ranges of the table, a
-    non-degenerate geometry (the inverse Jacobian at the nominal pose has full rank).
+    non-degenerate geometry (the inverse Jacobian at the nominal pose has full rank), a
+    ``base_frame`` that is a tf2 frame id (non-empty, no blanks around it, no leading ``/``).
     The triangle inequality of principal moments is only a warning: the paper's Table 1 piston
     breaks it (13 > 6.25 + 6.25, times 1e-4) and the paper's parameters must load.
     """
@@ -104,6 +105,13 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
     merged = default_parameter_values()
     merged.update(values)
     canonical = {s.name: coerce_value(s, merged[s.name]) for s in PARAMETER_SPECS}
+    frame = canonical['base_frame']
+    if not frame.strip() or frame.startswith('/') or frame != frame.strip():
+        raise ParameterError(
+            'base_frame',
+            f'must be a frame id: non-empty, no leading or trailing blanks, no leading /, got '
+            f'{frame!r}',
+        )
 
     warnings: list[str] = []
     for name in ('cylinder.inertia', 'piston.inertia', 'platform.inertia'):

@@ -30,6 +30,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -42,7 +43,11 @@ from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs
 from stewart_dynamics.feedforward.reasons import DROP_MIDDLEWARE_LOST, Refusal
 from stewart_dynamics.feedforward.setpoints import part_values
 from stewart_dynamics.ros import events, messages
-from stewart_dynamics.ros.parameters import declare_parameters, proposed_values
+from stewart_dynamics.ros.parameters import (
+    declare_parameters,
+    proposed_values,
+    startup_warnings,
+)
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 __all__ = ['FeedforwardNode', 'StartupError', 'ThrottledWarnings', 'main']
@@ -97,15 +102,25 @@ class ThrottledWarnings:
 class FeedforwardNode(Node):
     """The ``stewart_feedforward`` node (see the module docstring and docs/node.md)."""
 
-    def __init__(self, **kwargs: Any):
+    def __init__(self, argv: Optional[Sequence[str]] = None, **kwargs: Any):
+        """
+        Declare the parameters, build the model, create the endpoints; raise StartupError.
+
+        ``argv``: the process's arguments, read for ``--params-file`` (default ``sys.argv``; the
+        node's own ``cli_args`` are added); ``kwargs`` go to rclpy's ``Node``.
+        """
         super().__init__(NODE_NAME, **kwargs)
         self._log = self.get_logger()
+        #: Every model warning already logged (each distinct text once per process).
+        self._logged_warnings: set = set()
+        argv = list(sys.argv if argv is None else argv) + list(kwargs.get('cli_args') or ())
         try:
             config = FeedforwardConfig.from_values(declare_parameters(self))
         except ValueError as exc:  # ParameterError, or the model refusing its warm-up pose
             raise StartupError(f'invalid parameters, not starting: {exc}') from None
-        for warning in config.params.warnings:
+        for warning in startup_warnings(self, argv):
             self._log.warning(warning)
+        self._warn_once(config.params.warnings)
         self._pipeline = FeedforwardPipeline(config)
         self._statistics = self._pipeline.statistics
         self._outputs = messages.OutputMessages(
@@ -170,13 +185,31 @@ class FeedforwardNode(Node):
         self._events = events.EventPoll.for_endpoints(
             subscriptions + [self._trajectory_sub], publishers
         )
-        self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics_timer)
-        self._last_report_ns = time.monotonic_ns()
-        names = ' + '.join(t.name for t in topics.SETPOINT_PARTS)
-        self._log.info(
-            f"ready: model backend '{config.model.backend}', base_frame "
-            f"'{config.params.base_frame}', subscribed to {names} and {topics.TRAJECTORY.name}"
+        # A steady (wall) clock: /diagnostics also before the first /clock under use_sim_time.
+        self._diag_timer = self.create_timer(
+            DIAGNOSTICS_PERIOD_S,
+            self._on_diagnostics_timer,
+            clock=Clock(clock_type=ClockType.STEADY_TIME),
         )
+        self._last_report_ns = time.monotonic_ns()
+        self._log.info(self.ready_line(subscriptions, publishers))
+
+    def ready_line(self, subscriptions: Sequence[Any], publishers: Sequence[Any]) -> str:
+        """Return the start-up line: backend, frame and the RESOLVED (remapped) topic names."""
+        cfg = self._pipeline.config
+        subs = ', '.join(s.topic_name for s in list(subscriptions) + [self._trajectory_sub])
+        pubs = ', '.join(p.topic_name for p in publishers)
+        return (
+            f"ready: model backend '{cfg.model.backend}', base_frame '{cfg.params.base_frame}', "
+            f'subscribed to {subs}; publishing {pubs}'
+        )
+
+    def _warn_once(self, warnings: Sequence[str]) -> None:
+        """Log each model warning the first time its text (hence its values) is seen."""
+        for warning in warnings:
+            if warning not in self._logged_warnings:
+                self._logged_warnings.add(warning)
+                self._log.warning(warning)
 
     def destroy_node(self) -> None:
         """Release the polled events, then destroy the node."""
@@ -185,6 +218,41 @@ class FeedforwardNode(Node):
 
     # parameters
     # ------------------------------------------------------------------------------------
+    def set_parameters(self, parameter_list: List[Any]) -> List[SetParametersResult]:
+        """Set parameters one by one (rclpy); log and count each refusal, rclpy's own included."""
+        results = self._logged_set(parameter_list, super().set_parameters)
+        for p, r in zip(parameter_list, results):
+            self._log_refusal([p], r)
+        return results
+
+    def set_parameters_atomically(self, parameter_list: List[Any]) -> SetParametersResult:
+        """Set parameters as one batch (rclpy, the parameter services); log a refusal."""
+        result = self._logged_set(parameter_list, super().set_parameters_atomically)
+        self._log_refusal(parameter_list, result)
+        return result
+
+    def _logged_set(self, parameter_list: List[Any], setter: Any) -> Any:
+        try:
+            return setter(parameter_list)
+        except Exception as exc:  # e.g. ParameterNotDeclaredException: logged, then raised
+            refused = SetParametersResult(successful=False, reason=str(exc))
+            self._log_refusal(parameter_list, refused)
+            raise
+
+    def _log_refusal(self, parameters: List[Any], result: SetParametersResult) -> None:
+        """
+        Count and log a refused change, whoever refused it.
+
+        The refusals come from this node's validation (:meth:`_on_set_parameters`) or from rclpy
+        itself (the descriptor's range, type or read-only check, an undeclared name), which never
+        calls the node: hence the log here, where every set request ends.
+        """
+        if result.successful:
+            return
+        self._statistics.parameter_refusals += 1
+        names = ', '.join(p.name for p in parameters)
+        self._log.warning(f'parameter change refused ({names}): {result.reason}')
+
     def _on_set_parameters(self, parameters: List[Any]) -> SetParametersResult:
         """
         Validate the proposed values, merged with the current ones, as one batch; stage them.
@@ -201,9 +269,7 @@ class FeedforwardNode(Node):
         try:
             self._staged = FeedforwardConfig.from_values(values, current)
         except ValueError as exc:  # ParameterError, or the new model refusing its warm-up
-            self._statistics.parameter_refusals += 1
-            self._log.warning(f'parameter change refused: {exc}')
-            return SetParametersResult(successful=False, reason=str(exc))
+            return SetParametersResult(successful=False, reason=str(exc))  # logged by the setter
         return SetParametersResult(successful=True)
 
     def _on_parameters_set(self, parameters: List[Any]) -> None:
@@ -217,8 +283,7 @@ class FeedforwardNode(Node):
             staged.params.base_frame, staged.params.joint_names
         )
         self._statistics.parameter_updates += 1
-        for warning in staged.params.warnings if model_changed else ():
-            self._log.warning(warning)
+        self._warn_once(staged.params.warnings)
         self._log.info(
             f'parameters updated: {", ".join(p.name for p in parameters)}'
             + ('; new model active' if model_changed else '')
@@ -373,7 +438,7 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     node: Optional[FeedforwardNode] = None
     code = 0
     try:
-        node = FeedforwardNode()
+        node = FeedforwardNode(argv=sys.argv if args is None else args)
         rclpy.spin(node)
     except StartupError as exc:
         rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))

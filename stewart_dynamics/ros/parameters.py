@@ -7,9 +7,12 @@ Every :class:`~stewart_dynamics.core.parameters.ParameterSpec` of
 bounded scalars, ``read_only``, the array length and element range as ``additional_constraints``
 text, and ``dynamic_typing`` for doubles so that a YAML integer (``0`` for ``0.0``) is accepted
 (the batch validator, :meth:`~stewart_dynamics.feedforward.config.FeedforwardConfig.from_values`,
-converts it). :func:`declare_parameters` declares the table on a node and refuses unknown names in
-the parameter overrides; :func:`proposed_values` merges a set-parameters request into the current
-values. Validation itself lives in the pure layer: nothing here decides what is valid.
+converts it). :func:`declare_parameters` declares the table on a node; :func:`startup_warnings`
+lists, in one warning, the overrides that are not the node's (ignored, as ROS does: a robot's
+shared file with a ``/**`` section carries other nodes' parameters) and warns when a parameter file
+gave the node none of its parameters (the namespace trap, :mod:`stewart_dynamics.ros.param_files`);
+:func:`proposed_values` merges a set-parameters request into the current values. Validation itself
+lives in the pure layer: nothing here decides what is valid.
 """
 
 from __future__ import annotations
@@ -26,14 +29,16 @@ from rcl_interfaces.msg import (
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 
-from stewart_dynamics.core.parameters import NODE_NAME, ParameterError, ParameterSpec
+from stewart_dynamics.core.parameters import ParameterError, ParameterSpec
 from stewart_dynamics.feedforward.config import ALL_PARAMETERS, PARAMETERS_BY_NAME, plain_value
+from stewart_dynamics.ros.param_files import params_file_warning, params_files
 
 __all__ = [
     'RCLPY_PARAMETER_PREFIXES',
     'descriptor',
     'declare_parameters',
     'unknown_overrides',
+    'startup_warnings',
     'proposed_values',
 ]
 
@@ -106,8 +111,8 @@ def declare_parameters(
 
     The values are the parameter file's and command line's overrides, else the defaults. Raises
     :class:`~stewart_dynamics.core.parameters.ParameterError` naming the parameter for an override
-    rclpy refuses (wrong type, out of range) or an override whose name is not in the table (a typo
-    would otherwise be ignored).
+    rclpy refuses (wrong type, out of range). Overrides that are not in the table are left alone
+    (:func:`startup_warnings` names them).
     """
     values: Dict[str, Any] = {}
     for spec in specs:
@@ -116,14 +121,31 @@ def declare_parameters(
         except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
             raise ParameterError(spec.name, str(exc)) from None
         values[spec.name] = plain_value(param.value)
+    return values
+
+
+def startup_warnings(node: Node, argv: Sequence[str]) -> List[str]:
+    """
+    Return the start-up warnings about the parameter overrides of ``node`` (at most two).
+
+    * The overrides (from any matching section, ``/**`` included, or ``-p``) that are neither in
+      the table nor rclpy's own: ignored, listed in ONE warning (a typo shows here too).
+    * ``argv`` (the process's arguments) has a ``--params-file`` but no section matching the
+      node's fully qualified name sets any of its parameters: the namespace trap, with the fix.
+    """
+    out = []
     unknown = unknown_overrides(getattr(node, '_parameter_overrides', {}))
     if unknown:
-        raise ParameterError(
-            unknown[0],
-            f'unknown parameter for {NODE_NAME} (a typo?); known: '
-            + ', '.join(s.name for s in specs),
+        out.append(
+            f"ignoring {len(unknown)} parameter(s) that are not this node's (another node's, "
+            f'or a typo): {", ".join(unknown)}'
         )
-    return values
+    trap = params_file_warning(
+        params_files(argv), node.get_fully_qualified_name(), PARAMETERS_BY_NAME
+    )
+    if trap:
+        out.append(trap)
+    return out
 
 
 def proposed_values(
