@@ -25,6 +25,8 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <!-- rclpy.lifecycle (feedforward_lifecycle_node) and its services' types -->
+  <exec_depend>lifecycle_msgs</exec_depend>
 
   <!-- Python packages (requirements.txt pins the tested versions). Keys from rosdistro's
        rosdep/python.yaml. From the system packages: -->

@@ -51,6 +51,7 @@ setup(
     entry_points={
         'console_scripts': [
             'feedforward_node = stewart_dynamics.ros.node:main',
+            'feedforward_lifecycle_node = stewart_dynamics.ros.lifecycle_node:main',
             'stewart-dynamics = stewart_dynamics.tools.cli:main',
         ],
     },

@@ -50,13 +50,16 @@ HOME = np.array([0.0, 0.0, 0.78])
 
 
 def node_command(
-    *extra: str, params_file: Optional[Path] = PARAMS_FILE, namespace: str = NAMESPACE
+    *extra: str,
+    params_file: Optional[Path] = PARAMS_FILE,
+    namespace: str = NAMESPACE,
+    module: str = 'stewart_dynamics.ros.node',
 ) -> List[str]:
     """Return the node's command line: the module run by this interpreter (venv and colcon)."""
     cmd = [
         sys.executable,
         '-m',
-        'stewart_dynamics.ros.node',
+        module,
         '--ros-args',
         '-r',
         f'__ns:={namespace}',
@@ -99,7 +102,11 @@ class NodeProcess:
     """The node as a subprocess; ``log()`` returns its stdout+stderr so far."""
 
     def __init__(
-        self, *overrides: str, params_file: Optional[Path] = PARAMS_FILE, rekey: bool = True
+        self,
+        *overrides: str,
+        params_file: Optional[Path] = PARAMS_FILE,
+        rekey: bool = True,
+        module: str = 'stewart_dynamics.ros.node',
     ):
         self._logfile = tempfile.NamedTemporaryFile(
             prefix='stewart_node_', suffix='.log', delete=False
@@ -111,7 +118,7 @@ class NodeProcess:
             params_file = self._params_copy = _namespaced_params(params_file)
         env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_LOGGING_BUFFERED_STREAM='0')
         self.proc = subprocess.Popen(
-            node_command(*overrides, params_file=params_file),
+            node_command(*overrides, params_file=params_file, module=module),
             stdout=self._logfile,
             stderr=subprocess.STDOUT,
             env=env,

@@ -24,6 +24,7 @@ REQUIRED_EXEC_DEPENDS = {
     'std_msgs',
     'trajectory_msgs',
     'diagnostic_msgs',
+    'lifecycle_msgs',
     'python3-numpy',
     'python3-yaml',
     'python3-matplotlib',
@@ -42,6 +43,7 @@ ROS_PACKAGES = {
     'std_msgs',
     'trajectory_msgs',
     'diagnostic_msgs',
+    'lifecycle_msgs',
 }
 # requirements.txt distribution -> rosdep key (rosdistro rosdep/python.yaml, checked at commit
 # 8468e88ccd523427f9131e39d2af0938f1c298b2), or None where rosdistro has no key: package.xml must
@@ -66,6 +68,7 @@ MODULE_DISTRIBUTIONS = {'yaml': 'pyyaml', 'mcap_ros2': 'mcap-ros2-support'}
 TOOLING_KEYS = {'pytest': 'python3-pytest', 'setuptools': 'python3-setuptools'}
 CONSOLE_SCRIPTS = {
     'feedforward_node': 'stewart_dynamics.ros.node:main',
+    'feedforward_lifecycle_node': 'stewart_dynamics.ros.lifecycle_node:main',
     'stewart-dynamics': 'stewart_dynamics.tools.cli:main',
 }
 
@@ -310,3 +313,49 @@ def test_setup_py_bags_recursive(monkeypatch, tmp_path):
         'share/%s/bags/run1' % PKG: ['bags/run1/metadata.yaml', 'bags/run1/run1_0.mcap'],
         'share/%s/bags/run1/sub' % PKG: ['bags/run1/sub/a.db3'],
     }
+
+
+LAUNCH_FILE = os.path.join(ROOT, 'launch', 'stewart_feedforward.launch.py')
+
+
+def _launch_constants():
+    """Return the module-level string constants of the launch file (it parses: no launch here)."""
+    tree = ast.parse(open(LAUNCH_FILE).read())
+    return {
+        t.id: n.value.value
+        for n in tree.body
+        if isinstance(n, ast.Assign) and isinstance(n.value, ast.Constant)
+        for t in n.targets
+    }, tree
+
+
+def test_launch_file_is_installed(monkeypatch):
+    kwargs = _run_setup_capture(monkeypatch, ROOT)
+    data = dict(kwargs['data_files'])
+    assert data['share/%s/launch' % PKG] == ['launch/stewart_feedforward.launch.py']
+
+
+def test_launch_file_names_installed_executables_and_parameter_file(monkeypatch):
+    consts, tree = _launch_constants()
+    assert consts['PACKAGE'] == PKG and consts['NODE_NAME'] == 'stewart_feedforward'
+    executables = {v for k, v in consts.items() if k.endswith('_EXECUTABLE')}
+    assert executables and executables <= set(CONSOLE_SCRIPTS)
+    kwargs = _run_setup_capture(monkeypatch, ROOT)
+    installed = dict(kwargs['data_files'])['share/%s/config' % PKG]
+    assert 'config/' + consts['PARAMS_FILE'] in installed
+    funcs = [n.name for n in tree.body if isinstance(n, ast.FunctionDef)]
+    assert funcs == ['generate_launch_description']
+    # every launch argument the issue asks for is declared
+    declared = {
+        n.args[0].value
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call) and getattr(n.func, 'id', None) == 'DeclareLaunchArgument'
+    }
+    assert declared == {'namespace', 'params_file', 'use_sim_time', 'managed'}
+
+
+def test_shipped_parameter_file_applies_in_any_namespace():
+    import yaml
+
+    doc = yaml.safe_load(open(os.path.join(ROOT, 'config', 'stewart_platform.yaml')))
+    assert list(doc) == ['/**/stewart_feedforward']

@@ -27,6 +27,7 @@ __all__ = [
     'DROP_TIMEOUT',
     'DROP_SUPERSEDED',
     'DROP_OVERFLOW',
+    'REJECT_INACTIVE',
     'DROP_MIDDLEWARE_LOST',
     'DROP_REASONS',
     'SetpointRejected',
@@ -53,6 +54,8 @@ REJECT_NON_FINITE_OUTPUT = 'non_finite_output'
 REJECT_LEG_LENGTH_LIMITS = 'leg_length_limits'
 #: The inverse Jacobian's conditioning is above ``max_condition_number`` (near a singularity).
 REJECT_CONDITIONING = 'conditioning'
+#: A setpoint received while the managed node is not active (feedforward_lifecycle_node).
+REJECT_INACTIVE = 'inactive'
 
 #: Every refusal reason, in the order the diagnostics list them.
 REJECT_REASONS: Tuple[str, ...] = (
@@ -66,6 +69,7 @@ REJECT_REASONS: Tuple[str, ...] = (
     REJECT_NON_FINITE_OUTPUT,
     REJECT_LEG_LENGTH_LIMITS,
     REJECT_CONDITIONING,
+    REJECT_INACTIVE,
 )
 
 #: A partial setpoint stayed incomplete longer than ``sync.timeout``.

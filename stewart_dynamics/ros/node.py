@@ -110,16 +110,33 @@ class FeedforwardNode(Node):
         node's own ``cli_args`` are added); ``kwargs`` go to rclpy's ``Node``.
         """
         super().__init__(NODE_NAME, **kwargs)
+        self._wire(self._build_config(self._declare(argv, kwargs.get('cli_args'))))
+
+    def _declare(self, argv: Optional[Sequence[str]], cli_args: Any) -> Dict[str, Any]:
+        """Declare the parameter table, log the start-up warnings, return the values."""
         self._log = self.get_logger()
         #: Every model warning already logged (each distinct text once per process).
         self._logged_warnings: set = set()
-        argv = list(sys.argv if argv is None else argv) + list(kwargs.get('cli_args') or ())
+        self._wired = False
+        argv = list(sys.argv if argv is None else argv) + list(cli_args or ())
         try:
-            config = FeedforwardConfig.from_values(declare_parameters(self))
-        except ValueError as exc:  # ParameterError, or the model refusing its warm-up pose
+            values = declare_parameters(self)
+        except ValueError as exc:  # ParameterError: rclpy refused an override
             raise StartupError(f'invalid parameters, not starting: {exc}') from None
         for warning in startup_warnings(self, argv):
             self._log.warning(warning)
+        return values
+
+    @staticmethod
+    def _build_config(values: Dict[str, Any]) -> FeedforwardConfig:
+        """Validate the values as one batch and build the model; raise StartupError."""
+        try:
+            return FeedforwardConfig.from_values(values)
+        except ValueError as exc:  # ParameterError, or the model refusing its warm-up pose
+            raise StartupError(f'invalid parameters, not starting: {exc}') from None
+
+    def _wire(self, config: FeedforwardConfig) -> None:
+        """Create the pipeline, the parameter callbacks, the endpoints and the timer."""
         self._warn_once(config.params.warnings)
         self._pipeline = FeedforwardPipeline(config)
         self._statistics = self._pipeline.statistics
@@ -192,7 +209,25 @@ class FeedforwardNode(Node):
             clock=Clock(clock_type=ClockType.STEADY_TIME),
         )
         self._last_report_ns = time.monotonic_ns()
+        self._subscriptions = subscriptions + [self._trajectory_sub]
+        self._publishers = publishers
+        self._wired = True
         self._log.info(self.ready_line(subscriptions, publishers))
+
+    def _unwire(self) -> None:
+        """Destroy what :meth:`_wire` created (idempotent); the parameters stay declared."""
+        if not self._wired:
+            return
+        self._wired = False
+        self.remove_on_set_parameters_callback(self._on_set_parameters)
+        self.remove_post_set_parameters_callback(self._on_parameters_set)
+        self._events.destroy()
+        self.destroy_timer(self._diag_timer)
+        for sub in self._subscriptions:
+            self.destroy_subscription(sub)
+        for pub in self._publishers:
+            self.destroy_publisher(pub)
+        self._subscriptions, self._publishers = [], []
 
     def ready_line(self, subscriptions: Sequence[Any], publishers: Sequence[Any]) -> str:
         """Return the start-up line: backend, frame and the RESOLVED (remapped) topic names."""
@@ -213,7 +248,8 @@ class FeedforwardNode(Node):
 
     def destroy_node(self) -> None:
         """Release the polled events, then destroy the node."""
-        self._events.destroy()
+        if getattr(self, '_wired', False):
+            self._events.destroy()
         super().destroy_node()
 
     # parameters
@@ -249,7 +285,8 @@ class FeedforwardNode(Node):
         """
         if result.successful:
             return
-        self._statistics.parameter_refusals += 1
+        if getattr(self, '_wired', False):  # a managed node counts from configure on
+            self._statistics.parameter_refusals += 1
         names = ', '.join(p.name for p in parameters)
         self._log.warning(f'parameter change refused ({names}): {result.reason}')
 
