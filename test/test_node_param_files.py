@@ -171,3 +171,27 @@ def test_refusals_logged_warning_once_and_resolved_ready_line(stamps):
         if not topic.name.startswith('/'):
             assert re.search(f'{re.escape(NAMESPACE)}/{topic.name}\\b', ready), ready
     assert ' /diagnostics' in ready, ready
+
+
+def test_ready_line_shows_remapped_names():
+    import rclpy
+    from stewart_dynamics.ros.node import FeedforwardNode
+
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    node = None
+    try:
+        remaps = ['platform/pose_setpoint:=/planner/pose',
+                  'legs/effort_command:=/leg_effort_controller/commands']
+        node = FeedforwardNode(
+            argv=[], context=context, namespace=NAMESPACE,
+            cli_args=['--ros-args'] + [a for r in remaps for a in ('-r', r)],
+        )
+        line = node.ready_line(node._subscriptions[:3], node._publishers)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert 'subscribed to /planner/pose, ' in line, line
+    assert f'{NAMESPACE}/platform/twist_setpoint' in line, line
+    assert ', /leg_effort_controller/commands, /diagnostics' in line, line
