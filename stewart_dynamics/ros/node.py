@@ -2,12 +2,13 @@
 ROS 2 node ``stewart_feedforward``: the inverse dynamic model feedforward of the Stewart platform.
 
 The node only wires topics to plain objects: every setpoint goes through the one
-:class:`~stewart_dynamics.feedforward.pipeline.FeedforwardPipeline` (joining by stamp, stamp
-order, input checks, the model in one batch, output checks, counts), which the offline replay runs
-too. The node feeds it the messages of each executor callback, publishes what
+:class:`~stewart_dynamics.feedforward.pipeline.FeedforwardPipeline` (joining by stamp, stamp order,
+input checks, the model in one batch, output checks, counts), which the offline replay runs too.
+The node feeds it the messages of each executor callback, publishes what
 :meth:`~stewart_dynamics.feedforward.pipeline.FeedforwardPipeline.compute` lets through, logs the
-refusals (throttled) and publishes /diagnostics once a second. Topics, parameters, QoS and the
-bad-input policy: docs/node.md.
+refusals (throttled) and publishes /diagnostics once a second (steady clock: also under sim time
+before any /clock). :mod:`stewart_dynamics.ros.lifecycle_node` is the managed variant of this
+class. Topics, parameters, QoS and the bad-input policy: docs/node.md.
 
 Run::
 
@@ -45,6 +46,7 @@ from stewart_dynamics.feedforward.setpoints import part_values
 from stewart_dynamics.ros import events, messages
 from stewart_dynamics.ros.parameters import (
     declare_parameters,
+    LoggedRefusals,
     proposed_values,
     startup_warnings,
 )
@@ -99,7 +101,7 @@ class ThrottledWarnings:
         self._warn(text + (f" [+{more} more '{key}' since the last warning]" if more else ''))
 
 
-class FeedforwardNode(Node):
+class FeedforwardNode(LoggedRefusals, Node):
     """The ``stewart_feedforward`` node (see the module docstring and docs/node.md)."""
 
     def __init__(self, argv: Optional[Sequence[str]] = None, **kwargs: Any):
@@ -254,27 +256,6 @@ class FeedforwardNode(Node):
 
     # parameters
     # ------------------------------------------------------------------------------------
-    def set_parameters(self, parameter_list: List[Any]) -> List[SetParametersResult]:
-        """Set parameters one by one (rclpy); log and count each refusal, rclpy's own included."""
-        results = self._logged_set(parameter_list, super().set_parameters)
-        for p, r in zip(parameter_list, results):
-            self._log_refusal([p], r)
-        return results
-
-    def set_parameters_atomically(self, parameter_list: List[Any]) -> SetParametersResult:
-        """Set parameters as one batch (rclpy, the parameter services); log a refusal."""
-        result = self._logged_set(parameter_list, super().set_parameters_atomically)
-        self._log_refusal(parameter_list, result)
-        return result
-
-    def _logged_set(self, parameter_list: List[Any], setter: Any) -> Any:
-        try:
-            return setter(parameter_list)
-        except Exception as exc:  # e.g. ParameterNotDeclaredException: logged, then raised
-            refused = SetParametersResult(successful=False, reason=str(exc))
-            self._log_refusal(parameter_list, refused)
-            raise
-
     def _log_refusal(self, parameters: List[Any], result: SetParametersResult) -> None:
         """
         Count and log a refused change, whoever refused it.
