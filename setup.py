@@ -35,6 +35,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
+        ('share/' + package_name + '/launch', sorted(glob('launch/*.launch.py'))),
     ]
     + _bag_data_files(),
     install_requires=['setuptools', 'numpy', 'pyyaml'],
@@ -50,6 +51,7 @@ setup(
     entry_points={
         'console_scripts': [
             'feedforward_node = stewart_dynamics.ros.node:main',
+            'feedforward_lifecycle_node = stewart_dynamics.ros.lifecycle_node:main',
             'stewart-dynamics = stewart_dynamics.tools.cli:main',
             'stewart_sim_node = stewart_dynamics.ros.sim_node:main',
         ],

@@ -50,13 +50,16 @@ HOME = np.array([0.0, 0.0, 0.78])
 
 
 def node_command(
-    *extra: str, params_file: Optional[Path] = PARAMS_FILE, namespace: str = NAMESPACE
+    *extra: str,
+    params_file: Optional[Path] = PARAMS_FILE,
+    namespace: str = NAMESPACE,
+    module: str = 'stewart_dynamics.ros.node',
 ) -> List[str]:
     """Return the node's command line: the module run by this interpreter (venv and colcon)."""
     cmd = [
         sys.executable,
         '-m',
-        'stewart_dynamics.ros.node',
+        module,
         '--ros-args',
         '-r',
         f'__ns:={namespace}',
@@ -98,18 +101,24 @@ def _interrupt_when_parent_dies() -> None:
 class NodeProcess:
     """The node as a subprocess; ``log()`` returns its stdout+stderr so far."""
 
-    def __init__(self, *overrides: str, params_file: Optional[Path] = PARAMS_FILE):
+    def __init__(
+        self,
+        *overrides: str,
+        params_file: Optional[Path] = PARAMS_FILE,
+        rekey: bool = True,
+        module: str = 'stewart_dynamics.ros.node',
+    ):
         self._logfile = tempfile.NamedTemporaryFile(
             prefix='stewart_node_', suffix='.log', delete=False
         )
         self._params_copy = None
         if (
-            params_file is not None
+            params_file is not None and rekey
         ):  # the file's "stewart_feedforward:" key must also match in NAMESPACE
             params_file = self._params_copy = _namespaced_params(params_file)
         env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_LOGGING_BUFFERED_STREAM='0')
         self.proc = subprocess.Popen(
-            node_command(*overrides, params_file=params_file),
+            node_command(*overrides, params_file=params_file, module=module),
             stdout=self._logfile,
             stderr=subprocess.STDOUT,
             env=env,
@@ -451,14 +460,19 @@ def assert_matches_core(
 
 
 @contextlib.contextmanager
-def running_node(*node_args: str, client_name: str = 'stewart_test_client'):
+def running_node(
+    *node_args: str,
+    client_name: str = 'stewart_test_client',
+    params_file: Optional[Path] = PARAMS_FILE,
+    rekey: bool = True,
+):
     """
-    Run a node subprocess (``NodeProcess(*node_args)``) and a connected :class:`TestClient`.
+    Run a node subprocess (``NodeProcess(*node_args, ...)``) and a connected :class:`TestClient`.
 
     Both are torn down at exit; at a normal exit the node must still be alive (it never dies on
     what a test sent).
     """
-    node = NodeProcess(*node_args)
+    node = NodeProcess(*node_args, params_file=params_file, rekey=rekey)
     client = None
     try:
         node.wait_ready()

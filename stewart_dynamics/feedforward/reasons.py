@@ -28,6 +28,7 @@ __all__ = [
     'DROP_TIMEOUT',
     'DROP_SUPERSEDED',
     'DROP_OVERFLOW',
+    'REJECT_INACTIVE',
     'DROP_MIDDLEWARE_LOST',
     'DROP_REASONS',
     'SetpointRejected',
@@ -56,6 +57,8 @@ REJECT_LEG_LENGTH_LIMITS = 'leg_length_limits'
 REJECT_JOINT_LIMIT = 'joint_limit'
 #: The inverse Jacobian's conditioning is above ``max_condition_number`` (near a singularity).
 REJECT_CONDITIONING = 'conditioning'
+#: A setpoint received while the managed node is not active (feedforward_lifecycle_node).
+REJECT_INACTIVE = 'inactive'
 
 #: Every refusal reason, in the order the diagnostics list them.
 REJECT_REASONS: Tuple[str, ...] = (
@@ -70,6 +73,7 @@ REJECT_REASONS: Tuple[str, ...] = (
     REJECT_LEG_LENGTH_LIMITS,
     REJECT_JOINT_LIMIT,
     REJECT_CONDITIONING,
+    REJECT_INACTIVE,
 )
 
 #: A partial setpoint stayed incomplete longer than ``sync.timeout``.

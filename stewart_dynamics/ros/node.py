@@ -2,12 +2,13 @@
 ROS 2 node ``stewart_feedforward``: the inverse dynamic model feedforward of the Stewart platform.
 
 The node only wires topics to plain objects: every setpoint goes through the one
-:class:`~stewart_dynamics.feedforward.pipeline.FeedforwardPipeline` (joining by stamp, stamp
-order, input checks, the model in one batch, output checks, counts), which the offline replay runs
-too. The node feeds it the messages of each executor callback, publishes what
+:class:`~stewart_dynamics.feedforward.pipeline.FeedforwardPipeline` (joining by stamp, stamp order,
+input checks, the model in one batch, output checks, counts), which the offline replay runs too.
+The node feeds it the messages of each executor callback, publishes what
 :meth:`~stewart_dynamics.feedforward.pipeline.FeedforwardPipeline.compute` lets through, logs the
-refusals (throttled) and publishes /diagnostics once a second. Topics, parameters, QoS and the
-bad-input policy: docs/node.md.
+refusals (throttled) and publishes /diagnostics once a second (steady clock: also under sim time
+before any /clock). :mod:`stewart_dynamics.ros.lifecycle_node` is the managed variant of this
+class. Topics, parameters, QoS and the bad-input policy: docs/node.md.
 
 Run::
 
@@ -31,6 +32,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -43,7 +45,12 @@ from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs
 from stewart_dynamics.feedforward.reasons import DROP_MIDDLEWARE_LOST, Refusal
 from stewart_dynamics.feedforward.setpoints import part_values
 from stewart_dynamics.ros import events, messages
-from stewart_dynamics.ros.parameters import declare_parameters, proposed_values
+from stewart_dynamics.ros.parameters import (
+    declare_parameters,
+    LoggedRefusals,
+    proposed_values,
+    startup_warnings,
+)
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 __all__ = ['FeedforwardNode', 'StartupError', 'ThrottledWarnings', 'main']
@@ -100,18 +107,45 @@ class ThrottledWarnings:
         self._warn(text + (f" [+{more} more '{key}' since the last warning]" if more else ''))
 
 
-class FeedforwardNode(Node):
+class FeedforwardNode(LoggedRefusals, Node):
     """The ``stewart_feedforward`` node (see the module docstring and docs/node.md)."""
 
-    def __init__(self, **kwargs: Any):
+    def __init__(self, argv: Optional[Sequence[str]] = None, **kwargs: Any):
+        """
+        Declare the parameters, build the model, create the endpoints; raise StartupError.
+
+        ``argv``: the process's arguments, read for ``--params-file`` (default ``sys.argv``; the
+        node's own ``cli_args`` are added); ``kwargs`` go to rclpy's ``Node``.
+        """
         super().__init__(NODE_NAME, **kwargs)
+        self._wire(self._build_config(self._declare(argv, kwargs.get('cli_args'))))
+
+    def _declare(self, argv: Optional[Sequence[str]], cli_args: Any) -> Dict[str, Any]:
+        """Declare the parameter table, log the start-up warnings, return the values."""
         self._log = self.get_logger()
+        #: Every model warning already logged (each distinct text once per process).
+        self._logged_warnings: set = set()
+        self._wired = False
+        argv = list(sys.argv if argv is None else argv) + list(cli_args or ())
         try:
-            config = FeedforwardConfig.from_values(declare_parameters(self))
+            values = declare_parameters(self)
+        except ValueError as exc:  # ParameterError: rclpy refused an override
+            raise StartupError(f'invalid parameters, not starting: {exc}') from None
+        for warning in startup_warnings(self, argv):
+            self._log.warning(warning)
+        return values
+
+    @staticmethod
+    def _build_config(values: Dict[str, Any]) -> FeedforwardConfig:
+        """Validate the values as one batch and build the model; raise StartupError."""
+        try:
+            return FeedforwardConfig.from_values(values)
         except ValueError as exc:  # ParameterError, or the model refusing its warm-up pose
             raise StartupError(f'invalid parameters, not starting: {exc}') from None
-        for warning in config.params.warnings:
-            self._log.warning(warning)
+
+    def _wire(self, config: FeedforwardConfig) -> None:
+        """Create the pipeline, the parameter callbacks, the endpoints and the timer."""
+        self._warn_once(config.params.warnings)
         self._pipeline = FeedforwardPipeline(config)
         self._statistics = self._pipeline.statistics
         self._outputs = messages.OutputMessages(
@@ -202,21 +236,73 @@ class FeedforwardNode(Node):
         self._events = events.EventPoll.for_endpoints(
             subscriptions + [self._trajectory_sub], publishers
         )
-        self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics_timer)
-        self._last_report_ns = time.monotonic_ns()
-        names = ' + '.join(t.name for t in topics.SETPOINT_PARTS)
-        self._log.info(
-            f"ready: model backend '{config.model.backend}', base_frame "
-            f"'{config.params.base_frame}', subscribed to {names} and {topics.TRAJECTORY.name}"
+        # A steady (wall) clock: /diagnostics also before the first /clock under use_sim_time.
+        self._diag_timer = self.create_timer(
+            DIAGNOSTICS_PERIOD_S,
+            self._on_diagnostics_timer,
+            clock=Clock(clock_type=ClockType.STEADY_TIME),
         )
+        self._last_report_ns = time.monotonic_ns()
+        self._subscriptions = subscriptions + [self._trajectory_sub]
+        self._publishers = publishers
+        self._wired = True
+        self._log.info(self.ready_line(subscriptions, publishers))
+
+    def _unwire(self) -> None:
+        """Destroy what :meth:`_wire` created (idempotent); the parameters stay declared."""
+        if not self._wired:
+            return
+        self._wired = False
+        self.remove_on_set_parameters_callback(self._on_set_parameters)
+        self.remove_post_set_parameters_callback(self._on_parameters_set)
+        self._events.destroy()
+        self.destroy_timer(self._diag_timer)
+        for sub in self._subscriptions:
+            self.destroy_subscription(sub)
+        for pub in self._publishers:
+            self.destroy_publisher(pub)
+        self._subscriptions, self._publishers = [], []
+
+    def ready_line(self, subscriptions: Sequence[Any], publishers: Sequence[Any]) -> str:
+        """Return the start-up line: backend, frame and the RESOLVED (remapped) topic names."""
+        cfg = self._pipeline.config
+        subs = ', '.join(s.topic_name for s in list(subscriptions) + [self._trajectory_sub])
+        pubs = ', '.join(p.topic_name for p in publishers)
+        return (
+            f"ready: model backend '{cfg.model.backend}', base_frame '{cfg.params.base_frame}', "
+            f'subscribed to {subs}; publishing {pubs}'
+        )
+
+    def _warn_once(self, warnings: Sequence[str]) -> None:
+        """Log each model warning the first time its text (hence its values) is seen."""
+        for warning in warnings:
+            if warning not in self._logged_warnings:
+                self._logged_warnings.add(warning)
+                self._log.warning(warning)
 
     def destroy_node(self) -> None:
         """Release the polled events, then destroy the node."""
-        self._events.destroy()
+        if getattr(self, '_wired', False):
+            self._events.destroy()
         super().destroy_node()
 
     # parameters
     # ------------------------------------------------------------------------------------
+    def _log_refusal(self, parameters: List[Any], result: SetParametersResult) -> None:
+        """
+        Count and log a refused change, whoever refused it.
+
+        The refusals come from this node's validation (:meth:`_on_set_parameters`) or from rclpy
+        itself (the descriptor's range, type or read-only check, an undeclared name), which never
+        calls the node: hence the log here, where every set request ends.
+        """
+        if result.successful:
+            return
+        if getattr(self, '_wired', False):  # a managed node counts from configure on
+            self._statistics.parameter_refusals += 1
+        names = ', '.join(p.name for p in parameters)
+        self._log.warning(f'parameter change refused ({names}): {result.reason}')
+
     def _on_set_parameters(self, parameters: List[Any]) -> SetParametersResult:
         """
         Validate the proposed values, merged with the current ones, as one batch; stage them.
@@ -233,9 +319,7 @@ class FeedforwardNode(Node):
         try:
             self._staged = FeedforwardConfig.from_values(values, current)
         except ValueError as exc:  # ParameterError, or the new model refusing its warm-up
-            self._statistics.parameter_refusals += 1
-            self._log.warning(f'parameter change refused: {exc}')
-            return SetParametersResult(successful=False, reason=str(exc))
+            return SetParametersResult(successful=False, reason=str(exc))  # logged by the setter
         return SetParametersResult(successful=True)
 
     def _on_parameters_set(self, parameters: List[Any]) -> None:
@@ -251,8 +335,7 @@ class FeedforwardNode(Node):
             staged.params.actuator_joint_names,
         )
         self._statistics.parameter_updates += 1
-        for warning in staged.params.warnings if model_changed else ():
-            self._log.warning(warning)
+        self._warn_once(staged.params.warnings)
         self._log.info(
             f'parameters updated: {", ".join(p.name for p in parameters)}'
             + ('; new model active' if model_changed else '')
@@ -447,7 +530,7 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     node: Optional[FeedforwardNode] = None
     code = 0
     try:
-        node = FeedforwardNode()
+        node = FeedforwardNode(argv=sys.argv if args is None else args)
         rclpy.spin(node)
     except StartupError as exc:
         rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))
