@@ -24,6 +24,8 @@ from stewart_dynamics.feedforward.setpoints import PART_SLICES, PARTS, SetpointB
 MS = 1_000_000
 BASE = 'stewart_base'
 T0 = 1_700_000_000 * 10**9
+#: A clock time after every trajectory point of these tests: their points are due on arrival.
+LATER = T0 + 3600 * 10**9
 
 
 def values(**changes):
@@ -209,7 +211,7 @@ def test_trajectory_with_a_malformed_point(pipeline, config):
     sps = [make_setpoint(T0 + k * MS, k) for k in range(3)]
     msg = trajectory(sps, T0 - MS)
     msg.points[1].velocities = []  # refused, never assumed zero
-    pipeline.add_trajectory(msg, T0 - MS)
+    pipeline.add_trajectory(msg, T0 - MS, LATER)
     assert_outputs(config, pipeline.compute(), [sps[0], sps[2]])
     (refusal,) = pipeline.take_refusals()
     assert (refusal.reason, refusal.stamp_ns) == ('malformed', sps[1].stamp_ns)
@@ -222,7 +224,7 @@ def test_a_malformed_point_consumes_its_stamp(pipeline, config):
     sp = make_setpoint(T0)
     msg = trajectory([sp], T0)
     msg.points[0].accelerations = []
-    pipeline.add_trajectory(msg, T0)
+    pipeline.add_trajectory(msg, T0, LATER)
     add_parts(pipeline, sp)  # a later copy of that stamp is a duplicate
     assert len(pipeline.compute()) == 0
     assert reasons(pipeline.take_refusals()) == ['malformed', 'duplicate_stamp']
@@ -230,11 +232,11 @@ def test_a_malformed_point_consumes_its_stamp(pipeline, config):
 
 def test_a_point_beyond_the_time_range_does_not_block(pipeline, config):
     msg = trajectory([make_setpoint(stamps.STAMP_LIMIT_NS)], T0)
-    pipeline.add_trajectory(msg, T0)
+    pipeline.add_trajectory(msg, T0, LATER)
     (refusal,) = pipeline.take_refusals()
     assert refusal.reason == 'malformed' and 'outside the range' in refusal.detail
     good = make_setpoint(T0 + MS)
-    pipeline.add_trajectory(trajectory([good], T0), T0)
+    pipeline.add_trajectory(trajectory([good], T0), T0, LATER)
     assert_outputs(config, pipeline.compute(), [good])
 
 
@@ -242,7 +244,7 @@ def test_a_trajectory_of_the_wrong_frame_and_time_from_start_as_a_mapping(pipeli
     sp = make_setpoint(T0)
     msg = trajectory([sp], T0, frame='world')
     msg.points[0].time_from_start = {'sec': 0, 'nanosec': 0}  # a decoder may give mappings
-    pipeline.add_trajectory(msg, T0)
+    pipeline.add_trajectory(msg, T0, LATER)
     assert len(pipeline.compute()) == 0
     assert reasons(pipeline.take_refusals()) == ['wrong_frame']
 

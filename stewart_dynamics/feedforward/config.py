@@ -40,6 +40,7 @@ __all__ = [
 DEFAULT_SYNC_QUEUE_SIZE = 100
 DEFAULT_SYNC_TIMEOUT_S = 0.5
 DEFAULT_SETPOINT_QOS_DEPTH = 1000
+DEFAULT_SYNC_RESTART_THRESHOLD_S = 1.0
 
 #: The node's own parameters (synchroniser, QoS, output switches).
 NODE_PARAMETER_SPECS: Tuple[ParameterSpec, ...] = (
@@ -60,6 +61,17 @@ NODE_PARAMETER_SPECS: Tuple[ParameterSpec, ...] = (
         "steady clock; log time in replay) is dropped (counted as 'timeout') [s].",
         min_value=0.0,
         max_value=3600.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'sync.restart_threshold',
+        'double',
+        DEFAULT_SYNC_RESTART_THRESHOLD_S,
+        'A setpoint stamp older than the last accepted one by more than this starts a new stream '
+        '(stamp order, partial setpoints and held trajectory points forgotten, counted as '
+        "'stream_restarts'); a smaller step back is refused as 'stamp_backwards' [s].",
+        min_value=0.0,
+        max_value=1.0e6,
         exclusive_min=True,
     ),
     ParameterSpec(
@@ -106,8 +118,9 @@ class FeedforwardConfig:
 
     ``values``: the flat parameter dict it was built from (every name of :data:`ALL_PARAMETERS`);
     ``params`` / ``model``: the core; ``limits``: output checks; ``sync_capacity`` [-],
-    ``sync_timeout_ns`` [ns]; ``publish_joint_state``, ``publish_effort_command``: output switches;
-    ``setpoint_qos_depth`` [messages]. Never half-applied.
+    ``sync_timeout_ns`` [ns], ``restart_threshold_ns`` [ns]; ``publish_joint_state``,
+    ``publish_effort_command``: output switches; ``setpoint_qos_depth`` [messages]. Never
+    half-applied.
     """
 
     values: Dict[str, Any]
@@ -116,6 +129,7 @@ class FeedforwardConfig:
     limits: OutputLimits
     sync_capacity: int
     sync_timeout_ns: int
+    restart_threshold_ns: int
     publish_joint_state: bool
     publish_effort_command: bool
     setpoint_qos_depth: int
@@ -156,6 +170,7 @@ class FeedforwardConfig:
             limits=limits,
             sync_capacity=node['sync.queue_size'],
             sync_timeout_ns=int(round(node['sync.timeout'] * 1e9)),
+            restart_threshold_ns=int(round(node['sync.restart_threshold'] * 1e9)),
             publish_joint_state=node['outputs.joint_state'],
             publish_effort_command=node['outputs.effort_command'],
             setpoint_qos_depth=node['qos.setpoint_depth'],

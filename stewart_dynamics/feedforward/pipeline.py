@@ -3,8 +3,8 @@ The one setpoint pipeline, shared by the node and the offline replay (pure Pytho
 
 Path of a setpoint (docs/architecture.md)::
 
-    parts (pose, twist, accel) --> synchroniser --+--> stamp order --> queue --> compute()
-    trajectory points -----------------------------+                           |
+    parts (pose, twist, accel) --> synchroniser -----------------+--> stamp order --> queue
+    trajectory points --> playout (held until due, replanning) --+                      |
                                                    input checks -> model (batched) -> output checks
                                                                                    |
                                                   Outputs (stamps, InverseDynamicsResult rows)
@@ -12,7 +12,10 @@ Path of a setpoint (docs/architecture.md)::
 Feeding (stream order, one message at a time): :meth:`FeedforwardPipeline.add_part` (one of the
 three messages of a three-topic setpoint; ``now_ns`` is the receive time: the steady clock in the
 node, the log time in a replay), :meth:`~FeedforwardPipeline.add_trajectory` (a
-MultiDOFJointTrajectory), :meth:`~FeedforwardPipeline.add_setpoint` (a complete setpoint) and
+MultiDOFJointTrajectory: its points are held by a
+:class:`~stewart_dynamics.feedforward.playout.TrajectoryPlayout` until their time comes),
+:meth:`~FeedforwardPipeline.release` (the held points due at ``now_ns``: ROS time in the node,
+the log time in a replay), :meth:`~FeedforwardPipeline.add_setpoint` (a complete setpoint) and
 :meth:`~FeedforwardPipeline.expire` (timeouts of partial setpoints). Computing (batched):
 :meth:`~FeedforwardPipeline.compute` takes every queued setpoint through the input checks, the
 model in one batch and the output checks, and returns what may be published. Every refusal and drop
@@ -20,6 +23,10 @@ is counted in :attr:`~FeedforwardPipeline.statistics` and kept for
 :meth:`~FeedforwardPipeline.take_refusals` (the node logs them). The node calls ``compute()`` after
 each executor callback, the replay after each chunk of a bag: the same code decides, so both answer
 the same stamps with the same values.
+
+Streams (docs/node.md, "Streams and restarts"): a stamp older than the last accepted one by more
+than ``sync.restart_threshold`` starts a new stream (:meth:`~FeedforwardPipeline.reset`, counted
+``stream_restarts``); the node also resets on a backward jump of its ROS clock.
 """
 
 from __future__ import annotations
@@ -35,10 +42,12 @@ from stewart_dynamics.core.model import InverseDynamicsResult
 from stewart_dynamics.feedforward import stamps
 from stewart_dynamics.feedforward.checks import input_rejections, output_rejections, StampOrder
 from stewart_dynamics.feedforward.config import FeedforwardConfig
+from stewart_dynamics.feedforward.playout import TrajectoryPlayout
 from stewart_dynamics.feedforward.reasons import (
     Refusal,
     REJECT_DUPLICATE_STAMP,
     REJECT_MODEL_ERROR,
+    REJECT_TRAJECTORY_NOT_INCREASING,
     SetpointRejected,
 )
 from stewart_dynamics.feedforward.setpoints import (
@@ -96,8 +105,10 @@ class FeedforwardPipeline:
         self.statistics = statistics if statistics is not None else FeedforwardStatistics()
         self._sync = StampSynchronizer(PARTS, config.sync_capacity, config.sync_timeout_ns)
         self._order = StampOrder()
+        self._playout = TrajectoryPlayout()
         self._queue: List[Setpoint] = []
         self._refusals: List[Refusal] = []
+        self._notices: List[str] = []
 
     # configuration
     # ---------------------------------------------------------------------------------
@@ -115,6 +126,16 @@ class FeedforwardPipeline:
     def pending_count(self) -> int:
         """Partial setpoints waiting for their other parts."""
         return self._sync.pending_count
+
+    @property
+    def held_count(self) -> int:
+        """Trajectory points held until their time comes."""
+        return self._playout.pending_count
+
+    @property
+    def next_due_ns(self) -> Optional[int]:
+        """Return the time [ns] of the earliest held trajectory point, ``None`` when none."""
+        return self._playout.next_due_ns
 
     def missing_parts(self, stamp_ns: int) -> Tuple[str, ...]:
         """
@@ -137,6 +158,7 @@ class FeedforwardPipeline:
         part_values`); ``frame_id``: its header frame id; ``now_ns``: receive time [ns] (steady
         clock in the node, log time offline) for the timeout of partial setpoints.
         """
+        self._restart_if_older(stamp_ns)
         result = self._sync.add(part, stamp_ns, (frame_id, values), now_ns)
         if result.dropped:
             self._record_drops(result.dropped)
@@ -163,25 +185,54 @@ class FeedforwardPipeline:
 
     def add_setpoint(self, setpoint: Setpoint) -> None:
         """Queue a complete setpoint for :meth:`compute` if its stamp is newer than the last."""
+        self._restart_if_older(setpoint.stamp_ns)
         if self._accept_stamp(setpoint.stamp_ns):
             self._queue.append(setpoint)
 
-    def add_trajectory(self, msg: Any, start_ns: int) -> None:
+    def add_trajectory(self, msg: Any, start_ns: int, now_ns: int) -> None:
         """
-        Add the points of a MultiDOFJointTrajectory (any object shaped like the message).
+        Add the points of a MultiDOFJointTrajectory (any object shaped like the message) as a plan.
 
-        ``start_ns`` [ns]: the header stamp, or "now" for a zero stamp (the caller decides). A
-        malformed point still consumes its stamp (a later copy is a duplicate), unless its stamp
-        cannot be a ROS time at all: then it is refused without entering the stamp order, which it
-        would block.
+        ``start_ns`` [ns]: the header stamp, or "now" for a zero stamp (the caller decides);
+        ``now_ns`` [ns]: the clock the points are due on (ROS time in the node, log time offline).
+        The point times must strictly increase, else the message is refused
+        (``trajectory_not_increasing``, once) and the current plan kept. Otherwise the points
+        replace the held points from the first point's time on (``replaced_points``) and are held
+        until due; the points already due (``late_points``) are released at once. A malformed point
+        is held like the others and refused when released (it consumes its stamp: a later copy is
+        a duplicate), unless its stamp cannot be a ROS time at all: then it is refused at once,
+        without entering the plan.
         """
+        held = []
         for stamp_ns, item in trajectory_setpoints(msg, start_ns):
-            if not isinstance(item, SetpointRejected):
-                self.add_setpoint(item)
-            elif not stamps.representable(stamp_ns):
-                self._refuse(item.reason, item.detail, stamp_ns)
-            elif self._accept_stamp(stamp_ns):
-                self._refuse(item.reason, item.detail, stamp_ns)
+            if isinstance(item, SetpointRejected):
+                if not stamps.representable(stamp_ns):
+                    self._refuse(item.reason, item.detail, stamp_ns)
+                    continue
+                item = _HeldRefusal(stamp_ns, item)
+            held.append(item)
+        if held:
+            self._restart_if_older(held[0].stamp_ns)
+        result = self._playout.insert(held, now_ns)
+        if not result.accepted:
+            self._refuse(REJECT_TRAJECTORY_NOT_INCREASING, result.detail, held[0].stamp_ns)
+            return
+        events = self.statistics.record_event
+        if result.replaced:
+            events('replaced_points', result.replaced)
+        if result.late:
+            events('late_points', result.late)
+        self.release(now_ns)
+
+    def release(self, now_ns: int) -> None:
+        """Move the held trajectory points due at ``now_ns`` [ns] (time <= now) to the queue."""
+        for item in self._playout.release(now_ns):
+            self._take_point(item)
+
+    def release_all(self) -> None:
+        """Move every held trajectory point to the queue (the end of a replayed bag)."""
+        for item in self._playout.release_all():
+            self._take_point(item)
 
     def expire(self, now_ns: int) -> None:
         """Drop the partial setpoints older than ``sync.timeout`` at ``now_ns`` [ns]."""
@@ -234,13 +285,47 @@ class FeedforwardPipeline:
         out, self._refusals = self._refusals, []
         return out
 
+    def take_notices(self) -> List[str]:
+        """Return the stream events worth a log line since the last call (a restart) and forget."""
+        out, self._notices = self._notices, []
+        return out
+
     def reset(self) -> None:
-        """Start a new stream: forget the stamp order and the partial setpoints (not counted)."""
+        """
+        Start a new stream: forget the stamp order, the partial setpoints and the held points.
+
+        The partial setpoints are not counted; the held trajectory points count as
+        ``replaced_points`` (the old plan gives way to the new stream's).
+        """
         self._order.reset()
         self._sync.clear()
+        cleared = self._playout.clear()
+        if cleared:
+            self.statistics.record_event('replaced_points', len(cleared))
 
     # internals
     # -------------------------------------------------------------------------------------
+    def _restart_if_older(self, stamp_ns: int) -> None:
+        """Start a new stream if ``stamp_ns`` is older than the last by > restart_threshold."""
+        last = self._order.last_ns
+        if last is None or last - stamp_ns <= self._config.restart_threshold_ns:
+            return
+        self.reset()
+        self.statistics.record_event('stream_restarts')
+        self._notices.append(
+            f'new stream: stamp {stamps.format_ns(stamp_ns)} is {(last - stamp_ns) * 1e-9:.3f} s '
+            f'older than the last setpoint {stamps.format_ns(last)} (more than '
+            f'sync.restart_threshold = {self._config.restart_threshold_ns * 1e-9:g} s)'
+        )
+
+    def _take_point(self, item: Any) -> None:
+        """Queue a released trajectory point, or refuse a malformed one (its stamp consumed)."""
+        if isinstance(item, _HeldRefusal):
+            if self._accept_stamp(item.stamp_ns):
+                self._refuse(item.rejection.reason, item.rejection.detail, item.stamp_ns)
+        elif self._accept_stamp(item.stamp_ns):
+            self._queue.append(item)
+
     def _accept_stamp(self, stamp_ns: int) -> bool:
         try:
             self._order.check(stamp_ns)
@@ -297,6 +382,14 @@ class FeedforwardPipeline:
             )
             self.statistics.record_dropped(drop.reason, 1, text)
             self._refusals.append(Refusal(drop.reason, text, drop.stamp_ns, dropped=True))
+
+
+@dataclass(frozen=True)
+class _HeldRefusal:
+    """A malformed trajectory point held in the plan like the others: refused when released."""
+
+    stamp_ns: int
+    rejection: SetpointRejected
 
 
 def _columns(rows: np.ndarray) -> Tuple[np.ndarray, ...]:

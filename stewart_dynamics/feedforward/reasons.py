@@ -23,6 +23,7 @@ __all__ = [
     'REJECT_NON_FINITE_OUTPUT',
     'REJECT_LEG_LENGTH_LIMITS',
     'REJECT_CONDITIONING',
+    'REJECT_TRAJECTORY_NOT_INCREASING',
     'REJECT_REASONS',
     'DROP_TIMEOUT',
     'DROP_SUPERSEDED',
@@ -53,6 +54,9 @@ REJECT_NON_FINITE_OUTPUT = 'non_finite_output'
 REJECT_LEG_LENGTH_LIMITS = 'leg_length_limits'
 #: The inverse Jacobian's conditioning is above ``max_condition_number`` (near a singularity).
 REJECT_CONDITIONING = 'conditioning'
+#: A trajectory whose point times (header.stamp + time_from_start) do not strictly increase: the
+#: whole message is refused (counted once), the plan held so far is kept.
+REJECT_TRAJECTORY_NOT_INCREASING = 'trajectory_not_increasing'
 
 #: Every refusal reason, in the order the diagnostics list them.
 REJECT_REASONS: Tuple[str, ...] = (
@@ -66,6 +70,7 @@ REJECT_REASONS: Tuple[str, ...] = (
     REJECT_NON_FINITE_OUTPUT,
     REJECT_LEG_LENGTH_LIMITS,
     REJECT_CONDITIONING,
+    REJECT_TRAJECTORY_NOT_INCREASING,
 )
 
 #: A partial setpoint stayed incomplete longer than ``sync.timeout``.

@@ -21,6 +21,7 @@ __all__ = [
     'LEVEL_WARN',
     'KEY_PUBLISHED_TOTAL',
     'KEY_PENDING',
+    'STREAM_EVENTS',
     'FeedforwardStatistics',
     'ReportTotals',
     'report_totals',
@@ -33,6 +34,10 @@ LEVEL_WARN = 1
 #: ``rejected.<reason>`` and ``dropped.<reason>``).
 KEY_PUBLISHED_TOTAL = 'published setpoints (total)'
 KEY_PENDING = 'pending partial setpoints'
+#: Counters of stream events that are neither refusals nor drops (each a /diagnostics key):
+#: trajectory points already due on arrival (published at once), held trajectory points a replan
+#: or a new stream replaced, stamps that started a new stream, backward jumps of the ROS clock.
+STREAM_EVENTS = ('late_points', 'replaced_points', 'stream_restarts', 'clock_jumps')
 
 
 @dataclass
@@ -56,7 +61,8 @@ class FeedforwardStatistics:
     Totals since start and the window of the current diagnostics period.
 
     Totals: ``published``, ``rejected[reason]`` (:data:`REJECT_REASONS`), ``dropped[reason]``
-    (:data:`DROP_REASONS`), ``parameter_updates`` and ``parameter_refusals``; ``last_error``. The
+    (:data:`DROP_REASONS`), ``events[name]`` (:data:`STREAM_EVENTS`), ``parameter_updates`` and
+    ``parameter_refusals``; ``last_error``. The
     window (reset by :meth:`report`) holds the rate, compute time per setpoint [ns],
     stamp-to-publish latency [ns], leg length range [m] and worst conditioning [-].
     """
@@ -64,6 +70,7 @@ class FeedforwardStatistics:
     published: int = 0
     rejected: Dict[str, int] = field(default_factory=lambda: {r: 0 for r in REJECT_REASONS})
     dropped: Dict[str, int] = field(default_factory=lambda: {r: 0 for r in DROP_REASONS})
+    events: Dict[str, int] = field(default_factory=lambda: {e: 0 for e in STREAM_EVENTS})
     parameter_updates: int = 0
     parameter_refusals: int = 0
     last_error: str = 'none'
@@ -110,6 +117,10 @@ class FeedforwardStatistics:
         self.window.dropped += count
         self.last_error = f'dropped ({reason}): {text}'
 
+    def record_event(self, name: str, count: int = 1) -> None:
+        """Count ``count`` stream events ``name`` (:data:`STREAM_EVENTS`; not a refusal)."""
+        self.events[name] = self.events.get(name, 0) + count
+
     def counts(self) -> Dict[str, int]:
         """Return ``{'rejected.<reason>': n, 'dropped.<reason>': n}``: the /diagnostics keys."""
         out = {f'rejected.{r}': n for r, n in self.rejected.items()}
@@ -149,6 +160,7 @@ class FeedforwardStatistics:
             (KEY_PENDING, str(pending)),
         ]
         values += [(k, str(v)) for k, v in self.counts().items()]
+        values += [(k, str(v)) for k, v in self.events.items()]
         values += [
             ('parameter updates', str(self.parameter_updates)),
             ('parameter refusals', str(self.parameter_refusals)),

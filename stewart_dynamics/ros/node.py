@@ -30,6 +30,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
+from rclpy.clock import JumpThreshold, TimeJump
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -55,6 +57,10 @@ MAX_DRAIN_PER_CALLBACK = 50
 WARN_THROTTLE_S = 1.0
 #: Depth of the /diagnostics publisher (KEEP_LAST).
 DIAGNOSTICS_QOS_DEPTH = 10
+#: A backward jump of the ROS clock by more than this starts a new stream [ns]: any jump back.
+CLOCK_JUMP_BACK_NS = 1
+#: Shortest wait the playout timer is armed for [ns] (rcl refuses a zero period).
+MIN_PLAYOUT_WAIT_NS = 1000
 
 _MESSAGE_TYPES = {
     topics.POSE: PoseStamped,
@@ -172,6 +178,7 @@ class FeedforwardNode(Node):
         )
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics_timer)
         self._last_report_ns = time.monotonic_ns()
+        self._start_playout()
         names = ' + '.join(t.name for t in topics.SETPOINT_PARTS)
         self._log.info(
             f"ready: model backend '{config.model.backend}', base_frame "
@@ -179,9 +186,27 @@ class FeedforwardNode(Node):
         )
 
     def destroy_node(self) -> None:
-        """Release the polled events, then destroy the node."""
+        """Release the polled events and the clock jump callback, then destroy the node."""
         self._events.destroy()
+        self._jump_handle.unregister()
         super().destroy_node()
+
+    def _start_playout(self) -> None:
+        """
+        Create the playout timer (stopped) and the callback of backward ROS clock jumps.
+
+        The timer runs on the node's clock (ROS time: it follows /clock under use_sim_time) and is
+        armed as a one-shot for the earliest held trajectory point (:meth:`_arm_playout`).
+        """
+        self._playout_timer = self.create_timer(1.0, self._on_playout_timer, autostart=False)
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(
+                min_forward=None,
+                min_backward=Duration(nanoseconds=-CLOCK_JUMP_BACK_NS),
+                on_clock_change=True,
+            ),
+            post_callback=self._on_clock_jump,
+        )
 
     # parameters
     # ------------------------------------------------------------------------------------
@@ -233,7 +258,7 @@ class FeedforwardNode(Node):
         self._publish(self._pipeline.compute())
 
     def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
-        """Add the trajectory and the ones already queued behind it, publish."""
+        """Add the trajectory and the ones queued behind it, publish the due points, arm."""
         self._add_trajectory(msg)
         handle, msg_type = self._trajectory_sub.handle, self._trajectory_sub.msg_type
         for _ in range(MAX_DRAIN_PER_CALLBACK):
@@ -243,6 +268,7 @@ class FeedforwardNode(Node):
                 break
             self._add_trajectory(taken[0])
         self._publish(self._pipeline.compute())
+        self._arm_playout()
 
     def _add_part(self, part: str, msg: Any) -> int:
         header = msg.header
@@ -254,9 +280,36 @@ class FeedforwardNode(Node):
 
     def _add_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
         start_ns = stamps.to_ns(msg.header.stamp)
+        now_ns = self._now_ns()
         if start_ns == 0:  # trajectory_msgs convention: a zero stamp means "start now"
-            start_ns = self._now_ns()
-        self._pipeline.add_trajectory(msg, start_ns)
+            start_ns = now_ns
+        self._pipeline.add_trajectory(msg, start_ns, now_ns)
+
+    def _arm_playout(self) -> None:
+        """Arm the playout timer for the earliest held trajectory point (stop it when none)."""
+        due_ns = self._pipeline.next_due_ns
+        timer = self._playout_timer
+        if due_ns is None:
+            timer.cancel()
+            return
+        timer.timer_period_ns = max(due_ns - self._now_ns(), MIN_PLAYOUT_WAIT_NS)
+        timer.reset()
+
+    def _on_playout_timer(self) -> None:
+        """Publish the held trajectory points due now on the node's clock, re-arm for the next."""
+        self._pipeline.release(self._now_ns())
+        self._publish(self._pipeline.compute())
+        self._arm_playout()
+
+    def _on_clock_jump(self, jump: TimeJump) -> None:
+        """Start a new stream on a backward jump of the ROS clock (a looping bag, a new run)."""
+        self._pipeline.reset()
+        self._statistics.record_event('clock_jumps')
+        self._log.warning(
+            f'ROS clock jumped by {jump.delta.nanoseconds * 1e-9:.3f} s ({jump.clock_change}): '
+            'new stream (stamp order, partial setpoints and held trajectory points forgotten)'
+        )
+        self._arm_playout()
 
     def _drain_parts(self, stamp_ns: int) -> None:
         """
@@ -307,6 +360,8 @@ class FeedforwardNode(Node):
         refusals = self._pipeline.take_refusals()
         if refusals:
             self._log_refusals(refusals)
+        for text in self._pipeline.take_notices():  # a new stream: one line each
+            self._log.warning(text)
 
     def _now_ns(self) -> int:
         """Return the node clock's time [ns] (ROS time: simulated under use_sim_time)."""

@@ -85,6 +85,16 @@ class PlayReport:
     output: Path
     wall_s: float
 
+    @property
+    def answered_none(self) -> bool:
+        """
+        Tell whether the bag carried setpoints and the node answered none of them.
+
+        E.g. a node whose stamp order still holds a later stream (a bag played twice): the
+        ``play`` command exits non-zero then.
+        """
+        return bool(self.sent) and self.received == 0
+
     def reasons(self) -> Dict[str, int]:
         """Return the node's non-zero counts by /diagnostics key during the play."""
         return {k: n for k, n in self.totals.counts.items() if n} if self.totals else {}
@@ -123,6 +133,8 @@ class PlayReport:
                 f'max {lat.max():.3f}'
             )
         lines.append(f'  publishing schedule: worst lateness {self.max_lateness_ns / 1e6:.3f} ms')
+        if self.answered_none:
+            lines.append('  FAILED: the node answered none of the setpoints')
         return '\n'.join(lines)
 
 

@@ -8,13 +8,18 @@ time:
 
 * a PoseStamped / TwistStamped / AccelStamped is ``add_part(part, header stamp, frame_id,
   part_values(part, msg), log time)``;
-* a MultiDOFJointTrajectory is ``add_trajectory(msg, start)``, ``start`` = its header stamp, or
-  its log time for a zero stamp (the node's "now");
+* a MultiDOFJointTrajectory is ``add_trajectory(msg, start, log time)``, ``start`` = its header
+  stamp, or its log time for a zero stamp (the node's "now");
+* the log time is the clock trajectory points are due on (the node's ROS time): before every
+  message the held points due at its log time are released (``release(log time)``), as the node's
+  playout timer releases them between messages;
 * ``compute()`` runs every :data:`CHUNK_MESSAGES` messages (results do not depend on the chunking:
   stamp order and synchronisation are decided as messages arrive, the model is row by row);
 * at the end of the bag time passes, as it does for a live node after the last message: every
   partial setpoint still pending is dropped as ``timeout`` (``expire`` at the last log time plus
-  ``sync.timeout``), which is what the node does ``sync.timeout`` after the partial's arrival.
+  ``sync.timeout``), which is what the node does ``sync.timeout`` after the partial's arrival, and
+  every trajectory point still held is released (``release_all``), as the node does when its time
+  comes.
 
 So a bag with bad setpoints mixed in (non-finite numbers, bad quaternions, a wrong frame, a
 never-completed setpoint, a duplicate, a backward stamp, a pose outside the workspace, a malformed
@@ -100,6 +105,7 @@ class StreamReplay:
         log_time = int(log_time)
         self.messages += 1
         self.last_log_time = log_time
+        self.pipeline.release(log_time)  # the node's playout timer runs between messages
         if part is not None:
             stamp_ns = stamps.to_ns(msg.header.stamp)
             self.stamps.add(stamp_ns)
@@ -110,7 +116,7 @@ class StreamReplay:
             start = _trajectory_start(msg, log_time)
             self.stamps.update(_points(msg, start))
             self.pipeline.expire(log_time)  # the node's timer runs between messages too
-            self.pipeline.add_trajectory(msg, start)
+            self.pipeline.add_trajectory(msg, start, log_time)
 
     def compute(self) -> Outputs:
         """Run the pipeline on what is queued; note the first refusal detail per key."""
@@ -130,6 +136,7 @@ class StreamReplay:
         """End the stream: drop what is still partial (``timeout``, as live), compute the rest."""
         if self.last_log_time is not None:
             self.pipeline.expire(self.last_log_time + self.config.sync_timeout_ns + 1)
+        self.pipeline.release_all()
         return self.compute()
 
     def counts(self) -> Dict[str, int]:

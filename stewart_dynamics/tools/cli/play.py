@@ -61,7 +61,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Play, print the report; ``--strict``: exit 1 if a setpoint got no output."""
+    """
+    Play, print the report; exit 1 if the node answered none of the setpoints.
+
+    ``--strict``: exit 1 as soon as one setpoint got no output.
+    """
     from stewart_dynamics.ros.player import play
 
     report = play(
@@ -73,4 +77,6 @@ def run(args: argparse.Namespace) -> int:
         namespace=args.namespace,
     )
     print(report.text())
-    return EXIT_MISMATCH if (args.strict and report.unanswered) else 0
+    if report.answered_none or (args.strict and report.unanswered):
+        return EXIT_MISMATCH
+    return 0
