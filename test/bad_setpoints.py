@@ -69,9 +69,13 @@ def _rows(batch):
     return [msgs[3 * k:3 * k + 3] for k in range(len(batch))]
 
 
-def bad_setpoint_bag(path, start_ns=1_900_000_000 * 10**9):
+def bad_setpoint_bag(path, start_ns=1_700_000_000 * 10**9):
     """
     Write the bag to ``path``; return ``(path, answered stamps)``.
+
+    ``start_ns``: in the past (2023): played live, the node's clock (the wall clock) is past every
+    trajectory point, as the log time is offline (the trajectory message comes 1 s after its
+    points), so both publish the points at once and count them as ``late_points``.
 
     ``answered``: the sorted stamps [ns] the node answers (each once).
     """

@@ -94,7 +94,8 @@ def test_play_the_paper_trajectory_matches_the_golden_bag(node, tmp_path, capsys
 
 
 def test_play_command_with_trajectory_messages_equals_offline_replay(node, tmp_path, capsys):
-    series = paper_trajectory(500.0, 0.4, start_ns=1_800_000_000 * 10**9)
+    # stamps in the past: the node's clock (wall time) is past every point, nothing is held
+    series = paper_trajectory(500.0, 0.4, start_ns=1_700_000_000 * 10**9)
     inp = bags.write_bag(
         tmp_path / 'md.mcap',
         bags.topic_map((topics.TRAJECTORY,)),
