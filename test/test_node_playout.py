@@ -79,7 +79,7 @@ def _plan(first_ns, n, step_ns=100 * MS, k0=0.0):
 
 
 def _check_timing(arrivals, mark, expected):
-    """The outputs after ``mark`` answer ``expected`` in order, none early on either topic."""
+    """Check the outputs after ``mark`` answer ``expected`` in order, none early on either."""
     js = arrivals.joint_states[mark[0]:]
     ef = arrivals.efforts[mark[1]:]
     assert [s for _, s, _ in js] == [sp.stamp_ns for sp in expected]
