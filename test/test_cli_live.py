@@ -191,3 +191,28 @@ def test_demo_end_to_end(tmp_path):
     # the sizing summary: all six rows against per-leg values of the live recording
     sizing = p.stdout[p.stdout.index('actuator sizing (live node)'):]
     assert_sizing_rows(sizing, live.lengths, live.rates, live.forces)
+
+
+def test_a_bag_played_twice_is_a_new_stream_or_a_failure(node, tmp_path, capsys):
+    """
+    Play a bag twice to one node: beyond sync.restart_threshold, a new stream; else play fails.
+
+    A 2 s bag: the second play goes back 2 s (> 1 s): a stream restart, every setpoint answered. A
+    0.3 s bag: the second play goes back 0.3 s: every setpoint is ``stamp_backwards``, and play
+    exits 1 because the node answered none of them.
+    """
+    for name, duration, second_code in (('long', 2.0, 0), ('short', 0.3, 1)):
+        start_ns = (1_600_000_000 + int(duration * 1000)) * 10**9  # a stamp range per bag
+        series = paper_trajectory(100.0, duration, start_ns=start_ns)
+        bag = bags.write_bag(
+            tmp_path / f'{name}.mcap',
+            bags.topic_map(topics.SETPOINT_PARTS),
+            bags.setpoint_messages(series),
+        )
+        codes = []
+        for k in range(2):
+            argv = ['play', str(bag), '--output', str(tmp_path / f'{name}{k}.mcap')]
+            codes.append(cli.main(argv + ['--timeout', '30', '--namespace', NAMESPACE]))
+        text = capsys.readouterr().out
+        assert codes == [0, second_code], text
+        assert ('FAILED: the node answered none' in text) == bool(second_code), text

@@ -1,5 +1,5 @@
 """
-DDS tests of the node's trajectory playout and stream restarts (wall clock; sim time: another file).
+DDS tests of the node's trajectory playout and stream restarts (wall clock; sim time elsewhere).
 
 One node subprocess for the module. Trajectory points are planned against the wall clock (the
 node's ROS time without use_sim_time); each output is time-stamped on arrival in this process (the
