@@ -69,6 +69,8 @@ class TrajectoryPlayout:
         Make ``points`` (one trajectory, in message order) the plan from their first stamp on.
 
         ``now_ns`` [ns]: the clock now (to count late points). An empty trajectory changes nothing.
+        A point is anything with a ``stamp_ns`` [ns] (the pipeline also holds malformed points, to
+        refuse them when due).
         """
         if not points:
             return InsertResult(True)
