@@ -24,6 +24,7 @@ __all__ = [
     'REJECT_LEG_LENGTH_LIMITS',
     'REJECT_JOINT_LIMIT',
     'REJECT_CONDITIONING',
+    'REJECT_TRAJECTORY_NOT_INCREASING',
     'REJECT_REASONS',
     'DROP_TIMEOUT',
     'DROP_SUPERSEDED',
@@ -59,6 +60,9 @@ REJECT_JOINT_LIMIT = 'joint_limit'
 REJECT_CONDITIONING = 'conditioning'
 #: A setpoint received while the managed node is not active (feedforward_lifecycle_node).
 REJECT_INACTIVE = 'inactive'
+#: A trajectory whose point times (header.stamp + time_from_start) do not strictly increase: the
+#: whole message is refused (counted once), the plan held so far is kept.
+REJECT_TRAJECTORY_NOT_INCREASING = 'trajectory_not_increasing'
 
 #: Every refusal reason, in the order the diagnostics list them.
 REJECT_REASONS: Tuple[str, ...] = (
@@ -74,6 +78,7 @@ REJECT_REASONS: Tuple[str, ...] = (
     REJECT_JOINT_LIMIT,
     REJECT_CONDITIONING,
     REJECT_INACTIVE,
+    REJECT_TRAJECTORY_NOT_INCREASING,
 )
 
 #: A partial setpoint stayed incomplete longer than ``sync.timeout``.

@@ -32,7 +32,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -68,6 +69,10 @@ BACKLOG_NS = int(BACKLOG_S * 1e9)
 WARN_THROTTLE_S = 1.0
 #: Depth of the /diagnostics publisher (KEEP_LAST).
 DIAGNOSTICS_QOS_DEPTH = 10
+#: A backward jump of the ROS clock by more than this starts a new stream [ns]: any jump back.
+CLOCK_JUMP_BACK_NS = 1
+#: Shortest wait the playout timer is armed for [ns] (rcl refuses a zero period).
+MIN_PLAYOUT_WAIT_NS = 1000
 
 _MESSAGE_TYPES = {
     topics.POSE: PoseStamped,
@@ -243,6 +248,7 @@ class FeedforwardNode(LoggedRefusals, Node):
             clock=Clock(clock_type=ClockType.STEADY_TIME),
         )
         self._last_report_ns = time.monotonic_ns()
+        self._start_playout()
         self._subscriptions = subscriptions + [self._trajectory_sub]
         self._publishers = publishers
         self._wired = True
@@ -256,7 +262,9 @@ class FeedforwardNode(LoggedRefusals, Node):
         self.remove_on_set_parameters_callback(self._on_set_parameters)
         self.remove_post_set_parameters_callback(self._on_parameters_set)
         self._events.destroy()
+        self._jump_handle.unregister()
         self.destroy_timer(self._diag_timer)
+        self.destroy_timer(self._playout_timer)
         for sub in self._subscriptions:
             self.destroy_subscription(sub)
         for pub in self._publishers:
@@ -281,10 +289,28 @@ class FeedforwardNode(LoggedRefusals, Node):
                 self._log.warning(warning)
 
     def destroy_node(self) -> None:
-        """Release the polled events, then destroy the node."""
+        """Release the polled events and the clock jump callback, then destroy the node."""
         if getattr(self, '_wired', False):
             self._events.destroy()
+            self._jump_handle.unregister()
         super().destroy_node()
+
+    def _start_playout(self) -> None:
+        """
+        Create the playout timer (stopped) and the callback of backward ROS clock jumps.
+
+        The timer runs on the node's clock (ROS time: it follows /clock under use_sim_time) and is
+        armed as a one-shot for the earliest held trajectory point (:meth:`_arm_playout`).
+        """
+        self._playout_timer = self.create_timer(1.0, self._on_playout_timer, autostart=False)
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(
+                min_forward=None,
+                min_backward=Duration(nanoseconds=-CLOCK_JUMP_BACK_NS),
+                on_clock_change=True,
+            ),
+            post_callback=self._on_clock_jump,
+        )
 
     # parameters
     # ------------------------------------------------------------------------------------
@@ -363,7 +389,7 @@ class FeedforwardNode(LoggedRefusals, Node):
         self._publish(self._pipeline.compute())
 
     def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
-        """Add the trajectory and the ones already queued behind it, publish."""
+        """Add the trajectory and the ones queued behind it, publish the due points, arm."""
         self._add_trajectory(msg)
         handle, msg_type = self._trajectory_sub.handle, self._trajectory_sub.msg_type
         for _ in range(MAX_TAKES_PER_CALLBACK):
@@ -373,6 +399,7 @@ class FeedforwardNode(LoggedRefusals, Node):
                 break
             self._add_trajectory(taken[0])
         self._publish(self._pipeline.compute())
+        self._arm_playout()
 
     def _take(self, part: str, budget: List[int]) -> Optional[Tuple[Any, Dict[str, Any]]]:
         """Take one message of ``part`` from its queue: ``(message, info)`` or None if empty."""
@@ -391,9 +418,36 @@ class FeedforwardNode(LoggedRefusals, Node):
 
     def _add_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
         start_ns = stamps.to_ns(msg.header.stamp)
+        now_ns = self._now_ns()
         if start_ns == 0:  # trajectory_msgs convention: a zero stamp means "start now"
-            start_ns = self._now_ns()
-        self._pipeline.add_trajectory(msg, start_ns)
+            start_ns = now_ns
+        self._pipeline.add_trajectory(msg, start_ns, now_ns)
+
+    def _arm_playout(self) -> None:
+        """Arm the playout timer for the earliest held trajectory point (stop it when none)."""
+        due_ns = self._pipeline.next_due_ns
+        timer = self._playout_timer
+        if due_ns is None:
+            timer.cancel()
+            return
+        timer.timer_period_ns = max(due_ns - self._now_ns(), MIN_PLAYOUT_WAIT_NS)
+        timer.reset()
+
+    def _on_playout_timer(self) -> None:
+        """Publish the held trajectory points due now on the node's clock, re-arm for the next."""
+        self._pipeline.release(self._now_ns())
+        self._publish(self._pipeline.compute())
+        self._arm_playout()
+
+    def _on_clock_jump(self, jump: TimeJump) -> None:
+        """Start a new stream on a backward jump of the ROS clock (a looping bag, a new run)."""
+        self._pipeline.reset()
+        self._statistics.record_event('clock_jumps')
+        self._log.warning(
+            f'ROS clock jumped by {jump.delta.nanoseconds * 1e-9:.3f} s ({jump.clock_change}): '
+            'new stream (stamp order, partial setpoints and held trajectory points forgotten)'
+        )
+        self._arm_playout()
 
     def _drain_parts(self, stamp_ns: int, budget: List[int]) -> int:
         """
@@ -459,6 +513,8 @@ class FeedforwardNode(LoggedRefusals, Node):
         refusals = self._pipeline.take_refusals()
         if refusals:
             self._log_refusals(refusals)
+        for text in self._pipeline.take_notices():  # a new stream: one line each
+            self._log.warning(text)
 
     def _now_ns(self) -> int:
         """Return the node clock's time [ns] (ROS time: simulated under use_sim_time)."""

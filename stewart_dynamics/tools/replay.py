@@ -8,14 +8,19 @@ time:
 
 * a PoseStamped / TwistStamped / AccelStamped is ``add_part(part, header stamp, frame_id,
   part_values(part, msg), log time)``;
-* a MultiDOFJointTrajectory is ``add_trajectory(msg, start)``, ``start`` = its header stamp, or
-  its log time for a zero stamp (the node's "now");
+* a MultiDOFJointTrajectory is ``add_trajectory(msg, start, log time)``, ``start`` = its header
+  stamp, or its log time for a zero stamp (the node's "now");
+* the log time is the clock trajectory points are due on (the node's ROS time): before every
+  message the held points due at its log time are released (``release(log time)``), as the node's
+  playout timer releases them between messages (the batched feed ends a block of parts there);
 * ``compute()`` runs every :data:`CHUNK_MESSAGES` messages, or once per chunk of a bag (results do
   not depend on the chunking: stamp order and synchronisation are decided as messages arrive, the
   model is row by row);
 * at the end of the bag time passes, as it does for a live node after the last message: every
   partial setpoint still pending is dropped as ``timeout`` (``expire`` at the last log time plus
-  ``sync.timeout``), which is what the node does ``sync.timeout`` after the partial's arrival.
+  ``sync.timeout``), which is what the node does ``sync.timeout`` after the partial's arrival, and
+  every trajectory point still held is released (``release_all``), as the node does when its time
+  comes.
 
 So a bag with bad setpoints mixed in (non-finite numbers, bad quaternions, a wrong frame, a
 never-completed setpoint, a duplicate, a backward stamp, a pose outside the workspace, a malformed
@@ -125,6 +130,7 @@ class StreamReplay:
         log_time = int(log_time)
         self.messages += 1
         self.last_log_time = log_time
+        self.pipeline.release(log_time)  # the node's playout timer runs between messages
         if part is not None:
             stamp_ns = stamps.to_ns(msg.header.stamp)
             self._new_stamps.append(np.array([stamp_ns], dtype=np.int64))
@@ -137,8 +143,9 @@ class StreamReplay:
     def _feed_trajectory(self, log_time: int, msg: Any) -> None:
         start = _trajectory_start(msg, log_time)
         self._new_stamps.append(np.asarray(_points(msg, start), dtype=np.int64))
+        self.pipeline.release(log_time)  # the node's playout timer runs between messages
         self.pipeline.expire(log_time)  # the node's timer runs between messages too
-        self.pipeline.add_trajectory(msg, start)
+        self.pipeline.add_trajectory(msg, start, log_time)
 
     def feed_chunk(self, chunk: bags.RecordChunk) -> None:
         """
@@ -218,6 +225,7 @@ class StreamReplay:
         """End the stream: drop what is still partial (``timeout``, as live), compute the rest."""
         if self.last_log_time is not None:
             self.pipeline.expire(self.last_log_time + self.config.sync_timeout_ns + 1)
+        self.pipeline.release_all()
         return self.compute()
 
     def counts(self) -> Dict[str, int]:
