@@ -23,7 +23,6 @@ between two setpoints.
 from __future__ import annotations
 
 import functools
-import math
 import sys
 import time
 from typing import Any, Dict, List, Optional, Sequence, Tuple
@@ -32,8 +31,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
-from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
-from rclpy.duration import Duration
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -43,15 +41,17 @@ from stewart_dynamics.core.parameters import NODE_NAME
 from stewart_dynamics.feedforward import stamps, topics
 from stewart_dynamics.feedforward.config import FeedforwardConfig
 from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs
-from stewart_dynamics.feedforward.reasons import DROP_MIDDLEWARE_LOST, Refusal
+from stewart_dynamics.feedforward.reasons import Refusal
 from stewart_dynamics.feedforward.setpoints import part_values
 from stewart_dynamics.ros import events, messages
+from stewart_dynamics.ros.diagnostics import DiagnosticsReport, ThrottledWarnings
 from stewart_dynamics.ros.parameters import (
     declare_parameters,
     LoggedRefusals,
     proposed_values,
     startup_warnings,
 )
+from stewart_dynamics.ros.playout import TimedPlayout
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 __all__ = ['FeedforwardNode', 'StartupError', 'ThrottledWarnings', 'main']
@@ -69,10 +69,6 @@ BACKLOG_NS = int(BACKLOG_S * 1e9)
 WARN_THROTTLE_S = 1.0
 #: Depth of the /diagnostics publisher (KEEP_LAST).
 DIAGNOSTICS_QOS_DEPTH = 10
-#: A backward jump of the ROS clock by more than this starts a new stream [ns]: any jump back.
-CLOCK_JUMP_BACK_NS = 1
-#: Shortest wait the playout timer is armed for [ns] (rcl refuses a zero period).
-MIN_PLAYOUT_WAIT_NS = 1000
 
 _MESSAGE_TYPES = {
     topics.POSE: PoseStamped,
@@ -86,33 +82,7 @@ class StartupError(RuntimeError):
     """Invalid start-up configuration: the node logs it and exits non-zero."""
 
 
-class ThrottledWarnings:
-    """
-    At most one warning per key per ``period_ns``; the next one says how many were suppressed.
-
-    ``warn``: the logging function (the node logger's ``warning``); ``clock``: monotonic [ns].
-    """
-
-    def __init__(self, warn: Any, period_ns: int, clock: Any = time.monotonic_ns):
-        self._warn = warn
-        self._period_ns = period_ns
-        self._clock = clock
-        self._last_ns: Dict[str, int] = {}
-        self._suppressed: Dict[str, int] = {}
-
-    def __call__(self, key: str, text: str) -> None:
-        """Log ``text`` unless ``key`` was logged less than the period ago (then count it)."""
-        now = self._clock()
-        last = self._last_ns.get(key)
-        if last is not None and now - last < self._period_ns:
-            self._suppressed[key] = self._suppressed.get(key, 0) + 1
-            return
-        self._last_ns[key] = now
-        more = self._suppressed.pop(key, 0)
-        self._warn(text + (f" [+{more} more '{key}' since the last warning]" if more else ''))
-
-
-class FeedforwardNode(LoggedRefusals, Node):
+class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
     """The ``stewart_feedforward`` node (see the module docstring and docs/node.md)."""
 
     def __init__(self, argv: Optional[Sequence[str]] = None, **kwargs: Any):
@@ -249,8 +219,8 @@ class FeedforwardNode(LoggedRefusals, Node):
         )
         self._last_report_ns = time.monotonic_ns()
         self._start_playout()
-        self._subscriptions = subscriptions + [self._trajectory_sub]
-        self._publishers = publishers
+        self._own_subscriptions = subscriptions + [self._trajectory_sub]
+        self._own_publishers = publishers
         self._wired = True
         self._log.info(self.ready_line(subscriptions, publishers))
 
@@ -265,11 +235,11 @@ class FeedforwardNode(LoggedRefusals, Node):
         self._jump_handle.unregister()
         self.destroy_timer(self._diag_timer)
         self.destroy_timer(self._playout_timer)
-        for sub in self._subscriptions:
+        for sub in self._own_subscriptions:
             self.destroy_subscription(sub)
-        for pub in self._publishers:
+        for pub in self._own_publishers:
             self.destroy_publisher(pub)
-        self._subscriptions, self._publishers = [], []
+        self._own_subscriptions, self._own_publishers = [], []
 
     def ready_line(self, subscriptions: Sequence[Any], publishers: Sequence[Any]) -> str:
         """Return the start-up line: backend, frame and the RESOLVED (remapped) topic names."""
@@ -294,23 +264,6 @@ class FeedforwardNode(LoggedRefusals, Node):
             self._events.destroy()
             self._jump_handle.unregister()
         super().destroy_node()
-
-    def _start_playout(self) -> None:
-        """
-        Create the playout timer (stopped) and the callback of backward ROS clock jumps.
-
-        The timer runs on the node's clock (ROS time: it follows /clock under use_sim_time) and is
-        armed as a one-shot for the earliest held trajectory point (:meth:`_arm_playout`).
-        """
-        self._playout_timer = self.create_timer(1.0, self._on_playout_timer, autostart=False)
-        self._jump_handle = self.get_clock().create_jump_callback(
-            JumpThreshold(
-                min_forward=None,
-                min_backward=Duration(nanoseconds=-CLOCK_JUMP_BACK_NS),
-                on_clock_change=True,
-            ),
-            post_callback=self._on_clock_jump,
-        )
 
     # parameters
     # ------------------------------------------------------------------------------------
@@ -423,32 +376,6 @@ class FeedforwardNode(LoggedRefusals, Node):
             start_ns = now_ns
         self._pipeline.add_trajectory(msg, start_ns, now_ns)
 
-    def _arm_playout(self) -> None:
-        """Arm the playout timer for the earliest held trajectory point (stop it when none)."""
-        due_ns = self._pipeline.next_due_ns
-        timer = self._playout_timer
-        if due_ns is None:
-            timer.cancel()
-            return
-        timer.timer_period_ns = max(due_ns - self._now_ns(), MIN_PLAYOUT_WAIT_NS)
-        timer.reset()
-
-    def _on_playout_timer(self) -> None:
-        """Publish the held trajectory points due now on the node's clock, re-arm for the next."""
-        self._pipeline.release(self._now_ns())
-        self._publish(self._pipeline.compute())
-        self._arm_playout()
-
-    def _on_clock_jump(self, jump: TimeJump) -> None:
-        """Start a new stream on a backward jump of the ROS clock (a looping bag, a new run)."""
-        self._pipeline.reset()
-        self._statistics.record_event('clock_jumps')
-        self._log.warning(
-            f'ROS clock jumped by {jump.delta.nanoseconds * 1e-9:.3f} s ({jump.clock_change}): '
-            'new stream (stamp order, partial setpoints and held trajectory points forgotten)'
-        )
-        self._arm_playout()
-
     def _drain_parts(self, stamp_ns: int, budget: List[int]) -> int:
         """
         Take from the queues only the parts the setpoint stamped ``stamp_ns`` still lacks.
@@ -527,57 +454,6 @@ class FeedforwardNode(LoggedRefusals, Node):
             else:
                 where = f' (stamp {r.stamp_ns} ns)' if r.stamp_ns is not None else ''
                 self._warn(r.reason, f'setpoint rejected, {r.reason}: {r.detail}{where}')
-
-    # diagnostics
-    # ---------------------------------------------------------------------------------------
-    def _on_diagnostics_timer(self) -> None:
-        self.poll_events()
-        self._pipeline.expire(time.monotonic_ns())
-        self._log_refusals(self._pipeline.take_refusals())
-        self._diag_pub.publish(self.diagnostics_message())
-
-    def poll_events(self) -> None:
-        """Count the messages the middleware lost; log the QoS and type incompatibilities."""
-        for event in self._events.poll():
-            if event.kind == events.MESSAGE_LOST:
-                text = event.warning()
-                self._statistics.record_dropped(DROP_MIDDLEWARE_LOST, event.count, text)
-                self._warn(DROP_MIDDLEWARE_LOST, text)
-            else:
-                self._log.warning(event.warning())
-
-    def diagnostics_message(self) -> DiagnosticArray:
-        """
-        Return the /diagnostics message of the period since the last one (resets the period).
-
-        The rate divides by the measured period, not the timer's nominal one: a timer can fire
-        late.
-        """
-        now_ns = time.monotonic_ns()
-        period_s = max(now_ns - self._last_report_ns, 1) * 1e-9
-        self._last_report_ns = now_ns
-        level, message, values = self._statistics.report(period_s, self._pipeline.pending_count)
-        cfg = self._pipeline.config
-        values = values + [
-            ('model backend', cfg.model.backend),
-            ('base_frame', cfg.params.base_frame),
-            (
-                'leg_length_limits [m]',
-                f'[{cfg.limits.leg_length_min:g}, {cfg.limits.leg_length_max:g}]',
-            ),
-            ('max_condition_number', f'{cfg.limits.max_condition_number:g}'),
-            (
-                'joint_limits base/platform [deg]',
-                f'{math.degrees(cfg.limits.base_max_angle):.4g} / '
-                f'{math.degrees(cfg.limits.platform_max_angle):.4g}',
-            ),
-            ('parameter warnings', '; '.join(cfg.params.warnings) or 'none'),
-        ]
-        name = f'{self.get_fully_qualified_name()}: inverse dynamics feedforward'
-        return messages.diagnostic_array(
-            self._now_ns(),
-            [(name, level, message, cfg.params.base_frame, values)],
-        )
 
 
 def main(args: Optional[Sequence[str]] = None) -> int:
