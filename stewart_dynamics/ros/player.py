@@ -97,7 +97,7 @@ class PlayReport:
         E.g. a node whose stamp order still holds a later stream (a bag played twice): the
         ``play`` command exits non-zero then.
         """
-        return bool(self.sent) and self.received == 0
+        return len(self.sent) > 0 and self.received == 0
 
     def reasons(self) -> Dict[str, int]:
         """Return the node's non-zero counts by /diagnostics key during the play."""
