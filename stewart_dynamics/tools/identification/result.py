@@ -1,0 +1,156 @@
+"""
+What an identification found: :class:`IdentificationResult` and its report.
+
+Built by :func:`stewart_dynamics.tools.identification.identify_states`; all per-channel arrays
+are legs/motors 1..6, SI units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from stewart_dynamics.core import regressor
+from stewart_dynamics.core.parameters import PlatformParameters
+from stewart_dynamics.tools.identification.base import BaseParameters
+
+__all__ = [
+    'IdentificationResult',
+]
+
+
+@dataclass(frozen=True)
+class IdentificationResult:
+    """
+    Everything :func:`identify_states` found; all per-channel arrays are legs/motors 1..6.
+
+    * ``kind``: ``'motor_torques'`` [N m] or ``'leg_forces'`` [N]; ``names`` (P,) the parameters.
+    * ``base``: :class:`BaseParameters` of the log; ``structural``: those of the model itself
+      (:func:`structural_base_parameters`).
+    * ``estimate`` (r,) the base parameters (SI units of the representative parameter), ``std``
+      (r,) their standard deviations, ``determined`` (r,) bool: False for a base parameter the
+      log leaves undetermined (``std`` above ``determined_ratio`` times its plausible size
+      ``scale``), which is then held at START's value (``std`` NaN); ``start`` (r,) START's base
+      parameters; ``scale`` (r,) the plausible sizes
+      (:func:`~stewart_dynamics.core.regressor.parameter_scales` of the representatives).
+    * ``condition``: condition number of the column-equilibrated weighted base regressor.
+    * ``poorly_excited`` and ``excitation_warnings`` (why): rank below the structural rank,
+      condition above :data:`POOR_EXCITATION_CONDITION`, or a platform or drive base parameter
+      undetermined or with a standard deviation above :data:`POORLY_DETERMINED_RATIO` times its
+      plausible size (the leg parameters have small effects and often are poorly determined;
+      that does not make the log poorly excited).
+    * ``noise_std`` (6,) residual standard deviation per channel after the weighted fit (the
+      weights are the inverse of the unweighted fit's), ``relative_rms`` (6,) residual RMS over
+      signal RMS per channel.
+    * ``phi`` (P,) the full vector: base parameters from the log, dependent ones from START.
+    * ``physical``: :class:`~stewart_dynamics.core.regressor.PhysicalValues` of ``phi`` (the
+      one-to-one map, unconstrained).
+    * ``consistent``: a physically consistent PlatformParameters reproducing the estimate
+      (:func:`consistent_parameters`), ``consistent_base`` (r,) its base parameters and
+      ``consistent_deviation`` (r,) their distance to the estimate in standard deviations.
+    * ``samples`` N, ``used`` (N,) bool the samples that entered the fit, ``refused`` (k,) the
+      samples the forward kinematics refused and ``refusal_reasons`` (k,) why.
+    * ``window`` [samples], ``window_seconds``, ``polyorder``, ``cutoff_hz``: the differentiator
+      (None when the states were given).
+    * ``branch_iterations`` fits until the efficiency branch stopped changing, ``branch_changes``
+      how many (sample, motor) branches changed at each (the first against START's).
+    * ``timings`` seconds per stage.
+    """
+
+    kind: str
+    names: tuple
+    base: BaseParameters
+    structural: BaseParameters
+    estimate: np.ndarray
+    std: np.ndarray
+    determined: np.ndarray
+    start: np.ndarray
+    scale: np.ndarray
+    condition: float
+    poorly_excited: bool
+    excitation_warnings: tuple
+    noise_std: np.ndarray
+    relative_rms: np.ndarray
+    phi: np.ndarray
+    physical: regressor.PhysicalValues
+    consistent: PlatformParameters | None
+    consistent_base: np.ndarray | None
+    consistent_deviation: np.ndarray | None
+    samples: int
+    used: np.ndarray
+    refused: np.ndarray
+    refusal_reasons: tuple
+    window: int | None
+    window_seconds: float | None
+    polyorder: int | None
+    cutoff_hz: float | None
+    branch_iterations: int
+    branch_changes: tuple
+    timings: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        """
+        Return the result as plain Python data (JSON or YAML ready).
+
+        Keys: ``kind``, ``samples``, ``used``, ``refused`` (list of ``[index, reason]``),
+        ``window`` and ``window_seconds``, ``condition``, ``rank`` and ``structural_rank``,
+        ``poorly_excited``, ``warnings``, ``noise_std`` (per channel), ``relative_rms``,
+        ``base`` (list of dicts: ``label``, ``estimate``, ``std`` (None if not determined),
+        ``start``, ``consistent``, ``unit``), ``consistent`` (the flat ROS parameter dict of the
+        consistent set, or None) and ``timings``.
+        """
+        unit = {p.name: p.unit for p in regressor.TORQUE_PARAMETERS}
+        base = []
+        for k, label in enumerate(self.base.labels):
+            base.append({
+                'label': label,
+                'estimate': float(self.estimate[k]),
+                'std': float(self.std[k]) if self.determined[k] else None,
+                'start': float(self.start[k]),
+                'consistent': (None if self.consistent_base is None
+                               else float(self.consistent_base[k])),
+                'unit': unit[self.names[self.base.independent[k]]],
+            })
+        return {
+            'kind': self.kind,
+            'samples': int(self.samples),
+            'used': int(np.sum(self.used)),
+            'refused': [[int(k), str(r)] for k, r in zip(self.refused, self.refusal_reasons)],
+            'window': self.window,
+            'window_seconds': self.window_seconds,
+            'condition': float(self.condition),
+            'rank': int(self.base.rank),
+            'structural_rank': int(self.structural.rank),
+            'poorly_excited': bool(self.poorly_excited),
+            'warnings': list(self.excitation_warnings),
+            'noise_std': [float(x) for x in self.noise_std],
+            'relative_rms': [float(x) for x in self.relative_rms],
+            'base': base,
+            'consistent': None if self.consistent is None else self.consistent.to_flat_dict(),
+            'timings': {k: float(v) for k, v in self.timings.items()},
+        }
+
+    def table(self) -> str:
+        """
+        Return the base parameters as a plain-text table.
+
+        One row per base parameter: label, estimate, standard deviation, relative standard
+        deviation (``START`` where the log does not determine it), START's value, the consistent
+        set's value, unit.
+        """
+        unit = {p.name: p.unit for p in regressor.TORQUE_PARAMETERS}
+        rows = [f'{"base parameter":52s} {"estimate":>12s} {"std":>10s} {"rel":>8s} '
+                f'{"START":>12s} {"consistent":>12s} unit']
+        for k, label in enumerate(self.base.labels):
+            est, sd = self.estimate[k], self.std[k]
+            if self.determined[k]:
+                rel = f'{100 * sd / abs(est):7.2f}%' if est != 0 else '     inf'
+                sd_text = f'{sd:10.3g}'
+            else:
+                rel, sd_text = '   START', '         -'
+            cons = '' if self.consistent_base is None else f'{self.consistent_base[k]:12.6g}'
+            name = self.names[self.base.independent[k]]
+            rows.append(f'{label[:52]:52s} {est:12.6g} {sd_text} {rel} '
+                        f'{self.start[k]:12.6g} {cons:>12s} {unit[name]}')
+        return '\n'.join(rows)
