@@ -37,7 +37,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stewart_dynamics.core.kinematics import MIN_LEG_LENGTH, normalize_quaternions
+from stewart_dynamics.core.kinematics import (
+    MIN_LEG_LENGTH,
+    normalize_quaternions,
+    quaternion_to_rotation,
+)
 
 __all__ = [
     'FK_LENGTH_TOL',
@@ -152,17 +156,7 @@ def leg_lengths(A: np.ndarray, b: np.ndarray, positions: np.ndarray, orientation
     ``r_b = R b_i`` (N, 6, 3), ``d = p_C + r_b - A_i`` (N, 6, 3) the leg vectors in R_b [m] and
     ``l = |d|`` (N, 6) [m]. ``A`` (6, 3) in R_b, ``b`` (6, 3) in R_p.
     """
-    x, y, z, w = np.moveaxis(orientations, -1, 0)
-    R = np.empty(orientations.shape[:-1] + (3, 3))
-    R[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    R[..., 0, 1] = 2 * (x * y - z * w)
-    R[..., 0, 2] = 2 * (x * z + y * w)
-    R[..., 1, 0] = 2 * (x * y + z * w)
-    R[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    R[..., 1, 2] = 2 * (y * z - x * w)
-    R[..., 2, 0] = 2 * (x * z - y * w)
-    R[..., 2, 1] = 2 * (y * z + x * w)
-    R[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    R = quaternion_to_rotation(orientations)
     r_b = np.einsum('nij,kj->nki', R, b)
     d = positions[:, None, :] + r_b - A[None, :, :]
     return r_b, d, np.linalg.norm(d, axis=-1)
@@ -180,12 +174,7 @@ def _checked(name: str, x, width: int, n: int | None) -> np.ndarray:
 
 
 def solve_forward_kinematics(
-    A: np.ndarray,
-    b: np.ndarray,
-    L_char: float,
-    lengths,
-    position_guess,
-    orientation_guess,
+    A: np.ndarray, b: np.ndarray, L_char: float, lengths, position_guess, orientation_guess,
     tol: float = FK_LENGTH_TOL,
     max_iterations: int = FK_MAX_ITERATIONS,
     max_condition: float = FK_MAX_CONDITION,
@@ -288,12 +277,7 @@ def solve_forward_kinematics(
 
 
 def solve_forward_kinematics_series(
-    A: np.ndarray,
-    b: np.ndarray,
-    L_char: float,
-    lengths,
-    position_guess,
-    orientation_guess,
+    A: np.ndarray, b: np.ndarray, L_char: float, lengths, position_guess, orientation_guess,
     block: int = 32,
     tol: float = FK_LENGTH_TOL,
     max_iterations: int = FK_MAX_ITERATIONS,

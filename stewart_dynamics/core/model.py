@@ -223,11 +223,7 @@ class PlatformModel:
     # --- inverse dynamics ------------------------------------------------------------------------
     def inverse_dynamics(
         self,
-        position,
-        orientation,
-        linear_velocity,
-        angular_velocity,
-        linear_acceleration,
+        position, orientation, linear_velocity, angular_velocity, linear_acceleration,
         angular_acceleration,
     ) -> InverseDynamicsResult:
         """
@@ -242,11 +238,7 @@ class PlatformModel:
         """
         numba = self._backend == 'numba'
         args = _check_inputs(
-            position,
-            orientation,
-            linear_velocity,
-            angular_velocity,
-            linear_acceleration,
+            position, orientation, linear_velocity, angular_velocity, linear_acceleration,
             angular_acceleration,
             check_finite=not numba,
         )
@@ -392,18 +384,11 @@ class PlatformModel:
 
 
 #: The (N, 6) fields of :class:`InverseDynamicsResult`, in the kernel's row order.
-_RESULT_LEG_FIELDS = (
-    'lengths',
-    'rates',
-    'accelerations',
-    'forces',
-    'motor_positions',
-    'motor_velocities',
-    'motor_torques',
-    'motor_currents',
-    'base_joint_angles',
-    'platform_joint_angles',
-)
+#: Written out here (not taken from ``_kernel.OUTPUT_FIELDS``) because the kernel needs numba,
+#: which is optional; the assertion below keeps the two in step.
+_RESULT_LEG_FIELDS = ('lengths', 'rates', 'accelerations', 'forces', 'motor_positions',
+                      'motor_velocities', 'motor_torques', 'motor_currents', 'base_joint_angles',
+                      'platform_joint_angles')
 if _kernel is not None:
     assert _kernel.OUTPUT_FIELDS == _RESULT_LEG_FIELDS
 assert set(_RESULT_LEG_FIELDS) | {'condition'} == set(InverseDynamicsResult.__dataclass_fields__)
@@ -454,11 +439,7 @@ def _as_batch(
 
 
 def _check_inputs(
-    position,
-    orientation,
-    linear_velocity,
-    angular_velocity,
-    linear_acceleration,
+    position, orientation, linear_velocity, angular_velocity, linear_acceleration,
     angular_acceleration,
     check_finite: bool = True,
 ):

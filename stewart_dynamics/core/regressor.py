@@ -236,11 +236,7 @@ def _inertia_moments(w: np.ndarray, dw: np.ndarray) -> np.ndarray:
 
 def leg_force_regressor(
     params: PlatformParameters,
-    position,
-    orientation,
-    linear_velocity,
-    angular_velocity,
-    linear_acceleration,
+    position, orientation, linear_velocity, angular_velocity, linear_acceleration,
     angular_acceleration,
 ) -> np.ndarray:
     """
@@ -347,11 +343,7 @@ def drive_branch(
 
 def motor_torque_regressor(
     params: PlatformParameters,
-    position,
-    orientation,
-    linear_velocity,
-    angular_velocity,
-    linear_acceleration,
+    position, orientation, linear_velocity, angular_velocity, linear_acceleration,
     angular_acceleration,
     drives: np.ndarray | None = None,
     rates: np.ndarray | None = None,

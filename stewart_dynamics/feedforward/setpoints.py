@@ -99,21 +99,10 @@ class Setpoint(NamedTuple):
         frame_ids: Tuple[str, ...] = (),
     ) -> 'Setpoint':
         """Build a setpoint from its six vectors (shapes (3,), (4,), (3,) x 4; R_b, SI)."""
+        vectors = (position, orientation, linear_velocity, angular_velocity, linear_acceleration,
+                   angular_acceleration)
         values = np.concatenate(
-            [
-                np.asarray(v, dtype=float).reshape(w)
-                for v, (_, w) in zip(
-                    (
-                        position,
-                        orientation,
-                        linear_velocity,
-                        angular_velocity,
-                        linear_acceleration,
-                        angular_acceleration,
-                    ),
-                    LAYOUT,
-                )
-            ]
+            [np.asarray(v, dtype=float).reshape(w) for v, (_, w) in zip(vectors, LAYOUT)]
         )
         return cls(int(stamp_ns), tuple(values.tolist()), tuple(frame_ids))
 
@@ -168,11 +157,7 @@ class SetpointBatch:
         columns = []
         for v, (name, w) in zip(
             (
-                position,
-                orientation,
-                linear_velocity,
-                angular_velocity,
-                linear_acceleration,
+                position, orientation, linear_velocity, angular_velocity, linear_acceleration,
                 angular_acceleration,
             ),
             LAYOUT,

@@ -45,6 +45,7 @@ __all__ = [
     'DEFAULT_FRAME_ID',
     'quaternion_xyz',
     'quintic',
+    'step_count',
     'paper_trajectory',
     'paper_trajectory_blocks',
 ]
@@ -99,6 +100,21 @@ def quintic(tau: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     return s, ds, dds
 
 
+def step_count(rate_hz: float, duration_s: float) -> int:
+    """
+    Return the number of sample intervals of ``duration_s`` [s] at ``rate_hz`` [Hz] (at least 1).
+
+    Raises ValueError unless both are positive finite numbers and give two setpoints or more.
+    """
+    for name, v in (('rate_hz', rate_hz), ('duration_s', duration_s)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ValueError(f'{name} must be a positive finite number, got {v!r}')
+    n_steps = int(round(duration_s * rate_hz))
+    if n_steps < 1:
+        raise ValueError(f'duration {duration_s} s at {rate_hz} Hz gives fewer than two setpoints')
+    return n_steps
+
+
 def paper_trajectory(
     rate_hz: float = DEFAULT_RATE_HZ,
     duration_s: float = DEFAULT_DURATION_S,
@@ -149,12 +165,7 @@ def paper_trajectory_blocks(
     bit for bit; memory is one block whatever the duration. The arguments are checked before the
     first block.
     """
-    for name, v in (('rate_hz', rate_hz), ('duration_s', duration_s)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ValueError(f'{name} must be a positive finite number, got {v!r}')
-    n_steps = int(round(duration_s * rate_hz))
-    if n_steps < 1:
-        raise ValueError(f'duration {duration_s} s at {rate_hz} Hz gives fewer than two setpoints')
+    n_steps = step_count(rate_hz, duration_s)
     if not isinstance(start_ns, (int, np.integer)) or start_ns < 0:
         raise ValueError('start_ns must be a non-negative integer [ns]')
     return _blocks(

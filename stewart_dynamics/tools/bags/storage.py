@@ -21,13 +21,7 @@ import numpy as np
 
 from stewart_dynamics.tools.bags.container import BagError
 from stewart_dynamics.tools.bags.records import (
-    _Chunker,
-    _fmt_exc,
-    _gc_paused,
-    _wanted_map,
-    pick,
-    RecordChunk,
-    SourceWarning,
+    _Chunker, _fmt_exc, _gc_paused, _wanted_map, pick, RecordChunk, SourceWarning,
 )
 
 __all__ = ['open_file', 'RosbagsFile', 'merged_chunks', 'McapIndexedFile', 'McapStreamFile']
@@ -112,29 +106,35 @@ def merged_chunks(
         conns = [c for c in f.reader.connections if c.topic in tmap]
         if conns:
             streams.append(
-                (t, tmap[c.topic], d) for c, t, d in f.reader.messages(connections=conns)
+                (tmap[c.topic], t, d) for c, t, d in f.reader.messages(connections=conns)
             )
-    merged = heapq.merge(*streams, key=itemgetter(0))
+    merged = heapq.merge(*streams, key=itemgetter(1))
     topics, types = tuple(all_topics), tuple(all_topics.values())
+    where = files[0].path.parent if files else None
+    yield from _record_chunks(merged, where, topics, types, chunker)
+
+
+def _record_chunks(records, where, topics, types, chunker: _Chunker) -> Iterator[RecordChunk]:
+    """
+    Cut ``(topic index, log time [ns], payload)`` records into chunks of the chunker's size.
+
+    A reader's exception while reading becomes a :class:`BagError` naming ``where``.
+    """
     while True:
         with _gc_paused():
             try:
-                recs = list(islice(merged, chunker.size()))
-            except Exception as exc:  # noqa: BLE001
-                where = files[0].path.parent
+                recs = list(islice(records, chunker.size()))
+            except Exception as exc:  # noqa: BLE001 - the readers raise many types for damage
                 raise BagError(
                     f'{where}: corrupt or truncated, cannot read records ({_fmt_exc(exc)})'
                 ) from None
             if not recs:
                 return
-            ts, tops, ds = zip(*recs)
+            tops, ts, ds = zip(*recs)
             del recs
             chunk = RecordChunk(
-                topics,
-                types,
-                np.asarray(tops, dtype=np.int32),
-                np.fromiter(ts, dtype=np.int64, count=len(ts)),
-                ds,
+                topics, types, np.asarray(tops, dtype=np.int32),
+                np.fromiter(ts, dtype=np.int64, count=len(ts)), ds,
             )
         chunker.seen(len(chunk), chunk.nbytes)
         yield chunk
@@ -185,27 +185,7 @@ class McapIndexedFile:
             (tmap[ch.topic], m.log_time, m.data)
             for _, ch, m in self.reader.iter_messages(topics=list(tmap), log_time_order=True)
         )
-        while True:
-            with _gc_paused():
-                try:
-                    recs = list(islice(it, chunker.size()))
-                except Exception as exc:  # noqa: BLE001
-                    raise BagError(
-                        f'{self.path}: corrupt or truncated, cannot read records ({_fmt_exc(exc)})'
-                    ) from None
-                if not recs:
-                    return
-                tops, ts, ds = zip(*recs)
-                del recs
-                chunk = RecordChunk(
-                    topics,
-                    types,
-                    np.asarray(tops, dtype=np.int32),
-                    np.fromiter(ts, dtype=np.int64, count=len(ts)),
-                    ds,
-                )
-            chunker.seen(len(chunk), chunk.nbytes)
-            yield chunk
+        yield from _record_chunks(it, self.path, topics, types, chunker)
 
     def close(self) -> None:
         self.fh.close()

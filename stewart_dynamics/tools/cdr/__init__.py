@@ -31,46 +31,22 @@ many), :mod:`.decoding` (:func:`decode`, :data:`FAST_TYPES`) and :mod:`.encoding
 """
 
 from stewart_dynamics.tools.cdr.batches import (
-    AccelStampedBatch,
-    Float64MultiArrayBatch,
-    JointStateBatch,
-    MultiDOFJointTrajectoryBatch,
-    PoseStampedBatch,
-    Ragged,
-    TwistStampedBatch,
+    AccelStampedBatch, Float64MultiArrayBatch, JointStateBatch, MultiDOFJointTrajectoryBatch,
+    PoseStampedBatch, Ragged, TwistStampedBatch,
 )
 from stewart_dynamics.tools.cdr.decoding import decode, FAST_TYPES
 from stewart_dynamics.tools.cdr.encoding import (
-    encode,
-    encode_accel_stamped,
-    encode_float64_multi_array,
-    encode_joint_state,
-    encode_multidof_joint_trajectory,
-    encode_pose_stamped,
-    encode_twist_stamped,
+    encode, encode_accel_stamped, encode_float64_multi_array, encode_joint_state,
+    encode_multidof_joint_trajectory, encode_pose_stamped, encode_twist_stamped,
 )
 from stewart_dynamics.tools.cdr.layout import _typestore, CdrError, split_rows
 
 __all__ = [
-    'CdrError',
-    'Ragged',
-    'PoseStampedBatch',
-    'TwistStampedBatch',
-    'AccelStampedBatch',
-    'JointStateBatch',
-    'Float64MultiArrayBatch',
-    'MultiDOFJointTrajectoryBatch',
-    'FAST_TYPES',
-    'decode',
-    'encode',
-    'encode_pose_stamped',
-    'encode_twist_stamped',
-    'encode_accel_stamped',
-    'encode_joint_state',
-    'encode_float64_multi_array',
-    'encode_multidof_joint_trajectory',
-    'split_rows',
-    'typestore',
+    'CdrError', 'Ragged', 'PoseStampedBatch', 'TwistStampedBatch', 'AccelStampedBatch',
+    'JointStateBatch', 'Float64MultiArrayBatch', 'MultiDOFJointTrajectoryBatch', 'FAST_TYPES',
+    'decode', 'encode', 'encode_pose_stamped', 'encode_twist_stamped', 'encode_accel_stamped',
+    'encode_joint_state', 'encode_float64_multi_array', 'encode_multidof_joint_trajectory',
+    'split_rows', 'typestore',
 ]
 
 #: rosbags' Jazzy type store (loaded once, on first use).

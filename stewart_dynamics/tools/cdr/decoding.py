@@ -12,34 +12,13 @@ from typing import Any, Callable
 import numpy as np
 
 from stewart_dynamics.tools.cdr.batches import (
-    ACCEL_TYPE,
-    AccelStampedBatch,
-    FLOAT64_ARRAY_TYPE,
-    Float64MultiArrayBatch,
-    JOINT_STATE_TYPE,
-    JointStateBatch,
-    MultiDOFJointTrajectoryBatch,
-    POSE_TYPE,
-    PoseStampedBatch,
-    Ragged,
-    TRAJECTORY_TYPE,
-    TWIST_TYPE,
-    TwistStampedBatch,
+    ACCEL_TYPE, AccelStampedBatch, FLOAT64_ARRAY_TYPE, Float64MultiArrayBatch, JOINT_STATE_TYPE,
+    JointStateBatch, MultiDOFJointTrajectoryBatch, POSE_TYPE, PoseStampedBatch, Ragged,
+    TRAJECTORY_TYPE, TWIST_TYPE, TwistStampedBatch,
 )
 from stewart_dynamics.tools.cdr.layout import (
-    _Cursor,
-    _gather,
-    _Layout,
-    _layout,
-    _MAX_LAYOUTS,
-    _Misfit,
-    _typestore,
-    _walk_f64_array,
-    _walk_joint_state,
-    _walk_pose,
-    _walk_trajectory,
-    _walk_twist,
-    CdrError,
+    _Cursor, _gather, _Layout, _layout, _MAX_LAYOUTS, _Misfit, _typestore, _walk_f64_array,
+    _walk_joint_state, _walk_pose, _walk_trajectory, _walk_twist, CdrError,
 )
 
 __all__ = ['FAST_TYPES', 'decode']

@@ -12,31 +12,13 @@ from typing import Any, Callable
 import numpy as np
 
 from stewart_dynamics.tools.cdr.batches import (
-    ACCEL_TYPE,
-    AccelStampedBatch,
-    FLOAT64_ARRAY_TYPE,
-    Float64MultiArrayBatch,
-    JOINT_STATE_TYPE,
-    JointStateBatch,
-    MultiDOFJointTrajectoryBatch,
-    POSE_TYPE,
-    PoseStampedBatch,
-    Ragged,
-    TRAJECTORY_TYPE,
-    TWIST_TYPE,
-    TwistStampedBatch,
+    ACCEL_TYPE, AccelStampedBatch, FLOAT64_ARRAY_TYPE, Float64MultiArrayBatch, JOINT_STATE_TYPE,
+    JointStateBatch, MultiDOFJointTrajectoryBatch, POSE_TYPE, PoseStampedBatch, Ragged,
+    TRAJECTORY_TYPE, TWIST_TYPE, TwistStampedBatch,
 )
 from stewart_dynamics.tools.cdr.decoding import _SPECS
 from stewart_dynamics.tools.cdr.layout import (
-    _INT32,
-    _Layout,
-    _layout,
-    _NS,
-    _put,
-    _TIME,
-    _typestore,
-    CdrError,
-    split_rows,
+    _INT32, _Layout, _layout, _NS, _put, _TIME, _typestore, CdrError, split_rows,
 )
 
 __all__ = [

@@ -51,55 +51,28 @@ The steps live in submodules, re-exported here: :mod:`.log_states` (1-3), :mod:`
 """
 
 from stewart_dynamics.tools.identification.base import (
-    base_parameters,
-    BASE_RANK_TOL,
-    BaseParameters,
-    regressor_condition,
+    base_parameters, BASE_RANK_TOL, BaseParameters, regressor_condition,
     structural_base_parameters,
 )
 from stewart_dynamics.tools.identification.consistent import (
     consistent_parameters,
 )
 from stewart_dynamics.tools.identification.estimation import (
-    DETERMINED_RATIO,
-    identify_force_log,
-    identify_motor_log,
-    identify_states,
-    POOR_EXCITATION_CONDITION,
-    POORLY_DETERMINED_RATIO,
+    DETERMINED_RATIO, identify_force_log, identify_motor_log, identify_states,
+    POOR_EXCITATION_CONDITION, POORLY_DETERMINED_RATIO,
 )
 from stewart_dynamics.tools.identification.log_states import (
-    DEFAULT_POLYORDER,
-    DEFAULT_WINDOW_SECONDS,
-    LogStates,
-    savgol,
-    savgol_coefficients,
-    savgol_window,
-    states_from_lengths,
+    DEFAULT_POLYORDER, DEFAULT_WINDOW_SECONDS, LogStates, savgol, savgol_coefficients,
+    savgol_window, states_from_lengths,
 )
 from stewart_dynamics.tools.identification.result import (
     IdentificationResult,
 )
 
 __all__ = [
-    'BASE_RANK_TOL',
-    'POOR_EXCITATION_CONDITION',
-    'DETERMINED_RATIO',
-    'POORLY_DETERMINED_RATIO',
-    'DEFAULT_WINDOW_SECONDS',
-    'DEFAULT_POLYORDER',
-    'savgol_window',
-    'savgol_coefficients',
-    'savgol',
-    'LogStates',
-    'states_from_lengths',
-    'BaseParameters',
-    'base_parameters',
-    'structural_base_parameters',
-    'IdentificationResult',
-    'identify_states',
-    'identify_motor_log',
-    'identify_force_log',
-    'consistent_parameters',
-    'regressor_condition',
+    'BASE_RANK_TOL', 'POOR_EXCITATION_CONDITION', 'DETERMINED_RATIO', 'POORLY_DETERMINED_RATIO',
+    'DEFAULT_WINDOW_SECONDS', 'DEFAULT_POLYORDER', 'savgol_window', 'savgol_coefficients',
+    'savgol', 'LogStates', 'states_from_lengths', 'BaseParameters', 'base_parameters',
+    'structural_base_parameters', 'IdentificationResult', 'identify_states', 'identify_motor_log',
+    'identify_force_log', 'consistent_parameters', 'regressor_condition',
 ]

@@ -28,6 +28,7 @@ from stewart_dynamics.tools.trajectory import (
     HOME_POSITION,
     PAPER_ANGLES_DEG,
     quintic,
+    step_count,
 )
 
 __all__ = ['DEFAULT_ANGLE_AMPLITUDE_DEG', 'rotating_trajectory', 'bryan_quaternions']
@@ -82,12 +83,7 @@ def rotating_trajectory(
     1.8 m/s^2, 1.26 rad/s and 6.8 rad/s^2; with the default geometry and drive, leg accelerations
     reach 2.6 m/s^2 and the motors 5000 rpm and 0.35 N m (2 s: 5.9 m/s^2, 7500 rpm, 0.80 N m).
     """
-    for name, v in (('rate_hz', rate_hz), ('duration_s', duration_s)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ValueError(f'{name} must be a positive finite number, got {v!r}')
-    n_steps = int(round(duration_s * rate_hz))
-    if n_steps < 1:
-        raise ValueError(f'duration {duration_s} s at {rate_hz} Hz gives fewer than two setpoints')
+    n_steps = step_count(rate_hz, duration_s)
     k = np.arange(n_steps + 1, dtype=np.int64)
     offsets = np.rint(k * (1e9 / rate_hz)).astype(np.int64)
     T = n_steps / rate_hz
