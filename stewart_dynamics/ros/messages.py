@@ -76,6 +76,25 @@ def _rows(values: np.ndarray) -> Iterator[array.array]:
         yield array.array('d', row)
 
 
+def _fill_joint_states(
+    msg: JointState, stamps_ns: np.ndarray, position, velocity, effort
+) -> Iterator[JointState]:
+    """
+    Yield ``msg`` refilled for each row: stamp [ns], position, velocity, effort (M, 6) rows.
+
+    The same message object every time (its name and frame stay); the caller publishes it before
+    asking for the next.
+    """
+    stamp = msg.header.stamp
+    rows = zip(stamps_ns.tolist(), _rows(position), _rows(velocity), _rows(effort))
+    for stamp_ns, p, v, e in rows:
+        stamp.sec, stamp.nanosec = divmod(stamp_ns, stamps.NS_PER_S)
+        msg.position = p
+        msg.velocity = v
+        msg.effort = e
+        yield msg
+
+
 class OutputMessages:
     """
     The output messages of the node, filled for each row of a batch of model results.
@@ -120,17 +139,9 @@ class OutputMessages:
         ``position`` = l_i [m], ``velocity`` = dl_i/dt [m/s], ``effort`` = Gamma_i [N] (> 0 extends
         the leg), legs 1..6.
         """
-        msg = self._joint_state
-        stamp = msg.header.stamp
-        rows = zip(
-            stamps_ns.tolist(), _rows(result.lengths), _rows(result.rates), _rows(result.forces)
+        return _fill_joint_states(
+            self._joint_state, stamps_ns, result.lengths, result.rates, result.forces
         )
-        for stamp_ns, lengths, rates, forces in rows:
-            stamp.sec, stamp.nanosec = divmod(stamp_ns, stamps.NS_PER_S)
-            msg.position = lengths
-            msg.velocity = rates
-            msg.effort = forces
-            yield msg
 
     def effort_commands(self, result: InverseDynamicsResult) -> Iterator[Float64MultiArray]:
         """
@@ -153,20 +164,10 @@ class OutputMessages:
         ``name`` = the motor names, ``position`` = motor angle theta_m [rad], ``velocity`` =
         omega_m [rad/s], ``effort`` = motor torque tau_m [N m] (docs/drive.md), motors 1..6.
         """
-        msg = self._motor_state
-        stamp = msg.header.stamp
-        rows = zip(
-            stamps_ns.tolist(),
-            _rows(result.motor_positions),
-            _rows(result.motor_velocities),
-            _rows(result.motor_torques),
+        return _fill_joint_states(
+            self._motor_state, stamps_ns, result.motor_positions, result.motor_velocities,
+            result.motor_torques,
         )
-        for stamp_ns, theta, omega, tau in rows:
-            stamp.sec, stamp.nanosec = divmod(stamp_ns, stamps.NS_PER_S)
-            msg.position = theta
-            msg.velocity = omega
-            msg.effort = tau
-            yield msg
 
     def motor_effort_commands(self, result: InverseDynamicsResult) -> Iterator[Float64MultiArray]:
         """Yield motors/effort_command for each row: tau_1..tau_6 [N m] (dimension ``motors``)."""

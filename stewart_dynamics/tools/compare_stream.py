@@ -189,24 +189,18 @@ class _Merge:
         self.common += int(common.size)
         if not common.size:
             return
-        if not self.names_done:
-            diff = np.flatnonzero(a[4][ka] != b[4][kb])
-            if diff.size:
+        labels = (  # (column, flag: reported once, text of the first difference)
+            (4, 'names_done', lambda at, x, y: f'joint names differ at {at}: {list(x)} vs '
+                                               f'{list(y)}'),
+            (5, 'frames_done', lambda at, x, y: f"frame_id differs at {at}: '{x}' vs '{y}'"),
+        )
+        for col, flag, text in labels:
+            diff = [] if getattr(self, flag) else np.flatnonzero(a[col][ka] != b[col][kb])
+            if len(diff):
                 k = int(diff[0])
-                self.problems.append(
-                    f'joint names differ at {format_ns(int(common[k]))}: '
-                    f'{list(a[4][ka[k]])} vs {list(b[4][kb[k]])}'
-                )
-                self.names_done = True
-        if not self.frames_done:
-            diff = np.flatnonzero(a[5][ka] != b[5][kb])
-            if diff.size:
-                k = int(diff[0])
-                self.problems.append(
-                    f"frame_id differs at {format_ns(int(common[k]))}: '{a[5][ka[k]]}' vs "
-                    f"'{b[5][kb[k]]}'"
-                )
-                self.frames_done = True
+                at = format_ns(int(common[k]))
+                self.problems.append(text(at, a[col][ka[k]], b[col][kb[k]]))
+                setattr(self, flag, True)
         for col, (_, field) in enumerate(FIELDS, start=1):
             self.tallies[field].check(field, a[col][ka], b[col][kb], common, offset)
 

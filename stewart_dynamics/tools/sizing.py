@@ -133,16 +133,18 @@ class SizingAccumulator:
 
 def sizing_table(sizing: List[LegSizing], indent: str = '  ') -> List[str]:
     """Return the lines of the sizing table: the header, one row per leg ([] if none)."""
-    if not sizing:
-        return []
-    lines = [indent + SIZING_HEADER]
-    for s in sizing:
-        lines.append(
-            f'{indent}{s.leg:>3}  {s.length_min:8.4f}..{s.length_max:<8.4f}  '
-            f'{s.peak_force:12.3f}  {s.rms_force:9.3f}  {s.peak_power:18.4f}  '
-            f'{s.peak_rate:18.4f}'
-        )
-    return lines
+    rows = (
+        f'{s.leg:>3}  {s.length_min:8.4f}..{s.length_max:<8.4f}  {s.peak_force:12.3f}  '
+        f'{s.rms_force:9.3f}  {s.peak_power:18.4f}  {s.peak_rate:18.4f}'
+        for s in sizing
+    )
+    return _table(SIZING_HEADER, rows, indent)
+
+
+def _table(header: str, rows, indent: str) -> List[str]:
+    """Return ``header`` and the ``rows`` (strings), each after ``indent``; [] if no row."""
+    lines = [indent + row for row in rows]
+    return [indent + header] + lines if lines else []
 
 
 MOTOR_SIZING_HEADER = (
@@ -278,16 +280,13 @@ def motor_sizing_report(
 
 def motor_sizing_table(sizing: List[MotorSizing], indent: str = '  ') -> List[str]:
     """Return the lines of the motor sizing table: the header, one row per motor ([] if none)."""
-    if not sizing:
-        return []
-    lines = [indent + MOTOR_SIZING_HEADER]
-    for s in sizing:
-        lines.append(
-            f'{indent}{s.motor:>5}  {s.peak_torque:16.4f}  {s.rms_torque:13.4f}  '
-            f'{s.peak_speed_rpm:16.1f}  {s.peak_current:12.3f}  {s.peak_power:20.3f}  '
-            f'{math.degrees(s.base_margin):14.2f}  {math.degrees(s.platform_margin):14.2f}'
-        )
-    return lines
+    rows = (
+        f'{s.motor:>5}  {s.peak_torque:16.4f}  {s.rms_torque:13.4f}  {s.peak_speed_rpm:16.1f}  '
+        f'{s.peak_current:12.3f}  {s.peak_power:20.3f}  {math.degrees(s.base_margin):14.2f}  '
+        f'{math.degrees(s.platform_margin):14.2f}'
+        for s in sizing
+    )
+    return _table(MOTOR_SIZING_HEADER, rows, indent)
 
 
 def sizing_json(

@@ -65,26 +65,11 @@ class RosbagsFile:
         types = tuple(next(c.msgtype for c in conns if c.topic == t) for t in topics)
         it = self.reader.messages(connections=conns)
         get_id = attrgetter('id')
-        while True:
-            with _gc_paused():
-                try:
-                    recs = list(islice(it, chunker.size()))
-                except Exception as exc:  # noqa: BLE001 - rosbags raises many types for damage
-                    raise BagError(
-                        f'{self.path}: corrupt or truncated, cannot read records ({_fmt_exc(exc)})'
-                    ) from None
-                if not recs:
-                    return
-                cs, ts, ds = zip(*recs)
-                n = len(recs)
-                del recs
-                ids = np.fromiter(map(get_id, cs), dtype=np.int64, count=n)
-                del cs
-                chunk = RecordChunk(
-                    topics, types, lut[ids], np.fromiter(ts, dtype=np.int64, count=n), ds
-                )
-            chunker.seen(n, chunk.nbytes)
-            yield chunk
+
+        def topic_index(cs):  # connections -> topic indices, in one vectorised lookup
+            return lut[np.fromiter(map(get_id, cs), dtype=np.int64, count=len(cs))]
+
+        yield from _record_chunks(it, self.path, topics, types, chunker, topic_index)
 
     def close(self) -> None:
         if self.reader.is_open:
@@ -114,11 +99,15 @@ def merged_chunks(
     yield from _record_chunks(merged, where, topics, types, chunker)
 
 
-def _record_chunks(records, where, topics, types, chunker: _Chunker) -> Iterator[RecordChunk]:
+def _record_chunks(
+    records, where, topics, types, chunker: _Chunker, topic_index=None
+) -> Iterator[RecordChunk]:
     """
     Cut ``(topic index, log time [ns], payload)`` records into chunks of the chunker's size.
 
     A reader's exception while reading becomes a :class:`BagError` naming ``where``.
+    ``topic_index``, if given, maps the first items of a chunk's records (e.g. rosbags
+    connections) to the (n,) topic indices.
     """
     while True:
         with _gc_paused():
@@ -132,9 +121,10 @@ def _record_chunks(records, where, topics, types, chunker: _Chunker) -> Iterator
                 return
             tops, ts, ds = zip(*recs)
             del recs
+            k = np.asarray(tops, dtype=np.int32) if topic_index is None else topic_index(tops)
+            del tops
             chunk = RecordChunk(
-                topics, types, np.asarray(tops, dtype=np.int32),
-                np.fromiter(ts, dtype=np.int64, count=len(ts)), ds,
+                topics, types, k, np.fromiter(ts, dtype=np.int64, count=len(ts)), ds
             )
         chunker.seen(len(chunk), chunk.nbytes)
         yield chunk

@@ -109,8 +109,15 @@ class Ragged:
         return cls(values, offsets)
 
 
+class _Stamped:
+    """Base of the batches with a header: the length is the number of messages, ``len(stamp)``."""
+
+    def __len__(self) -> int:
+        return int(self.stamp.shape[0])
+
+
 @dataclass(frozen=True, eq=False)
-class PoseStampedBatch:
+class PoseStampedBatch(_Stamped):
     """
     N ``geometry_msgs/PoseStamped``.
 
@@ -125,12 +132,20 @@ class PoseStampedBatch:
     orientation: np.ndarray
     fallback: int = 0
 
-    def __len__(self) -> int:
-        return int(self.stamp.shape[0])
+
+@dataclass(frozen=True, eq=False)
+class _LinearAngularBatch(_Stamped):
+    """The fields of the twist and accel batches: a ``linear`` and an ``angular`` (N, 3)."""
+
+    stamp: np.ndarray
+    frame_id: np.ndarray
+    linear: np.ndarray
+    angular: np.ndarray
+    fallback: int = 0
 
 
 @dataclass(frozen=True, eq=False)
-class TwistStampedBatch:
+class TwistStampedBatch(_LinearAngularBatch):
     """
     N ``geometry_msgs/TwistStamped``.
 
@@ -138,18 +153,9 @@ class TwistStampedBatch:
     float64, not interpreted. ``fallback``: messages decoded by the library.
     """
 
-    stamp: np.ndarray
-    frame_id: np.ndarray
-    linear: np.ndarray
-    angular: np.ndarray
-    fallback: int = 0
-
-    def __len__(self) -> int:
-        return int(self.stamp.shape[0])
-
 
 @dataclass(frozen=True, eq=False)
-class AccelStampedBatch:
+class AccelStampedBatch(_LinearAngularBatch):
     """
     N ``geometry_msgs/AccelStamped``.
 
@@ -157,18 +163,9 @@ class AccelStampedBatch:
     float64, not interpreted. ``fallback``: messages decoded by the library.
     """
 
-    stamp: np.ndarray
-    frame_id: np.ndarray
-    linear: np.ndarray
-    angular: np.ndarray
-    fallback: int = 0
-
-    def __len__(self) -> int:
-        return int(self.stamp.shape[0])
-
 
 @dataclass(frozen=True, eq=False)
-class JointStateBatch:
+class JointStateBatch(_Stamped):
     """
     N ``sensor_msgs/JointState``.
 
@@ -185,9 +182,6 @@ class JointStateBatch:
     velocity: Ragged
     effort: Ragged
     fallback: int = 0
-
-    def __len__(self) -> int:
-        return int(self.stamp.shape[0])
 
 
 @dataclass(frozen=True, eq=False)
@@ -210,7 +204,7 @@ class Float64MultiArrayBatch:
 
 
 @dataclass(frozen=True, eq=False)
-class MultiDOFJointTrajectoryBatch:
+class MultiDOFJointTrajectoryBatch(_Stamped):
     """
     N ``trajectory_msgs/MultiDOFJointTrajectory`` with P points in all.
 
@@ -230,6 +224,3 @@ class MultiDOFJointTrajectoryBatch:
     velocities: Ragged
     accelerations: Ragged
     fallback: int = 0
-
-    def __len__(self) -> int:
-        return int(self.stamp.shape[0])

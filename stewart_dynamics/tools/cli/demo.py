@@ -39,6 +39,22 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
     add_live_options(parser, timeout=30.0)
 
 
+def run_live_from_args(args: argparse.Namespace, out: Path, workdir: Path):
+    """
+    Run the live node on ``args.trajectory`` with the options of :func:`add_run_options`.
+
+    Records the feedforward to the bag ``out``, the node's files in ``workdir``; returns the
+    :func:`stewart_dynamics.tools.live.run_live` report.
+    """
+    from stewart_dynamics.tools.live import run_live
+
+    return run_live(
+        Path(args.params), Path(args.trajectory), out, workdir, namespace=args.namespace,
+        rate_factor=args.rate_factor, timeout=args.timeout, grace=args.grace,
+        say=lambda text: print(f'{PROG}: {text}'),
+    )
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add the ``demo`` verb to the subcommands ``sub``."""
     text = 'trajectory -> node -> record -> compare with the golden bag -> plot -> sizing summary'
@@ -86,7 +102,6 @@ def run(args: argparse.Namespace) -> int:
     """Run the demo; exit 1 if a setpoint got no output or a comparison fails."""
     from stewart_dynamics.tools import bags, plotting
     from stewart_dynamics.tools.compare import compare_feedforward, format_compare
-    from stewart_dynamics.tools.live import run_live
     from stewart_dynamics.tools.params import load_config
     from stewart_dynamics.tools.replay import replay_bag
     from stewart_dynamics.tools.sizing import sizing_report, sizing_table
@@ -95,17 +110,7 @@ def run(args: argparse.Namespace) -> int:
     workdir = Path(args.workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     live_out = workdir / 'paper_feedforward_live'
-    report = run_live(
-        Path(args.params),
-        Path(args.trajectory),
-        live_out,
-        workdir,
-        namespace=args.namespace,
-        rate_factor=args.rate_factor,
-        timeout=args.timeout,
-        grace=args.grace,
-        say=lambda text: print(f'{PROG}: {text}'),
-    )
+    report = run_live_from_args(args, live_out, workdir)
     print(report.text())
     status = EXIT_MISMATCH if (report.unanswered or report.lost) else 0
     replay_out = workdir / 'paper_feedforward_replay'

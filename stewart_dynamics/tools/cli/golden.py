@@ -7,7 +7,7 @@ from pathlib import Path
 import tempfile
 
 from stewart_dynamics.tools.cli.common import CliError, PROG
-from stewart_dynamics.tools.cli.demo import add_run_options
+from stewart_dynamics.tools.cli.demo import add_run_options, run_live_from_args
 
 __all__ = ['add_parser', 'run']
 
@@ -34,23 +34,13 @@ def run(args: argparse.Namespace) -> int:
     """Record, check against the offline replay, replace the golden bag (or leave it)."""
     from stewart_dynamics.tools import bags
     from stewart_dynamics.tools.compare import compare_feedforward, format_compare
-    from stewart_dynamics.tools.live import replace_golden, run_live
+    from stewart_dynamics.tools.live import replace_golden
     from stewart_dynamics.tools.replay import replay_bag
 
     golden = Path(args.golden)
     with tempfile.TemporaryDirectory(prefix='stewart_golden_') as tmp:
         tmpd = Path(tmp)
-        report = run_live(
-            Path(args.params),
-            Path(args.trajectory),
-            tmpd / 'live',
-            tmpd,
-            namespace=args.namespace,
-            rate_factor=args.rate_factor,
-            timeout=args.timeout,
-            grace=args.grace,
-            say=lambda text: print(f'{PROG}: {text}'),
-        )
+        report = run_live_from_args(args, tmpd / 'live', tmpd)
         print(report.text())
         if report.unanswered or report.unexpected or report.duplicates or report.lost:
             raise CliError(
