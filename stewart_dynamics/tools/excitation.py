@@ -42,7 +42,7 @@ from stewart_dynamics.core.kinematics import (
     quaternion_to_rotation,
 )
 from stewart_dynamics.core.parameters import PlatformParameters
-from stewart_dynamics.tools.identification import regressor_condition
+from stewart_dynamics.tools.identification import regressor_condition, StateArrays
 
 __all__ = [
     'HOME_POSITION',
@@ -59,7 +59,7 @@ DEFAULT_AMPLITUDES = (0.08, 0.08, 0.08, 0.3, 0.3, 0.3)
 
 
 @dataclass(frozen=True)
-class ExcitationTrajectory:
+class ExcitationTrajectory(StateArrays):
     """
     A sampled excitation trajectory, N samples at ``rate``, in R_b, SI units.
 
@@ -76,12 +76,6 @@ class ExcitationTrajectory:
     """
 
     time: np.ndarray
-    position: np.ndarray
-    orientation: np.ndarray
-    linear_velocity: np.ndarray
-    angular_velocity: np.ndarray
-    linear_acceleration: np.ndarray
-    angular_acceleration: np.ndarray
     rate: float
     period: float
     harmonics: np.ndarray
@@ -93,11 +87,6 @@ class ExcitationTrajectory:
     max_condition: float
     regressor_condition: float | None
     regressor_rank: int | None
-
-    def state(self):
-        """Return the six state arrays in the argument order of ``inverse_dynamics``."""
-        return (self.position, self.orientation, self.linear_velocity, self.angular_velocity,
-                self.linear_acceleration, self.angular_acceleration)
 
 
 def _axis_quaternions(angle: np.ndarray, axis: int) -> np.ndarray:

@@ -109,8 +109,12 @@ class Ragged:
         return cls(values, offsets)
 
 
+@dataclass(frozen=True, eq=False)
 class _Stamped:
-    """Base of the batches with a header: the length is the number of messages, ``len(stamp)``."""
+    """Base of the batches with a header: ``stamp``, ``frame_id``; the length is ``len(stamp)``."""
+
+    stamp: np.ndarray
+    frame_id: np.ndarray
 
     def __len__(self) -> int:
         return int(self.stamp.shape[0])
@@ -126,8 +130,6 @@ class PoseStampedBatch(_Stamped):
     checked. ``fallback``: how many of the N messages were decoded by the library.
     """
 
-    stamp: np.ndarray
-    frame_id: np.ndarray
     position: np.ndarray
     orientation: np.ndarray
     fallback: int = 0
@@ -137,8 +139,6 @@ class PoseStampedBatch(_Stamped):
 class _LinearAngularBatch(_Stamped):
     """The fields of the twist and accel batches: a ``linear`` and an ``angular`` (N, 3)."""
 
-    stamp: np.ndarray
-    frame_id: np.ndarray
     linear: np.ndarray
     angular: np.ndarray
     fallback: int = 0
@@ -175,8 +175,6 @@ class JointStateBatch(_Stamped):
     ``fallback``: messages decoded by the library.
     """
 
-    stamp: np.ndarray
-    frame_id: np.ndarray
     name: np.ndarray
     position: Ragged
     velocity: Ragged
@@ -216,8 +214,6 @@ class MultiDOFJointTrajectoryBatch(_Stamped):
     ``fallback``: messages decoded by the library.
     """
 
-    stamp: np.ndarray
-    frame_id: np.ndarray
     joint_names: np.ndarray
     time_from_start: Ragged
     transforms: Ragged

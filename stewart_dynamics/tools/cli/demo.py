@@ -39,6 +39,20 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
     add_live_options(parser, timeout=30.0)
 
 
+def add_run_parser(
+    sub: argparse._SubParsersAction, name: str, text: str, more: str = ''
+) -> argparse.ArgumentParser:
+    """Add the verb ``name`` that runs the live node: help ``text``, :func:`add_run_options`."""
+    parser = sub.add_parser(
+        name,
+        help=text,
+        description=text + '. Starts the node as a subprocess and stops everything it started, '
+        'also on Ctrl-C or error.' + more,
+    )
+    add_run_options(parser)
+    return parser
+
+
 def run_live_from_args(args: argparse.Namespace, out: Path, workdir: Path):
     """
     Run the live node on ``args.trajectory`` with the options of :func:`add_run_options`.
@@ -58,13 +72,7 @@ def run_live_from_args(args: argparse.Namespace, out: Path, workdir: Path):
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add the ``demo`` verb to the subcommands ``sub``."""
     text = 'trajectory -> node -> record -> compare with the golden bag -> plot -> sizing summary'
-    d = sub.add_parser(
-        'demo',
-        help=text,
-        description=text + '. Starts the node as a subprocess and stops everything it started, '
-        'also on Ctrl-C or error.',
-    )
-    add_run_options(d)
+    d = add_run_parser(sub, 'demo', text)
     d.add_argument(
         '--workdir',
         default='demo_output',

@@ -7,7 +7,7 @@ from pathlib import Path
 import tempfile
 
 from stewart_dynamics.tools.cli.common import CliError, PROG
-from stewart_dynamics.tools.cli.demo import add_run_options, run_live_from_args
+from stewart_dynamics.tools.cli.demo import add_run_parser, run_live_from_args
 
 __all__ = ['add_parser', 'run']
 
@@ -19,14 +19,9 @@ GOLDEN_ATOL = 1e-12
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add the ``golden`` verb to the subcommands ``sub``."""
     text = 're-record the golden bag bags/paper_feedforward through the live node'
-    g = sub.add_parser(
-        'golden',
-        help=text,
-        description=text + '. Starts the node as a subprocess and stops everything it started, '
-        'also on Ctrl-C or error. The golden bag is replaced only if every setpoint was answered '
-        'and the recording equals the offline replay within 1e-9 relative.',
-    )
-    add_run_options(g)
+    more = (' The golden bag is replaced only if every setpoint was answered and the recording '
+            'equals the offline replay within 1e-9 relative.')
+    g = add_run_parser(sub, 'golden', text, more)
     g.set_defaults(func=run)
 
 

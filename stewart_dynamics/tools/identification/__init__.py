@@ -63,7 +63,7 @@ from stewart_dynamics.tools.identification.estimation import (
 )
 from stewart_dynamics.tools.identification.log_states import (
     DEFAULT_POLYORDER, DEFAULT_WINDOW_SECONDS, LogStates, savgol, savgol_coefficients,
-    savgol_window, states_from_lengths,
+    savgol_window, StateArrays, states_from_lengths,
 )
 from stewart_dynamics.tools.identification.result import (
     IdentificationResult,
@@ -72,7 +72,7 @@ from stewart_dynamics.tools.identification.result import (
 __all__ = [
     'BASE_RANK_TOL', 'POOR_EXCITATION_CONDITION', 'DETERMINED_RATIO', 'POORLY_DETERMINED_RATIO',
     'DEFAULT_WINDOW_SECONDS', 'DEFAULT_POLYORDER', 'savgol_window', 'savgol_coefficients',
-    'savgol', 'LogStates', 'states_from_lengths', 'BaseParameters', 'base_parameters',
-    'structural_base_parameters', 'IdentificationResult', 'identify_states', 'identify_motor_log',
-    'identify_force_log', 'consistent_parameters', 'regressor_condition',
+    'savgol', 'LogStates', 'StateArrays', 'states_from_lengths', 'BaseParameters',
+    'base_parameters', 'structural_base_parameters', 'IdentificationResult', 'identify_states',
+    'identify_motor_log', 'identify_force_log', 'consistent_parameters', 'regressor_condition',
 ]

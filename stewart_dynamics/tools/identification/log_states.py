@@ -30,6 +30,7 @@ __all__ = [
     'savgol_window',
     'savgol_coefficients',
     'savgol',
+    'StateArrays',
     'LogStates',
     'states_from_lengths',
 ]
@@ -103,7 +104,31 @@ def _cutoff_hz(rate: float, window: int, polyorder: int) -> float:
 
 
 @dataclass(frozen=True)
-class LogStates:
+class StateArrays:
+    """
+    The six state arrays of N samples, batch first, in R_b, SI units.
+
+    ``position`` (N, 3) [m], ``orientation`` (N, 4) (x, y, z, w), ``linear_velocity``,
+    ``angular_velocity`` (N, 3) [m/s, rad/s], ``linear_acceleration``, ``angular_acceleration``
+    (N, 3) [m/s^2, rad/s^2]; the fields of :class:`LogStates` and of the excitation trajectory.
+    """
+
+    position: np.ndarray
+    orientation: np.ndarray
+    linear_velocity: np.ndarray
+    angular_velocity: np.ndarray
+    linear_acceleration: np.ndarray
+    angular_acceleration: np.ndarray
+
+    def state(self, rows=None):
+        """Return the six arrays in the argument order of ``inverse_dynamics`` (of ``rows``)."""
+        out = (self.position, self.orientation, self.linear_velocity, self.angular_velocity,
+               self.linear_acceleration, self.angular_acceleration)
+        return out if rows is None else tuple(x[rows] for x in out)
+
+
+@dataclass(frozen=True)
+class LogStates(StateArrays):
     """
     Platform states of a log from its leg lengths, N samples (all arrays batch first, R_b, SI).
 
@@ -117,12 +142,6 @@ class LogStates:
     the -3 dB frequency of its smoothing.
     """
 
-    position: np.ndarray
-    orientation: np.ndarray
-    linear_velocity: np.ndarray
-    angular_velocity: np.ndarray
-    linear_acceleration: np.ndarray
-    angular_acceleration: np.ndarray
     valid: np.ndarray
     fk: ForwardKinematicsSolution
     rate: float
@@ -130,12 +149,6 @@ class LogStates:
     window_seconds: float
     polyorder: int
     cutoff_hz: float
-
-    def state(self, rows=slice(None)):
-        """Return the six state arrays (``inverse_dynamics`` order) of the selected rows."""
-        return (self.position[rows], self.orientation[rows], self.linear_velocity[rows],
-                self.angular_velocity[rows], self.linear_acceleration[rows],
-                self.angular_acceleration[rows])
 
 
 def _runs(mask: np.ndarray):
