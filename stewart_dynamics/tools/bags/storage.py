@@ -21,13 +21,7 @@ import numpy as np
 
 from stewart_dynamics.tools.bags.container import BagError
 from stewart_dynamics.tools.bags.records import (
-    _Chunker,
-    _fmt_exc,
-    _gc_paused,
-    _wanted_map,
-    pick,
-    RecordChunk,
-    SourceWarning,
+    _Chunker, _fmt_exc, _gc_paused, _wanted_map, pick, RecordChunk, SourceWarning,
 )
 
 __all__ = ['open_file', 'RosbagsFile', 'merged_chunks', 'McapIndexedFile', 'McapStreamFile']
@@ -71,26 +65,11 @@ class RosbagsFile:
         types = tuple(next(c.msgtype for c in conns if c.topic == t) for t in topics)
         it = self.reader.messages(connections=conns)
         get_id = attrgetter('id')
-        while True:
-            with _gc_paused():
-                try:
-                    recs = list(islice(it, chunker.size()))
-                except Exception as exc:  # noqa: BLE001 - rosbags raises many types for damage
-                    raise BagError(
-                        f'{self.path}: corrupt or truncated, cannot read records ({_fmt_exc(exc)})'
-                    ) from None
-                if not recs:
-                    return
-                cs, ts, ds = zip(*recs)
-                n = len(recs)
-                del recs
-                ids = np.fromiter(map(get_id, cs), dtype=np.int64, count=n)
-                del cs
-                chunk = RecordChunk(
-                    topics, types, lut[ids], np.fromiter(ts, dtype=np.int64, count=n), ds
-                )
-            chunker.seen(n, chunk.nbytes)
-            yield chunk
+
+        def topic_index(cs):  # connections -> topic indices, in one vectorised lookup
+            return lut[np.fromiter(map(get_id, cs), dtype=np.int64, count=len(cs))]
+
+        yield from _record_chunks(it, self.path, topics, types, chunker, topic_index)
 
     def close(self) -> None:
         if self.reader.is_open:
@@ -112,29 +91,40 @@ def merged_chunks(
         conns = [c for c in f.reader.connections if c.topic in tmap]
         if conns:
             streams.append(
-                (t, tmap[c.topic], d) for c, t, d in f.reader.messages(connections=conns)
+                (tmap[c.topic], t, d) for c, t, d in f.reader.messages(connections=conns)
             )
-    merged = heapq.merge(*streams, key=itemgetter(0))
+    merged = heapq.merge(*streams, key=itemgetter(1))
     topics, types = tuple(all_topics), tuple(all_topics.values())
+    where = files[0].path.parent if files else None
+    yield from _record_chunks(merged, where, topics, types, chunker)
+
+
+def _record_chunks(
+    records, where, topics, types, chunker: _Chunker, topic_index=None
+) -> Iterator[RecordChunk]:
+    """
+    Cut ``(topic index, log time [ns], payload)`` records into chunks of the chunker's size.
+
+    A reader's exception while reading becomes a :class:`BagError` naming ``where``.
+    ``topic_index``, if given, maps the first items of a chunk's records (e.g. rosbags
+    connections) to the (n,) topic indices.
+    """
     while True:
         with _gc_paused():
             try:
-                recs = list(islice(merged, chunker.size()))
-            except Exception as exc:  # noqa: BLE001
-                where = files[0].path.parent
+                recs = list(islice(records, chunker.size()))
+            except Exception as exc:  # noqa: BLE001 - the readers raise many types for damage
                 raise BagError(
                     f'{where}: corrupt or truncated, cannot read records ({_fmt_exc(exc)})'
                 ) from None
             if not recs:
                 return
-            ts, tops, ds = zip(*recs)
+            tops, ts, ds = zip(*recs)
             del recs
+            k = np.asarray(tops, dtype=np.int32) if topic_index is None else topic_index(tops)
+            del tops
             chunk = RecordChunk(
-                topics,
-                types,
-                np.asarray(tops, dtype=np.int32),
-                np.fromiter(ts, dtype=np.int64, count=len(ts)),
-                ds,
+                topics, types, k, np.fromiter(ts, dtype=np.int64, count=len(ts)), ds
             )
         chunker.seen(len(chunk), chunk.nbytes)
         yield chunk
@@ -185,27 +175,7 @@ class McapIndexedFile:
             (tmap[ch.topic], m.log_time, m.data)
             for _, ch, m in self.reader.iter_messages(topics=list(tmap), log_time_order=True)
         )
-        while True:
-            with _gc_paused():
-                try:
-                    recs = list(islice(it, chunker.size()))
-                except Exception as exc:  # noqa: BLE001
-                    raise BagError(
-                        f'{self.path}: corrupt or truncated, cannot read records ({_fmt_exc(exc)})'
-                    ) from None
-                if not recs:
-                    return
-                tops, ts, ds = zip(*recs)
-                del recs
-                chunk = RecordChunk(
-                    topics,
-                    types,
-                    np.asarray(tops, dtype=np.int32),
-                    np.fromiter(ts, dtype=np.int64, count=len(ts)),
-                    ds,
-                )
-            chunker.seen(len(chunk), chunk.nbytes)
-            yield chunk
+        yield from _record_chunks(it, self.path, topics, types, chunker)
 
     def close(self) -> None:
         self.fh.close()

@@ -110,7 +110,18 @@ class Ragged:
 
 
 @dataclass(frozen=True, eq=False)
-class PoseStampedBatch:
+class _Stamped:
+    """Base of the batches with a header: ``stamp``, ``frame_id``; the length is ``len(stamp)``."""
+
+    stamp: np.ndarray
+    frame_id: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.stamp.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
+class PoseStampedBatch(_Stamped):
     """
     N ``geometry_msgs/PoseStamped``.
 
@@ -119,18 +130,22 @@ class PoseStampedBatch:
     checked. ``fallback``: how many of the N messages were decoded by the library.
     """
 
-    stamp: np.ndarray
-    frame_id: np.ndarray
     position: np.ndarray
     orientation: np.ndarray
     fallback: int = 0
 
-    def __len__(self) -> int:
-        return int(self.stamp.shape[0])
+
+@dataclass(frozen=True, eq=False)
+class _LinearAngularBatch(_Stamped):
+    """The fields of the twist and accel batches: a ``linear`` and an ``angular`` (N, 3)."""
+
+    linear: np.ndarray
+    angular: np.ndarray
+    fallback: int = 0
 
 
 @dataclass(frozen=True, eq=False)
-class TwistStampedBatch:
+class TwistStampedBatch(_LinearAngularBatch):
     """
     N ``geometry_msgs/TwistStamped``.
 
@@ -138,18 +153,9 @@ class TwistStampedBatch:
     float64, not interpreted. ``fallback``: messages decoded by the library.
     """
 
-    stamp: np.ndarray
-    frame_id: np.ndarray
-    linear: np.ndarray
-    angular: np.ndarray
-    fallback: int = 0
-
-    def __len__(self) -> int:
-        return int(self.stamp.shape[0])
-
 
 @dataclass(frozen=True, eq=False)
-class AccelStampedBatch:
+class AccelStampedBatch(_LinearAngularBatch):
     """
     N ``geometry_msgs/AccelStamped``.
 
@@ -157,18 +163,9 @@ class AccelStampedBatch:
     float64, not interpreted. ``fallback``: messages decoded by the library.
     """
 
-    stamp: np.ndarray
-    frame_id: np.ndarray
-    linear: np.ndarray
-    angular: np.ndarray
-    fallback: int = 0
-
-    def __len__(self) -> int:
-        return int(self.stamp.shape[0])
-
 
 @dataclass(frozen=True, eq=False)
-class JointStateBatch:
+class JointStateBatch(_Stamped):
     """
     N ``sensor_msgs/JointState``.
 
@@ -178,16 +175,11 @@ class JointStateBatch:
     ``fallback``: messages decoded by the library.
     """
 
-    stamp: np.ndarray
-    frame_id: np.ndarray
     name: np.ndarray
     position: Ragged
     velocity: Ragged
     effort: Ragged
     fallback: int = 0
-
-    def __len__(self) -> int:
-        return int(self.stamp.shape[0])
 
 
 @dataclass(frozen=True, eq=False)
@@ -210,7 +202,7 @@ class Float64MultiArrayBatch:
 
 
 @dataclass(frozen=True, eq=False)
-class MultiDOFJointTrajectoryBatch:
+class MultiDOFJointTrajectoryBatch(_Stamped):
     """
     N ``trajectory_msgs/MultiDOFJointTrajectory`` with P points in all.
 
@@ -222,14 +214,9 @@ class MultiDOFJointTrajectoryBatch:
     ``fallback``: messages decoded by the library.
     """
 
-    stamp: np.ndarray
-    frame_id: np.ndarray
     joint_names: np.ndarray
     time_from_start: Ragged
     transforms: Ragged
     velocities: Ragged
     accelerations: Ragged
     fallback: int = 0
-
-    def __len__(self) -> int:
-        return int(self.stamp.shape[0])
