@@ -159,7 +159,7 @@ def test_log_topics_names_and_stamps(runs, fast):
 def heavy_plant(tmp_path_factory):
     """Return a PLANT file: the default one with a 30 % heavier platform (mass and inertia)."""
     doc = yaml.safe_load(PARAMS.read_text())
-    section = doc['stewart_feedforward']['ros__parameters']
+    section = doc['/**/stewart_feedforward']['ros__parameters']  # the shipped file's key
     section['platform']['mass'] *= 1.3
     section['platform']['inertia'] = [1.3 * x for x in section['platform']['inertia']]
     path = tmp_path_factory.mktemp('plant') / 'heavy.yaml'

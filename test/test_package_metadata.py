@@ -66,7 +66,12 @@ BROUGHT_BY = {'llvmlite': 'python3-numba', 'mcap': 'mcap-ros2-support'}
 # import name -> requirements.txt distribution, where they differ
 MODULE_DISTRIBUTIONS = {'yaml': 'pyyaml', 'mcap_ros2': 'mcap-ros2-support'}
 # build and test tooling imported by the tests: import name -> rosdep key
-TOOLING_KEYS = {'pytest': 'python3-pytest', 'setuptools': 'python3-setuptools'}
+TOOLING_KEYS = {
+    'pytest': 'python3-pytest',
+    'setuptools': 'python3-setuptools',
+    'ament_flake8': 'ament_flake8',
+    'ament_pep257': 'ament_pep257',
+}
 CONSOLE_SCRIPTS = {
     'feedforward_node': 'stewart_dynamics.ros.node:main',
     'feedforward_lifecycle_node': 'stewart_dynamics.ros.lifecycle_node:main',

@@ -26,10 +26,13 @@ per-message path refuses or drops, and takes over). Inside a run both hold by co
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import List, Sequence, Tuple, Union
 
 import numpy as np
 
-__all__ = ['SetpointBlock', 'regular_triples', 'regular_runs']
+from stewart_dynamics.feedforward.setpoints import Setpoint, WIDTH
+
+__all__ = ['SetpointBlock', 'regular_triples', 'regular_runs', 'stack_queue']
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,3 +109,34 @@ def regular_runs(
         first_stop = np.minimum.accumulate(stop[::-1])[::-1]
         runs[idx] = np.where(ok, first_stop - pos + 1, 0)
     return runs
+
+
+def stack_queue(
+    queue: Sequence[Union[Setpoint, SetpointBlock]]
+) -> Tuple[np.ndarray, np.ndarray, List[Tuple[str, ...]]]:
+    """Return the stamps (N,), values (N, 19) and frame ids of queued setpoints and blocks."""
+    if len(queue) == 1 and isinstance(queue[0], SetpointBlock):
+        b = queue[0]
+        return b.stamps, b.values, list(map(tuple, b.frame_ids.tolist()))
+    st: List[np.ndarray] = []
+    vals: List[np.ndarray] = []
+    frames: List[Tuple[str, ...]] = []
+    singles: List[Setpoint] = []
+
+    def flush() -> None:
+        if singles:
+            st.append(np.fromiter((s.stamp_ns for s in singles), np.int64, len(singles)))
+            vals.append(np.array([s.values for s in singles], dtype=float).reshape(-1, WIDTH))
+            frames.extend(s.frame_ids for s in singles)
+            singles.clear()
+
+    for item in queue:
+        if isinstance(item, SetpointBlock):
+            flush()
+            st.append(item.stamps)
+            vals.append(item.values)
+            frames.extend(map(tuple, item.frame_ids.tolist()))
+        else:
+            singles.append(item)
+    flush()
+    return np.concatenate(st), np.concatenate(vals), frames

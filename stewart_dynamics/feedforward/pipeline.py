@@ -41,7 +41,7 @@ import numpy as np
 
 from stewart_dynamics.core.model import InverseDynamicsResult
 from stewart_dynamics.feedforward import stamps
-from stewart_dynamics.feedforward.batching import regular_runs, SetpointBlock
+from stewart_dynamics.feedforward.batching import regular_runs, SetpointBlock, stack_queue
 from stewart_dynamics.feedforward.checks import input_rejections, output_rejections, StampOrder
 from stewart_dynamics.feedforward.config import FeedforwardConfig
 from stewart_dynamics.feedforward.playout import TrajectoryPlayout
@@ -57,7 +57,6 @@ from stewart_dynamics.feedforward.setpoints import (
     PARTS,
     Setpoint,
     trajectory_setpoints,
-    WIDTH,
 )
 from stewart_dynamics.feedforward.statistics import FeedforwardStatistics
 from stewart_dynamics.feedforward.sync import Drop, StampSynchronizer
@@ -305,7 +304,7 @@ class FeedforwardPipeline:
         if not queue:
             return _NO_OUTPUTS
         cfg = self._config
-        stamps_, values, frame_ids = _stack(queue)
+        stamps_, values, frame_ids = stack_queue(queue)
         values, rejected = input_rejections(values, frame_ids, cfg.params.base_frame)
         keep = self._indices_kept(stamps_, rejected)
         t0 = time.perf_counter_ns()
@@ -475,37 +474,6 @@ class FeedforwardPipeline:
             )
             self.statistics.record_dropped(drop.reason, 1, text)
             self._refusals.append(Refusal(drop.reason, text, drop.stamp_ns, dropped=True))
-
-
-def _stack(
-    queue: Sequence[Union[Setpoint, SetpointBlock]]
-) -> Tuple[np.ndarray, np.ndarray, List[Tuple[str, ...]]]:
-    """Return the stamps (N,), values (N, 19) and frame ids of queued setpoints and blocks."""
-    if len(queue) == 1 and isinstance(queue[0], SetpointBlock):
-        b = queue[0]
-        return b.stamps, b.values, list(map(tuple, b.frame_ids.tolist()))
-    st: List[np.ndarray] = []
-    vals: List[np.ndarray] = []
-    frames: List[Tuple[str, ...]] = []
-    singles: List[Setpoint] = []
-
-    def flush() -> None:
-        if singles:
-            st.append(np.fromiter((s.stamp_ns for s in singles), np.int64, len(singles)))
-            vals.append(np.array([s.values for s in singles], dtype=float).reshape(-1, WIDTH))
-            frames.extend(s.frame_ids for s in singles)
-            singles.clear()
-
-    for item in queue:
-        if isinstance(item, SetpointBlock):
-            flush()
-            st.append(item.stamps)
-            vals.append(item.values)
-            frames.extend(map(tuple, item.frame_ids.tolist()))
-        else:
-            singles.append(item)
-    flush()
-    return np.concatenate(st), np.concatenate(vals), frames
 
 
 @dataclass(frozen=True)
