@@ -74,6 +74,7 @@ class StandIn:
     def on_input(self, topic, msg):
         now = time.monotonic_ns()
         with self.lock:
+            self.pipeline.release(time.time_ns())  # the node's playout timer, on ROS time
             if topic.part:
                 self.pipeline.add_part(
                     topic.part, stamps.to_ns(msg.header.stamp), msg.header.frame_id,
@@ -82,7 +83,7 @@ class StandIn:
             else:
                 start = stamps.to_ns(msg.header.stamp) or time.time_ns()
                 self.pipeline.expire(now)
-                self.pipeline.add_trajectory(msg, start)
+                self.pipeline.add_trajectory(msg, start, time.time_ns())
             self.publish(self.pipeline.compute())
 
     def publish(self, out):
@@ -111,6 +112,7 @@ class StandIn:
         from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
         with self.lock:
+            self.pipeline.release(time.time_ns())
             self.pipeline.expire(time.monotonic_ns())
             self.publish(self.pipeline.compute())
             _, _, values = self.pipeline.statistics.report(0.1, self.pipeline.pending_count)
