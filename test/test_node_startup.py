@@ -118,19 +118,19 @@ def test_main_treats_an_rcl_error_after_shutdown_as_a_clean_exit(monkeypatch):
     """
     import rclpy
 
-    from stewart_dynamics.ros import node as feedforward_node
+    from stewart_dynamics.ros import node as feedforward_node, runner
 
     def spin_shutdown_race(node):
         rclpy.shutdown()  # what the SIGTERM handler does
         raise RuntimeError('failed to initialize wait set: the given context is not valid')
 
-    monkeypatch.setattr(feedforward_node.rclpy, 'spin', spin_shutdown_race)
+    monkeypatch.setattr(runner.rclpy, 'spin', spin_shutdown_race)  # the runner every node uses
     assert feedforward_node.main(['--ros-args', '-r', f'__ns:={NAMESPACE}_main']) == 0
 
     def spin_real_failure(node):
         raise RuntimeError('a real failure')
 
-    monkeypatch.setattr(feedforward_node.rclpy, 'spin', spin_real_failure)
+    monkeypatch.setattr(runner.rclpy, 'spin', spin_real_failure)
     with pytest.raises(RuntimeError, match='a real failure'):
         feedforward_node.main(['--ros-args', '-r', f'__ns:={NAMESPACE}_main'])
     assert not rclpy.ok()  # the finally clause shut down in both cases

@@ -24,13 +24,14 @@ from __future__ import annotations
 import sys
 from typing import Any, Optional, Sequence
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
-from rclpy.lifecycle import LifecycleState, Node as LifecycleNode, TransitionCallbackReturn
+from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
+from rclpy.lifecycle import Node as LifecycleNode
+
 from stewart_dynamics.core.parameters import NODE_NAME
 from stewart_dynamics.feedforward.config import ALL_PARAMETERS, plain_value
 from stewart_dynamics.feedforward.reasons import REJECT_INACTIVE
 from stewart_dynamics.ros.node import FeedforwardNode, StartupError
+from stewart_dynamics.ros.runner import run_node
 
 __all__ = ['FeedforwardLifecycleNode', 'main']
 
@@ -101,25 +102,12 @@ class FeedforwardLifecycleNode(FeedforwardNode, LifecycleNode):
 
 def main(args: Optional[Sequence[str]] = None) -> int:
     """Run ``feedforward_lifecycle_node`` (console script): 0 on SIGINT/SIGTERM."""
-    rclpy.init(args=args)
-    node: Optional[FeedforwardLifecycleNode] = None
-    code = 0
-    try:
-        node = FeedforwardLifecycleNode(argv=sys.argv if args is None else args)
-        rclpy.spin(node)
-    except StartupError as exc:
-        rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))
-        code = 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        if rclpy.ok():  # an RCLError from a signal landing in the wait set: a shutdown
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node(
+        lambda: FeedforwardLifecycleNode(argv=sys.argv if args is None else args),
+        NODE_NAME,
+        (StartupError,),
+        args,
+    )
 
 
 if __name__ == '__main__':

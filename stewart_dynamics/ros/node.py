@@ -30,9 +30,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
 from rcl_interfaces.msg import SetParametersResult
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -52,6 +50,7 @@ from stewart_dynamics.ros.parameters import (
     startup_warnings,
 )
 from stewart_dynamics.ros.playout import TimedPlayout
+from stewart_dynamics.ros.runner import run_node
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 __all__ = ['FeedforwardNode', 'StartupError', 'ThrottledWarnings', 'main']
@@ -458,28 +457,12 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
 
 def main(args: Optional[Sequence[str]] = None) -> int:
     """Run ``feedforward_node`` (console script): 0 on SIGINT/SIGTERM, 1 on invalid parameters."""
-    rclpy.init(args=args)
-    node: Optional[FeedforwardNode] = None
-    code = 0
-    try:
-        node = FeedforwardNode(argv=sys.argv if args is None else args)
-        rclpy.spin(node)
-    except StartupError as exc:
-        rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))
-        code = 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # rclpy's SIGINT/SIGTERM handler shuts the context down from the signal; if that lands
-        # while the executor builds its wait set, rcl raises RCLError (a RuntimeError) instead of
-        # ExternalShutdownException. That is a shutdown, not a failure; anything else is raised.
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node(
+        lambda: FeedforwardNode(argv=sys.argv if args is None else args),
+        NODE_NAME,
+        (StartupError,),
+        args,
+    )
 
 
 if __name__ == '__main__':

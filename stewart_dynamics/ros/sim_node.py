@@ -35,14 +35,13 @@ from typing import Any, Optional, Sequence
 
 from geometry_msgs.msg import PoseStamped
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from stewart_dynamics.feedforward import stamps, topics
 from stewart_dynamics.ros.messages import ns_to_stamp
+from stewart_dynamics.ros.runner import run_node
 from stewart_dynamics.tools.errors import ToolError
 
 __all__ = ['SIM_NODE_NAME', 'StewartSimNode', 'main']
@@ -208,25 +207,7 @@ class StewartSimNode(Node):
 
 def main(args: Optional[Sequence[str]] = None) -> int:
     """Run ``stewart_sim_node`` (console script): 0 on SIGINT/SIGTERM, 1 on bad parameters."""
-    rclpy.init(args=args)
-    node: Optional[StewartSimNode] = None
-    code = 0
-    try:
-        node = StewartSimNode()
-        rclpy.spin(node)
-    except (ValueError, ToolError) as exc:  # bad parameters, a bad plant file
-        rclpy.logging.get_logger(SIM_NODE_NAME).fatal(str(exc))
-        code = 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        if rclpy.ok():  # a shutdown landing in the wait set (as in the feedforward node)
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node(StewartSimNode, SIM_NODE_NAME, (ValueError, ToolError), args)
 
 
 if __name__ == '__main__':
