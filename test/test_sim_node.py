@@ -224,6 +224,10 @@ def test_wall_clock_holds_the_start_pose(client):
 @pytest.mark.parametrize('override, message', [
     ('clock:=bogus', "clock must be 'wall' or 'feedforward'"),
     ('plant_file:=/nonexistent/plant.yaml', 'no such file'),
+    ('queue_depth:=0', 'queue_depth must be an integer >= 1'),
+    # a drive 10^6 times too stiff for a 1 ms cycle: the plant diverges at the first ticks, and
+    # the node says so in one FATAL line instead of a traceback
+    ('kp:=1.0e6', 'the plant diverged'),
 ])
 def test_bad_parameter_exits_1_with_the_reason(override, message):
     sim = SimProcess(override)
@@ -234,3 +238,4 @@ def test_bad_parameter_exits_1_with_the_reason(override, message):
         sim.stop()
     assert code == 1, log
     assert message in log, log
+    assert 'Traceback' not in log, log

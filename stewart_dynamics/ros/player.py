@@ -345,22 +345,16 @@ class _Session:
         n_messages: int,
         node_process: Any,
     ):
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-        self._rclpy = rclpy
+        from stewart_dynamics.ros.runner import BackgroundNode
+
         self.recorder = recorder
         self.node_process = node_process
         self.outputs = [topics.absolute(t, ns) for t in topics.OUTPUTS]
-        self.context = Context()
-        rclpy.init(context=self.context)
-        self.node = None
-        self.executor = None
-        self.spinner = None
+        self.background = BackgroundNode('stewart_dynamics_player')
+        self.node = self.background.node
         try:
-            self.node = rclpy.create_node('stewart_dynamics_player', context=self.context)
             qos = QoSProfile(
                 history=HistoryPolicy.KEEP_LAST,
                 depth=max(1000, n_messages),
@@ -391,10 +385,7 @@ class _Session:
                     durability=DurabilityPolicy.VOLATILE,
                 ),
             )
-            self.executor = SingleThreadedExecutor(context=self.context)
-            self.executor.add_node(self.node)
-            self.spinner = threading.Thread(target=self.executor.spin, daemon=True)
-            self.spinner.start()
+            self.background.start()
         except BaseException:
             self.close()
             raise
@@ -483,12 +474,4 @@ class _Session:
 
     def close(self) -> None:
         """Stop spinning, destroy the node, shut the context down (each step bounded)."""
-        try:
-            if self.executor is not None:
-                self.executor.shutdown(timeout_sec=2.0)
-            if self.node is not None:
-                self.node.destroy_node()
-        finally:
-            self._rclpy.try_shutdown(context=self.context)
-            if self.spinner is not None:
-                self.spinner.join(timeout=2.0)
+        self.background.close()

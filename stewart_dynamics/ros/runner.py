@@ -1,19 +1,23 @@
 """
-The one way the package's nodes run as processes: init, spin, a clean exit on SIGINT/SIGTERM.
+The one way the package's nodes run: as processes (:func:`run_node`) or inside a tool's process.
 
 On Jazzy ``with rclpy.init():`` is unreliable, so the nodes' console scripts share this
 try/except/finally: the node is built by ``make_node`` (after ``rclpy.init``), spun by a
 SingleThreadedExecutor, destroyed, and rclpy shut down, whatever happened.
+:class:`BackgroundNode` is the same for a tool (the player, the recorder): a node in its own
+context, spun by a SingleThreadedExecutor in a daemon thread, closed in bounded steps.
 """
 
 from __future__ import annotations
 
+import threading
 from typing import Any, Callable, Optional, Sequence, Tuple, Type
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-__all__ = ['run_node']
+__all__ = ['run_node', 'BackgroundNode']
 
 
 def run_node(
@@ -50,3 +54,42 @@ def run_node(
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+class BackgroundNode:
+    """
+    A node ``name`` in ``namespace`` in a context of its own, spun in a daemon thread.
+
+    Build its publishers and subscriptions on :attr:`node` first, then :meth:`start`; always
+    :meth:`close` (also when building failed: it closes what exists).
+    """
+
+    def __init__(self, name: str, namespace: str = ''):
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.executor: Optional[SingleThreadedExecutor] = None
+        self.spinner: Optional[threading.Thread] = None
+        try:
+            self.node = rclpy.create_node(name, namespace=namespace or None,
+                                          context=self.context)
+        except BaseException:
+            rclpy.try_shutdown(context=self.context)
+            raise
+
+    def start(self) -> None:
+        """Start spinning the node in a daemon thread."""
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.spinner = threading.Thread(target=self.executor.spin, daemon=True)
+        self.spinner.start()
+
+    def close(self) -> None:
+        """Stop spinning, destroy the node, shut the context down (each step bounded)."""
+        try:
+            if self.executor is not None:
+                self.executor.shutdown(timeout_sec=2.0)
+            self.node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=self.context)
+            if self.spinner is not None:
+                self.spinner.join(timeout=2.0)

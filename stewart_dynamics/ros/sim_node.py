@@ -22,6 +22,9 @@ The node's ROS parameters:
   ``motors/feedforward`` message steps the plant from the previous message's stamp to its own
   and the outputs carry that stamp (lock-step: the same sequence as ``simulate``, independent of
   the machine's speed).
+* ``queue_depth`` (integer, 1000): the KEEP_LAST depth of the subscription and the publishers
+  [messages]; in lock-step a message lost to a full queue would make the plant step across the
+  gap under the held torque, so the queue holds a second of commands at 1 kHz.
 * ``publish_clock`` (bool, false): publish ``/clock`` (rosgraph_msgs/Clock) with the plant's time
   (wall: start + k / rate_hz; lock-step: the stamps), so a graph with ``use_sim_time`` follows the
   plant.
@@ -85,12 +88,15 @@ class StewartSimNode(Node):
                 ('clock', 'wall'),
                 ('rate_hz', 1000.0),
                 ('publish_clock', False),
+                ('queue_depth', 1000),
             )
         }
         if p['clock'] not in ('wall', 'feedforward'):
             raise ValueError(f"clock must be 'wall' or 'feedforward', got {p['clock']!r}")
         if not (math.isfinite(p['rate_hz']) and p['rate_hz'] > 0):
             raise ValueError(f"rate_hz must be > 0, got {p['rate_hz']!r}")
+        if not (isinstance(p['queue_depth'], int) and p['queue_depth'] >= 1):
+            raise ValueError(f"queue_depth must be an integer >= 1, got {p['queue_depth']!r}")
         self.params = load_config(p['plant_file']).params
         defaults = default_gains(self.params)
         gains = ServoGains(
@@ -109,13 +115,14 @@ class StewartSimNode(Node):
         self.ticks = 0
         self.start_ns = self.get_clock().now().nanoseconds
         self.refused = 0
-        self.pub_motors = self.create_publisher(JointState, topics.MOTOR_STATES.name, 100)
-        self.pub_legs = self.create_publisher(JointState, topics.LEG_STATES.name, 100)
-        self.pub_pose = self.create_publisher(PoseStamped, topics.PLATFORM_POSE.name, 100)
+        depth = p['queue_depth']
+        self.pub_motors = self.create_publisher(JointState, topics.MOTOR_STATES.name, depth)
+        self.pub_legs = self.create_publisher(JointState, topics.LEG_STATES.name, depth)
+        self.pub_pose = self.create_publisher(PoseStamped, topics.PLATFORM_POSE.name, depth)
         self.pub_clock = (
             self.create_publisher(Clock, '/clock', 10) if p['publish_clock'] else None
         )
-        self.create_subscription(JointState, topics.PLANT_COMMAND.name, self._on_command, 100)
+        self.create_subscription(JointState, topics.PLANT_COMMAND.name, self._on_command, depth)
         if not self.lockstep:
             from rclpy.clock import Clock as RosClock
             from rclpy.clock import ClockType
@@ -206,8 +213,15 @@ class StewartSimNode(Node):
 
 
 def main(args: Optional[Sequence[str]] = None) -> int:
-    """Run ``stewart_sim_node`` (console script): 0 on SIGINT/SIGTERM, 1 on bad parameters."""
-    return run_node(StewartSimNode, SIM_NODE_NAME, (ValueError, ToolError), args)
+    """
+    Run ``stewart_sim_node`` (console script): 0 on SIGINT/SIGTERM, 1 on a fatal error.
+
+    Fatal (logged in one line): bad parameters, and a plant that diverges (too high gains, or a
+    lock-step gap the drives cannot bridge).
+    """
+    return run_node(
+        StewartSimNode, SIM_NODE_NAME, (ValueError, ToolError, FloatingPointError), args
+    )
 
 
 if __name__ == '__main__':

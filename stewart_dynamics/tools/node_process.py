@@ -1,7 +1,7 @@
 """
-The feedforward node as a subprocess, for the live verbs (``demo``, ``golden``) and the tests.
+The nodes as subprocesses, for the live verbs (``demo``, ``golden``) and the tests.
 
-No ROS import: the node runs as ``python -m stewart_dynamics.ros.node --ros-args ...`` with this
+No ROS import: a node runs as ``python -m stewart_dynamics.ros.node --ros-args ...`` with this
 interpreter, its output in a log file, in its own session (a Ctrl-C of the terminal reaches it
 through :meth:`NodeProcess.stop`, not twice). :func:`isolated_environment` gives the environment
 that keeps a demo off other ROS graphs.
@@ -15,12 +15,18 @@ import random
 import signal
 import subprocess
 import sys
-from typing import Dict, List, Mapping, Optional
+from typing import Dict, List, Mapping, Optional, Sequence
 
 from stewart_dynamics.core.parameters import NODE_NAME
 from stewart_dynamics.feedforward.topics import normalize_namespace
 
-__all__ = ['NodeProcess', 'isolated_environment', 'namespaced_parameter_file']
+__all__ = [
+    'NodeProcess',
+    'isolated_environment',
+    'namespaced_parameter_file',
+    'FEEDFORWARD_NODE_MODULE',
+    'SIM_NODE_MODULE',
+]
 
 #: Domain ids drawn for an isolated run: valid for Fast DDS (0..232) and away from 0.
 DOMAIN_RANGE = (100, 232)
@@ -58,31 +64,45 @@ def namespaced_parameter_file(params: Path, directory: Path) -> Path:
     return out
 
 
+#: The module of the feedforward node (``stewart_feedforward``) and of the plant node.
+FEEDFORWARD_NODE_MODULE = 'stewart_dynamics.ros.node'
+SIM_NODE_MODULE = 'stewart_dynamics.ros.sim_node'
+
+
 class NodeProcess:
     """
-    The node as a subprocess (``python -m stewart_dynamics.ros.node``), output to ``log_path``.
+    A node as a subprocess (``python -m MODULE --ros-args ...``), output to ``log_path``.
 
-    ``params``: the parameter file; ``env``: its environment (domain); ``namespace``: where it runs
-    (``''``: the root namespace; otherwise the node is remapped with ``__ns`` and its parameter
-    file rewritten next to the log by :func:`namespaced_parameter_file`). :meth:`stop` sends
-    SIGINT, then SIGTERM, then SIGKILL, each wait bounded.
+    ``params``: the feedforward node's parameter file (``None``: none, e.g. for the plant node);
+    ``env``: its environment (domain); ``namespace``: where it runs (``''``: the root namespace;
+    otherwise the node is remapped with ``__ns`` and its parameter file rewritten next to the log
+    by :func:`namespaced_parameter_file`); ``overrides``: ROS parameters ``name:=value`` given
+    with ``-p`` after the file (they win over it); ``module``: the node's module (default the
+    feedforward node, :data:`FEEDFORWARD_NODE_MODULE`). :meth:`stop` sends SIGINT, then SIGTERM,
+    then SIGKILL, each wait bounded.
     """
 
     def __init__(
         self,
-        params: Path,
+        params: Optional[Path],
         log_path: Path,
         env: Optional[Mapping[str, str]] = None,
         namespace: str = '',
+        *,
+        overrides: Sequence[str] = (),
+        module: str = FEEDFORWARD_NODE_MODULE,
     ):
         self.log_path = Path(log_path)
         self.namespace = normalize_namespace(namespace)
-        if self.namespace:
+        if self.namespace and params is not None:
             params = namespaced_parameter_file(Path(params), self.log_path.parent)
-        self.command: List[str] = [sys.executable, '-m', 'stewart_dynamics.ros.node', '--ros-args']
+        self.command: List[str] = [sys.executable, '-m', module, '--ros-args']
         if self.namespace:
             self.command += ['-r', f'__ns:={self.namespace}']
-        self.command += ['--params-file', str(params)]
+        if params is not None:
+            self.command += ['--params-file', str(params)]
+        for o in overrides:
+            self.command += ['-p', o]
         self._log = open(self.log_path, 'wb')
         try:
             self.proc = subprocess.Popen(
