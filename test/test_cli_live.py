@@ -174,17 +174,29 @@ def test_demo_end_to_end(tmp_path):
         cmd + ['demo', '--workdir', str(tmp_path / 'demo'), '--namespace', f'{NAMESPACE}_demo'],
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=300,
         env=env,
     )
     assert p.returncode == 0, p.stdout + p.stderr
     assert 'demo: OK' in p.stdout
     assert p.stdout.count('compare: OK') == 2  # against the offline replay and the golden bag
-    pid = int(re.search(r'started stewart_feedforward \(pid (\d+)', p.stdout).group(1))
-    with pytest.raises(ProcessLookupError):
-        os.kill(pid, 0)  # the node it started is gone
-    png = tmp_path / 'demo' / 'paper_figures.png'
-    assert png.read_bytes()[:4] == b'\x89PNG'
+    pids = [int(n) for n in re.findall(r'\(pid (\d+)[,)]', p.stdout)]
+    assert len(pids) == 5  # the node; the feedforward and the plant node of each closed loop
+    for pid in pids:
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)  # every node it started is gone
+    for name in ('paper_figures.png', 'tracking_error.png', 'closed_loop_live.png'):
+        assert (tmp_path / 'demo' / name).read_bytes()[:4] == b'\x89PNG'
+    # the live closed loop: every setpoint through both nodes, equal to the offline simulate
+    loops = re.findall(
+        r'(PD alone|PD \+ feedforward) *: (\d+) plant cycles, leg error RMS ([0-9.]+) um.*'
+        r'missing (\d+); live - offline ([0-9.e+-]+) nm', p.stdout)
+    assert [(c, int(n), int(m)) for c, n, _, m, _ in loops] == [
+        ('PD alone', 4001, 0), ('PD + feedforward', 4001, 0)]
+    assert all(float(gap) <= 1.0 for *_, gap in loops)  # nm: round-off, not a lost command
+    assert float(loops[0][2]) > 10 * float(loops[1][2])
+    for tag in ('pd', 'ff'):
+        assert bags.bag_topics(tmp_path / 'demo' / f'closed_loop_{tag}')
     live = bags.read_feedforward(tmp_path / 'demo' / 'paper_feedforward_live')
     golden = bags.read_feedforward(GOLDEN_BAG)
     np.testing.assert_array_equal(live.stamps, golden.stamps)

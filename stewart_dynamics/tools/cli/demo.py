@@ -1,8 +1,11 @@
 """
 ``stewart-dynamics demo``: trajectory -> node -> record -> compare -> plot -> sizing summary.
 
-Then the closed loop offline: the trajectory through the MuJoCo plant with PD alone and with PD +
-feedforward (exact plant and a 30 % heavier payload), the table and ``tracking_error.png``.
+Then the closed loop, offline and live. Offline: the trajectory through the MuJoCo plant with PD
+alone and with PD + feedforward (exact plant and a 30 % heavier payload), the table and
+``tracking_error.png``. Live: the trajectory through the feedforward node and the plant node
+(:mod:`~stewart_dynamics.tools.simulation.live_loop`), PD alone and PD + feedforward, recorded as
+a robot's log (``closed_loop_pd``, ``closed_loop_ff``) and drawn in ``closed_loop_live.png``.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from stewart_dynamics.tools.cli.common import (
     default_file,
     EXIT_MISMATCH,
     non_negative,
+    positive,
     PROG,
 )
 from stewart_dynamics.tools.cli.play import add_live_options
@@ -78,6 +82,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default='demo_output',
         help='where the recording and the figure go (default: %(default)s)',
     )
+    d.add_argument(
+        '--loop-rate-factor',
+        type=positive,
+        default=LOOP_RATE_FACTOR,
+        help='playback speed of the live closed loop; the lock-step plant makes its result '
+        'independent of it, and half speed keeps the three processes of the loop on two cores '
+        '(default: %(default)g)',
+    )
     d.add_argument('--rtol', type=non_negative, default=1e-12)
     d.add_argument('--atol', type=non_negative, default=1e-12)
     d.set_defaults(func=run)
@@ -85,6 +97,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 #: The least RMS leg-error ratio PD alone / PD + FF the closed-loop part accepts (measured: 30x).
 MIN_FEEDFORWARD_GAIN = 10.0
+
+#: The live closed loop's default playback speed (see ``--loop-rate-factor``).
+LOOP_RATE_FACTOR = 0.5
+
+#: The largest |l_live - l_offline| [m] the live loop may show against ``simulate`` (measured:
+#: 3e-16 m, round-off; a command lost on the way makes it micrometres).
+LIVE_OFFLINE_ATOL = 1e-9
 
 
 def _closed_loop(args: argparse.Namespace, workdir: Path) -> tuple:
@@ -104,6 +123,45 @@ def _closed_loop(args: argparse.Namespace, workdir: Path) -> tuple:
     print(f'{PROG}: closed loop offline (MuJoCo plant, default gains), leg tracking error:')
     cmp = write_comparison(setpoints, model, figure, 'paper trajectory')
     return figure, cmp.ratio('exact')
+
+
+def _live_closed_loop(args: argparse.Namespace, workdir: Path) -> tuple:
+    """
+    Run the live closed loop, PD alone and PD + FF; draw ``closed_loop_live.png``.
+
+    Returns (figure path, ok): ok when every setpoint reached the plant, the live runs equal the
+    offline ``simulate`` within :data:`LIVE_OFFLINE_ATOL` and the feedforward gains at least
+    :data:`MIN_FEEDFORWARD_GAIN`.
+    """
+    from stewart_dynamics.tools.simulation.comparison import leg_error_curve, plot_leg_errors
+    from stewart_dynamics.tools.simulation.live_loop import run_live_loop
+
+    print(f'{PROG}: closed loop live (stewart_feedforward -> stewart_sim, lock-step, '
+          f'played at {args.loop_rate_factor:g}x):')
+    runs = [
+        run_live_loop(
+            args.params, args.trajectory, workdir, feedforward=ff, namespace=args.namespace,
+            rate_factor=args.loop_rate_factor, timeout=args.timeout, grace=args.grace,
+            say=lambda text: print(f'{PROG}: {text}'),
+        )
+        for ff in (False, True)
+    ]
+    curves = [
+        leg_error_curve('PD + feedforward' if r.feedforward else 'PD alone', r.log.stamps,
+                        r.log.leg_lengths, r.reference_lengths)
+        for r in runs
+    ]
+    figure = plot_leg_errors([('live closed loop: feedforward node + plant node', curves)],
+                             workdir / 'closed_loop_live.png')
+    ratio = runs[0].errors.leg_rms / runs[1].errors.leg_rms
+    ok = ratio >= MIN_FEEDFORWARD_GAIN
+    for r in runs:
+        print(f'  {r.text()}')
+        ok &= r.missing == 0 and r.offline_gap <= LIVE_OFFLINE_ATOL
+    print(f'  PD alone / PD + feedforward (leg RMS): {ratio:.0f}x '
+          f'({"OK" if ok else "FAILED"}: every setpoint reached the plant, live = offline within '
+          f'{LIVE_OFFLINE_ATOL:g} m, at least {MIN_FEEDFORWARD_GAIN:g}x)')
+    return figure, ok
 
 
 def run(args: argparse.Namespace) -> int:
@@ -140,6 +198,8 @@ def run(args: argparse.Namespace) -> int:
     )
     tracking = _closed_loop(args, workdir)
     status |= 0 if tracking[1] >= MIN_FEEDFORWARD_GAIN else EXIT_MISMATCH
+    live_loop = _live_closed_loop(args, workdir)
+    status |= 0 if live_loop[1] else EXIT_MISMATCH
     print(f'actuator sizing (live node): {len(live_ff)} setpoints')
     print('\n'.join(sizing_table(sizing_report(live_ff.lengths, live_ff.rates, live_ff.forces))))
     print(f'{PROG} demo: {"OK" if status == 0 else "FAILED"} in {time.monotonic() - t0:.1f} s')
@@ -147,6 +207,8 @@ def run(args: argparse.Namespace) -> int:
         f'  setpoints      {args.trajectory}\n  live output    {live_out}\n'
         f'  offline replay {replay_out}\n  golden         {args.golden}\n'
         f'  figure         {fig}\n  tracking error {tracking[0]}\n'
+        f'  live loop      {live_loop[0]}, logs {workdir / "closed_loop_pd"}, '
+        f'{workdir / "closed_loop_ff"}\n'
         f'  node log       {workdir / "node.log"}'
     )
     return status

@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import os
 from pathlib import Path
-from typing import Callable, Dict, List, Optional, Tuple, Union
+from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -29,6 +29,8 @@ __all__ = [
     'tracking_comparison',
     'comparison_table',
     'plot_tracking_error',
+    'plot_leg_errors',
+    'leg_error_curve',
     'write_comparison',
 ]
 
@@ -100,6 +102,57 @@ def comparison_table(cmp: TrackingComparison) -> List[str]:
     return lines
 
 
+#: A curve of a figure panel: (label, t [s] (N,), RMS over the six legs of l - l_ref [m] (N,)).
+Curve = Tuple[str, np.ndarray, np.ndarray]
+
+
+def leg_error_curve(label: str, stamps: np.ndarray, lengths, reference) -> Curve:
+    """
+    Return the :data:`Curve` of a run: ``stamps`` (N,) [ns], ``lengths``, ``reference`` (N, 6) [m].
+
+    The label gets the run's RMS over legs and setpoints [µm] appended; t starts at 0.
+    """
+    e_leg = np.asarray(lengths) - np.asarray(reference)
+    rms = float(np.sqrt(np.mean(e_leg ** 2)))
+    t = (np.asarray(stamps) - stamps[0]) * 1e-9
+    return f'{label} (RMS {rms * 1e6:.3g} µm)', t, np.sqrt(np.mean(e_leg ** 2, axis=1))
+
+
+def plot_leg_errors(
+    panels: Sequence[Tuple[str, Sequence[Curve]]],
+    path: Union[str, 'os.PathLike[str]'],
+    dpi: int = 110,
+) -> Path:
+    """
+    Write a figure of leg-length errors [µm] against time [s], one panel per (title, curves).
+
+    Log scale; the first curve of a panel is drawn red (PD alone), the second blue (PD + FF).
+    Returns the path. matplotlib (Agg) is imported here only.
+    """
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 4), sharey=True,
+                             squeeze=False)
+    for ax, (title, curves) in zip(axes[0], panels):
+        for (label, t, e), style in zip(curves, ('C3', 'C0', 'C2', 'C1')):
+            ax.semilogy(t, np.maximum(e * 1e6, 1e-3), style, lw=0.9, label=label)
+        ax.set_ylim(bottom=5e-3)
+        ax.set_title(title)
+        ax.set_xlabel('t [s]')
+        ax.grid(True, which='both', alpha=0.3)
+        ax.legend(loc='lower right', fontsize=8)
+    axes[0][0].set_ylabel('leg length error, RMS over the legs [µm]')
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
 def plot_tracking_error(
     cmp: TrackingComparison, path: Union[str, 'os.PathLike[str]'], dpi: int = 110
 ) -> Path:
@@ -108,35 +161,18 @@ def plot_tracking_error(
 
     Two panels (exact plant, heavier plant), PD alone and PD + FF in each, log scale.
     """
-    import matplotlib
-
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
     heavy = f'plant payload +{round((cmp.factor - 1) * 100):d} %'
-    for ax, (plant, label) in zip(axes, (('exact', 'exact plant'), ('heavy', heavy))):
-        for ff, style in ((False, 'C3'), (True, 'C0')):
+    panels = []
+    for plant, label in (('exact', 'exact plant'), ('heavy', heavy)):
+        curves = []
+        for ff in (False, True):
             r = cmp.runs[(plant, ff)]
-            t = (r.stamps - r.stamps[0]) * 1e-9
-            e = np.sqrt(np.mean((r.true_leg_lengths - r.reference_leg_lengths) ** 2, axis=1))
-            ax.semilogy(
-                t, np.maximum(e * 1e6, 1e-3), style, lw=0.9,
-                label=f'{"PD + feedforward" if ff else "PD alone"} '
-                f'(RMS {r.errors.leg_rms * 1e6:.3g} µm)',
-            )
-        ax.set_ylim(bottom=5e-3)
-        ax.set_title(f'{cmp.title}: {label}')
-        ax.set_xlabel('t [s]')
-        ax.grid(True, which='both', alpha=0.3)
-        ax.legend(loc='lower right', fontsize=8)
-    axes[0].set_ylabel('leg length error, RMS over the legs [µm]')
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+            curves.append(leg_error_curve(
+                'PD + feedforward' if ff else 'PD alone', r.stamps, r.true_leg_lengths,
+                r.reference_leg_lengths,
+            ))
+        panels.append((f'{cmp.title}: {label}', curves))
+    return plot_leg_errors(panels, path, dpi)
 
 
 def write_comparison(
