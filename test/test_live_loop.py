@@ -136,14 +136,11 @@ def test_live_loop_equals_simulate_and_the_feedforward_cuts_the_error(short, tmp
     for pid in pids:
         assert _gone(pid), f'node {pid} still runs'
     n = len(short)
-    at_rest = short.select(slice(0, n))
-    at_rest.values[0, 7:] = 0.0  # the plant node starts at rest; the trajectory does too
-    np.testing.assert_array_equal(short.values[0, 7:], 0.0)
     for ff, plant in ((False, PARAMS), (True, heavier_payload(PARAMS))):
         r = runs[ff]
         assert r.missing == 0 and len(r.log) == n and r.play.received == n
         np.testing.assert_array_equal(r.log.stamps, short.stamps)
-        offline = simulate(at_rest, PARAMS, plant, feedforward=ff)
+        offline = simulate(short, PARAMS, plant, feedforward=ff, start_at_rest=True)
         np.testing.assert_allclose(r.log.motor_positions, offline.motor_positions, rtol=0,
                                    atol=1e-12)
         np.testing.assert_allclose(r.log.motor_torques, offline.applied_torques, rtol=1e-12,

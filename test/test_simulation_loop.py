@@ -340,3 +340,19 @@ def test_the_log_bag_is_written_atomically(tmp_path, fast):
         write_simulation_bag(tmp_path / 'out.mcap', broken)
     assert list(tmp_path.iterdir()) == []
     assert write_simulation_bag(tmp_path / 'out.mcap', r).is_file()
+
+
+def test_start_at_rest_starts_the_plant_with_zero_twist():
+    """A run started mid-motion: the first setpoint's twist, or rest (as the plant node starts)."""
+    params = PlatformParameters.default()
+    moving = rotating_trajectory(1000.0, 1.0).select(slice(500, 540))
+    assert np.abs(moving.values[0, 7:13]).max() > 0.05  # a twist worth starting with
+    ff = PlatformModel(params).inverse_dynamics(*moving.model_inputs())
+    along = simulate(moving, params)
+    at_rest = simulate(moving, params, start_at_rest=True)
+    np.testing.assert_allclose(along.motor_velocities[0], ff.motor_velocities[0], rtol=1e-9,
+                               atol=1e-9)
+    np.testing.assert_array_equal(at_rest.motor_velocities[0], np.zeros(6))
+    np.testing.assert_allclose(at_rest.motor_positions[0], along.motor_positions[0], rtol=0,
+                               atol=1e-12)  # the same pose
+    assert at_rest.errors.leg_rms > 10 * along.errors.leg_rms  # the start-up transient

@@ -180,9 +180,8 @@ def _offline_gap(
 
     if not np.array_equal(log.stamps, setpoints.stamps):
         return float('nan')
-    at_rest = SetpointBatch(setpoints.stamps, setpoints.values.copy(), setpoints.frame_id)
-    at_rest.values[0, 7:] = 0.0  # the plant node starts at rest
-    offline = simulate(at_rest, model, plant, kp=gains.kp, kd=gains.kd, feedforward=feedforward)
+    offline = simulate(setpoints, model, plant, kp=gains.kp, kd=gains.kd, feedforward=feedforward,
+                       start_at_rest=True)
     return float(np.max(np.abs(log.leg_lengths - offline.leg_lengths)))
 
 

@@ -287,6 +287,7 @@ def simulate(
     options: PlantOptions | None = None,
     torque_limit: float | None = None,
     backend: str = 'auto',
+    start_at_rest: bool = False,
 ) -> SimulationResult:
     """
     Run the setpoints through the model's feedforward, six CSP drives and the MuJoCo plant.
@@ -299,6 +300,8 @@ def simulate(
     gains). ``noise``: :class:`SensorNoise` (default none). ``options``:
     :class:`~stewart_dynamics.tools.simulation.plant.PlantOptions` (step, solver).
     ``torque_limit`` [N m]: saturate the drives. ``backend``: the core's backend.
+    ``start_at_rest``: start the plant at the first setpoint's pose with zero twist (as
+    ``stewart_sim_node`` starts) instead of the first setpoint's twist.
 
     Returns a :class:`SimulationResult`. Raises :class:`SimulationError` (a ValueError) for fewer
     than two setpoints, stamps that do not increase, non-finite values, a setpoint the model
@@ -324,7 +327,8 @@ def simulate(
     plant = StewartPlant(plant_params, options or PlantOptions())
     x = setpoints.values
     try:
-        plant.set_state(x[0, 0:3], x[0, 3:7], x[0, 7:10], x[0, 10:13])
+        twist = np.zeros(6) if start_at_rest else x[0, 7:13]
+        plant.set_state(x[0, 0:3], x[0, 3:7], twist[0:3], twist[3:6])
     except ValueError as exc:
         raise SimulationError(f'the plant cannot start at the first setpoint: {exc}') from None
     servo = CspServo(gains, feedforward=feedforward, torque_limit=torque_limit)
