@@ -240,10 +240,11 @@ class IdentifyReport:
         """Return what the verb prints: the table, the residuals, the warnings."""
         unit = 'torque' if self.log.kind == 'motor_torques' else 'force'
         r = self.result
-        lines = [f'identify: {self.log.path} ({self.log.topic}, {len(self.log.stamps)} samples '
+        lines = [f'identify: {self.log.path} ({self.log.topic}, {r.samples} samples '
                  f'at {self.log.rate:.6g} Hz, {int(r.used.sum())} used), rank {r.base.rank}, '
                  f'condition {r.condition:.4g} (bound '
                  f'{identification.POOR_EXCITATION_CONDITION:g})',
+                 r.method(),
                  r.table(),
                  f'RMS {unit} residual on the log: {100 * self.fit.rms:.3f} % '
                  f'(per channel {_percent(self.fit.relative_rms)})']
@@ -278,18 +279,18 @@ def identify_bag(log_path, start_path, namespace: str = '', validate=None, hold:
     start = load_config(start_path).params
     if hold not in ('zoh', 'sample'):
         raise ValueError(f"hold must be 'zoh' or 'sample', got {hold!r}")
-    log = read_joint_log(log_path, start, namespace)
-    if hold == 'zoh':
-        log = held_to_midpoints(log)
+    raw = read_joint_log(log_path, start, namespace)
     try:
-        if log.kind == 'motor_torques':
+        if raw.kind == 'motor_torques':
             result = identification.identify_motor_log(
-                start, log.rate, log.positions, log.efforts, log.velocities, **options)
+                start, raw.rate, raw.positions, raw.efforts, raw.velocities, hold=hold,
+                **options)
         else:
             result = identification.identify_force_log(
-                start, log.rate, log.positions, log.efforts, **options)
+                start, raw.rate, raw.positions, raw.efforts, hold=hold, **options)
     except ValueError as exc:
         raise LogError(f'{log_path}: {exc}') from None
+    log = held_to_midpoints(raw) if hold == 'zoh' else raw
     if result.consistent is None:
         raise LogError(f'{log_path}: no physically consistent parameter set fits the log')
     warnings = list(result.excitation_warnings)

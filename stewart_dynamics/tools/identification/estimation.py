@@ -28,7 +28,14 @@ from stewart_dynamics.tools.identification.log_states import (
     DEFAULT_POLYORDER,
     DEFAULT_WINDOW_SECONDS,
     LogStates,
+    savgol,
     states_from_lengths,
+)
+from stewart_dynamics.tools.identification.matched import (
+    hac_covariance,
+    LOW_SPEED_FACTOR,
+    low_speed_rows,
+    matched_series,
 )
 from stewart_dynamics.tools.identification.result import IdentificationResult
 
@@ -64,19 +71,21 @@ def _fit(A: np.ndarray, b: np.ndarray, dof: float):
     return x, res, R * norms[None, :], float(res @ res) / max(dof, 1.0)
 
 
-def _compress(Y: np.ndarray, y: np.ndarray) -> np.ndarray:
+def _compress(Y: np.ndarray, y: np.ndarray, keep: np.ndarray) -> np.ndarray:
     """
     Return ``R_j`` (6, P + 1, P + 1): the triangular factor of ``[Y[:, j], y[:, j]]`` per channel.
 
-    With ``[Y_j, y_j] = Q_j R_j`` (``Q_j`` orthonormal), ``|y_j - Y_j[:, c] x|^2 =
-    |z_j - R_j[:, c] x|^2`` for any columns ``c`` (``z_j`` the last column of ``R_j``, whose last
-    entry is the residual of the full fit). Every fit of the identification, weighted per channel
-    or with some parameters fixed, then runs on the 6 (P + 1) rows instead of the 6 N.
+    Only the rows ``keep[:, j]`` of channel j enter. With ``[Y_j, y_j] = Q_j R_j`` (``Q_j``
+    orthonormal), ``|y_j - Y_j[:, c] x|^2 = |z_j - R_j[:, c] x|^2`` for any columns ``c`` (``z_j``
+    the last column of ``R_j``, whose last entry is the residual of the full fit). Every fit of
+    the identification, weighted per channel or with some parameters fixed, then runs on the
+    6 (P + 1) rows instead of the 6 N.
     """
     n, _, P = Y.shape
     out = np.zeros((6, P + 1, P + 1))
     for j in range(6):
-        R = np.linalg.qr(np.concatenate([Y[:, j, :], y[:, j:j + 1]], axis=1), mode='r')
+        rows = keep[:, j]
+        R = np.linalg.qr(np.concatenate([Y[rows, j, :], y[rows, j:j + 1]], axis=1), mode='r')
         out[j, :R.shape[0]] = R
     return out
 
@@ -84,41 +93,79 @@ def _compress(Y: np.ndarray, y: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class _Fit:
     estimate: np.ndarray  # (r,), START's value where not determined
-    std: np.ndarray  # (r,), NaN where not determined
+    std: np.ndarray  # (r,), NaN where not determined: HAC (or OLS when hac is False)
+    ols_std: np.ndarray  # (r,), the ordinary s^2 (A^t A)^-1 ones, NaN where not determined
     free: np.ndarray  # (r,) bool
     sigma: np.ndarray  # (6,) the weights' noise, from the unweighted fit
     residual_ss: np.ndarray  # (6,) sum of squared residuals of the weighted fit, output units
     information_root: np.ndarray  # (f, f) U, U^t U = Cov^-1 of the free ones
     condition: float
+    bandwidth: float | None  # the HAC bandwidth [samples]
 
 
-def _weighted_fit(Rc, columns, n, start_b, scale_b, ratio, y_ms):
+def _hac(Y, y, keep, columns, sigma, x_free, free, start_b, bandwidth):
+    """
+    Return the HAC covariance (f, f) of the weighted fit and its bandwidth [samples].
+
+    The scores of sample t are ``g_t = sum_j a_tj e_tj`` over the channels j it keeps (``a_tj``
+    the weighted row of the free base columns, ``e_tj`` its weighted residual), so the
+    covariance is also consistent for residuals correlated between motors at one instant;
+    ``Cov = M^-1 S M^-1`` with ``M = sum a a^t`` and ``S`` :func:`hac_covariance` of ``g``.
+    """
+    cols = np.asarray(columns)
+    A = Y[:, :, cols[free]] / sigma[None, :, None]  # (n, 6, f)
+    fixed = Y[:, :, cols[~free]] @ start_b[~free] if (~free).any() else 0.0
+    e = (y - fixed - Y[:, :, cols[free]] @ x_free) / sigma[None, :]
+    w = keep.astype(float)
+    g = np.einsum('ntf,nt->nf', A, e * w)
+    M = np.einsum('ntf,ntg,nt->fg', A, A, w)
+    S, L = hac_covariance(g, bandwidth)
+    d = np.sqrt(np.diag(M))  # the columns' scales differ by 1e6 (J_m against a mass)
+    Minv = linalg.inv(M / np.outer(d, d)) / np.outer(d, d)
+    cov = Minv @ S @ Minv
+    return 0.5 * (cov + cov.T), L
+
+
+def _weighted_fit(Rc, counts, columns, start_b, scale_b, ratio, y_ms, full=None,
+                  bandwidth=None):
     """
     Two-stage least squares on the base columns of the compressed regressor ``Rc``.
 
-    ``Rc`` from :func:`_compress`, ``columns`` (r,) the base representatives, ``n`` samples.
-    Unweighted fit, residual standard deviation per channel, fit weighted by its inverse,
-    covariance ``s^2 (A^t A)^-1``. A base parameter whose standard deviation exceeds ``ratio``
-    times its plausible size is not determined by the log: the worst is held at START's value and
-    the rest refitted, until every free one is determined.
+    ``Rc`` from :func:`_compress`, ``counts`` (6,) its rows per channel, ``columns`` (r,) the
+    base representatives. Unweighted fit, residual standard deviation per channel, fit weighted
+    by its inverse, covariance ``s^2 (A^t A)^-1`` or, with ``full = (Y, y, keep)`` (the rows
+    themselves), the HAC one (:func:`_hac`, ``bandwidth`` None: Andrews'). A base parameter whose
+    standard deviation exceeds ``ratio`` times its plausible size is not determined by the log:
+    the worst is held at START's value and the rest refitted, until every free one is
+    determined.
     """
     P = Rc.shape[-1] - 1
     Yb = Rc[:, :, columns]  # (6, P + 1, r)
     z = Rc[:, :, P]  # (6, P + 1)
     r = len(columns)
     free = np.ones(r, dtype=bool)
+    counts = np.asarray(counts, dtype=float)
+    total = float(counts.sum())
+    L = None
     while True:
         f = int(free.sum())
         Af = Yb[..., free]
         b = z - Yb[..., ~free] @ start_b[~free]
-        x0, res0, _, _ = _fit(Af.reshape(-1, f), b.reshape(-1), 6 * n - f)
-        dof = max(n - f / 6.0, 1.0)
+        x0, res0, _, _ = _fit(Af.reshape(-1, f), b.reshape(-1), total - f)
+        dof = np.maximum(counts - f / 6.0, 1.0)
         sigma = np.sqrt(np.sum(res0.reshape(6, -1) ** 2, axis=1) / dof)
         sigma = np.maximum(sigma, 1e-12 * y_ms + 1e-300)
         A = (Af / sigma[:, None, None]).reshape(-1, f)
-        x, res, R_A, s2 = _fit(A, (b / sigma[:, None]).reshape(-1), 6 * n - f)
+        x, res, R_A, s2 = _fit(A, (b / sigma[:, None]).reshape(-1), total - f)
         R_inv = linalg.solve_triangular(R_A, np.eye(f))
-        std = np.sqrt(np.sum(R_inv**2, axis=1) * s2)
+        ols = np.sqrt(np.sum(R_inv**2, axis=1) * s2)
+        if full is None:
+            std, info = ols, R_A / math.sqrt(s2)
+        else:
+            cov, L = _hac(*full, columns, sigma, x, free, start_b, bandwidth)
+            std = np.sqrt(np.diag(cov))
+            d = std
+            info = linalg.cholesky(linalg.inv(cov / np.outer(d, d)), lower=False) / d[None, :]
         excess = std / (ratio * scale_b[free])
         if excess.max() <= 1.0 or f == 1:
             break
@@ -127,11 +174,13 @@ def _weighted_fit(Rc, columns, n, start_b, scale_b, ratio, y_ms):
     estimate[free] = x
     std_all = np.full(r, np.nan)
     std_all[free] = std
+    ols_all = np.full(r, np.nan)
+    ols_all[free] = ols
     A_all = (Yb / sigma[:, None, None]).reshape(-1, r)
     R_all = np.linalg.qr(A_all / np.linalg.norm(A_all, axis=0), mode='r')
-    return _Fit(estimate=estimate, std=std_all, free=free, sigma=sigma,
+    return _Fit(estimate=estimate, std=std_all, ols_std=ols_all, free=free, sigma=sigma,
                 residual_ss=np.sum(res.reshape(6, -1) ** 2, axis=1) * sigma**2,
-                information_root=R_A / math.sqrt(s2), condition=float(np.linalg.cond(R_all)))
+                information_root=info, condition=float(np.linalg.cond(R_all)), bandwidth=L)
 
 
 def identify_states(
@@ -146,6 +195,10 @@ def identify_states(
     poor_condition: float = POOR_EXCITATION_CONDITION,
     max_branch_iterations: int = 10,
     consistent: bool = True,
+    exclude=None,
+    friction_basis=None,
+    hac: bool = True,
+    bandwidth: float | None = None,
 ) -> IdentificationResult:
     """
     Identify the base parameters from platform states and the measured motor torques or forces.
@@ -158,6 +211,13 @@ def identify_states(
     4-7 of the module docstring; ``determined_ratio`` is the largest standard deviation, in
     plausible sizes, of a base parameter the log determines, ``poorly_determined`` the largest of
     a platform or drive one in a log that is not poorly excited.
+
+    ``exclude`` (N, 6) bool: (sample, channel) rows left out of the fit (e.g. near a standstill
+    of that leg, :func:`~stewart_dynamics.tools.identification.matched.low_speed_rows`);
+    ``friction_basis`` (N, 6, 2): what the viscous and Coulomb columns multiply instead of
+    ``[dl/dt, tanh(dl/dt / v_c)]`` (their matched means, motor torques only). ``hac``: standard
+    deviations from the Newey-West covariance of the scores (``bandwidth`` [samples], None:
+    Andrews' plug-in), else the ordinary least-squares ones (both are in the result).
     """
     t0 = time.perf_counter()
     if kind not in ('motor_torques', 'leg_forces'):
@@ -171,6 +231,21 @@ def identify_states(
     names = regressor.parameter_names(with_drive)
     if n * 6 < 2 * len(names):
         raise ValueError(f'{n} samples are too few to identify {len(names)} parameters')
+    keep = np.ones((n, 6), dtype=bool)
+    if exclude is not None:
+        exclude = np.asarray(exclude, dtype=bool)
+        if exclude.shape != (n, 6):
+            raise ValueError(f'exclude must have shape ({n}, 6), got {exclude.shape}')
+        keep = ~exclude
+    counts = keep.sum(axis=0)
+    if counts.min() * 6 < len(names):
+        raise ValueError(f'too few rows are left per channel ({counts.tolist()}) to identify '
+                         f'{len(names)} parameters')
+    if friction_basis is not None:
+        friction_basis = np.asarray(friction_basis, dtype=float)
+        if friction_basis.shape != (n, 6, 2) or not np.isfinite(friction_basis).all():
+            raise ValueError(f'friction_basis must be finite with shape ({n}, 6, 2), got '
+                             f'{friction_basis.shape}')
     phi_start = regressor.parameter_vector(start, with_drive)
     scales = regressor.parameter_scales(start, with_drive)
     t1 = time.perf_counter()
@@ -189,6 +264,7 @@ def identify_states(
             raise ValueError(f'rates must be finite with shape ({n}, 6), got {r_used.shape}')
     timings['fit'] = 0.0
     y_ms = np.sqrt(np.mean(y**2, axis=0))
+    regressor_r = drive.transmission_ratio(start.actuator_screw_lead, start.actuator_gear_ratio)
     for _ in range(max(1, max_branch_iterations)):
         t1 = time.perf_counter()
         if with_drive:
@@ -200,23 +276,28 @@ def identify_states(
             changes.append(int(np.sum(new != drives)) if drives is not None else 0)
             drives = new
             Y = regressor.torque_regressor_from_forces(start, Y_F, r_used, kin_acc, drives)
+            if friction_basis is not None:
+                eta = start.actuator_efficiency
+                re = regressor_r * np.where(drives, 1.0 / eta, eta)
+                Y[:, :, 21:23] = re[..., None] * friction_basis
         else:
             Y = Y_F
             changes.append(0)
         timings['regressor'] += time.perf_counter() - t1
         t1 = time.perf_counter()
-        Rc = _compress(Y, y)
+        Rc = _compress(Y, y, keep)
         P = len(names)
         base = base_parameters(Rc[:, :, :P].reshape(-1, P), names, scales, rank_tol)
         scale_b = scales[base.independent]
-        fit = _weighted_fit(Rc, base.independent, n, base.base_vector(phi_start), scale_b,
-                            determined_ratio, y_ms)
+        fit = _weighted_fit(Rc, counts, base.independent, base.base_vector(phi_start), scale_b,
+                            determined_ratio, y_ms, full=(Y, y, keep) if hac else None,
+                            bandwidth=bandwidth)
         phi = base.full_vector(fit.estimate, phi_start)
         timings['fit'] += time.perf_counter() - t1
         if not with_drive:
             break
-    noise_std = np.sqrt(fit.residual_ss / max(n - base.rank / 6.0, 1.0))
-    relative_rms = np.sqrt(fit.residual_ss / n) / np.maximum(y_ms, 1e-300)
+    noise_std = np.sqrt(fit.residual_ss / np.maximum(counts - base.rank / 6.0, 1.0))
+    relative_rms = np.sqrt(fit.residual_ss / counts) / np.maximum(y_ms, 1e-300)
     warnings = []
     if base.rank < structural.rank:
         lost = [structural.labels[k] for k, i in enumerate(structural.independent)
@@ -243,7 +324,7 @@ def identify_states(
     if consistent:
         cons = consistent_parameters(
             start, base, fit.estimate, fit.information_root, fit.free, with_drive,
-            column_rms=base.column_norms / math.sqrt(6 * n),
+            column_rms=base.column_norms / math.sqrt(counts.sum()),
             output_rms=float(np.sqrt(np.mean(y**2))))
         cons_base = base.base_vector(regressor.parameter_vector(cons, with_drive))
         cons_dev = (cons_base - fit.estimate) / fit.std
@@ -259,6 +340,8 @@ def identify_states(
         used=np.ones(n, dtype=bool), refused=np.zeros(0, dtype=int), refusal_reasons=(),
         window=None, window_seconds=None, polyorder=None, cutoff_hz=None,
         branch_iterations=len(changes), branch_changes=tuple(changes), timings=timings,
+        ols_std=fit.ols_std, hac_bandwidth=fit.bandwidth,
+        excluded_rows=int(n * 6 - counts.sum()), rows=int(counts.sum()),
     )
 
 
@@ -286,6 +369,8 @@ def identify_motor_log(
     window_seconds: float = DEFAULT_WINDOW_SECONDS,
     polyorder: int = DEFAULT_POLYORDER,
     initial_pose=None,
+    hold: str | None = 'sample',
+    low_speed_factor: float | None = LOW_SPEED_FACTOR,
     **options,
 ) -> IdentificationResult:
     """
@@ -295,9 +380,15 @@ def identify_motor_log(
     ``motor_velocities`` (N, 6) omega_m [rad/s] or None, motors 1..6, sampled at ``rate`` [Hz].
     The legs are ``l = zero_length + r theta_m`` with START's drive; measured velocities, when
     given, are the leg rates ``r omega_m`` of the friction and efficiency-branch terms (the
-    kinematics uses the differentiated poses either way). ``options`` go to
-    :func:`identify_states`. Returns an :class:`IdentificationResult` whose ``used`` marks the
-    samples of the fit.
+    kinematics uses the differentiated poses either way); without them the rates are the
+    Savitzky-Golay derivatives of the legs. ``hold``: how a torque relates to its stamp
+    (``'zoh'`` held to the next stamp, ``'sample'`` measured at it): the torques and the
+    friction columns are taken through the differentiator's own kernel
+    (:func:`~stewart_dynamics.tools.identification.matched.matched_series`); None pairs each raw
+    torque with its sample's state (a smooth log only). ``low_speed_factor``: the rows of a
+    motor whose window reaches a leg speed below this many ``v_c`` are left out (None: none
+    are). ``options`` go to :func:`identify_states`. Returns an :class:`IdentificationResult`
+    whose ``used`` marks the samples of the fit.
     """
     t0 = time.perf_counter()
     theta = np.asarray(motor_positions, dtype=float)
@@ -316,12 +407,31 @@ def identify_motor_log(
         if omega.shape != theta.shape:
             raise ValueError(f'motor_velocities must be {theta.shape}, got {omega.shape}')
         rows &= np.isfinite(omega).all(axis=1)
+    h = states.window // 2
+    lengths = start.actuator_zero_length + r * theta
+    leg_rates = (r * omega if omega is not None
+                 else savgol(lengths, states.window, polyorder, 1, 1.0 / rate))
+    basis = exclude = low_speed = None
+    observed = tau
+    if hold is not None:
+        observed = matched_series(tau, states.window, polyorder, hold)
+        v_c = start.actuator_coulomb_velocity
+        basis = matched_series(np.stack([leg_rates, np.tanh(leg_rates / v_c)], axis=-1),
+                               states.window, polyorder, 'sample')
+        rows &= np.isfinite(observed).all(axis=1) & np.isfinite(basis).all(axis=(1, 2))
+    if low_speed_factor is not None:
+        low_speed = low_speed_factor * start.actuator_coulomb_velocity
+        exclude = low_speed_rows(leg_rates, start.actuator_coulomb_velocity,
+                                 h + 1 if hold is not None else 0, low_speed_factor)
     if rows.sum() == 0:
         raise ValueError('no sample of the log is usable (forward kinematics refused them all, '
                          'they are not finite or the log is shorter than two windows)')
     rates = None if omega is None else r * omega[rows]
-    result = identify_states(start, states.state(rows), tau[rows], 'motor_torques', rates=rates,
-                             **options)
+    result = identify_states(
+        start, states.state(rows), observed[rows], 'motor_torques', rates=rates,
+        exclude=None if exclude is None else exclude[rows],
+        friction_basis=None if basis is None else basis[rows], **options)
+    result = dataclasses.replace(result, hold=hold, low_speed=low_speed)
     return _with_log(result, states, rows, timings)
 
 
@@ -333,13 +443,15 @@ def identify_force_log(
     window_seconds: float = DEFAULT_WINDOW_SECONDS,
     polyorder: int = DEFAULT_POLYORDER,
     initial_pose=None,
+    hold: str | None = 'sample',
     **options,
 ) -> IdentificationResult:
     """
     Identify the platform and leg parameters from a log of leg lengths and forces (no drive).
 
     ``lengths`` (N, 6) [m] and ``forces`` (N, 6) Gamma [N], legs 1..6, at ``rate`` [Hz]; as
-    :func:`identify_motor_log` otherwise.
+    :func:`identify_motor_log` otherwise (``hold`` matches the forces to the window; no drive
+    friction, so no rows are left out).
     """
     t0 = time.perf_counter()
     forces = np.asarray(forces, dtype=float)
@@ -347,8 +459,13 @@ def identify_force_log(
     timings = {'kinematics': time.perf_counter() - t0}
     if forces.shape != states.valid.shape + (6,):
         raise ValueError(f'forces must be {states.valid.shape + (6,)}, got {forces.shape}')
-    rows = states.valid & np.isfinite(forces).all(axis=1)
+    observed = forces
+    if hold is not None:
+        observed = matched_series(forces, states.window, polyorder, hold)
+    rows = states.valid & np.isfinite(observed).all(axis=1)
     if rows.sum() == 0:
         raise ValueError('no sample of the log is usable')
-    result = identify_states(start, states.state(rows), forces[rows], 'leg_forces', **options)
+    result = identify_states(start, states.state(rows), observed[rows], 'leg_forces',
+                             **options)
+    result = dataclasses.replace(result, hold=hold)
     return _with_log(result, states, rows, timings)

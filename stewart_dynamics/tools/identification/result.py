@@ -56,6 +56,13 @@ class IdentificationResult:
     * ``branch_iterations`` fits until the efficiency branch stopped changing, ``branch_changes``
       how many (sample, motor) branches changed at each (the first against START's).
     * ``timings`` seconds per stage.
+    * ``ols_std`` (r,) the ordinary least-squares standard deviations ``s^2 (A^t A)^-1`` (``std``
+      is the HAC one unless the fit was asked for OLS), ``hac_bandwidth`` the Newey-West
+      bandwidth [samples] (None without HAC); ``rows`` the (sample, channel) rows of the fit,
+      ``excluded_rows`` those left out (near a standstill, ``low_speed`` [m/s] the speed below
+      which a leg's rows within a window were excluded, None when none were); ``hold`` how the
+      efforts were matched to the differentiator's window (``'zoh'``, ``'sample'``, None for
+      :func:`identify_states` on given states).
     """
 
     kind: str
@@ -88,6 +95,12 @@ class IdentificationResult:
     branch_iterations: int
     branch_changes: tuple
     timings: dict = field(default_factory=dict)
+    ols_std: np.ndarray | None = None
+    hac_bandwidth: float | None = None
+    excluded_rows: int = 0
+    rows: int = 0
+    hold: str | None = None
+    low_speed: float | None = None
 
     def summary(self) -> dict:
         """
@@ -98,7 +111,8 @@ class IdentificationResult:
         ``poorly_excited``, ``warnings``, ``noise_std`` (per channel), ``relative_rms``,
         ``base`` (list of dicts: ``label``, ``estimate``, ``std`` (None if not determined),
         ``start``, ``consistent``, ``unit``), ``consistent`` (the flat ROS parameter dict of the
-        consistent set, or None) and ``timings``.
+        consistent set, or None), ``timings``, ``hold``, ``rows``, ``excluded_rows``,
+        ``low_speed`` and ``hac_bandwidth``.
         """
         unit = {p.name: p.unit for p in regressor.TORQUE_PARAMETERS}
         base = []
@@ -129,6 +143,11 @@ class IdentificationResult:
             'base': base,
             'consistent': None if self.consistent is None else self.consistent.to_flat_dict(),
             'timings': {k: float(v) for k, v in self.timings.items()},
+            'hold': self.hold,
+            'rows': int(self.rows),
+            'excluded_rows': int(self.excluded_rows),
+            'low_speed': self.low_speed,
+            'hac_bandwidth': self.hac_bandwidth,
         }
 
     def table(self) -> str:
@@ -154,3 +173,22 @@ class IdentificationResult:
             rows.append(f'{label[:52]:52s} {est:12.6g} {sd_text} {rel} '
                         f'{self.start[k]:12.6g} {cons:>12s} {unit[name]}')
         return '\n'.join(rows)
+
+    def method(self) -> str:
+        """Return one line: the matching of the efforts, the rows left out, the covariance."""
+        parts = []
+        if self.hold is not None:
+            parts.append(f'efforts matched to the {self.window}-sample window ({self.hold})')
+        if self.low_speed is not None:
+            share = self.excluded_rows / max(self.rows + self.excluded_rows, 1)
+            parts.append(f'{self.excluded_rows} of {self.rows + self.excluded_rows} rows '
+                         f'({100 * share:.1f} %) left out near a standstill (|dl/dt| < '
+                         f'{self.low_speed:.3g} m/s within the window)')
+        if self.hac_bandwidth is not None:
+            ratio = np.nanmax(self.std / self.ols_std) if self.ols_std is not None else np.nan
+            parts.append(f'std: Newey-West, Bartlett, bandwidth {self.hac_bandwidth:.1f} '
+                         f'samples (Andrews AR(1) plug-in unless given), up to {ratio:.3g} x '
+                         'the OLS std')
+        else:
+            parts.append('std: ordinary least squares')
+        return 'fit: ' + '; '.join(parts)
