@@ -14,7 +14,7 @@ import math
 import time
 
 import numpy as np
-from scipy import linalg
+from scipy import linalg, ndimage
 
 from stewart_dynamics.core import drive, regressor
 from stewart_dynamics.core.parameters import PlatformParameters
@@ -199,6 +199,8 @@ def identify_states(
     friction_basis=None,
     hac: bool = True,
     bandwidth: float | None = None,
+    branch_window: int = 0,
+    rest_correction=None,
 ) -> IdentificationResult:
     """
     Identify the base parameters from platform states and the measured motor torques or forces.
@@ -218,6 +220,11 @@ def identify_states(
     ``[dl/dt, tanh(dl/dt / v_c)]`` (their matched means, motor torques only). ``hac``: standard
     deviations from the Newey-West covariance of the scores (``bandwidth`` [samples], None:
     Andrews' plug-in), else the ordinary least-squares ones (both are in the result).
+    ``branch_window`` [rows] > 0 (matched efforts, efficiency below 1): a motor's rows within it
+    of a change of its efficiency branch are left out too, since the matched torque there mixes
+    both branches (``e`` jumps from ``1 / eta`` to ``eta``). ``rest_correction``: ``(dY_F (N, 6,
+    20), dacc (N, 6))`` added to the force regressor and to the legs' accelerations: the matched
+    mean minus the sample value of their acceleration-free part (:func:`identify_motor_log`).
     """
     t0 = time.perf_counter()
     if kind not in ('motor_torques', 'leg_forces'):
@@ -237,6 +244,7 @@ def identify_states(
         if exclude.shape != (n, 6):
             raise ValueError(f'exclude must have shape ({n}, 6), got {exclude.shape}')
         keep = ~exclude
+    given_keep = keep
     counts = keep.sum(axis=0)
     if counts.min() * 6 < len(names):
         raise ValueError(f'too few rows are left per channel ({counts.tolist()}) to identify '
@@ -250,6 +258,8 @@ def identify_states(
     scales = regressor.parameter_scales(start, with_drive)
     t1 = time.perf_counter()
     Y_F = regressor.leg_force_regressor(start, *state)
+    if rest_correction is not None:
+        Y_F = Y_F + rest_correction[0]
     timings = {'regressor': time.perf_counter() - t1}
     structural = structural_base_parameters(
         start, with_drive, center=(np.median(state[0], axis=0), state[1][n // 2]))
@@ -259,6 +269,8 @@ def identify_states(
     changes: list[int] = []
     if with_drive:
         _, kin_rates, kin_acc = regressor.leg_motion(start, *state)
+        if rest_correction is not None:
+            kin_acc = kin_acc + rest_correction[1]
         r_used = kin_rates if rates is None else np.asarray(rates, dtype=float)
         if r_used.shape != (n, 6) or not np.isfinite(r_used).all():
             raise ValueError(f'rates must be finite with shape ({n}, 6), got {r_used.shape}')
@@ -275,6 +287,14 @@ def identify_states(
                 break
             changes.append(int(np.sum(new != drives)) if drives is not None else 0)
             drives = new
+            if branch_window > 0 and start.actuator_efficiency != 1.0:
+                switch = np.zeros((n, 6), dtype=bool)
+                switch[1:] = drives[1:] != drives[:-1]
+                switch[:-1] |= switch[1:]
+                near = ndimage.maximum_filter1d(switch, size=2 * branch_window + 1, axis=0,
+                                                mode='nearest')
+                keep = given_keep & ~near
+                counts = keep.sum(axis=0)
             Y = regressor.torque_regressor_from_forces(start, Y_F, r_used, kin_acc, drives)
             if friction_basis is not None:
                 eta = start.actuator_efficiency
@@ -360,6 +380,33 @@ def _with_log(result: IdentificationResult, states: LogStates, rows: np.ndarray,
     })
 
 
+def _rest_correction(start, states: LogStates, polyorder: int, with_drive: bool):
+    """
+    Return ``(dY_F (N, 6, 20), dacc (N, 6))``: matched mean minus value of the rest's columns.
+
+    The force regressor and the legs' accelerations are affine in the platform's acceleration:
+    ``Y_F = Y_acc(q, a) + Y_F(q, v, 0)``. The acceleration part already is the matched mean
+    (the SG acceleration is); the rest (gravity, velocity products) is evaluated at the sample
+    and is taken through the same kernel here, as the torque is. NaN where the kernel reaches a
+    sample without a trustworthy state.
+    """
+    n = states.valid.size
+    idx = np.flatnonzero(states.valid)
+    p, q, v, w, _, _ = states.state(idx)
+    zero = np.zeros_like(v)
+    Y0 = np.full((n, 6, 20), np.nan)
+    acc0 = np.full((n, 6), np.nan)
+    Y0[idx] = regressor.leg_force_regressor(start, p, q, v, w, zero, zero)
+    if with_drive:
+        acc0[idx] = regressor.leg_motion(start, p, q, v, w, zero, zero)[2]
+    else:
+        acc0[idx] = 0.0
+    window = states.window
+    dY = matched_series(Y0, window, polyorder, 'sample') - Y0
+    dacc = matched_series(acc0, window, polyorder, 'sample') - acc0
+    return dY, dacc
+
+
 def identify_motor_log(
     start: PlatformParameters,
     rate: float,
@@ -411,10 +458,12 @@ def identify_motor_log(
     lengths = start.actuator_zero_length + r * theta
     leg_rates = (r * omega if omega is not None
                  else savgol(lengths, states.window, polyorder, 1, 1.0 / rate))
-    basis = exclude = low_speed = None
+    basis = exclude = low_speed = rest = None
     observed = tau
     if hold is not None:
         observed = matched_series(tau, states.window, polyorder, hold)
+        rest = _rest_correction(start, states, polyorder, with_drive=True)
+        rows &= np.isfinite(rest[1]).all(axis=1)
         v_c = start.actuator_coulomb_velocity
         basis = matched_series(np.stack([leg_rates, np.tanh(leg_rates / v_c)], axis=-1),
                                states.window, polyorder, 'sample')
@@ -430,7 +479,9 @@ def identify_motor_log(
     result = identify_states(
         start, states.state(rows), observed[rows], 'motor_torques', rates=rates,
         exclude=None if exclude is None else exclude[rows],
-        friction_basis=None if basis is None else basis[rows], **options)
+        friction_basis=None if basis is None else basis[rows],
+        branch_window=h + 1 if hold is not None else 0,
+        rest_correction=None if rest is None else (rest[0][rows], rest[1][rows]), **options)
     result = dataclasses.replace(result, hold=hold, low_speed=low_speed)
     return _with_log(result, states, rows, timings)
 
@@ -460,9 +511,14 @@ def identify_force_log(
     if forces.shape != states.valid.shape + (6,):
         raise ValueError(f'forces must be {states.valid.shape + (6,)}, got {forces.shape}')
     observed = forces
+    rest = None
     if hold is not None:
         observed = matched_series(forces, states.window, polyorder, hold)
+        rest = _rest_correction(start, states, polyorder, with_drive=False)
     rows = states.valid & np.isfinite(observed).all(axis=1)
+    if rest is not None:
+        rows &= np.isfinite(rest[1]).all(axis=1)
+        options['rest_correction'] = (rest[0][rows], rest[1][rows])
     if rows.sum() == 0:
         raise ValueError('no sample of the log is usable')
     result = identify_states(start, states.state(rows), observed[rows], 'leg_forces',
