@@ -259,9 +259,12 @@ def test_refused_samples_are_reported_and_left_out(log):
     assert list(result.refused) == [3000, 6000]
     assert 'non-finite' in result.refusal_reasons[0]
     h = result.window // 2
+    # A state needs h trustworthy samples on each side (the differentiator), its matched torque
+    # h more (the same kernel over the states' acceleration-free part): 2h lost at each end of
+    # each run of solved samples, the refused ones themselves, nothing else.
     for k in (3000, 6000):
-        assert not result.used[k - h:k + h + 1].any()
-    assert result.used.sum() > 10000 - 4 * result.window
+        assert not result.used[k - 2 * h:k + 2 * h + 1].any()
+    assert result.used.sum() == 10000 - 2 - 6 * 2 * h
     error = np.abs(result.estimate - true_base(result)) / result.scale
     assert error.max() < 1e-2
     summary = json.loads(json.dumps(result.summary()))  # plain data for the CLI

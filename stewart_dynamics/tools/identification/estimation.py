@@ -36,6 +36,7 @@ from stewart_dynamics.tools.identification.matched import (
     LOW_SPEED_FACTOR,
     low_speed_rows,
     matched_series,
+    matched_weights,
 )
 from stewart_dynamics.tools.identification.result import IdentificationResult
 
@@ -380,6 +381,21 @@ def _with_log(result: IdentificationResult, states: LogStates, rows: np.ndarray,
     })
 
 
+def _as_raw_noise(result: IdentificationResult, window: int, polyorder: int):
+    """
+    Return ``result`` with ``noise_std`` and ``relative_rms`` of the log's efforts themselves.
+
+    The fit's residual is that of the matched efforts, whose white-noise gain is ``|w|`` (the
+    kernel's weights, :func:`~stewart_dynamics.tools.identification.matched.matched_weights`):
+    the residual is divided by it, so the figures are those of white effort noise.
+    """
+    if result.hold is None:
+        return result
+    gain = float(np.linalg.norm(matched_weights(window, polyorder, result.hold)))
+    return dataclasses.replace(result, noise_std=result.noise_std / gain,
+                               relative_rms=result.relative_rms / gain)
+
+
 def _rest_correction(start, states: LogStates, polyorder: int, with_drive: bool):
     """
     Return ``(dY_F (N, 6, 20), dacc (N, 6))``: matched mean minus value of the rest's columns.
@@ -482,7 +498,8 @@ def identify_motor_log(
         friction_basis=None if basis is None else basis[rows],
         branch_window=h + 1 if hold is not None else 0,
         rest_correction=None if rest is None else (rest[0][rows], rest[1][rows]), **options)
-    result = dataclasses.replace(result, hold=hold, low_speed=low_speed)
+    result = _as_raw_noise(dataclasses.replace(result, hold=hold, low_speed=low_speed),
+                           states.window, polyorder)
     return _with_log(result, states, rows, timings)
 
 
@@ -523,5 +540,5 @@ def identify_force_log(
         raise ValueError('no sample of the log is usable')
     result = identify_states(start, states.state(rows), observed[rows], 'leg_forces',
                              **options)
-    result = dataclasses.replace(result, hold=hold)
+    result = _as_raw_noise(dataclasses.replace(result, hold=hold), states.window, polyorder)
     return _with_log(result, states, rows, timings)

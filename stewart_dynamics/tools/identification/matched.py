@@ -93,7 +93,8 @@ def matched_series(x, window: int, polyorder: int, hold: str) -> np.ndarray:
     w = matched_weights(window, polyorder, hold)
     h = window // 2
     bad = ~np.isfinite(x)
-    mean = np.nanmean(np.where(bad, np.nan, x), axis=0) if x.size else 0.0
+    good = np.sum(~bad, axis=0)
+    mean = np.sum(np.where(bad, 0.0, x), axis=0) / np.maximum(good, 1)
     z = np.where(bad, 0.0, x - mean)
     out = ndimage.correlate1d(z, w, axis=0, mode='constant', cval=0.0) + mean
     reach = ndimage.correlate1d(bad.astype(float), np.ones(window), axis=0, mode='constant',
