@@ -13,9 +13,12 @@ MuJoCo body has a constant inertia), the piston's physical inertia (Table 1's br
 inequality and the plant would raise it), efficiency 1 (the plant's screw loss in back-driving is
 1 % from the model's). The fourth, the plant's dry friction (MuJoCo's frictionloss constraint,
 with stiction, against the model's ``F_c tanh(v / v_c)``), is a real departure: the frictional
-machine (Coulomb 8 N, START 5 N) must be predicted within the figures, and its platform and leg
-parameters must hold the truth within 3 sigma; the drive's three are compared within the plant's
-own departure from the model (see the test).
+machine (Coulomb 8 N, START 5 N) must be predicted within the figures, and every base parameter
+the log determines, the drive's included, must hold the truth within 3 sigma. What makes that
+possible (docs/identification.md): the torques are matched to the differentiator's window (the
+SG acceleration is an exact kernel mean of the true one, the torque is taken through the same
+kernel), the rows whose window reaches a leg standstill are left out, and the standard
+deviations are Newey-West's (the residuals of a 500 Hz log are correlated in time).
 """
 
 from pathlib import Path
@@ -134,26 +137,33 @@ def regressor_r():
     return drive.transmission_ratio(START.actuator_screw_lead, START.actuator_gear_ratio)
 
 
-def test_platform_and_leg_parameters_hold_the_truth_within_three_sigma(frictional):
+def test_every_determined_base_parameter_holds_the_truth_within_three_sigma(frictional):
+    """
+    All 19 base parameters, the drive's included, hold the truth within 3 sigma (the HAC ones).
+
+    Measured (seed 3): the largest |z| is 2.2 (``platform.mz``); the drive's are J_m 0.66,
+    b 0.65, F_c -1.56. Before the matched torques, b was 8 and F_c 11 sigma off.
+    """
     report, _ = frictional
     r = report.result
     drive = np.array([r.names[i].startswith('drive') for i in r.base.independent])
-    ok = r.determined & ~drive
-    assert ok.sum() >= 14
+    assert r.determined.sum() >= 17 and r.determined[drive].all()
     z = z_scores(report, FRICTIONAL)
+    ok = r.determined
     assert np.all(np.abs(z[ok]) < 3.0), dict(zip(np.array(r.base.labels)[ok], z[ok]))
+    # The method is reported: the rows left out and the bandwidth.
+    assert r.hold == 'zoh' and 0 < r.excluded_rows < 0.5 * (r.rows + r.excluded_rows)
+    assert r.hac_bandwidth > r.window
+    assert 'left out near a standstill' in report.text() and 'bandwidth' in report.text()
 
 
-def test_drive_parameters_within_the_plants_departure(frictional):
+def test_drive_parameters_are_close_in_absolute_terms(frictional):
     """
-    The drive's base parameters against the truth, within what the plant itself departs by.
+    The drive's base parameters are close to the truth in absolute terms as well.
 
-    The MuJoCo plant departs from the model by about 0.15 % RMS torque even without noise (dry
-    friction as a constraint with stiction, the soft closure of the S joints); on a noise-free
-    log of this machine without dry friction the fit gives b = 28.96 N s/m for 30 and
-    F_c = 0.29 N for 0, i.e. 30 and 70 of that log's sigmas, so 3 sigma cannot hold for b and
-    F_c on this plant. The bounds are that departure: J_m within 0.05 % (1.3e-4 here), b within
-    5 %, F_c within 0.5 N.
+    Measured (seed 3): J_m 1.55001e-4 for 1.55e-4 (6e-6), b 30.022 for 30 (0.07 %), F_c 7.987
+    for 8 (0.013 N). The bounds (J_m 1e-4 relative, b 0.5 %, F_c 0.1 N) are tighter than the
+    plant's departure allowed before (0.05 %, 5 %, 0.5 N), and START is far outside them.
     """
     report, _ = frictional
     r = report.result
@@ -161,11 +171,47 @@ def test_drive_parameters_within_the_plants_departure(frictional):
     k = {r.names[i]: n for n, i in enumerate(r.base.independent)}
     J, b, Fc = (k['drive.J'], k['drive.b'], k['drive.Fc'])
     assert r.determined[[J, b, Fc]].all()
-    assert abs(r.estimate[J] / truth[J] - 1.0) < 5e-4
-    assert abs(r.estimate[b] / truth[b] - 1.0) < 0.05
-    assert abs(r.estimate[Fc] - truth[Fc]) < 0.5
+    assert abs(r.estimate[J] / truth[J] - 1.0) < 1e-4
+    assert abs(r.estimate[b] / truth[b] - 1.0) < 5e-3
+    assert abs(r.estimate[Fc] - truth[Fc]) < 0.1
     # START's values are outside these bounds: the drive was identified.
     assert abs(r.start[b] / truth[b] - 1.0) > 0.05 and abs(r.start[Fc] - truth[Fc]) > 0.5
+
+
+def test_noise_free_machine_without_dry_friction_shows_no_friction_bias(files):
+    """
+    The cause of the old bias: the SG acceleration is a 0.1 s kernel mean, the torque was not.
+
+    The closed loop's acceleration jumps at every reversal (START's feedforward switches its
+    5 N Coulomb term within 2 ms); the differentiator smears the jump over its window, the raw
+    torque does not, and the fit took the mismatch for friction: b = 28.96 N s/m for 30 and
+    F_c = 0.29 N for 0 (unmatched, on the mid-interval states). On MuJoCo's exact states
+    (``qacc``) the same fit gives 29.984 and 4e-4 N: the plant (RK4, 1 ms) was not the cause.
+    Matched: b within 5e-5 of 30, F_c 1.4e-4 N.
+    """
+    from stewart_dynamics.tools.identification import identify_motor_log
+    from stewart_dynamics.tools.identify_log import JointLog
+
+    _, _, setpoints, _ = files
+    machine = FRICTIONAL.replace(actuator_coulomb_friction=0.0)
+    res = simulate(setpoints, START, machine)
+    truth = regressor.parameter_vector(machine)
+
+    def drive_terms(result):
+        k = {result.names[i]: n for n, i in enumerate(result.base.independent)}
+        return result.estimate[k['drive.b']], result.estimate[k['drive.Fc']]
+
+    mid = held_to_midpoints(JointLog('motor_torques', Path('log'), '', res.stamps, RATE,
+                                     res.motor_positions, res.motor_velocities,
+                                     res.motor_torques))
+    old = identify_motor_log(START, RATE, mid.positions, mid.efforts, mid.velocities, hold=None,
+                             low_speed_factor=None, hac=False, consistent=False)
+    b, Fc = drive_terms(old)
+    assert b < 0.98 * truth[21] and Fc > 0.2
+    new = identify_motor_log(START, RATE, res.motor_positions, res.motor_torques,
+                             res.motor_velocities, hold='zoh', consistent=False)
+    b, Fc = drive_terms(new)
+    assert abs(b / truth[21] - 1.0) < 2e-4 and abs(Fc) < 1e-3
 
 
 def test_output_file_is_start_with_the_identified_values(frictional, files, tmp_path, capsys):

@@ -362,7 +362,7 @@ def identify_states(
         window=None, window_seconds=None, polyorder=None, cutoff_hz=None,
         branch_iterations=len(changes), branch_changes=tuple(changes), timings=timings,
         ols_std=fit.ols_std, hac_bandwidth=fit.bandwidth,
-        excluded_rows=int(n * 6 - counts.sum()), rows=int(counts.sum()),
+        excluded_rows=int(n * 6 - counts.sum()), rows=int(counts.sum()), kept=keep,
     )
 
 

@@ -62,7 +62,8 @@ class IdentificationResult:
       ``excluded_rows`` those left out (near a standstill, ``low_speed`` [m/s] the speed below
       which a leg's rows within a window were excluded, None when none were); ``hold`` how the
       efforts were matched to the differentiator's window (``'zoh'``, ``'sample'``, None for
-      :func:`identify_states` on given states).
+      :func:`identify_states` on given states); ``kept`` (n, 6) bool the rows of the fit among
+      the ``used`` samples.
     """
 
     kind: str
@@ -101,6 +102,7 @@ class IdentificationResult:
     rows: int = 0
     hold: str | None = None
     low_speed: float | None = None
+    kept: np.ndarray | None = None
 
     def summary(self) -> dict:
         """
@@ -185,10 +187,10 @@ class IdentificationResult:
                          f'({100 * share:.1f} %) left out near a standstill (|dl/dt| < '
                          f'{self.low_speed:.3g} m/s within the window)')
         if self.hac_bandwidth is not None:
-            ratio = np.nanmax(self.std / self.ols_std) if self.ols_std is not None else np.nan
-            parts.append(f'std: Newey-West, Bartlett, bandwidth {self.hac_bandwidth:.1f} '
-                         f'samples (Andrews AR(1) plug-in unless given), up to {ratio:.3g} x '
-                         'the OLS std')
+            ratio = self.std / self.ols_std
+            parts.append(f'std: Newey-West (Bartlett kernel, bandwidth {self.hac_bandwidth:.1f} '
+                         f'samples), {np.nanmin(ratio):.3g} to {np.nanmax(ratio):.3g} x the '
+                         'naive OLS std')
         else:
             parts.append('std: ordinary least squares')
         return 'fit: ' + '; '.join(parts)
