@@ -79,7 +79,12 @@ def test_hac_covariance_is_the_bartlett_sum():
 
 
 def test_andrews_bandwidth_of_an_ar1_series():
-    """For AR(1) with rho, alpha = 4 rho^2 / ((1 - rho)^2 (1 + rho)^2), bandwidth 1.1447 (a T)^(1/3)."""
+    """
+    Check the plug-in on AR(1) series.
+
+    For AR(1), ``alpha = 4 rho^2 / ((1 - rho)^2 (1 + rho)^2)``, bandwidth ``1.1447 (alpha
+    T)^(1/3)``.
+    """
     rng = np.random.default_rng(1)
     rho, T = 0.9, 200_000
     e = rng.normal(size=T)
