@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from stewart_dynamics import PlatformModel, PlatformParameters
-from stewart_dynamics.core import drive, regressor as rg
+from stewart_dynamics.core import drive
+from stewart_dynamics.core import regressor as rg
 from stewart_dynamics.tools import identification as ident
 from stewart_dynamics.tools.excitation import multisine_excitation
 from stewart_dynamics.tools.identification import matched
