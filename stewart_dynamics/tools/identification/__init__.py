@@ -17,7 +17,11 @@ set the caller gives, and are taken as known. From a log at a fixed rate:
    ``alpha = 2 vec(d2q/dt2 q^*)``;
    the window spans ``window_seconds`` (default 0.1 s, so ``round(0.1 rate)`` samples, odd) with a
    polynomial of order 6; half a window at each end of every run of valid samples is dropped;
-4. the regressor of every sample, stacked (6 N rows, one per motor and sample);
+4. the regressor of every sample, stacked (6 N rows, one per motor and sample); the torques, the
+   friction columns and the acceleration-free part of the regressor are taken through the
+   differentiator's own kernel (the SG acceleration is an exact kernel mean of the true one,
+   :func:`matched_series`), and a motor's rows whose window reaches a leg speed below a few
+   ``v_c`` (or an efficiency-branch change) are left out (:func:`low_speed_rows`);
 5. the base parameters: QR with column pivoting of the stacked regressor, its columns scaled by
    the plausible size of each parameter (``regressor.parameter_scales``), gives the rank
    (tolerance :data:`BASE_RANK_TOL` on ``|R_kk| / |R_00|``); the base parameters are the first
@@ -25,10 +29,11 @@ set the caller gives, and are taken as known. From a log at a fixed rate:
    dependent parameters it absorbs (:class:`BaseParameters`); the condition number is that of the
    equilibrated base regressor;
 6. least squares on the base parameters, first unweighted, then weighted per motor by the inverse
-   of that motor's residual standard deviation; the covariance ``s^2 (A^t A)^-1`` gives the
-   standard deviation of each estimate. A base parameter whose standard deviation exceeds
-   :data:`DETERMINED_RATIO` (10) times its plausible size is not determined by the log and is
-   held at START's value; if START is within one plausible size of the truth, this biases the
+   of that motor's residual standard deviation; the Newey-West covariance of the scores
+   (:func:`hac_covariance`, Bartlett weights, Andrews' bandwidth) gives the standard deviation of
+   each estimate, since the residuals of a log are correlated in time. A base parameter whose
+   standard deviation exceeds :data:`DETERMINED_RATIO` (10) times its plausible size is not
+   determined by the log and is held at START's value; if START is within one plausible size of the truth, this biases the
    estimates correlated with it by at most about a tenth of their standard deviation. For motor
    torques the efficiency branch (``/ eta`` where the motor drives the load, ``* eta`` where it
    is back-driven) depends on the sign of ``F_load dl/dt``, which depends on the parameters: it
@@ -47,23 +52,41 @@ set the caller gives, and are taken as known. From a log at a fixed rate:
 
 ``docs/identification.md`` describes the method and the figures of the synthetic tests.
 The steps live in submodules, re-exported here: :mod:`.log_states` (1-3), :mod:`.base` (5),
-:mod:`.estimation` (4, 6), :mod:`.consistent` (7) and :mod:`.result`.
+:mod:`.estimation` (4, 6), :mod:`.consistent` (7), :mod:`.matched` (4, 6) and :mod:`.result`.
 """
 
 from stewart_dynamics.tools.identification.base import (
-    base_parameters, BASE_RANK_TOL, BaseParameters, regressor_condition,
+    base_parameters,
+    BASE_RANK_TOL,
+    BaseParameters,
+    regressor_condition,
     structural_base_parameters,
 )
 from stewart_dynamics.tools.identification.consistent import (
     consistent_parameters,
 )
 from stewart_dynamics.tools.identification.estimation import (
-    DETERMINED_RATIO, identify_force_log, identify_motor_log, identify_states,
-    POOR_EXCITATION_CONDITION, POORLY_DETERMINED_RATIO,
+    DETERMINED_RATIO,
+    identify_force_log,
+    identify_motor_log,
+    identify_states,
+    POOR_EXCITATION_CONDITION,
+    POORLY_DETERMINED_RATIO,
 )
 from stewart_dynamics.tools.identification.log_states import (
-    DEFAULT_POLYORDER, DEFAULT_WINDOW_SECONDS, LogStates, savgol, savgol_coefficients,
-    savgol_window, StateArrays, states_from_lengths,
+    DEFAULT_POLYORDER,
+    DEFAULT_WINDOW_SECONDS,
+    LogStates,
+    savgol,
+    savgol_coefficients,
+    savgol_window,
+    StateArrays,
+    states_from_lengths,
+)
+from stewart_dynamics.tools.identification.matched import (
+    hac_covariance,
+    low_speed_rows,
+    matched_series,
 )
 from stewart_dynamics.tools.identification.result import (
     IdentificationResult,
@@ -75,4 +98,5 @@ __all__ = [
     'savgol', 'LogStates', 'StateArrays', 'states_from_lengths', 'BaseParameters',
     'base_parameters', 'structural_base_parameters', 'IdentificationResult', 'identify_states',
     'identify_motor_log', 'identify_force_log', 'consistent_parameters', 'regressor_condition',
+    'matched_series', 'low_speed_rows', 'hac_covariance',
 ]

@@ -32,11 +32,12 @@ from stewart_dynamics.tools.identification.log_states import (
     states_from_lengths,
 )
 from stewart_dynamics.tools.identification.matched import (
-    hac_covariance,
+    as_raw_noise,
+    fit_covariance,
     LOW_SPEED_FACTOR,
     low_speed_rows,
     matched_series,
-    matched_weights,
+    rest_correction,
 )
 from stewart_dynamics.tools.identification.result import IdentificationResult
 
@@ -104,41 +105,17 @@ class _Fit:
     bandwidth: float | None  # the HAC bandwidth [samples]
 
 
-def _hac(Y, y, keep, columns, sigma, x_free, free, start_b, bandwidth):
-    """
-    Return the HAC covariance (f, f) of the weighted fit and its bandwidth [samples].
-
-    The scores of sample t are ``g_t = sum_j a_tj e_tj`` over the channels j it keeps (``a_tj``
-    the weighted row of the free base columns, ``e_tj`` its weighted residual), so the
-    covariance is also consistent for residuals correlated between motors at one instant;
-    ``Cov = M^-1 S M^-1`` with ``M = sum a a^t`` and ``S`` :func:`hac_covariance` of ``g``.
-    """
-    cols = np.asarray(columns)
-    A = Y[:, :, cols[free]] / sigma[None, :, None]  # (n, 6, f)
-    fixed = Y[:, :, cols[~free]] @ start_b[~free] if (~free).any() else 0.0
-    e = (y - fixed - Y[:, :, cols[free]] @ x_free) / sigma[None, :]
-    w = keep.astype(float)
-    g = np.einsum('ntf,nt->nf', A, e * w)
-    M = np.einsum('ntf,ntg,nt->fg', A, A, w)
-    S, L = hac_covariance(g, bandwidth)
-    d = np.sqrt(np.diag(M))  # the columns' scales differ by 1e6 (J_m against a mass)
-    Minv = linalg.inv(M / np.outer(d, d)) / np.outer(d, d)
-    cov = Minv @ S @ Minv
-    return 0.5 * (cov + cov.T), L
-
-
 def _weighted_fit(Rc, counts, columns, start_b, scale_b, ratio, y_ms, full=None,
                   bandwidth=None):
     """
     Two-stage least squares on the base columns of the compressed regressor ``Rc``.
 
-    ``Rc`` from :func:`_compress`, ``counts`` (6,) its rows per channel, ``columns`` (r,) the
-    base representatives. Unweighted fit, residual standard deviation per channel, fit weighted
-    by its inverse, covariance ``s^2 (A^t A)^-1`` or, with ``full = (Y, y, keep)`` (the rows
-    themselves), the HAC one (:func:`_hac`, ``bandwidth`` None: Andrews'). A base parameter whose
-    standard deviation exceeds ``ratio`` times its plausible size is not determined by the log:
-    the worst is held at START's value and the rest refitted, until every free one is
-    determined.
+    ``Rc`` from :func:`_compress`, ``counts`` (6,) its rows per channel, ``columns`` (r,) the base
+    representatives. Unweighted fit, residual standard deviation per channel, fit weighted by its
+    inverse, covariance ``s^2 (A^t A)^-1`` or, with ``full = (Y, y, keep)`` (the rows themselves),
+    the HAC one (:func:`fit_covariance`, ``bandwidth`` None: Andrews'). A base parameter whose
+    standard deviation exceeds ``ratio`` times its plausible size is not determined by the log: the
+    worst is held at START's value and the rest refitted, until every free one is determined.
     """
     P = Rc.shape[-1] - 1
     Yb = Rc[:, :, columns]  # (6, P + 1, r)
@@ -163,7 +140,7 @@ def _weighted_fit(Rc, counts, columns, start_b, scale_b, ratio, y_ms, full=None,
         if full is None:
             std, info = ols, R_A / math.sqrt(s2)
         else:
-            cov, L = _hac(*full, columns, sigma, x, free, start_b, bandwidth)
+            cov, L = fit_covariance(*full, columns, sigma, x, free, start_b, bandwidth)
             std = np.sqrt(np.diag(cov))
             d = std
             info = linalg.cholesky(linalg.inv(cov / np.outer(d, d)), lower=False) / d[None, :]
@@ -381,48 +358,6 @@ def _with_log(result: IdentificationResult, states: LogStates, rows: np.ndarray,
     })
 
 
-def _as_raw_noise(result: IdentificationResult, window: int, polyorder: int):
-    """
-    Return ``result`` with ``noise_std`` and ``relative_rms`` of the log's efforts themselves.
-
-    The fit's residual is that of the matched efforts, whose white-noise gain is ``|w|`` (the
-    kernel's weights, :func:`~stewart_dynamics.tools.identification.matched.matched_weights`):
-    the residual is divided by it, so the figures are those of white effort noise.
-    """
-    if result.hold is None:
-        return result
-    gain = float(np.linalg.norm(matched_weights(window, polyorder, result.hold)))
-    return dataclasses.replace(result, noise_std=result.noise_std / gain,
-                               relative_rms=result.relative_rms / gain)
-
-
-def _rest_correction(start, states: LogStates, polyorder: int, with_drive: bool):
-    """
-    Return ``(dY_F (N, 6, 20), dacc (N, 6))``: matched mean minus value of the rest's columns.
-
-    The force regressor and the legs' accelerations are affine in the platform's acceleration:
-    ``Y_F = Y_acc(q, a) + Y_F(q, v, 0)``. The acceleration part already is the matched mean
-    (the SG acceleration is); the rest (gravity, velocity products) is evaluated at the sample
-    and is taken through the same kernel here, as the torque is. NaN where the kernel reaches a
-    sample without a trustworthy state.
-    """
-    n = states.valid.size
-    idx = np.flatnonzero(states.valid)
-    p, q, v, w, _, _ = states.state(idx)
-    zero = np.zeros_like(v)
-    Y0 = np.full((n, 6, 20), np.nan)
-    acc0 = np.full((n, 6), np.nan)
-    Y0[idx] = regressor.leg_force_regressor(start, p, q, v, w, zero, zero)
-    if with_drive:
-        acc0[idx] = regressor.leg_motion(start, p, q, v, w, zero, zero)[2]
-    else:
-        acc0[idx] = 0.0
-    window = states.window
-    dY = matched_series(Y0, window, polyorder, 'sample') - Y0
-    dacc = matched_series(acc0, window, polyorder, 'sample') - acc0
-    return dY, dacc
-
-
 def identify_motor_log(
     start: PlatformParameters,
     rate: float,
@@ -478,7 +413,7 @@ def identify_motor_log(
     observed = tau
     if hold is not None:
         observed = matched_series(tau, states.window, polyorder, hold)
-        rest = _rest_correction(start, states, polyorder, with_drive=True)
+        rest = rest_correction(start, states, polyorder, with_drive=True)
         rows &= np.isfinite(rest[1]).all(axis=1)
         v_c = start.actuator_coulomb_velocity
         basis = matched_series(np.stack([leg_rates, np.tanh(leg_rates / v_c)], axis=-1),
@@ -498,8 +433,8 @@ def identify_motor_log(
         friction_basis=None if basis is None else basis[rows],
         branch_window=h + 1 if hold is not None else 0,
         rest_correction=None if rest is None else (rest[0][rows], rest[1][rows]), **options)
-    result = _as_raw_noise(dataclasses.replace(result, hold=hold, low_speed=low_speed),
-                           states.window, polyorder)
+    result = as_raw_noise(dataclasses.replace(result, hold=hold, low_speed=low_speed),
+                          states.window, polyorder)
     return _with_log(result, states, rows, timings)
 
 
@@ -531,7 +466,7 @@ def identify_force_log(
     rest = None
     if hold is not None:
         observed = matched_series(forces, states.window, polyorder, hold)
-        rest = _rest_correction(start, states, polyorder, with_drive=False)
+        rest = rest_correction(start, states, polyorder, with_drive=False)
     rows = states.valid & np.isfinite(observed).all(axis=1)
     if rest is not None:
         rows &= np.isfinite(rest[1]).all(axis=1)
@@ -540,5 +475,5 @@ def identify_force_log(
         raise ValueError('no sample of the log is usable')
     result = identify_states(start, states.state(rows), observed[rows], 'leg_forces',
                              **options)
-    result = _as_raw_noise(dataclasses.replace(result, hold=hold), states.window, polyorder)
+    result = as_raw_noise(dataclasses.replace(result, hold=hold), states.window, polyorder)
     return _with_log(result, states, rows, timings)

@@ -21,11 +21,13 @@ Arrays are batch first (N samples at a fixed rate), then motors 1..6; SI units.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
-from scipy import ndimage
+from scipy import linalg, ndimage
 
+from stewart_dynamics.core import regressor
 from stewart_dynamics.tools.identification.log_states import savgol_coefficients
 
 __all__ = [
@@ -37,6 +39,9 @@ __all__ = [
     'low_speed_rows',
     'andrews_bandwidth',
     'hac_covariance',
+    'fit_covariance',
+    'rest_correction',
+    'as_raw_noise',
 ]
 
 #: How the logged effort relates to time: ``'zoh'`` held from its stamp to the next one (a drive's
@@ -164,3 +169,74 @@ def hac_covariance(scores, bandwidth: float | None = None) -> tuple[np.ndarray, 
         B = sums[L + 1:] - sums[:-(L + 1)]
         S = B.T @ B / (L + 1.0)
     return 0.5 * (S + S.T), float(bandwidth)
+
+
+def fit_covariance(Y, y, keep, columns, sigma, x_free, free, start_b, bandwidth):
+    """
+    Return the HAC covariance (f, f) of a weighted fit and its bandwidth [samples].
+
+    ``Y`` (n, 6, P) the regressor, ``y`` (n, 6) the efforts, ``keep`` (n, 6) the rows of the fit,
+    ``columns`` (r,) the base representatives, ``sigma`` (6,) the channel weights' noise,
+    ``x_free`` the estimate of the ``free`` (r,) ones, the others held at ``start_b`` (r,);
+    ``bandwidth`` [samples] or None (:func:`andrews_bandwidth`).
+
+    The scores of sample t are ``g_t = sum_j a_tj e_tj`` over the channels j it keeps (``a_tj``
+    the weighted row of the free base columns, ``e_tj`` its weighted residual), so the
+    covariance is also consistent for residuals correlated between motors at one instant;
+    ``Cov = M^-1 S M^-1`` with ``M = sum a a^t`` and ``S`` :func:`hac_covariance` of ``g``.
+    """
+    cols = np.asarray(columns)
+    A = Y[:, :, cols[free]] / sigma[None, :, None]  # (n, 6, f)
+    fixed = Y[:, :, cols[~free]] @ start_b[~free] if (~free).any() else 0.0
+    e = (y - fixed - Y[:, :, cols[free]] @ x_free) / sigma[None, :]
+    w = keep.astype(float)
+    g = np.einsum('ntf,nt->nf', A, e * w)
+    M = np.einsum('ntf,ntg,nt->fg', A, A, w)
+    S, L = hac_covariance(g, bandwidth)
+    d = np.sqrt(np.diag(M))  # the columns' scales differ by 1e6 (J_m against a mass)
+    Minv = linalg.inv(M / np.outer(d, d)) / np.outer(d, d)
+    cov = Minv @ S @ Minv
+    return 0.5 * (cov + cov.T), L
+
+
+def rest_correction(start, states, polyorder: int, with_drive: bool):
+    """
+    Return ``(dY_F (N, 6, 20), dacc (N, 6))``: matched mean minus value of the rest's columns.
+
+    The force regressor and the legs' accelerations are affine in the platform's acceleration:
+    ``Y_F = Y_acc(q, a) + Y_F(q, v, 0)``. The acceleration part already is the matched mean
+    (the SG acceleration is); the rest (gravity, velocity products) is evaluated at the sample
+    and is taken through the same kernel here, as the torque is. NaN where the kernel reaches a
+    sample without a trustworthy state. ``start``: the known constants (PlatformParameters),
+    ``states``: the log's :class:`~stewart_dynamics.tools.identification.LogStates` (R_b, SI).
+    """
+    n = states.valid.size
+    idx = np.flatnonzero(states.valid)
+    p, q, v, w, _, _ = states.state(idx)
+    zero = np.zeros_like(v)
+    Y0 = np.full((n, 6, 20), np.nan)
+    acc0 = np.full((n, 6), np.nan)
+    Y0[idx] = regressor.leg_force_regressor(start, p, q, v, w, zero, zero)
+    if with_drive:
+        acc0[idx] = regressor.leg_motion(start, p, q, v, w, zero, zero)[2]
+    else:
+        acc0[idx] = 0.0
+    window = states.window
+    dY = matched_series(Y0, window, polyorder, 'sample') - Y0
+    dacc = matched_series(acc0, window, polyorder, 'sample') - acc0
+    return dY, dacc
+
+
+def as_raw_noise(result, window: int, polyorder: int):
+    """
+    Return ``result`` with ``noise_std`` and ``relative_rms`` of the log's efforts themselves.
+
+    The fit's residual is that of the matched efforts, whose white-noise gain is ``|w|`` (the
+    kernel's weights, :func:`~stewart_dynamics.tools.identification.matched.matched_weights`):
+    the residual is divided by it, so the figures are those of white effort noise.
+    """
+    if result.hold is None:
+        return result
+    gain = float(np.linalg.norm(matched_weights(window, polyorder, result.hold)))
+    return dataclasses.replace(result, noise_std=result.noise_std / gain,
+                               relative_rms=result.relative_rms / gain)
