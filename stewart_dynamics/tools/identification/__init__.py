@@ -33,12 +33,12 @@ set the caller gives, and are taken as known. From a log at a fixed rate:
    (:func:`hac_covariance`, Bartlett weights, Andrews' bandwidth) gives the standard deviation of
    each estimate, since the residuals of a log are correlated in time. A base parameter whose
    standard deviation exceeds :data:`DETERMINED_RATIO` (10) times its plausible size is not
-   determined by the log and is held at START's value; if START is within one plausible size of the truth, this biases the
-   estimates correlated with it by at most about a tenth of their standard deviation. For motor
-   torques the efficiency branch (``/ eta`` where the motor drives the load, ``* eta`` where it
-   is back-driven) depends on the sign of ``F_load dl/dt``, which depends on the parameters: it
-   is taken from START, then from each new estimate, until it no longer changes. The log is
-   reported poorly excited when its rank is below the structural rank, its condition number
+   determined by the log and is held at START's value; if START is within one plausible size of the
+   truth, this biases the estimates correlated with it by at most about a tenth of their standard
+   deviation. For motor torques the efficiency branch (``/ eta`` where the motor drives the load,
+   ``* eta`` where it is back-driven) depends on the sign of ``F_load dl/dt``, which depends on the
+   parameters: it is taken from START, then from each new estimate, until it no longer changes. The
+   log is reported poorly excited when its rank is below the structural rank, its condition number
    above :data:`POOR_EXCITATION_CONDITION` or a platform or drive base parameter has a standard
    deviation above :data:`POORLY_DETERMINED_RATIO` (1) times its plausible size;
 7. a physically consistent parameter set that reproduces the estimate: a bounded nonlinear least
