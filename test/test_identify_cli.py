@@ -346,5 +346,9 @@ def test_leg_force_log_identifies_without_the_drive(files, tmp_path, capsys):
     assert not any(n.startswith('drive') for n in report.result.names)
     assert report.fit.rms < 1e-4  # the model's own forces, no noise: the derivative error only
     assert main(['identify', str(path), '--params', str(start), '--output',
-                 str(tmp_path / 'legs.yaml'), '--effort-hold', 'sample']) == 0
-    assert 'RMS force residual on the log' in capsys.readouterr().out
+                 str(tmp_path / 'legs.yaml'), '--effort-hold', 'sample', '--hac-bandwidth', '100',
+                 '--low-speed-factor', '0']) == 0
+    printed = capsys.readouterr().out
+    assert 'RMS force residual on the log' in printed
+    assert 'matched to the 51-sample window (sample)' in printed
+    assert 'bandwidth 100.0 samples' in printed and 'standstill' not in printed

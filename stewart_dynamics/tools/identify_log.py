@@ -286,6 +286,7 @@ def identify_bag(log_path, start_path, namespace: str = '', validate=None, hold:
                 start, raw.rate, raw.positions, raw.efforts, raw.velocities, hold=hold,
                 **options)
         else:
+            options.pop('low_speed_factor', None)  # no drive friction in a leg-force log
             result = identification.identify_force_log(
                 start, raw.rate, raw.positions, raw.efforts, hold=hold, **options)
     except ValueError as exc:

@@ -34,19 +34,43 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         choices=('zoh', 'sample'),
         default='zoh',
         help="zoh: each effort is a command held until the next stamp (a drive's torque, what "
-        'simulate logs), paired with the mid-interval state; sample: measured at its stamp '
-        '(e.g. load cells) (default: %(default)s)',
+        'simulate logs); sample: measured at its stamp (e.g. load cells); the fit takes the '
+        "efforts through the differentiator's kernel accordingly (default: %(default)s)",
+    )
+    p.add_argument(
+        '--low-speed-factor',
+        type=float,
+        default=5.0,
+        metavar='K',
+        help="leave out a motor's rows whose window reaches a leg speed below K times "
+        'actuator.coulomb_velocity, where dry friction is not the tanh law; 0 keeps them all '
+        '(motor logs; default: %(default)g)',
+    )
+    p.add_argument(
+        '--hac-bandwidth',
+        type=float,
+        default=None,
+        metavar='SAMPLES',
+        help='bandwidth of the Newey-West covariance [samples] (default: Andrews AR(1) plug-in '
+        'from the data; the value used is printed)',
     )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Identify, print the table and the residuals, write the parameter file."""
+    from stewart_dynamics.tools.errors import ToolError
     from stewart_dynamics.tools.identify_log import identify_bag, write_parameter_file
 
+    if not args.low_speed_factor >= 0.0 or (args.hac_bandwidth is not None
+                                            and not args.hac_bandwidth >= 0.0):
+        raise ToolError('--low-speed-factor and --hac-bandwidth must be >= 0')
+    options = {'bandwidth': args.hac_bandwidth}
+    if args.low_speed_factor != 5.0:
+        options['low_speed_factor'] = args.low_speed_factor or None
     report = identify_bag(Path(args.log), Path(args.params), args.namespace,
                           None if args.validate is None else Path(args.validate),
-                          hold=args.effort_hold)
+                          hold=args.effort_hold, **options)
     print(report.text())
     out = write_parameter_file(Path(args.output), Path(args.params), report)
     print(f'identify: wrote {out}')
