@@ -214,6 +214,57 @@ def test_noise_free_machine_without_dry_friction_shows_no_friction_bias(files):
     assert abs(b / truth[21] - 1.0) < 2e-4 and abs(Fc) < 1e-3
 
 
+def test_the_plant_is_rigid_body_physics_on_its_exact_states(files):
+    """
+    On MuJoCo's exact states the truth's model gives the plant's torques: not the plant's bias.
+
+    12 s of the closed loop on the frictionless machine, the platform's ``qpos``, ``qvel`` and
+    ``qacc`` (``mj_forward`` with the held torque) at each stamp: the truth's motor torques are
+    the applied ones to 0.03 % RMS (measured 0.028 %, the same at a 0.5 ms step or a stiffer
+    S-joint impedance), and the fit on them gives b within 0.1 % and F_c within 5 mN of 0
+    (measured 29.984 N s/m, -1e-4 N).
+    """
+    import mujoco
+
+    from stewart_dynamics.core.kinematics import quaternion_to_rotation
+    from stewart_dynamics.tools.identification import identify_states
+    from stewart_dynamics.tools.simulation.drives import CspServo, default_gains
+    from stewart_dynamics.tools.simulation.plant import quiet_mujoco, StewartPlant
+
+    _, _, setpoints, _ = files
+    machine = FRICTIONAL.replace(actuator_coulomb_friction=0.0)
+    ff = PlatformModel(START).inverse_dynamics(*setpoints.model_inputs())
+    plant = StewartPlant(machine)
+    x, times, n = setpoints.values, setpoints.times, 6000
+    plant.set_state(x[0, 0:3], x[0, 3:7], x[0, 7:10], x[0, 10:13])
+    servo = CspServo(default_gains(START))
+    f, g = plant.free_qpos, plant.free_dof
+    out = {k: np.zeros((n, w)) for k, w in (('p', 3), ('q', 4), ('v', 3), ('w', 3), ('a', 3),
+                                               ('al', 3), ('tau', 6), ('rate', 6))}
+    with quiet_mujoco():
+        for k in range(n):
+            s = plant.read()
+            tau = servo.update(ff.motor_positions[k], ff.motor_velocities[k], ff.motor_torques[k],
+                               s.motor_positions, s.motor_velocities)
+            plant.apply_motor_torques(tau)
+            mujoco.mj_forward(plant.model, plant.data)
+            d = plant.data
+            R = quaternion_to_rotation(s.orientation)
+            out['p'][k], out['q'][k], out['v'][k] = d.qpos[f:f + 3], s.orientation, d.qvel[g:g + 3]
+            out['w'][k], out['a'][k] = R @ d.qvel[g + 3:g + 6], d.qacc[g:g + 3]
+            out['al'][k], out['tau'][k] = R @ d.qacc[g + 3:g + 6], tau
+            out['rate'][k] = d.qvel[plant.slide_dof]
+            plant.advance(times[k + 1] - times[k])
+    state = tuple(out[k][50:] for k in ('p', 'q', 'v', 'w', 'a', 'al'))
+    tau = out['tau'][50:]
+    model = PlatformModel(machine).inverse_dynamics(*state).motor_torques
+    assert np.sqrt(np.mean((model - tau) ** 2) / np.mean(tau**2)) < 3e-4
+    result = identify_states(START, state, tau, rates=out['rate'][50:], consistent=False)
+    k = {result.names[i]: j for j, i in enumerate(result.base.independent)}
+    assert abs(result.estimate[k['drive.b']] / 30.0 - 1.0) < 1e-3
+    assert abs(result.estimate[k['drive.Fc']]) < 5e-3
+
+
 def test_output_file_is_start_with_the_identified_values(frictional, files, tmp_path, capsys):
     from stewart_dynamics.tools.identify_log import write_parameter_file
 
