@@ -239,8 +239,9 @@ def test_the_plant_is_rigid_body_physics_on_its_exact_states(files):
     plant.set_state(x[0, 0:3], x[0, 3:7], x[0, 7:10], x[0, 10:13])
     servo = CspServo(default_gains(START))
     f, g = plant.free_qpos, plant.free_dof
-    out = {k: np.zeros((n, w)) for k, w in (('p', 3), ('q', 4), ('v', 3), ('w', 3), ('a', 3),
-                                               ('al', 3), ('tau', 6), ('rate', 6))}
+    widths = (('p', 3), ('q', 4), ('v', 3), ('w', 3), ('a', 3), ('al', 3), ('tau', 6),
+              ('rate', 6))
+    out = {k: np.zeros((n, w)) for k, w in widths}
     with quiet_mujoco():
         for k in range(n):
             s = plant.read()
