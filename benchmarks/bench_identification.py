@@ -110,6 +110,7 @@ def identification(figure=None):
               f'-3 dB {res.cutoff_hz:.0f} Hz), condition {res.condition:.1f}, rank '
               f'{res.base.rank}/{res.structural.rank}, poorly excited {res.poorly_excited}, '
               f'branch changes {res.branch_changes}')
+        print(res.method())
         print(res.table())
         k = res.determined
         print('(estimate - truth) / sigma:', np.array2string(

@@ -340,6 +340,7 @@ def identify_states(
         branch_iterations=len(changes), branch_changes=tuple(changes), timings=timings,
         ols_std=fit.ols_std, hac_bandwidth=fit.bandwidth,
         excluded_rows=int(n * 6 - counts.sum()), rows=int(counts.sum()), kept=keep,
+        branch_rows=int(np.sum(given_keep & ~keep)),
     )
 
 

@@ -63,7 +63,8 @@ class IdentificationResult:
       which a leg's rows within a window were excluded, None when none were); ``hold`` how the
       efforts were matched to the differentiator's window (``'zoh'``, ``'sample'``, None for
       :func:`identify_states` on given states); ``kept`` (n, 6) bool the rows of the fit among
-      the ``used`` samples.
+      the ``used`` samples, ``branch_rows`` how many of the excluded ones were left out for a
+      change of the efficiency branch within their window.
     """
 
     kind: str
@@ -103,6 +104,7 @@ class IdentificationResult:
     hold: str | None = None
     low_speed: float | None = None
     kept: np.ndarray | None = None
+    branch_rows: int = 0
 
     def summary(self) -> dict:
         """
@@ -183,9 +185,12 @@ class IdentificationResult:
             parts.append(f'efforts matched to the {self.window}-sample window ({self.hold})')
         if self.low_speed is not None:
             share = self.excluded_rows / max(self.rows + self.excluded_rows, 1)
-            parts.append(f'{self.excluded_rows} of {self.rows + self.excluded_rows} rows '
-                         f'({100 * share:.1f} %) left out near a standstill (|dl/dt| < '
-                         f'{self.low_speed:.3g} m/s within the window)')
+            text = (f'{self.excluded_rows} of {self.rows + self.excluded_rows} rows '
+                    f'({100 * share:.1f} %) left out near a standstill (|dl/dt| < '
+                    f'{self.low_speed:.3g} m/s within the window)')
+            if self.branch_rows:
+                text += f', {self.branch_rows} of them across an efficiency-branch change'
+            parts.append(text)
         if self.hac_bandwidth is not None:
             ratio = self.std / self.ols_std
             parts.append(f'std: Newey-West (Bartlett kernel, bandwidth {self.hac_bandwidth:.1f} '
