@@ -404,3 +404,15 @@ def test_leg_force_log_identifies_without_the_drive(files, tmp_path, capsys):
     assert 'RMS force residual on the log' in printed
     assert 'matched to the 51-sample window (sample)' in printed
     assert 'bandwidth 100.0 samples' in printed and 'standstill' not in printed
+
+
+@pytest.mark.parametrize('option', [['--low-speed-factor', '-1'], ['--hac-bandwidth', '-5']])
+def test_negative_fit_options_exit_2(files, tmp_path, capsys, option):
+    start = files[1]
+    path = _bad_bag(tmp_path / 'ok.mcap', 1_000_000_000 + 2_000_000 * np.arange(50))
+    out = tmp_path / 'out.yaml'
+    assert main(['identify', str(path), '--params', str(start), '--output', str(out),
+                 *option]) == 2
+    err = capsys.readouterr().err
+    assert 'must be >= 0' in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
