@@ -195,3 +195,6 @@ def test_ready_line_shows_remapped_names():
     assert 'subscribed to /planner/pose, ' in line, line
     assert f'{NAMESPACE}/platform/twist_setpoint' in line, line
     assert ', /leg_effort_controller/commands, /diagnostics' in line, line
+    # the motor outputs exist (switchable at run time) and say that they are off by default
+    assert f'{NAMESPACE}/motors/feedforward (off: outputs.motor_feedforward)' in line, line
+    assert f'{NAMESPACE}/legs/feedforward (off' not in line, line

@@ -2,11 +2,14 @@
 DDS tests of the node's start-up and shutdown.
 
 Invalid parameter files exit non-zero naming the parameter; integers where doubles are declared
-are accepted; SIGINT and SIGTERM exit 0 without a traceback. Every wait is bounded, but no test
+are accepted; SIGINT and SIGTERM exit 0 without a traceback; ``--help`` prints and starts
+nothing. Every wait is bounded, but no test
 asserts how long start-up or shutdown takes (the machine's load decides that, not the node).
 """
 
 import signal
+import subprocess
+import sys
 
 from node_helpers import (
     assert_matches_core,
@@ -16,6 +19,7 @@ from node_helpers import (
     NODE_NAME,
     NodeProcess,
     PARAMS_FILE,
+    REPO,
     StampClock,
     TestClient,
 )
@@ -134,3 +138,13 @@ def test_main_treats_an_rcl_error_after_shutdown_as_a_clean_exit(monkeypatch):
     with pytest.raises(RuntimeError, match='a real failure'):
         feedforward_node.main(['--ros-args', '-r', f'__ns:={NAMESPACE}_main'])
     assert not rclpy.ok()  # the finally clause shut down in both cases
+
+
+@pytest.mark.parametrize('module', ['stewart_dynamics.ros.node',
+                                    'stewart_dynamics.ros.lifecycle_node'])
+def test_help_prints_the_docstring_and_starts_no_node(module):
+    p = subprocess.run([sys.executable, '-m', module, '--help'], capture_output=True, text=True,
+                       timeout=60, cwd=str(REPO))
+    assert p.returncode == 0, p.stderr
+    assert 'stewart_feedforward' in p.stdout and '--ros-args' in p.stdout
+    assert 'ready:' not in p.stdout + p.stderr

@@ -55,10 +55,13 @@ class SimProcess:
         return Path(self.logfile.name).read_text(errors='replace')
 
     def stop(self) -> int:
+        """Stop the node (SIGINT); its whole log stays readable as :attr:`final_log`."""
         try:
             if self.proc.poll() is None:
                 self.proc.send_signal(signal.SIGINT)
-            return self.proc.wait(timeout=WAIT_TIMEOUT_S)
+            code = self.proc.wait(timeout=WAIT_TIMEOUT_S)
+            self.final_log = self.log()
+            return code
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait(timeout=5)
@@ -221,7 +224,47 @@ def test_wall_clock_holds_the_start_pose(client):
                                atol=20e-6)
 
 
+def test_lockstep_gaps_refusals_typos_and_a_far_first_command_are_said(client):
+    """
+    What a hand-built graph gets wrong is logged: a typo, a far start, a gap, a replayed stamp.
+
+    ``rate_hz:=500`` (an integer for a double) is accepted; ``clok`` is named as not this node's;
+    the first command is 0.3 s into the trajectory, millimetres from the start pose; a command is
+    skipped (a 2 ms step among 1 ms steps); a stamp is sent again. The summary at the stop counts
+    them.
+    """
+    sp = paper_trajectory(1000.0, 0.4).select(slice(300, 306))
+    ff = PlatformModel(PARAMS).inverse_dynamics(*sp.model_inputs())
+    sim = _start(client, 'clock:=feedforward', 'rate_hz:=500', 'clok:=wall')
+    try:
+        for k in (0, 1, 2, 4, 3, 5):  # 4 after 2: a gap; 3 after 4: not later than the last
+            client.publish(sp.stamps[k], ff.motor_positions[k], ff.motor_velocities[k],
+                           ff.motor_torques[k])
+        client.wait_for(lambda: len(client.got['pose']) >= 5, WAIT_TIMEOUT_S, '5 outputs',
+                        sim.log)
+    finally:
+        assert sim.stop() == 0
+    log = sim.final_log
+    assert "ignoring 1 parameter(s) that are not this node's (a typo?): clok" in log, log
+    assert "mm of leg length from the plant's start pose" in log, log
+    assert 'lock-step gap: 2 ms' in log and 'the commands come every 1 ms' in log, log
+    assert 'refused: not later than the last' in log and 'restart it for the next' in log, log
+    assert 'plant stopped: 5 commands followed, 1 refused, 1 lock-step gaps' in log, log
+    assert len(client.got['pose']) == 5
+
+
+def test_help_prints_the_parameters_and_starts_nothing():
+    p = subprocess.run([sys.executable, '-m', 'stewart_dynamics.ros.sim_node', '--help'],
+                       capture_output=True, text=True, timeout=STARTUP_TIMEOUT_S, cwd=str(REPO))
+    assert p.returncode == 0, p.stderr
+    for name in ('plant_file', 'kp', 'clock', 'queue_depth', 'publish_clock', '--ros-args'):
+        assert name in p.stdout
+    assert 'plant ready' not in p.stdout + p.stderr
+
+
 @pytest.mark.parametrize('override, message', [
+    ('kp:=abc', 'parameter kp must be a number'),
+    ('initial_position:=[0.0, 0.78]', 'parameter initial_position must be 3 numbers'),
     ('clock:=bogus', "clock must be 'wall' or 'feedforward'"),
     ('plant_file:=/nonexistent/plant.yaml', 'no such file'),
     ('queue_depth:=0', 'queue_depth must be an integer >= 1'),

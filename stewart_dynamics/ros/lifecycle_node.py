@@ -107,6 +107,7 @@ def main(args: Optional[Sequence[str]] = None) -> int:
         NODE_NAME,
         (StartupError,),
         args,
+        help_text=sys.modules[__name__].__doc__,
     )
 
 

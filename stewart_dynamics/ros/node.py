@@ -241,10 +241,30 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
         self._own_subscriptions, self._own_publishers = [], []
 
     def ready_line(self, subscriptions: Sequence[Any], publishers: Sequence[Any]) -> str:
-        """Return the start-up line: backend, frame and the RESOLVED (remapped) topic names."""
+        """
+        Return the start-up line: backend, frame and the RESOLVED (remapped) topic names.
+
+        An output whose ``outputs.*`` switch is off is listed with ``(off: outputs.NAME)``.
+        """
         cfg = self._pipeline.config
         subs = ', '.join(s.topic_name for s in list(subscriptions) + [self._trajectory_sub])
-        pubs = ', '.join(p.topic_name for p in publishers)
+        off = {
+            id(pub): name
+            for pub, name, on in (
+                (self._joint_state_pub, 'joint_state', cfg.publish_joint_state),
+                (self._effort_pub, 'effort_command', cfg.publish_effort_command),
+                (self._motor_state_pub, 'motor_feedforward', cfg.publish_motor_feedforward),
+                (self._motor_effort_pub, 'motor_effort_command',
+                 cfg.publish_motor_effort_command),
+                (self._motor_current_pub, 'motor_current_command',
+                 cfg.publish_motor_current_command),
+            )
+            if not on
+        }
+        pubs = ', '.join(
+            p.topic_name + (f' (off: outputs.{off[id(p)]})' if id(p) in off else '')
+            for p in publishers
+        )
         return (
             f"ready: model backend '{cfg.model.backend}', base_frame '{cfg.params.base_frame}', "
             f'subscribed to {subs}; publishing {pubs}'
@@ -462,6 +482,7 @@ def main(args: Optional[Sequence[str]] = None) -> int:
         NODE_NAME,
         (StartupError,),
         args,
+        help_text=sys.modules[__name__].__doc__,
     )
 
 

@@ -97,12 +97,13 @@ def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
     return d
 
 
-def unknown_overrides(names: Iterable[str]) -> List[str]:
-    """Return the sorted ``names`` that are neither in the table nor handled by rclpy."""
+def unknown_overrides(
+    names: Iterable[str], known: Iterable[str] = PARAMETERS_BY_NAME
+) -> List[str]:
+    """Return the sorted ``names`` that are neither ``known`` (the table) nor handled by rclpy."""
+    known = set(known)
     return sorted(
-        n
-        for n in names
-        if n not in PARAMETERS_BY_NAME and not n.startswith(RCLPY_PARAMETER_PREFIXES)
+        n for n in names if n not in known and not n.startswith(RCLPY_PARAMETER_PREFIXES)
     )
 
 

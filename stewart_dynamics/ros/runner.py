@@ -10,12 +10,14 @@ context, spun by a SingleThreadedExecutor in a daemon thread, closed in bounded 
 
 from __future__ import annotations
 
+import sys
 import threading
 from typing import Any, Callable, Optional, Sequence, Tuple, Type
 
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.utilities import remove_ros_args
 
 __all__ = ['run_node', 'BackgroundNode']
 
@@ -25,13 +27,20 @@ def run_node(
     logger_name: str,
     fatal: Tuple[Type[BaseException], ...],
     args: Optional[Sequence[str]] = None,
+    help_text: Optional[str] = None,
 ) -> int:
     """
     Run a node until SIGINT/SIGTERM; return 0, or 1 when building or spinning raised ``fatal``.
 
     An exception of ``fatal`` (invalid parameters, a bad file) is logged at FATAL under
-    ``logger_name`` in one line.
+    ``logger_name`` in one line. ``-h`` or ``--help`` before ``--ros-args`` prints ``help_text``
+    (and how to pass ROS arguments) and returns 0 without starting anything.
     """
+    argv = list(sys.argv if args is None else args)
+    if help_text is not None and {'-h', '--help'} & set(remove_ros_args(argv)[1:]):
+        print(f'{help_text.strip()}\n\nROS arguments: --ros-args -p NAME:=VALUE '
+              '[--params-file FILE] [-r FROM:=TO] [-r __ns:=/NAMESPACE]')
+        return 0
     rclpy.init(args=args)
     node: Any = None
     code = 0

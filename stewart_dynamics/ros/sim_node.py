@@ -51,6 +51,9 @@ __all__ = ['SIM_NODE_NAME', 'StewartSimNode', 'main']
 
 SIM_NODE_NAME = 'stewart_sim'
 
+#: The first command farther than this from the plant's start [m of leg length] is warned about.
+FIRST_COMMAND_TOLERANCE_M = 1e-3
+
 
 def _default_plant_file() -> str:
     from stewart_dynamics.tools.cli.common import default_params
@@ -66,6 +69,26 @@ def _default_orientation() -> list:
     return bryan_quaternions(a[0], a[1], a[2])[0].tolist()
 
 
+def _checked(name: str, value: Any, kind: type, length: Optional[int]) -> Any:
+    """Return ``value`` of parameter ``name`` as ``kind`` (numbers as floats); raise ValueError."""
+    def number(v: Any) -> bool:
+        return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+    if kind is float and number(value):
+        return float(value)
+    if kind is list and isinstance(value, (list, tuple)) and len(value) == length and all(
+        number(v) for v in value
+    ):
+        return [float(v) for v in value]
+    if kind in (str, bool, int) and isinstance(value, kind) and not (
+        kind is int and isinstance(value, bool)
+    ):
+        return value
+    want = {float: 'a number', list: f'{length} numbers', str: 'a string', bool: 'true or false',
+            int: 'an integer'}[kind]
+    raise ValueError(f'parameter {name} must be {want}, got {value!r}')
+
+
 class StewartSimNode(Node):
     """The plant node (module docstring); raises ValueError for bad parameters at start."""
 
@@ -76,26 +99,12 @@ class StewartSimNode(Node):
         from stewart_dynamics.tools.simulation.loop import DriveLoop
         from stewart_dynamics.tools.trajectory import HOME_POSITION
 
-        p = {
-            name: self.declare_parameter(name, default).value
-            for name, default in (
-                ('plant_file', _default_plant_file()),
-                ('kp', -1.0),
-                ('kd', -1.0),
-                ('feedforward', True),
-                ('initial_position', list(HOME_POSITION)),
-                ('initial_orientation', _default_orientation()),
-                ('clock', 'wall'),
-                ('rate_hz', 1000.0),
-                ('publish_clock', False),
-                ('queue_depth', 1000),
-            )
-        }
+        p = self._declare_parameters(HOME_POSITION)
         if p['clock'] not in ('wall', 'feedforward'):
             raise ValueError(f"clock must be 'wall' or 'feedforward', got {p['clock']!r}")
         if not (math.isfinite(p['rate_hz']) and p['rate_hz'] > 0):
             raise ValueError(f"rate_hz must be > 0, got {p['rate_hz']!r}")
-        if not (isinstance(p['queue_depth'], int) and p['queue_depth'] >= 1):
+        if p['queue_depth'] < 1:
             raise ValueError(f"queue_depth must be an integer >= 1, got {p['queue_depth']!r}")
         self.params = load_config(p['plant_file']).params
         defaults = default_gains(self.params)
@@ -115,6 +124,9 @@ class StewartSimNode(Node):
         self.ticks = 0
         self.start_ns = self.get_clock().now().nanoseconds
         self.refused = 0
+        self.commands = 0
+        self.gaps = 0
+        self.min_step_ns: Optional[int] = None
         depth = p['queue_depth']
         self.pub_motors = self.create_publisher(JointState, topics.MOTOR_STATES.name, depth)
         self.pub_legs = self.create_publisher(JointState, topics.LEG_STATES.name, depth)
@@ -135,6 +147,50 @@ class StewartSimNode(Node):
             f'clock {p["clock"]}'
         )
 
+    def _declare_parameters(self, home: Sequence[float]) -> dict:
+        """
+        Declare the parameters (module docstring); return their values, numbers as floats.
+
+        Integers are accepted where a double is declared (``rate_hz:=500``); a value of the wrong
+        type is a ValueError naming the parameter. Overrides that are not this node's (a typo such
+        as ``clok``) are named in one warning.
+        """
+        from rcl_interfaces.msg import ParameterDescriptor
+        from rclpy.exceptions import InvalidParameterTypeException
+
+        from stewart_dynamics.ros.parameters import unknown_overrides
+
+        table = (
+            ('plant_file', _default_plant_file(), str),
+            ('kp', -1.0, float),
+            ('kd', -1.0, float),
+            ('feedforward', True, bool),
+            ('initial_position', [float(v) for v in home], list),
+            ('initial_orientation', _default_orientation(), list),
+            ('clock', 'wall', str),
+            ('rate_hz', 1000.0, float),
+            ('publish_clock', False, bool),
+            ('queue_depth', 1000, int),
+        )
+        values = {}
+        for name, default, kind in table:
+            numeric = kind in (float, list)
+            try:
+                value = self.declare_parameter(
+                    name, default, ParameterDescriptor(dynamic_typing=numeric)
+                ).value
+            except InvalidParameterTypeException as exc:
+                raise ValueError(f'parameter {name}: {exc}') from None
+            values[name] = _checked(name, value, kind, len(default) if kind is list else None)
+        unknown = unknown_overrides(getattr(self, '_parameter_overrides', {}),
+                                    known=[name for name, _, _ in table])
+        if unknown:
+            self.get_logger().warning(
+                f"ignoring {len(unknown)} parameter(s) that are not this node's (a typo?): "
+                f'{", ".join(unknown)}; known: {", ".join(n for n, _, _ in table)}'
+            )
+        return values
+
     def _reference(self, msg: JointState) -> Optional[tuple]:
         """Return (theta, omega, tau) in ``actuator.joint_names`` order, or None (logged)."""
         try:
@@ -152,26 +208,63 @@ class StewartSimNode(Node):
             )
             return None
 
+    def _first_command(self, theta_ref: np.ndarray) -> None:
+        """Warn once if the first command is far (> 1 mm of leg) from the plant's start."""
+        plant = self.loop.plant
+        gap = float(np.max(np.abs(plant.ratio * (theta_ref - plant.read().motor_positions))))
+        if gap > FIRST_COMMAND_TOLERANCE_M:
+            self.get_logger().warning(
+                f'the first motors/feedforward is {gap * 1e3:.3g} mm of leg length from the '
+                "plant's start pose: the drives will pull the platform there (a start-up "
+                "transient); start the plant at the trajectory's first pose with "
+                'initial_position and initial_orientation'
+            )
+
     def _on_command(self, msg: JointState) -> None:
         ref = self._reference(msg)
         if ref is None:
             return
+        stamp = stamps.to_ns(msg.header.stamp)
+        if self.lockstep and self.last_stamp_ns is not None and stamp <= self.last_stamp_ns:
+            self.refused += 1
+            self.get_logger().warning(
+                f'motors/feedforward at {stamps.format_ns(stamp)} refused: not later than '
+                f'the last ({stamps.format_ns(self.last_stamp_ns)}); a lock-step plant runs '
+                'one trajectory: restart it for the next', throttle_duration_sec=1.0
+            )
+            return
+        self.commands += 1
+        if self.commands == 1:
+            self._first_command(ref[0])
         if not self.lockstep:
             self.loop.set_reference(*ref)
             return
-        stamp = stamps.to_ns(msg.header.stamp)
         if self.last_stamp_ns is not None:
-            if stamp <= self.last_stamp_ns:
-                self.refused += 1
-                self.get_logger().warning(
-                    f'motors/feedforward at {stamps.format_ns(stamp)} refused: not later than '
-                    'the last', throttle_duration_sec=1.0
-                )
-                return
+            self._check_step(stamp - self.last_stamp_ns, stamp)
             self.loop.advance((stamp - self.last_stamp_ns) * 1e-9)
         self.last_stamp_ns = stamp
         self.loop.set_reference(*ref)
         self._cycle(stamp)
+
+    def _check_step(self, step_ns: int, stamp_ns: int) -> None:
+        """Count and warn about a lock-step step above 1.5 times the shortest one seen."""
+        self.min_step_ns = step_ns if self.min_step_ns is None else min(self.min_step_ns, step_ns)
+        if step_ns > 1.5 * self.min_step_ns:
+            self.gaps += 1
+            self.get_logger().warning(
+                f'lock-step gap: {step_ns / 1e6:.3g} ms before {stamps.format_ns(stamp_ns)}, '
+                f'the commands come every {self.min_step_ns / 1e6:.3g} ms: commands lost on the '
+                'way (a full queue, a slow machine)? The plant crosses the gap under the held '
+                'torque', throttle_duration_sec=1.0,
+            )
+
+    def destroy_node(self) -> None:
+        """Log what the plant did (commands, refusals, lock-step gaps), then destroy the node."""
+        self.get_logger().info(
+            f'plant stopped: {self.commands} commands followed, {self.refused} refused, '
+            f'{self.gaps} lock-step gaps, {self.loop.steps} plant steps'
+        )
+        super().destroy_node()
 
     def _on_tick(self) -> None:
         if self.ticks:
@@ -220,7 +313,8 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     lock-step gap the drives cannot bridge).
     """
     return run_node(
-        StewartSimNode, SIM_NODE_NAME, (ValueError, ToolError, FloatingPointError), args
+        StewartSimNode, SIM_NODE_NAME, (ValueError, ToolError, FloatingPointError), args,
+        help_text=__doc__,
     )
 
 
