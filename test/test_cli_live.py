@@ -190,10 +190,10 @@ def test_demo_end_to_end(tmp_path):
     # the live closed loop: every setpoint through both nodes, equal to the offline simulate
     loops = re.findall(
         r'(PD alone|PD \+ feedforward) *: (\d+) plant cycles, leg error RMS ([0-9.]+) um.*'
-        r'missing (\d+); live - offline ([0-9.e+-]+) nm', p.stdout)
+        r'missing (\d+); live - offline ([0-9.e+-]+) m', p.stdout)
     assert [(c, int(n), int(m)) for c, n, _, m, _ in loops] == [
         ('PD alone', 4001, 0), ('PD + feedforward', 4001, 0)]
-    assert all(float(gap) <= 1.0 for *_, gap in loops)  # nm: round-off, not a lost command
+    assert all(float(gap) <= 1e-9 for *_, gap in loops)  # round-off, not a lost command
     assert float(loops[0][2]) > 10 * float(loops[1][2])
     for tag in ('pd', 'ff'):
         assert bags.bag_topics(tmp_path / 'demo' / f'closed_loop_{tag}')

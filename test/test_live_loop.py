@@ -152,3 +152,48 @@ def test_live_loop_equals_simulate_and_the_feedforward_cuts_the_error(short, tmp
         assert set(found) == {topics.absolute(t, NAMESPACE) for t in topics.PLANT_OUTPUTS}
     # PD alone on the exact plant against PD + FF on the heavier one: the feedforward still wins
     assert runs[False].errors.leg_rms > 10 * runs[True].errors.leg_rms
+
+
+def test_play_records_the_plant_of_a_hand_built_loop(short, tmp_path, capsys):
+    """``play --plant-log``: the graph a user builds by hand, recorded as a robot's log."""
+    from stewart_dynamics.tools.cli import main
+    from stewart_dynamics.tools.node_process import NodeProcess, SIM_NODE_MODULE
+    from stewart_dynamics.tools.simulation.drives import default_gains
+
+    bag = write_setpoint_bag(tmp_path / 'traj', short.select(slice(0, 101)))
+    nodes = [
+        NodeProcess(default_params(), tmp_path / 'ff.log', namespace=NAMESPACE,
+                    overrides=['outputs.motor_feedforward:=true']),
+        NodeProcess(None, tmp_path / 'sim.log', namespace=NAMESPACE, module=SIM_NODE_MODULE,
+                    overrides=node_overrides(default_params(), short, True,
+                                             default_gains(PARAMS))),
+    ]
+    try:
+        code = main(['play', str(bag), '--output', str(tmp_path / 'ff'), '--plant-log',
+                     str(tmp_path / 'robot_log'), '--namespace', NAMESPACE, '--rate-factor',
+                     '0.5', '--timeout', '30'])
+    finally:
+        for n in nodes:
+            n.stop()
+    out = capsys.readouterr().out
+    assert code == 0, out + (tmp_path / 'sim.log').read_text()
+    assert f'plant log: 101 {NAMESPACE}/motors/joint_states' in out, out
+    log = read_plant_log(tmp_path / 'robot_log', PARAMS, NAMESPACE)
+    np.testing.assert_array_equal(log.stamps, short.stamps[:101])
+    offline = simulate(short.select(slice(0, 101)), PARAMS, start_at_rest=True)
+    np.testing.assert_allclose(log.motor_positions, offline.motor_positions, rtol=0, atol=1e-12)
+
+
+def test_play_plant_log_without_a_plant_node_exits_2(short, tmp_path, capsys):
+    from stewart_dynamics.tools.cli import main
+
+    bag = write_setpoint_bag(tmp_path / 'traj', short.select(slice(0, 5)))
+    code = main(['play', str(bag), '--output', str(tmp_path / 'ff'), '--plant-log',
+                 str(tmp_path / 'robot_log'), '--namespace', f'{NAMESPACE}_noplant',
+                 '--timeout', '1'])
+    assert code == 2
+    assert 'no plant node (stewart_sim_node) publishes' in capsys.readouterr().err
+    assert not (tmp_path / 'robot_log').exists() and not (tmp_path / 'ff').exists()
+    assert main(['play', str(bag), '--output', str(tmp_path / 'ff'), '--plant-log',
+                 str(bag)]) == 2  # the input is not overwritten
+    assert 'refused' in capsys.readouterr().err

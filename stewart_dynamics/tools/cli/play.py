@@ -57,6 +57,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     pl.add_argument('--output', '-o', required=True, help='recording (directory, or .mcap file)')
     add_live_options(pl, timeout=15.0)
     pl.add_argument(
+        '--plant-log',
+        metavar='BAG',
+        help='also record the plant node (stewart_sim_node) in the namespace: '
+        "motors/joint_states, legs/joint_states and platform/pose, as a robot's log for "
+        '`identify`; waits --timeout for the plant node first',
+    )
+    pl.add_argument(
         '--strict',
         action='store_true',
         help='exit 1 if any setpoint of the bag got no output (refused, dropped or lost)',
@@ -70,17 +77,34 @@ def run(args: argparse.Namespace) -> int:
 
     ``--strict``: exit 1 as soon as one setpoint got no output.
     """
-    from stewart_dynamics.ros.player import play
+    import contextlib
 
-    report = play(
-        Path(args.input),
-        Path(args.output),
-        rate_factor=args.rate_factor,
-        discovery_timeout=args.timeout,
-        grace=args.grace,
-        namespace=args.namespace,
-    )
+    from stewart_dynamics.ros.player import play
+    from stewart_dynamics.tools.replay_output import check_output_path
+
+    plant_log = None
+    if args.plant_log:
+        from stewart_dynamics.tools.simulation.live_loop import recording_plant
+
+        check_output_path(args.plant_log, [args.input, args.output])
+        plant_log = recording_plant(args.plant_log, args.namespace, args.timeout)
+    with plant_log or contextlib.nullcontext() as rec:
+        report = play(
+            Path(args.input),
+            Path(args.output),
+            rate_factor=args.rate_factor,
+            discovery_timeout=args.timeout,
+            grace=args.grace,
+            namespace=args.namespace,
+        )
+        if rec is not None:
+            complete = rec.wait_for(lambda c: min(c.values()) >= report.received, args.grace)
     print(report.text())
+    if rec is not None:
+        counts = ', '.join(f'{n} {k}' for k, n in rec.counts().items())
+        print(f'  plant log: {counts} -> {args.plant_log}' + (
+            '' if complete else f' (fewer than the {report.received} setpoints answered: '
+            'the plant node lost commands or is not in lock-step)'))
     if report.answered_none or (args.strict and report.unanswered):
         return EXIT_MISMATCH
     return 0

@@ -20,10 +20,11 @@ run starts (the tools layer imports the ROS layer only there).
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 import os
 from pathlib import Path
-from typing import Any, Callable, Optional, Union
+from typing import Any, Callable, Iterator, Optional, Sequence, Union
 
 import numpy as np
 
@@ -33,7 +34,14 @@ from stewart_dynamics.feedforward.setpoints import SetpointBatch
 from stewart_dynamics.tools.errors import LiveError
 from stewart_dynamics.tools.simulation.simulate import tracking_errors, TrackingErrors
 
-__all__ = ['PlantLog', 'LiveLoopRun', 'read_plant_log', 'run_live_loop', 'node_overrides']
+__all__ = [
+    'PlantLog',
+    'LiveLoopRun',
+    'read_plant_log',
+    'recording_plant',
+    'run_live_loop',
+    'node_overrides',
+]
 
 PathLike = Union[str, 'os.PathLike[str]']
 
@@ -168,7 +176,7 @@ class LiveLoopRun:
         return (
             f'{label}: {len(self.log)} plant cycles, leg error RMS {e.leg_rms * 1e6:.3f} um, '
             f'max {e.leg_max * 1e6:.2f} um; missing {self.missing}; live - offline '
-            f'{self.offline_gap * 1e9:.3g} nm -> {self.recording}'
+            f'{self.offline_gap:.2g} m -> {self.recording}'
         )
 
 
@@ -214,7 +222,6 @@ def run_live_loop(
     does not come up or exits.
     """
     from stewart_dynamics.ros.player import play
-    from stewart_dynamics.ros.recorder import TopicRecorder
     from stewart_dynamics.tools import bags
     from stewart_dynamics.tools.node_process import (
         isolated_environment,
@@ -250,8 +257,7 @@ def run_live_loop(
         say(f'closed loop ({"PD + feedforward" if feedforward else "PD alone"}): started '
             f'stewart_feedforward (pid {nodes[0].pid}) and stewart_sim (pid {nodes[1].pid}), '
             f'ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]}')
-        with TopicRecorder(recording, topics.PLANT_OUTPUTS, namespace) as rec:
-            _wait_for_plant(rec, nodes, timeout, namespace)
+        with recording_plant(recording, namespace, timeout, nodes) as rec:
             report = play(
                 Path(trajectory), workdir / f'closed_loop_{tag}_feedforward',
                 rate_factor=rate_factor, discovery_timeout=timeout, grace=grace,
@@ -283,7 +289,27 @@ def _reference_lengths(setpoints: SetpointBatch, model: PlatformParameters) -> n
     return PlatformModel(model).inverse_dynamics(*setpoints.model_inputs()).lengths
 
 
-def _wait_for_plant(rec: Any, nodes: list, timeout: float, namespace: str) -> None:
+@contextlib.contextmanager
+def recording_plant(
+    output: PathLike, namespace: str = '', timeout: float = 30.0, processes: Sequence[Any] = ()
+) -> Iterator[Any]:
+    """
+    Record the plant node's three topics (in ``namespace``) to the bag ``output`` during the body.
+
+    Waits at most ``timeout`` [s] for the plant node (its three publishers and its subscription
+    to ``motors/feedforward``) first; ``processes`` (NodeProcess) are watched meanwhile. Yields
+    the :class:`~stewart_dynamics.ros.recorder.TopicRecorder`; the bag is kept when the body
+    ends normally, removed otherwise. Raises :class:`~stewart_dynamics.tools.errors.LiveError`
+    when no plant node comes up.
+    """
+    from stewart_dynamics.ros.recorder import TopicRecorder
+
+    with TopicRecorder(output, topics.PLANT_OUTPUTS, namespace) as rec:
+        _wait_for_plant(rec, processes, timeout, namespace)
+        yield rec
+
+
+def _wait_for_plant(rec: Any, nodes: Sequence[Any], timeout: float, namespace: str) -> None:
     """Wait until the plant node publishes its three topics and listens to the feedforward."""
     import time
 
@@ -295,5 +321,9 @@ def _wait_for_plant(rec: Any, nodes: list, timeout: float, namespace: str) -> No
             if n.proc.poll() is not None:
                 raise LiveError(f'{n.command[2]} exited with status {n.proc.returncode}')
         if time.monotonic() > deadline:
-            raise LiveError(f'the plant node did not come up within {timeout:g} s')
+            raise LiveError(
+                f'no plant node (stewart_sim_node) publishes {", ".join(rec.names)} and listens '
+                f'to {command} within {timeout:g} s (ROS_DOMAIN_ID='
+                f'{os.environ.get("ROS_DOMAIN_ID", "0")}); start it first'
+            )
         time.sleep(0.05)
