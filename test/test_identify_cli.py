@@ -416,3 +416,17 @@ def test_negative_fit_options_exit_2(files, tmp_path, capsys, option):
     err = capsys.readouterr().err
     assert 'must be >= 0' in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_the_worked_example_files_are_this_start_and_machine():
+    """The files docs/examples/identification_{start,machine}.yaml are START and FRICTIONAL."""
+    for name, want in (('start', START), ('machine', FRICTIONAL)):
+        got = load_config(ROOT / 'docs' / 'examples' / f'identification_{name}.yaml').params
+        a, b = got.to_flat_dict(), want.to_flat_dict()
+        assert a.keys() == b.keys()
+        for key in a:
+            if isinstance(b[key], str) or (isinstance(b[key], list) and b[key]
+                                           and isinstance(b[key][0], str)):
+                assert a[key] == b[key], key
+            else:
+                np.testing.assert_allclose(a[key], b[key], rtol=1e-15, atol=0, err_msg=key)
