@@ -103,10 +103,11 @@ def test_read_plant_log_reorders_names_and_refuses_missing_cycles(short, tmp_pat
 def test_node_overrides_start_the_plant_in_the_first_setpoint(short, tmp_path):
     gains = default_gains(PARAMS)
     o = node_overrides(tmp_path / 'plant.yaml', short, False, gains)
-    assert o[:5] == [f'plant_file:={(tmp_path / "plant.yaml").resolve()}', 'clock:=feedforward',
-                     'feedforward:=false', f'kp:={gains.kp!r}', f'kd:={gains.kd!r}']
-    position = [float(v) for v in o[5].split(':=')[1].strip('[]').split(',')]
-    orientation = [float(v) for v in o[6].split(':=')[1].strip('[]').split(',')]
+    assert o[:6] == [f'plant_file:={(tmp_path / "plant.yaml").resolve()}', 'clock:=feedforward',
+                     'feedforward:=false', f'kp:={gains.kp!r}', f'kd:={gains.kd!r}',
+                     'start:=pose']
+    position = [float(v) for v in o[6].split(':=')[1].strip('[]').split(',')]
+    orientation = [float(v) for v in o[7].split(':=')[1].strip('[]').split(',')]
     assert position == short.position[0].tolist()  # repr round-trips float64
     assert orientation == short.orientation[0].tolist()
     with pytest.raises(ValueError, match='one kp and one kd'):

@@ -30,7 +30,10 @@ from stewart_dynamics.feedforward import stamps
 from stewart_dynamics.tools.cli.common import default_params
 from stewart_dynamics.tools.params import load_config
 from stewart_dynamics.tools.simulation.simulate import simulate
-from stewart_dynamics.tools.simulation.trajectories import bryan_quaternions
+from stewart_dynamics.tools.simulation.trajectories import (
+    bryan_quaternions,
+    rotating_trajectory,
+)
 from stewart_dynamics.tools.trajectory import HOME_POSITION, PAPER_ANGLES_DEG, paper_trajectory
 
 PARAMS = load_config(default_params()).params
@@ -235,7 +238,7 @@ def test_lockstep_gaps_refusals_typos_and_a_far_first_command_are_said(client):
     """
     sp = paper_trajectory(1000.0, 0.4).select(slice(300, 306))
     ff = PlatformModel(PARAMS).inverse_dynamics(*sp.model_inputs())
-    sim = _start(client, 'clock:=feedforward', 'rate_hz:=500', 'clok:=wall')
+    sim = _start(client, 'clock:=feedforward', 'start:=pose', 'rate_hz:=500', 'clok:=wall')
     try:
         for k in (0, 1, 2, 4, 3, 5):  # 4 after 2: a gap; 3 after 4: not later than the last
             client.publish(sp.stamps[k], ff.motor_positions[k], ff.motor_velocities[k],
@@ -251,6 +254,36 @@ def test_lockstep_gaps_refusals_typos_and_a_far_first_command_are_said(client):
     assert 'refused: not later than the last' in log and 'restart it for the next' in log, log
     assert 'plant stopped: 5 commands followed, 1 refused, 1 lock-step gaps' in log, log
     assert len(client.got['pose']) == 5
+
+
+def test_lockstep_starts_in_the_first_commands_state(client):
+    """
+    start:=first_command (the default): a command mid-motion puts the plant in its state.
+
+    The pose from the forward kinematics of the commanded leg lengths, the twist from the rates:
+    the loop is the offline ``simulate`` started at the first setpoint's pose and twist, to the
+    forward kinematics' accuracy, with no start-up transient.
+    """
+    sp = rotating_trajectory(1000.0, 1.0).select(slice(500, 560))
+    assert np.abs(sp.values[0, 7:13]).max() > 0.05  # moving
+    ff = PlatformModel(PARAMS).inverse_dynamics(*sp.model_inputs())
+    sim = _start(client, 'clock:=feedforward')
+    try:
+        for k in range(len(sp)):
+            client.publish(sp.stamps[k], ff.motor_positions[k], ff.motor_velocities[k],
+                           ff.motor_torques[k])
+        client.wait_for(lambda: len(client.got['legs']) >= len(sp), WAIT_TIMEOUT_S,
+                        f'{len(sp)} outputs', sim.log)
+    finally:
+        assert sim.stop() == 0
+    assert "from the plant's start pose" not in sim.final_log
+    _, length, rate, _ = _arrays(client.got['legs'])
+    r = simulate(sp, PARAMS)
+    np.testing.assert_allclose(length, r.leg_lengths, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(rate, r.leg_rates, rtol=0, atol=1e-8)
+    # not what a start at rest gives: that run is micrometres away (a start-up transient)
+    at_rest = simulate(sp, PARAMS, start_at_rest=True)
+    assert np.abs(length - at_rest.leg_lengths).max() > 1e-6
 
 
 def test_help_prints_the_parameters_and_starts_nothing():

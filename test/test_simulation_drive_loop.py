@@ -55,3 +55,21 @@ def test_before_a_reference_the_drives_hold_the_start_angles():
     np.testing.assert_array_equal(loop.reference[1], np.zeros(6))
     with pytest.raises(ValueError, match='finite'):
         loop.set_reference([np.nan] * 6, np.zeros(6), np.zeros(6))
+
+
+def test_start_at_a_motor_command_is_the_setpoints_state():
+    """start_at(theta, omega): the pose and twist whose legs give them (a round trip)."""
+    from stewart_dynamics.tools.simulation.trajectories import rotating_trajectory
+
+    params = PlatformParameters.default()
+    sp = rotating_trajectory(1000.0, 1.0).select(slice(700, 701))
+    assert np.abs(sp.values[0, 7:13]).max() > 0.05  # moving: a twist to recover
+    ff = PlatformModel(params).inverse_dynamics(*sp.model_inputs())
+    loop = DriveLoop(params, default_gains(params), [0.0, 0.0, 0.78], [0.0, 0.0, 0.0, 1.0])
+    loop.start_at(ff.motor_positions[0], ff.motor_velocities[0])
+    state = loop.plant.read()
+    np.testing.assert_allclose(state.position, sp.position[0], rtol=0, atol=1e-11)
+    assert abs(abs(state.orientation @ sp.orientation[0]) - 1.0) < 1e-12
+    np.testing.assert_allclose(state.motor_positions, ff.motor_positions[0], rtol=1e-12)
+    np.testing.assert_allclose(state.motor_velocities, ff.motor_velocities[0], rtol=1e-9,
+                               atol=1e-9)

@@ -17,6 +17,11 @@ The node's ROS parameters:
   ``default_gains`` (20 Hz, critically damped). ``feedforward`` (bool, true): false drops tau_ff.
 * ``initial_position`` [m] (3) and ``initial_orientation`` (x, y, z, w) (4): the start pose, at
   rest (default: the paper trajectory's start, ``(0, 0, 0.78)`` and Bryan angles (15, 10, 5) deg).
+* ``start`` (string): ``first_command`` (default) - in lock-step, the plant is put in the state
+  of the first command: the pose from the forward kinematics of its leg lengths (from the start
+  pose as the guess), the twist from its rates, as ``simulate`` starts at the first setpoint, so
+  no start-up transient; ``pose`` - it stays at the start pose, at rest. In wall mode the plant
+  always starts at the start pose (it runs before any command).
 * ``clock`` (string): ``wall`` - a wall timer at ``rate_hz`` steps the plant by ``1 / rate_hz``
   each tick (real time) and the messages carry the node's clock; ``feedforward`` - each
   ``motors/feedforward`` message steps the plant from the previous message's stamp to its own
@@ -100,6 +105,8 @@ class StewartSimNode(Node):
         from stewart_dynamics.tools.trajectory import HOME_POSITION
 
         p = self._declare_parameters(HOME_POSITION)
+        if p['start'] not in ('first_command', 'pose'):
+            raise ValueError(f"start must be 'first_command' or 'pose', got {p['start']!r}")
         if p['clock'] not in ('wall', 'feedforward'):
             raise ValueError(f"clock must be 'wall' or 'feedforward', got {p['clock']!r}")
         if not (math.isfinite(p['rate_hz']) and p['rate_hz'] > 0):
@@ -119,6 +126,7 @@ class StewartSimNode(Node):
         self.leg_names = list(self.params.joint_names)
         self.frame_id = self.params.base_frame
         self.lockstep = p['clock'] == 'feedforward'
+        self.start_at_first_command = self.lockstep and p['start'] == 'first_command'
         self.period_ns = int(round(1e9 / p['rate_hz']))
         self.last_stamp_ns: Optional[int] = None
         self.ticks = 0
@@ -171,6 +179,7 @@ class StewartSimNode(Node):
             ('rate_hz', 1000.0, float),
             ('publish_clock', False, bool),
             ('queue_depth', 1000, int),
+            ('start', 'first_command', str),
         )
         values = {}
         for name, default, kind in table:
@@ -234,7 +243,12 @@ class StewartSimNode(Node):
             )
             return
         self.commands += 1
-        if self.commands == 1:
+        if self.commands == 1 and self.start_at_first_command:
+            try:
+                self.loop.start_at(ref[0], ref[1])
+            except ValueError as exc:
+                raise ValueError(f'the plant cannot start at the first command: {exc}') from None
+        elif self.commands == 1:
             self._first_command(ref[0])
         if not self.lockstep:
             self.loop.set_reference(*ref)

@@ -126,6 +126,9 @@ def node_overrides(
     """
     Return the plant node's ``-p`` overrides: file, lock-step, feedforward, gains, start pose.
 
+    The plant starts at rest at the start pose (``start:=pose``: exactly the pose given, so that
+    the loop equals ``simulate(..., start_at_rest=True)`` to round-off).
+
     ``gains``: a :class:`~stewart_dynamics.tools.simulation.drives.ServoGains` with one kp
     [N m/rad] and one kd [N m s/rad] for the six drives. The start pose is the first setpoint's
     position [m] and orientation (x, y, z, w) in R_b. Floats are written with ``repr`` (exact).
@@ -140,6 +143,7 @@ def node_overrides(
         f'feedforward:={"true" if feedforward else "false"}',
         f'kp:={float(kp[0])!r}',
         f'kd:={float(kd[0])!r}',
+        'start:=pose',
         f'initial_position:=[{", ".join(repr(float(v)) for v in p)}]',
         f'initial_orientation:=[{", ".join(repr(float(v)) for v in q)}]',
     ]
