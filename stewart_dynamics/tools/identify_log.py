@@ -335,11 +335,16 @@ def write_parameters(path, template_path, params: PlatformParameters, header=())
     The ``stewart_feedforward: ros__parameters:`` section (or the wildcard section the template
     uses) gets every model parameter as nested keys (``geometry: base_anchors:``); the other
     parameters of the template stay; ``header`` lines become ``#`` comments on top (the
-    template's own comments are not kept). Written to a temporary file then renamed.
+    template's own comments are not kept). Written to a temporary file then renamed; an existing
+    directory at ``path`` is refused
+    (:class:`~stewart_dynamics.tools.replay_output.OutputPathError`).
     """
     import yaml
 
+    from stewart_dynamics.tools.replay_output import check_output_path
+
     path = Path(path)
+    check_output_path(path, [], file_output=True)
     doc = yaml.safe_load(Path(template_path).read_text())
     key = next((k for k in (NODE_NAME, '/' + NODE_NAME, '/**/' + NODE_NAME, '/**')
                 if isinstance(doc.get(k), dict)), NODE_NAME)

@@ -6,14 +6,15 @@ Where a replay's outputs go: the output bag, encoded in batches, and the rule th
 and writes the payloads as they are (:meth:`~stewart_dynamics.tools.bags.BagWriter.write_rows`),
 one row per setpoint in stamp order, so that the output bag is written as the replay goes and
 nothing accumulates. :func:`check_output_path` refuses an output that would replace or sit inside
-an input (the writer replaces what is at its path when it closes).
+an input (the writer replaces what is at its path when it closes); every verb that writes checks
+its output with it.
 """
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Iterable, List, Tuple
+from typing import Iterable, List, Optional, Tuple
 
 import numpy as np
 
@@ -42,27 +43,38 @@ class OutputPathError(ToolError):
     """An output path that is an input, inside one or contains one (one line, exit 2)."""
 
 
+def _same_file(a: Path, b: Path) -> bool:
+    if a == b:
+        return True
+    if a.exists() and b.exists():
+        try:
+            return os.path.samefile(a, b)
+        except OSError:
+            return False
+    return False
+
+
 def _real(path: PathLike) -> Path:
     return Path(os.path.realpath(os.path.abspath(os.fspath(path))))
 
 
-def check_output_path(output: PathLike, inputs: Iterable[PathLike]) -> None:
+def check_output_path(
+    output: PathLike, inputs: Iterable[Optional[PathLike]], file_output: bool = False
+) -> None:
     """
     Refuse ``output`` if it is one of ``inputs``, lies inside one or contains one.
 
     Paths are compared after resolving symbolic links (and, for existing files, by identity, so a
-    hard link is the same file). Raises :class:`OutputPathError`; nothing is touched.
+    hard link is the same file); an input that is None is skipped. With ``file_output`` (the
+    output is one file, e.g. a parameter file) an existing directory at ``output`` is refused too.
+    Raises :class:`OutputPathError`; nothing is touched.
     """
     out = _real(output)
     for inp in inputs:
+        if inp is None:
+            continue
         src = _real(inp)
-        same = out == src
-        if not same and out.exists() and src.exists():
-            try:
-                same = os.path.samefile(out, src)
-            except OSError:
-                same = False
-        if same:
+        if _same_file(out, src):
             raise OutputPathError(f'output {output} is the input {inp}: refused (input untouched)')
         if src in out.parents:
             raise OutputPathError(
@@ -72,6 +84,10 @@ def check_output_path(output: PathLike, inputs: Iterable[PathLike]) -> None:
             raise OutputPathError(
                 f'output {output} contains the input {inp}: refused (input untouched)'
             )
+    if file_output and out.is_dir():
+        raise OutputPathError(
+            f'output {output} is an existing directory, not a file: refused (untouched)'
+        )
 
 
 def output_topics(

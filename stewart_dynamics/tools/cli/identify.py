@@ -22,7 +22,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         'the drive kinematics, taken as known. Prints per base parameter the estimate, its '
         "standard deviation and START's value, the RMS residual on the log (and on --validate), "
         'and warnings for a poor excitation or large uncertainties; writes START with the '
-        'identified values to --output.',
+        'identified values to --output. An output that is START, the log or the --validate log, '
+        'inside one or containing one, or an existing directory, is refused.',
     )
     p.add_argument('log', help='bag (rosbag2 directory or .mcap) of joint states')
     p.add_argument('--params', required=True, help='START: ROS 2 parameter file of the node')
@@ -61,7 +62,9 @@ def run(args: argparse.Namespace) -> int:
     """Identify, print the table and the residuals, write the parameter file."""
     from stewart_dynamics.tools.errors import ToolError
     from stewart_dynamics.tools.identify_log import identify_bag, write_parameter_file
+    from stewart_dynamics.tools.replay_output import check_output_path
 
+    check_output_path(args.output, [args.params, args.log, args.validate], file_output=True)
     if not args.low_speed_factor >= 0.0 or (args.hac_bandwidth is not None
                                             and not args.hac_bandwidth >= 0.0):
         raise ToolError('--low-speed-factor and --hac-bandwidth must be >= 0')

@@ -34,16 +34,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add the ``trajectory`` verb to the subcommands ``sub``."""
     t = sub.add_parser(
         'trajectory',
-        help="write the paper's section 8 setpoint stream as a bag",
+        help="write the paper's section 8 setpoint stream (or an excitation) as a bag",
         description='Write the section 8 trajectory (constant orientation Rx(15)Ry(10)Rz(5) deg, '
         'figure-of-eight around p_C = [0, 0, 0.78] m with quintic timing; docs/tools.md) to a '
-        'bag, block by block (bounded memory for any duration).',
+        'bag, block by block (bounded memory for any duration), or with --profile excitation a '
+        'multi-sine for identification. --output is required unless every option is default '
+        "(the package's own bag); an output that is the --params file, inside it or containing "
+        'it is refused.',
     )
     t.add_argument(
         '--output',
         '-o',
-        default=str(default_file('bags/paper_trajectory')),
-        help='rosbag2 directory, or a bare .mcap file if it ends in .mcap (default: %(default)s)',
+        help='rosbag2 directory, or a bare .mcap file if it ends in .mcap; required unless every '
+        'other option has its default (--profile paper, rate, duration, frame id, message), '
+        f"which rewrites the package's own bag {_default_output()} as it is",
     )
     t.add_argument(
         '--rate',
@@ -55,7 +59,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         '--duration',
         type=positive,
         default=DEFAULT_DURATION_S,
-        help='duration [s] (default: %(default)g); rate*duration+1 setpoints',
+        help='duration [s] (default: %(default)g); paper: round(rate*duration)+1 setpoints (both '
+        'ends), excitation: round(rate*duration) (periodic: the end is the start, not repeated)',
     )
     t.add_argument(
         '--frame-id', default=DEFAULT_FRAME_ID, help='header.frame_id (default: %(default)s)'
@@ -95,10 +100,47 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     t.set_defaults(func=run)
 
 
+def _default_output() -> str:
+    """Return the package's own setpoint bag, ``bags/paper_trajectory``."""
+    return str(default_file('bags/paper_trajectory'))
+
+
+def _output(args: argparse.Namespace) -> str:
+    """
+    Return ``--output``, or the package's bag when every option that shapes the bag is default.
+
+    Without ``--output`` only the package's own bag (``--profile paper``, default rate, duration,
+    frame id and message) may be written, and it is then the same bag; anything else is refused
+    (:class:`CliError`), so a default never replaces the package's bag with another stream.
+    """
+    if args.output is not None:
+        return args.output
+    changed = [
+        option
+        for option, value, default in (
+            ('--profile', args.profile, 'paper'),
+            ('--rate', args.rate, DEFAULT_RATE_HZ),
+            ('--duration', args.duration, DEFAULT_DURATION_S),
+            ('--frame-id', args.frame_id, DEFAULT_FRAME_ID),
+            ('--message', args.message, 'three-topics'),
+        )
+        if value != default
+    ]
+    if changed:
+        raise CliError(
+            f'--output is required with {", ".join(changed)} (without it, only the default '
+            f'paper trajectory is written, to {_default_output()})'
+        )
+    return _default_output()
+
+
 def run(args: argparse.Namespace) -> int:
     """Write the bag and say how many setpoints it holds."""
     from stewart_dynamics.tools.live import write_setpoint_blocks
+    from stewart_dynamics.tools.replay_output import check_output_path
 
+    output = _output(args)
+    check_output_path(output, [args.params])
     p = args.points_per_message
     note = ''
     try:
@@ -118,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
             count[0] += len(b)
             yield b
 
-    out = write_setpoint_blocks(Path(args.output), counted(), args.message, p)
+    out = write_setpoint_blocks(Path(output), counted(), args.message, p)
     print(
         f'trajectory: {count[0]} setpoints at {args.rate:g} Hz over {args.duration:g} s -> {out}'
     )

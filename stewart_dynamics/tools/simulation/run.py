@@ -26,6 +26,7 @@ from stewart_dynamics.feedforward.checks import input_rejections
 from stewart_dynamics.feedforward.setpoints import SetpointBatch
 from stewart_dynamics.tools import bags
 from stewart_dynamics.tools.params import load_config
+from stewart_dynamics.tools.replay_output import check_output_path
 from stewart_dynamics.tools.simulation.simulate import (
     SensorNoise,
     simulate,
@@ -97,9 +98,13 @@ def simulate_bag(
     ``noise`` as :func:`simulate`. ``output=None`` writes nothing. Raises
     :class:`~stewart_dynamics.tools.bags.BagError` (bad bag),
     :class:`~stewart_dynamics.tools.params.ParameterFileError` (bad file) and
-    :class:`SimulationError` (a refused setpoint, a diverging run); nothing is left at ``output``
-    on error.
+    :class:`SimulationError` (a refused setpoint, a diverging run) and
+    :class:`~stewart_dynamics.tools.replay_output.OutputPathError` (``output`` is the input bag or
+    a parameter file, inside one or containing one: nothing is read or written); nothing is left
+    at ``output`` on error.
     """
+    if output is not None:
+        check_output_path(output, [input_path, model_file, plant_file])
     model = load_config(model_file).params
     plant = model if plant_file is None else load_config(plant_file).params
     raw = bags.read_setpoints(input_path, namespace)
