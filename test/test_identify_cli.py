@@ -22,6 +22,7 @@ deviations are Newey-West's (the residuals of a 500 Hz log are correlated in tim
 """
 
 from pathlib import Path
+import re
 import time
 
 import numpy as np
@@ -316,8 +317,44 @@ def test_poor_excitation_is_reported(files, tmp_path, capsys):
     out = tmp_path / 'poor.yaml'
     assert main(['identify', str(log), '--params', str(start), '--output', str(out)]) == 0
     printed = capsys.readouterr().out
-    assert 'warning: poor excitation: condition number' in printed
     assert 'POORLY EXCITED' in out.read_text()
+    warnings = [line for line in printed.splitlines() if line.startswith('warning: ')]
+    # Each fact once: one poor-excitation warning, with every reason and what to do.
+    poor = [w for w in warnings if 'poor excitation' in w]
+    assert len(poor) == 1, warnings
+    assert sum('condition number' in w for w in warnings) <= 1, warnings
+    assert poor[0].endswith('To fix it, record an excitation: stewart-dynamics trajectory '
+                            f'--profile excitation --params {start} --output BAG, run it on the '
+                            'machine and identify from that log'), poor[0]
+    report = identify_bag(log, start)
+    r = report.result
+    assert r.poorly_excited and r.named is not None
+    for reason in r.excitation_warnings:
+        assert reason in poor[0]
+    # Each base parameter is named by one warning at most: the poor-excitation one (``named``),
+    # its own standard-deviation warning or the list of those held at START.
+    for k, label in enumerate(r.base.labels):
+        word = re.compile(rf'(?<![\w.]){re.escape(label)}(?![\w.])')
+        mine = [w for w in warnings if word.search(w)]
+        assert len(mine) <= 1, (label, mine)
+        assert bool(r.named[k]) == bool(mine and mine[0] == poor[0]), (label, mine)
+        if not r.determined[k]:
+            assert mine and 'held at START' in mine[0], (label, mine)
+    # The table's rel column and the warnings share one denominator: max(|estimate|, size).
+    rows = {line[:52].strip(): line[52:].split() for line in r.table().splitlines()[1:-1]}
+    assert r.table().splitlines()[-1] == 'rel: std / max(|estimate|, plausible size)'
+    for k, label in enumerate(r.base.labels):
+        if r.determined[k]:
+            rel = 100 * r.std[k] / max(abs(r.estimate[k]), r.scale[k])
+            assert rows[label][2] == f'{rel:.2f}%', (label, rows[label])
+        else:
+            assert rows[label][2] == 'START'
+    for w in warnings:
+        if ': standard deviation ' in w:
+            label = w[len('warning: '):w.index(': standard deviation')]
+            k = r.base.labels.index(label)
+            shown = float(w.split(' is ')[1].split(' %')[0])
+            assert shown == pytest.approx(float(rows[label][2][:-1]), rel=5e-3), w
 
 
 def _bad_bag(path, stamps, names=None, values=None):

@@ -47,6 +47,7 @@ from stewart_dynamics.tools.errors import ToolError
 __all__ = [
     'RATE_TOLERANCE',
     'RELATIVE_STD_WARNING',
+    'EXCITATION_ADVICE',
     'LogError',
     'JointLog',
     'read_joint_log',
@@ -66,6 +67,10 @@ RATE_TOLERANCE = 0.05
 #: its estimate and its plausible size (``parameter_scales``; a product of inertia that is zero
 #: has no relative uncertainty) is named in a warning.
 RELATIVE_STD_WARNING = 0.2
+#: What to do about a poor excitation (``{start}``: the START file).
+EXCITATION_ADVICE = ('To fix it, record an excitation: stewart-dynamics trajectory --profile '
+                     'excitation --params {start} --output BAG, run it on the machine and '
+                     'identify from that log')
 MOTOR_TOPIC = 'motors/joint_states'
 LEG_TOPIC = 'legs/joint_states'
 _JOINT_STATE = 'sensor_msgs/msg/JointState'
@@ -294,20 +299,26 @@ def identify_bag(log_path, start_path, namespace: str = '', validate=None, hold:
     log = held_to_midpoints(raw) if hold == 'zoh' else raw
     if result.consistent is None:
         raise LogError(f'{log_path}: no physically consistent parameter set fits the log')
-    warnings = list(result.excitation_warnings)
+    warnings = []
     if result.poorly_excited:
-        warnings.insert(0, f'poor excitation: condition number {result.condition:.4g} '
-                        f'(bound {identification.POOR_EXCITATION_CONDITION:g}), rank '
-                        f'{result.base.rank} of {result.structural.rank}')
+        warnings.append(f'poor excitation: {"; ".join(result.excitation_warnings)}. '
+                        f'{EXCITATION_ADVICE.format(start=start_path)}')
+    named = (np.zeros(result.base.rank, dtype=bool) if result.named is None
+             else result.named)
+    held = []
     for k, label in enumerate(result.base.labels):
         size = max(abs(result.estimate[k]), result.scale[k])
+        if named[k]:
+            continue  # in the poor-excitation warning
         if result.determined[k] and result.std[k] > RELATIVE_STD_WARNING * size:
             warnings.append(f'{label}: standard deviation {result.std[k]:.3g} is '
                             f'{100 * result.std[k] / size:.3g} % of max(|estimate|, plausible '
                             f'size {result.scale[k]:.3g}) (above '
                             f'{100 * RELATIVE_STD_WARNING:g} %)')
         elif not result.determined[k]:
-            warnings.append(f'{label}: not determined by the log, held at START')
+            held.append(label)
+    if held:
+        warnings.append(f'not determined by the log, held at START: {", ".join(held)}')
     fit = predict_log(result.consistent, log, start)
     vlog = vpred = None
     if validate is not None:

@@ -303,7 +303,7 @@ def identify_states(
         warnings.append(f'rank {base.rank} below the structural rank {structural.rank}: the log '
                         f'does not excite {", ".join(lost) or "some combinations"}')
     if fit.condition > poor_condition:
-        warnings.append(f'condition number {fit.condition:.3g} above {poor_condition:g}')
+        warnings.append(f'condition number {fit.condition:.4g} above {poor_condition:g}')
     essential = np.array([names[i].split('.')[0] in ('platform', 'drive')
                           for i in base.independent])
     lost = np.flatnonzero(essential & ~fit.free)
@@ -341,6 +341,7 @@ def identify_states(
         ols_std=fit.ols_std, hac_bandwidth=fit.bandwidth,
         excluded_rows=int(n * 6 - counts.sum()), rows=int(counts.sum()), kept=keep,
         branch_rows=int(np.sum(given_keep & ~keep)),
+        named=essential & (~fit.free | np.isin(np.arange(fit.std.size), poor)),
     )
 
 

@@ -65,6 +65,8 @@ class IdentificationResult:
       :func:`identify_states` on given states); ``kept`` (n, 6) bool the rows of the fit among
       the ``used`` samples, ``branch_rows`` how many of the excluded ones were left out for a
       change of the efficiency branch within their window.
+    * ``named`` (r,) bool: the base parameters the excitation warnings name (a platform or drive
+      parameter not determined, or determined poorly), None when unknown.
     """
 
     kind: str
@@ -105,6 +107,7 @@ class IdentificationResult:
     low_speed: float | None = None
     kept: np.ndarray | None = None
     branch_rows: int = 0
+    named: np.ndarray | None = None
 
     def summary(self) -> dict:
         """
@@ -159,8 +162,10 @@ class IdentificationResult:
         Return the base parameters as a plain-text table.
 
         One row per base parameter: label, estimate, standard deviation, relative standard
-        deviation (``START`` where the log does not determine it), START's value, the consistent
-        set's value, unit.
+        deviation ``rel`` = std / max(|estimate|, plausible size ``scale``) (``START`` where the
+        log does not determine it: held at START's value), START's value, the consistent set's
+        value, unit; then a line saying what ``rel`` is. The plausible size keeps ``rel`` finite
+        and meaningful for a parameter that is zero (a product of inertia, a centred mass).
         """
         unit = {p.name: p.unit for p in regressor.TORQUE_PARAMETERS}
         rows = [f'{"base parameter":52s} {"estimate":>12s} {"std":>10s} {"rel":>8s} '
@@ -168,7 +173,7 @@ class IdentificationResult:
         for k, label in enumerate(self.base.labels):
             est, sd = self.estimate[k], self.std[k]
             if self.determined[k]:
-                rel = f'{100 * sd / abs(est):7.2f}%' if est != 0 else '     inf'
+                rel = f'{100 * sd / max(abs(est), self.scale[k]):7.2f}%'
                 sd_text = f'{sd:10.3g}'
             else:
                 rel, sd_text = '   START', '         -'
@@ -176,6 +181,7 @@ class IdentificationResult:
             name = self.names[self.base.independent[k]]
             rows.append(f'{label[:52]:52s} {est:12.6g} {sd_text} {rel} '
                         f'{self.start[k]:12.6g} {cons:>12s} {unit[name]}')
+        rows.append('rel: std / max(|estimate|, plausible size)')
         return '\n'.join(rows)
 
     def method(self) -> str:
