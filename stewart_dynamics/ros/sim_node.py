@@ -43,6 +43,7 @@ from typing import Any, Optional, Sequence
 
 from geometry_msgs.msg import PoseStamped
 import numpy as np
+from rclpy import logging as rclpy_logging
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -274,7 +275,8 @@ class StewartSimNode(Node):
 
     def destroy_node(self) -> None:
         """Log what the plant did (commands, refusals, lock-step gaps), then destroy the node."""
-        self.get_logger().info(
+        # after SIGINT the context is shut down: a logger of its own, not the node's (rosout)
+        rclpy_logging.get_logger(SIM_NODE_NAME).info(
             f'plant stopped: {self.commands} commands followed, {self.refused} refused, '
             f'{self.gaps} lock-step gaps, {self.loop.steps} plant steps'
         )
