@@ -275,8 +275,8 @@ class StewartSimNode(Node):
 
     def destroy_node(self) -> None:
         """Log what the plant did (commands, refusals, lock-step gaps), then destroy the node."""
-        # after SIGINT the context is shut down: a logger of its own, not the node's (rosout)
-        rclpy_logging.get_logger(SIM_NODE_NAME).info(
+        # after SIGINT the context is shut down: a logger not tied to the node (its rosout fails)
+        rclpy_logging.get_logger(f'{SIM_NODE_NAME}_summary').info(
             f'plant stopped: {self.commands} commands followed, {self.refused} refused, '
             f'{self.gaps} lock-step gaps, {self.loop.steps} plant steps'
         )
