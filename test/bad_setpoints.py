@@ -151,6 +151,16 @@ def printed_counts(text):
     }
 
 
+def printed_events(text):
+    """Return the stream events of the line ``  stream events: late_points 3, ...`` in text."""
+    import re
+
+    m = re.search(r'^\s+stream events: (.*)$', text, re.MULTILINE)
+    if m is None:
+        return {}
+    return {k: int(n) for k, n in (item.split() for item in m.group(1).split(', '))}
+
+
 def leg_rows(text):
     """Return the six sizing rows printed in ``text`` as {leg: [six numbers]}."""
     import re

@@ -19,6 +19,7 @@ from bad_setpoints import (
     EXPECTED_COUNTS,
     nonzero,
     printed_counts,
+    printed_events,
 )
 import numpy as np
 import pytest
@@ -138,6 +139,9 @@ def test_parity_of_replay_and_play_with_bad_setpoints(tmp_path, capsys):
     assert printed_counts(live_text) == printed_counts(offline_text) == EXPECTED_COUNTS, (
         live_text + offline_text
     )
+    # the trajectory's points, stamped in the past, are due on arrival both live and offline
+    assert printed_events(live_text) == printed_events(offline_text) == {'late_points': 11}, (
+        live_text + offline_text)  # every point of the message, the 2 malformed ones included
     live_ff, offline_ff = bags.read_feedforward(live), bags.read_feedforward(offline)
     assert len(set(live_ff.stamps.tolist())) == len(live_ff)  # each answered once
     assert sorted(live_ff.stamps.tolist()) == offline_ff.stamps.tolist() == answered

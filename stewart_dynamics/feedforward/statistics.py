@@ -237,20 +237,27 @@ class ReportTotals:
     The totals a report (:meth:`FeedforwardStatistics.report`) carries, read back from its values.
 
     ``published`` and ``pending`` setpoints; ``counts``: ``{'rejected.<reason>': n,
-    'dropped.<reason>': n}`` as :meth:`FeedforwardStatistics.counts` returns them.
+    'dropped.<reason>': n}`` as :meth:`FeedforwardStatistics.counts` returns them; ``events``:
+    the stream events (:data:`STREAM_EVENTS`) the report carries.
     """
 
     published: int
     pending: int
     counts: Dict[str, int]
+    events: Dict[str, int] = field(default_factory=dict)
 
     def minus(self, baseline: 'ReportTotals') -> 'ReportTotals':
         """Return what happened since ``baseline`` (``pending`` stays the current one)."""
-        keys = list(self.counts) + [k for k in baseline.counts if k not in self.counts]
+
+        def since(now: Dict[str, int], then: Dict[str, int]) -> Dict[str, int]:
+            keys = list(now) + [k for k in then if k not in now]
+            return {k: now.get(k, 0) - then.get(k, 0) for k in keys}
+
         return ReportTotals(
             self.published - baseline.published,
             self.pending,
-            {k: self.counts.get(k, 0) - baseline.counts.get(k, 0) for k in keys},
+            since(self.counts, baseline.counts),
+            since(self.events, baseline.events),
         )
 
 
@@ -267,6 +274,13 @@ def report_totals(values: Iterable[Tuple[str, str]]) -> Optional[ReportTotals]:
         counts = {
             k: int(v) for k, v in table.items() if k.startswith(('rejected.', 'dropped.'))
         }
+        events = {k: int(table[k]) for k in STREAM_EVENTS if k in table}
     except (KeyError, ValueError):
         return None
-    return ReportTotals(published, pending, counts)
+    return ReportTotals(published, pending, counts, events)
+
+
+def events_line(events: Dict[str, int]) -> Optional[str]:
+    """Return ``'  stream events: late_points 3, ...'`` of the non-zero ``events``, or None."""
+    nonzero = [f'{k} {n}' for k, n in events.items() if n]
+    return f'  stream events: {", ".join(nonzero)}' if nonzero else None

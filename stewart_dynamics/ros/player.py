@@ -32,7 +32,7 @@ import numpy as np
 
 from stewart_dynamics.core.parameters import NODE_NAME
 from stewart_dynamics.feedforward import stamps, topics
-from stewart_dynamics.feedforward.statistics import report_totals, ReportTotals
+from stewart_dynamics.feedforward.statistics import events_line, report_totals, ReportTotals
 from stewart_dynamics.tools import bags
 from stewart_dynamics.tools.bags.container import PathLike
 from stewart_dynamics.tools.errors import LiveError
@@ -121,6 +121,8 @@ class PlayReport:
                 + ('' if self.settled else ' (did not settle within the grace: may be partial)')
             )
             lines += [f'  {k}: {n}' for k, n in self.reasons().items()]
+            events = events_line(t.events)
+            lines += [events] if events else []
         lines.append(
             f'  unanswered (refused, dropped or lost): {len(self.unanswered)}'
             + (f', first {stamps.format_ns(self.unanswered[0])}' if self.unanswered else '')

@@ -236,6 +236,7 @@ class StreamReplay:
         """Return the :class:`ReplaySummary` of what was fed and what ``collect`` took."""
         out = collect.summary(self.messages, self.setpoints, self.counts(), self.examples)
         out.input_bytes = self.input_bytes
+        out.events = dict(self.pipeline.statistics.events)
         return out
 
 

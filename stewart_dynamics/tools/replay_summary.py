@@ -18,6 +18,7 @@ import numpy as np
 
 from stewart_dynamics.feedforward.pipeline import Outputs
 from stewart_dynamics.feedforward.stamps import NS_PER_S
+from stewart_dynamics.feedforward.statistics import events_line
 from stewart_dynamics.tools.sizing import (
     LegSizing,
     MotorSizing,
@@ -82,7 +83,10 @@ class ReplaySummary:
     key -> count; ``examples``: key -> the first refusal's detail; ``sizing_rows``: the actuator
     sizing of the published setpoints; ``output``: the bag written, if any; ``warnings``: what the
     bag reader reported (an unfinished file: how much was recovered); ``seconds``, ``input_bytes``:
-    wall time and payload bytes read (the throughput line). When the outputs were kept:
+    wall time and payload bytes read (the throughput line); ``events``: the stream events
+    (``late_points``, ``replaced_points``, ``stream_restarts``, ``clock_jumps``, the /diagnostics
+    keys of :data:`~stewart_dynamics.feedforward.statistics.STREAM_EVENTS`). When the outputs were
+    kept:
     ``stamps`` (M,) int64 [ns] of the published setpoints in publishing order (strictly
     increasing), with the model's ``lengths``, ``rates``, ``accelerations``, ``forces`` (M, 6) [m,
     m/s, m/s^2, N] and ``condition`` (M,); else these are empty.
@@ -105,6 +109,7 @@ class ReplaySummary:
     warnings: List[str] = field(default_factory=list)
     seconds: float = 0.0
     input_bytes: int = 0
+    events: Dict[str, int] = field(default_factory=dict)
 
     @property
     def published(self) -> int:
@@ -155,6 +160,8 @@ class ReplaySummary:
         ]
         for key, n in self.reasons().items():
             lines.append(f'  {key}: {n} (first: {self.examples.get(key, "")})')
+        events = events_line(self.events)
+        lines += [events] if events else []
         return '\n'.join(lines + sizing_table(self.sizing()))
 
     def throughput(self, title: str = 'replay') -> str:
