@@ -84,17 +84,57 @@ class Driver:
             time.sleep(0.05)
         return False
 
-    def run(self, rate: float, n: int, record: bool, out: dict) -> None:
-        """Publish ``n`` setpoints at ``rate`` Hz (absolute deadlines; sleep, no busy-wait)."""
-        pose, twist, accel = self.msgs
-        pp, tp, ap = self.pubs
+    def _setpoints(self, rate: float, n: int, out: dict):
+        """
+        Yield ``(stamp_ns, sec, nsec, values)`` of ``n`` setpoints at ``rate`` Hz, on deadlines.
+
+        Absolute deadlines, sleep (no busy-wait); a deadline missed by more than a period counts in
+        ``out['late']``, and ``out['elapsed_ns']`` is set when the generator ends. ``values``: the
+        0.5 Hz sine (10 mm heave, 0.02 rad yaw, valid near home) as z [m], the quaternion's z and
+        w, v_z [m/s], omega_z [rad/s], a_z [m/s^2], alpha_z [rad/s^2].
+        """
         period = NS / rate
         mono, sleep = time.monotonic_ns, time.sleep
-        w = 2 * math.pi * 0.5  # 0.5 Hz sine: 10 mm heave, 0.02 rad yaw (valid near home)
+        w = 2 * math.pi * 0.5
         A, Y = 0.01, 0.02
         stamp0 = max(time.time_ns(), self.last_stamp + NS // 1000)
         t0 = mono() + 1_000_000
         late = 0
+        try:
+            for k in range(n):
+                if self.stop_event.is_set():
+                    break
+                deadline = t0 + int(k * period)
+                d = deadline - mono()
+                if d > 0:
+                    sleep(d / NS)
+                elif -d > period:
+                    late += 1
+                stamp_ns = stamp0 + int(k * period)
+                t = (stamp_ns - stamp0) / NS
+                s, c = math.sin(w * t), math.cos(w * t)
+                sec, nsec = divmod(stamp_ns, NS)
+                yaw = Y * s
+                yield stamp_ns, sec, nsec, (
+                    0.78 + A * s,
+                    math.sin(yaw / 2),
+                    math.cos(yaw / 2),
+                    A * w * c,
+                    Y * w * c,
+                    -A * w * w * s,
+                    -Y * w * w * s,
+                )
+                self.last_stamp = stamp_ns
+                self.count += 1
+        finally:
+            out['late'] = late
+            out['elapsed_ns'] = mono() - t0
+
+    def run(self, rate: float, n: int, record: bool, out: dict) -> None:
+        """Publish ``n`` setpoints at ``rate`` Hz (:meth:`_setpoints`), three messages each."""
+        pose, twist, accel = self.msgs
+        pp, tp, ap = self.pubs
+        mono = time.monotonic_ns
         pub_max = pub_slow = 0
         sent = self.sent
         raw = self.raw
@@ -104,30 +144,8 @@ class Driver:
             targets = list(zip((b0, b0, b0, b1, b1, b2, b2), self.offsets))
             pack_stamp = struct.Struct('<iI').pack_into
             pack_d = struct.Struct('<d').pack_into
-        for k in range(n):
-            if self.stop_event.is_set():
-                break
-            deadline = t0 + int(k * period)
-            d = deadline - mono()
-            if d > 0:
-                sleep(d / NS)
-            elif -d > period:
-                late += 1
-            stamp_ns = stamp0 + int(k * period)
-            t = (stamp_ns - stamp0) / NS
-            s, c = math.sin(w * t), math.cos(w * t)
-            sec, nsec = divmod(stamp_ns, NS)
-            yaw = Y * s
+        for stamp_ns, sec, nsec, vals in self._setpoints(rate, n, out):
             if raw:
-                vals = (
-                    0.78 + A * s,
-                    math.sin(yaw / 2),
-                    math.cos(yaw / 2),
-                    A * w * c,
-                    Y * w * c,
-                    -A * w * w * s,
-                    -Y * w * w * s,
-                )
                 for b in bufs:
                     pack_stamp(b, 4, sec, nsec)
                 for (b, o), v in zip(targets, vals):
@@ -142,32 +160,21 @@ class Driver:
                     pub_max = t_end - t_first
                 if t_end - t_first > 2_000_000:
                     pub_slow += 1
-                if record:
-                    sent[stamp_ns] = t_last
-                self.last_stamp = stamp_ns
-                self.count += 1
-                continue
-            for m in self.msgs:
-                m.header.stamp.sec = sec
-                m.header.stamp.nanosec = nsec
-            pose.pose.position.z = 0.78 + A * s
-            pose.pose.orientation.z = math.sin(yaw / 2)
-            pose.pose.orientation.w = math.cos(yaw / 2)
-            twist.twist.linear.z = A * w * c
-            twist.twist.angular.z = Y * w * c
-            accel.accel.linear.z = -A * w * w * s
-            accel.accel.angular.z = -Y * w * w * s
-            pp.publish(pose)
-            tp.publish(twist)
-            t_last = mono()
-            ap.publish(accel)
+            else:
+                for m in self.msgs:
+                    m.header.stamp.sec = sec
+                    m.header.stamp.nanosec = nsec
+                pose.pose.position.z = vals[0]
+                pose.pose.orientation.z, pose.pose.orientation.w = vals[1], vals[2]
+                twist.twist.linear.z, twist.twist.angular.z = vals[3], vals[4]
+                accel.accel.linear.z, accel.accel.angular.z = vals[5], vals[6]
+                pp.publish(pose)
+                tp.publish(twist)
+                t_last = mono()
+                ap.publish(accel)
             if record:
                 sent[stamp_ns] = t_last
-            self.last_stamp = stamp_ns
-            self.count += 1
-        out['late'] = late
         out['pub_max_ns'], out['pub_slow'] = pub_max, pub_slow
-        out['elapsed_ns'] = mono() - t0
 
     def destroy(self) -> None:
         self.node.destroy_node()
@@ -220,46 +227,20 @@ class TrajectoryDriver(Driver):
             tf.rotation.z, tf.rotation.w = 0.0, 1.0
 
     def run(self, rate: float, n: int, record: bool, out: dict) -> None:
+        """Publish ``n`` setpoints at ``rate`` Hz (:meth:`_setpoints`), one message each."""
         (pub,) = self.pubs
         msg = self.msg
         tf = msg.points[0].transforms[0]
         vel, acc = msg.points[0].velocities[0], msg.points[0].accelerations[0]
-        period = NS / rate
-        mono, sleep = time.monotonic_ns, time.sleep
-        w = 2 * math.pi * 0.5
-        A, Y = 0.01, 0.02
-        stamp0 = max(time.time_ns(), self.last_stamp + NS // 1000)
-        t0 = mono() + 1_000_000
-        late = pub_max = pub_slow = 0
+        mono = time.monotonic_ns
+        pub_max = pub_slow = 0
         sent = self.sent
         raw = self.raw
         if raw:
             buf, offsets = self.buf, self.offsets
             pack_stamp = struct.Struct('<iI').pack_into
             pack_d = struct.Struct('<d').pack_into
-        for k in range(n):
-            if self.stop_event.is_set():
-                break
-            deadline = t0 + int(k * period)
-            d = deadline - mono()
-            if d > 0:
-                sleep(d / NS)
-            elif -d > period:
-                late += 1
-            stamp_ns = stamp0 + int(k * period)
-            t = (stamp_ns - stamp0) / NS
-            s, c = math.sin(w * t), math.cos(w * t)
-            sec, nsec = divmod(stamp_ns, NS)
-            yaw = Y * s
-            vals = (
-                0.78 + A * s,
-                math.sin(yaw / 2),
-                math.cos(yaw / 2),
-                A * w * c,
-                Y * w * c,
-                -A * w * w * s,
-                -Y * w * w * s,
-            )
+        for stamp_ns, sec, nsec, vals in self._setpoints(rate, n, out):
             if raw:
                 pack_stamp(buf, 4, sec, nsec)
                 for o, v in zip(offsets, vals):
@@ -268,12 +249,8 @@ class TrajectoryDriver(Driver):
             else:
                 msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
                 tf.translation.z, tf.rotation.z, tf.rotation.w = vals[0], vals[1], vals[2]
-                vel.linear.z, vel.angular.z, acc.linear.z, acc.angular.z = (
-                    vals[3],
-                    vals[4],
-                    vals[5],
-                    vals[6],
-                )
+                vel.linear.z, vel.angular.z = vals[3], vals[4]
+                acc.linear.z, acc.angular.z = vals[5], vals[6]
                 data = msg
             t_first = mono()
             pub.publish(data)
@@ -284,8 +261,4 @@ class TrajectoryDriver(Driver):
                 pub_slow += 1
             if record:
                 sent[stamp_ns] = t_first
-            self.last_stamp = stamp_ns
-            self.count += 1
-        out['late'] = late
         out['pub_max_ns'], out['pub_slow'] = pub_max, pub_slow
-        out['elapsed_ns'] = mono() - t0
