@@ -30,8 +30,7 @@ from rclpy.lifecycle import Node as LifecycleNode
 from stewart_dynamics.core.parameters import NODE_NAME
 from stewart_dynamics.feedforward.config import ALL_PARAMETERS, plain_value
 from stewart_dynamics.feedforward.reasons import REJECT_INACTIVE
-from stewart_dynamics.ros.node import FeedforwardNode, StartupError
-from stewart_dynamics.ros.runner import run_node
+from stewart_dynamics.ros.node import FeedforwardNode, run_feedforward_node, StartupError
 
 __all__ = ['FeedforwardLifecycleNode', 'main']
 
@@ -102,13 +101,7 @@ class FeedforwardLifecycleNode(FeedforwardNode, LifecycleNode):
 
 def main(args: Optional[Sequence[str]] = None) -> int:
     """Run ``feedforward_lifecycle_node`` (console script): 0 on SIGINT/SIGTERM."""
-    return run_node(
-        lambda: FeedforwardLifecycleNode(argv=sys.argv if args is None else args),
-        NODE_NAME,
-        (StartupError,),
-        args,
-        help_text=sys.modules[__name__].__doc__,
-    )
+    return run_feedforward_node(FeedforwardLifecycleNode, args, __doc__)
 
 
 if __name__ == '__main__':

@@ -53,7 +53,7 @@ from stewart_dynamics.ros.playout import TimedPlayout
 from stewart_dynamics.ros.runner import run_node
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-__all__ = ['FeedforwardNode', 'StartupError', 'ThrottledWarnings', 'main']
+__all__ = ['FeedforwardNode', 'StartupError', 'ThrottledWarnings', 'main', 'run_feedforward_node']
 
 #: Period of the /diagnostics message [s] (diagnostic_updater's default).
 DIAGNOSTICS_PERIOD_S = 1.0
@@ -186,6 +186,19 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
             self._motor_effort_pub,
             self._motor_current_pub,
         ) = publishers
+        #: The switched outputs: (publisher attribute, its ``outputs.NAME`` switch, its messages).
+        self._switched = (
+            ('_joint_state_pub', 'joint_state',
+             lambda o: self._outputs.joint_states(o.stamps, o.result)),
+            ('_effort_pub', 'effort_command',
+             lambda o: self._outputs.effort_commands(o.result)),
+            ('_motor_state_pub', 'motor_feedforward',
+             lambda o: self._outputs.motor_states(o.stamps, o.result)),
+            ('_motor_effort_pub', 'motor_effort_command',
+             lambda o: self._outputs.motor_effort_commands(o.result)),
+            ('_motor_current_pub', 'motor_current_command',
+             lambda o: self._outputs.motor_current_commands(o.result)),
+        )
         subscriptions = [
             self.create_subscription(
                 _MESSAGE_TYPES[topic],
@@ -249,17 +262,9 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
         cfg = self._pipeline.config
         subs = ', '.join(s.topic_name for s in list(subscriptions) + [self._trajectory_sub])
         off = {
-            id(pub): name
-            for pub, name, on in (
-                (self._joint_state_pub, 'joint_state', cfg.publish_joint_state),
-                (self._effort_pub, 'effort_command', cfg.publish_effort_command),
-                (self._motor_state_pub, 'motor_feedforward', cfg.publish_motor_feedforward),
-                (self._motor_effort_pub, 'motor_effort_command',
-                 cfg.publish_motor_effort_command),
-                (self._motor_current_pub, 'motor_current_command',
-                 cfg.publish_motor_current_command),
-            )
-            if not on
+            id(getattr(self, attr)): name
+            for attr, name, _ in self._switched
+            if not getattr(cfg, f'publish_{name}')
         }
         pubs = ', '.join(
             p.topic_name + (f' (off: outputs.{off[id(p)]})' if id(p) in off else '')
@@ -432,26 +437,11 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
         """Publish every row of ``out``; record the latency; log the refusals of the callback."""
         if len(out):
             cfg = self._pipeline.config
-            if cfg.publish_joint_state:
-                publish = self._joint_state_pub.publish
-                for msg in self._outputs.joint_states(out.stamps, out.result):
-                    publish(msg)
-            if cfg.publish_effort_command:
-                publish = self._effort_pub.publish
-                for msg in self._outputs.effort_commands(out.result):
-                    publish(msg)
-            if cfg.publish_motor_feedforward:
-                publish = self._motor_state_pub.publish
-                for msg in self._outputs.motor_states(out.stamps, out.result):
-                    publish(msg)
-            if cfg.publish_motor_effort_command:
-                publish = self._motor_effort_pub.publish
-                for msg in self._outputs.motor_effort_commands(out.result):
-                    publish(msg)
-            if cfg.publish_motor_current_command:
-                publish = self._motor_current_pub.publish
-                for msg in self._outputs.motor_current_commands(out.result):
-                    publish(msg)
+            for attr, name, messages_of in self._switched:
+                if getattr(cfg, f'publish_{name}'):
+                    publish = getattr(self, attr).publish
+                    for msg in messages_of(out):
+                        publish(msg)
             now_ns = self._now_ns()
             record = self._statistics.record_latency
             for stamp_ns in out.stamps.tolist():
@@ -475,15 +465,22 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
                 self._warn(r.reason, f'setpoint rejected, {r.reason}: {r.detail}{where}')
 
 
-def main(args: Optional[Sequence[str]] = None) -> int:
-    """Run ``feedforward_node`` (console script): 0 on SIGINT/SIGTERM, 1 on invalid parameters."""
+def run_feedforward_node(
+    node_class: type, args: Optional[Sequence[str]], help_text: Optional[str]
+) -> int:
+    """Run ``node_class`` (this node or its managed variant) as a process; :func:`run_node`."""
     return run_node(
-        lambda: FeedforwardNode(argv=sys.argv if args is None else args),
+        lambda: node_class(argv=sys.argv if args is None else args),
         NODE_NAME,
         (StartupError,),
         args,
-        help_text=sys.modules[__name__].__doc__,
+        help_text=help_text,
     )
+
+
+def main(args: Optional[Sequence[str]] = None) -> int:
+    """Run ``feedforward_node`` (console script): 0 on SIGINT/SIGTERM, 1 on invalid parameters."""
+    return run_feedforward_node(FeedforwardNode, args, __doc__)
 
 
 if __name__ == '__main__':
