@@ -1,9 +1,9 @@
 """
 The bag side of a live play, offline: records, the stamps they carry, the namespace, the tallies.
 
-The player publishes what :class:`PlayInput` yields; this checks it against the per-message
-reading (``read_messages`` and ``sent_stamps``) and checks :class:`PlayTally`'s figures against
-sets, without DDS.
+The player publishes what :class:`PlayInput` yields; this checks it against the per-message reading
+(``read_messages`` and the stamps each message carries) and checks :class:`PlayTally`'s figures
+against sets, without DDS.
 """
 
 import numpy as np

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stewart_dynamics.core.kinematics import (
+    inverse_jacobian,
     MIN_LEG_LENGTH,
     normalize_quaternions,
     quaternion_to_rotation,
@@ -226,7 +227,7 @@ def solve_forward_kinematics(
             break
         active, r_b, d, legs, e = active[keep], r_b[keep], d[keep], legs[keep], e[keep]
         u = d / legs[..., None]
-        J_inv = np.concatenate([np.cross(r_b, u), u], axis=-1)
+        J_inv = inverse_jacobian(r_b, u)
         try:
             step = np.linalg.solve(J_inv, e[..., None])[..., 0]
         except np.linalg.LinAlgError:
@@ -252,7 +253,7 @@ def solve_forward_kinematics(
     ok_len = (legs > MIN_LEG_LENGTH).all(axis=1)
     degenerate |= ~ok_len
     u = d / np.where(legs > MIN_LEG_LENGTH, legs, 1.0)[..., None]
-    J_inv = np.concatenate([np.cross(r_b, u), u], axis=-1)
+    J_inv = inverse_jacobian(r_b, u)
     J_inv[~ok_len] = 0.0  # condition inf
     cond = homogenised_condition(J_inv, L_char)
     singular = ~(cond <= max_condition)

@@ -138,6 +138,16 @@ def inverse_kinematics(A: np.ndarray, b: np.ndarray, p_C: np.ndarray, R: np.ndar
     return r_b, lengths, d / lengths[..., None]
 
 
+def characteristic_length(platform_anchors: np.ndarray) -> float:
+    """
+    Return the characteristic length [m] of the conditioning measure: RMS platform-anchor radius.
+
+    ``platform_anchors`` (6, 3) b_i in R_p [m]; ``sqrt(mean_i |b_i|^2)``. It makes the inverse
+    Jacobian's rotation columns commensurate with its translation columns (``condition_number``).
+    """
+    return float(np.sqrt(np.mean(np.sum(np.asarray(platform_anchors) ** 2, axis=1))))
+
+
 def inverse_jacobian(r_b: np.ndarray, n: np.ndarray) -> np.ndarray:
     """
     Eq. (9): inverse Jacobian ``J_inv`` (N, 6, 6), ``dl/dt = J_inv @ [omega; v_C]``, legs 1..6.

@@ -142,9 +142,7 @@ class PlatformModel:
         self._params = params
         self._backend = backend
         #: characteristic length [m] of the conditioning measure: RMS platform-anchor radius
-        self.characteristic_length = float(
-            np.sqrt(np.mean(np.sum(params.platform_anchors**2, axis=1)))
-        )
+        self.characteristic_length = kinematics.characteristic_length(params.platform_anchors)
         self._A = params.base_anchors
         self._b = params.platform_anchors
         if backend == 'numba':

@@ -53,6 +53,7 @@ import numpy as np
 
 from stewart_dynamics.core import drive
 from stewart_dynamics.core.kinematics import (
+    characteristic_length,
     inverse_jacobian,
     J_Bv_inv_transpose_apply,
     normalize_quaternions,
@@ -185,7 +186,7 @@ def parameter_scales(params: PlatformParameters, with_drive: bool = True) -> np.
     """
     p = params
     phi = np.abs(parameter_vector(p, with_drive))
-    L = float(np.sqrt(np.mean(np.sum(p.platform_anchors**2, axis=1))))
+    L = characteristic_length(p.platform_anchors)
     l0 = p.piston_inertia_length_ref if p.piston_inertia_length_ref > 0 else L
     m, m1, m2 = p.platform_mass, p.cylinder_mass, p.piston_mass
     I_p = max(float(np.mean(phi[[4, 7, 9]])), m * L**2)

@@ -32,6 +32,7 @@ import numpy as np
 
 from stewart_dynamics.core.parameters import NODE_NAME
 from stewart_dynamics.feedforward import stamps, topics
+from stewart_dynamics.feedforward.reasons import DROP_MIDDLEWARE_LOST
 from stewart_dynamics.feedforward.statistics import events_line, report_totals, ReportTotals
 from stewart_dynamics.tools import bags
 from stewart_dynamics.tools.bags.container import PathLike
@@ -40,7 +41,7 @@ from stewart_dynamics.tools.play_input import PlayChunk, PlayInput, PlayTally
 from stewart_dynamics.tools.progress import Progress
 from stewart_dynamics.tools.replay_output import check_output_path
 
-__all__ = ['PlayError', 'PlayReport', 'play', 'sent_stamps', 'message_type']
+__all__ = ['PlayError', 'PlayReport', 'play', 'message_type']
 
 #: Settle: consecutive /diagnostics reports with the same totals after the last message.
 SETTLE_REPORTS = 2
@@ -142,16 +143,6 @@ class PlayReport:
         if self.answered_none:
             lines.append('  FAILED: the node answered none of the setpoints')
         return '\n'.join(lines)
-
-
-def sent_stamps(msg: Any, part: str) -> List[int]:
-    """Return the setpoint stamps [ns] of an input message ([] for a zero-stamp trajectory)."""
-    header_ns = stamps.to_ns(msg.header.stamp)
-    if part:
-        return [header_ns]
-    if header_ns == 0:
-        return []
-    return [header_ns + stamps.to_ns(p.time_from_start) for p in msg.points]
 
 
 class _Recorder:
@@ -316,7 +307,7 @@ def _report(
     lost = 0
     if totals is not None:
         lost = max(0, totals.published - max(n_js, n_ef))
-        lost += totals.counts.get('dropped.middleware_lost', 0)
+        lost += totals.counts.get(f'dropped.{DROP_MIDDLEWARE_LOST}', 0)
     r = tally.results()
     return PlayReport(
         messages=tally.messages,

@@ -36,6 +36,7 @@ import numpy as np
 from stewart_dynamics.core.forward_kinematics import homogenised_condition, quaternion_multiply
 from stewart_dynamics.core.kinematics import (
     base_joint_angles,
+    characteristic_length,
     inverse_jacobian,
     inverse_kinematics,
     platform_joint_angles,
@@ -188,7 +189,7 @@ def multisine_excitation(
     phases = rng.uniform(0.0, 2.0 * math.pi, h.shape)
     t = np.arange(int(round(duration * rate))) / rate
     X, dX, ddX = _coordinates(t, period, h, weights, phases)
-    L_char = float(np.sqrt(np.mean(np.sum(params.platform_anchors**2, axis=1))))
+    L_char = characteristic_length(params.platform_anchors)
     lo, hi = leg_limits[0] + margin, leg_limits[1] - margin
 
     def admissible(s):

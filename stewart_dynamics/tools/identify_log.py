@@ -41,6 +41,8 @@ import numpy as np
 
 from stewart_dynamics.core.model import PlatformModel
 from stewart_dynamics.core.parameters import NODE_NAME, PlatformParameters
+from stewart_dynamics.feedforward import topics
+from stewart_dynamics.feedforward.stamps import to_ns as stamp_to_ns
 from stewart_dynamics.tools import identification
 from stewart_dynamics.tools.errors import ToolError
 
@@ -71,9 +73,9 @@ RELATIVE_STD_WARNING = 0.2
 EXCITATION_ADVICE = ('To fix it, record an excitation: stewart-dynamics trajectory --profile '
                      'excitation --params {start} --output BAG, run it on the machine and '
                      'identify from that log')
-MOTOR_TOPIC = 'motors/joint_states'
-LEG_TOPIC = 'legs/joint_states'
-_JOINT_STATE = 'sensor_msgs/msg/JointState'
+MOTOR_TOPIC = topics.MOTOR_STATES.name
+LEG_TOPIC = topics.LEG_STATES.name
+_JOINT_STATE = topics.MOTOR_STATES.type
 
 
 class LogError(ToolError):
@@ -161,7 +163,7 @@ def read_joint_log(path, start: PlatformParameters, namespace: str = '') -> Join
         for v in row:
             if not np.isfinite(v).all():
                 raise LogError(f'{where}: a value is not finite ({v.tolist()})')
-        stamps.append(int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec))
+        stamps.append(stamp_to_ns(msg.header.stamp))
         pos.append(row[0])
         eff.append(row[1])
         if speed:

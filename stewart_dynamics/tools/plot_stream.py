@@ -24,7 +24,7 @@ from stewart_dynamics.tools import bags
 from stewart_dynamics.tools.bags.container import PathLike
 from stewart_dynamics.tools.bags.setpoint_stream import setpoint_chunks, Unsorted
 from stewart_dynamics.tools.compare_stream import _Stream, _Unsorted
-from stewart_dynamics.tools.plotting import draw_figure, plot_figures
+from stewart_dynamics.tools.plotting import checked_figure_path, draw_figure, plot_figures
 from stewart_dynamics.tools.replay_output import check_output_path
 
 __all__ = ['Decimator', 'plot_bags']
@@ -154,10 +154,7 @@ def plot_bags(
     """
     inputs = [setpoints] + ([feedforward] if feedforward is not None else [])
     check_output_path(output, inputs)
-    output = Path(output)
-    parent = output.parent if str(output.parent) else Path('.')
-    if not parent.is_dir():
-        raise bags.BagError(f'{output}: output directory {parent} does not exist')
+    output = checked_figure_path(output)
     try:
         d = _streamed(setpoints, feedforward, model, namespace, max_points)
     except (Unsorted, _Unsorted):

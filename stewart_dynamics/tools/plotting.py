@@ -26,7 +26,7 @@ import numpy as np
 from stewart_dynamics.feedforward.setpoints import SetpointBatch
 from stewart_dynamics.tools.bags import BagError, FeedforwardSeries
 
-__all__ = ['figure_data', 'plot_figures', 'draw_figure']
+__all__ = ['figure_data', 'plot_figures', 'draw_figure', 'checked_figure_path']
 
 
 def figure_data(
@@ -80,15 +80,25 @@ def plot_figures(
     raw: SetpointBatch, ff: Optional[FeedforwardSeries], model: Any, output: Path
 ) -> Path:
     """Draw the figure of :func:`figure_data` and write it atomically to ``output`` (PNG)."""
+    output = checked_figure_path(output)
+    return draw_figure(figure_data(raw, ff, model), output)
+
+
+def checked_figure_path(output: Path) -> Path:
+    """Return ``output`` as a Path; raise BagError when its directory does not exist."""
     output = Path(output)
     parent = output.parent if str(output.parent) else Path('.')
     if not parent.is_dir():
         raise BagError(f'{output}: output directory {parent} does not exist')
-    return draw_figure(figure_data(raw, ff, model), output)
+    return output
 
 
 def draw_figure(d: Dict[str, Any], output: Path) -> Path:
-    """Draw the arrays of :func:`figure_data` (or of a streamed, decimated run) to a PNG."""
+    """
+    Draw the arrays of :func:`figure_data` (or of a streamed, decimated run) to a PNG.
+
+    The caller checks ``output`` first (:func:`checked_figure_path`), before the work.
+    """
     import matplotlib
 
     matplotlib.use('Agg')
@@ -96,8 +106,6 @@ def draw_figure(d: Dict[str, Any], output: Path) -> Path:
 
     output = Path(output)
     parent = output.parent if str(output.parent) else Path('.')
-    if not parent.is_dir():
-        raise BagError(f'{output}: output directory {parent} does not exist')
     fig, axes = plt.subplots(4, 2, figsize=(13, 14), constrained_layout=True)
     axes = axes.ravel()
     xyz = ('x', 'y', 'z')

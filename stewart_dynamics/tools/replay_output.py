@@ -35,8 +35,8 @@ __all__ = [
 
 #: The motors' feedforward (``sensor_msgs/JointState``: names ``actuator.joint_names``, position =
 #: motor angles [rad], velocity [rad/s], effort = motor torques [N m]), written by a replay with
-#: ``motor_feedforward=True``.
-MOTOR_FEEDFORWARD = topics.Topic('motors/feedforward', 'sensor_msgs/msg/JointState', 'out')
+#: ``motor_feedforward=True``: the node's topic of the topic table.
+MOTOR_FEEDFORWARD = topics.MOTOR_FEEDFORWARD
 
 
 class OutputPathError(ToolError):

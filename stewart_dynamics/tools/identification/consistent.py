@@ -13,6 +13,7 @@ import numpy as np
 from scipy import optimize
 
 from stewart_dynamics.core import regressor
+from stewart_dynamics.core.kinematics import characteristic_length
 from stewart_dynamics.core.parameters import PlatformParameters
 from stewart_dynamics.tools.identification.base import BaseParameters
 
@@ -119,7 +120,7 @@ def consistent_parameters(
     U = np.asarray(information_root, dtype=float)
     target = np.asarray(estimate, dtype=float)[free]
     x_scale = np.maximum(np.abs(theta0), 1e-3)
-    L = float(np.sqrt(np.mean(np.sum(start.platform_anchors**2, axis=1))))
+    L = characteristic_length(start.platform_anchors)
     l0 = start.piston_inertia_length_ref if start.piston_inertia_length_ref > 0 else L
 
     def physical(theta):

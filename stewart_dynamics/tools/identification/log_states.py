@@ -21,7 +21,7 @@ from stewart_dynamics.core.forward_kinematics import (
     quaternion_multiply,
     solve_forward_kinematics_series,
 )
-from stewart_dynamics.core.kinematics import MIN_LEG_LENGTH
+from stewart_dynamics.core.kinematics import characteristic_length, MIN_LEG_LENGTH
 from stewart_dynamics.core.parameters import PlatformParameters
 
 __all__ = [
@@ -204,7 +204,7 @@ def states_from_lengths(
         nearest = good[np.clip(np.searchsorted(good, np.arange(L.shape[0])), 0, good.size - 1)]
         L[bad] = L[nearest[bad]]
     p0, q0 = initial_pose if initial_pose is not None else _initial_pose(params, L)
-    L_char = float(np.sqrt(np.mean(np.sum(params.platform_anchors**2, axis=1))))
+    L_char = characteristic_length(params.platform_anchors)
     fk = solve_forward_kinematics_series(params.base_anchors, params.platform_anchors, L_char, L,
                                          p0, q0, max_condition=max_condition)
     if bad.any():

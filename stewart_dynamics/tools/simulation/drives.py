@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from stewart_dynamics.core.parameters import PlatformParameters
+from stewart_dynamics.tools.simulation.mjcf import reflected_inertia, transmission_ratio
 
 __all__ = [
     'DEFAULT_BANDWIDTH_HZ',
@@ -32,6 +33,7 @@ __all__ = [
     'servo_torque',
     'load_inertia_at_motor',
     'default_gains',
+    'resolve_gains',
     'CspServo',
 ]
 
@@ -110,10 +112,8 @@ def load_inertia_at_motor(params: PlatformParameters) -> float:
     ``r = screw_lead / (2 pi gear_ratio)`` [m/rad]; the piston and a sixth of the platform are the
     load the leg moves (a rough share: the platform's inertia couples the legs).
     """
-    r = params.actuator_screw_lead / (2.0 * math.pi * params.actuator_gear_ratio)
-    J_m = params.actuator_rotor_inertia + params.actuator_screw_inertia / (
-        params.actuator_gear_ratio**2
-    )
+    r = transmission_ratio(params)
+    J_m = reflected_inertia(params)
     return J_m + r**2 * (params.piston_mass + params.platform_mass / 6.0)
 
 
@@ -138,6 +138,17 @@ def default_gains(
     J = load_inertia_at_motor(params)
     w = 2.0 * math.pi * bandwidth_hz
     return ServoGains(kp=J * w * w, kd=2.0 * damping_ratio * J * w)
+
+
+def resolve_gains(params: PlatformParameters, kp=None, kd=None) -> ServoGains:
+    """
+    Return ``kp`` [N m/rad] and ``kd`` [N m s/rad] as given, a missing one from ``params``.
+
+    The missing gain is that of :func:`default_gains` of ``params``: pass the MODEL's, as a
+    drive is tuned on the model, not on the machine.
+    """
+    defaults = default_gains(params)
+    return ServoGains(kp=defaults.kp if kp is None else kp, kd=defaults.kd if kd is None else kd)
 
 
 class CspServo:

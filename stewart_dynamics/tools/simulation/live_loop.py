@@ -233,7 +233,7 @@ def run_live_loop(
         SIM_NODE_MODULE,
     )
     from stewart_dynamics.tools.params import load_config
-    from stewart_dynamics.tools.simulation.drives import default_gains, ServoGains
+    from stewart_dynamics.tools.simulation.drives import resolve_gains
     from stewart_dynamics.tools.simulation.run import checked_setpoints
 
     workdir = Path(workdir)
@@ -241,8 +241,7 @@ def run_live_loop(
     model_params = load_config(params).params
     plant_params = load_config(plant).params
     setpoints = checked_setpoints(bags.read_setpoints(trajectory), model_params.base_frame)
-    defaults = default_gains(model_params)
-    gains = ServoGains(kp=defaults.kp if kp is None else kp, kd=defaults.kd if kd is None else kd)
+    gains = resolve_gains(model_params, kp, kd)
     tag = 'ff' if feedforward else 'pd'
     recording = workdir / f'closed_loop_{tag}'
     env = isolated_environment()

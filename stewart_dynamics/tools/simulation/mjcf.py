@@ -17,6 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
+from stewart_dynamics.core import drive
 from stewart_dynamics.core.parameters import PlatformParameters
 
 __all__ = [
@@ -29,14 +30,14 @@ __all__ = [
 
 
 def transmission_ratio(params: PlatformParameters) -> float:
-    """Return ``r = screw_lead / (2 pi gear_ratio)`` [m/rad], leg extension per motor radian."""
-    return params.actuator_screw_lead / (2.0 * math.pi * params.actuator_gear_ratio)
+    """Return ``r = screw_lead / (2 pi gear_ratio)`` [m/rad] of ``params`` (:mod:`core.drive`)."""
+    return drive.transmission_ratio(params.actuator_screw_lead, params.actuator_gear_ratio)
 
 
 def reflected_inertia(params: PlatformParameters) -> float:
     """Return ``J_m = rotor_inertia + screw_inertia / gear_ratio^2`` [kg m^2 at the motor]."""
-    return params.actuator_rotor_inertia + params.actuator_screw_inertia / (
-        params.actuator_gear_ratio**2
+    return drive.reflected_inertia(
+        params.actuator_rotor_inertia, params.actuator_screw_inertia, params.actuator_gear_ratio
     )
 
 

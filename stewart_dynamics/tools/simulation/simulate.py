@@ -41,7 +41,7 @@ from stewart_dynamics.core.model import PlatformModel
 from stewart_dynamics.core.parameters import PlatformParameters
 from stewart_dynamics.feedforward import topics
 from stewart_dynamics.feedforward.setpoints import SetpointBatch
-from stewart_dynamics.tools.simulation.drives import CspServo, default_gains, ServoGains
+from stewart_dynamics.tools.simulation.drives import CspServo, resolve_gains, ServoGains
 from stewart_dynamics.tools.simulation.plant import PlantOptions, quiet_mujoco, StewartPlant
 
 __all__ = [
@@ -311,10 +311,7 @@ def simulate(
     t_start = time.perf_counter()
     _check_setpoints(setpoints)
     plant_params = model_params if plant_params is None else plant_params
-    defaults = default_gains(model_params)
-    gains = ServoGains(
-        kp=defaults.kp if kp is None else kp, kd=defaults.kd if kd is None else kd
-    )
+    gains = resolve_gains(model_params, kp, kd)
     noise = noise or SensorNoise()
     try:
         ff = PlatformModel(model_params, backend=backend).inverse_dynamics(
@@ -406,7 +403,6 @@ def write_simulation_bag(path: str | os.PathLike, result: SimulationResult) -> P
     ``/platform/pose`` (the true pose of R_p in R_b). Atomic (``bags.BagWriter``): nothing is
     left at ``path`` on error.
     """
-    from stewart_dynamics.feedforward import topics
     from stewart_dynamics.tools import bags
 
     types = {
