@@ -248,10 +248,22 @@ def leg_force_regressor(
     piston's ``l0``. Raises ValueError for bad shapes or non-finite input and where the kinematics
     does (degenerate leg, U-joint singularity); a singular inverse Jacobian gives inf or NaN.
     """
-    p, q, v, w, a, al = _state(position, orientation, linear_velocity, angular_velocity,
-                               linear_acceleration, angular_acceleration)
+    state, R, kin = _kinematics(params, position, orientation, linear_velocity, angular_velocity,
+                                linear_acceleration, angular_acceleration)
+    return _force_regressor(params, state, R, kin)
+
+
+def _kinematics(params: PlatformParameters, *state):
+    """Return the checked state ``(p, q, v, w, a, al)``, ``R`` (N, 3, 3) and the leg kinematics."""
+    p, q, v, w, a, al = _state(*state)
     R = quaternion_to_rotation(normalize_quaternions(q))
     kin = segment_kinematics(params.base_anchors, params.platform_anchors, p, R, v, w, a, al)
+    return (p, q, v, w, a, al), R, kin
+
+
+def _force_regressor(params: PlatformParameters, state, R, kin) -> np.ndarray:
+    """Return ``Y_F`` (N, 6, 20) of a state whose rotation and kinematics are computed."""
+    p, _, v, w, a, al = state
     n = p.shape[0]
     g = np.asarray(params.gravity, dtype=float)
 
@@ -315,10 +327,8 @@ def leg_motion(params: PlatformParameters, position, orientation, linear_velocit
     The leg motion of eqs. (3)-(54), as in :meth:`PlatformModel.inverse_dynamics`; ``params``
     gives the anchors.
     """
-    p, q, v, w, a, al = _state(position, orientation, linear_velocity, angular_velocity,
-                               linear_acceleration, angular_acceleration)
-    R = quaternion_to_rotation(normalize_quaternions(q))
-    kin = segment_kinematics(params.base_anchors, params.platform_anchors, p, R, v, w, a, al)
+    _, _, kin = _kinematics(params, position, orientation, linear_velocity, angular_velocity,
+                            linear_acceleration, angular_acceleration)
     return kin.l, kin.Q_dot[..., 0], kin.Q_ddot[..., 0]
 
 
@@ -363,12 +373,10 @@ def motor_torque_regressor(
     constants taken from ``params``: geometry, gravity, ``l0``, lead, gear ratio, efficiency and
     ``v_c``.
     """
-    p, q, v, w, a, al = _state(position, orientation, linear_velocity, angular_velocity,
-                               linear_acceleration, angular_acceleration)
-    Y_F = force_regressor
-    if Y_F is None:
-        Y_F = leg_force_regressor(params, p, q, v, w, a, al)
-    _, kin_rates, acc = leg_motion(params, p, q, v, w, a, al)
+    state, R, kin = _kinematics(params, position, orientation, linear_velocity, angular_velocity,
+                                linear_acceleration, angular_acceleration)
+    Y_F = _force_regressor(params, state, R, kin) if force_regressor is None else force_regressor
+    kin_rates, acc = kin.Q_dot[..., 0], kin.Q_ddot[..., 0]
     rates = kin_rates if rates is None else np.asarray(rates, dtype=float)
     if rates.shape != kin_rates.shape:
         raise ValueError(f'rates must have shape {kin_rates.shape}, got {rates.shape}')
