@@ -105,6 +105,10 @@ class TopicRecorder:
             time.sleep(0.02)
         return True
 
+    def wait_for_count(self, n: int, timeout: float) -> bool:
+        """Drain until every topic has ``n`` messages or ``timeout`` [s] passes; return whether."""
+        return self.wait_for(lambda counts: min(counts.values()) >= n, timeout)
+
     def drain(self) -> None:
         """Write the messages received since the last call to the bag."""
         with self._lock:

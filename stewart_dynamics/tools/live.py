@@ -9,14 +9,13 @@ random one, localhost discovery), also set in ``os.environ`` for the in-process 
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any, Callable, Iterable, Optional
 
 from stewart_dynamics.feedforward import topics
 from stewart_dynamics.tools import bags
 from stewart_dynamics.tools.errors import LiveError
-from stewart_dynamics.tools.node_process import isolated_environment, NodeProcess
+from stewart_dynamics.tools.node_process import enter_isolated_environment, NodeProcess
 from stewart_dynamics.tools.trajectory import paper_trajectory
 
 __all__ = [
@@ -126,9 +125,7 @@ def run_live(
     generated = ensure_trajectory(Path(trajectory))
     if generated is not None:
         say(f'generated {trajectory} ({generated} setpoints)')
-    env = isolated_environment()
-    for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
-        os.environ[key] = env[key]
+    env = enter_isolated_environment()
     log = Path(workdir) / 'node.log'
     node = NodeProcess(Path(params), log, env, namespace=namespace)
     where = f', namespace {node.namespace}' if node.namespace else ''

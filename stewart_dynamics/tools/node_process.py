@@ -23,6 +23,7 @@ from stewart_dynamics.feedforward.topics import normalize_namespace
 __all__ = [
     'NodeProcess',
     'isolated_environment',
+    'enter_isolated_environment',
     'namespaced_parameter_file',
     'FEEDFORWARD_NODE_MODULE',
     'SIM_NODE_MODULE',
@@ -45,6 +46,19 @@ def isolated_environment(env: Optional[Mapping[str, str]] = None) -> Dict[str, s
         out['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(*DOMAIN_RANGE))
     out.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     return out
+
+
+def enter_isolated_environment() -> Dict[str, str]:
+    """
+    Set the domain and discovery range of :func:`isolated_environment` in ``os.environ``.
+
+    For a live run whose nodes are subprocesses and whose player runs in this process; returns
+    the environment for the subprocesses.
+    """
+    env = isolated_environment()
+    for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
+        os.environ[key] = env[key]
+    return env
 
 
 def namespaced_parameter_file(params: Path, directory: Path) -> Path:

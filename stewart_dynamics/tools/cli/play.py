@@ -98,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
             namespace=args.namespace,
         )
         if rec is not None:
-            complete = rec.wait_for(lambda c: min(c.values()) >= report.received, args.grace)
+            complete = rec.wait_for_count(report.received, args.grace)
     print(report.text())
     if rec is not None:
         counts = ', '.join(f'{n} {k}' for k, n in rec.counts().items())

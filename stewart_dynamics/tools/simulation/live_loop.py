@@ -228,7 +228,7 @@ def run_live_loop(
     from stewart_dynamics.ros.player import play
     from stewart_dynamics.tools import bags
     from stewart_dynamics.tools.node_process import (
-        isolated_environment,
+        enter_isolated_environment,
         NodeProcess,
         SIM_NODE_MODULE,
     )
@@ -244,9 +244,7 @@ def run_live_loop(
     gains = resolve_gains(model_params, kp, kd)
     tag = 'ff' if feedforward else 'pd'
     recording = workdir / f'closed_loop_{tag}'
-    env = isolated_environment()
-    for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
-        os.environ[key] = env[key]
+    env = enter_isolated_environment()
     nodes = []
     try:
         nodes.append(NodeProcess(
@@ -266,7 +264,7 @@ def run_live_loop(
                 rate_factor=rate_factor, discovery_timeout=timeout, grace=grace,
                 namespace=namespace, node_process=nodes[0].proc,
             )
-            rec.wait_for(lambda c: min(c.values()) >= report.received, grace)
+            rec.wait_for_count(report.received, grace)
     except LiveError as exc:
         raise LiveError(f'{exc}; logs: {" || ".join(n.log_tail() for n in nodes)}') from None
     finally:
