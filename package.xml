@@ -36,7 +36,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- scipy: Savitzky-Golay differentiation, QR with column pivoting and the constrained fit of
-       the parameter identification (stewart_dynamics/tools/identification.py). -->
+       the parameter identification (stewart_dynamics/identification.py). -->
   <exec_depend>python3-scipy</exec_depend>
   <!-- numba: a Debian/Ubuntu package only; elsewhere pip install numba. llvmlite has no rosdep
        key of its own: python3-numba depends on it (and pip's numba requires it). -->
@@ -44,7 +44,7 @@
   <!-- From pip (rosdep's pip installer): mcap_ros2. Its PyPI dependency mcap (also imported by
        the bag tools) has no rosdep key of its own and comes with it. -->
   <exec_depend>mcap-ros2-support</exec_depend>
-  <!-- mujoco (the closed-loop simulation plant, stewart_dynamics.tools.simulation): rosdistro's
+  <!-- mujoco (the closed-loop simulation plant, stewart_dynamics.simulation): rosdistro's
        pip key python3-mujoco-pip, defined for debian and ubuntu only. Its PyPI dependencies
        (mujoco-core, glfw, pyopengl) come with it. -->
   <exec_depend>python3-mujoco-pip</exec_depend>

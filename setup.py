@@ -50,10 +50,10 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'feedforward_node = stewart_dynamics.ros.node:main',
-            'feedforward_lifecycle_node = stewart_dynamics.ros.lifecycle_node:main',
-            'stewart-dynamics = stewart_dynamics.tools.cli:main',
-            'stewart_sim_node = stewart_dynamics.ros.sim_node:main',
+            'feedforward_node = stewart_dynamics.node.node:main',
+            'feedforward_lifecycle_node = stewart_dynamics.node.lifecycle_node:main',
+            'stewart-dynamics = stewart_dynamics.cli:main',
+            'stewart_sim_node = stewart_dynamics.node.sim_node:main',
         ],
     },
 )

@@ -14,8 +14,8 @@ the same input, ``--repeat`` times in turn (raw, replay, ..., raw, replay, ...),
   time of the work only;
 * ``replay``: ``stewart-dynamics replay IN --output OUT`` end to end, process start included (the
   issue's figure: at most 5x ``raw``, goal 3x), its peak RSS (the child's ``ru_maxrss``);
-* ``decode``: :class:`~stewart_dynamics.tools.bags.BagSource` chunks + the vectorised CDR decode
-  (:func:`stewart_dynamics.tools.cdr.decode`) of every record;
+* ``decode``: :class:`~stewart_dynamics.bags.BagSource` chunks + the vectorised CDR decode
+  (:func:`stewart_dynamics.bags.cdr.decode`) of every record;
 * ``encode``: encode one JointState + one Float64MultiArray per setpoint with the vectorised
   encoder and write them (BagWriter, zstd) block by block, as replay streams its outputs.
 
@@ -68,7 +68,8 @@ def make_bag(path: Path, seconds: float, rate: float) -> int:
     import numpy as np
 
     from stewart_dynamics.feedforward import topics
-    from stewart_dynamics.tools import bags, cdr
+    from stewart_dynamics import bags
+    from stewart_dynamics.bags import cdr
 
     n = int(round(seconds * rate))
     dt = int(round(1e9 / rate))
@@ -109,8 +110,8 @@ def stage_raw(bag: Path, work: Path) -> dict:
 def stage_decode(bag: Path, work: Path) -> dict:
     """Read the setpoint topics with BagSource and decode every record with the fast codec."""
     from stewart_dynamics.feedforward import topics
-    from stewart_dynamics.tools import cdr
-    from stewart_dynamics.tools.bags import BagSource
+    from stewart_dynamics.bags import cdr
+    from stewart_dynamics.bags import BagSource
 
     t0 = time.perf_counter()
     n = fallback = 0
@@ -136,7 +137,8 @@ def stage_encode(bag: Path, work: Path, setpoints: int = 0) -> dict:
     import numpy as np
 
     from stewart_dynamics.feedforward import topics
-    from stewart_dynamics.tools import bags, cdr
+    from stewart_dynamics import bags
+    from stewart_dynamics.bags import cdr
 
     rng = np.random.default_rng(1)
     names = [f'leg_{i}' for i in range(1, 7)]
@@ -198,8 +200,8 @@ STAGES = {'raw': stage_raw, 'decode': stage_decode, 'encode': stage_encode, 'rep
 #: Modules each stage imports before its baseline RSS is taken (so the growth is the work's).
 PRELOAD = {
     'raw': ['rosbags.rosbag2'],
-    'decode': ['stewart_dynamics.tools.bags', 'stewart_dynamics.tools.cdr'],
-    'encode': ['stewart_dynamics.tools.bags', 'stewart_dynamics.tools.cdr'],
+    'decode': ['stewart_dynamics.bags', 'stewart_dynamics.bags.cdr'],
+    'encode': ['stewart_dynamics.bags', 'stewart_dynamics.bags.cdr'],
     'replay': [],
 }
 
@@ -210,7 +212,7 @@ def _child(stage: str, bag: Path, work: Path, setpoints: int) -> None:
     for name in PRELOAD[stage]:
         importlib.import_module(name)
     if stage in ('decode', 'encode'):
-        from stewart_dynamics.tools import cdr
+        from stewart_dynamics.bags import cdr
 
         cdr.typestore()  # rosbags' type store: loaded once per process, not per chunk
     base = _status('VmRSS:')

@@ -18,11 +18,11 @@ import time
 
 import numpy as np
 
+from stewart_dynamics import identification as ident
 from stewart_dynamics import PlatformModel, PlatformParameters
-from stewart_dynamics.core import forward_kinematics as fk
-from stewart_dynamics.core import regressor as rg
-from stewart_dynamics.tools import identification as ident
-from stewart_dynamics.tools.excitation import multisine_excitation
+from stewart_dynamics.identification.excitation import multisine_excitation
+from stewart_dynamics.model import forward_kinematics as fk
+from stewart_dynamics.model import regressor as rg
 
 RATE = 500.0
 START = PlatformParameters.default()

@@ -74,7 +74,7 @@ def serve_feedforward(executor_kind: str) -> int:
 
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from echo_node import spin
-    from stewart_dynamics.ros.node import FeedforwardNode
+    from stewart_dynamics.node.node import FeedforwardNode
 
     rclpy.init(args=sys.argv)
     return spin(FeedforwardNode, executor_kind)

@@ -66,7 +66,7 @@ def node_command(
         if exe.exists() and target == 'feedforward':
             cmd = [str(exe)]
         else:  # the reference runs from PYTHONPATH: the module, not the installed script
-            cmd = [sys.executable, '-m', 'stewart_dynamics.ros.node']
+            cmd = [sys.executable, '-m', 'stewart_dynamics.node.node']
         cmd += ['--ros-args', '--params-file', str(PARAMS_FILE)]
     else:
         cmd = [

@@ -13,8 +13,8 @@ Platform". The core (this package's top level, :mod:`.parameters`, :mod:`.kinema
     r.lengths, r.rates, r.accelerations, r.forces   # (N, 6), legs 1..6
 """
 
-from stewart_dynamics.core.model import InverseDynamicsResult, PlatformModel
-from stewart_dynamics.core.parameters import ParameterError, PlatformParameters
+from stewart_dynamics.model.model import InverseDynamicsResult, PlatformModel
+from stewart_dynamics.model.parameters import ParameterError, PlatformParameters
 
 __all__ = ['PlatformModel', 'PlatformParameters', 'InverseDynamicsResult', 'ParameterError']
 __version__ = '0.1.0'

@@ -13,17 +13,24 @@ clients and the node subprocesses of one pytest session share one DDS domain and
   joining it, so two sessions can still draw the same id (1 in 231 for two sessions); the
   namespace below keeps them apart then.
 * ``STEWART_TEST_NAMESPACE``: a namespace unique to the session (``/stewart_test_<pid>``); every
-  DDS test runs its node and client in it (test/node_helpers.py), so even two sessions on one
-  domain do not see each other's topics or parameter services.
+  DDS test runs its node and client in it (test/support/node_helpers.py), so even two sessions on
+  one domain do not see each other's topics or parameter services.
 
 It also registers the markers: ``regression`` (a test that compares the package with its own
 earlier output, the golden bag bags/paper_feedforward: it detects a change, not an error; the
-physics is checked against independent formulations, test/reference_model.py; ``pytest -m
+physics is checked against independent formulations, test/support/reference_model.py; ``pytest -m
 regression`` runs them alone, ``-m 'not regression'`` the others) and the ROS 2 linter markers
 ``linter``, ``flake8`` and ``pep257`` of test_flake8.py and test_pep257.py.
 """
 
 import os
+from pathlib import Path
+import sys
+
+#: The suite's shared helpers (reference models, bag shapes, DDS helpers) import by their names.
+SUPPORT = str(Path(__file__).resolve().parent / 'support')
+if SUPPORT not in sys.path:
+    sys.path.insert(0, SUPPORT)
 
 _MARKER = '_STEWART_DYNAMICS_TEST_DOMAIN_SET'
 #: Domain ids a session may draw: Fast DDS's valid range without 0 and 77 (see above).

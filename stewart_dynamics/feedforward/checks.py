@@ -24,8 +24,6 @@ from typing import Any, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from stewart_dynamics.core.model import QUATERNION_NORM_TOL
-from stewart_dynamics.core.parameters import coerce_value, ParameterError, ParameterSpec
 from stewart_dynamics.feedforward.reasons import (
     REJECT_BAD_QUATERNION,
     REJECT_CONDITIONING,
@@ -40,6 +38,8 @@ from stewart_dynamics.feedforward.reasons import (
 )
 from stewart_dynamics.feedforward.setpoints import LAYOUT, Setpoint
 from stewart_dynamics.feedforward.stamps import format_ns
+from stewart_dynamics.model.model import QUATERNION_NORM_TOL
+from stewart_dynamics.model.parameters import coerce_value, ParameterError, ParameterSpec
 
 __all__ = [
     'QUATERNION_NORM_TOL',

@@ -2,11 +2,11 @@
 The node's configuration from the one parameter table (pure Python, no ROS import).
 
 :data:`ALL_PARAMETERS` is the one table: the core's model parameters
-(:data:`~stewart_dynamics.core.parameters.PARAMETER_SPECS`), the output checks'
+(:data:`~stewart_dynamics.model.parameters.PARAMETER_SPECS`), the output checks'
 (:data:`~stewart_dynamics.feedforward.checks.CHECK_PARAMETER_SPECS`) and the node's own
 (:data:`NODE_PARAMETER_SPECS`: synchroniser, QoS, output switches), each name once. The same specs
-drive the ROS descriptors (:mod:`stewart_dynamics.ros.parameters`), the validation of a whole batch
-(:meth:`FeedforwardConfig.from_values`), the YAML loader and the docs table
+drive the ROS descriptors (:mod:`stewart_dynamics.node.parameters`), the validation of a whole
+batch (:meth:`FeedforwardConfig.from_values`), the YAML loader and the docs table
 (:func:`parameter_table_markdown`).
 """
 
@@ -18,14 +18,14 @@ from typing import Any, Callable, Dict, Mapping, Optional, Tuple
 
 import numpy as np
 
-from stewart_dynamics.core.model import PlatformModel
-from stewart_dynamics.core.parameters import (
+from stewart_dynamics.feedforward.checks import CHECK_PARAMETER_SPECS, OutputLimits
+from stewart_dynamics.model.model import PlatformModel
+from stewart_dynamics.model.parameters import (
     coerce_value,
     PARAMETER_SPECS,
     ParameterSpec,
     PlatformParameters,
 )
-from stewart_dynamics.feedforward.checks import CHECK_PARAMETER_SPECS, OutputLimits
 
 __all__ = [
     'NODE_PARAMETER_SPECS',

@@ -39,7 +39,6 @@ from typing import Any, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from stewart_dynamics.core.model import InverseDynamicsResult
 from stewart_dynamics.feedforward import stamps
 from stewart_dynamics.feedforward.batching import regular_runs, SetpointBlock, stack_queue
 from stewart_dynamics.feedforward.checks import input_rejections, output_rejections, StampOrder
@@ -60,6 +59,7 @@ from stewart_dynamics.feedforward.setpoints import (
 )
 from stewart_dynamics.feedforward.statistics import FeedforwardStatistics
 from stewart_dynamics.feedforward.sync import Drop, StampSynchronizer
+from stewart_dynamics.model.model import InverseDynamicsResult
 
 __all__ = ['Outputs', 'FeedforwardPipeline', 'take_rows']
 

@@ -1,0 +1,200 @@
+"""
+``stewart-dynamics trajectory``: write a setpoint stream as a bag.
+
+``--profile paper`` (default): the paper's section 8 trajectory; ``--profile excitation``: the
+periodic multi-sine of :func:`~stewart_dynamics.identification.excitation.multisine_excitation` for
+identification, inside the leg-length limits and the conditioning bound of ``--params``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from stewart_dynamics.cli.common import (
+    add_params_option,
+    CliError,
+    positive,
+    positive_int,
+)
+from stewart_dynamics.paths import default_file
+from stewart_dynamics.trajectories.paper import (
+    DEFAULT_DURATION_S,
+    DEFAULT_FRAME_ID,
+    DEFAULT_RATE_HZ,
+    DEFAULT_START_NS,
+    paper_trajectory_blocks,
+)
+
+__all__ = ['add_parser', 'run']
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add the ``trajectory`` verb to the subcommands ``sub``."""
+    t = sub.add_parser(
+        'trajectory',
+        help="write the paper's section 8 setpoint stream (or an excitation) as a bag",
+        description='Write the section 8 trajectory (constant orientation Rx(15)Ry(10)Rz(5) deg, '
+        'figure-of-eight around p_C = [0, 0, 0.78] m with quintic timing; docs/tools.md) to a '
+        'bag, block by block (bounded memory for any duration), or with --profile excitation a '
+        'multi-sine for identification. --output is required unless every option is default '
+        "(the package's own bag); an output that is the --params file, inside it or containing "
+        'it is refused.',
+    )
+    t.add_argument(
+        '--output',
+        '-o',
+        help='rosbag2 directory, or a bare .mcap file if it ends in .mcap; required unless every '
+        'other option has its default (--profile paper, rate, duration, frame id, message), '
+        f"which rewrites the package's own bag {_default_output()} as it is",
+    )
+    t.add_argument(
+        '--rate',
+        type=positive,
+        default=DEFAULT_RATE_HZ,
+        help='setpoint rate [Hz] (default: %(default)g)',
+    )
+    t.add_argument(
+        '--duration',
+        type=positive,
+        default=DEFAULT_DURATION_S,
+        help='duration [s] (default: %(default)g); paper: round(rate*duration)+1 setpoints (both '
+        'ends), excitation: round(rate*duration) (periodic: the end is the start, not repeated)',
+    )
+    t.add_argument(
+        '--frame-id', default=DEFAULT_FRAME_ID, help='header.frame_id (default: %(default)s)'
+    )
+    t.add_argument(
+        '--message',
+        choices=('three-topics', 'trajectory'),
+        default='three-topics',
+        help='three-topics: PoseStamped/TwistStamped/AccelStamped on '
+        '/platform/{pose,twist,accel}_setpoint; trajectory: MultiDOFJointTrajectory on '
+        '/platform/trajectory_setpoint (default: %(default)s)',
+    )
+    t.add_argument(
+        '--points-per-message',
+        type=positive_int,
+        default=100,
+        help='setpoints per MultiDOFJointTrajectory message (default: %(default)s)',
+    )
+    t.add_argument(
+        '--profile',
+        choices=('paper', 'excitation'),
+        default='paper',
+        help="paper: section 8's figure-of-eight; excitation: a periodic multi-sine in all six "
+        'DOF for identification (docs/identification.md), inside the leg_length_limits and '
+        'max_condition_number of --params, its regressor condition number printed '
+        '(default: %(default)s)',
+    )
+    add_params_option(t)
+    t.add_argument(
+        '--max-joint-angles',
+        type=positive,
+        nargs=2,
+        metavar=('BASE', 'PLATFORM'),
+        help='excitation: largest U and S joint angles [deg] (default: the joint_limits of '
+        '--params)',
+    )
+    t.set_defaults(func=run)
+
+
+def _default_output() -> str:
+    """Return the package's own setpoint bag, ``bags/paper_trajectory``."""
+    return str(default_file('bags/paper_trajectory'))
+
+
+def _output(args: argparse.Namespace) -> str:
+    """
+    Return ``--output``, or the package's bag when every option that shapes the bag is default.
+
+    Without ``--output`` only the package's own bag (``--profile paper``, default rate, duration,
+    frame id and message) may be written, and it is then the same bag; anything else is refused
+    (:class:`CliError`), so a default never replaces the package's bag with another stream.
+    """
+    if args.output is not None:
+        return args.output
+    changed = [
+        option
+        for option, value, default in (
+            ('--profile', args.profile, 'paper'),
+            ('--rate', args.rate, DEFAULT_RATE_HZ),
+            ('--duration', args.duration, DEFAULT_DURATION_S),
+            ('--frame-id', args.frame_id, DEFAULT_FRAME_ID),
+            ('--message', args.message, 'three-topics'),
+        )
+        if value != default
+    ]
+    if changed:
+        raise CliError(
+            f'--output is required with {", ".join(changed)} (without it, only the default '
+            f'paper trajectory is written, to {_default_output()})'
+        )
+    return _default_output()
+
+
+def run(args: argparse.Namespace) -> int:
+    """Write the bag and say how many setpoints it holds."""
+    from stewart_dynamics.bags.setpoints import write_setpoint_blocks
+    from stewart_dynamics.paths import check_output_path
+
+    output = _output(args)
+    check_output_path(output, [args.params])
+    p = args.points_per_message
+    note = ''
+    try:
+        if args.profile == 'excitation':
+            batch, note = _excitation(args)
+            blocks = iter([batch])
+        else:  # blocks of whole messages: ~10 000 setpoints, bounded memory for any duration
+            blocks = paper_trajectory_blocks(
+                args.rate, args.duration, block=max(1, 10_000 // p) * p, frame_id=args.frame_id
+            )
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    count = [0]
+
+    def counted():
+        for b in blocks:
+            count[0] += len(b)
+            yield b
+
+    out = write_setpoint_blocks(Path(output), counted(), args.message, p)
+    print(
+        f'trajectory: {count[0]} setpoints at {args.rate:g} Hz over {args.duration:g} s -> {out}'
+    )
+    if note:
+        print(note)
+    return 0
+
+
+def _excitation(args: argparse.Namespace):
+    """Return the excitation batch and the line describing it (limits from ``--params``)."""
+    from stewart_dynamics.feedforward.setpoints import SetpointBatch
+    from stewart_dynamics.identification.excitation import multisine_excitation
+    from stewart_dynamics.feedforward.param_file import load_config
+
+    config = load_config(args.params)
+    joints = (
+        (config.limits.base_max_angle, config.limits.platform_max_angle)
+        if args.max_joint_angles is None
+        else tuple(map(math.radians, args.max_joint_angles))
+    )
+    ex = multisine_excitation(
+        config.params,
+        duration=args.duration,
+        rate=args.rate,
+        leg_limits=(config.limits.leg_length_min, config.limits.leg_length_max),
+        joint_limits=joints,
+        max_condition=config.limits.max_condition_number,
+    )
+    stamps = DEFAULT_START_NS + (ex.time * 1e9).round().astype('int64')
+    batch = SetpointBatch.from_vectors(stamps, *ex.state(), frame_id=args.frame_id)
+    note = (
+        f'excitation: period {ex.period:g} s, scale {ex.scale:.3g}, legs '
+        f'[{ex.leg_range[0]:.4f}, {ex.leg_range[1]:.4f}] m, joint angles up to '
+        f'{math.degrees(ex.joint_range[0]):.1f} / {math.degrees(ex.joint_range[1]):.1f} deg, '
+        f'regressor condition number {ex.regressor_condition:.4g} (rank {ex.regressor_rank})'
+    )
+    return batch, note

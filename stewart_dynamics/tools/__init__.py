@@ -1,1 +1,0 @@
-"""Tools over the library: bags, trajectories, plots and the ``stewart-dynamics`` command."""

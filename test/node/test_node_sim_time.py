@@ -1,0 +1,100 @@
+"""
+DDS tests of the node under use_sim_time: the playout follows /clock; a clock jump back resets.
+
+The test publishes /clock itself (rosgraph_msgs/Clock, from a thread, every 10 ms, the time the
+test sets: a paused simulation between two steps). ``sync.restart_threshold`` is large (1000 s) so
+that only the clock jump, not a stream restart, can explain an answered setpoint after the jump.
+Every wait is bounded; ROS_DOMAIN_ID is isolated by conftest.py.
+"""
+
+import threading
+
+from node_helpers import make_setpoint, running_node
+import pytest
+
+MS = 1_000_000
+S = 10**9
+
+
+class SimClock:
+    """Publish /clock = :attr:`ns` every 10 ms from a thread until :meth:`stop`."""
+
+    def __init__(self, client, ns):
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+        from stewart_dynamics.node.messages import ns_to_stamp
+
+        self.ns = ns
+        self._pub = client.node.create_publisher(
+            Clock, '/clock', QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+        )
+        self._stop = threading.Event()
+
+        def run():
+            while not self._stop.wait(0.01):
+                self._pub.publish(Clock(clock=ns_to_stamp(self.ns)))
+
+        self._thread = threading.Thread(target=run, daemon=True)
+        self._thread.start()
+
+    def stop(self):
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+
+
+@pytest.fixture(scope='module')
+def system():
+    with running_node('use_sim_time:=true', 'sync.restart_threshold:=1000.0') as (node, client):
+        clock = SimClock(client, 100 * S)
+        try:
+            client.wait_for(lambda: clock._pub.get_subscription_count() >= 1, what='/clock')
+            client.spin_for(0.3)
+            yield node, client, clock
+        finally:
+            clock.stop()
+
+
+def _advance_for_diagnostics(client, clock, predicate, what):
+    """Step the simulated time 1.1 s at a time (the diagnostics timer is on ROS time too)."""
+    for _ in range(20):
+        clock.ns += 1100 * MS
+        client.spin_for(0.1)
+        d = client.latest_diagnostics()
+        if d is not None and predicate(d):
+            return d
+    raise AssertionError(f'no diagnostics with {what}: {client.latest_diagnostics()}')
+
+
+def test_trajectory_points_follow_the_simulated_clock(system):
+    _, client, clock = system
+    start = clock.ns
+    sps = [make_setpoint(start + (200 + 100 * j) * MS, 0.2 * j) for j in range(2)]
+    client.publish_trajectory(sps, start)
+    client.spin_for(0.4)  # wall time passes, simulated time does not
+    assert client.joint_state_for(sps[0].stamp_ns) is None
+    clock.ns = start + 250 * MS
+    client.wait_joint_states([sps[0].stamp_ns])
+    client.spin_for(0.2)
+    assert client.joint_state_for(sps[1].stamp_ns) is None
+    clock.ns = start + 300 * MS
+    client.wait_joint_states([sps[1].stamp_ns])
+
+
+def test_a_clock_jump_back_starts_a_new_stream(system):
+    node, client, clock = system
+    before = make_setpoint(clock.ns + 500 * MS, 0.1)
+    client.publish_parts(before)
+    client.wait_joint_states([before.stamp_ns])
+    d = _advance_for_diagnostics(client, clock, lambda d: True, 'a report')
+    jumps0, restarts0 = int(d['clock_jumps']), int(d['stream_restarts'])
+    clock.ns = 10 * S  # the bag loops: /clock goes back by more than 90 s
+    client.spin_for(0.3)
+    again = make_setpoint(10 * S + 100 * MS, 0.2)  # far older than `before`, threshold 1000 s
+    client.publish_parts(again)
+    client.wait_joint_states([again.stamp_ns])
+    d = _advance_for_diagnostics(
+        client, clock, lambda d: int(d['clock_jumps']) == jumps0 + 1, 'clock_jumps + 1'
+    )
+    assert int(d['stream_restarts']) == restarts0  # the jump, not the threshold
+    assert int(d['rejected.stamp_backwards']) == 0
+    assert node.log().count('ROS clock jumped') == jumps0 + 1  # logged once
