@@ -64,7 +64,8 @@
       zero_length: 0.829815                 # leg length at motor angle 0 [m] (home pose: 0.829815)
     # Passive joint limits [rad] (docs/drive.md, "Joint limits"): a setpoint with a U (base) or S
     # (platform) joint angle above its limit is refused (joint_limit). The default geometry reaches
-    # at most 40 / 57 deg within a +-0.1 m box and +-15 deg rotations about the home pose.
+    # at most 41.4 / 59.1 deg within a +-0.1 m box and +-15 deg Bryan angles (x-y-z) about the
+    # home pose: the S joints come within 1 deg of their 60 deg limit there.
     joint_limits:
       base_max_angle: 0.7853981633974483      # 45 deg, U joints, angle(n_i, a_i)
       platform_max_angle: 1.0471975511965976  # 60 deg, S joints, angle(n_i, R c_i)

@@ -48,11 +48,13 @@ def check_output_path(
     output: PathLike, inputs: Iterable[Optional[PathLike]], file_output: bool = False
 ) -> None:
     """
-    Refuse ``output`` if it is one of ``inputs``, lies inside one or contains one.
+    Refuse ``output`` if it is an input, inside one, contains one, or of the wrong kind.
 
     Paths are compared after resolving symbolic links (and, for existing files, by identity, so a
-    hard link is the same file); an input that is None is skipped. With ``file_output`` (the
-    output is one file, e.g. a parameter file) an existing directory at ``output`` is refused too.
+    hard link is the same file); an input that is None is skipped. The kind: with
+    ``file_output`` the output is one file (a figure, a parameter file), else a bag: a bare
+    ``.mcap`` file or a rosbag2 directory. An existing path of the other kind (a directory for a
+    file, a file for a directory bag) and a parent that is not a directory are refused too.
     Raises :class:`OutputPathError`; nothing is touched.
     """
     out = _real(output)
@@ -70,10 +72,20 @@ def check_output_path(
             raise OutputPathError(
                 f'output {output} contains the input {inp}: refused (input untouched)'
             )
-    if file_output and out.is_dir():
+    wants_file = file_output or out.suffix == '.mcap'
+    if wants_file and out.is_dir():
         raise OutputPathError(
             f'output {output} is an existing directory, not a file: refused (untouched)'
         )
+    if not wants_file and out.exists() and not out.is_dir():
+        raise OutputPathError(
+            f'output {output} is an existing file, not a bag directory: refused (untouched)'
+        )
+    parent = out.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputPathError(f'output {output}: {parent} is not a directory: refused')
 
 
 def repo_root() -> Path:

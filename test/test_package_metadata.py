@@ -120,7 +120,7 @@ def _requirements():
 
 def _third_party_imports(folder):
     """Top-level modules imported by the .py files under ROOT/folder: not stdlib, not local."""
-    local = {PKG} | {f.stem for f in pathlib.Path(ROOT, folder).glob('*.py')}
+    local = {PKG} | {f.stem for f in pathlib.Path(ROOT, folder).rglob('*.py')}
     found = {}
     for path in sorted(pathlib.Path(ROOT, folder).rglob('*.py')):
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
@@ -288,7 +288,7 @@ def test_setup_py_data_files(monkeypatch):
         if '__init__.py' in files
     )
     assert sorted(kwargs['packages']) == expected
-    assert PKG + '.core' in expected and PKG + '.ros' in expected
+    assert {PKG + '.model', PKG + '.node', PKG + '.bags.cdr', PKG + '.live'} <= set(expected)
     data = dict(kwargs['data_files'])
     assert data['share/ament_index/resource_index/packages'] == ['resource/' + PKG]
     assert data['share/' + PKG] == ['package.xml']

@@ -22,8 +22,7 @@ from stewart_dynamics.cli import trajectory as trajectory_cli
 from stewart_dynamics.feedforward import topics
 from stewart_dynamics.feedforward.param_file import load_config
 from stewart_dynamics.identification.log import write_parameters
-from stewart_dynamics.paths import default_file, default_params
-from stewart_dynamics.paths import OutputPathError
+from stewart_dynamics.paths import check_output_path, default_file, default_params, OutputPathError
 from stewart_dynamics.trajectories.paper import paper_trajectory
 
 REFUSED = 'refused (input untouched)'
@@ -183,3 +182,38 @@ def test_trajectory_help_states_the_count_of_each_profile(tmp_path, capsys):
         assert expected == round(rate * duration) + (profile == 'paper')
         assert len(bags.read_setpoints(out)) == expected
         assert f'trajectory: {expected} setpoints' in capsys.readouterr().out
+
+
+def test_every_writing_verb_refuses_an_output_of_the_wrong_kind(setup, tmp_path, capsys):
+    """An existing file where a bag directory goes, a directory for a file: one line, exit 2."""
+    bag, params, plant = setup
+    notes = tmp_path / 'notes.txt'
+    notes.write_text('my notes')
+    before = digest(notes), digest(bag)
+    kind = 'is an existing file, not a bag directory'
+    refused(capsys, 'replay', [bag, '--params', params, '--output', notes], kind)
+    refused(capsys, 'trajectory', ['--duration', 0.01, '--output', notes], kind)
+    refused(capsys, 'simulate', [bag, '--params', params, '--output', notes], kind)
+    (tmp_path / 'figures').mkdir()
+    refused(capsys, 'plot', [bag, '--params', params, '--output', tmp_path / 'figures'],
+            'is an existing directory, not a file')
+    refused(capsys, 'replay', [bag, '--params', params, '--output', notes / 'ff'],
+            'is not a directory')
+    assert (digest(notes), digest(bag)) == before
+    assert sorted(os.listdir(tmp_path)) == ['bags', 'figures', 'model.yaml', 'notes.txt', 'plant.yaml']
+    assert os.listdir(tmp_path / 'figures') == []
+
+
+def test_an_output_through_a_symbolic_link_is_what_the_link_names(setup, tmp_path, capsys):
+    """The guard resolves links: a link to the input, or into it, is the input."""
+    bag, params, _ = setup
+    before = digest(bag)
+    (tmp_path / 'link').symlink_to(bag, target_is_directory=True)
+    (tmp_path / 'params_link.yaml').symlink_to(params)
+    refused(capsys, 'replay', [bag, '--params', params, '--output', tmp_path / 'link'])
+    refused(capsys, 'replay', [bag, '--params', params, '--output', tmp_path / 'link' / 'x'])
+    refused(capsys, 'identify', [bag, '--params', params, '--output',
+                                 tmp_path / 'params_link.yaml'])
+    assert digest(bag) == before
+    with pytest.raises(OutputPathError, match='is the input'):
+        check_output_path(tmp_path / 'link', [bag])

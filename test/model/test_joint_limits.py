@@ -129,3 +129,41 @@ def test_limits_out_of_range_are_refused(bad):
             OutputLimits.from_parameters({name: bad})
     assert OutputLimits.from_parameters({'joint_limits.base_max_angle': math.pi}).base_max_angle \
         == math.pi
+
+
+def _bryan_xyz(phi, theta, psi):
+    """Return the quaternion (x, y, z, w) of R = Rx(phi) Ry(theta) Rz(psi) (Bryan angles x-y-z)."""
+    def axis(k, a):
+        q = np.zeros(4)
+        q[k], q[3] = math.sin(a / 2), math.cos(a / 2)
+        return q
+
+    def mul(p, q):
+        (x1, y1, z1, w1), (x2, y2, z2, w2) = p, q
+        return np.array([w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                         w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                         w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+                         w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2])
+
+    return mul(mul(axis(0, phi), axis(1, theta)), axis(2, psi))
+
+
+def test_the_yaml_comment_states_the_workspace_joint_angles():
+    """The default file's comment: the largest U / S angles over the stated box, to 0.05 deg."""
+    import itertools
+    import re
+
+    from stewart_dynamics.paths import default_params
+
+    text = default_params().read_text()
+    got = re.search(r'at most ([\d.]+) / ([\d.]+) deg within a \+-0\.1 m box and \+-15 deg', text)
+    assert got, 'the joint-limit comment of config/stewart_platform.yaml changed its form'
+    values = _values()
+    worst = np.zeros(2)
+    corners = np.linspace(-1.0, 1.0, 5)
+    for c in itertools.product(corners, repeat=6):
+        p = np.array([0.0, 0.0, 0.78]) + 0.1 * np.array(c[:3])
+        q = _bryan_xyz(*np.radians(15.0) * np.array(c[3:]))
+        base, plat = independent_angles(values, p, q)
+        worst = np.maximum(worst, [base.max(), plat.max()])
+    np.testing.assert_allclose(np.degrees(worst), [float(got[1]), float(got[2])], atol=0.05)
