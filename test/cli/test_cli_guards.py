@@ -200,7 +200,8 @@ def test_every_writing_verb_refuses_an_output_of_the_wrong_kind(setup, tmp_path,
     refused(capsys, 'replay', [bag, '--params', params, '--output', notes / 'ff'],
             'is not a directory')
     assert (digest(notes), digest(bag)) == before
-    assert sorted(os.listdir(tmp_path)) == ['bags', 'figures', 'model.yaml', 'notes.txt', 'plant.yaml']
+    left = ['bags', 'figures', 'model.yaml', 'notes.txt', 'plant.yaml']
+    assert sorted(os.listdir(tmp_path)) == left
     assert os.listdir(tmp_path / 'figures') == []
 
 
