@@ -5,7 +5,7 @@ Pure data, no ROS import. :data:`MSGDEFS` holds, per ROS 2 type of the topic tab
 (:mod:`stewart_dynamics.feedforward.topics`), the rosbag2 schema text: the top-level definition
 followed by every dependency as a ``MSG: pkg/Type`` section, so that any rosbag2/MCAP reader
 decodes the messages without the message packages. :data:`TYPE_HASHES` are the RIHS01 hashes of the
-Jazzy definitions (``type_description_hash`` in metadata.yaml); test/test_bags.py checks both
+Jazzy definitions (``type_description_hash`` in metadata.yaml); test/bags/test_bags.py checks both
 against rosbags' Jazzy type store.
 """
 

@@ -4,7 +4,7 @@ Stamp synchroniser: joins the parts of one setpoint that arrive as separate mess
 The feedforward node receives a setpoint as three messages (pose, twist, accel) carrying the same
 ``header.stamp``. :class:`StampSynchronizer` buffers the parts per stamp and hands back the
 complete set as soon as the last part arrives, whatever the arrival order. It imports nothing from
-ROS, so it is unit-tested without DDS (test/test_sync.py) and reusable offline.
+ROS, so it is unit-tested without DDS (test/feedforward/test_sync.py) and reusable offline.
 
 Policy (the node's documented behaviour, docs/node.md):
 

@@ -1,10 +1,10 @@
 """
 Compiled (numba) kernel of the inverse dynamic model: the same equations as the NumPy reference.
 
-The reference (:mod:`stewart_dynamics.kinematics`, :mod:`stewart_dynamics.dynamics`) defines the
-model; this kernel is the fast path, one setpoint per loop iteration in scalar code, tested equal
-to the reference to round-off (``test/test_core_backends.py``). It uses closed forms the reference
-derives in matrix form:
+The reference (:mod:`stewart_dynamics.model.kinematics`, :mod:`stewart_dynamics.model.dynamics`)
+defines the model; this kernel is the fast path, one setpoint per loop iteration in scalar code,
+tested equal to the reference to round-off (``test/model/test_core_backends.py``). It uses closed
+forms the reference derives in matrix form:
 
 * the leg inertia matrix of eq. (73) is diagonal in ``(l, beta, gamma)`` for principal link
   inertias in leg axes: ``M = diag(m2, cg^2 (K + I1y + I2y) + sg^2 (I1x + I2x), K + I1z + I2z)``

@@ -4,7 +4,7 @@ Inverse and forward dynamics of the Gough-Stewart platform (paper section 7, eqs
 Batched NumPy reference implementation; the readable definition of the model. ``_kernel.py``
 computes the same numbers faster and is tested equal to this module.
 
-Conventions (frames as in :mod:`stewart_dynamics.kinematics`):
+Conventions (frames as in :mod:`stewart_dynamics.model.kinematics`):
 
 * Gravity enters once, as a base acceleration ``-g`` (paper section 7.2 initialisation
   ``dv_0 = -g``) for the legs, and as the term ``G_C`` (eq. 93) for the platform.

@@ -56,9 +56,9 @@ MIN_LEG_LENGTH = 1e-9
 #: |cos(gamma_i)| below this: the leg is aligned with the U joint's first (base y) axis, the U
 #: joint is singular (gimbal lock) and dbeta/dt is undefined.
 U_JOINT_SINGULARITY_TOL = 1e-9
-#: Conditioning of the inverse Jacobian (:func:`stewart_dynamics.model.condition_number`) above
-#: which the platform is declared singular and no force is computed: the forces would be round-off
-#: noise.
+#: Conditioning of the inverse Jacobian (:func:`stewart_dynamics.model.model.condition_number`)
+#: above which the platform is declared singular and no force is computed: the forces would be
+#: round-off noise.
 SINGULAR_CONDITION = 1e12
 
 

@@ -114,11 +114,11 @@ class PlatformModel:
     """
     Inverse (and forward) dynamic model of a 6-UPS Gough-Stewart platform.
 
-    ``backend``: ``"numpy"`` runs the reference implementation (:mod:`stewart_dynamics.dynamics`);
-    ``"numba"`` the compiled kernel (:mod:`stewart_dynamics._kernel`), compiled here by a warm-up
-    call so that no compilation happens on the first real setpoint; ``"auto"`` (default) picks
-    numba when it is installed and logs a warning otherwise. Both give the same numbers to
-    round-off.
+    ``backend``: ``"numpy"`` runs the reference implementation
+    (:mod:`stewart_dynamics.model.dynamics`); ``"numba"`` the compiled kernel
+    (:mod:`stewart_dynamics.model._kernel`), compiled here by a warm-up call so that no compilation
+    happens on the first real setpoint; ``"auto"`` (default) picks numba when it is installed and
+    logs a warning otherwise. Both give the same numbers to round-off.
 
     The model is immutable: a parameter change builds a new model.
     """
@@ -230,8 +230,8 @@ class PlatformModel:
         Arguments are described in the module docstring (shapes (N, 3) and (N, 4), frame R_b, SI).
         Quaternions within :data:`QUATERNION_NORM_TOL` of unit norm are normalised. Raises
         ValueError for wrong shapes, non-finite numbers, a bad quaternion, a degenerate leg (length
-        below :data:`~stewart_dynamics.kinematics.MIN_LEG_LENGTH`), a U-joint singularity or a
-        singular inverse Jacobian; it never returns NaN. The fields of the result are listed in
+        below :data:`~stewart_dynamics.model.kinematics.MIN_LEG_LENGTH`), a U-joint singularity or
+        a singular inverse Jacobian; it never returns NaN. The fields of the result are listed in
         :class:`InverseDynamicsResult`.
         """
         numba = self._backend == 'numba'
@@ -344,8 +344,8 @@ class PlatformModel:
         Task-space inertia ``Lambda`` (N, 6, 6) about C in R_b for ``dV = [alpha; a_C]``.
 
         ``J_inv^t Gamma = Lambda dV + b``; see
-        :func:`stewart_dynamics.dynamics.task_space_inertia`. Depends on the pose only (the piston
-        inertia depends on the leg length).
+        :func:`stewart_dynamics.model.dynamics.task_space_inertia`. Depends on the pose only (the
+        piston inertia depends on the leg length).
         """
         z = np.zeros(np.shape(position))
         p, q, *_ = _check_inputs(position, orientation, z, z, z, z)

@@ -3,7 +3,7 @@ The ``--params-file`` arguments of a node and the sections of those files that a
 
 rcl gives a node the ``ros__parameters`` of every section of every ``--params-file`` whose key
 matches the node's fully qualified name (FQN, e.g. ``/robot/stewart_feedforward``). Key rules
-(rcl's, tested over DDS in test/test_node_param_files.py): a key without a leading ``/`` is
+(rcl's, tested over DDS in test/node/test_node_param_files.py): a key without a leading ``/`` is
 rooted (``stewart_feedforward`` is ``/stewart_feedforward``, so it does NOT match inside a
 namespace: the namespace trap); between the ``/`` a ``*`` token matches exactly one name token and
 a ``**`` token any number (zero included), so ``/**`` matches every node and

@@ -9,9 +9,9 @@ The actuator forces of eq. (97) and the motor torques of the drive model (``docs
 
 built from the model's own kinematics
 (:func:`stewart_dynamics.model.kinematics.segment_kinematics`) and checked against
-:meth:`stewart_dynamics.model.model.PlatformModel.inverse_dynamics` by ``test/test_regressor.py``.
-Batch first, legs next: ``Y[n, i, k]`` is the contribution of parameter k to leg (or motor) i at
-sample n.
+:meth:`stewart_dynamics.model.model.PlatformModel.inverse_dynamics` by
+``test/model/test_regressor.py``. Batch first, legs next: ``Y[n, i, k]`` is the contribution of
+parameter k to leg (or motor) i at sample n.
 
 The parameter vector (:data:`FORCE_PARAMETERS`, :data:`TORQUE_PARAMETERS`), all SI:
 
