@@ -4,13 +4,16 @@ Counters of the feedforward and the per-period window behind /diagnostics (pure 
 The pipeline records every published, refused and dropped setpoint here; the node adds the latency
 and reports the window once per diagnostics period; the replay prints the totals. Level codes are
 the integers of diagnostic_msgs/DiagnosticStatus (0 OK, 1 WARN), so that nothing here imports ROS.
+:class:`ThrottledWarnings` is the node's policy for its refusal warnings: one per reason per
+period, the others counted.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
-from typing import Dict, Iterable, List, Optional, Tuple
+import time
+from typing import Any, Callable, Dict, Iterable, List, Optional, Tuple
 
 import numpy as np
 
@@ -25,6 +28,7 @@ __all__ = [
     'FeedforwardStatistics',
     'ReportTotals',
     'report_totals',
+    'ThrottledWarnings',
 ]
 
 #: diagnostic_msgs/DiagnosticStatus.OK and WARN as integers.
@@ -284,3 +288,34 @@ def events_line(events: Dict[str, int]) -> Optional[str]:
     """Return ``'  stream events: late_points 3, ...'`` of the non-zero ``events``, or None."""
     nonzero = [f'{k} {n}' for k, n in events.items() if n]
     return f'  stream events: {", ".join(nonzero)}' if nonzero else None
+
+
+class ThrottledWarnings:
+    """
+    At most one warning per key per ``period_ns``; the next one says how many were suppressed.
+
+    ``warn``: the logging function (the node logger's ``warning``); ``clock``: monotonic [ns].
+    """
+
+    def __init__(
+        self,
+        warn: Callable[[str], Any],
+        period_ns: int,
+        clock: Callable[[], int] = time.monotonic_ns,
+    ):
+        self._warn = warn
+        self._period_ns = period_ns
+        self._clock = clock
+        self._last_ns: Dict[str, int] = {}
+        self._suppressed: Dict[str, int] = {}
+
+    def __call__(self, key: str, text: str) -> None:
+        """Log ``text`` unless ``key`` was logged less than the period ago (then count it)."""
+        now = self._clock()
+        last = self._last_ns.get(key)
+        if last is not None and now - last < self._period_ns:
+            self._suppressed[key] = self._suppressed.get(key, 0) + 1
+            return
+        self._last_ns[key] = now
+        more = self._suppressed.pop(key, 0)
+        self._warn(text + (f" [+{more} more '{key}' since the last warning]" if more else ''))

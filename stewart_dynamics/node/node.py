@@ -10,6 +10,17 @@ refusals (throttled) and publishes /diagnostics once a second (steady clock: als
 before any /clock). :mod:`stewart_dynamics.node.lifecycle_node` is the managed variant of this
 class. Topics, parameters, QoS and the bad-input policy: docs/node.md.
 
+Timed playout: the pipeline holds the points of the current trajectory plan
+(:mod:`stewart_dynamics.feedforward.playout`); a one-shot timer on the node's clock (ROS time: it
+follows /clock under use_sim_time) is armed for the earliest held point and publishes the points
+due when it fires, never before their time. A backward jump of the ROS clock starts a new stream
+(docs/node.md, "Trajectories" and "Streams and restarts").
+
+Diagnostics: once a second, on a steady clock, the node polls the middleware's events (messages
+lost, QoS and type incompatibilities), expires partial setpoints and publishes one
+DiagnosticStatus: the statistics of the period (feedforward/statistics.py) and the limits in force
+(docs/node.md, "Diagnostics").
+
 Run::
 
     feedforward_node --ros-args --params-file config/stewart_platform.yaml
@@ -23,6 +34,7 @@ between two setpoints.
 from __future__ import annotations
 
 import functools
+import math
 import sys
 import time
 from typing import Any, Dict, List, Optional, Sequence, Tuple
@@ -30,7 +42,8 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -38,22 +51,20 @@ from std_msgs.msg import Float64MultiArray
 from stewart_dynamics.feedforward import stamps, topics
 from stewart_dynamics.feedforward.config import FeedforwardConfig
 from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs
-from stewart_dynamics.feedforward.reasons import Refusal
+from stewart_dynamics.feedforward.reasons import DROP_MIDDLEWARE_LOST, Refusal
 from stewart_dynamics.feedforward.setpoints import part_values
+from stewart_dynamics.feedforward.statistics import ThrottledWarnings
 from stewart_dynamics.model.parameters import NODE_NAME
 from stewart_dynamics.node import events, messages
-from stewart_dynamics.node.diagnostics import DiagnosticsReport, ThrottledWarnings
 from stewart_dynamics.node.parameters import (
     declare_parameters,
-    LoggedRefusals,
     proposed_values,
     startup_warnings,
 )
-from stewart_dynamics.node.playout import TimedPlayout
 from stewart_dynamics.node.runner import run_node
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-__all__ = ['FeedforwardNode', 'StartupError', 'ThrottledWarnings', 'main', 'run_feedforward_node']
+__all__ = ['FeedforwardNode', 'StartupError', 'main', 'run_feedforward_node']
 
 #: Period of the /diagnostics message [s] (diagnostic_updater's default).
 DIAGNOSTICS_PERIOD_S = 1.0
@@ -68,6 +79,10 @@ BACKLOG_NS = int(BACKLOG_S * 1e9)
 WARN_THROTTLE_S = 1.0
 #: Depth of the /diagnostics publisher (KEEP_LAST).
 DIAGNOSTICS_QOS_DEPTH = 10
+#: A backward jump of the ROS clock by more than this starts a new stream [ns]: any jump back.
+CLOCK_JUMP_BACK_NS = 1
+#: Shortest wait the playout timer is armed for [ns] (rcl refuses a zero period).
+MIN_PLAYOUT_WAIT_NS = 1000
 
 _MESSAGE_TYPES = {
     topics.POSE: PoseStamped,
@@ -81,7 +96,7 @@ class StartupError(RuntimeError):
     """Invalid start-up configuration: the node logs it and exits non-zero."""
 
 
-class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
+class FeedforwardNode(Node):
     """The ``stewart_feedforward`` node (see the module docstring and docs/node.md)."""
 
     def __init__(self, argv: Optional[Sequence[str]] = None, **kwargs: Any):
@@ -291,6 +306,30 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
 
     # parameters
     # ------------------------------------------------------------------------------------
+    # rclpy's own checks (the descriptor's range, type, read-only; an undeclared name) refuse a
+    # request without calling the on-set-parameters callback, so the node hooks the two public
+    # setters where every request, the parameter services' included, ends.
+    def set_parameters(self, parameter_list: List[Any]) -> List[SetParametersResult]:
+        """Set parameters one by one (rclpy); report each refusal, rclpy's own included."""
+        results = self._reported_set(parameter_list, super().set_parameters)
+        for p, r in zip(parameter_list, results):
+            self._log_refusal([p], r)
+        return results
+
+    def set_parameters_atomically(self, parameter_list: List[Any]) -> SetParametersResult:
+        """Set parameters as one batch (rclpy, the parameter services); report a refusal."""
+        result = self._reported_set(parameter_list, super().set_parameters_atomically)
+        self._log_refusal(parameter_list, result)
+        return result
+
+    def _reported_set(self, parameter_list: List[Any], setter: Any) -> Any:
+        try:
+            return setter(parameter_list)
+        except Exception as exc:  # e.g. ParameterNotDeclaredException: reported, then raised
+            refused = SetParametersResult(successful=False, reason=str(exc))
+            self._log_refusal(parameter_list, refused)
+            raise
+
     def _log_refusal(self, parameters: List[Any], result: SetParametersResult) -> None:
         """
         Count and log a refused change, whoever refused it.
@@ -430,6 +469,102 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
             if not pipeline.missing_parts(stamp_ns):
                 stamp_ns = took
         return waited_ns
+
+    # timed playout
+    # ---------------------------------------------------------------------------------------
+    def _start_playout(self) -> None:
+        """
+        Create the playout timer (stopped) and the callback of backward ROS clock jumps.
+
+        The timer runs on the node's clock (ROS time: it follows /clock under use_sim_time) and is
+        armed as a one-shot for the earliest held trajectory point (:meth:`_arm_playout`).
+        """
+        self._playout_timer = self.create_timer(1.0, self._on_playout_timer, autostart=False)
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(
+                min_forward=None,
+                min_backward=Duration(nanoseconds=-CLOCK_JUMP_BACK_NS),
+                on_clock_change=True,
+            ),
+            post_callback=self._on_clock_jump,
+        )
+
+    def _arm_playout(self) -> None:
+        """Arm the playout timer for the earliest held trajectory point (stop it when none)."""
+        due_ns = self._pipeline.next_due_ns
+        timer = self._playout_timer
+        if due_ns is None:
+            timer.cancel()
+            return
+        timer.timer_period_ns = max(due_ns - self._now_ns(), MIN_PLAYOUT_WAIT_NS)
+        timer.reset()
+
+    def _on_playout_timer(self) -> None:
+        """Publish the held trajectory points due now on the node's clock, re-arm for the next."""
+        self._pipeline.release(self._now_ns())
+        self._publish(self._pipeline.compute())
+        self._arm_playout()
+
+    def _on_clock_jump(self, jump: TimeJump) -> None:
+        """Start a new stream on a backward jump of the ROS clock (a looping bag, a new run)."""
+        self._pipeline.reset()
+        self._statistics.record_event('clock_jumps')
+        self._log.warning(
+            f'ROS clock jumped by {jump.delta.nanoseconds * 1e-9:.3f} s ({jump.clock_change}): '
+            'new stream (stamp order, partial setpoints and held trajectory points forgotten)'
+        )
+        self._arm_playout()
+
+    # diagnostics
+    # ---------------------------------------------------------------------------------------
+    def _on_diagnostics_timer(self) -> None:
+        self.poll_events()
+        self._pipeline.expire(time.monotonic_ns())
+        self._log_refusals(self._pipeline.take_refusals())
+        self._diag_pub.publish(self.diagnostics_message())
+
+    def poll_events(self) -> None:
+        """Count the messages the middleware lost; log the QoS and type incompatibilities."""
+        for event in self._events.poll():
+            if event.kind == events.MESSAGE_LOST:
+                text = event.warning()
+                self._statistics.record_dropped(DROP_MIDDLEWARE_LOST, event.count, text)
+                self._warn(DROP_MIDDLEWARE_LOST, text)
+            else:
+                self._log.warning(event.warning())
+
+    def diagnostics_message(self) -> DiagnosticArray:
+        """
+        Return the /diagnostics message of the period since the last one (resets the period).
+
+        The rate divides by the measured period, not the timer's nominal one: a timer can fire
+        late.
+        """
+        now_ns = time.monotonic_ns()
+        period_s = max(now_ns - self._last_report_ns, 1) * 1e-9
+        self._last_report_ns = now_ns
+        level, message, values = self._statistics.report(period_s, self._pipeline.pending_count)
+        cfg = self._pipeline.config
+        values = values + [
+            ('model backend', cfg.model.backend),
+            ('base_frame', cfg.params.base_frame),
+            (
+                'leg_length_limits [m]',
+                f'[{cfg.limits.leg_length_min:g}, {cfg.limits.leg_length_max:g}]',
+            ),
+            ('max_condition_number', f'{cfg.limits.max_condition_number:g}'),
+            (
+                'joint_limits base/platform [deg]',
+                f'{math.degrees(cfg.limits.base_max_angle):.4g} / '
+                f'{math.degrees(cfg.limits.platform_max_angle):.4g}',
+            ),
+            ('parameter warnings', '; '.join(cfg.params.warnings) or 'none'),
+        ]
+        name = f'{self.get_fully_qualified_name()}: inverse dynamics feedforward'
+        return messages.diagnostic_array(
+            self._now_ns(),
+            [(name, level, message, cfg.params.base_frame, values)],
+        )
 
     # outputs
     # ---------------------------------------------------------------------------------------

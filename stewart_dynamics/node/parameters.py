@@ -12,8 +12,7 @@ lists, in one warning, the overrides that are not the node's (ignored, as ROS do
 shared file with a ``/**`` section carries other nodes' parameters) and warns when a parameter file
 gave the node none of its parameters (the namespace trap,
 :mod:`stewart_dynamics.model.param_files`); :func:`proposed_values` merges a set-parameters request
-into the current values; :class:`LoggedRefusals` makes every refused request reach the node's log,
-rclpy's own refusals too. Validation itself lives in the pure layer: nothing here decides what is
+into the current values. Validation itself lives in the pure layer: nothing here decides what is
 valid.
 """
 
@@ -27,7 +26,6 @@ from rcl_interfaces.msg import (
     IntegerRange,
     ParameterDescriptor,
     ParameterType,
-    SetParametersResult,
 )
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
@@ -42,7 +40,6 @@ __all__ = [
     'declare_parameters',
     'unknown_overrides',
     'startup_warnings',
-    'LoggedRefusals',
     'proposed_values',
 ]
 
@@ -172,35 +169,3 @@ def proposed_values(
             )
             ours = True
     return values, ours
-
-
-class LoggedRefusals:
-    """
-    Mixin of an rclpy ``Node``: every refused set-parameters request reaches ``_log_refusal``.
-
-    rclpy's own checks (the descriptor's range, type, read-only; an undeclared name) refuse a
-    request without calling the node's on-set-parameters callback, so the node hooks the two
-    public setters where every request, the parameter services' included, ends. The class that
-    mixes it in defines ``_log_refusal(parameters, result)``.
-    """
-
-    def set_parameters(self, parameter_list: List[Any]) -> List[SetParametersResult]:
-        """Set parameters one by one (rclpy); report each refusal, rclpy's own included."""
-        results = self._reported_set(parameter_list, super().set_parameters)
-        for p, r in zip(parameter_list, results):
-            self._log_refusal([p], r)
-        return results
-
-    def set_parameters_atomically(self, parameter_list: List[Any]) -> SetParametersResult:
-        """Set parameters as one batch (rclpy, the parameter services); report a refusal."""
-        result = self._reported_set(parameter_list, super().set_parameters_atomically)
-        self._log_refusal(parameter_list, result)
-        return result
-
-    def _reported_set(self, parameter_list: List[Any], setter: Any) -> Any:
-        try:
-            return setter(parameter_list)
-        except Exception as exc:  # e.g. ParameterNotDeclaredException: reported, then raised
-            refused = SetParametersResult(successful=False, reason=str(exc))
-            self._log_refusal(parameter_list, refused)
-            raise

@@ -1,8 +1,8 @@
 """
 The node's ROS layer without DDS traffic: descriptors, docs table, messages, warnings, events.
 
-Descriptors and the docs table from the one parameter table, the message conversions, the
-throttled warnings and the polled middleware events.
+Descriptors and the docs table from the one parameter table, the message conversions and the
+polled middleware events.
 
 The pure logic (config, statistics, pipeline) is tested in test_feedforward_config.py and
 test_pipeline.py; here only what turns it into ROS objects.
@@ -18,11 +18,11 @@ from stewart_dynamics.feedforward import stamps
 from stewart_dynamics.feedforward.config import ALL_PARAMETERS, parameter_table_markdown
 from stewart_dynamics.feedforward.reasons import REJECT_MALFORMED, SetpointRejected
 from stewart_dynamics.feedforward.setpoints import part_values, trajectory_setpoints
+from stewart_dynamics.feedforward.statistics import ThrottledWarnings
 from stewart_dynamics.model.model import InverseDynamicsResult
 from stewart_dynamics.model.parameters import PARAMETER_SPECS
 from stewart_dynamics.node import events, messages
 from stewart_dynamics.node.events import EventPoll
-from stewart_dynamics.node.node import ThrottledWarnings
 from stewart_dynamics.node.parameters import descriptor, proposed_values, unknown_overrides
 
 DOCS = Path(__file__).resolve().parents[2] / 'docs' / 'node.md'
@@ -155,27 +155,6 @@ def test_single_output_messages_and_diagnostics():
     arr = messages.diagnostic_array(5, statuses)
     assert arr.status[0].level == b'\x01' and arr.status[0].values[0].value == '1'
     assert arr.status[1].level == b'\x00' and stamps.to_ns(arr.header.stamp) == 5
-
-
-def test_throttled_warnings():
-    logged, now = [], [0]
-    warn = ThrottledWarnings(logged.append, 1000, clock=lambda: now[0])
-    warn('a', 'first a')
-    warn('a', 'second a')  # suppressed
-    warn('b', 'first b')  # another key is not throttled
-    now[0] = 999
-    warn('a', 'third a')  # still inside the period
-    now[0] = 1000
-    warn('a', 'fourth a')
-    warn('a', 'fifth a')
-    now[0] = 2000
-    warn('a', 'sixth a')
-    assert logged == [
-        'first a',
-        'first b',
-        "fourth a [+2 more 'a' since the last warning]",
-        "sixth a [+1 more 'a' since the last warning]",
-    ]
 
 
 class FakeEvent:

@@ -9,10 +9,10 @@ ROS_DOMAIN_ID is isolated by conftest.py.
 
 import math
 
+from joint_angles import EPS, independent_angles, node_values, random_poses
 from node_helpers import core_result, make_setpoint, PARAMS_FILE, running_node, StampClock
 import numpy as np
 import pytest
-from test_joint_limits import _poses, _values, EPS, independent_angles
 
 FLAGS = (
     'outputs.motor_feedforward',
@@ -141,8 +141,8 @@ def test_diagnostics_carry_the_worst_joint_angles_and_motor_peaks(system, stamps
 def test_the_live_node_refuses_exactly_the_poses_beyond_the_joint_limit(system, stamps, joint):
     client, _ = system
     name = f'joint_limits.{joint}_max_angle'
-    position, q = _poses()[3]
-    base, platform = independent_angles(_values(), position, q)
+    position, q = random_poses()[3]
+    base, platform = independent_angles(node_values(), position, q)
     worst = float((base if joint == 'base' else platform).max())
     other = 'joint_limits.' + ('platform' if joint == 'base' else 'base') + '_max_angle'
     assert all(r.successful for r in client.set_parameters({other: math.pi}))
@@ -161,7 +161,7 @@ def test_the_live_node_refuses_exactly_the_poses_beyond_the_joint_limit(system, 
             )
             assert client.joint_state_for(stamp) is None
             assert 'joint_limit' in client.latest_diagnostics()['last error']
-    defaults = {n: v for n, v in _values().items() if n.startswith('joint_limits.')}
+    defaults = {n: v for n, v in node_values().items() if n.startswith('joint_limits.')}
     assert all(r.successful for r in client.set_parameters(defaults))
 
 
