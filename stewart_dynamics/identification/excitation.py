@@ -34,9 +34,11 @@ import math
 import numpy as np
 
 from stewart_dynamics.identification import regressor_condition, StateArrays
-from stewart_dynamics.model.forward_kinematics import homogenised_condition, quaternion_multiply
+from stewart_dynamics.model.forward_kinematics import homogenised_condition
 from stewart_dynamics.model.kinematics import (
     base_joint_angles,
+    bryan_angular_motion,
+    bryan_quaternions,
     characteristic_length,
     inverse_jacobian,
     inverse_kinematics,
@@ -49,7 +51,6 @@ __all__ = [
     'HOME_POSITION',
     'DEFAULT_AMPLITUDES',
     'ExcitationTrajectory',
-    'bryan_quaternions',
     'multisine_excitation',
 ]
 
@@ -90,22 +91,6 @@ class ExcitationTrajectory(StateArrays):
     regressor_rank: int | None
 
 
-def _axis_quaternions(angle: np.ndarray, axis: int) -> np.ndarray:
-    q = np.zeros(angle.shape + (4,))
-    q[..., axis] = np.sin(0.5 * angle)
-    q[..., 3] = np.cos(0.5 * angle)
-    return q
-
-
-def bryan_quaternions(alpha, beta, gamma) -> np.ndarray:
-    """Return quaternions (N, 4) (x, y, z, w) of ``R = Rx(alpha) Ry(beta) Rz(gamma)`` (eq. 1)."""
-    alpha, beta, gamma = (np.asarray(x, dtype=float) for x in (alpha, beta, gamma))
-    return quaternion_multiply(
-        quaternion_multiply(_axis_quaternions(alpha, 0), _axis_quaternions(beta, 1)),
-        _axis_quaternions(gamma, 2),
-    )
-
-
 def _coordinates(t, period, harmonics, weights, phases):
     """Return X, dX/dt, d2X/dt2 (N, 6) of the multi-sine with unit scale."""
     w = 2.0 * math.pi * harmonics / period  # (6, K) rad/s
@@ -118,22 +103,8 @@ def _coordinates(t, period, harmonics, weights, phases):
 
 def _pose_and_derivatives(home, X, dX, ddX):
     p = np.asarray(home, dtype=float) + X[:, :3]
-    al, be, ga = X[:, 3], X[:, 4], X[:, 5]
-    dal, dbe, dga = dX[:, 3], dX[:, 4], dX[:, 5]
-    q = bryan_quaternions(al, be, ga)
-    n = X.shape[0]
-    e_x = np.broadcast_to([1.0, 0.0, 0.0], (n, 3))
-    Rx = quaternion_to_rotation(_axis_quaternions(al, 0))
-    RxRy = quaternion_to_rotation(quaternion_multiply(_axis_quaternions(al, 0),
-                                                      _axis_quaternions(be, 1)))
-    u2 = Rx[:, :, 1]
-    u3 = RxRy[:, :, 2]
-    omega = e_x * dal[:, None] + u2 * dbe[:, None] + u3 * dga[:, None]
-    omega_12 = e_x * dal[:, None] + u2 * dbe[:, None]
-    alpha = (
-        e_x * ddX[:, 3:4] + u2 * ddX[:, 4:5] + u3 * ddX[:, 5:6]
-        + (dal * dbe)[:, None] * np.cross(e_x, u2) + dga[:, None] * np.cross(omega_12, u3)
-    )
+    q = bryan_quaternions(X[:, 3], X[:, 4], X[:, 5])
+    omega, alpha = bryan_angular_motion(X[:, 3:], dX[:, 3:], ddX[:, 3:])
     return p, q, dX[:, :3].copy(), omega, ddX[:, :3].copy(), alpha
 
 

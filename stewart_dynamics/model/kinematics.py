@@ -37,6 +37,8 @@ __all__ = [
     'skew',
     'normalize_quaternions',
     'quaternion_to_rotation',
+    'bryan_quaternions',
+    'bryan_angular_motion',
     'inverse_kinematics',
     'inverse_jacobian',
     'leg_frames',
@@ -115,6 +117,57 @@ def quaternion_to_rotation(q: np.ndarray) -> np.ndarray:
     R[..., 2, 1] = 2 * (y * z + x * w)
     R[..., 2, 2] = 1 - 2 * (x * x + y * y)
     return R
+
+
+def bryan_quaternions(alpha, beta, gamma) -> np.ndarray:
+    """
+    Eq. (46): unit quaternions (..., 4) (x, y, z, w) of ``R = Rx(alpha) Ry(beta) Rz(gamma)``.
+
+    The Bryan angles ``alpha``, ``beta``, ``gamma`` [rad] broadcast against each other (scalars
+    give one (4,) quaternion, (N,) arrays give (N, 4)); ``R`` rotates a vector of R_p into R_b.
+    The Hamilton product ``qx(alpha) qy(beta) qz(gamma)`` in closed form, normalised.
+    """
+    alpha, beta, gamma = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in
+                                               (alpha, beta, gamma)))
+    cx, sx = np.cos(alpha / 2), np.sin(alpha / 2)
+    cy, sy = np.cos(beta / 2), np.sin(beta / 2)
+    cz, sz = np.cos(gamma / 2), np.sin(gamma / 2)
+    w = cx * cy * cz - sx * sy * sz
+    x = sx * cy * cz + cx * sy * sz
+    y = cx * sy * cz - sx * cy * sz
+    z = cx * cy * sz + sx * sy * cz
+    q = np.stack([x, y, z, w], axis=-1)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def bryan_angular_motion(angles: np.ndarray, rates: np.ndarray, accelerations: np.ndarray):
+    """
+    Eq. (51): angular velocity and acceleration of R_p in R_b from Bryan angles and their rates.
+
+    ``angles`` (N, 3) [alpha, beta, gamma] [rad] of ``R = Rx(alpha) Ry(beta) Rz(gamma)``, ``rates``
+    (N, 3) their first [rad/s] and ``accelerations`` (N, 3) their second derivatives [rad/s^2].
+    Returns ``(omega, domega)``, (N, 3) each, in R_b [rad/s, rad/s^2]:
+    ``omega = dalpha e_x + dbeta Rx e_y + dgamma Rx Ry e_z`` and its time derivative
+    ``ddalpha e_x + ddbeta u_y + dbeta (dalpha e_x) x u_y + ddgamma u_z + dgamma w_xy x u_z``
+    (``u_y = Rx e_y``, ``u_z = Rx Ry e_z``, ``w_xy = dalpha e_x + dbeta u_y``).
+    """
+    alpha, beta = angles[:, 0], angles[:, 1]
+    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
+    zero = np.zeros_like(alpha)
+    e_x = np.broadcast_to([1.0, 0.0, 0.0], angles.shape)
+    u_y = np.stack([zero, ca, sa], axis=-1)  # Rx e_y
+    u_z = np.stack([sb, -sa * cb, ca * cb], axis=-1)  # Rx Ry e_z
+    w_x = rates[:, 0:1] * e_x
+    w_xy = w_x + rates[:, 1:2] * u_y
+    omega = w_xy + rates[:, 2:3] * u_z
+    domega = (
+        accelerations[:, 0:1] * e_x
+        + accelerations[:, 1:2] * u_y
+        + rates[:, 1:2] * np.cross(w_x, u_y)
+        + accelerations[:, 2:3] * u_z
+        + rates[:, 2:3] * np.cross(w_xy, u_z)
+    )
+    return omega, domega
 
 
 def inverse_kinematics(A: np.ndarray, b: np.ndarray, p_C: np.ndarray, R: np.ndarray):

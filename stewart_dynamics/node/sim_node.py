@@ -68,7 +68,7 @@ def _default_plant_file() -> str:
 
 
 def _default_orientation() -> list:
-    from stewart_dynamics.trajectories.rotating import bryan_quaternions
+    from stewart_dynamics.model.kinematics import bryan_quaternions
     from stewart_dynamics.trajectories.paper import PAPER_ANGLES_DEG
 
     a = np.radians(np.asarray(PAPER_ANGLES_DEG, dtype=float)).reshape(3, 1)

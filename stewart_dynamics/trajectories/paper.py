@@ -34,6 +34,7 @@ import numpy as np
 
 from stewart_dynamics.feedforward.setpoints import SetpointBatch
 from stewart_dynamics.feedforward.stamps import NS_PER_S
+from stewart_dynamics.model.kinematics import bryan_quaternions
 
 __all__ = [
     'HOME_POSITION',
@@ -43,7 +44,6 @@ __all__ = [
     'DEFAULT_DURATION_S',
     'DEFAULT_START_NS',
     'DEFAULT_FRAME_ID',
-    'quaternion_xyz',
     'quintic',
     'step_count',
     'paper_trajectory',
@@ -64,27 +64,6 @@ DEFAULT_DURATION_S = 4.0
 DEFAULT_START_NS = 1_700_000_000 * NS_PER_S
 #: Header frame id of generated setpoints (the default ``base_frame``).
 DEFAULT_FRAME_ID = 'stewart_base'
-
-
-def quaternion_xyz(alpha: float, beta: float, gamma: float) -> np.ndarray:
-    """
-    Return the unit quaternion (x, y, z, w) of ``R = Rx(alpha) Ry(beta) Rz(gamma)`` [rad].
-
-    Hamilton product ``q = qx(alpha) * qy(beta) * qz(gamma)``; rotating a vector of R_p into R_b.
-    """
-
-    def q_axis(axis: int, angle: float) -> np.ndarray:
-        q = np.zeros(4)
-        q[axis] = math.sin(angle / 2.0)
-        q[3] = math.cos(angle / 2.0)
-        return q
-
-    def mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        av, aw, bv, bw = a[:3], a[3], b[:3], b[3]
-        return np.concatenate([aw * bv + bw * av + np.cross(av, bv), [aw * bw - av @ bv]])
-
-    q = mul(mul(q_axis(0, alpha), q_axis(1, beta)), q_axis(2, gamma))
-    return q / np.linalg.norm(q)
 
 
 def quintic(tau: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -183,7 +162,7 @@ def _blocks(
     start_ns: int,
     frame_id: str,
 ) -> Iterator[SetpointBatch]:
-    q = quaternion_xyz(*(math.radians(a) for a in angles_deg))
+    q = bryan_quaternions(*(math.radians(a) for a in angles_deg))
     for first in range(0, n_steps + 1, block):
         k = np.arange(first, min(first + block, n_steps + 1), dtype=np.int64)
         yield _samples(k, rate_hz, n_steps, amplitude, home, q, start_ns, frame_id)

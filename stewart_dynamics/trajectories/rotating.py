@@ -7,11 +7,12 @@ orientation constant, so the platform inertia never enters. This one rotates too
 
     p_C(t) = home + [a_x sin(theta), a_y sin(2 theta), a_z (1 - cos(theta)) / 2]
     [phi, vartheta, psi](t) = angles_deg + [d_x sin(theta), d_y sin(2 theta), d_z sin(theta)]
-    R(t) = Rx(phi) Ry(vartheta) Rz(psi)                      (Bryan angles, as eq. 1)
+    R(t) = Rx(phi) Ry(vartheta) Rz(psi)                      (Bryan angles, eq. 46)
 
-with the analytic derivatives: ``omega = phi' e_x + vartheta' Rx e_y + psi' Rx Ry e_z`` in R_b,
-and ``alpha = d omega / dt`` (each rotating axis turns with the angular velocity of the rotations
-before it). The motion starts and ends at rest at ``home`` with the paper's orientation.
+with the analytic derivatives: ``omega = phi' e_x + vartheta' Rx e_y + psi' Rx Ry e_z`` in R_b
+(eq. 51) and ``alpha = d omega / dt``, both from
+:func:`~stewart_dynamics.model.kinematics.bryan_angular_motion`. The motion starts and ends at
+rest at ``home`` with the paper's orientation.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from typing import Sequence
 import numpy as np
 
 from stewart_dynamics.feedforward.setpoints import SetpointBatch
+from stewart_dynamics.model.kinematics import bryan_angular_motion, bryan_quaternions
 from stewart_dynamics.trajectories.paper import (
     DEFAULT_AMPLITUDE,
     DEFAULT_START_NS,
@@ -31,36 +33,10 @@ from stewart_dynamics.trajectories.paper import (
     step_count,
 )
 
-__all__ = ['DEFAULT_ANGLE_AMPLITUDE_DEG', 'rotating_trajectory', 'bryan_quaternions']
+__all__ = ['DEFAULT_ANGLE_AMPLITUDE_DEG', 'rotating_trajectory']
 
 #: Amplitudes (d_x, d_y, d_z) of the orientation oscillation [deg].
 DEFAULT_ANGLE_AMPLITUDE_DEG = (8.0, 6.0, 10.0)
-
-
-def _rx(a: np.ndarray) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([o, z, z, z, c, -s, z, s, c], axis=-1).reshape(a.shape + (3, 3))
-
-
-def _ry(a: np.ndarray) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([c, z, s, z, o, z, -s, z, c], axis=-1).reshape(a.shape + (3, 3))
-
-
-def bryan_quaternions(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray) -> np.ndarray:
-    """Return the unit quaternions (N, 4) (x, y, z, w) of ``Rx(phi) Ry(theta) Rz(psi)`` [rad]."""
-    cx, sx = np.cos(phi / 2), np.sin(phi / 2)
-    cy, sy = np.cos(theta / 2), np.sin(theta / 2)
-    cz, sz = np.cos(psi / 2), np.sin(psi / 2)
-    # Hamilton product qx * qy * qz
-    w = cx * cy * cz - sx * sy * sz
-    x = sx * cy * cz + cx * sy * sz
-    y = cx * sy * cz - sx * cy * sz
-    z = cx * cy * sz + sx * sy * cz
-    q = np.stack([x, y, z, w], axis=-1)
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
 def rotating_trajectory(
@@ -108,21 +84,7 @@ def rotating_trajectory(
     ang2 = np.stack([-dx * np.sin(th), -4 * dy * np.sin(2 * th), -dz * np.sin(th)], axis=1)
     rate = ang1 * dth[:, None]  # d/dt [phi, vartheta, psi]
     rate2 = ang2 * (dth**2)[:, None] + ang1 * ddth[:, None]
-    Rx = _rx(ang[:, 0])
-    Rxy = Rx @ _ry(ang[:, 1])
-    e_x = np.broadcast_to([1.0, 0.0, 0.0], (len(t), 3))
-    ax_y = Rx[:, :, 1]  # Rx e_y
-    ax_z = Rxy[:, :, 2]  # Rx Ry e_z
-    w1 = rate[:, 0:1] * e_x
-    w2 = rate[:, 1:2] * ax_y
-    omega = w1 + w2 + rate[:, 2:3] * ax_z
-    alpha = (
-        rate2[:, 0:1] * e_x
-        + rate2[:, 1:2] * ax_y
-        + rate[:, 1:2] * np.cross(w1, ax_y)
-        + rate2[:, 2:3] * ax_z
-        + rate[:, 2:3] * np.cross(w1 + w2, ax_z)
-    )
+    omega, alpha = bryan_angular_motion(ang, rate, rate2)
     q = bryan_quaternions(ang[:, 0], ang[:, 1], ang[:, 2])
     return SetpointBatch.from_vectors(
         np.int64(start_ns) + offsets, position, q, velocity, omega, acceleration, alpha,

@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 
 from stewart_dynamics import PlatformModel, PlatformParameters
-from stewart_dynamics.identification.excitation import bryan_quaternions, multisine_excitation
+from stewart_dynamics.identification.excitation import multisine_excitation
 from stewart_dynamics.model.forward_kinematics import quaternion_multiply
-from stewart_dynamics.model.kinematics import quaternion_to_rotation
 
 START = PlatformParameters.default()
 
@@ -74,21 +73,6 @@ def test_joint_limits_and_amplitudes_are_respected():
     # Each coordinate stays within its amplitude times the scale.
     X = np.abs(tr.position - np.array([0.0, 0.0, 0.78]))
     assert (X.max(axis=0) <= 0.1 * tr.scale + 1e-12).all()
-
-
-def test_bryan_quaternions_are_rx_ry_rz():
-    a, b, c = 0.3, -0.2, 0.5
-    q = bryan_quaternions(np.array([a]), np.array([b]), np.array([c]))[0]
-
-    def rot(axis, t):
-        R = np.eye(3)
-        i, j = [k for k in range(3) if k != axis]
-        R[i, i] = R[j, j] = np.cos(t)
-        R[i, j], R[j, i] = -np.sin(t), np.sin(t)
-        return R if axis != 1 else R.T
-
-    np.testing.assert_allclose(quaternion_to_rotation(q[None])[0],
-                               rot(0, a) @ rot(1, b) @ rot(2, c), atol=1e-15)
 
 
 def test_only_the_selected_dof_move_and_bad_designs_are_refused():

@@ -12,12 +12,8 @@ import numpy as np
 import pytest
 
 from stewart_dynamics import PlatformModel, PlatformParameters
-from stewart_dynamics.trajectories.paper import (
-    HOME_POSITION,
-    PAPER_ANGLES_DEG,
-    paper_trajectory,
-    quaternion_xyz,
-)
+from stewart_dynamics.model.kinematics import bryan_quaternions
+from stewart_dynamics.trajectories.paper import HOME_POSITION, PAPER_ANGLES_DEG, paper_trajectory
 
 #: Table 1's platform inertia with its symmetry axis moved from x_p to z_p.
 SWAPPED_PLATFORM_INERTIA = [0.1875, 0.1875, 0.375]
@@ -83,7 +79,7 @@ def _swap_difference(printed, swapped, omega, alpha):
     n = len(omega)
     zero = np.zeros((n, 3))
     position = np.tile(HOME_POSITION, (n, 1))
-    q = np.tile(quaternion_xyz(*(math.radians(a) for a in PAPER_ANGLES_DEG)), (n, 1))
+    q = np.tile(bryan_quaternions(*(math.radians(a) for a in PAPER_ANGLES_DEG)), (n, 1))
     args = (position, q, zero, omega, zero, alpha)
     return printed.inverse_dynamics(*args).forces - swapped.inverse_dynamics(*args).forces
 

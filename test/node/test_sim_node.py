@@ -27,14 +27,12 @@ import pytest
 
 from stewart_dynamics.feedforward import stamps
 from stewart_dynamics.feedforward.param_file import load_config
+from stewart_dynamics.model.kinematics import bryan_quaternions
 from stewart_dynamics.model.model import PlatformModel
 from stewart_dynamics.paths import default_params
 from stewart_dynamics.simulation.simulate import simulate
 from stewart_dynamics.trajectories.paper import HOME_POSITION, PAPER_ANGLES_DEG, paper_trajectory
-from stewart_dynamics.trajectories.rotating import (
-    bryan_quaternions,
-    rotating_trajectory,
-)
+from stewart_dynamics.trajectories.rotating import rotating_trajectory
 
 PARAMS = load_config(default_params()).params
 

@@ -16,7 +16,6 @@ from stewart_dynamics.trajectories.paper import (
     DEFAULT_START_NS,
     HOME_POSITION,
     paper_trajectory,
-    quaternion_xyz,
     quintic,
 )
 
@@ -43,14 +42,6 @@ def test_orientation_is_rx_ry_rz_of_the_paper():
     np.testing.assert_allclose(R, np.broadcast_to(expected, R.shape), atol=1e-14)
     np.testing.assert_allclose(np.linalg.norm(s.orientation, axis=1), 1.0, atol=1e-15)
     assert np.all(s.angular_velocity == 0) and np.all(s.angular_acceleration == 0)
-
-
-def test_quaternion_xyz_single_axes():
-    for q, R in ((quaternion_xyz(0.3, 0, 0), _rx(0.3)), (quaternion_xyz(0, 0.3, 0), _ry(0.3))):
-        np.testing.assert_allclose(quaternion_to_rotation(q[None])[0], R, atol=1e-15)
-    np.testing.assert_allclose(
-        quaternion_to_rotation(quaternion_xyz(0, 0, 0.3)[None])[0], _rz(0.3), atol=1e-15
-    )
 
 
 def test_stamps_are_integer_ns_one_per_setpoint():
