@@ -1,22 +1,32 @@
 """
-The package's files and the rule that an output never replaces an input (no ROS, no NumPy).
+The package's files, the rule that an output never replaces an input, the atomic write (no ROS).
 
 :func:`check_output_path` is the one output guard: every verb and every library function that
-writes a file or a bag checks its output with it first. :func:`default_file` finds a file of the
-package (``config/stewart_platform.yaml``) in the source checkout, else in the installed share.
+writes a file or a bag checks its output with it first. :func:`atomic_path` is the one atomic
+write: a file or a directory is written to a temporary sibling and renamed into place
+(:func:`temporary_sibling`, :func:`replace_path`), so that a reader never sees half an output and
+an error leaves nothing behind. :func:`default_file` finds a file of the package
+(``config/stewart_platform.yaml``) in the source checkout, else in the installed share.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
-from typing import Iterable, Optional, Union
+import shutil
+import tempfile
+from typing import Iterable, Iterator, Optional, Union
 
 from stewart_dynamics.errors import ToolError
 
 __all__ = [
     'OutputPathError',
+    'atomic_path',
     'check_output_path',
+    'checked_output_dir',
+    'replace_path',
+    'temporary_sibling',
     'repo_root',
     'default_file',
     'default_params',
@@ -74,6 +84,83 @@ def check_output_path(
         raise OutputPathError(
             f'output {output} is an existing directory, not a file: refused (untouched)'
         )
+
+
+def checked_output_dir(output: PathLike) -> Path:
+    """Return the directory ``output`` goes to; raise OutputPathError when it does not exist."""
+    output = Path(output)
+    parent = output.parent if str(output.parent) else Path('.')
+    if not parent.is_dir():
+        raise OutputPathError(f'{output}: output directory {parent} does not exist')
+    return parent
+
+
+def temporary_sibling(output: PathLike, directory: bool = False) -> Path:
+    """
+    Create and return a hidden temporary file (or ``directory``) next to ``output``.
+
+    Its mode follows the umask, as a plain file or directory created there would have it. Raises
+    OutputPathError when the directory of ``output`` does not exist.
+    """
+    output = Path(output)
+    parent = checked_output_dir(output)
+    prefix = f'.{output.name}.'
+    if directory:
+        tmp = Path(tempfile.mkdtemp(prefix=prefix, suffix='.tmp', dir=parent))
+        mode = 0o777
+    else:
+        fd, name = tempfile.mkstemp(prefix=prefix, suffix='.tmp', dir=parent)
+        os.close(fd)
+        tmp, mode = Path(name), 0o666
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, mode & ~umask)
+    return tmp
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    elif os.path.lexists(path):
+        path.unlink()
+
+
+def replace_path(src: PathLike, output: PathLike) -> Path:
+    """
+    Move ``src`` (a file or a directory) to ``output`` in one rename, replacing what is there.
+
+    An existing directory at ``output`` is moved aside first, and back if the rename fails.
+    """
+    src, output = Path(src), Path(output)
+    old = None
+    if output.is_dir() and not output.is_symlink():
+        old = output.with_name(f'.{output.name}.old.{os.getpid()}')
+        os.rename(output, old)
+    try:
+        os.replace(src, output)
+    except BaseException:
+        if old is not None:
+            os.rename(old, output)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return output
+
+
+@contextlib.contextmanager
+def atomic_path(output: PathLike, directory: bool = False) -> Iterator[Path]:
+    """
+    Yield a temporary sibling of ``output`` to write; on a clean exit it replaces ``output``.
+
+    ``directory``: the sibling is an (empty) directory, else an (empty) file. On an exception it
+    is removed and ``output`` is untouched.
+    """
+    tmp = temporary_sibling(output, directory)
+    try:
+        yield tmp
+        replace_path(tmp, output)
+    finally:
+        _remove(tmp)
 
 
 def repo_root() -> Path:

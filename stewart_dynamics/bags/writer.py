@@ -11,16 +11,15 @@ by :meth:`BagWriter.close`; on error nothing is left behind and an existing bag 
 from __future__ import annotations
 
 import copy
-import os
 from pathlib import Path
 import shutil
-import tempfile
 from typing import Any, Dict, Iterable, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from stewart_dynamics.bags.container import BagError, PathLike
+from stewart_dynamics.bags.container import PathLike
 from stewart_dynamics.bags.schemas import MSGDEFS, OFFERED_QOS, TYPE_HASHES
+from stewart_dynamics.paths import checked_output_dir, replace_path, temporary_sibling
 
 __all__ = ['BagWriter', 'write_bag']
 
@@ -48,18 +47,13 @@ class BagWriter:
 
         self.path = Path(path)
         self.bare = self.path.suffix == '.mcap'
-        parent = self.path.parent if str(self.path.parent) else Path('.')
-        if not parent.is_dir():
-            raise BagError(f'{self.path}: output directory {parent} does not exist')
+        checked_output_dir(self.path)
         unknown = [t for t in topics.values() if t not in MSGDEFS]
         if unknown:
             raise ValueError(f'no message definition for {unknown}')
         self.topics = dict(topics)
-        self._tmp = Path(tempfile.mkdtemp(prefix=f'.{self.path.name}.', suffix='.tmp', dir=parent))
+        self._tmp = temporary_sibling(self.path, directory=True)
         try:
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(self._tmp, 0o777 & ~umask)
             self._mcap_name = self.path.name if self.bare else f'{self.path.name}_0.mcap'
             self._fh = open(self._tmp / self._mcap_name, 'wb')
             self._writer = Writer(
@@ -223,19 +217,7 @@ class BagWriter:
             (self._tmp / 'metadata.yaml').write_text(
                 yaml.safe_dump(self._metadata(), sort_keys=False)
             )
-        src = self._tmp / self._mcap_name if self.bare else self._tmp
-        old = None
-        if self.path.is_dir() and not self.path.is_symlink():
-            old = self.path.with_name(f'.{self.path.name}.old.{os.getpid()}')
-            os.rename(self.path, old)
-        try:
-            os.replace(src, self.path)
-        except BaseException:
-            if old is not None:
-                os.rename(old, self.path)
-            raise
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+        replace_path(self._tmp / self._mcap_name if self.bare else self._tmp, self.path)
         if self.bare:
             shutil.rmtree(self._tmp, ignore_errors=True)
         self._done = True

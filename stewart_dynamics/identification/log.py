@@ -33,7 +33,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import datetime
-import os
 from pathlib import Path
 from typing import Optional
 
@@ -354,7 +353,7 @@ def write_parameters(path, template_path, params: PlatformParameters, header=())
     """
     import yaml
 
-    from stewart_dynamics.paths import check_output_path
+    from stewart_dynamics.paths import atomic_path, check_output_path
 
     path = Path(path)
     check_output_path(path, [], file_output=True)
@@ -367,13 +366,8 @@ def write_parameters(path, template_path, params: PlatformParameters, header=())
     body = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
     text = ''.join(f'# {h}\n' for h in header) + body
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f'.{path.name}.tmp{os.getpid()}')
-    try:
+    with atomic_path(path) as tmp:
         tmp.write_text(text)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return path
 
 

@@ -550,14 +550,14 @@ def test_argument_types_are_written_once(parse, text, message):
 
 
 def test_a_failing_close_leaves_no_temporary_and_no_output(tmp_path, monkeypatch):
-    from stewart_dynamics.bags import writer
+    from stewart_dynamics import paths
 
     w = bags.BagWriter(tmp_path / 'out', OUTPUT_TOPICS)
 
     def refuse(src, dst):
         raise OSError('disk full')
 
-    monkeypatch.setattr(writer.os, 'replace', refuse)
+    monkeypatch.setattr(paths.os, 'replace', refuse)
     with pytest.raises(OSError, match='disk full'):
         w.close()
     assert os.listdir(tmp_path) == []
