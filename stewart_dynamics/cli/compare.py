@@ -20,7 +20,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         'compare',
         help='compare two output bags stamp by stamp',
         description='Compare NS/legs/feedforward of two bags by header.stamp (position, '
-        'velocity, effort; names, frame) and NS/legs/effort_command in order. Exit 1 on any '
+        'velocity, effort; names, frame) and NS/legs/effort_command in order, and the motor '
+        'outputs (NS/motors/...) that both bags carry alike. Exit 1 on any '
         'mismatch or missing stamp. Streams both bags (a merge by stamp): two one-hour bags '
         'compare in bounded memory.',
     )
@@ -39,8 +40,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Compare and print the report; exit 1 on a mismatch."""
     from stewart_dynamics.feedforward import topics
-    from stewart_dynamics.offline.compare import format_compare
-    from stewart_dynamics.offline.compare_stream import compare_bags
+    from stewart_dynamics.offline.compare import compare_bags, format_compare
 
     res = compare_bags(args.a, args.b, args.rtol, args.atol, args.namespace)
     name = topics.absolute(topics.JOINT_STATE, args.namespace)

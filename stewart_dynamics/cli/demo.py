@@ -167,8 +167,8 @@ def _live_closed_loop(args: argparse.Namespace, workdir: Path) -> tuple:
 def run(args: argparse.Namespace) -> int:
     """Run the demo; exit 1 if a setpoint got no output or a comparison fails."""
     from stewart_dynamics import bags
-    from stewart_dynamics.offline import plotting
-    from stewart_dynamics.offline.compare import compare_feedforward, format_compare
+    from stewart_dynamics.offline.plot import plot_bags
+    from stewart_dynamics.offline.compare import compare_bags, format_compare
     from stewart_dynamics.feedforward.param_file import load_config
     from stewart_dynamics.offline.replay import replay_bag
     from stewart_dynamics.offline.sizing import sizing_report, sizing_table
@@ -188,14 +188,11 @@ def run(args: argparse.Namespace) -> int:
             print(f'{PROG}: no golden bag at {reference}; record it with `{PROG} golden`')
             status = EXIT_MISMATCH
             continue
-        cmp = compare_feedforward(live_ff, bags.read_feedforward(reference), args.rtol, args.atol)
+        cmp = compare_bags(live_out, reference, args.rtol, args.atol)
         print(format_compare(cmp, 'live', name, args.rtol, args.atol))
         status |= 0 if cmp.ok else EXIT_MISMATCH
-    fig = plotting.plot_figures(
-        bags.read_setpoints(args.trajectory),
-        live_ff,
-        load_config(args.params).model,
-        workdir / 'paper_figures.png',
+    fig = plot_bags(
+        args.trajectory, live_out, load_config(args.params).model, workdir / 'paper_figures.png'
     )
     tracking = _closed_loop(args, workdir)
     status |= 0 if tracking[1] >= MIN_FEEDFORWARD_GAIN else EXIT_MISMATCH

@@ -27,8 +27,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Record, check against the offline replay, replace the golden bag (or leave it)."""
-    from stewart_dynamics import bags
-    from stewart_dynamics.offline.compare import compare_feedforward, format_compare
+    from stewart_dynamics.offline.compare import compare_bags, format_compare
     from stewart_dynamics.live.runs import replace_golden
     from stewart_dynamics.offline.replay import replay_bag
 
@@ -43,12 +42,7 @@ def run(args: argparse.Namespace) -> int:
                 f'unexpected: golden bag {golden} left unchanged'
             )
         replay_bag(Path(args.trajectory), Path(args.params), tmpd / 'replay')
-        cmp = compare_feedforward(
-            bags.read_feedforward(tmpd / 'live'),
-            bags.read_feedforward(tmpd / 'replay'),
-            GOLDEN_RTOL,
-            GOLDEN_ATOL,
-        )
+        cmp = compare_bags(tmpd / 'live', tmpd / 'replay', GOLDEN_RTOL, GOLDEN_ATOL)
         print(format_compare(cmp, 'live', 'offline replay', GOLDEN_RTOL, GOLDEN_ATOL))
         if not cmp.ok:
             raise CliError(

@@ -20,8 +20,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g = sub.add_parser(
         'plot',
         help="the paper's Figs. 3-9 from a setpoint bag (and its output bag)",
-        description='Platform position, velocity, acceleration; leg lengths, rates, accelerations '
-        'and forces against time. Leg accelerations (and, without --feedforward, everything in '
+        description='Platform position, velocity, acceleration, orientation; leg lengths, rates, '
+        'accelerations and forces; motor angles, speeds and torques against time. Leg '
+        'accelerations (and, without --feedforward or its motors/feedforward, everything in '
         'joint space) are recomputed with the core from the setpoints, which must all be valid. '
         'The bags are streamed; a long run is decimated for drawing (at most ~40 000 points per '
         'curve).',
@@ -39,7 +40,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Read the bags, draw, say where the figure is."""
     from stewart_dynamics.feedforward.param_file import load_config
-    from stewart_dynamics.offline.plot_stream import plot_bags
+    from stewart_dynamics.offline.plot import plot_bags
 
     model = load_config(args.params or default_params()).model
     try:

@@ -187,37 +187,36 @@ def test_writer_is_atomic(tmp_path, series):
     assert sorted(os.listdir(tmp_path)) == ['bag']
 
 
-def _msg(topic, stamp, frame='stewart_base'):
-    import types
+def test_pairing_by_stamp(tmp_path):
+    """Topics out of stamp order are read whole, sorted, and joined by stamp (once each)."""
+    s = paper_trajectory(1e9 / 10, 2e-8, start_ns=10)  # stamps 10, 20, 30 ns
+    assert s.stamps.tolist() == [10, 20, 30]
+    by_part = {}
+    for topic, _, msg in bags.setpoint_messages(s):
+        by_part.setdefault(topic, []).append(msg)
+    P, T, A = (by_part[topics.absolute(t)] for t in topics.SETPOINT_PARTS)
+    names = [topics.absolute(t) for t in topics.SETPOINT_PARTS]
 
-    st = types.SimpleNamespace(sec=stamp // 10**9, nanosec=stamp % 10**9)
-    v = types.SimpleNamespace(x=0.0, y=0.0, z=0.0)
-    q = types.SimpleNamespace(x=0.0, y=0.0, z=0.0, w=1.0)
-    m = types.SimpleNamespace(
-        header=types.SimpleNamespace(stamp=st, frame_id=frame),
-        pose=types.SimpleNamespace(position=v, orientation=q),
-        twist=types.SimpleNamespace(linear=v, angular=v),
-        accel=types.SimpleNamespace(linear=v, angular=v),
-    )
-    return bags.BagMessage(topic, '', stamp, m)
+    def bag(name, pose, twist, accel):
+        entries = [(n, k, m) for n, msgs in zip(names, (pose, twist, accel))
+                   for k, m in enumerate(msgs)]
+        return bags.write_bag(tmp_path / name, SETPOINT_TOPICS, entries)
 
-
-def test_pairing_by_stamp():
-    P = [_msg('p', s) for s in (30, 10, 20)]
-    T = [_msg('t', s) for s in (10, 20, 30)]
-    A = [_msg('a', s) for s in (20, 30, 10)]
-    setpoints = bags.pair_setpoints(P, T, A)
-    assert [sp.stamp_ns for sp in setpoints] == [10, 20, 30]
-    assert setpoints[0].values[3:7] == (0.0, 0.0, 0.0, 1.0)
-    assert setpoints[0].frame_ids == ('stewart_base',) * 3
+    shuffled = bag('shuffled', [P[2], P[0], P[1]], T, [A[1], A[2], A[0]])
+    got = bags.read_setpoints(shuffled)
+    assert got.stamps.tolist() == [10, 20, 30]
+    np.testing.assert_array_equal(got.values, s.values)
+    assert got.frame_id == 'stewart_base'
+    with pytest.raises(bags.Unsorted):
+        list(bags.setpoint_chunks(shuffled))
     with pytest.raises(
         BagError,
         match=r'1 unpaired setpoint stamp\(s\); first at 0.000000020 s has pose\+accel but no '
         'twist',
     ):
-        bags.pair_setpoints(P, T[:1] + T[2:], A)
+        bags.read_setpoints(bag('unpaired', P, [T[0], T[2]], A))
     with pytest.raises(BagError, match='duplicate twist setpoint'):
-        bags.pair_setpoints(P, T + T[:1], A)
+        bags.read_setpoints(bag('dup', P, T + T[:1], A))
 
 
 def test_bad_inputs_raise_one_line_bag_errors(tmp_path, series):

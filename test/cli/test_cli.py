@@ -451,9 +451,9 @@ def test_plot_writes_a_png(tmp_path, small_bag, model):
     assert run('plot', small_bag, '--feedforward', out, '--output', fig) == 0
     assert fig.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' and fig.stat().st_size > 20_000
     assert sorted(os.listdir(tmp_path)) == ['ff', 'fig.png', 'small']
-    from stewart_dynamics.offline.plotting import figure_data
+    from stewart_dynamics.offline.plot import figure_data
 
-    d = figure_data(bags.read_setpoints(small_bag), bags.read_feedforward(out), model)
+    d = figure_data(small_bag, out, model)
     r = core(model, paper_trajectory(200.0, 1.0))
     np.testing.assert_allclose(d['accelerations'], r.accelerations, atol=1e-12)
     # a feedforward bag of other setpoints is refused

@@ -27,7 +27,7 @@ import pytest
 from stewart_dynamics import bags, cli
 from stewart_dynamics.feedforward import topics
 from stewart_dynamics.live.processes import NodeProcess
-from stewart_dynamics.offline.compare import compare_feedforward, format_compare
+from stewart_dynamics.offline.compare import compare_bags, format_compare
 from stewart_dynamics.trajectories.paper import paper_trajectory
 
 REPO = Path(__file__).resolve().parents[2]
@@ -145,7 +145,7 @@ def test_parity_of_replay_and_play_with_bad_setpoints(tmp_path, capsys):
     live_ff, offline_ff = bags.read_feedforward(live), bags.read_feedforward(offline)
     assert len(set(live_ff.stamps.tolist())) == len(live_ff)  # each answered once
     assert sorted(live_ff.stamps.tolist()) == offline_ff.stamps.tolist() == answered
-    result = compare_feedforward(live_ff, offline_ff, rtol=1e-12, atol=1e-15)
+    result = compare_bags(live, offline, rtol=1e-12, atol=1e-15)
     assert result.ok, format_compare(result, 'live', 'offline', 1e-12, 1e-15)
     np.testing.assert_array_equal(live_ff.effort_commands.shape, offline_ff.effort_commands.shape)
 
