@@ -15,7 +15,7 @@ from typing import Any, Dict, List, Sequence
 
 import numpy as np
 
-from stewart_dynamics.bags.container import BagError, BagMessage, PathLike
+from stewart_dynamics.bags.base import BagError, BagMessage, PathLike
 from stewart_dynamics.bags.source import bag_topics, read_messages
 from stewart_dynamics.feedforward import stamps, topics
 

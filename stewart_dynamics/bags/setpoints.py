@@ -33,7 +33,7 @@ from typing import Any, Dict, Iterable, Iterator, List, Optional, Sequence
 
 import numpy as np
 
-from stewart_dynamics.bags.container import BagError, BagMessage, PathLike
+from stewart_dynamics.bags.base import BagError, BagMessage, PathLike
 from stewart_dynamics.bags.messages import topic_map
 from stewart_dynamics.bags.source import bag_topics, BagSource
 from stewart_dynamics.bags.writer import BagWriter

@@ -35,7 +35,7 @@ from pathlib import Path
 import re
 from typing import Any, Dict, Iterable, Iterator, Optional
 
-from stewart_dynamics.bags.container import BagError, BagMessage, PathLike
+from stewart_dynamics.bags.base import BagError, BagMessage, PathLike
 from stewart_dynamics.bags.records import _Chunker, _fmt_exc, RecordChunk, SourceWarning
 from stewart_dynamics.bags.storage import (
     kind_of,

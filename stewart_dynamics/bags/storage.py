@@ -19,7 +19,7 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from stewart_dynamics.bags.container import BagError
+from stewart_dynamics.bags.base import BagError
 from stewart_dynamics.bags.records import (
     _Chunker, _fmt_exc, _gc_paused, _wanted_map, pick, RecordChunk, SourceWarning,
 )

@@ -13,15 +13,15 @@ from __future__ import annotations
 import copy
 from pathlib import Path
 import shutil
-from typing import Any, Dict, Iterable, Mapping, Optional, Sequence, Tuple
+from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from stewart_dynamics.bags.container import PathLike
+from stewart_dynamics.bags.base import PathLike
 from stewart_dynamics.bags.schemas import MSGDEFS, OFFERED_QOS, TYPE_HASHES
 from stewart_dynamics.paths import checked_output_dir, replace_path, temporary_sibling
 
-__all__ = ['BagWriter', 'write_bag']
+__all__ = ['BagWriter']
 
 
 class BagWriter:
@@ -246,13 +246,3 @@ class BagWriter:
     def counts(self) -> Dict[str, int]:
         """Messages written so far, per topic."""
         return dict(self._counts)
-
-
-def write_bag(
-    path: PathLike, topics: Mapping[str, str], messages: Iterable[Tuple[str, int, Any]]
-) -> Path:
-    """Write ``(topic, log_time_ns, msg)`` triples to a new bag at ``path`` atomically."""
-    with BagWriter(path, topics) as w:
-        for topic, t, msg in messages:
-            w.write(topic, t, msg)
-    return w.path

@@ -19,7 +19,7 @@ from typing import Dict, Iterator, List, Sequence, Tuple
 import numpy as np
 
 from stewart_dynamics import bags
-from stewart_dynamics.bags.container import PathLike
+from stewart_dynamics.bags.base import PathLike
 from stewart_dynamics.feedforward import topics
 
 __all__ = ['PlayChunk', 'PlayInput', 'PlayTally']

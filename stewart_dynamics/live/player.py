@@ -31,7 +31,7 @@ from typing import Any, Dict, Iterable, List, Optional, Tuple
 import numpy as np
 
 from stewart_dynamics import bags
-from stewart_dynamics.bags.container import PathLike
+from stewart_dynamics.bags.base import PathLike
 from stewart_dynamics.errors import LiveError
 from stewart_dynamics.feedforward import stamps, topics
 from stewart_dynamics.feedforward.reasons import DROP_MIDDLEWARE_LOST

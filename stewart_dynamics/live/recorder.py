@@ -17,7 +17,7 @@ import time
 from typing import Dict, List, Sequence, Tuple
 
 from stewart_dynamics import bags
-from stewart_dynamics.bags.container import PathLike
+from stewart_dynamics.bags.base import PathLike
 from stewart_dynamics.feedforward import topics
 from stewart_dynamics.live.player import message_type
 

@@ -24,7 +24,7 @@ from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple
 import numpy as np
 
 from stewart_dynamics import bags
-from stewart_dynamics.bags.container import PathLike
+from stewart_dynamics.bags.base import PathLike
 from stewart_dynamics.bags.outputs import output_topics
 from stewart_dynamics.feedforward import topics
 from stewart_dynamics.feedforward.stamps import format_ns

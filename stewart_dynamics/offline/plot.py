@@ -32,7 +32,7 @@ from typing import Any, Dict, List, Optional, Tuple
 import numpy as np
 
 from stewart_dynamics import bags
-from stewart_dynamics.bags.container import PathLike
+from stewart_dynamics.bags.base import PathLike
 from stewart_dynamics.bags.setpoints import setpoint_chunks, Unsorted
 from stewart_dynamics.feedforward import topics
 from stewart_dynamics.feedforward.stamps import NS_PER_S

@@ -48,7 +48,7 @@ from typing import Any, Callable, Dict, Iterable, List, Optional, TextIO, Tuple
 import numpy as np
 
 from stewart_dynamics import bags
-from stewart_dynamics.bags.container import PathLike
+from stewart_dynamics.bags.base import PathLike
 from stewart_dynamics.bags.records import pick
 from stewart_dynamics.feedforward import stamps, topics
 from stewart_dynamics.feedforward.config import FeedforwardConfig

@@ -13,6 +13,7 @@ import subprocess
 import sys
 import textwrap
 
+from bag_messages import resolve_mcap
 from bag_shapes import (
     check_setpoints,
     input_names,
@@ -202,7 +203,7 @@ def test_repository_bags_match_mcap_ros2(name):
         got, _ = read_all(src)
         types = src.topics
     ref = {}
-    with open(bags.resolve_mcap(path), 'rb') as fh:
+    with open(resolve_mcap(path), 'rb') as fh:
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
         for _, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
             ref.setdefault(channel.topic, []).append((message, decoded))

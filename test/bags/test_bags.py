@@ -9,6 +9,13 @@ import os
 from pathlib import Path
 import warnings
 
+from bag_messages import (
+    feedforward_messages,
+    multidof_messages,
+    resolve_mcap,
+    setpoint_messages,
+    write_bag,
+)
 import numpy as np
 import pytest
 from stewart_dynamics import bags
@@ -41,7 +48,7 @@ def rosbags_read(path):
 
 
 def mcap_read(path):
-    f = bags.resolve_mcap(path)
+    f = resolve_mcap(path)
     return [
         (m.channel.topic, m.schema.name, m.log_time_ns, m.ros_msg)
         for m in read_ros2_messages(str(f))
@@ -65,7 +72,7 @@ def test_msgdefs_and_hashes_match_the_jazzy_typestore(msgtype):
 
 @pytest.mark.parametrize('name', ['sp', 'sp.mcap'])
 def test_setpoint_bag_opens_with_both_readers(tmp_path, series, name):
-    out = bags.write_bag(tmp_path / name, SETPOINT_TOPICS, bags.setpoint_messages(series))
+    out = write_bag(tmp_path / name, SETPOINT_TOPICS, setpoint_messages(series))
     n = len(series)
     for read in (rosbags_read, mcap_read):
         msgs = read(out)
@@ -91,7 +98,7 @@ def test_setpoint_bag_opens_with_both_readers(tmp_path, series, name):
 
 
 def test_directory_layout_and_metadata(tmp_path, series):
-    out = bags.write_bag(tmp_path / 'bag', SETPOINT_TOPICS, bags.setpoint_messages(series))
+    out = write_bag(tmp_path / 'bag', SETPOINT_TOPICS, setpoint_messages(series))
     assert sorted(os.listdir(out)) == ['bag_0.mcap', 'metadata.yaml']
     assert os.listdir(tmp_path) == ['bag']  # no temporary left behind
     info = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
@@ -117,10 +124,10 @@ def test_output_messages_open_with_both_readers(tmp_path):
     stamps = np.array([10**18, 10**18 + 5], dtype=np.int64)
     L = np.arange(12, dtype=float).reshape(2, 6) / 10
     V, F = L + 1, L * 100 - 3
-    out = bags.write_bag(
+    out = write_bag(
         tmp_path / 'ff.mcap',
         OUTPUT_TOPICS,
-        bags.feedforward_messages(stamps, L, V, F, [f'leg_{i}' for i in range(1, 7)], 'base'),
+        feedforward_messages(stamps, L, V, F, [f'leg_{i}' for i in range(1, 7)], 'base'),
     )
     for read in (rosbags_read, mcap_read):
         msgs = read(out)
@@ -143,11 +150,11 @@ def test_output_messages_open_with_both_readers(tmp_path):
 
 
 def test_trajectory_message_form_reads_as_the_same_setpoints(tmp_path, series):
-    a = bags.write_bag(tmp_path / 'three', SETPOINT_TOPICS, bags.setpoint_messages(series))
-    b = bags.write_bag(
+    a = write_bag(tmp_path / 'three', SETPOINT_TOPICS, setpoint_messages(series))
+    b = write_bag(
         tmp_path / 'traj',
         TRAJECTORY_TOPICS,
-        bags.multidof_messages(series, points_per_message=7),
+        multidof_messages(series, points_per_message=7),
     )
     assert len(rosbags_read(b)) == -(-len(series) // 7)
     ra, rb = bags.read_setpoints(a), bags.read_setpoints(b)
@@ -170,19 +177,19 @@ def test_writer_is_atomic(tmp_path, series):
     target = tmp_path / 'bag'
     with pytest.raises(RuntimeError):
         with bags.BagWriter(target, SETPOINT_TOPICS) as w:
-            for topic, t, msg in bags.setpoint_messages(series):
+            for topic, t, msg in setpoint_messages(series):
                 w.write(topic, t, msg)
             raise RuntimeError('boom')
     assert os.listdir(tmp_path) == []
     # an existing bag is replaced only on success
-    bags.write_bag(target, SETPOINT_TOPICS, bags.setpoint_messages(series))
+    write_bag(target, SETPOINT_TOPICS, setpoint_messages(series))
     before = (target / 'bag_0.mcap').read_bytes()
     with pytest.raises(RuntimeError):
         with bags.BagWriter(target, SETPOINT_TOPICS) as w:
             raise RuntimeError('boom')
     assert (target / 'bag_0.mcap').read_bytes() == before
     short = paper_trajectory(10.0, 1.0)
-    bags.write_bag(target, SETPOINT_TOPICS, bags.setpoint_messages(short))
+    write_bag(target, SETPOINT_TOPICS, setpoint_messages(short))
     assert len(bags.read_setpoints(target)) == len(short)
     assert sorted(os.listdir(tmp_path)) == ['bag']
 
@@ -192,7 +199,7 @@ def test_pairing_by_stamp(tmp_path):
     s = paper_trajectory(1e9 / 10, 2e-8, start_ns=10)  # stamps 10, 20, 30 ns
     assert s.stamps.tolist() == [10, 20, 30]
     by_part = {}
-    for topic, _, msg in bags.setpoint_messages(s):
+    for topic, _, msg in setpoint_messages(s):
         by_part.setdefault(topic, []).append(msg)
     P, T, A = (by_part[topics.absolute(t)] for t in topics.SETPOINT_PARTS)
     names = [topics.absolute(t) for t in topics.SETPOINT_PARTS]
@@ -200,7 +207,7 @@ def test_pairing_by_stamp(tmp_path):
     def bag(name, pose, twist, accel):
         entries = [(n, k, m) for n, msgs in zip(names, (pose, twist, accel))
                    for k, m in enumerate(msgs)]
-        return bags.write_bag(tmp_path / name, SETPOINT_TOPICS, entries)
+        return write_bag(tmp_path / name, SETPOINT_TOPICS, entries)
 
     shuffled = bag('shuffled', [P[2], P[0], P[1]], T, [A[1], A[2], A[0]])
     got = bags.read_setpoints(shuffled)
@@ -220,7 +227,7 @@ def test_pairing_by_stamp(tmp_path):
 
 
 def test_bad_inputs_raise_one_line_bag_errors(tmp_path, series):
-    good = bags.write_bag(tmp_path / 'good', SETPOINT_TOPICS, bags.setpoint_messages(series))
+    good = write_bag(tmp_path / 'good', SETPOINT_TOPICS, setpoint_messages(series))
     mcap = good / 'good_0.mcap'
     data = mcap.read_bytes()
 
@@ -252,9 +259,9 @@ def test_bad_inputs_raise_one_line_bag_errors(tmp_path, series):
     assert 'no metadata.yaml' in err(tmp_path / 'emptydir')
     os.remove(mcap)
     assert 'missing' in err(good)
-    other = bags.write_bag(tmp_path / 'other.mcap', OUTPUT_TOPICS, [])
+    other = write_bag(tmp_path / 'other.mcap', OUTPUT_TOPICS, [])
     assert 'no setpoint topics' in err(other)
-    wrong = bags.write_bag(
+    wrong = write_bag(
         tmp_path / 'wrong.mcap',
         {
             POSE: topics.TWIST.type,
@@ -267,26 +274,26 @@ def test_bad_inputs_raise_one_line_bag_errors(tmp_path, series):
         'has type geometry_msgs/msg/TwistStamped, expected geometry_msgs/msg/PoseStamped'
         in err(wrong)
     )
-    partial = bags.write_bag(tmp_path / 'partial.mcap', {POSE: topics.POSE.type}, [])
+    partial = write_bag(tmp_path / 'partial.mcap', {POSE: topics.POSE.type}, [])
     assert 'missing' in err(partial)
-    empty = bags.write_bag(tmp_path / 'empty.mcap', SETPOINT_TOPICS, [])
+    empty = write_bag(tmp_path / 'empty.mcap', SETPOINT_TOPICS, [])
     assert 'hold no messages' in err(empty)
 
 
 def test_input_topics_of_mixed_and_namespaced_bags(tmp_path, series):
-    both = bags.write_bag(
+    both = write_bag(
         tmp_path / 'both.mcap',
         dict(SETPOINT_TOPICS, **TRAJECTORY_TOPICS),
-        list(bags.setpoint_messages(series.select(slice(0, 50))))
-        + list(bags.multidof_messages(series.select(slice(50, None)), 7)),
+        list(setpoint_messages(series.select(slice(0, 50))))
+        + list(multidof_messages(series.select(slice(50, None)), 7)),
     )
     assert set(bags.input_topics(both)) == {POSE, TWIST, ACCEL, TRAJECTORY}
     np.testing.assert_array_equal(bags.read_setpoints(both).values, series.values)
     assert bags.message_counts(both)[POSE] == 50
-    ns = bags.write_bag(
+    ns = write_bag(
         tmp_path / 'ns',
         bags.topic_map(topics.SETPOINT_PARTS, '/hexapod'),
-        bags.setpoint_messages(series, namespace='/hexapod'),
+        setpoint_messages(series, namespace='/hexapod'),
     )
     assert set(bags.input_topics(ns, '/hexapod/')) == {
         '/hexapod/platform/pose_setpoint',
@@ -302,11 +309,11 @@ def test_messages_use_the_stamp_codec(tmp_path):
     assert bags.time_dict(1_000_000_005) == {'sec': 1, 'nanosec': 5}
     assert bags.time_dict(-1) == {'sec': -1, 'nanosec': 999_999_999}
     s = paper_trajectory(10.0, 1.0, start_ns=7)
-    (_, _, msg), = bags.multidof_messages(s, points_per_message=100)
+    (_, _, msg), = multidof_messages(s, points_per_message=100)
     assert msg['header']['stamp'] == {'sec': 0, 'nanosec': 7}
     assert msg['points'][-1]['time_from_start'] == {'sec': 1, 'nanosec': 0}
     entries = list(
-        bags.feedforward_messages(
+        feedforward_messages(
             np.array([-5, 3]), np.zeros((2, 6)), np.zeros((2, 6)), np.ones((2, 6)), 'abcdef', 'b',
             effort_command=False,
         )

@@ -23,6 +23,13 @@ from bad_setpoints import (
     nonzero,
     printed_counts,
 )
+from bag_messages import (
+    feedforward_messages,
+    multidof_messages,
+    resolve_mcap,
+    setpoint_messages,
+    write_bag,
+)
 import numpy as np
 import pytest
 
@@ -61,7 +68,7 @@ def both_readers(path):
 
     with AnyReader([Path(path)]) as r:
         a = [(c.topic, r.deserialize(raw, c.msgtype)) for c, _, raw in r.messages()]
-    b = [(m.channel.topic, m.ros_msg) for m in read_ros2_messages(str(bags.resolve_mcap(path)))]
+    b = [(m.channel.topic, m.ros_msg) for m in read_ros2_messages(str(resolve_mcap(path)))]
     assert len(a) == len(b) > 0
     return a, b
 
@@ -70,7 +77,7 @@ def first_chunk_offset(bag):
     """Return the byte offset of the first MCAP chunk of a bag this package wrote."""
     from mcap.reader import make_reader
 
-    with open(bags.resolve_mcap(bag), 'rb') as fh:
+    with open(resolve_mcap(bag), 'rb') as fh:
         summary = make_reader(fh).get_summary()
     return min(c.chunk_start_offset for c in summary.chunk_indexes)
 
@@ -91,8 +98,8 @@ def config():
 
 @pytest.fixture()
 def small_bag(tmp_path):
-    return bags.write_bag(
-        tmp_path / 'small', SETPOINT_TOPICS, bags.setpoint_messages(paper_trajectory(200.0, 1.0))
+    return write_bag(
+        tmp_path / 'small', SETPOINT_TOPICS, setpoint_messages(paper_trajectory(200.0, 1.0))
     )
 
 
@@ -161,12 +168,12 @@ def test_replay_matches_the_core_and_the_node_fields(tmp_path, small_bag, model,
 
 def test_replay_bare_mcap_in_and_out_and_trajectory_topic(tmp_path, small_bag):
     out = tmp_path / 'a.mcap'
-    assert run('replay', bags.resolve_mcap(small_bag), '--params', PARAMS, '--output', out) == 0
+    assert run('replay', resolve_mcap(small_bag), '--params', PARAMS, '--output', out) == 0
     both_readers(out)
-    traj = bags.write_bag(
+    traj = write_bag(
         tmp_path / 'md.mcap',
         bags.topic_map((topics.TRAJECTORY,)),
-        bags.multidof_messages(paper_trajectory(200.0, 1.0), 17),
+        multidof_messages(paper_trajectory(200.0, 1.0), 17),
     )
     assert run('replay', traj, '--params', PARAMS, '--output', tmp_path / 'b') == 0
     assert run('compare', out, tmp_path / 'b', '--rtol', 0, '--atol', 0) == 0
@@ -241,7 +248,7 @@ class _Msg(types.SimpleNamespace):
 def _part_messages(batch, arrival):
     """(topic, log_time, msg) of the three parts of each setpoint, at ``arrival[k]`` [ns]."""
     out = []
-    for (topic, _, d) in bags.setpoint_messages(batch):
+    for (topic, _, d) in setpoint_messages(batch):
         msg = _to_obj(d)
         k = batch.stamps.tolist().index(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
         out.append(types.SimpleNamespace(topic=topic, log_time=arrival[k], msg=msg))
@@ -293,9 +300,9 @@ def test_timeouts_run_on_log_time(config):
 
 def test_a_zero_stamp_trajectory_starts_at_its_log_time(tmp_path, config):
     s = paper_trajectory(100.0, 0.05, start_ns=0)
-    (topic, _, msg), = bags.multidof_messages(s)
+    (topic, _, msg), = multidof_messages(s)
     log_time = 1_800_000_000 * 10**9
-    bag = bags.write_bag(
+    bag = write_bag(
         tmp_path / 'zero.mcap', bags.topic_map((topics.TRAJECTORY,)), [(topic, log_time, msg)]
     )
     summary = replay_bag(bag, config, tmp_path / 'ff')
@@ -315,9 +322,9 @@ def test_replay_writes_only_the_enabled_outputs(tmp_path, small_bag):
 def test_an_unpaired_bag_replays_with_drops_and_plot_refuses_it(tmp_path, capsys):
     s = paper_trajectory(100.0, 0.2)
     msgs = [
-        m for m in bags.setpoint_messages(s) if not (m[0] == TWIST and m[1] % 30_000_000 == 0)
+        m for m in setpoint_messages(s) if not (m[0] == TWIST and m[1] % 30_000_000 == 0)
     ]
-    bag = bags.write_bag(tmp_path / 'unpaired', SETPOINT_TOPICS, msgs)
+    bag = write_bag(tmp_path / 'unpaired', SETPOINT_TOPICS, msgs)
     capsys.readouterr()
     assert run('replay', bag, '--params', PARAMS, '--output', tmp_path / 'ff') == 0
     counts = printed_counts(capsys.readouterr().out)
@@ -338,10 +345,10 @@ def test_compare_detects_value_and_stamp_mismatches(tmp_path, capsys):
 
     def write(name, stamps=stamps, forces=forces):
         n = len(stamps)
-        return bags.write_bag(
+        return write_bag(
             tmp_path / name,
             OUTPUT_TOPICS,
-            bags.feedforward_messages(stamps, lengths[:n], rates[:n], forces, names, 'b'),
+            feedforward_messages(stamps, lengths[:n], rates[:n], forces, names, 'b'),
         )
 
     a = write('a')
@@ -372,7 +379,7 @@ def test_compare_detects_value_and_stamp_mismatches(tmp_path, capsys):
     ],
 )
 def test_bad_input_exit_2_one_line_no_output(tmp_path, small_bag, case, capsys):
-    data = bags.resolve_mcap(small_bag).read_bytes()
+    data = resolve_mcap(small_bag).read_bytes()
     inp = tmp_path / 'in.mcap'
     params = PARAMS
     if case == 'missing':
@@ -384,13 +391,13 @@ def test_bad_input_exit_2_one_line_no_output(tmp_path, small_bag, case, capsys):
         b[len(b) // 2:len(b) // 2 + 100] = b'\xff' * 100
         inp.write_bytes(bytes(b))
     elif case == 'no_topics':
-        bags.write_bag(inp, OUTPUT_TOPICS, [])
+        write_bag(inp, OUTPUT_TOPICS, [])
     elif case == 'wrong_types':
-        bags.write_bag(inp, dict(SETPOINT_TOPICS, **{POSE: topics.JOINT_STATE.type}), [])
+        write_bag(inp, dict(SETPOINT_TOPICS, **{POSE: topics.JOINT_STATE.type}), [])
     elif case == 'partial_topics':
-        bags.write_bag(inp, {POSE: topics.POSE.type}, [])
+        write_bag(inp, {POSE: topics.POSE.type}, [])
     elif case == 'no_messages':
-        bags.write_bag(inp, SETPOINT_TOPICS, [])
+        write_bag(inp, SETPOINT_TOPICS, [])
     elif case == 'not_mcap':
         inp.write_bytes(b'hello world, not an mcap file')
     elif case == 'bad_params':
@@ -458,8 +465,8 @@ def test_plot_writes_a_png(tmp_path, small_bag, model):
     np.testing.assert_allclose(d['accelerations'], r.accelerations, atol=1e-12)
     # a feedforward bag of other setpoints is refused
     other = tmp_path / 'other'
-    bags.write_bag(
-        other, SETPOINT_TOPICS, bags.setpoint_messages(paper_trajectory(200.0, 1.0, start_ns=5))
+    write_bag(
+        other, SETPOINT_TOPICS, setpoint_messages(paper_trajectory(200.0, 1.0, start_ns=5))
     )
     assert run('plot', other, '--feedforward', out, '--output', tmp_path / 'x.png') == 2
     assert not (tmp_path / 'x.png').exists()
@@ -501,10 +508,10 @@ def test_plot_of_a_bag_with_a_bad_setpoint_is_bad_input(tmp_path, capsys):
     s = paper_trajectory(100.0, 0.2)
     values = s.values.copy()
     values[4, 3:7] = 0.0  # a zero quaternion: the core refuses it
-    bag = bags.write_bag(
+    bag = write_bag(
         tmp_path / 'bad',
         SETPOINT_TOPICS,
-        bags.setpoint_messages(SetpointBatch(s.stamps, values, s.frame_id)),
+        setpoint_messages(SetpointBatch(s.stamps, values, s.frame_id)),
     )
     capsys.readouterr()
     assert run('plot', bag, '--output', tmp_path / 'fig.png') == 2

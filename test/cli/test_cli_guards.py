@@ -14,6 +14,7 @@ import os
 from pathlib import Path
 import shutil
 
+from bag_messages import setpoint_messages, write_bag
 import numpy as np
 import pytest
 
@@ -56,10 +57,10 @@ def refused(capsys, verb, argv, text=REFUSED):
 def setup(tmp_path):
     """Return a setpoint bag directory under ``bags/`` and two copies of the parameter file."""
     (tmp_path / 'bags').mkdir()
-    bag = bags.write_bag(
+    bag = write_bag(
         tmp_path / 'bags' / 'exc4',
         bags.topic_map(topics.SETPOINT_PARTS),
-        bags.setpoint_messages(paper_trajectory(1000.0, 0.3)),
+        setpoint_messages(paper_trajectory(1000.0, 0.3)),
     )
     params = tmp_path / 'model.yaml'
     plant = tmp_path / 'plant.yaml'

@@ -21,6 +21,7 @@ from bad_setpoints import (
     printed_counts,
     printed_events,
 )
+from bag_messages import multidof_messages, setpoint_messages, write_bag
 import numpy as np
 import pytest
 
@@ -97,10 +98,10 @@ def test_play_the_paper_trajectory_matches_the_golden_bag(node, tmp_path, capsys
 def test_play_command_with_trajectory_messages_equals_offline_replay(node, tmp_path, capsys):
     # stamps in the past: the node's clock (wall time) is past every point, nothing is held
     series = paper_trajectory(500.0, 0.4, start_ns=1_700_000_000 * 10**9)
-    inp = bags.write_bag(
+    inp = write_bag(
         tmp_path / 'md.mcap',
         bags.topic_map((topics.TRAJECTORY,)),
-        bags.multidof_messages(series, 20),
+        multidof_messages(series, 20),
     )
     argv = ['play', str(inp), '--output', str(tmp_path / 'live.mcap'), '--rate-factor', '2']
     assert cli.main(argv + ['--timeout', '30', '--namespace', NAMESPACE, '--strict']) == 0
@@ -151,10 +152,10 @@ def test_parity_of_replay_and_play_with_bad_setpoints(tmp_path, capsys):
 
 
 def test_play_without_a_node_fails_within_its_timeout(tmp_path, capsys):
-    small = bags.write_bag(
+    small = write_bag(
         tmp_path / 's',
         bags.topic_map(topics.SETPOINT_PARTS),
-        bags.setpoint_messages(paper_trajectory(10.0, 0.5)),
+        setpoint_messages(paper_trajectory(10.0, 0.5)),
     )
     argv = ['play', str(small), '--output', str(tmp_path / 'o'), '--timeout', '1']
     assert cli.main(argv + ['--namespace', f'{NAMESPACE}_nobody']) == 2
@@ -220,10 +221,10 @@ def test_a_bag_played_twice_is_a_new_stream_or_a_failure(node, tmp_path, capsys)
     for name, duration, second_code in (('long', 2.0, 0), ('short', 0.3, 1)):
         start_ns = (1_600_000_000 + int(duration * 1000)) * 10**9  # a stamp range per bag
         series = paper_trajectory(100.0, duration, start_ns=start_ns)
-        bag = bags.write_bag(
+        bag = write_bag(
             tmp_path / f'{name}.mcap',
             bags.topic_map(topics.SETPOINT_PARTS),
-            bags.setpoint_messages(series),
+            setpoint_messages(series),
         )
         codes = []
         for k in range(2):

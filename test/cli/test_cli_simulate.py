@@ -8,6 +8,7 @@ leg-length error at least 10x against PD alone (docs/simulation.md: 111x).
 
 import re
 
+from bag_messages import setpoint_messages, write_bag
 import numpy as np
 import pytest
 from stewart_dynamics import bags, cli
@@ -50,7 +51,7 @@ def figures(text):
 
 
 def write_setpoints(path, batch):
-    return bags.write_bag(path, SETPOINT_TOPICS, bags.setpoint_messages(batch))
+    return write_bag(path, SETPOINT_TOPICS, setpoint_messages(batch))
 
 
 @pytest.fixture(scope='module')

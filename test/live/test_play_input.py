@@ -6,6 +6,7 @@ The player publishes what :class:`PlayInput` yields; this checks it against the 
 against sets, without DDS.
 """
 
+from bag_messages import multidof_messages, setpoint_messages, write_bag
 import numpy as np
 
 from stewart_dynamics import bags
@@ -28,13 +29,13 @@ def carried(m, wanted):
 def test_records_and_stamps_are_those_of_the_messages(tmp_path):
     s = paper_trajectory(100.0, 1.0)
     zero = paper_trajectory(100.0, 0.2, start_ns=0)
-    bag = bags.write_bag(
+    bag = write_bag(
         tmp_path / 'mixed',
         {**PARTS, **TRAJ},
         sorted(
-            list(bags.setpoint_messages(s.select(slice(0, 50))))
-            + list(bags.multidof_messages(s.select(slice(50, None)), 7))
-            + [(t, s.stamps[-1] + 1, m) for t, _, m in bags.multidof_messages(zero)],
+            list(setpoint_messages(s.select(slice(0, 50))))
+            + list(multidof_messages(s.select(slice(50, None)), 7))
+            + [(t, s.stamps[-1] + 1, m) for t, _, m in multidof_messages(zero)],
             key=lambda e: e[1],
         ),
     )
@@ -53,12 +54,12 @@ def test_records_and_stamps_are_those_of_the_messages(tmp_path):
 
 def test_the_namespace_of_the_bag_or_the_root(tmp_path):
     s = paper_trajectory(100.0, 0.2)
-    ns_bag = bags.write_bag(
+    ns_bag = write_bag(
         tmp_path / 'ns',
         bags.topic_map(topics.SETPOINT_PARTS, '/hexapod'),
-        bags.setpoint_messages(s, namespace='/hexapod'),
+        setpoint_messages(s, namespace='/hexapod'),
     )
-    root_bag = bags.write_bag(tmp_path / 'root', PARTS, bags.setpoint_messages(s))
+    root_bag = write_bag(tmp_path / 'root', PARTS, setpoint_messages(s))
     with PlayInput(ns_bag, 'hexapod') as src:
         assert src.namespace == '/hexapod'
         assert set(src.wanted) == {topics.absolute(t, '/hexapod') for t in topics.SETPOINT_PARTS}

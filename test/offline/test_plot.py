@@ -11,6 +11,7 @@ of rows.
 
 from pathlib import Path
 
+from bag_messages import multidof_messages, setpoint_messages, write_bag
 import numpy as np
 import pytest
 
@@ -51,23 +52,23 @@ def assert_batches_equal(a, b):
 
 def test_the_stream_is_read_setpoints(tmp_path):
     s = paper_trajectory(200.0, 2.0)
-    three = bags.write_bag(tmp_path / 'three', PARTS, bags.setpoint_messages(s))
-    traj = bags.write_bag(tmp_path / 't.mcap', TRAJ, bags.multidof_messages(s, 13))
-    mixed = bags.write_bag(
+    three = write_bag(tmp_path / 'three', PARTS, setpoint_messages(s))
+    traj = write_bag(tmp_path / 't.mcap', TRAJ, multidof_messages(s, 13))
+    mixed = write_bag(
         tmp_path / 'mixed',
         {**PARTS, **TRAJ},
-        list(bags.setpoint_messages(s.select(slice(0, 150))))
-        + list(bags.multidof_messages(s.select(slice(150, None)), 9)),
+        list(setpoint_messages(s.select(slice(0, 150))))
+        + list(multidof_messages(s.select(slice(150, None)), 9)),
     )
-    ns = bags.write_bag(
+    ns = write_bag(
         tmp_path / 'ns',
         bags.topic_map(topics.SETPOINT_PARTS, '/hexapod'),
-        bags.setpoint_messages(s, namespace='/hexapod'),
+        setpoint_messages(s, namespace='/hexapod'),
     )
     zero = paper_trajectory(100.0, 0.3, start_ns=0)
-    (topic, _, msg), = bags.multidof_messages(zero)
+    (topic, _, msg), = multidof_messages(zero)
     at = 1_800_000_000 * 10**9
-    zero_bag = bags.write_bag(tmp_path / 'zero.mcap', TRAJ, [(topic, at, msg)])
+    zero_bag = write_bag(tmp_path / 'zero.mcap', TRAJ, [(topic, at, msg)])
     for bag in (three, traj, mixed):
         assert_batches_equal(joined(bag), bags.read_setpoints(bag))
     assert_batches_equal(joined(ns, '/hexapod'), bags.read_setpoints(ns, '/hexapod'))
@@ -77,15 +78,15 @@ def test_the_stream_is_read_setpoints(tmp_path):
 
 def test_the_stream_refuses_what_read_setpoints_refuses(tmp_path):
     s = paper_trajectory(100.0, 0.5)
-    msgs = [m for m in bags.setpoint_messages(s) if not (m[0].endswith('twist_setpoint')
-                                                         and m[1] % 30_000_000 == 0)]
-    unpaired = bags.write_bag(tmp_path / 'unpaired', PARTS, msgs)
-    msgs = list(bags.setpoint_messages(s))
-    dup = bags.write_bag(tmp_path / 'dup', PARTS, msgs[:30] + msgs[27:30] + msgs[30:])
-    (topic, t, m), = bags.multidof_messages(s)
+    msgs = [m for m in setpoint_messages(s) if not (m[0].endswith('twist_setpoint')
+                                                    and m[1] % 30_000_000 == 0)]
+    unpaired = write_bag(tmp_path / 'unpaired', PARTS, msgs)
+    msgs = list(setpoint_messages(s))
+    dup = write_bag(tmp_path / 'dup', PARTS, msgs[:30] + msgs[27:30] + msgs[30:])
+    (topic, t, m), = multidof_messages(s)
     del m['points'][4]['velocities'][0]
-    malformed = bags.write_bag(tmp_path / 'bad.mcap', TRAJ, [(topic, t, m)])
-    empty = bags.write_bag(tmp_path / 'empty.mcap', PARTS, [])
+    malformed = write_bag(tmp_path / 'bad.mcap', TRAJ, [(topic, t, m)])
+    empty = write_bag(tmp_path / 'empty.mcap', PARTS, [])
     for bag in (unpaired, dup, malformed, empty):
         with pytest.raises(bags.BagError) as a:
             list(setpoint_chunks(bag, chunk_records=20))
@@ -127,7 +128,7 @@ def reference_figure(bag, ff, model, motors_bag=None):
 
 def test_the_streamed_figure_is_the_whole_one(tmp_path, config):
     s = paper_trajectory(200.0, 3.0)
-    bag = bags.write_bag(tmp_path / 'in', PARTS, bags.setpoint_messages(s))
+    bag = write_bag(tmp_path / 'in', PARTS, setpoint_messages(s))
     replay_bag(bag, config, tmp_path / 'ff')
     replay_bag(bag, config, tmp_path / 'motors', motor_feedforward=True)
     for ff, motors in ((None, None), (tmp_path / 'ff', None),
@@ -163,7 +164,7 @@ def test_rotation_vector_of_analytic_rotations():
 
 def test_a_long_run_is_decimated(tmp_path, config):
     s = paper_trajectory(1000.0, 30.0)
-    bag = bags.write_bag(tmp_path / 'long.mcap', PARTS, bags.setpoint_messages(s))
+    bag = write_bag(tmp_path / 'long.mcap', PARTS, setpoint_messages(s))
     got = figure_data(bag, None, config.model, '', 2000)
     stride = got['decimation'][0]
     assert 2000 <= got['t'].size <= 4000 and stride > 1

@@ -20,6 +20,7 @@ import subprocess
 import sys
 
 from bad_setpoints import bad_setpoint_bag, printed_counts
+from bag_messages import setpoint_messages, write_bag
 from bag_shapes import make_shape, records, SHAPES, three_topics, write_bagwriter, write_mcap
 import numpy as np
 import pytest
@@ -148,15 +149,15 @@ def _digest(path):
 
 def test_an_output_that_is_or_holds_the_input_is_refused(tmp_path, capsys):
     (tmp_path / 'bags').mkdir()
-    d = bags.write_bag(
+    d = write_bag(
         tmp_path / 'bags' / 'in',
         bags.topic_map(topics.SETPOINT_PARTS),
-        bags.setpoint_messages(paper_trajectory(100.0, 0.5)),
+        setpoint_messages(paper_trajectory(100.0, 0.5)),
     )
-    bare = bags.write_bag(
+    bare = write_bag(
         tmp_path / 'bare.mcap',
         bags.topic_map(topics.SETPOINT_PARTS),
-        bags.setpoint_messages(paper_trajectory(100.0, 0.5)),
+        setpoint_messages(paper_trajectory(100.0, 0.5)),
     )
     os.symlink(bare, tmp_path / 'link.mcap')
     os.link(bare, tmp_path / 'hard.mcap')
@@ -184,10 +185,10 @@ def test_an_output_that_is_or_holds_the_input_is_refused(tmp_path, capsys):
 
 
 def test_a_closed_stdout_ends_the_command_quietly(tmp_path):
-    bag = bags.write_bag(
+    bag = write_bag(
         tmp_path / 'in',
         bags.topic_map(topics.SETPOINT_PARTS),
-        bags.setpoint_messages(paper_trajectory(100.0, 0.5)),
+        setpoint_messages(paper_trajectory(100.0, 0.5)),
     )
     cmd = [str(EXE), 'replay', str(bag), '--params', str(PARAMS), '--output', str(tmp_path / 'o')]
     r, w = os.pipe()
@@ -217,8 +218,8 @@ def test_streaming_equals_the_per_message_replay_on_bad_setpoints(tmp_path, conf
 
 def test_motor_feedforward(tmp_path, config):
     s = paper_trajectory(200.0, 0.5)
-    bag = bags.write_bag(
-        tmp_path / 'in', bags.topic_map(topics.SETPOINT_PARTS), bags.setpoint_messages(s)
+    bag = write_bag(
+        tmp_path / 'in', bags.topic_map(topics.SETPOINT_PARTS), setpoint_messages(s)
     )
     replay_bag(bag, config, tmp_path / 'plain')
     assert '/motors/feedforward' not in bags.bag_topics(tmp_path / 'plain')

@@ -11,6 +11,7 @@ import math
 from pathlib import Path
 import warnings
 
+from bag_messages import setpoint_messages, write_bag
 import numpy as np
 import pytest
 from stewart_dynamics import bags, cli
@@ -109,10 +110,10 @@ def test_a_negative_margin_beyond_a_limit_and_an_empty_run():
 
 
 def test_replay_json_and_motor_feedforward(tmp_path, config, result, capsys):
-    src = bags.write_bag(
+    src = write_bag(
         tmp_path / 'in',
         bags.topic_map(topics.SETPOINT_PARTS),
-        bags.setpoint_messages(paper_trajectory(RATE, DURATION)),
+        setpoint_messages(paper_trajectory(RATE, DURATION)),
     )
     out = tmp_path / 'out'
     argv = ['replay', str(src), '--params', str(PARAMS), '-o', str(out)]

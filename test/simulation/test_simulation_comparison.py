@@ -9,6 +9,7 @@ full 4 s run, docs/simulation.md); the figure is a PNG.
 
 import argparse
 
+from bag_messages import setpoint_messages, write_bag
 import numpy as np
 import pytest
 
@@ -77,8 +78,8 @@ def test_figure_is_a_png(cmp, tmp_path):
 
 def test_demo_closed_loop_part_writes_the_figure(tmp_path, short, capsys):
     """The demo's offline closed loop: the table printed, tracking_error.png, the ratio."""
-    bag = bags.write_bag(
-        tmp_path / 'sp', bags.topic_map(topics.SETPOINT_PARTS), bags.setpoint_messages(short)
+    bag = write_bag(
+        tmp_path / 'sp', bags.topic_map(topics.SETPOINT_PARTS), setpoint_messages(short)
     )
     args = argparse.Namespace(params=str(default_params()), trajectory=str(bag))
     figure, ratio = demo._closed_loop(args, tmp_path)

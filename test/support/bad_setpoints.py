@@ -35,6 +35,7 @@ import copy
 import math
 from pathlib import Path
 
+from bag_messages import multidof_messages, setpoint_messages, write_bag
 import numpy as np
 
 from stewart_dynamics import bags
@@ -65,7 +66,7 @@ MS = 1_000_000
 
 def _rows(batch):
     """Group setpoint_messages() by setpoint: [[pose, twist, accel], ...] as mutable lists."""
-    msgs = [list(m) for m in bags.setpoint_messages(batch)]
+    msgs = [list(m) for m in setpoint_messages(batch)]
     return [msgs[3 * k:3 * k + 3] for k in range(len(batch))]
 
 
@@ -122,13 +123,13 @@ def bad_setpoint_bag(path, start_ns=1_700_000_000 * 10**9):
                 (t, stamps[29] + shift + 5 * MS, copy.deepcopy(m)) for t, _, m in _rows(base)[12]
             ]
     points = paper_trajectory(100.0, 1.0, start_ns=stamps[-1] + 10 * MS).select(slice(0, 11))
-    topic, _, traj = next(bags.multidof_messages(points, points_per_message=len(points)))
+    topic, _, traj = next(multidof_messages(points, points_per_message=len(points)))
     traj['points'][3]['velocities'] = []
     traj['points'][6]['transforms'][0]['translation']['y'] = math.inf
     messages.append((topic, messages[-1][1] + 10 * MS, traj))
 
     table = topics.SETPOINT_PARTS + (topics.TRAJECTORY,)
-    out = bags.write_bag(Path(path), bags.topic_map(table), messages)
+    out = write_bag(Path(path), bags.topic_map(table), messages)
     answered = sorted(
         [s for k, s in enumerate(stamps) if k not in UNANSWERED]
         + [s for j, s in enumerate(points.stamps.tolist()) if j not in UNANSWERED_POINTS]
