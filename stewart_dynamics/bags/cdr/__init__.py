@@ -12,7 +12,7 @@ Decoding groups the messages of a batch by byte length and then by *layout* (eve
 and sequence count, and so every field offset). Inside a group the offsets are the same for all
 messages, so each field is one strided NumPy copy over the group; strings (frame ids, joint names)
 are decoded once per distinct value. A message that does not fit (big endian, a malformed or
-unusual layout, more than ``_MAX_LAYOUTS`` layouts of one length) goes to the library:
+unusual layout, more than ``MAX_LAYOUTS`` layouts of one length) goes to the library:
 ``rosbags``' ``deserialize_cdr`` (Jazzy type store) decodes it, its ``serialize_cdr`` writes it
 back canonically and that is read by the same layout code, so the arrays are the same either way.
 Encoding builds one template per layout with ``rosbags``' serializer (zeros in the numbers) and
@@ -39,7 +39,7 @@ from stewart_dynamics.bags.cdr.encoding import (
     encode, encode_accel_stamped, encode_float64_multi_array, encode_joint_state,
     encode_multidof_joint_trajectory, encode_pose_stamped, encode_twist_stamped,
 )
-from stewart_dynamics.bags.cdr.layout import _typestore, CdrError, split_rows
+from stewart_dynamics.bags.cdr.layout import CdrError, split_rows, typestore
 
 __all__ = [
     'CdrError', 'Ragged', 'PoseStampedBatch', 'TwistStampedBatch', 'AccelStampedBatch',
@@ -48,6 +48,3 @@ __all__ = [
     'encode_joint_state', 'encode_float64_multi_array', 'encode_multidof_joint_trajectory',
     'split_rows', 'typestore',
 ]
-
-#: rosbags' Jazzy type store (loaded once, on first use).
-typestore = _typestore

@@ -17,8 +17,7 @@ from stewart_dynamics.bags.cdr.batches import (
     TRAJECTORY_TYPE, TWIST_TYPE, TwistStampedBatch,
 )
 from stewart_dynamics.bags.cdr.layout import (
-    _Cursor, _gather, _Layout, _layout, _MAX_LAYOUTS, _Misfit, _typestore, _walk_f64_array,
-    _walk_joint_state, _walk_pose, _walk_trajectory, _walk_twist, CdrError,
+    CdrError, gather, Layout, layout_of, MAX_LAYOUTS, Misfit, typestore,
 )
 
 __all__ = ['FAST_TYPES', 'decode']
@@ -36,7 +35,7 @@ def _decode_atoms(b: bytes, atoms: list[tuple[str, int, int]]) -> list:
 
 
 def _objects(
-    rows: np.ndarray, lay: _Layout, name: str, build: Callable[[list], Any]
+    rows: np.ndarray, lay: Layout, name: str, build: Callable[[list], Any]
 ) -> np.ndarray:
     """Object field ``name`` of every row, shape (g,) object, one object per distinct value."""
     atoms = lay.obj[name]
@@ -59,7 +58,7 @@ def _objects(
         try:
             values[j] = build(_decode_atoms(uniq[j].tobytes(), atoms))
         except UnicodeDecodeError:
-            raise _Misfit from None
+            raise Misfit from None
     return values[inverse]
 
 
@@ -76,7 +75,7 @@ class _Group:
     """Decoded fields of the messages ``idx`` that share one layout."""
 
     idx: np.ndarray
-    lay: _Layout
+    lay: Layout
     fields: dict
 
 
@@ -103,22 +102,20 @@ def _rows_of(flat: np.ndarray, offs: np.ndarray, idx: np.ndarray, size: int) -> 
 
 
 class _Spec:
-    """Per-type walker, fields to gather and objects to build."""
+    """Per-type fields to gather and objects to build."""
 
     def __init__(
         self,
         msgtype: str,
-        walk: Callable[[_Cursor], None],
         nums: tuple[str, ...],
         objs: tuple[tuple[str, Callable[[list], Any]], ...],
     ) -> None:
         self.msgtype = msgtype
-        self.walk = walk
         self.nums = nums
         self.objs = objs
 
-    def group(self, rows: np.ndarray, idx: np.ndarray, lay: _Layout) -> _Group:
-        fields = {n: _gather(rows, lay, n) for n in self.nums}
+    def group(self, rows: np.ndarray, idx: np.ndarray, lay: Layout) -> _Group:
+        fields = {n: gather(rows, lay, n) for n in self.nums}
         for n, build in self.objs:
             fields[n] = _objects(rows, lay, n, build)
         return _Group(idx, lay, fields)
@@ -139,11 +136,11 @@ def _decode_groups(spec: _Spec, data: Any, offsets: Any) -> tuple[int, list[_Gro
         rows = _rows_of(flat, offs, idx, size)
         tries = 0
         while idx.size:
-            if tries == _MAX_LAYOUTS:
+            if tries == MAX_LAYOUTS:
                 fallback.extend(idx.tolist())
                 break
             tries += 1
-            lay = _layout(spec.walk, rows[0].tobytes())
+            lay = layout_of(spec.msgtype, rows[0].tobytes())
             if lay is None:
                 fallback.append(int(idx[0]))
                 idx, rows = idx[1:], rows[1:]
@@ -154,7 +151,7 @@ def _decode_groups(spec: _Spec, data: Any, offsets: Any) -> tuple[int, list[_Gro
             take = rows if bool(mask.all()) else rows[mask]
             try:
                 groups.append(spec.group(take, idx[mask], lay))
-            except _Misfit:
+            except Misfit:
                 fallback.extend(idx[mask].tolist())
             idx, rows = idx[~mask], rows[~mask]
     for i in fallback:
@@ -165,7 +162,7 @@ def _decode_groups(spec: _Spec, data: Any, offsets: Any) -> tuple[int, list[_Gro
 
 def _library_group(spec: _Spec, raw: bytes, i: int) -> _Group:
     """Decode one message with rosbags, re-serialise it canonically and read it like the rest."""
-    ts = _typestore()
+    ts = typestore()
     try:
         msg = ts.deserialize_cdr(raw, spec.msgtype)
         canon = bytes(ts.serialize_cdr(msg, spec.msgtype, little_endian=True))
@@ -174,13 +171,13 @@ def _library_group(spec: _Spec, raw: bytes, i: int) -> _Group:
         raise CdrError(
             f'{spec.msgtype} message {i} ({len(raw)} bytes) cannot be decoded: {detail}'
         ) from None
-    lay = _layout(spec.walk, canon)
+    lay = layout_of(spec.msgtype, canon)
     if lay is None:  # pragma: no cover - canonical CDR always fits
         raise CdrError(f'{spec.msgtype} message {i}: canonical CDR does not fit the fast layout')
     rows = np.frombuffer(canon, dtype=np.uint8).reshape(1, -1)
     try:
         return spec.group(rows, np.array([i]), lay)
-    except _Misfit:  # pragma: no cover - a string rosbags decoded is valid UTF-8
+    except Misfit:  # pragma: no cover - a string rosbags decoded is valid UTF-8
         raise CdrError(f'{spec.msgtype} message {i}: undecodable string') from None
 
 
@@ -261,21 +258,19 @@ def _decode_trajectory(data: Any, offsets: Any) -> MultiDOFJointTrajectoryBatch:
 
 
 _SPECS: dict[str, _Spec] = {
-    POSE_TYPE: _Spec(POSE_TYPE, _walk_pose, ('stamp', 'values'), (('frame_id', _frame),)),
-    TWIST_TYPE: _Spec(TWIST_TYPE, _walk_twist, ('stamp', 'values'), (('frame_id', _frame),)),
-    ACCEL_TYPE: _Spec(ACCEL_TYPE, _walk_twist, ('stamp', 'values'), (('frame_id', _frame),)),
+    POSE_TYPE: _Spec(POSE_TYPE, ('stamp', 'values'), (('frame_id', _frame),)),
+    TWIST_TYPE: _Spec(TWIST_TYPE, ('stamp', 'values'), (('frame_id', _frame),)),
+    ACCEL_TYPE: _Spec(ACCEL_TYPE, ('stamp', 'values'), (('frame_id', _frame),)),
     JOINT_STATE_TYPE: _Spec(
         JOINT_STATE_TYPE,
-        _walk_joint_state,
         ('stamp', 'position', 'velocity', 'effort'),
         (('frame_id', _frame), ('name', tuple)),
     ),
     FLOAT64_ARRAY_TYPE: _Spec(
-        FLOAT64_ARRAY_TYPE, _walk_f64_array, ('data_offset', 'data'), (('dim', _dims),)
+        FLOAT64_ARRAY_TYPE, ('data_offset', 'data'), (('dim', _dims),)
     ),
     TRAJECTORY_TYPE: _Spec(
         TRAJECTORY_TYPE,
-        _walk_trajectory,
         ('stamp', 'transforms', 'velocities', 'accelerations', 'time_from_start'),
         (('frame_id', _frame), ('joint_names', tuple)),
     ),

@@ -16,9 +16,8 @@ from stewart_dynamics.bags.cdr.batches import (
     JointStateBatch, MultiDOFJointTrajectoryBatch, POSE_TYPE, PoseStampedBatch, Ragged,
     TRAJECTORY_TYPE, TWIST_TYPE, TwistStampedBatch,
 )
-from stewart_dynamics.bags.cdr.decoding import _SPECS
 from stewart_dynamics.bags.cdr.layout import (
-    _INT32, _Layout, _layout, _NS, _put, _TIME, _typestore, CdrError, split_rows,
+    CdrError, INT32, Layout, layout_of, NS, put, split_rows, TIME, typestore,
 )
 
 __all__ = [
@@ -60,12 +59,12 @@ def _stamp_parts(stamp: Any, n: int, what: str = 'stamp') -> np.ndarray:
     ns = np.asarray(stamp, dtype=np.int64).reshape(-1)
     if ns.shape[0] != n:
         raise ValueError(f'{what}: {ns.shape[0]} values for {n} messages')
-    t = np.empty(n, dtype=_TIME)
-    sec = np.floor_divide(ns, _NS)
-    if n and (sec.min() < _INT32[0] or sec.max() > _INT32[1]):
+    t = np.empty(n, dtype=TIME)
+    sec = np.floor_divide(ns, NS)
+    if n and (sec.min() < INT32[0] or sec.max() > INT32[1]):
         raise ValueError(f'{what}: seconds outside int32')
     t['sec'] = sec
-    t['nanosec'] = ns - sec * _NS
+    t['nanosec'] = ns - sec * NS
     return t
 
 
@@ -73,7 +72,7 @@ def _encode(
     msgtype: str,
     keys: list[np.ndarray],
     template: Callable[[int], Any],
-    fill: Callable[[np.ndarray, _Layout, np.ndarray], None],
+    fill: Callable[[np.ndarray, Layout, np.ndarray], None],
     n: int,
 ) -> list[bytes]:
     """Group messages by layout key, build one template per group with rosbags, fill with NumPy."""
@@ -87,13 +86,12 @@ def _encode(
         inverse = inverse.reshape(-1)
         order = np.argsort(inverse, kind='stable')
         parts = np.split(order, np.flatnonzero(np.diff(inverse[order])) + 1)
-    ts = _typestore()
-    walk = _SPECS[msgtype].walk
+    ts = typestore()
     out: list = [None] * n if len(parts) > 1 else []
     for idx in parts:
         first = int(idx[0])
         tmpl = bytes(ts.serialize_cdr(template(first), msgtype, little_endian=True))
-        lay = _layout(walk, tmpl)
+        lay = layout_of(msgtype, tmpl)
         if lay is None:  # pragma: no cover - rosbags output always fits
             raise CdrError(f'{msgtype}: template does not fit the fast layout')
         # broadcast_to(...).copy() is a block copy; `rows[:] = row` runs a per-byte inner loop
@@ -133,7 +131,7 @@ def _take(r: Ragged, idx: np.ndarray) -> np.ndarray:
 
 
 def _header_msg(frame: str) -> Any:
-    T = _typestore().types
+    T = typestore().types
     return T['std_msgs/msg/Header'](
         stamp=T['builtin_interfaces/msg/Time'](sec=0, nanosec=0), frame_id=frame
     )
@@ -143,7 +141,7 @@ def _encode_stamped(msgtype: str, stamp: Any, frame_id: Any, values: np.ndarray)
     n = values.shape[0]
     fcodes, frames = _codes(frame_id, n, 'frame_id')
     times = _stamp_parts(stamp, n)
-    T = _typestore().types
+    T = typestore().types
     V = T['geometry_msgs/msg/Vector3']
 
     def template(i: int) -> Any:
@@ -160,9 +158,9 @@ def _encode_stamped(msgtype: str, stamp: Any, frame_id: Any, values: np.ndarray)
         zero = V(x=0.0, y=0.0, z=0.0)
         return T[msgtype](header=header, **{field: T[sub](linear=zero, angular=zero)})
 
-    def fill(rows: np.ndarray, lay: _Layout, idx: np.ndarray) -> None:
-        _put(rows, lay, 'stamp', times[idx])
-        _put(rows, lay, 'values', values[idx])
+    def fill(rows: np.ndarray, lay: Layout, idx: np.ndarray) -> None:
+        put(rows, lay, 'stamp', times[idx])
+        put(rows, lay, 'values', values[idx])
 
     return _encode(msgtype, [fcodes], template, fill, n)
 
@@ -228,7 +226,7 @@ def encode_joint_state(
         'velocity': _as_ragged(velocity, n, 'velocity'),
         'effort': _as_ragged(effort, n, 'effort'),
     }
-    T = _typestore().types
+    T = typestore().types
 
     def template(i: int) -> Any:
         z = {f: np.zeros(int(r.offsets[i + 1] - r.offsets[i])) for f, r in arrays.items()}
@@ -236,10 +234,10 @@ def encode_joint_state(
             header=_header_msg(frames[fcodes[i]]), name=list(names[ncodes[i]]), **z
         )
 
-    def fill(rows: np.ndarray, lay: _Layout, idx: np.ndarray) -> None:
-        _put(rows, lay, 'stamp', times[idx])
+    def fill(rows: np.ndarray, lay: Layout, idx: np.ndarray) -> None:
+        put(rows, lay, 'stamp', times[idx])
         for f, r in arrays.items():
-            _put(rows, lay, f, _take(r, idx))
+            put(rows, lay, f, _take(r, idx))
 
     keys = [fcodes, ncodes] + [r.lengths for r in arrays.values()]
     return _encode(JOINT_STATE_TYPE, keys, template, fill, n)
@@ -264,7 +262,7 @@ def encode_float64_multi_array(
     else:
         dcodes, dtable = _codes([tuple(tuple(x) for x in d) for d in dims], n, 'dim')
     offs = np.broadcast_to(np.asarray(data_offset, dtype=np.int64), (n,))
-    T = _typestore().types
+    T = typestore().types
 
     def template(i: int) -> Any:
         dm = [
@@ -276,8 +274,8 @@ def encode_float64_multi_array(
             data=np.zeros(int(r.offsets[i + 1] - r.offsets[i])),
         )
 
-    def fill(rows: np.ndarray, lay: _Layout, idx: np.ndarray) -> None:
-        _put(rows, lay, 'data', _take(r, idx))
+    def fill(rows: np.ndarray, lay: Layout, idx: np.ndarray) -> None:
+        put(rows, lay, 'data', _take(r, idx))
 
     return _encode(FLOAT64_ARRAY_TYPE, [dcodes, offs, r.lengths], template, fill, n)
 
@@ -299,7 +297,7 @@ def _encode_trajectory(batch: MultiDOFJointTrajectoryBatch) -> list[bytes]:
         [per_point[po[i]:po[i + 1]].tobytes() for i in range(n)], n, 'points'
     )
     tfs_parts = _stamp_parts(batch.time_from_start.values, int(po[-1]), 'time_from_start')
-    T = _typestore().types
+    T = typestore().types
     V = T['geometry_msgs/msg/Vector3']
     zero_v = V(x=0.0, y=0.0, z=0.0)
     zero_tw = T['geometry_msgs/msg/Twist'](linear=zero_v, angular=zero_v)
@@ -326,17 +324,17 @@ def _encode_trajectory(batch: MultiDOFJointTrajectoryBatch) -> list[bytes]:
             points=points,
         )
 
-    def fill(rows: np.ndarray, lay: _Layout, idx: np.ndarray) -> None:
-        _put(rows, lay, 'stamp', times[idx])
+    def fill(rows: np.ndarray, lay: Layout, idx: np.ndarray) -> None:
+        put(rows, lay, 'stamp', times[idx])
         k = int(po[idx[0] + 1] - po[idx[0]])
         pts = po[idx][:, None] + np.arange(k)  # (g, k) point indices
-        _put(rows, lay, 'time_from_start', tfs_parts[pts])
+        put(rows, lay, 'time_from_start', tfs_parts[pts])
         for f in ('transforms', 'velocities', 'accelerations'):
             r = getattr(batch, f)
             m = int(r.offsets[pts[0, -1] + 1] - r.offsets[pts[0, 0]]) if k else 0
             if m:
                 start = r.offsets[pts[:, 0]]
-                _put(rows, lay, f, r.values[start[:, None] + np.arange(m)])
+                put(rows, lay, f, r.values[start[:, None] + np.arange(m)])
 
     return _encode(TRAJECTORY_TYPE, [fcodes, ncodes, scodes], template, fill, n)
 

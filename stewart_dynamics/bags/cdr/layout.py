@@ -1,10 +1,13 @@
 """
 Layouts of CDR messages: where each field of one message is, and moving fields of many at once.
 
-A :class:`_Layout` records the byte offsets of every field of one message (found by walking it
-with a :class:`_Cursor` and a per-type walker) and the bytes that fix them (every string length and
-sequence count). All messages of a batch that share those bytes share the offsets, so a field of
-all of them is one strided NumPy copy (:func:`_gather` reads, :func:`_put` writes).
+The API of the codec's two halves (:mod:`.decoding`, :mod:`.encoding`): :func:`layout_of` walks
+one message of a type with a fast path (:data:`WALKERS`) and returns its :class:`Layout`, the
+byte offsets of every field and the bytes that fix them (every string length and sequence count).
+All messages of a batch that share those bytes share the offsets, so a field of all of them is
+one strided NumPy copy (:func:`gather` reads, :func:`put` writes). :class:`Misfit` says a message
+does not fit (it goes to the library, :func:`typestore`); :data:`NS`, :data:`INT32` and
+:data:`TIME` are the stamp's units, range and wire dtype.
 """
 
 from __future__ import annotations
@@ -14,13 +17,20 @@ from typing import Any, Callable
 
 import numpy as np
 
-__all__ = ['CdrError', 'split_rows']
+from stewart_dynamics.bags.cdr.batches import (
+    ACCEL_TYPE, FLOAT64_ARRAY_TYPE, JOINT_STATE_TYPE, POSE_TYPE, TRAJECTORY_TYPE, TWIST_TYPE,
+)
 
-_NS = 1_000_000_000
-_INT32 = (-(2**31), 2**31 - 1)
+__all__ = [
+    'CdrError', 'INT32', 'Layout', 'layout_of', 'gather', 'MAX_LAYOUTS', 'Misfit', 'NS', 'put',
+    'split_rows', 'TIME', 'typestore', 'WALKERS',
+]
+
+NS = 1_000_000_000
+INT32 = (-(2**31), 2**31 - 1)
 #: Distinct layouts tried per byte length before the rest of that length goes to the library.
-_MAX_LAYOUTS = 64
-_TIME = np.dtype([('sec', '<i4'), ('nanosec', '<u4')])
+MAX_LAYOUTS = 64
+TIME = np.dtype([('sec', '<i4'), ('nanosec', '<u4')])
 _ITEM_BYTES = {'f8': 8, 'time': 8, 'u4': 4}
 _ITEM_ALIGN = {'f8': 8, 'time': 4, 'u4': 4}  # a Time/Duration is int32 + uint32
 
@@ -30,7 +40,7 @@ class CdrError(ValueError):
 
 
 @functools.lru_cache(maxsize=1)
-def _typestore() -> Any:
+def typestore() -> Any:
     from rosbags.typesys import get_typestore, Stores
 
     return get_typestore(Stores.ROS2_JAZZY)
@@ -39,11 +49,11 @@ def _typestore() -> Any:
 # ------------------------------------------------------------------------------- layout walking
 
 
-class _Misfit(Exception):
-    """The message does not fit the fast layout (internal)."""
+class Misfit(Exception):
+    """The message does not fit the fast layout (it goes to the library)."""
 
 
-class _Layout:
+class Layout:
     """Offsets of one message's fields; valid for every message with the same ``keys`` bytes."""
 
     __slots__ = ('end', 'keys', 'num', 'obj', 'counts')
@@ -61,7 +71,7 @@ class _Cursor:
 
     __slots__ = ('b', 'pos', 'size', 'lay')
 
-    def __init__(self, b: bytes, lay: _Layout) -> None:
+    def __init__(self, b: bytes, lay: Layout) -> None:
         self.b = b
         self.pos = 4
         self.size = len(b)
@@ -72,7 +82,7 @@ class _Cursor:
 
     def _need(self, k: int) -> None:
         if self.pos + k > self.size:
-            raise _Misfit
+            raise Misfit
 
     def count(self, name: str | None = None, item: int = 1) -> int:
         """Read a uint32 length or element count, a layout key; ``item``: least element size."""
@@ -83,7 +93,7 @@ class _Cursor:
         self.lay.keys.extend((p, p + 1, p + 2, p + 3))
         self.pos = p + 4
         if v * item > self.size - self.pos:
-            raise _Misfit
+            raise Misfit
         if name is not None:
             self.lay.counts.setdefault(name, []).append(v)
         return v
@@ -91,7 +101,7 @@ class _Cursor:
     def string(self, name: str) -> None:
         n = self.count(item=1)
         if n < 1 or self.b[self.pos + n - 1] != 0:
-            raise _Misfit
+            raise Misfit
         self.lay.keys.append(self.pos + n - 1)
         self.lay.obj.setdefault(name, []).append(('s', self.pos, n - 1))
         self.pos += n
@@ -161,15 +171,26 @@ def _walk_trajectory(c: _Cursor) -> None:
         c.num('time_from_start', 'time')
 
 
-def _layout(walk: Callable[[_Cursor], None], row: bytes) -> _Layout | None:
-    """Return the layout of one message, or None if it does not fit the fast path."""
+#: The walker of each type with a fast path (``pkg/msg/Type``: an AccelStamped is a TwistStamped).
+WALKERS: dict[str, Callable[[_Cursor], None]] = {
+    POSE_TYPE: _walk_pose,
+    TWIST_TYPE: _walk_twist,
+    ACCEL_TYPE: _walk_twist,
+    JOINT_STATE_TYPE: _walk_joint_state,
+    FLOAT64_ARRAY_TYPE: _walk_f64_array,
+    TRAJECTORY_TYPE: _walk_trajectory,
+}
+
+
+def layout_of(msgtype: str, row: bytes) -> Layout | None:
+    """Return the layout of one ``msgtype`` message, or None if it does not fit the fast path."""
     if row[:2] != b'\x00\x01':
         return None
-    lay = _Layout()
+    lay = Layout()
     c = _Cursor(row, lay)
     try:
-        walk(c)
-    except (_Misfit, IndexError):
+        WALKERS[msgtype](c)
+    except (Misfit, IndexError):
         return None
     if not 0 <= len(row) - c.pos <= 3:  # up to 3 padding bytes, as rosbags accepts
         return None
@@ -188,7 +209,7 @@ def _cols(spans: list[tuple[int, int]], size: int) -> np.ndarray | slice:
     return np.concatenate([np.arange(o, o + k * size) for o, k in spans])
 
 
-def _gather(rows: np.ndarray, lay: _Layout, name: str) -> np.ndarray:
+def gather(rows: np.ndarray, lay: Layout, name: str) -> np.ndarray:
     """Field ``name`` of every row of a group, shape (g, items) (int64 ns for stamps)."""
     kind, spans = lay.num[name]
     cols = _cols(spans, _ITEM_BYTES[kind])
@@ -197,15 +218,15 @@ def _gather(rows: np.ndarray, lay: _Layout, name: str) -> np.ndarray:
         return raw.view('<f8').astype(np.float64, copy=False)
     if kind == 'u4':
         return raw.view('<u4').astype(np.int64)
-    t = raw.view(_TIME)
-    return t['sec'].astype(np.int64) * _NS + t['nanosec']
+    t = raw.view(TIME)
+    return t['sec'].astype(np.int64) * NS + t['nanosec']
 
 
-def _put(rows: np.ndarray, lay: _Layout, name: str, values: np.ndarray) -> None:
+def put(rows: np.ndarray, lay: Layout, name: str, values: np.ndarray) -> None:
     """Write ``values`` (g, ...) into field ``name`` of every row (float64 bits or Time)."""
     kind, spans = lay.num[name]
     cols = _cols(spans, _ITEM_BYTES[kind])
-    dtype = {'f8': '<f8', 'u4': '<u4', 'time': _TIME}[kind]
+    dtype = {'f8': '<f8', 'u4': '<u4', 'time': TIME}[kind]
     raw = np.ascontiguousarray(values, dtype=dtype).view(np.uint8).reshape(rows.shape[0], -1)
     rows[:, cols] = raw
 
