@@ -38,6 +38,7 @@ from stewart_dynamics.feedforward.reasons import (
 )
 from stewart_dynamics.feedforward.setpoints import LAYOUT, Setpoint
 from stewart_dynamics.feedforward.stamps import format_ns
+from stewart_dynamics.model.kinematics import angle_from_cosine
 from stewart_dynamics.model.model import QUATERNION_NORM_TOL
 from stewart_dynamics.model.parameters import coerce_value, ParameterError, ParameterSpec
 
@@ -119,7 +120,8 @@ class OutputLimits:
     ``leg_length_min`` < ``leg_length_max`` [m]; ``max_condition_number`` >= 1 [-];
     ``base_max_angle`` (U joints) and ``platform_max_angle`` (S joints) in (0, pi] [rad] (pi
     admits every angle: the angles are in [0, pi]). Build from parameter values with
-    :meth:`from_parameters`.
+    :meth:`from_parameters`. The joint limits are checked on the cosines (:attr:`base_min_cosine`,
+    :attr:`platform_min_cosine`).
     """
 
     leg_length_min: float
@@ -127,6 +129,16 @@ class OutputLimits:
     max_condition_number: float
     base_max_angle: float = math.pi
     platform_max_angle: float = math.pi
+
+    @property
+    def base_min_cosine(self) -> float:
+        """Return cos(base_max_angle) [-], or -inf for pi (no limit: every cosine passes)."""
+        return _min_cosine(self.base_max_angle)
+
+    @property
+    def platform_min_cosine(self) -> float:
+        """Return cos(platform_max_angle) [-], or -inf for pi (no limit)."""
+        return _min_cosine(self.platform_max_angle)
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, Any]) -> 'OutputLimits':
@@ -151,6 +163,16 @@ class OutputLimits:
             )
         ]
         return cls(lo, hi, *rest)
+
+
+def _min_cosine(max_angle: float) -> float:
+    """
+    Return the smallest admissible cosine of a joint angle limited to ``max_angle`` [rad].
+
+    ``phi <= max_angle`` is ``cos(phi) >= cos(max_angle)`` on [0, pi]. For ``max_angle = pi``
+    every angle passes; -inf keeps a cosine that round-off put below -1 from being refused.
+    """
+    return -math.inf if max_angle >= math.pi else math.cos(max_angle)
 
 
 def input_rejections(
@@ -236,23 +258,25 @@ def output_rejections(
     accelerations: np.ndarray,
     forces: np.ndarray,
     condition: np.ndarray,
-    base_joint_angles: np.ndarray,
-    platform_joint_angles: np.ndarray,
+    base_joint_cosines: np.ndarray,
+    platform_joint_cosines: np.ndarray,
     limits: OutputLimits,
 ) -> List[Optional[SetpointRejected]]:
     """
     Check N model results; return per setpoint ``None`` (publishable) or the first failing check.
 
     Inputs: (N, 6) lengths [m], rates [m/s], accelerations [m/s^2], forces [N], (N,) condition
-    [-], (N, 6) base (U) and platform (S) joint angles [rad] (the core's ``base_joint_angles``,
-    ``platform_joint_angles``). Checks in order: ``non_finite_output``, ``leg_length_limits``,
-    ``joint_limit`` (an angle above ``base_max_angle`` / ``platform_max_angle``; the detail names
-    the leg and the joint, the base joints of legs 1..6 first), ``conditioning``.
+    [-], (N, 6) cosines of the base (U) and platform (S) joint angles [-] (the core's
+    ``base_joint_cosines``, ``platform_joint_cosines``: no arctangent is needed, a joint angle is
+    above its limit exactly when its cosine is below the limit's). Checks in order:
+    ``non_finite_output``, ``leg_length_limits``, ``joint_limit`` (an angle above
+    ``base_max_angle`` / ``platform_max_angle``; the detail names the leg, the joint and its angle,
+    the base joints of legs 1..6 first), ``conditioning``.
     """
     lengths = np.atleast_2d(np.asarray(lengths, dtype=float))
     condition = np.atleast_1d(np.asarray(condition, dtype=float))
-    base = np.atleast_2d(np.asarray(base_joint_angles, dtype=float))
-    platform = np.atleast_2d(np.asarray(platform_joint_angles, dtype=float))
+    base = np.atleast_2d(np.asarray(base_joint_cosines, dtype=float))
+    platform = np.atleast_2d(np.asarray(platform_joint_cosines, dtype=float))
     if lengths.shape[0] <= SMALL_BATCH and _all_outputs_pass(
         lengths, rates, accelerations, forces, condition, base, platform, limits
     ):
@@ -267,8 +291,8 @@ def output_rejections(
         & np.isfinite(platform).all(1)
     )
     inside = (lengths >= limits.leg_length_min) & (lengths <= limits.leg_length_max)
-    base_ok = base <= limits.base_max_angle
-    platform_ok = platform <= limits.platform_max_angle
+    base_ok = base >= limits.base_min_cosine
+    platform_ok = platform >= limits.platform_min_cosine
     conditioned = condition <= limits.max_condition_number
     out: List[Optional[SetpointRejected]] = [None] * lengths.shape[0]
     if (
@@ -281,7 +305,7 @@ def output_rejections(
             out[k] = SetpointRejected(
                 REJECT_NON_FINITE_OUTPUT,
                 'the model returned a non-finite length, rate, acceleration, force, '
-                'condition number or joint angle',
+                'condition number or joint angle cosine',
             )
         elif not inside[k].all():
             i = int(np.flatnonzero(~inside[k])[0])
@@ -291,7 +315,9 @@ def output_rejections(
                 f'[{limits.leg_length_min:g}, {limits.leg_length_max:g}] m',
             )
         elif not (base_ok[k].all() and platform_ok[k].all()):
-            out[k] = _joint_limit_rejection(base[k], platform[k], base_ok[k], limits)
+            out[k] = _joint_limit_rejection(
+                base[k], platform[k], base_ok[k], platform_ok[k], limits
+            )
         elif not conditioned[k]:
             out[k] = SetpointRejected(
                 REJECT_CONDITIONING,
@@ -303,16 +329,25 @@ def output_rejections(
 
 
 def _joint_limit_rejection(
-    base: np.ndarray, platform: np.ndarray, base_ok: np.ndarray, limits: OutputLimits
+    base: np.ndarray,
+    platform: np.ndarray,
+    base_ok: np.ndarray,
+    platform_ok: np.ndarray,
+    limits: OutputLimits,
 ) -> SetpointRejected:
-    """Name the first joint above its limit: the base (U) joints of legs 1..6, then the S ones."""
+    """
+    Name the first joint above its limit: the base (U) joints of legs 1..6, then the S ones.
+
+    ``base``, ``platform`` (6,) joint-angle cosines [-], ``*_ok`` (6,) their checks.
+    """
     if not base_ok.all():
         i = int(np.flatnonzero(~base_ok)[0])
-        angle, joint, name, limit = base[i], 'base (U)', 'base_max_angle', limits.base_max_angle
+        cosine, joint, name, limit = base[i], 'base (U)', 'base_max_angle', limits.base_max_angle
     else:
-        i = int(np.flatnonzero(~(platform <= limits.platform_max_angle))[0])
-        angle, joint, name = platform[i], 'platform (S)', 'platform_max_angle'
+        i = int(np.flatnonzero(~platform_ok)[0])
+        cosine, joint, name = platform[i], 'platform (S)', 'platform_max_angle'
         limit = limits.platform_max_angle
+    angle = float(angle_from_cosine(cosine))
     return SetpointRejected(
         REJECT_JOINT_LIMIT,
         f'leg {i + 1} {joint} joint angle {angle:.6g} rad ({math.degrees(angle):.4g} deg) is '
@@ -335,11 +370,11 @@ def _all_outputs_pass(
     values = lengths.ravel().tolist()
     if not all(lo <= x <= hi for x in values):  # False for NaN, and so for infinities
         return False
-    top = limits.base_max_angle
-    if not all(x <= top for x in base.ravel().tolist()):  # False for NaN
+    bottom = limits.base_min_cosine
+    if not all(x >= bottom for x in base.ravel().tolist()):  # False for NaN
         return False
-    top = limits.platform_max_angle
-    if not all(x <= top for x in platform.ravel().tolist()):
+    bottom = limits.platform_min_cosine
+    if not all(x >= bottom for x in platform.ravel().tolist()):
         return False
     conditions = condition.tolist()
     if not all(math.isfinite(c) and c <= limits.max_condition_number for c in conditions):

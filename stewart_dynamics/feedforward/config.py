@@ -143,7 +143,7 @@ class FeedforwardConfig:
     ``sync_timeout_ns`` [ns], ``restart_threshold_ns`` [ns]; ``publish_joint_state``,
     ``publish_effort_command``, ``publish_motor_feedforward``, ``publish_motor_effort_command``,
     ``publish_motor_current_command``: output switches; ``setpoint_qos_depth`` [messages]. Never
-    half-applied.
+    half-applied. :attr:`model_outputs` names the core outputs the switches and checks read.
     """
 
     values: Dict[str, Any]
@@ -159,6 +159,25 @@ class FeedforwardConfig:
     publish_motor_effort_command: bool
     publish_motor_current_command: bool
     setpoint_qos_depth: int
+
+    @property
+    def model_outputs(self) -> Tuple[str, ...]:
+        """
+        Return the outputs of the core this configuration reads (``outputs=`` of the model).
+
+        Always the joint-angle cosines (the joint-limit check and the worst angles of
+        /diagnostics; no arctangent); the motor fields (positions, velocities, torques, currents)
+        only while a motor output is on. The leg motion, forces and conditioning are always
+        computed by the core.
+        """
+        names = ('base_joint_cosines', 'platform_joint_cosines')
+        if (
+            self.publish_motor_feedforward
+            or self.publish_motor_effort_command
+            or self.publish_motor_current_command
+        ):
+            names += ('motor_positions', 'motor_velocities', 'motor_torques', 'motor_currents')
+        return names
 
     @classmethod
     def from_values(

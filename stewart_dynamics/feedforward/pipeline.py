@@ -65,10 +65,9 @@ __all__ = ['Outputs', 'FeedforwardPipeline', 'take_rows']
 
 
 def take_rows(result: InverseDynamicsResult, index: Any) -> InverseDynamicsResult:
-    """Return the rows ``index`` (mask or indices) of every (N, ...) field of a model result."""
-    return type(result)(
-        **{f.name: getattr(result, f.name)[index] for f in dataclasses.fields(result)}
-    )
+    """Return the rows ``index`` (mask or indices) of every computed field of a model result."""
+    fields = ((f.name, getattr(result, f.name)) for f in dataclasses.fields(result))
+    return type(result)(**{name: x[index] for name, x in fields if x is not None})
 
 
 @dataclass(frozen=True)
@@ -78,7 +77,7 @@ class Outputs:
 
     ``stamps`` (M,) int64 [ns]; ``result``: the model's :class:`InverseDynamicsResult` for those M
     setpoints (``lengths``, ``rates``, ``accelerations``, ``forces`` (M, 6) legs 1..6 [m, m/s,
-    m/s^2, N], ``condition`` (M,)).
+    m/s^2, N], ``condition`` (M,), and the outputs the pipeline requested; the others ``None``).
     """
 
     stamps: np.ndarray
@@ -96,14 +95,23 @@ class FeedforwardPipeline:
     Stamp order, synchronisation, input checks, model, output checks and statistics (module doc).
 
     ``config``: the :class:`FeedforwardConfig` (swap it with :meth:`configure`); ``statistics``:
-    where counts go (a new :class:`FeedforwardStatistics` by default). Not thread-safe: one thread
-    (the node's single-threaded executor) calls it.
+    where counts go (a new :class:`FeedforwardStatistics` by default); ``outputs``: the names of
+    :data:`~stewart_dynamics.model.model.OUTPUT_FIELDS` the caller reads from
+    :attr:`Outputs.result` besides those of the configuration
+    (:attr:`FeedforwardConfig.model_outputs`; the replay passes them all). The model computes
+    only those: a field neither names is ``None`` in the result. The published values do not
+    depend on it. Not thread-safe: one thread (the node's single-threaded executor) calls it.
     """
 
     def __init__(
-        self, config: FeedforwardConfig, statistics: Optional[FeedforwardStatistics] = None
+        self,
+        config: FeedforwardConfig,
+        statistics: Optional[FeedforwardStatistics] = None,
+        outputs: Sequence[str] = (),
     ):
+        self._extra_outputs = tuple(outputs)
         self._config = config
+        self._outputs = self._model_outputs(config)
         self.statistics = statistics if statistics is not None else FeedforwardStatistics()
         self._sync = StampSynchronizer(PARTS, config.sync_capacity, config.sync_timeout_ns)
         self._order = StampOrder()
@@ -122,6 +130,7 @@ class FeedforwardPipeline:
     def configure(self, config: FeedforwardConfig) -> None:
         """Make ``config`` active (between setpoints); a smaller sync buffer drops the oldest."""
         self._config = config
+        self._outputs = self._model_outputs(config)
         self._record_drops(self._sync.configure(config.sync_capacity, config.sync_timeout_ns))
 
     @property
@@ -318,8 +327,8 @@ class FeedforwardPipeline:
             result.accelerations,
             result.forces,
             result.condition,
-            result.base_joint_angles,
-            result.platform_joint_angles,
+            result.base_joint_cosines,
+            result.platform_joint_cosines,
             cfg.limits,
         )
         published = self._indices_kept(stamps_[keep], rejected)
@@ -330,8 +339,8 @@ class FeedforwardPipeline:
             compute_ns,
             result.lengths,
             result.condition,
-            result.base_joint_angles,
-            result.platform_joint_angles,
+            result.base_joint_cosines,
+            result.platform_joint_cosines,
             result.motor_torques,
             result.motor_velocities,
         )
@@ -362,6 +371,10 @@ class FeedforwardPipeline:
 
     # internals
     # -------------------------------------------------------------------------------------
+    def _model_outputs(self, config: FeedforwardConfig) -> frozenset:
+        """Return the outputs the model computes: the configuration's and the caller's."""
+        return frozenset(config.model_outputs + self._extra_outputs)
+
     def _block_may_start(self, stamp_ns: int) -> bool:
         """Tell whether a run of regular triples at ``stamp_ns`` decides as the parts would."""
         if self._sync.pending_count:
@@ -444,22 +457,22 @@ class FeedforwardPipeline:
         """Run the model on the rows ``keep``; isolate the rows the core refuses (model_error)."""
         if not keep:
             return None, keep
-        model = self._config.model
+        model, outputs = self._config.model, self._outputs
         rows = values if len(keep) == values.shape[0] else values[keep]
         try:
-            return model.inverse_dynamics(*_columns(rows)), keep
+            return model.inverse_dynamics(*_columns(rows), outputs=outputs), keep
         except ValueError:
             pass
         good = []
         for k in keep:
             try:
-                model.inverse_dynamics(*_columns(values[k:k + 1]))
+                model.inverse_dynamics(*_columns(values[k:k + 1]), outputs=outputs)
                 good.append(k)
             except ValueError as exc:
                 self._refuse(REJECT_MODEL_ERROR, str(exc), int(stamps_ns[k]))
         if not good:
             return None, good
-        return model.inverse_dynamics(*_columns(values[good])), good
+        return model.inverse_dynamics(*_columns(values[good]), outputs=outputs), good
 
     def _refuse(self, reason: str, detail: str, stamp_ns: Optional[int] = None) -> None:
         where = f' (stamp {stamp_ns} ns)' if stamp_ns is not None else ''

@@ -15,6 +15,7 @@ from typing import Dict, Iterable, List, Optional, Tuple
 import numpy as np
 
 from stewart_dynamics.feedforward.reasons import DROP_REASONS, REJECT_REASONS
+from stewart_dynamics.model.kinematics import angle_from_cosine
 
 __all__ = [
     'LEVEL_OK',
@@ -51,8 +52,8 @@ class _Window:
     leg_min: float = math.inf
     leg_max: float = -math.inf
     worst_condition: float = -math.inf
-    worst_base_angle: float = -math.inf
-    worst_platform_angle: float = -math.inf
+    least_base_cosine: float = math.inf
+    least_platform_cosine: float = math.inf
     peak_motor_torque: float = -math.inf
     peak_motor_speed: float = -math.inf
     rejected: int = 0
@@ -87,8 +88,8 @@ class FeedforwardStatistics:
         compute_ns: int,
         lengths: np.ndarray,
         condition: np.ndarray,
-        base_joint_angles: Optional[np.ndarray] = None,
-        platform_joint_angles: Optional[np.ndarray] = None,
+        base_joint_cosines: Optional[np.ndarray] = None,
+        platform_joint_cosines: Optional[np.ndarray] = None,
         motor_torques: Optional[np.ndarray] = None,
         motor_velocities: Optional[np.ndarray] = None,
     ) -> None:
@@ -96,9 +97,10 @@ class FeedforwardStatistics:
         Count M published setpoints computed in ``compute_ns`` [ns] in all.
 
         ``lengths`` (M, 6) [m] and ``condition`` (M,) [-] feed the window's range and worst value;
-        the (M, 6) joint angles [rad], motor torques [N m] and motor speeds [rad/s] (the core's
-        result fields) its worst angles and peaks (the pipeline passes them all; one not given
-        reads ``n/a`` in the report).
+        the (M, 6) cosines of the base (U) and platform (S) joint angles [-], motor torques [N m]
+        and motor speeds [rad/s] (the core's result fields) its worst angles (the angle of the
+        smallest cosine) and peaks. One not given (``None``: the core did not compute it, e.g.
+        the motor fields while every motor output is off) reads ``n/a`` in the report.
         """
         m = int(np.shape(condition)[0])
         if m == 0:
@@ -112,11 +114,11 @@ class FeedforwardStatistics:
         w.leg_min = min(w.leg_min, float(lengths.min()))
         w.leg_max = max(w.leg_max, float(lengths.max()))
         w.worst_condition = max(w.worst_condition, float(condition.max()))
-        if base_joint_angles is not None:
-            w.worst_base_angle = max(w.worst_base_angle, _largest(base_joint_angles, False))
-        if platform_joint_angles is not None:
-            w.worst_platform_angle = max(
-                w.worst_platform_angle, _largest(platform_joint_angles, False)
+        if base_joint_cosines is not None:
+            w.least_base_cosine = min(w.least_base_cosine, _smallest(base_joint_cosines))
+        if platform_joint_cosines is not None:
+            w.least_platform_cosine = min(
+                w.least_platform_cosine, _smallest(platform_joint_cosines)
             )
         if motor_torques is not None:
             w.peak_motor_torque = max(w.peak_motor_torque, _largest(motor_torques, True))
@@ -164,6 +166,10 @@ class FeedforwardStatistics:
         w = self.window
         self.window = _Window()
         ms = 1e-6
+        base_angle, platform_angle = (
+            float(angle_from_cosine(c)) if c < math.inf else -math.inf
+            for c in (w.least_base_cosine, w.least_platform_cosine)
+        )
         n = w.published
         values: List[Tuple[str, str]] = [
             ('setpoint rate [Hz]', f'{n / period_s:.1f}'),
@@ -181,10 +187,10 @@ class FeedforwardStatistics:
             ('leg length min [m]', f'{w.leg_min:.6f}' if n else 'n/a'),
             ('leg length max [m]', f'{w.leg_max:.6f}' if n else 'n/a'),
             ('worst conditioning [-]', f'{w.worst_condition:.4g}' if n else 'n/a'),
-            ('worst base joint angle [rad]', _max_text(w.worst_base_angle, 1.0)),
-            ('worst base joint angle [deg]', _max_text(w.worst_base_angle, _DEG)),
-            ('worst platform joint angle [rad]', _max_text(w.worst_platform_angle, 1.0)),
-            ('worst platform joint angle [deg]', _max_text(w.worst_platform_angle, _DEG)),
+            ('worst base joint angle [rad]', _max_text(base_angle, 1.0)),
+            ('worst base joint angle [deg]', _max_text(base_angle, _DEG)),
+            ('worst platform joint angle [rad]', _max_text(platform_angle, 1.0)),
+            ('worst platform joint angle [deg]', _max_text(platform_angle, _DEG)),
             ('peak motor torque [N m]', _max_text(w.peak_motor_torque, 1.0)),
             ('peak motor speed [rad/s]', _max_text(w.peak_motor_speed, 1.0)),
             ('peak motor speed [rpm]', _max_text(w.peak_motor_speed, _RPM)),
@@ -208,8 +214,9 @@ class FeedforwardStatistics:
         return level, message, values
 
 
-#: Up to this many values, :func:`_largest` reduces in plain Python on ``tolist()`` (the node's
-#: one-setpoint batch: a fraction of the cost of a NumPy reduction); beyond it, NumPy.
+#: Up to this many values, :func:`_largest` and :func:`_smallest` reduce in plain Python on
+#: ``tolist()`` (the node's one-setpoint batch: a fraction of the cost of a NumPy reduction);
+#: beyond it, NumPy.
 _SMALL = 48
 
 
@@ -219,6 +226,13 @@ def _largest(values: np.ndarray, absolute: bool) -> float:
         flat = values.ravel().tolist()
         return float(max(map(abs, flat)) if absolute else max(flat))
     return float(np.abs(values).max() if absolute else values.max())
+
+
+def _smallest(values: np.ndarray) -> float:
+    """Return min(values) of an array (published: finite)."""
+    if values.size <= _SMALL:
+        return float(min(values.ravel().tolist()))
+    return float(values.min())
 
 
 _DEG = 180.0 / math.pi

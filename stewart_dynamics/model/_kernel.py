@@ -14,11 +14,16 @@ derives in matrix form:
 * eq. (97) is solved by in-place Gauss-Jordan inversion of ``J_inv`` with partial pivoting; the
   inverse also gives the conditioning;
 * the passive joint angles (:func:`stewart_dynamics.model.kinematics.base_joint_angles`,
-  :func:`~stewart_dynamics.model.kinematics.platform_joint_angles`) are computed in the leg loop,
-  the drive model (:mod:`stewart_dynamics.model.drive`) per leg once ``Gamma`` is known.
+  :func:`~stewart_dynamics.model.kinematics.platform_joint_angles`) and their cosines are computed
+  in the leg loop, the drive model (:mod:`stewart_dynamics.model.drive`) per leg once ``Gamma`` is
+  known.
 
-All outputs go to ONE buffer ``out`` (:data:`N_OUTPUTS`, N, 6), rows in the order of
-:data:`OUTPUT_FIELDS`; the result fields are views into it (no allocation per output).
+Outputs are requested: ``flags`` has bit ``j`` set for each row ``j`` of :data:`OUTPUT_FIELDS`
+that is wanted (the rows of :data:`CORE_FIELDS` are always computed, the model needs them). Only
+the requested rows are computed and stored: ONE buffer ``out`` (number of requested rows, N, 6)
+holds them in the order of :data:`OUTPUT_FIELDS`; the result fields are views into it (no
+allocation per output). An arctangent is spent only on a requested joint angle, a ``tanh`` only
+on requested motor torques or currents.
 
 Status codes per setpoint (``STATUS_*``); the Python wrapper turns them into ValueError messages.
 Compilation happens when :class:`stewart_dynamics.PlatformModel` is constructed (a warm-up call),
@@ -68,9 +73,27 @@ OUTPUT_FIELDS = (
     'motor_currents',
     'base_joint_angles',
     'platform_joint_angles',
+    'base_joint_cosines',
+    'platform_joint_cosines',
 )
 N_OUTPUTS = len(OUTPUT_FIELDS)
-_LEN, _RATE, _ACC, _FORCE, _THETA, _OMEGA, _TAU, _CURRENT, _PHI_B, _PHI_P = range(N_OUTPUTS)
+(
+    _LEN, _RATE, _ACC, _FORCE, _THETA, _OMEGA, _TAU, _CURRENT, _PHI_B, _PHI_P, _COS_B, _COS_P,
+) = range(N_OUTPUTS)
+#: The rows computed for every request (the model itself): always rows 0..3 of ``out``.
+_N_CORE = 4
+CORE_FIELDS = OUTPUT_FIELDS[:_N_CORE]
+#: ``flags`` of the core rows alone.
+CORE_FLAGS = (1 << _N_CORE) - 1
+ALL_FLAGS = (1 << N_OUTPUTS) - 1
+
+
+def output_flags(fields):
+    """Return the ``flags`` of the kernel for field names of :data:`OUTPUT_FIELDS` (core added)."""
+    flags = CORE_FLAGS
+    for name in fields:
+        flags |= 1 << OUTPUT_FIELDS.index(name)
+    return flags
 
 
 def pack_constants(
@@ -112,15 +135,17 @@ def _vector_angle(ux, uy, uz, vx, vy, vz):
 
 @numba.njit(cache=True, nogil=True, error_model='numpy', fastmath=_FASTMATH)
 def _inverse_dynamics_one(
-    k, c, p, q, v, w, a, al, out, out_cond, status, R, Jinv, wrench, W, perm
+    k, c, p, q, v, w, a, al, out, rows, out_cond, status, R, Jinv, wrench, W, perm
 ):
     """
     Compute setpoint ``k`` of the batch.
 
-    ``c`` from :func:`pack_constants`; ``out`` (N_OUTPUTS, N, 6) receives the rows of
-    :data:`OUTPUT_FIELDS` (lengths, rates, accelerations, forces, the drive and the joint angles),
-    ``out_cond`` (N,) the conditioning, ``status`` (N,) the status code. ``R``, ``Jinv``,
-    ``wrench``, ``W``, ``perm`` are scratch arrays (3, 3), (6, 6), (6,), (6, 6), (6,) int.
+    ``c`` from :func:`pack_constants`; ``out`` (M, N, 6) receives the requested rows of
+    :data:`OUTPUT_FIELDS` (lengths, rates, accelerations, forces, and of the drive, the joint
+    angles and their cosines those requested): field ``j`` goes to row ``rows[j]``, not at all
+    where ``rows[j] < 0``. ``out_cond`` (N,) receives the conditioning, ``status`` (N,) the status
+    code. ``R``, ``Jinv``, ``wrench``, ``W``, ``perm`` are scratch arrays (3, 3), (6, 6), (6,),
+    (6, 6), (6,) int.
     """
     qtol, min_leg, u_tol, max_cond = c[_TOL], c[_TOL + 1], c[_TOL + 2], c[_TOL + 3]
     L_char = c[_L]
@@ -155,6 +180,10 @@ def _inverse_dynamics_one(
     kk, l0 = c[_LEG + 10], c[_LEG + 11]
     gx, gy, gz = c[_G], c[_G + 1], c[_G + 2]
     wx, wy, wz = w[k, 0], w[k, 1], w[k, 2]
+    row_phi_b, row_phi_p = rows[_PHI_B], rows[_PHI_P]
+    row_cos_b, row_cos_p = rows[_COS_B], rows[_COS_P]
+    base_axes = row_phi_b >= 0 or row_cos_b >= 0
+    platform_axes = row_phi_p >= 0 or row_cos_p >= 0
 
     for r in range(6):
         wrench[r] = 0.0
@@ -218,18 +247,23 @@ def _inverse_dynamics_one(
         ddbeta = -ez * inv_lcg
         ddgamma = ey * inv_l
         out[_LEN, k, i], out[_RATE, k, i], out[_ACC, k, i] = l_i, dl, ddl
-        # passive joint angles: angle(n_i, a_i) at the U joint, angle(n_i, R c_i) at the S joint
-        jx, jy, jz = c[_AXA + 3 * i], c[_AXA + 3 * i + 1], c[_AXA + 3 * i + 2]
-        out[_PHI_B, k, i] = _vector_angle(nx, ny, nz, jx, jy, jz)
-        jx, jy, jz = c[_AXC + 3 * i], c[_AXC + 3 * i + 1], c[_AXC + 3 * i + 2]
-        out[_PHI_P, k, i] = _vector_angle(
-            nx,
-            ny,
-            nz,
-            R[0, 0] * jx + R[0, 1] * jy + R[0, 2] * jz,
-            R[1, 0] * jx + R[1, 1] * jy + R[1, 2] * jz,
-            R[2, 0] * jx + R[2, 1] * jy + R[2, 2] * jz,
-        )
+        # passive joint angles: angle(n_i, a_i) at the U joint, angle(n_i, R c_i) at the S joint,
+        # and their cosines n_i . a_i, n_i . R c_i (unit axes)
+        if base_axes:
+            jx, jy, jz = c[_AXA + 3 * i], c[_AXA + 3 * i + 1], c[_AXA + 3 * i + 2]
+            if row_cos_b >= 0:
+                out[row_cos_b, k, i] = nx * jx + ny * jy + nz * jz
+            if row_phi_b >= 0:
+                out[row_phi_b, k, i] = _vector_angle(nx, ny, nz, jx, jy, jz)
+        if platform_axes:
+            jx, jy, jz = c[_AXC + 3 * i], c[_AXC + 3 * i + 1], c[_AXC + 3 * i + 2]
+            ux = R[0, 0] * jx + R[0, 1] * jy + R[0, 2] * jz
+            uy = R[1, 0] * jx + R[1, 1] * jy + R[1, 2] * jz
+            uz = R[2, 0] * jx + R[2, 1] * jy + R[2, 2] * jz
+            if row_cos_p >= 0:
+                out[row_cos_p, k, i] = nx * ux + ny * uy + nz * uz
+            if row_phi_p >= 0:
+                out[row_phi_p, k, i] = _vector_angle(nx, ny, nz, ux, uy, uz)
         # eq. (73), closed form (diagonal)
         grow = kk * (l_i - l0) * (l_i - l0)
         I2y, I2z = I2y0 + grow, I2z0 + grow
@@ -356,28 +390,36 @@ def _inverse_dynamics_one(
     # drive model (drive.py), per leg: r, J_m, b, F_c, v_c, eta, K_t, zero_length
     r_m, J_m, b_v, F_c, v_c = c[_DRV], c[_DRV + 1], c[_DRV + 2], c[_DRV + 3], c[_DRV + 4]
     eta, K_t, l_zero = c[_DRV + 5], c[_DRV + 6], c[_DRV + 7]
+    row_theta, row_omega = rows[_THETA], rows[_OMEGA]
+    row_tau, row_current = rows[_TAU], rows[_CURRENT]
+    torque = row_tau >= 0 or row_current >= 0
     for i in range(6):
         s = 0.0
         for r in range(6):
             s += W[r, i] * wrench[r]
         out[_FORCE, k, i] = s
         dl = out[_RATE, k, i]
-        F_load = s + b_v * dl + F_c * math.tanh(dl / v_c)
-        alpha_m = out[_ACC, k, i] / r_m
-        if F_load * dl >= 0.0:  # the motor drives the load
-            tau_m = J_m * alpha_m + r_m * F_load / eta
-        else:  # the load back-drives the motor
-            tau_m = J_m * alpha_m + r_m * F_load * eta
-        out[_THETA, k, i] = (out[_LEN, k, i] - l_zero) / r_m
-        out[_OMEGA, k, i] = dl / r_m
-        out[_TAU, k, i] = tau_m
-        out[_CURRENT, k, i] = tau_m / K_t
+        if torque:
+            F_load = s + b_v * dl + F_c * math.tanh(dl / v_c)
+            alpha_m = out[_ACC, k, i] / r_m
+            if F_load * dl >= 0.0:  # the motor drives the load
+                tau_m = J_m * alpha_m + r_m * F_load / eta
+            else:  # the load back-drives the motor
+                tau_m = J_m * alpha_m + r_m * F_load * eta
+            if row_tau >= 0:
+                out[row_tau, k, i] = tau_m
+            if row_current >= 0:
+                out[row_current, k, i] = tau_m / K_t
+        if row_theta >= 0:
+            out[row_theta, k, i] = (out[_LEN, k, i] - l_zero) / r_m
+        if row_omega >= 0:
+            out[row_omega, k, i] = dl / r_m
     cond = math.sqrt(fro_J * fro_Ji) / 6.0
     out_cond[k] = cond
     if not cond <= max_cond:
         status[k] = STATUS_SINGULAR
         return
-    for j in range(N_OUTPUTS):  # finite inputs can still overflow (e.g. |omega| ~ 1e160)
+    for j in range(out.shape[0]):  # finite inputs can still overflow (e.g. |omega| ~ 1e160)
         for i in range(6):
             if not math.isfinite(out[j, k, i]):
                 status[k] = STATUS_NON_FINITE_RESULT
@@ -386,12 +428,22 @@ def _inverse_dynamics_one(
 
 
 @numba.njit(cache=True, nogil=True, error_model='numpy', fastmath=_FASTMATH)
-def inverse_dynamics_batch(c, p, q, v, w, a, al, out, out_cond, status):
+def inverse_dynamics_batch(c, p, q, v, w, a, al, flags, out, out_cond, status):
     """
     Eqs. (3)-(97) for every setpoint of a batch; see :func:`_inverse_dynamics_one`.
 
-    Returns the number of setpoints whose status is not ``STATUS_OK``.
+    ``flags``: bit ``j`` requests row ``j`` of :data:`OUTPUT_FIELDS` (:func:`output_flags`; the
+    core rows are computed whatever it says); ``out`` (M, N, 6) has one row per requested field,
+    in that order. Returns the number of setpoints whose status is not ``STATUS_OK``.
     """
+    rows = np.empty(N_OUTPUTS, dtype=np.int64)
+    m = 0
+    for j in range(N_OUTPUTS):
+        if j < _N_CORE or (flags >> j) & 1:
+            rows[j] = m
+            m += 1
+        else:
+            rows[j] = -1
     R = np.empty((3, 3))
     Jinv = np.empty((6, 6))
     wrench = np.empty(6)
@@ -400,7 +452,7 @@ def inverse_dynamics_batch(c, p, q, v, w, a, al, out, out_cond, status):
     bad = 0
     for k in range(p.shape[0]):
         _inverse_dynamics_one(
-            k, c, p, q, v, w, a, al, out, out_cond, status, R, Jinv, wrench, W, perm
+            k, c, p, q, v, w, a, al, out, rows, out_cond, status, R, Jinv, wrench, W, perm
         )
         if status[k] != STATUS_OK:
             bad += 1

@@ -43,6 +43,9 @@ __all__ = [
     'joint_angle',
     'base_joint_angles',
     'platform_joint_angles',
+    'base_joint_cosines',
+    'platform_joint_cosines',
+    'angle_from_cosine',
     'LegKinematics',
     'segment_kinematics',
 ]
@@ -182,11 +185,8 @@ def base_joint_angles(n: np.ndarray, a: np.ndarray) -> np.ndarray:
     joints in R_b (``geometry.base_joint_axes``). The angle is the total deflection of the U joint
     from its neutral direction, whatever its two axes; it is 0 when the leg points along ``a_i``.
     """
-    n = np.asarray(n, dtype=float)
-    a = np.asarray(a, dtype=float)
-    if n.ndim != 3 or n.shape[1:] != (6, 3) or a.shape != (6, 3):
-        raise ValueError(f'n must be (N, 6, 3) and a (6, 3), got {n.shape} and {a.shape}')
-    return joint_angle(n, a[None, :, :])
+    n, a = _base_axes(n, a)
+    return joint_angle(n, a)
 
 
 def platform_joint_angles(n: np.ndarray, R: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -197,6 +197,55 @@ def platform_joint_angles(n: np.ndarray, R: np.ndarray, c: np.ndarray) -> np.nda
     ``c`` (6, 3) the neutral axes of the S joints in R_p (``geometry.platform_joint_axes``), so
     ``R c_i`` is the neutral axis in R_b. 0 when the leg points along ``R c_i``.
     """
+    n, Rc = _platform_axes(n, R, c)
+    return joint_angle(n, Rc)
+
+
+def base_joint_cosines(n: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """
+    Cosines of the U-joint angles, ``cos(phi_b,i) = n_i . a_i`` (N, 6) [-], in [-1, 1].
+
+    ``n`` (N, 6, 3) unit leg directions in R_b, ``a`` (6, 3) the unit neutral U-joint axes in R_b
+    (as :func:`base_joint_angles`). The cosine decreases on [0, pi], so ``phi <= limit`` is
+    ``cos(phi) >= cos(limit)``: a joint limit is checked without an arctangent. Within round-off
+    of +-1 (angles near 0 or pi) it resolves the angle only to ``sqrt(eps)``; use the angles there.
+    """
+    n, a = _base_axes(n, a)
+    return np.sum(n * a, axis=-1)
+
+
+def platform_joint_cosines(n: np.ndarray, R: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """
+    Cosines of the S-joint angles, ``cos(phi_p,i) = n_i . R c_i`` (N, 6) [-], in [-1, 1].
+
+    ``n`` (N, 6, 3) unit leg directions in R_b, ``R`` (N, 3, 3) the platform orientation (eq. 1),
+    ``c`` (6, 3) the unit neutral S-joint axes in R_p (as :func:`platform_joint_angles`).
+    """
+    n, Rc = _platform_axes(n, R, c)
+    return np.sum(n * Rc, axis=-1)
+
+
+def angle_from_cosine(cosine) -> np.ndarray:
+    """
+    Return the angle ``acos(cosine)`` in [0, pi] [rad] of a joint cosine, any shape.
+
+    The cosine is clipped to [-1, 1] first (a unit-vector dot product can exceed 1 by round-off).
+    For reports and messages: away from 0 and pi it agrees with :func:`joint_angle` to a few ulp.
+    """
+    return np.arccos(np.clip(cosine, -1.0, 1.0))
+
+
+def _base_axes(n, a):
+    """Validate ``n`` (N, 6, 3) and ``a`` (6, 3) of the U joints; return them broadcastable."""
+    n = np.asarray(n, dtype=float)
+    a = np.asarray(a, dtype=float)
+    if n.ndim != 3 or n.shape[1:] != (6, 3) or a.shape != (6, 3):
+        raise ValueError(f'n must be (N, 6, 3) and a (6, 3), got {n.shape} and {a.shape}')
+    return n, a[None, :, :]
+
+
+def _platform_axes(n, R, c):
+    """Validate ``n`` (N, 6, 3), ``R`` (N, 3, 3), ``c`` (6, 3); return ``n`` and R c_i (R_b)."""
     n = np.asarray(n, dtype=float)
     R = np.asarray(R, dtype=float)
     c = np.asarray(c, dtype=float)
@@ -209,7 +258,7 @@ def platform_joint_angles(n: np.ndarray, R: np.ndarray, c: np.ndarray) -> np.nda
         raise ValueError(
             f'n must be (N, 6, 3), R (N, 3, 3) and c (6, 3), got {n.shape}, {R.shape}, {c.shape}'
         )
-    return joint_angle(n, np.einsum('nij,kj->nki', R, c))
+    return n, np.einsum('nij,kj->nki', R, c)
 
 
 def leg_frames(n: np.ndarray):

@@ -16,10 +16,12 @@ angular_acceleration   (N, 3)  alpha = domega/dt [rad/s^2]
 
 Outputs are ``(N, 6)`` arrays, legs in order 1..6, and a conditioning measure ``(N,)``: the leg
 motion and the actuator forces (eq. 97), the motor of each leg (drive model,
-:mod:`stewart_dynamics.model.drive`) and the passive joint angles
+:mod:`stewart_dynamics.model.drive`), the passive joint angles
 (:func:`~stewart_dynamics.model.kinematics.base_joint_angles`,
-:func:`~stewart_dynamics.model.kinematics.platform_joint_angles`); see
-:class:`InverseDynamicsResult` and ``docs/drive.md``.
+:func:`~stewart_dynamics.model.kinematics.platform_joint_angles`) and their cosines; see
+:class:`InverseDynamicsResult` and ``docs/drive.md``. The caller names the outputs it reads
+(``outputs=``, :data:`OUTPUT_FIELDS`); the others are not computed (``None``). The leg motion,
+the forces and the conditioning (:data:`CORE_FIELDS`) are always computed.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import logging
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping, NamedTuple, Optional
 
 import numpy as np
 
@@ -40,7 +42,14 @@ from stewart_dynamics.model.kinematics import (
 )
 from stewart_dynamics.model.parameters import PlatformParameters
 
-__all__ = ['PlatformModel', 'InverseDynamicsResult', 'QUATERNION_NORM_TOL', 'condition_number']
+__all__ = [
+    'PlatformModel',
+    'InverseDynamicsResult',
+    'OUTPUT_FIELDS',
+    'CORE_FIELDS',
+    'QUATERNION_NORM_TOL',
+    'condition_number',
+]
 
 _log = logging.getLogger(__name__)
 
@@ -74,9 +83,12 @@ class InverseDynamicsResult:
     motor_currents: (N, 6) tau_m / torque_constant [A].
     base_joint_angles: (N, 6) U-joint angles angle(n_i, a_i) in [0, pi] [rad].
     platform_joint_angles: (N, 6) S-joint angles angle(n_i, R c_i) in [0, pi] [rad].
+    base_joint_cosines: (N, 6) cos(base_joint_angles) = n_i . a_i [-] (no arctangent).
+    platform_joint_cosines: (N, 6) cos(platform_joint_angles) = n_i . R c_i [-].
 
-    Positive motor quantities extend the leg. With the numba backend all (N, 6) fields are views
-    into one buffer filled by the kernel.
+    Positive motor quantities extend the leg. The fields after ``condition`` are ``None`` when
+    the call did not request them (``outputs=`` of :meth:`PlatformModel.inverse_dynamics`). With
+    the numba backend all (N, 6) fields are views into one buffer filled by the kernel.
 
     """
 
@@ -85,12 +97,14 @@ class InverseDynamicsResult:
     accelerations: np.ndarray
     forces: np.ndarray
     condition: np.ndarray
-    motor_positions: np.ndarray
-    motor_velocities: np.ndarray
-    motor_torques: np.ndarray
-    motor_currents: np.ndarray
-    base_joint_angles: np.ndarray
-    platform_joint_angles: np.ndarray
+    motor_positions: Optional[np.ndarray] = None
+    motor_velocities: Optional[np.ndarray] = None
+    motor_torques: Optional[np.ndarray] = None
+    motor_currents: Optional[np.ndarray] = None
+    base_joint_angles: Optional[np.ndarray] = None
+    platform_joint_angles: Optional[np.ndarray] = None
+    base_joint_cosines: Optional[np.ndarray] = None
+    platform_joint_cosines: Optional[np.ndarray] = None
 
 
 def condition_number(J_inv: np.ndarray, L_char: float) -> np.ndarray:
@@ -145,6 +159,8 @@ class PlatformModel:
         self.characteristic_length = kinematics.characteristic_length(params.platform_anchors)
         self._A = params.base_anchors
         self._b = params.platform_anchors
+        self._plan_all = _output_plan(OUTPUT_FIELDS)
+        self._plans = {}
         if backend == 'numba':
             p = params
             self._constants = _kernel.pack_constants(
@@ -211,7 +227,7 @@ class PlatformModel:
         # A pose high above the base anchors keeps every leg well defined for any geometry.
         p = (self._A.mean(0) - self._b.mean(0) + [0.0, 0.0, 1.0])[None, :]
         try:
-            self._run_kernel(p, q, z, z, z, z)
+            self._run_kernel(self._plan_all, p, q, z, z, z, z)
         except ValueError:
             # The call compiled the kernel, which is all the warm-up is for. Valid but extreme
             # parameters (e.g. a subnormal transmission ratio) can overflow even here; the
@@ -223,36 +239,59 @@ class PlatformModel:
         self,
         position, orientation, linear_velocity, angular_velocity, linear_acceleration,
         angular_acceleration,
+        outputs: Optional[Iterable[str]] = None,
     ) -> InverseDynamicsResult:
         """
         Eqs. (3)-(97) and the drive: leg motion, forces, motors and joint angles of N setpoints.
 
         Arguments are described in the module docstring (shapes (N, 3) and (N, 4), frame R_b, SI).
-        Quaternions within :data:`QUATERNION_NORM_TOL` of unit norm are normalised. Raises
-        ValueError for wrong shapes, non-finite numbers, a bad quaternion, a degenerate leg (length
-        below :data:`~stewart_dynamics.kinematics.MIN_LEG_LENGTH`), a U-joint singularity or a
-        singular inverse Jacobian; it never returns NaN. The fields of the result are listed in
-        :class:`InverseDynamicsResult`.
+        ``outputs``: the names of :data:`OUTPUT_FIELDS` the caller reads (a tuple or frozenset
+        is looked up once and remembered); ``None`` (default) computes every field. The fields of
+        :data:`CORE_FIELDS` and ``condition`` are always computed; every other field not named
+        is ``None`` in the result, and costs nothing. Quaternions within
+        :data:`QUATERNION_NORM_TOL` of unit norm are normalised. Raises ValueError for wrong
+        shapes, non-finite numbers, a bad quaternion, a degenerate leg (length below
+        :data:`~stewart_dynamics.kinematics.MIN_LEG_LENGTH`), a U-joint singularity, a singular
+        inverse Jacobian or an unknown output name; it never returns NaN (in a computed field).
+        The fields of the result are listed in :class:`InverseDynamicsResult`.
         """
+        plan = self._plan_all if outputs is None else self._plan(outputs)
         numba = self._backend == 'numba'
         args = _check_inputs(
             position, orientation, linear_velocity, angular_velocity, linear_acceleration,
             angular_acceleration,
             check_finite=not numba,
         )
-        return self._run_kernel(*args) if numba else self._inverse_dynamics_numpy(*args)
+        if numba:
+            return self._run_kernel(plan, *args)
+        return self._inverse_dynamics_numpy(plan, *args)
 
-    def _run_kernel(self, p, q, v, w, a, al) -> InverseDynamicsResult:
+    def _plan(self, outputs) -> '_OutputPlan':
+        try:
+            return self._plans[outputs]
+        except KeyError:
+            plan = _output_plan(outputs)
+            self._plans[outputs] = plan
+            return plan
+        except TypeError:  # not hashable (a list): no cache
+            return _output_plan(outputs)
+
+    def _run_kernel(self, plan: '_OutputPlan', p, q, v, w, a, al) -> InverseDynamicsResult:
         n = p.shape[0]
-        out = np.empty((_kernel.N_OUTPUTS, n, 6))  # rows: _kernel.OUTPUT_FIELDS
+        out = np.empty((len(plan.names), n, 6))  # rows: plan.names
         cond = np.empty(n)
         status = np.empty(n, dtype=np.int64)
-        if _kernel.inverse_dynamics_batch(self._constants, p, q, v, w, a, al, out, cond, status):
+        if _kernel.inverse_dynamics_batch(
+            self._constants, p, q, v, w, a, al, plan.flags, out, cond, status
+        ):
             k = int(np.flatnonzero(status)[0])
             raise ValueError(_status_message(int(status[k]), k, q[k]))
-        return _result_from_buffer(out, cond)
+        return _result_from_buffer(plan, out, cond)
 
-    def _inverse_dynamics_numpy(self, p, q, v, w, a, al) -> InverseDynamicsResult:
+    def _inverse_dynamics_numpy(
+        self, plan: '_OutputPlan', p, q, v, w, a, al
+    ) -> InverseDynamicsResult:
+        want = set(plan.names)
         R = kinematics.quaternion_to_rotation(kinematics.normalize_quaternions(q))
         with np.errstate(over='ignore', invalid='ignore'):
             kin = kinematics.segment_kinematics(self._A, self._b, p, R, v, w, a, al)
@@ -265,30 +304,32 @@ class PlatformModel:
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
             raise ValueError(_status_message(5, k, q[k]))
+        fields = {}
         with np.errstate(
             over='ignore', invalid='ignore'
         ):  # overflow is detected below and raised as ValueError
             wrench = dynamics.total_wrench(self._params, kin, R, w, a, al)
             Gamma = dynamics.actuator_forces(J_inv, wrench)
             lengths, rates, acc = kin.l, kin.Q_dot[..., 0], kin.Q_ddot[..., 0]
-            motors = drive.drive_state(self._params, lengths, rates, acc, Gamma)
+            if want & set(_DRIVE_FIELDS):
+                motors = drive.drive_state(self._params, lengths, rates, acc, Gamma)
+                fields.update(zip(_DRIVE_FIELDS, (
+                    motors.positions, motors.velocities, motors.torques, motors.currents
+                )))
+        axes_b, axes_c = self._params.base_joint_axes, self._params.platform_joint_axes
+        joints = {
+            'base_joint_angles': lambda: kinematics.base_joint_angles(kin.n, axes_b),
+            'platform_joint_angles': lambda: kinematics.platform_joint_angles(kin.n, R, axes_c),
+            'base_joint_cosines': lambda: kinematics.base_joint_cosines(kin.n, axes_b),
+            'platform_joint_cosines': lambda: kinematics.platform_joint_cosines(kin.n, R, axes_c),
+        }
+        fields.update({name: f() for name, f in joints.items() if name in want})
+        fields.update(lengths=lengths, rates=rates, accelerations=acc, forces=Gamma)
         result = InverseDynamicsResult(
-            lengths=lengths,
-            rates=rates,
-            accelerations=acc,
-            forces=Gamma,
-            condition=cond,
-            motor_positions=motors.positions,
-            motor_velocities=motors.velocities,
-            motor_torques=motors.torques,
-            motor_currents=motors.currents,
-            base_joint_angles=kinematics.base_joint_angles(kin.n, self._params.base_joint_axes),
-            platform_joint_angles=kinematics.platform_joint_angles(
-                kin.n, R, self._params.platform_joint_axes
-            ),
+            condition=cond, **{name: fields[name] for name in plan.names}
         )
-        fields = [getattr(result, name) for name in _RESULT_LEG_FIELDS]
-        finite = np.isfinite(np.concatenate(fields, axis=1)).all(1)
+        computed = [fields[name] for name in plan.names]
+        finite = np.isfinite(np.concatenate(computed, axis=1)).all(1)
         if not finite.all():  # finite inputs can still overflow (e.g. |omega| ~ 1e160)
             raise ValueError(_status_message(6, int(np.flatnonzero(~finite)[0]), q[0]))
         return result
@@ -381,29 +422,70 @@ class PlatformModel:
         return f'PlatformModel(backend={self._backend!r}, params={self._params!r})'
 
 
-#: The (N, 6) fields of :class:`InverseDynamicsResult`, in the kernel's row order.
-#: Written out here (not taken from ``_kernel.OUTPUT_FIELDS``) because the kernel needs numba,
-#: which is optional; the assertion below keeps the two in step.
-_RESULT_LEG_FIELDS = ('lengths', 'rates', 'accelerations', 'forces', 'motor_positions',
-                      'motor_velocities', 'motor_torques', 'motor_currents', 'base_joint_angles',
-                      'platform_joint_angles')
+#: The (N, 6) fields of :class:`InverseDynamicsResult` (the names ``outputs=`` takes), in the
+#: kernel's row order. Written out here (not taken from ``_kernel.OUTPUT_FIELDS``) because the
+#: kernel needs numba, which is optional; the assertion below keeps the two in step.
+OUTPUT_FIELDS = (
+    'lengths',
+    'rates',
+    'accelerations',
+    'forces',
+    'motor_positions',
+    'motor_velocities',
+    'motor_torques',
+    'motor_currents',
+    'base_joint_angles',
+    'platform_joint_angles',
+    'base_joint_cosines',
+    'platform_joint_cosines',
+)
+#: The fields computed whatever is requested (with ``condition``): the model itself.
+CORE_FIELDS = OUTPUT_FIELDS[:4]
+_DRIVE_FIELDS = OUTPUT_FIELDS[4:8]
 if _kernel is not None:
-    assert _kernel.OUTPUT_FIELDS == _RESULT_LEG_FIELDS
-assert set(_RESULT_LEG_FIELDS) | {'condition'} == set(InverseDynamicsResult.__dataclass_fields__)
+    assert _kernel.OUTPUT_FIELDS == OUTPUT_FIELDS and _kernel.CORE_FIELDS == CORE_FIELDS
+assert set(OUTPUT_FIELDS) | {'condition'} == set(InverseDynamicsResult.__dataclass_fields__)
 
 
-def _result_from_buffer(out: np.ndarray, condition: np.ndarray) -> InverseDynamicsResult:
+class _OutputPlan(NamedTuple):
+    """A request of outputs: kernel ``flags``, the computed field names, ``None`` for the rest."""
+
+    flags: int
+    names: tuple
+    absent: dict
+
+
+def _output_plan(outputs: Iterable[str]) -> _OutputPlan:
+    """Check the requested names (:data:`OUTPUT_FIELDS`) and plan them, the core fields added."""
+    want = set(outputs)
+    if isinstance(outputs, str) or not want <= set(OUTPUT_FIELDS) | {'condition'}:
+        unknown = [outputs] if isinstance(outputs, str) else sorted(
+            want - set(OUTPUT_FIELDS) - {'condition'}
+        )
+        raise ValueError(
+            f'outputs: unknown output {unknown[0]!r}; the outputs are {", ".join(OUTPUT_FIELDS)}'
+        )
+    names = tuple(f for f in OUTPUT_FIELDS if f in CORE_FIELDS or f in want)
+    flags = sum(1 << j for j, f in enumerate(OUTPUT_FIELDS) if f in names)
+    return _OutputPlan(flags, names, {f: None for f in OUTPUT_FIELDS if f not in names})
+
+
+def _result_from_buffer(
+    plan: _OutputPlan, out: np.ndarray, condition: np.ndarray
+) -> InverseDynamicsResult:
     """
-    Wrap the kernel's buffer ``out`` (N_OUTPUTS, N, 6) and ``condition`` (N,) as a result.
+    Wrap the kernel's buffer ``out`` (M, N, 6), rows ``plan.names``, and ``condition`` (N,).
 
-    The fields are the row views of ``out`` (no copy). The frozen dataclass ``__init__`` sets each
-    of the 11 fields through ``object.__setattr__``, which costs about 1 us per call, a sixth of a
-    single-setpoint call; filling the instance dict directly gives the same object (the class has
-    no ``__post_init__``) at a fraction of that. The NumPy path uses the ordinary constructor.
+    The fields are the row views of ``out`` (no copy), ``None`` where not requested. The frozen
+    dataclass ``__init__`` sets each of the 13 fields through ``object.__setattr__``, which
+    costs a sizeable part of a single-setpoint call; filling the instance dict directly gives the
+    same object (the class has no ``__post_init__``) at a fraction of that. The NumPy path uses
+    the ordinary constructor.
     """
     result = object.__new__(InverseDynamicsResult)
     fields = result.__dict__
-    fields.update(zip(_RESULT_LEG_FIELDS, out))
+    fields.update(plan.absent)
+    fields.update(zip(plan.names, out))
     fields['condition'] = condition
     return result
 

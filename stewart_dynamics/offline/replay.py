@@ -55,6 +55,7 @@ from stewart_dynamics.feedforward.config import FeedforwardConfig
 from stewart_dynamics.feedforward.param_file import load_config
 from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs
 from stewart_dynamics.feedforward.setpoints import part_values, PARTS
+from stewart_dynamics.model.model import OUTPUT_FIELDS
 from stewart_dynamics.offline.output import OutputWriter
 from stewart_dynamics.offline.summary import DistinctStamps, OutputCollector, ReplaySummary
 from stewart_dynamics.paths import check_output_path
@@ -100,7 +101,8 @@ class StreamReplay:
 
     def __init__(self, config: FeedforwardConfig, namespace: str = ''):
         self.config = config
-        self.pipeline = FeedforwardPipeline(config)
+        # every output: the summary's motor sizing reads the drive and the joint angles
+        self.pipeline = FeedforwardPipeline(config, outputs=OUTPUT_FIELDS)
         self._parts = {topics.absolute(t, namespace): t.part for t in topics.SETPOINT_PARTS}
         self._trajectory = topics.absolute(topics.TRAJECTORY, namespace)
         self._codes = {name: PARTS.index(part) for name, part in self._parts.items()}

@@ -181,14 +181,17 @@ def test_statistics_window_of_joint_angles_and_motor_peaks(rows):
             1000,
             np.full((len(range(rows)[part]), 6), 0.8),
             np.ones(len(range(rows)[part])),
-            base[part],
-            platform[part],
+            np.cos(base[part]),
+            np.cos(platform[part]),
             tau[part],
             omega[part],
         )
     d = dict(s.report(1.0, 0)[2])
-    b = max(base.ravel().tolist())
-    p = max(platform.ravel().tolist())
+    # the worst angle is the angle of the smallest cosine: acos(cos(x)) = x to ~1e-16 here
+    b = math.acos(min(np.cos(base).ravel().tolist()))
+    p = math.acos(min(np.cos(platform).ravel().tolist()))
+    assert b == pytest.approx(base.max(), rel=1e-14)
+    assert p == pytest.approx(platform.max(), rel=1e-14)
     t = max(abs(x) for x in tau.ravel().tolist())
     w = max(abs(x) for x in omega.ravel().tolist())
     assert d['worst base joint angle [rad]'] == f'{b:.6g}'

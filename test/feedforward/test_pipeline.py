@@ -387,3 +387,66 @@ def test_importing_the_pipeline_loads_no_ros():
         [sys.executable, '-c', code], capture_output=True, text=True, timeout=120, check=True
     )
     assert proc.stdout.strip() == '[]', proc.stdout + proc.stderr
+
+
+MOTOR_FIELDS = ('motor_positions', 'motor_velocities', 'motor_torques', 'motor_currents')
+
+
+@pytest.mark.parametrize('flag', [None, 'outputs.motor_feedforward',
+                                  'outputs.motor_effort_command', 'outputs.motor_current_command'])
+def test_the_model_computes_what_the_configuration_reads(flag):
+    """
+    The node's default computes the leg outputs and the joint cosines, no drive, no arctangent.
+
+    A motor output switched on adds the four motor fields. The leg outputs and the refusals do
+    not depend on the request: they equal the core's full call.
+    """
+    config = FeedforwardConfig.from_values(values(**({flag: True} if flag else {})))
+    pipeline = FeedforwardPipeline(config)
+    sps = [make_setpoint(T0 + k * MS, 0.4 * k) for k in range(5)]
+    for sp in sps:
+        pipeline.add_setpoint(sp)
+    out = pipeline.compute()
+    full = core(config, sps)
+    r = out.result
+    for name in ('lengths', 'rates', 'accelerations', 'forces', 'condition',
+                 'base_joint_cosines', 'platform_joint_cosines'):
+        np.testing.assert_array_equal(getattr(r, name), getattr(full, name), err_msg=name)
+    assert r.base_joint_angles is None and r.platform_joint_angles is None
+    for name in MOTOR_FIELDS:
+        if flag is None:
+            assert getattr(r, name) is None, name
+        else:
+            np.testing.assert_array_equal(getattr(r, name), getattr(full, name), err_msg=name)
+    d = dict(pipeline.statistics.report(1.0, 0)[2])
+    worst = math.acos(float(full.base_joint_cosines.min()))
+    assert d['worst base joint angle [rad]'] == f'{worst:.6g}'
+    assert float(d['worst base joint angle [rad]']) == pytest.approx(
+        float(full.base_joint_angles.max()), rel=1e-5
+    )
+    if flag is None:  # nothing computed the drive: no peak to report
+        assert d['peak motor torque [N m]'] == d['peak motor speed [rad/s]'] == 'n/a'
+    else:
+        peak = float(np.abs(full.motor_torques).max())
+        assert d['peak motor torque [N m]'] == f'{peak:.6g}'
+
+
+def test_a_caller_adds_outputs_and_a_new_configuration_changes_the_request():
+    """outputs= adds fields (the replay asks for all); configure() recomputes the request."""
+    from stewart_dynamics.model.model import OUTPUT_FIELDS
+
+    config = FeedforwardConfig.from_values(values())
+    everything = FeedforwardPipeline(config, outputs=OUTPUT_FIELDS)
+    sp = make_setpoint(T0, 0.3)
+    everything.add_setpoint(sp)
+    r = everything.compute().result
+    full = core(config, [sp])
+    for name in OUTPUT_FIELDS:
+        np.testing.assert_array_equal(getattr(r, name), getattr(full, name), err_msg=name)
+    pipeline = FeedforwardPipeline(config)
+    pipeline.configure(
+        FeedforwardConfig.from_values(values(**{'outputs.motor_current_command': True}), config)
+    )
+    pipeline.add_setpoint(sp)
+    r = pipeline.compute().result
+    np.testing.assert_array_equal(r.motor_currents, full.motor_currents)

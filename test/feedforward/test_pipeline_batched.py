@@ -91,6 +91,7 @@ def joined(outs):
     fields = {
         name: np.concatenate([getattr(o.result, name) for o in outs])
         for name in outs[0].result.__dataclass_fields__
+        if getattr(outs[0].result, name) is not None  # not requested by the configuration
     }
     return np.concatenate([o.stamps for o in outs]), fields
 

@@ -66,8 +66,8 @@ def check_output(lengths, rates, accelerations, forces, condition, limits):
         np.atleast_2d(accelerations),
         np.atleast_2d(forces),
         np.atleast_1d(condition),
-        np.zeros((1, 6)),
-        np.zeros((1, 6)),
+        np.ones((1, 6)),  # joint angle cosines: every joint at 0
+        np.ones((1, 6)),
         limits,
     )
     if rejection is not None:
@@ -207,8 +207,8 @@ def test_output_rejections_batch_and_leg_named(model):
         r.accelerations,
         r.forces,
         r.condition,
-        r.base_joint_angles,
-        r.platform_joint_angles,
+        r.base_joint_cosines,
+        r.platform_joint_cosines,
         LIMITS,
     )
     assert out[0] is None and out[2] is None
@@ -253,7 +253,8 @@ def _random_batch(rng, n):
     lengths = rng.uniform(0.7, 1.0, (n, 6))
     rates, accelerations, forces = (rng.normal(0, 1, (n, 6)) for _ in range(3))
     condition = rng.uniform(1, 50, n)
-    base, platform = rng.uniform(0, 0.7, (n, 6)), rng.uniform(0, 1.0, (n, 6))
+    # joint angle cosines; the limits below are 0.8 and 1.1 rad
+    base, platform = np.cos(rng.uniform(0, 0.7, (n, 6))), np.cos(rng.uniform(0, 1.0, (n, 6)))
     for k in range(n):
         case = rng.integers(0, 40)  # 7 bad cases in 40: small batches often pass
         if case == 0:
@@ -270,7 +271,7 @@ def _random_batch(rng, n):
             (rates, accelerations, forces)[rng.integers(0, 3)][k, 0] = math.nan
         elif case == 6:
             (base, platform)[rng.integers(0, 2)][k, rng.integers(0, 6)] = rng.choice(
-                [0.9, 1.2, math.nan]
+                [math.cos(0.9), math.cos(1.2), math.nan]
             )
     return values, frames, (lengths, rates, accelerations, forces, condition, base, platform)
 

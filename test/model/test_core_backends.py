@@ -79,7 +79,23 @@ RESULT_FIELDS = (
     'motor_currents',
     'base_joint_angles',
     'platform_joint_angles',
+    'base_joint_cosines',
+    'platform_joint_cosines',
 )
+#: Always computed, whatever is requested.
+CORE = ('lengths', 'rates', 'accelerations', 'forces', 'condition')
+#: Requests of outputs (``outputs=``): nothing beyond the core, each output alone, the node's
+#: default configuration (the joint-limit check's cosines), and everything.
+REQUESTS = {
+    'core': (),
+    **{name: (name,) for name in RESULT_FIELDS if name not in CORE},
+    'node_default': ('base_joint_cosines', 'platform_joint_cosines'),
+    'motors_and_cosines': (
+        'motor_positions', 'motor_velocities', 'motor_torques', 'motor_currents',
+        'base_joint_cosines', 'platform_joint_cosines',
+    ),
+    'all': tuple(RESULT_FIELDS),
+}
 
 
 @pytest.fixture(scope='module')
@@ -117,12 +133,71 @@ def test_kernel_equals_numpy_reference(models, case):
     assert (F_load * b.rates > 0).sum() > 20 and (F_load * b.rates < 0).sum() > 20
 
 
+@pytest.mark.parametrize('request_name', REQUESTS)
+@pytest.mark.parametrize('case', ['table1', 'geared_drive_tilted_joint_axes'])
+def test_requested_outputs_equal_between_backends_and_to_the_full_call(models, case, request_name):
+    """
+    A request computes exactly the fields it names (and the core), the same in both backends.
+
+    Each computed field equals the kernel's own full call bit for bit (a request only skips
+    work) and the NumPy reference to round-off; every field not requested is None in both.
+    """
+    fast, ref = models[case]
+    outputs = REQUESTS[request_name]
+    args = random_setpoints(np.random.default_rng(23), 200, scale=2.0)
+    full = fast.inverse_dynamics(*args)
+    a = fast.inverse_dynamics(*args, outputs=outputs)
+    b = ref.inverse_dynamics(*args, outputs=outputs)
+    for field in RESULT_FIELDS:
+        x, y = getattr(a, field), getattr(b, field)
+        if field in CORE or field in outputs:
+            assert x is not None and y is not None, field
+            np.testing.assert_array_equal(x, getattr(full, field), err_msg=field)
+            np.testing.assert_allclose(
+                x, y, rtol=RTOL, atol=RTOL * np.abs(y).max(), err_msg=field
+            )
+        else:
+            assert x is None and y is None, field
+    # a list, a frozenset and a tuple are the same request
+    again = fast.inverse_dynamics(*args, outputs=list(outputs))
+    other = fast.inverse_dynamics(*args, outputs=frozenset(outputs))
+    for field in CORE + outputs:
+        np.testing.assert_array_equal(getattr(again, field), getattr(a, field))
+        np.testing.assert_array_equal(getattr(other, field), getattr(a, field))
+
+
+def test_joint_cosines_are_the_cosines_of_the_joint_angles(models):
+    """cos(phi) = n . a: agreement to round-off, and the angle back from the cosine."""
+    from stewart_dynamics.model.kinematics import angle_from_cosine
+
+    fast, _ = models['geared_drive_tilted_joint_axes']  # tilted, normalised axes
+    r = fast.inverse_dynamics(*random_setpoints(np.random.default_rng(29), 300, scale=2.0))
+    for joint in ('base', 'platform'):
+        angles = getattr(r, f'{joint}_joint_angles')
+        cosines = getattr(r, f'{joint}_joint_cosines')
+        np.testing.assert_allclose(cosines, np.cos(angles), rtol=0, atol=4e-16)
+        # acos amplifies the cosine's round-off by 1 / sin(phi): the digits lost near 0 and pi
+        assert 0.01 < angles.min() and angles.max() < np.pi - 0.01
+        error = np.abs(angle_from_cosine(cosines) - angles)
+        assert (error <= 8 * np.finfo(float).eps / np.sin(angles)).all()
+
+
+@pytest.mark.parametrize('backend', ['numba', 'numpy'])
+def test_an_unknown_output_name_is_refused(backend):
+    model = PlatformModel(PlatformParameters.default(), backend=backend)
+    args = random_setpoints(np.random.default_rng(31), 2)
+    with pytest.raises(ValueError, match="unknown output 'motor_torque'"):
+        model.inverse_dynamics(*args, outputs=('forces', 'motor_torque'))
+    with pytest.raises(ValueError, match="unknown output 'forces'"):
+        model.inverse_dynamics(*args, outputs='forces')  # a name, not a sequence of names
+
+
 def test_kernel_result_fields_are_views_into_one_buffer(models):
-    """The kernel fills one (10, N, 6) buffer; the result fields are views, not copies."""
+    """The kernel fills one (12, N, 6) buffer; the result fields are views, not copies."""
     fast, _ = models['table1']
     r = fast.inverse_dynamics(*random_setpoints(np.random.default_rng(19), 3))
     buffer = r.lengths.base
-    assert buffer is not None and buffer.shape == (10, 3, 6)
+    assert buffer is not None and buffer.shape == (12, 3, 6)
     for field in RESULT_FIELDS:
         if field != 'condition':
             assert getattr(r, field).base is buffer, field
@@ -132,6 +207,19 @@ def test_kernel_result_fields_are_views_into_one_buffer(models):
     assert repr(rebuilt) == repr(r)
     with pytest.raises(dataclasses.FrozenInstanceError):
         r.forces = r.lengths
+    # a request: one buffer of the requested rows only, in the same order
+    r = fast.inverse_dynamics(
+        *random_setpoints(np.random.default_rng(19), 3),
+        outputs=('platform_joint_cosines', 'motor_torques'),
+    )
+    buffer = r.lengths.base
+    assert buffer.shape == (6, 3, 6)
+    for row, field in enumerate(
+        ('lengths', 'rates', 'accelerations', 'forces', 'motor_torques', 'platform_joint_cosines')
+    ):
+        assert getattr(r, field).base is buffer
+        np.testing.assert_array_equal(getattr(r, field), buffer[row])
+    assert repr(InverseDynamicsResult(**{f: getattr(r, f) for f in RESULT_FIELDS})) == repr(r)
 
 
 def test_single_setpoint_fast_path_equals_batch(models):
@@ -257,6 +345,11 @@ def test_a_drive_output_that_overflows_raises_instead_of_returning_inf(backend):
     z = np.zeros((1, 3))
     with pytest.raises(ValueError, match='not finite'):
         model.inverse_dynamics(HOME[None, :], np.array([[0.0, 0.0, 0.0, 1.0]]), z, z, z, z)
+    # Not requested, theta_m is not computed: the rest of the model is fine.
+    r = model.inverse_dynamics(
+        HOME[None, :], np.array([[0.0, 0.0, 0.0, 1.0]]), z, z, z, z, outputs=('motor_torques',)
+    )
+    assert np.isfinite(r.forces).all() and r.motor_positions is None
 
 
 @pytest.mark.parametrize('backend', ['numba', 'numpy'])
@@ -319,4 +412,7 @@ def test_non_contiguous_and_integer_inputs_are_accepted_without_recompiling():
         big[:, :3], q, np.zeros((2, 3), dtype=int), big[:, 3:], big[:, 3:], big[:, 3:]
     )
     assert np.isfinite(r.forces).all()
+    for outputs in REQUESTS.values():  # a request is an integer argument: no new signature
+        model.inverse_dynamics(big[:, :3], q, big[:, 3:], big[:, 3:], big[:, 3:], big[:, 3:],
+                               outputs=outputs)
     assert len(_kernel.inverse_dynamics_batch.signatures) == n_signatures

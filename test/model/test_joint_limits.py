@@ -92,13 +92,14 @@ def test_the_limit_refuses_exactly_the_poses_beyond_it(joint):
         above = FeedforwardConfig.from_values(_values(**{name: worst * (1 + EPS), other: math.pi}))
         out, refusals = _run(above, position, q, T0 + k * MS)
         assert len(out) == 1 and refusals == []
-        got = getattr(out.result, f'{joint}_joint_angles')[0]
-        np.testing.assert_allclose(got, angles, rtol=0, atol=1e-12)
+        # the pipeline checks the cosines (no arctangent); they are those of the angles
+        got = getattr(out.result, f'{joint}_joint_cosines')[0]
+        np.testing.assert_allclose(got, np.cos(angles), rtol=0, atol=1e-15)
         below = FeedforwardConfig.from_values(_values(**{name: worst * (1 - EPS), other: math.pi}))
         out, refusals = _run(below, position, q, T0 + k * MS)
         assert len(out) == 0 and [r.reason for r in refusals] == [REJECT_JOINT_LIMIT]
         kind = 'base (U)' if joint == 'base' else 'platform (S)'
-        assert f'leg {leg} {kind} joint angle' in refusals[0].detail
+        assert f'leg {leg} {kind} joint angle {worst:.6g} rad' in refusals[0].detail
         assert f'joint_limits.{joint}_max_angle' in refusals[0].detail
     assert legs_named == {1, 2, 3, 4, 5, 6}  # every leg's joint was the binding one once
 
