@@ -1,20 +1,36 @@
 #!/usr/bin/env python3
 """
-Benchmark of the inverse dynamic model core: single-setpoint latency, batch throughput, one core.
+Benchmark of the inverse dynamic model core against a baseline tree, timed alternately in one run.
 
-Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_core.py [--batch 100000] [--single
-20000]``.
+Usage: ``make bench`` or ``.venv/bin/python benchmarks/bench_core.py [--baseline REF|DIR]
+[--rounds 5] [--batch 100000] [--single 20000]``.
 
-Reports medians (timings on a shared 2-core machine are noisy) and, as baselines measured in the
-same run, the NumPy reference and an empty numba call with the same argument list (the dispatch
-floor). The process is pinned to one core and BLAS to one thread before NumPy is imported.
+Two worker processes, pinned to the same core with BLAS on one thread, each import
+``stewart_dynamics`` from their own tree: this one and the baseline (by default the commit before
+the drive model and the joint angles came in, :data:`BASELINE_COMMIT`, extracted once with ``git
+archive`` into ``build/bench_baseline/``). The parent asks them in turn, round after round (the
+order swapped every round), for:
+
+* single setpoint: the median time of ``PlatformModel.inverse_dynamics`` on (1, .) arrays;
+* batch: setpoints per second on one (N, .) batch (median of the repetitions);
+
+each with the outputs of the node's default configuration (the leg outputs and the joint-limit
+check's cosines: ``FeedforwardConfig.model_outputs``) and with every output, and for this tree
+alone each output on its own on top of the core (what every output costs). Reported: the median
+over the rounds and the ratio of the medians, this tree / baseline. The baseline computes only
+its own four leg outputs whatever is asked. The NumPy reference and the dispatch floor (an empty
+numba call with the kernel's arguments) are measured once, in this tree.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
+import json
 import os
+from pathlib import Path
 import platform
+import subprocess
 import sys
 import time
 
@@ -24,15 +40,25 @@ os.environ.setdefault('NUMBA_NUM_THREADS', '1')
 if hasattr(os, 'sched_setaffinity'):
     os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
 
-import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
-from stewart_dynamics import PlatformModel, PlatformParameters  # noqa: E402
-
-
-@numba.njit(cache=True)
-def _empty_kernel(c, p, q, v, w, a, al, out, cond, status):  # same signature as the real kernel
-    return 0
+ROOT = Path(__file__).resolve().parents[1]
+#: The main line's last commit before "Merge drive" (issue 10: drive model and joint angles).
+BASELINE_COMMIT = '53f0417a807e0530bb6959503b912da9f3cb6250'
+#: The node's default configuration reads these besides the core (FeedforwardConfig.model_outputs
+#: of the default parameter file; the worker of this tree checks that they agree).
+NODE_DEFAULT = ('base_joint_cosines', 'platform_joint_cosines')
+#: Each output alone on top of the core (lengths, rates, accelerations, forces, condition).
+SINGLE_OUTPUTS = (
+    'motor_positions',
+    'motor_velocities',
+    'motor_torques',
+    'motor_currents',
+    'base_joint_angles',
+    'platform_joint_angles',
+    'base_joint_cosines',
+    'platform_joint_cosines',
+)
 
 
 def setpoints(n: int, seed: int = 0):
@@ -46,81 +72,269 @@ def setpoints(n: int, seed: int = 0):
     return (p, q, *(rng.normal(size=(n, 3)) for _ in range(4)))
 
 
-def single_latency(fn, args, n: int) -> np.ndarray:
-    """Per-call wall time [s] of ``fn`` on one setpoint at a time, ``n`` calls."""
+#: Single calls timed together on the ``cpu`` clock (its reading is a system call).
+BLOCK = 100
+
+
+def single_latency(fn, args, n: int, kwargs, clock: str = 'wall') -> np.ndarray:
+    """
+    Time [s] of ``fn(*row, **kwargs)`` on one setpoint at a time, ``n`` calls.
+
+    ``wall``: each call on ``perf_counter``; ``cpu``: the thread's CPU time per call of each block
+    of :data:`BLOCK` calls (time the scheduler gave to other processes is not counted).
+    """
     rows = [tuple(x[k % x.shape[0]:k % x.shape[0] + 1] for x in args) for k in range(n)]
-    out = np.empty(n)
-    for k, row in enumerate(rows):
-        t0 = time.perf_counter()
-        fn(*row)
-        out[k] = time.perf_counter() - t0
+    gc.collect()
+    gc.disable()
+    try:
+        if clock == 'cpu':
+            out = np.empty(max(n // BLOCK, 1))
+            for b in range(out.shape[0]):
+                block = rows[b * BLOCK:(b + 1) * BLOCK]
+                t0 = time.thread_time()
+                for row in block:
+                    fn(*row, **kwargs)
+                out[b] = (time.thread_time() - t0) / len(block)
+            return out
+        out = np.empty(n)
+        for k, row in enumerate(rows):
+            t0 = time.perf_counter()
+            fn(*row, **kwargs)
+            out[k] = time.perf_counter() - t0
+    finally:
+        gc.enable()
     return out
 
 
-def batch_rate(fn, args, repeats: int) -> float:
-    """Median setpoints per second of ``fn`` on the whole batch."""
+def batch_rate(fn, args, repeats: int, kwargs, clock: str = 'wall') -> float:
+    """Median setpoints per second of ``fn(*args, **kwargs)`` on the whole batch."""
+    now = time.thread_time if clock == 'cpu' else time.perf_counter
     times = []
+    gc.collect()
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn(*args)
-        times.append(time.perf_counter() - t0)
+        t0 = now()
+        fn(*args, **kwargs)
+        times.append(now() - t0)
     return args[0].shape[0] / float(np.median(times))
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--batch', type=int, default=100_000, help='batch size N (default 100000)')
-    ap.add_argument(
-        '--single', type=int, default=20_000, help='single-setpoint calls (default 20000)'
-    )
-    ap.add_argument('--repeats', type=int, default=7, help='batch repetitions (default 7)')
-    args = ap.parse_args(argv)
+# --- worker (one per tree) --------------------------------------------------------------------
+def worker() -> int:
+    """Answer JSON requests on stdin, one per line, with one JSON line each on stdout."""
+    import inspect
+
+    import numba
+
+    import stewart_dynamics
+    from stewart_dynamics import PlatformModel, PlatformParameters
 
     params = PlatformParameters.default()
     t0 = time.perf_counter()
     fast = PlatformModel(params, backend='numba')
     build = time.perf_counter() - t0
-    ref = PlatformModel(params, backend='numpy')
+    requests = 'outputs' in inspect.signature(fast.inverse_dynamics).parameters
+    if requests:  # the node's default request, from its configuration
+        from stewart_dynamics.feedforward.config import FeedforwardConfig
 
-    batch = setpoints(args.batch)
+        config = FeedforwardConfig.from_values({})
+        assert set(config.model_outputs) == set(NODE_DEFAULT), config.model_outputs
+    data = {}
+    hello = {
+        'tree': str(Path(stewart_dynamics.__file__).resolve().parents[1]),
+        'requests': requests,
+        'build_s': build,
+        'numpy': np.__version__,
+        'numba': numba.__version__,
+    }
+    print(json.dumps(hello), flush=True)
+    for line in sys.stdin:
+        req = json.loads(line)
+        if req['op'] == 'quit':
+            break
+        kwargs = {}
+        if requests and req.get('outputs') is not None:
+            kwargs = {'outputs': tuple(req['outputs'])}
+        key = (req['op'], req['n'])
+        if key not in data:
+            data[key] = setpoints(req['n'], seed=1 if req['op'] == 'single' else 0)
+        if req['op'] == 'single':
+            lat = single_latency(
+                fast.inverse_dynamics, data[key], req['calls'], kwargs, req['clock']
+            )
+            reply = {'median': float(np.median(lat)), 'p99': float(np.percentile(lat, 99))}
+        elif req['op'] == 'batch':
+            reply = {
+                'rate': batch_rate(
+                    fast.inverse_dynamics, data[key], req['repeats'], kwargs, req['clock']
+                )
+            }
+        else:  # 'reference': the NumPy reference and the dispatch floor, once
+            reply = _reference(params, fast, req)
+        print(json.dumps(reply), flush=True)
+    return 0
+
+
+def _reference(params, fast, req):
+    import numba
+
+    from stewart_dynamics import PlatformModel
+
+    @numba.njit
+    def empty(c, p, q, v, w, a, al, flags, out, cond, status):  # the kernel's argument list
+        return 0
+
     one = setpoints(1000, seed=1)
-    fast.inverse_dynamics(*one)  # first real call after construction: must not compile
     c = fast._constants
-    empty = np.empty((4, 1, 6)), np.empty(1), np.empty(1, dtype=np.int64)
-    _empty_kernel(c, *(x[:1] for x in one), *empty)
+    bufs = np.empty((6, 1, 6)), np.empty(1), np.empty(1, dtype=np.int64)
+    empty(c, *(x[:1] for x in one), 0, *bufs)
+    floor = single_latency(lambda *r: empty(c, *r, 0, *bufs), one, req['calls'], {})
+    ref = PlatformModel(params, backend='numpy')
+    lat = single_latency(ref.inverse_dynamics, one, max(req['calls'] // 20, 200), {})
+    batch = setpoints(req['n'] // 10)
+    return {
+        'floor': float(np.median(floor)),
+        'numpy_single': float(np.median(lat)),
+        'numpy_rate': batch_rate(ref.inverse_dynamics, batch, 3, {}),
+    }
 
-    lat_fast = single_latency(fast.inverse_dynamics, one, args.single)
-    lat_ref = single_latency(ref.inverse_dynamics, one, max(args.single // 20, 200))
-    lat_empty = single_latency(lambda *r: _empty_kernel(c, *r, *empty), one, args.single)
-    rate_fast = batch_rate(fast.inverse_dynamics, batch, args.repeats)
-    rate_ref = batch_rate(ref.inverse_dynamics, tuple(x[: args.batch // 10] for x in batch), 3)
+
+class Worker:
+    """A worker process over one tree (``PYTHONPATH`` = the tree)."""
+
+    def __init__(self, tree: Path):
+        env = dict(os.environ, PYTHONPATH=str(tree))
+        self.proc = subprocess.Popen(
+            [sys.executable, str(Path(__file__).resolve()), '--worker'],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            env=env,
+            cwd=str(tree),
+            text=True,
+        )
+        self.hello = json.loads(self.proc.stdout.readline())
+        if Path(self.hello['tree']) != tree.resolve():
+            raise RuntimeError(f'worker imported {self.hello["tree"]}, not {tree}')
+
+    def ask(self, **req):
+        """Send one request; return its reply."""
+        self.proc.stdin.write(json.dumps(req) + '\n')
+        self.proc.stdin.flush()
+        return json.loads(self.proc.stdout.readline())
+
+    def close(self):
+        """Stop the worker."""
+        self.proc.stdin.write(json.dumps({'op': 'quit'}) + '\n')
+        self.proc.stdin.flush()
+        self.proc.wait(timeout=30)
+
+
+def baseline_tree(spec: str) -> Path:
+    """Return a tree of ``spec``: a directory as it is, or a commit extracted by ``git archive``."""
+    if Path(spec).is_dir():
+        return Path(spec).resolve()
+    sha = subprocess.run(
+        ['git', '-C', str(ROOT), 'rev-parse', '--verify', spec + '^{commit}'],
+        check=True, capture_output=True, text=True,
+    ).stdout.strip()
+    tree = ROOT / 'build' / 'bench_baseline' / sha
+    if not (tree / 'stewart_dynamics' / '__init__.py').exists():
+        tree.mkdir(parents=True, exist_ok=True)
+        archive = subprocess.run(
+            ['git', '-C', str(ROOT), 'archive', sha, 'stewart_dynamics', 'config'],
+            check=True, capture_output=True,
+        ).stdout
+        subprocess.run(['tar', '-x', '-C', str(tree)], input=archive, check=True)
+    return tree
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--baseline', default=BASELINE_COMMIT,
+                    help='baseline commit or directory (default: the commit before issue 10)')
+    ap.add_argument('--rounds', type=int, default=5, help='alternating rounds (default 5)')
+    ap.add_argument('--batch', type=int, default=100_000, help='batch size N (default 100000)')
+    ap.add_argument('--single', type=int, default=20_000,
+                    help='single-setpoint calls per measurement (default 20000)')
+    ap.add_argument('--repeats', type=int, default=5, help='batch repetitions (default 5)')
+    ap.add_argument('--clock', choices=('wall', 'cpu'), default='wall',
+                    help="wall (default): elapsed time; cpu: the worker thread's CPU time, "
+                    'which leaves out the time other processes had the core (a loaded machine)')
+    ap.add_argument('--worker', action='store_true', help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.worker:
+        return worker()
+
+    base = Worker(baseline_tree(args.baseline))
+    cur = Worker(ROOT)
+    assert cur.hello['requests'], 'this tree has no outputs= request'
+    h = cur.hello
+    load = os.getloadavg()[0] if hasattr(os, 'getloadavg') else float('nan')
+    print(
+        f'machine: {platform.machine()} {platform.processor() or ""} python '
+        f'{platform.python_version()} numpy {h["numpy"]} numba {h["numba"]}, pinned to 1 core, '
+        f'load {load:.1f}'
+    )
+    print(f'this tree: {cur.hello["tree"]} (model construction {cur.hello["build_s"]:.2f} s)')
+    print(f'baseline:  {base.hello["tree"]} (model construction {base.hello["build_s"]:.2f} s)')
+
+    compared = {'node default': list(NODE_DEFAULT), 'all outputs': None}
+    alone = {'core only': [], **{name: [name] for name in SINGLE_OUTPUTS}}
+    single = {(who, k): [] for who in ('base', 'cur') for k in compared}
+    single.update({('cur', k): [] for k in alone})
+    rate = {key: [] for key in single}
+    workers = {'base': base, 'cur': cur}
+    for rnd in range(args.rounds):
+        order = ('base', 'cur') if rnd % 2 == 0 else ('cur', 'base')
+        for name, outputs in list(compared.items()) + list(alone.items()):
+            for who in order:
+                if (who, name) not in single:
+                    continue
+                w = workers[who]
+                single[who, name].append(w.ask(
+                    op='single', n=1000, calls=args.single, outputs=outputs, clock=args.clock
+                )['median'])
+                rate[who, name].append(w.ask(
+                    op='batch', n=args.batch, repeats=args.repeats, outputs=outputs,
+                    clock=args.clock,
+                )['rate'])
+        print(f'  round {rnd + 1}/{args.rounds} done', flush=True)
+    ref = cur.ask(op='reference', n=args.batch, calls=args.single)
+    base.close()
+    cur.close()
+
+    def med(x):
+        return float(np.median(x))
 
     us = 1e6
-    print(
-        f'machine: {platform.machine()} {platform.processor() or ""} '
-        f'python {platform.python_version()} '
-        f'numpy {np.__version__} numba {numba.__version__}, pinned to 1 core'
-    )
-    print(f'model construction (numba kernel load/compile + warm-up): {build:.2f} s')
-    print('single setpoint, PlatformModel.inverse_dynamics with (1, .) arrays:')
-    print(
-        f'  numba kernel      median {np.median(lat_fast) * us:7.2f} us   '
-        f'p99 {np.percentile(lat_fast, 99) * us:7.2f} us'
-        f'   (target <= 25 us median)'
-    )
-    print(
-        f'  NumPy reference   median {np.median(lat_ref) * us:7.2f} us   '
-        f'p99 {np.percentile(lat_ref, 99) * us:7.2f} us'
-    )
-    print(
-        f'  empty numba call  median {np.median(lat_empty) * us:7.2f} us   '
-        '(dispatch floor, same arguments)'
-    )
-    print(f'  ratio reference / kernel: {np.median(lat_ref) / np.median(lat_fast):.0f}x')
-    print(f'batch N = {args.batch}:')
-    print(f'  numba kernel      {rate_fast / 1e6:6.3f} M setpoints/s   (target >= 1.0 M/s)')
-    print(f'  NumPy reference   {rate_ref / 1e6:6.3f} M setpoints/s   (N = {args.batch // 10})')
-    print(f'  ratio kernel / reference: {rate_fast / rate_ref:.0f}x')
+    per = 'call' if args.clock == 'wall' else f'block of {BLOCK} calls'
+    print(f'\n{args.clock} clock; medians of {args.rounds} alternating rounds; single = median '
+          f'over the {per}s of {args.single} calls, batch N = {args.batch} = median of '
+          f'{args.repeats} calls')
+    print(f'{"":24s} {"single [us]":>22s} {"batch [M setpoints/s]":>28s}')
+    print(f'{"":24s} {"baseline":>7s} {"now":>7s} {"ratio":>6s} '
+          f'{"baseline":>9s} {"now":>7s} {"ratio":>6s}   (single target <= 1.15x, batch >= 0.9x)')
+    for name in compared:
+        sb, sc = med(single['base', name]), med(single['cur', name])
+        rb, rc = med(rate['base', name]), med(rate['cur', name])
+        print(f'{name:24s} {sb * us:7.2f} {sc * us:7.2f} {sc / sb:5.2f}x '
+              f'{rb / 1e6:9.3f} {rc / 1e6:7.3f} {rc / rb:5.2f}x')
+    print('per-round ratios now / baseline (single; batch):')
+    for name in compared:
+        s = [c / b for c, b in zip(single['cur', name], single['base', name])]
+        r = [c / b for c, b in zip(rate['cur', name], rate['base', name])]
+        print(f'  {name:22s} ' + ' '.join(f'{x:.2f}' for x in s) + ' ; '
+              + ' '.join(f'{x:.2f}' for x in r))
+    print('\nwhat each output costs (this tree, that output alone on top of the core):')
+    print(f'{"":24s} {"single [us]":>12s} {"+us":>6s} {"batch [ns/setpoint]":>20s} {"+ns":>6s}')
+    s0, t0 = med(single['cur', 'core only']), 1e9 / med(rate['cur', 'core only'])
+    for name in list(alone) + list(compared):
+        s, t = med(single['cur', name]), 1e9 / med(rate['cur', name])
+        extra = '' if name == 'core only' else f'{(s - s0) * us:+6.2f}'
+        extra_t = '' if name == 'core only' else f'{t - t0:+6.0f}'
+        print(f'{name:24s} {s * us:12.2f} {extra:>6s} {t:20.0f} {extra_t:>6s}')
+    print(f'\nNumPy reference: single {ref["numpy_single"] * us:.1f} us, batch '
+          f'{ref["numpy_rate"] / 1e6:.3f} M setpoints/s (N = {args.batch // 10}); '
+          f'empty numba call with the kernel\'s arguments {ref["floor"] * us:.2f} us')
     return 0
 
 

@@ -436,7 +436,16 @@ def inverse_dynamics_batch(c, p, q, v, w, a, al, flags, out, out_cond, status):
     core rows are computed whatever it says); ``out`` (M, N, 6) has one row per requested field,
     in that order. Returns the number of setpoints whose status is not ``STATUS_OK``.
     """
-    rows = np.empty(N_OUTPUTS, dtype=np.int64)
+    # scratch: one float and one integer allocation (each costs about as much as a leg's work
+    # in a single-setpoint call), cut into views
+    scratch = np.empty(9 + 36 + 6 + 36)
+    R = scratch[:9].reshape((3, 3))
+    Jinv = scratch[9:45].reshape((6, 6))
+    wrench = scratch[45:51]
+    W = scratch[51:].reshape((6, 6))
+    ints = np.empty(6 + N_OUTPUTS, dtype=np.int64)
+    perm = ints[:6]
+    rows = ints[6:]  # row of out of each field of OUTPUT_FIELDS, -1 where not requested
     m = 0
     for j in range(N_OUTPUTS):
         if j < _N_CORE or (flags >> j) & 1:
@@ -444,11 +453,6 @@ def inverse_dynamics_batch(c, p, q, v, w, a, al, flags, out, out_cond, status):
             m += 1
         else:
             rows[j] = -1
-    R = np.empty((3, 3))
-    Jinv = np.empty((6, 6))
-    wrench = np.empty(6)
-    W = np.empty((6, 6))
-    perm = np.empty(6, dtype=np.int64)
     bad = 0
     for k in range(p.shape[0]):
         _inverse_dynamics_one(
