@@ -48,17 +48,6 @@ BASELINE_COMMIT = '53f0417a807e0530bb6959503b912da9f3cb6250'
 #: The node's default configuration reads these besides the core (FeedforwardConfig.model_outputs
 #: of the default parameter file; the worker of this tree checks that they agree).
 NODE_DEFAULT = ('base_joint_cosines', 'platform_joint_cosines')
-#: Each output alone on top of the core (lengths, rates, accelerations, forces, condition).
-SINGLE_OUTPUTS = (
-    'motor_positions',
-    'motor_velocities',
-    'motor_torques',
-    'motor_currents',
-    'base_joint_angles',
-    'platform_joint_angles',
-    'base_joint_cosines',
-    'platform_joint_cosines',
-)
 
 
 def setpoints(n: int, seed: int = 0):
@@ -229,7 +218,7 @@ class Worker:
 
 
 def baseline_tree(spec: str) -> Path:
-    """Return a tree of ``spec``: a directory as it is, or a commit extracted by ``git archive``."""
+    """Return a tree of ``spec``: a directory as it is, or a commit extracted with git archive."""
     if Path(spec).is_dir():
         return Path(spec).resolve()
     sha = subprocess.run(
@@ -264,6 +253,8 @@ def main(argv=None) -> int:
     if args.worker:
         return worker()
 
+    from stewart_dynamics.model.model import CORE_FIELDS, OUTPUT_FIELDS
+
     base = Worker(baseline_tree(args.baseline))
     cur = Worker(ROOT)
     assert cur.hello['requests'], 'this tree has no outputs= request'
@@ -278,7 +269,9 @@ def main(argv=None) -> int:
     print(f'baseline:  {base.hello["tree"]} (model construction {base.hello["build_s"]:.2f} s)')
 
     compared = {'node default': list(NODE_DEFAULT), 'all outputs': None}
-    alone = {'core only': [], **{name: [name] for name in SINGLE_OUTPUTS}}
+    # each output alone on top of the core (lengths, rates, accelerations, forces, condition)
+    alone = {'core only': []}
+    alone.update({name: [name] for name in OUTPUT_FIELDS if name not in CORE_FIELDS})
     single = {(who, k): [] for who in ('base', 'cur') for k in compared}
     single.update({('cur', k): [] for k in alone})
     rate = {key: [] for key in single}

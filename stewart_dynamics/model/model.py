@@ -423,28 +423,14 @@ class PlatformModel:
 
 
 #: The (N, 6) fields of :class:`InverseDynamicsResult` (the names ``outputs=`` takes), in the
-#: kernel's row order. Written out here (not taken from ``_kernel.OUTPUT_FIELDS``) because the
-#: kernel needs numba, which is optional; the assertion below keeps the two in step.
-OUTPUT_FIELDS = (
-    'lengths',
-    'rates',
-    'accelerations',
-    'forces',
-    'motor_positions',
-    'motor_velocities',
-    'motor_torques',
-    'motor_currents',
-    'base_joint_angles',
-    'platform_joint_angles',
-    'base_joint_cosines',
-    'platform_joint_cosines',
-)
+#: order of the class, which is the kernel's row order (``_kernel.OUTPUT_FIELDS``; the kernel
+#: needs numba, which is optional: the assertion below keeps the two in step).
+OUTPUT_FIELDS = tuple(f for f in InverseDynamicsResult.__dataclass_fields__ if f != 'condition')
 #: The fields computed whatever is requested (with ``condition``): the model itself.
 CORE_FIELDS = OUTPUT_FIELDS[:4]
 _DRIVE_FIELDS = OUTPUT_FIELDS[4:8]
 if _kernel is not None:
     assert _kernel.OUTPUT_FIELDS == OUTPUT_FIELDS and _kernel.CORE_FIELDS == CORE_FIELDS
-assert set(OUTPUT_FIELDS) | {'condition'} == set(InverseDynamicsResult.__dataclass_fields__)
 
 
 class _OutputPlan(NamedTuple):
