@@ -43,7 +43,7 @@ if hasattr(os, 'sched_setaffinity'):
 import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-#: The main line's last commit before "Merge drive" (issue 10: drive model and joint angles).
+#: The main line's last commit before "Merge drive" (the drive model and the joint angles).
 BASELINE_COMMIT = '53f0417a807e0530bb6959503b912da9f3cb6250'
 #: The node's default configuration reads these besides the core (FeedforwardConfig.model_outputs
 #: of the default parameter file; the worker of this tree checks that they agree).
@@ -239,7 +239,7 @@ def baseline_tree(spec: str) -> Path:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--baseline', default=BASELINE_COMMIT,
-                    help='baseline commit or directory (default: the commit before issue 10)')
+                    help='baseline commit or directory (default: the commit before the drive model)')
     ap.add_argument('--rounds', type=int, default=5, help='alternating rounds (default 5)')
     ap.add_argument('--batch', type=int, default=100_000, help='batch size N (default 100000)')
     ap.add_argument('--single', type=int, default=20_000,
