@@ -51,6 +51,10 @@
   <!-- rosbags (from pip): the bag tools read every rosbag2 shape with it (mcap and sqlite3
        storage, split, compressed) and use its Jazzy type store as the reference CDR codec. -->
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- dask (dask[distributed], from pip; optional): replay and sizing of many bags in parallel
+       (the jobs and scheduler options). dask has no rosdep key in rosdistro's rosdep/python.yaml, so it is
+       not declared here: install it with pip where the parallel fleet runs are needed
+       (requirements.txt pins it); without it the many-bag commands run one bag at a time. -->
 
   <test_depend>python3-pytest</test_depend>
   <!-- test_flake8.py / test_pep257.py, as in the ROS 2 ament_python template -->

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import Optional, TextIO
+from typing import Optional, TextIO, Tuple
 
 __all__ = ['Progress']
 
@@ -15,7 +15,8 @@ class Progress:
     """
     Report ``n`` of ``total`` as a bar with the rate, on one line rewritten in place.
 
-    ``label: [#####.....] n/total (pct%) 12,345/s 4.2 MB/s``; with ``total`` 0 (unknown, e.g. an
+    ``label: [#####.....] n/total (pct%) 12,345/s 4.2 MB/s`` (and a second count with its rate,
+    e.g. the setpoints of a bar over bags); with ``total`` 0 (unknown, e.g. an
     unfinished bag without an index) the count and the rates only. ``stream`` defaults to stderr;
     nothing is written unless it is a terminal (``isatty``), so logs and captured output stay
     clean. Redrawn at most ten times a second.
@@ -29,8 +30,15 @@ class Progress:
         self._last = -1.0
         self._width = 0
 
-    def update(self, n: int, nbytes: Optional[int] = None) -> None:
-        """Show ``n`` done (and ``nbytes`` read, for the MB/s)."""
+    def update(
+        self, n: int, nbytes: Optional[int] = None, items: Optional[Tuple[int, str]] = None
+    ) -> None:
+        """
+        Show ``n`` done (and ``nbytes`` read, for the MB/s).
+
+        ``items``: a second count and its name, shown with its rate (``(setpoints, 'setpoints')``
+        on a bar over bags).
+        """
         if not self.enabled:
             return
         now = time.monotonic()
@@ -48,6 +56,8 @@ class Progress:
         else:
             text = f'{self.label}: {n}'
         text += f' {n / dt:,.0f}/s'
+        if items is not None:
+            text += f' {items[0]:,} {items[1]} ({items[0] / dt:,.0f}/s)'
         if nbytes is not None:
             text += f' {nbytes / 1e6 / dt:.1f} MB/s'
         self._width = max(self._width, len(text))

@@ -43,7 +43,7 @@ THIRD_PARTY = {
     'feedforward': {'numpy'},
     'bags': {'numpy', 'yaml', 'mcap', 'mcap_ros2', 'rosbags', 'zstandard', 'lz4'},
     'trajectories': {'numpy'},
-    'offline': {'numpy', 'matplotlib'},
+    'offline': {'numpy', 'matplotlib', 'dask', 'distributed'},
     'simulation': {'numpy', 'scipy', 'mujoco', 'yaml', 'matplotlib'},
     'identification': {'numpy', 'scipy', 'yaml', 'cvxpy'},
     'node': {'numpy', 'yaml', 'mujoco'} | ROS,

@@ -60,7 +60,11 @@ REQUIREMENT_KEYS = {
     'mcap': None,
     'rosbags': 'python3-rosbags-pip',  # a pip key
     'mujoco': 'python3-mujoco-pip',  # a pip key
+    'dask': None,  # optional, no key: OPTIONAL_WITHOUT_KEY
 }
+# optional distributions without a rosdep key, imported only inside the functions of one feature:
+# package.xml must name them in a comment (how to install them), no key is declared
+OPTIONAL_WITHOUT_KEY = {'dask'}
 # distribution without a key -> the key of the package that depends on it
 BROUGHT_BY = {'llvmlite': 'python3-numba', 'mcap': 'mcap-ros2-support'}
 # import name -> requirements.txt distribution, where they differ
@@ -158,6 +162,8 @@ def test_every_requirement_is_declared_in_package_xml(package_xml):
             assert re.search(rf'\b{re.escape(dist)}\b[^.]*\bno rosdep\s+key', comments), (
                 f'{dist} has no rosdep key: package.xml must say so in a comment'
             )
+            if dist in OPTIONAL_WITHOUT_KEY:
+                continue
             key = BROUGHT_BY[dist]
         assert key in declared, f'{dist}: package.xml does not declare {key}'
 
@@ -182,6 +188,8 @@ def test_every_import_of_the_package_is_an_exec_depend(package_xml):
             f'{where} imports {module}: a ROS package goes to ROS_PACKAGES and package.xml, a '
             f'Python one to requirements.txt, REQUIREMENT_KEYS and package.xml'
         )
+        if dist in OPTIONAL_WITHOUT_KEY:
+            continue  # checked by test_every_requirement_is_declared_in_package_xml
         key = REQUIREMENT_KEYS.get(dist) or BROUGHT_BY.get(dist)
         assert key in exec_deps, f'{where} imports {module}: package.xml needs <exec_depend>{key}'
 
@@ -200,6 +208,8 @@ def test_every_import_of_the_tests_is_declared(package_xml):
         else:
             dist = MODULE_DISTRIBUTIONS.get(module, module)
             assert dist in requirements, f'{where} imports {module}: add {dist} to requirements'
+            if dist in OPTIONAL_WITHOUT_KEY:
+                continue
             key = REQUIREMENT_KEYS.get(dist) or BROUGHT_BY.get(dist)
         assert key in declared, f'{where} imports {module}: package.xml must declare {key}'
 

@@ -5,6 +5,8 @@ Verbs (``stewart-dynamics VERB --help`` for each), one module each under this pa
 
     trajectory --output DIR|FILE.mcap [--rate HZ] [--duration S] [--message trajectory]
     replay IN [--params P.yaml] --output OUT     offline: the node's pipeline on every message
+    replay BAG... --output-dir DIR [--jobs N | --scheduler ADDRESS]   many bags, one report
+    sizing BAG... [--json] [--jobs N | --scheduler ADDRESS]   the merged sizing of many bags
     simulate IN [--params MODEL.yaml] [--plant PLANT.yaml] --output OUT [--kp KP --kd KD]
              [--no-feedforward] [--noise encoder=S,speed=S,torque=S,seed=N]   closed loop, MuJoCo
     play IN --output OUT [--rate-factor F]       live: through a running stewart_feedforward node
@@ -43,6 +45,7 @@ from stewart_dynamics.cli import (
     plot,
     replay,
     simulate,
+    sizing,
     trajectory,
 )
 from stewart_dynamics.cli.common import (
@@ -58,7 +61,7 @@ from stewart_dynamics.errors import ToolError
 __all__ = ['main', 'build_parser', 'CliError', 'PROG', 'EXIT_MISMATCH', 'EXIT_BAD_INPUT']
 
 #: The verbs, in the order of ``--help``.
-VERBS = (trajectory, replay, simulate, identify, play, compare, plot, demo, golden)
+VERBS = (trajectory, replay, sizing, simulate, identify, play, compare, plot, demo, golden)
 
 
 def build_parser() -> argparse.ArgumentParser:

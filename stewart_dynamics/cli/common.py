@@ -10,6 +10,7 @@ the offline verbs stay light.
 from __future__ import annotations
 
 import argparse
+import re
 from typing import Callable, Optional
 
 from stewart_dynamics.errors import ToolError
@@ -32,6 +33,8 @@ __all__ = [
     'namespace_type',
     'add_params_option',
     'add_namespace_option',
+    'scheduler_address',
+    'add_fleet_options',
 ]
 
 PROG = 'stewart-dynamics'
@@ -113,4 +116,36 @@ def add_namespace_option(parser: argparse.ArgumentParser, text: Optional[str] = 
         help=text
         or 'ROS namespace of the node: its topics are NS/platform/... and NS/legs/... '
         '(default: the root namespace)',
+    )
+
+
+_ADDRESS = re.compile(r'^((tcp|tls|ucx|ws|wss)://)?[A-Za-z0-9_.\-\[\]:]+:[0-9]{1,5}$')
+
+
+def scheduler_address(text: str) -> str:
+    """Read a Dask scheduler address (``tcp://host:8786``, ``host:8786``, ``tls://...``)."""
+    if not _ADDRESS.match(text.strip()):
+        raise argparse.ArgumentTypeError(
+            f'{text!r} is not a scheduler address (tcp://HOST:PORT or HOST:PORT)'
+        )
+    return text.strip()
+
+
+def add_fleet_options(parser: argparse.ArgumentParser) -> None:
+    """Add ``--jobs N`` and ``--scheduler ADDRESS`` (many bags in parallel, docs/fleet.md)."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument(
+        '--jobs',
+        '-j',
+        type=positive_int,
+        metavar='N',
+        help='replay the bags on N local worker processes (a Dask local cluster; default: one '
+        'bag after the other in this process)',
+    )
+    group.add_argument(
+        '--scheduler',
+        type=scheduler_address,
+        metavar='ADDRESS',
+        help='replay the bags on the workers of a running Dask scheduler (tcp://HOST:PORT); the '
+        'workers need this package and must see the bags (and --output-dir) at the same paths',
     )

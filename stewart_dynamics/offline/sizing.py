@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 import math
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -19,6 +19,7 @@ __all__ = [
     'LegSizing',
     'sizing_report',
     'SizingAccumulator',
+    'WorstCases',
     'SIZING_HEADER',
     'sizing_table',
     'MotorSizing',
@@ -79,53 +80,156 @@ def sizing_report(lengths: np.ndarray, rates: np.ndarray, forces: np.ndarray) ->
     ]
 
 
-class SizingAccumulator:
+class WorstCases:
     """
-    The figures of :func:`sizing_report`, accumulated block by block in constant memory.
+    The extremes of named (N, 6) quantities, each with the bag and the stamp where it happened.
 
-    :meth:`add` takes (N, 6) lengths, rates and forces of the next setpoints; :meth:`report`
-    returns the six :class:`LegSizing` of everything added (the RMS from the running sum of
-    squares, equal to :func:`sizing_report` on all rows to rounding).
+    ``senses`` maps a name to ``'max'`` or ``'min'``; columns are legs (or motors) 1..6. For each
+    name and column it keeps the extreme ``value``, the ``stamp`` [ns] of the setpoint (row)
+    where it happened and the ``bag`` it came from (an index, 0 for one replay). Among equal values
+    the smallest (bag, stamp) is kept: within one bag the first in stamp order, as ``argmax``
+    finds it. :meth:`merge` is therefore exact, commutative and associative: the extremes of a
+    fleet do not depend on the order its bags are merged in.
     """
+
+    def __init__(self, senses: Dict[str, str]):
+        self.senses = dict(senses)
+        self.value = {
+            k: np.full(6, -np.inf if s == 'max' else np.inf) for k, s in self.senses.items()
+        }
+        self.stamp = {k: np.zeros(6, dtype=np.int64) for k in self.senses}
+        self.bag = {k: np.zeros(6, dtype=np.int64) for k in self.senses}
+
+    def add(self, name: str, x: np.ndarray, stamps: np.ndarray, bag: int = 0) -> None:
+        """Take the extreme of (N, 6) ``x`` (N >= 1) at (N,) int64 ``stamps`` [ns] of ``bag``."""
+        i = np.argmax(x, axis=0) if self.senses[name] == 'max' else np.argmin(x, axis=0)
+        self._take(name, x[i, np.arange(6)], stamps[i], np.full(6, int(bag), dtype=np.int64))
+
+    def _take(self, name: str, v: np.ndarray, st: np.ndarray, bag: np.ndarray) -> None:
+        cur, cur_bag, cur_st = self.value[name], self.bag[name], self.stamp[name]
+        beyond = v > cur if self.senses[name] == 'max' else v < cur
+        earlier = (bag < cur_bag) | ((bag == cur_bag) & (st < cur_st))
+        take = beyond | ((v == cur) & earlier)
+        self.value[name] = np.where(take, v, cur)
+        self.stamp[name] = np.where(take, st, cur_st)
+        self.bag[name] = np.where(take, bag, cur_bag)
+
+    def merge(self, other: 'WorstCases', bag: Optional[int] = None) -> None:
+        """Take the extremes of ``other`` too (its bag indices, or all ``bag`` when given)."""
+        for name in self.senses:
+            b = other.bag[name] if bag is None else np.full(6, int(bag), dtype=np.int64)
+            self._take(name, other.value[name], other.stamp[name], b)
+
+    def where(self, name: str) -> List[Tuple[int, int]]:
+        """Return the six (bag, stamp [ns]) where the extreme of ``name`` happened."""
+        return [(int(b), int(t)) for b, t in zip(self.bag[name], self.stamp[name])]
+
+
+class _Accumulator:
+    """
+    Count, sums of squares and :class:`WorstCases` of per-leg quantities; mergeable exactly.
+
+    The running sum of squares of the rows added here is one partial sum; :meth:`merge` collects
+    the partial sums of the other accumulators, and the RMS is taken from their exactly rounded
+    sum (``math.fsum`` per column), so that a merged RMS does not depend on the merge order.
+    """
+
+    _SENSES: Dict[str, str] = {}
 
     def __init__(self) -> None:
         self.n = 0
-        self._lo = np.full(6, np.inf)
-        self._hi = np.full(6, -np.inf)
-        self._peak_force = np.zeros(6)
         self._sum_sq = np.zeros(6)
-        self._peak_power = np.zeros(6)
-        self._peak_rate = np.zeros(6)
+        self._merged_sum_sq: List[np.ndarray] = []
+        self.worst = WorstCases(self._SENSES)
 
-    def add(self, lengths: np.ndarray, rates: np.ndarray, forces: np.ndarray) -> None:
-        """Add (N, 6) lengths [m], rates [m/s] and forces [N] (legs 1..6 in column order)."""
+    def _stamps(self, n: int, stamps: Optional[np.ndarray]) -> np.ndarray:
+        if stamps is None:  # the row numbers in the stream
+            return np.arange(self.n, self.n + n, dtype=np.int64)
+        return np.asarray(stamps, dtype=np.int64).reshape(-1)
+
+    def merge(self, other: '_Accumulator', bag: Optional[int] = None) -> None:
+        """
+        Add what ``other`` accumulated (exact: counts, extremes; the RMS to the last bit).
+
+        ``bag``: the index of the bag ``other`` replayed (its worst cases are labelled with it);
+        None keeps ``other``'s labels (a merge of merges).
+        """
+        self.n += other.n
+        self._merged_sum_sq += [other._sum_sq.copy()] + [p.copy() for p in other._merged_sum_sq]
+        self.worst.merge(other.worst, bag)
+
+    def _rms(self) -> np.ndarray:
+        parts = [self._sum_sq] + self._merged_sum_sq
+        total = np.array([math.fsum(p[i] for p in parts) for i in range(6)])
+        return np.sqrt(total / self.n)
+
+    def where(self) -> Dict[str, List[Tuple[int, int]]]:
+        """Return, per worst-case field, the six (bag, stamp [ns]) where it happened."""
+        return {name: self.worst.where(name) for name in self._SENSES}
+
+
+class SizingAccumulator(_Accumulator):
+    """
+    The figures of :func:`sizing_report`, accumulated block by block in constant memory.
+
+    :meth:`add` takes (N, 6) lengths, rates and forces of the next setpoints (and their (N,)
+    stamps [ns], for where each extreme happened); :meth:`report` returns the six
+    :class:`LegSizing` of everything added (the RMS from the running sum of squares, equal to
+    :func:`sizing_report` on all rows to rounding). :meth:`merge` adds another accumulator's
+    state (a fleet's bags), :meth:`where` tells the (bag, stamp) of each extreme.
+    """
+
+    _SENSES = {
+        'length_min': 'min',
+        'length_max': 'max',
+        'peak_force': 'max',
+        'peak_power': 'max',
+        'peak_rate': 'max',
+    }
+
+    def add(
+        self,
+        lengths: np.ndarray,
+        rates: np.ndarray,
+        forces: np.ndarray,
+        stamps: Optional[np.ndarray] = None,
+    ) -> None:
+        """
+        Add (N, 6) lengths [m], rates [m/s] and forces [N] (legs 1..6 in column order).
+
+        ``stamps``: the (N,) setpoint stamps [ns] (default: the row numbers in the stream).
+        """
         lengths, rates, forces = (
             np.asarray(x, dtype=float).reshape(-1, 6) for x in (lengths, rates, forces)
         )
-        if lengths.shape[0] == 0:
+        n = lengths.shape[0]
+        if n == 0:
             return
-        self.n += lengths.shape[0]
-        self._lo = np.minimum(self._lo, lengths.min(axis=0))
-        self._hi = np.maximum(self._hi, lengths.max(axis=0))
-        self._peak_force = np.maximum(self._peak_force, np.abs(forces).max(axis=0))
+        st = self._stamps(n, stamps)
+        w = self.worst
+        w.add('length_min', lengths, st)
+        w.add('length_max', lengths, st)
+        w.add('peak_force', np.abs(forces), st)
+        w.add('peak_power', np.abs(forces * rates), st)
+        w.add('peak_rate', np.abs(rates), st)
         self._sum_sq += (forces**2).sum(axis=0)
-        self._peak_power = np.maximum(self._peak_power, np.abs(forces * rates).max(axis=0))
-        self._peak_rate = np.maximum(self._peak_rate, np.abs(rates).max(axis=0))
+        self.n += n
 
     def report(self) -> List[LegSizing]:
         """Return the six :class:`LegSizing` of what was added ([] when nothing was)."""
         if self.n == 0:
             return []
-        rms = np.sqrt(self._sum_sq / self.n)
+        rms = self._rms()
+        v = self.worst.value
         return [
             LegSizing(
                 i + 1,
-                float(self._lo[i]),
-                float(self._hi[i]),
-                float(self._peak_force[i]),
+                float(v['length_min'][i]),
+                float(v['length_max'][i]),
+                float(v['peak_force'][i]),
                 float(rms[i]),
-                float(self._peak_power[i]),
-                float(self._peak_rate[i]),
+                float(v['peak_power'][i]),
+                float(v['peak_rate'][i]),
             )
             for i in range(6)
         ]
@@ -180,24 +284,24 @@ class MotorSizing:
     platform_margin: float
 
 
-class MotorSizingAccumulator:
+class MotorSizingAccumulator(_Accumulator):
     """
     The figures of :func:`motor_sizing_report`, accumulated block by block in constant memory.
 
     :meth:`add` takes the (N, 6) omega_m [rad/s], tau_m [N m], i_m [A] and the base (U) and
-    platform (S) joint angles [rad] of the next setpoints; :meth:`report` returns the six
-    :class:`MotorSizing` of everything added (the RMS from the running sum of squares).
+    platform (S) joint angles [rad] of the next setpoints (and their (N,) stamps [ns]);
+    :meth:`report` returns the six :class:`MotorSizing` of everything added (the RMS from the
+    running sum of squares); :meth:`merge` and :meth:`where` as :class:`SizingAccumulator`'s.
     """
 
-    def __init__(self) -> None:
-        self.n = 0
-        self._peak_torque = np.zeros(6)
-        self._sum_sq = np.zeros(6)
-        self._peak_speed = np.zeros(6)
-        self._peak_current = np.zeros(6)
-        self._peak_power = np.zeros(6)
-        self._base = np.full(6, -np.inf)
-        self._platform = np.full(6, -np.inf)
+    _SENSES = {
+        'peak_torque': 'max',
+        'peak_speed': 'max',
+        'peak_current': 'max',
+        'peak_power': 'max',
+        'base_angle_max': 'max',
+        'platform_angle_max': 'max',
+    }
 
     def add(
         self,
@@ -206,23 +310,31 @@ class MotorSizingAccumulator:
         motor_currents: np.ndarray,
         base_joint_angles: np.ndarray,
         platform_joint_angles: np.ndarray,
+        stamps: Optional[np.ndarray] = None,
     ) -> None:
-        """Add (N, 6) motor speeds, torques, currents and joint angles (motors 1..6 by column)."""
+        """
+        Add (N, 6) motor speeds, torques, currents and joint angles (motors 1..6 by column).
+
+        ``stamps``: the (N,) setpoint stamps [ns] (default: the row numbers in the stream).
+        """
         omega, tau, current, base, platform = (
             np.asarray(x, dtype=float).reshape(-1, 6)
             for x in (motor_velocities, motor_torques, motor_currents, base_joint_angles,
                       platform_joint_angles)
         )
-        if omega.shape[0] == 0:
+        n = omega.shape[0]
+        if n == 0:
             return
-        self.n += omega.shape[0]
-        self._peak_torque = np.maximum(self._peak_torque, np.abs(tau).max(axis=0))
+        st = self._stamps(n, stamps)
+        w = self.worst
+        w.add('peak_torque', np.abs(tau), st)
+        w.add('peak_speed', np.abs(omega), st)
+        w.add('peak_current', np.abs(current), st)
+        w.add('peak_power', np.abs(tau * omega), st)
+        w.add('base_angle_max', base, st)
+        w.add('platform_angle_max', platform, st)
         self._sum_sq += (tau**2).sum(axis=0)
-        self._peak_speed = np.maximum(self._peak_speed, np.abs(omega).max(axis=0))
-        self._peak_current = np.maximum(self._peak_current, np.abs(current).max(axis=0))
-        self._peak_power = np.maximum(self._peak_power, np.abs(tau * omega).max(axis=0))
-        self._base = np.maximum(self._base, base.max(axis=0))
-        self._platform = np.maximum(self._platform, platform.max(axis=0))
+        self.n += n
 
     def report(
         self, limits: OutputLimits, names: Optional[Sequence[str]] = None
@@ -236,21 +348,22 @@ class MotorSizingAccumulator:
         if self.n == 0:
             return []
         names = list(names) if names is not None else [f'motor_{i}' for i in range(1, 7)]
-        rms = np.sqrt(self._sum_sq / self.n)
+        rms = self._rms()
+        v = self.worst.value
         return [
             MotorSizing(
                 i + 1,
                 names[i],
-                float(self._peak_torque[i]),
+                float(v['peak_torque'][i]),
                 float(rms[i]),
-                float(self._peak_speed[i]),
-                float(self._peak_speed[i]) * RPM_PER_RAD_S,
-                float(self._peak_current[i]),
-                float(self._peak_power[i]),
-                float(self._base[i]),
-                float(self._platform[i]),
-                limits.base_max_angle - float(self._base[i]),
-                limits.platform_max_angle - float(self._platform[i]),
+                float(v['peak_speed'][i]),
+                float(v['peak_speed'][i]) * RPM_PER_RAD_S,
+                float(v['peak_current'][i]),
+                float(v['peak_power'][i]),
+                float(v['base_angle_max'][i]),
+                float(v['platform_angle_max'][i]),
+                limits.base_max_angle - float(v['base_angle_max'][i]),
+                limits.platform_max_angle - float(v['platform_angle_max'][i]),
             )
             for i in range(6)
         ]

@@ -81,7 +81,9 @@ class ReplaySummary:
     ``messages``: input messages fed; ``setpoints``: distinct setpoint stamps they carry
     (:class:`DistinctStamps`); ``published``: setpoints published; ``counts``: every /diagnostics
     key -> count; ``examples``: key -> the first refusal's detail; ``sizing_rows``: the actuator
-    sizing of the published setpoints; ``output``: the bag written, if any; ``warnings``: what the
+    sizing of the published setpoints, ``sizing_acc`` and ``motor_sizing_acc`` the accumulators
+    behind the leg and motor reports (with where each extreme happened; a fleet merges them);
+    ``output``: the bag written, if any; ``warnings``: what the
     bag reader reported (an unfinished file: how much was recovered); ``seconds``, ``input_bytes``:
     wall time and payload bytes read (the throughput line); ``events``: the stream events
     (``late_points``, ``replaced_points``, ``stream_restarts``, ``clock_jumps``, the /diagnostics
@@ -105,6 +107,7 @@ class ReplaySummary:
     output: Optional[Path] = None
     published_count: Optional[int] = None
     sizing_rows: Optional[List[LegSizing]] = None
+    sizing_acc: Optional[SizingAccumulator] = None
     motor_sizing_acc: Optional[MotorSizingAccumulator] = None
     warnings: List[str] = field(default_factory=list)
     seconds: float = 0.0
@@ -198,13 +201,14 @@ class OutputCollector:
             return
         r = outputs.result
         self.published += len(outputs)
-        self.sizing.add(r.lengths, r.rates, r.forces)
+        self.sizing.add(r.lengths, r.rates, r.forces, outputs.stamps)
         self.motor_sizing.add(
             r.motor_velocities,
             r.motor_torques,
             r.motor_currents,
             r.base_joint_angles,
             r.platform_joint_angles,
+            outputs.stamps,
         )
         if self.keep:
             self.chunks.append(outputs)
@@ -234,6 +238,7 @@ class OutputCollector:
             examples=dict(examples),
             published_count=self.published,
             sizing_rows=self.sizing.report(),
+            sizing_acc=self.sizing,
             motor_sizing_acc=self.motor_sizing,
             **{name: cat(name, width) for name, width in _FIELDS},
         )
