@@ -334,16 +334,24 @@ def local_cluster(jobs: int) -> Any:
     """
     Return a ``dask.distributed.LocalCluster`` of ``jobs`` single-threaded worker processes.
 
-    Loopback only, no dashboard; close it (a context manager) when done.
+    Loopback only, no dashboard (the scheduler's HTTP server, which serves only its health and
+    metrics routes then, listens on a free loopback port, not on 8787); close it (a context
+    manager) when done.
     """
     from dask.distributed import LocalCluster
 
-    return LocalCluster(
-        n_workers=int(jobs),
+    return LocalCluster(**_local_cluster_options(jobs))
+
+
+def _local_cluster_options(workers: int) -> Dict[str, Any]:
+    """Return the ``LocalCluster`` keyword arguments of :func:`local_cluster`."""
+    return dict(
+        n_workers=int(workers),
         threads_per_worker=1,
         processes=True,
         host='127.0.0.1',
         dashboard_address=None,
+        scheduler_kwargs={'dashboard_address': '127.0.0.1:0'},
         timeout=CONNECT_TIMEOUT_S,
     )
 

@@ -103,6 +103,7 @@ def client():
         processes=True,
         host='127.0.0.1',
         dashboard_address=None,
+        scheduler_kwargs={'dashboard_address': '127.0.0.1:0'},  # health routes only, loopback
         timeout=BOUND_S,
     )
     c = Client(cluster, timeout=BOUND_S)
