@@ -15,8 +15,10 @@ numba kernel loaded in every worker):
   (``--output-dir``), in this process (no dask), on 1 worker and on 2 workers, ``--repeat`` times
   in turn; the median wall time, setpoints/s and the ratio 1 worker / 2 workers;
 * ``per bag``: the small bags, in this process and on 1 worker: wall time per bag (what a bag
-  costs besides its setpoints: opening, the output's metadata and rename, the task's round trip);
-  and the round trip of an empty task on the cluster.
+  costs besides its setpoints: opening, the output's metadata and rename, the task's round trip),
+  and the CPU time per bag in this process; the round trip of an empty task on the cluster;
+* the CPU time of the runs in this process (less dependent on the machine's load than the wall
+  time), with outputs and without (``sizing``).
 
 Prints a table and one JSON line. Timings on a shared machine are noisy: compare ratios from one
 run; the 1-minute load average is printed with them.
@@ -63,11 +65,11 @@ def timed_run(bags_, config, out, client=None) -> dict:
     if out is not None:
         shutil.rmtree(out, ignore_errors=True)
         out.mkdir()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     report = run_fleet(bags_, config, out, scheduler=client, timeout=3600)
-    seconds = time.perf_counter() - t0
+    seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
     assert not report.failed, report.failed
-    return {'seconds': seconds, 'setpoints': report.setpoints}
+    return {'seconds': seconds, 'cpu_s': cpu, 'setpoints': report.setpoints}
 
 
 def main(argv=None) -> int:
@@ -103,16 +105,18 @@ def main(argv=None) -> int:
         timed_run(small[:2], config, None)  # and in this process
         load = os.getloadavg()[0]
         runs = {'process': [], 'workers_1': [], 'workers_2': []}
+        sizing_cpu = []
         for _ in range(args.repeat):
+            sizing_cpu.append(timed_run(large, config, None)['cpu_s'])
             runs['process'].append(timed_run(large, config, work / 'out'))
             runs['workers_1'].append(timed_run(large, config, work / 'out', clients[1]))
             runs['workers_2'].append(timed_run(large, config, work / 'out', clients[2]))
         med = {k: statistics.median(r['seconds'] for r in v) for k, v in runs.items()}
         setpoints = runs['process'][0]['setpoints']
+        small_runs = [timed_run(small, config, work / 'out') for _ in range(args.repeat)]
         per_bag = {
-            'process': statistics.median(
-                timed_run(small, config, work / 'out')['seconds'] for _ in range(args.repeat)
-            ) / len(small),
+            'process': statistics.median(r['seconds'] for r in small_runs) / len(small),
+            'process_cpu': statistics.median(r['cpu_s'] for r in small_runs) / len(small),
             'workers_1': statistics.median(
                 timed_run(small, config, work / 'out', clients[1])['seconds']
                 for _ in range(args.repeat)
@@ -138,12 +142,17 @@ def main(argv=None) -> int:
     print(f'2 workers against 1: {ratio:.2f}x; 1 worker against this process: '
           f'{med["process"] / med["workers_1"]:.2f}x')
     print(f'cluster start: 1 worker {start_s[1]:.2f} s, 2 workers {start_s[2]:.2f} s')
-    print(f'per bag (51 setpoints): this process {per_bag["process"] * 1e3:.0f} ms, 1 worker '
+    print(f'per bag (51 setpoints): this process {per_bag["process"] * 1e3:.0f} ms '
+          f'({per_bag["process_cpu"] * 1e3:.0f} ms CPU), 1 worker '
           f'{per_bag["workers_1"] * 1e3:.0f} ms; empty task round trip {noop_ms:.1f} ms')
+    cpu = statistics.median(r['cpu_s'] for r in runs['process'])
+    print(f'CPU in this process: {setpoints / cpu:,.0f} setpoints per CPU second with outputs, '
+          f'{setpoints / statistics.median(sizing_cpu):,.0f} without (sizing)')
     print(json.dumps({
         'bags': args.bags, 'seconds_per_bag': args.seconds, 'setpoints': setpoints,
         'median_s': med, 'ratio_2_over_1': ratio, 'cluster_start_s': start_s,
         'per_bag_s': per_bag, 'noop_task_ms': noop_ms, 'load': [load, load_end],
+        'process_cpu_s': [r['cpu_s'] for r in runs['process']], 'sizing_cpu_s': sizing_cpu,
         'runs_s': {k: [r['seconds'] for r in v] for k, v in runs.items()},
     }))
     return 0

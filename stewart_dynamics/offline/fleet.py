@@ -42,6 +42,7 @@ from stewart_dynamics.offline.sizing import (
     sizing_table,
     SizingAccumulator,
 )
+from stewart_dynamics.offline.summary import CountsByReason, throughput_line
 from stewart_dynamics.paths import check_output_path
 from stewart_dynamics.progress import Progress
 
@@ -189,7 +190,7 @@ def replay_one(
 
 
 @dataclass
-class FleetReport:
+class FleetReport(CountsByReason):
     """
     The merged answer of a fleet: totals, counts by reason, sizing with where each worst case was.
 
@@ -216,20 +217,6 @@ class FleetReport:
     def failed(self) -> List[BagOutcome]:
         """Return the bags that failed, in input order."""
         return [b for b in self.bags if not b.ok]
-
-    @property
-    def rejected(self) -> int:
-        """Return the number of refusals (``rejected.*``) over the fleet."""
-        return sum(n for k, n in self.counts.items() if k.startswith('rejected.'))
-
-    @property
-    def dropped(self) -> int:
-        """Return the number of dropped partial setpoints (``dropped.*``) over the fleet."""
-        return sum(n for k, n in self.counts.items() if k.startswith('dropped.'))
-
-    def reasons(self) -> Dict[str, int]:
-        """Return the non-zero counts by /diagnostics key, in the diagnostics' order."""
-        return {k: n for k, n in self.counts.items() if n}
 
     def where(self, motors: bool = False) -> Dict[str, List[Dict[str, Any]]]:
         """
@@ -294,12 +281,7 @@ class FleetReport:
 
     def throughput(self, title: str = 'fleet') -> str:
         """Return the throughput line: setpoints/s and MB/s of input over the run's wall time."""
-        s = max(self.seconds, 1e-9)
-        return (
-            f'{title}: {self.setpoints} setpoints, {self.input_bytes / 1e6:.1f} MB in '
-            f'{self.seconds:.2f} s: {self.setpoints / s:,.0f} setpoints/s, '
-            f'{self.input_bytes / 1e6 / s:.1f} MB/s'
-        )
+        return throughput_line(title, self.setpoints, self.input_bytes, self.seconds)
 
 
 def merge_outcomes(outcomes: Iterable[BagOutcome]) -> FleetReport:
@@ -345,15 +327,15 @@ def local_cluster(jobs: int) -> Any:
 
 def _local_cluster_options(workers: int) -> Dict[str, Any]:
     """Return the ``LocalCluster`` keyword arguments of :func:`local_cluster`."""
-    return dict(
-        n_workers=int(workers),
-        threads_per_worker=1,
-        processes=True,
-        host='127.0.0.1',
-        dashboard_address=None,
-        scheduler_kwargs={'dashboard_address': '127.0.0.1:0'},
-        timeout=CONNECT_TIMEOUT_S,
-    )
+    return {
+        'n_workers': int(workers),
+        'threads_per_worker': 1,
+        'processes': True,
+        'host': '127.0.0.1',
+        'dashboard_address': None,
+        'scheduler_kwargs': {'dashboard_address': '127.0.0.1:0'},
+        'timeout': CONNECT_TIMEOUT_S,
+    }
 
 
 class _FleetProgress:

@@ -27,7 +27,13 @@ from stewart_dynamics.offline.sizing import (
     SizingAccumulator,
 )
 
-__all__ = ['DistinctStamps', 'ReplaySummary', 'OutputCollector']
+__all__ = [
+    'DistinctStamps',
+    'CountsByReason',
+    'throughput_line',
+    'ReplaySummary',
+    'OutputCollector',
+]
 
 
 class DistinctStamps:
@@ -73,8 +79,38 @@ class DistinctStamps:
         self._recent = [a for a in self._recent if int(a[-1]) >= floor]
 
 
+class CountsByReason:
+    """The totals of ``self.counts`` (/diagnostics key -> count): refused, dropped, non-zero."""
+
+    counts: Dict[str, int]
+
+    @property
+    def rejected(self) -> int:
+        """Return the number of refusals (``rejected.*``)."""
+        return sum(n for k, n in self.counts.items() if k.startswith('rejected.'))
+
+    @property
+    def dropped(self) -> int:
+        """Return the number of dropped partial setpoints (``dropped.*``)."""
+        return sum(n for k, n in self.counts.items() if k.startswith('dropped.'))
+
+    def reasons(self) -> Dict[str, int]:
+        """Return the non-zero counts by /diagnostics key, in the diagnostics' order."""
+        return {k: n for k, n in self.counts.items() if n}
+
+
+def throughput_line(title: str, setpoints: int, input_bytes: int, seconds: float) -> str:
+    """Return ``title: N setpoints, X MB in T s: R setpoints/s, M MB/s`` (MB of input payload)."""
+    s = max(seconds, 1e-9)
+    return (
+        f'{title}: {setpoints} setpoints, {input_bytes / 1e6:.1f} MB in '
+        f'{seconds:.2f} s: {setpoints / s:,.0f} setpoints/s, '
+        f'{input_bytes / 1e6 / s:.1f} MB/s'
+    )
+
+
 @dataclass
-class ReplaySummary:
+class ReplaySummary(CountsByReason):
     """
     The outcome of a replay: what was published, what was refused or dropped, and why.
 
@@ -121,20 +157,6 @@ class ReplaySummary:
             return self.published_count
         return int(self.stamps.shape[0])
 
-    @property
-    def rejected(self) -> int:
-        """Return the number of refusals (``rejected.*``)."""
-        return sum(n for k, n in self.counts.items() if k.startswith('rejected.'))
-
-    @property
-    def dropped(self) -> int:
-        """Return the number of dropped partial setpoints (``dropped.*``)."""
-        return sum(n for k, n in self.counts.items() if k.startswith('dropped.'))
-
-    def reasons(self) -> Dict[str, int]:
-        """Return the non-zero counts by /diagnostics key, in the diagnostics' order."""
-        return {k: n for k, n in self.counts.items() if n}
-
     def sizing(self) -> List[LegSizing]:
         """Return the actuator sizing report of the published setpoints."""
         if self.sizing_rows is not None:
@@ -169,12 +191,7 @@ class ReplaySummary:
 
     def throughput(self, title: str = 'replay') -> str:
         """Return the throughput line: setpoints/s and MB/s of input over the wall time."""
-        s = max(self.seconds, 1e-9)
-        return (
-            f'{title}: {self.setpoints} setpoints, {self.input_bytes / 1e6:.1f} MB in '
-            f'{self.seconds:.2f} s: {self.setpoints / s:,.0f} setpoints/s, '
-            f'{self.input_bytes / 1e6 / s:.1f} MB/s'
-        )
+        return throughput_line(title, self.setpoints, self.input_bytes, self.seconds)
 
 
 _FIELDS = (('lengths', 6), ('rates', 6), ('accelerations', 6), ('forces', 6), ('condition', 0))
