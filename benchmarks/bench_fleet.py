@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """
-Benchmark of a fleet's replay (issue 21): 2 Dask workers against 1, and the per-bag overhead.
+Benchmark of a fleet's replay: 2 Dask workers against 1, and the per-bag overhead.
 
 Usage: ``.venv/bin/python benchmarks/bench_fleet.py [--bags 8] [--seconds 30] [--repeat 3]
 [--small 16]``.

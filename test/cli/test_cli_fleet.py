@@ -1,5 +1,5 @@
 """
-The many-bag verbs (issue 21): `replay BAG... --output-dir`, `replay --sizing-only`, `sizing`.
+The many-bag verbs: `replay BAG... --output-dir`, `replay --sizing-only`, `sizing`.
 
 Patterns expand, each output is named after its input, the corrupt bag is reported on stderr with
 its reason while the others are written, and the exit status says a bag failed (2). ``--jobs 2``

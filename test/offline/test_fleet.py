@@ -1,5 +1,5 @@
 """
-A fleet's logs (issue 21): many bags replayed on a Dask cluster give the answers of one process.
+A fleet's logs: many bags replayed on a Dask cluster give the answers of one process.
 
 * On a ``dask.distributed.LocalCluster`` of 2 worker processes (loopback, one thread each, no
   dashboard), 8 bags, one of them corrupt: every good bag's outputs equal, bit for bit, the
