@@ -237,7 +237,7 @@ def plot_bags(
     :class:`~stewart_dynamics.paths.OutputPathError` for an output that is an input.
     """
     inputs = [setpoints] + ([feedforward] if feedforward is not None else [])
-    check_output_path(output, inputs)
+    check_output_path(output, inputs, file_output=True)
     output = Path(output)
     checked_output_dir(output)
     try:
