@@ -239,7 +239,7 @@ def baseline_tree(spec: str) -> Path:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--baseline', default=BASELINE_COMMIT,
-                    help='baseline commit or directory (default: the commit before the drive model)')
+                    help='baseline commit or directory (default: the commit before the drive)')
     ap.add_argument('--rounds', type=int, default=5, help='alternating rounds (default 5)')
     ap.add_argument('--batch', type=int, default=100_000, help='batch size N (default 100000)')
     ap.add_argument('--single', type=int, default=20_000,

@@ -82,3 +82,29 @@ USER_DOCS = sorted(
 def test_user_docs_cite_no_issue_numbers(path):
     found = ISSUE.findall((ROOT / path).read_text())
     assert found == [], f'{path}: {found}'
+
+
+#: A file path in backticks: `offline/replay.py`, `test/offline/test_fleet.py`, `drive.py`.
+BACKTICK_PATH = re.compile(r'`([A-Za-z0-9_./]+\.py)[`:\'\s]')
+
+
+def _exists(path: str) -> bool:
+    """Tell whether ``path`` is a file of the repository, the package or the suite."""
+    if '/' in path:
+        return any((ROOT / base / path).is_file() for base in ('.', 'stewart_dynamics', 'test'))
+    if (ROOT / path).is_file():
+        return True
+    bases = ('stewart_dynamics', 'test', 'benchmarks', 'launch')
+    return any(any((ROOT / base).rglob(path)) for base in bases)
+
+
+@pytest.mark.parametrize('path', USER_DOCS)
+def test_every_file_the_docs_name_exists(path):
+    """A module that moved or merged (``tools/replay.py``, ``plot_stream.py``) is found stale."""
+    named = {m.group(1) for m in BACKTICK_PATH.finditer((ROOT / path).read_text())}
+    assert sorted(p for p in named if not _exists(p)) == [], path
+
+
+def test_the_path_check_knows_the_old_layout():
+    assert _exists('offline/replay.py') and _exists('drive.py') and _exists('setup.py')
+    assert not _exists('tools/replay.py') and not _exists('plot_stream.py')

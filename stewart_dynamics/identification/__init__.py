@@ -1,5 +1,5 @@
 """
-Identification of the inertial and friction parameters from a log of the machine moving (issue 12).
+Identification of the inertial and friction parameters from a log of the machine moving.
 
 The inverse dynamic model is linear in its inertial and friction parameters
 (:mod:`stewart_dynamics.model.regressor`): ``tau_m = Y_tau(state) phi`` per motor, or
