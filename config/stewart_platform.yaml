@@ -5,6 +5,10 @@
 /**/stewart_feedforward:  # any namespace (a plain key matches /stewart_feedforward only)
   ros__parameters:
     base_frame: stewart_base
+    platform_frame: stewart_platform        # frame id of R_p (origin C): the URDF's platform link
+    home:                                   # home pose: trajectories, excitation, show, check
+      position: [0.0, 0.0, 0.78]            # C in R_b [m] (paper section 8)
+      orientation: [0.0, 0.0, 0.0]          # Bryan angles R = Rx(alpha) Ry(beta) Rz(gamma) [rad]
     joint_names: [leg_1, leg_2, leg_3, leg_4, leg_5, leg_6]
     gravity: [0.0, 0.0, -9.81]            # g in R_b [m/s^2]
     geometry:

@@ -37,6 +37,8 @@ __all__ = [
     'skew',
     'normalize_quaternions',
     'quaternion_to_rotation',
+    'bryan_to_quaternion',
+    'rotation_to_bryan',
     'inverse_kinematics',
     'inverse_jacobian',
     'leg_frames',
@@ -115,6 +117,49 @@ def quaternion_to_rotation(q: np.ndarray) -> np.ndarray:
     R[..., 2, 1] = 2 * (y * z + x * w)
     R[..., 2, 2] = 1 - 2 * (x * x + y * y)
     return R
+
+
+def bryan_to_quaternion(angles: np.ndarray) -> np.ndarray:
+    """
+    Eq. (1): unit quaternions (..., 4) (x, y, z, w) of ``R = Rx(alpha) Ry(beta) Rz(gamma)``.
+
+    ``angles`` (..., 3) the Bryan angles [alpha, beta, gamma] [rad] of the paper (rotations about
+    the moving x, y', z'' axes); the Hamilton product ``qx(alpha) qy(beta) qz(gamma)``.
+    """
+    a = 0.5 * np.asarray(angles, dtype=float)
+    cx, sx = np.cos(a[..., 0]), np.sin(a[..., 0])
+    cy, sy = np.cos(a[..., 1]), np.sin(a[..., 1])
+    cz, sz = np.cos(a[..., 2]), np.sin(a[..., 2])
+    return np.stack(
+        [
+            sx * cy * cz + cx * sy * sz,
+            cx * sy * cz - sx * cy * sz,
+            cx * cy * sz + sx * sy * cz,
+            cx * cy * cz - sx * sy * sz,
+        ],
+        axis=-1,
+    )
+
+
+def rotation_to_bryan(R: np.ndarray) -> np.ndarray:
+    """
+    Eq. (1) inverted: Bryan angles (..., 3) [alpha, beta, gamma] [rad] of ``R`` (..., 3, 3).
+
+    ``R = Rx(alpha) Ry(beta) Rz(gamma)``: ``R_02 = sin(beta)``, ``R_12 = -sin(alpha) cos(beta)``,
+    ``R_22 = cos(alpha) cos(beta)``, ``R_01 = -cos(beta) sin(gamma)``,
+    ``R_00 = cos(beta) cos(gamma)``; beta in [-pi/2, pi/2], alpha and gamma in (-pi, pi]. At
+    ``|beta| = pi/2`` (gimbal lock) only ``alpha + gamma`` or ``alpha - gamma`` is defined and
+    gamma is returned as 0.
+    """
+    R = np.asarray(R, dtype=float)
+    c_b = np.hypot(R[..., 0, 0], R[..., 0, 1])
+    beta = np.arctan2(R[..., 0, 2], c_b)
+    lock = c_b < 1e-12
+    alpha = np.where(
+        lock, np.arctan2(R[..., 2, 1], R[..., 1, 1]), np.arctan2(-R[..., 1, 2], R[..., 2, 2])
+    )
+    gamma = np.where(lock, 0.0, np.arctan2(-R[..., 0, 1], R[..., 0, 0]))
+    return np.stack([alpha, beta, gamma], axis=-1)
 
 
 def inverse_kinematics(A: np.ndarray, b: np.ndarray, p_C: np.ndarray, R: np.ndarray):

@@ -38,6 +38,13 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         'must be expressed in it (an empty frame_id counts as this frame).',
     ),
     ParameterSpec(
+        'platform_frame',
+        'string',
+        'stewart_platform',
+        'ROS frame id of the platform frame R_p (origin C): the platform link of the URDF '
+        '(stewart-dynamics urdf) and the child frame of the platform pose in TF.',
+    ),
+    ParameterSpec(
         'joint_names',
         'string_array',
         [f'leg_{i}' for i in range(1, 7)],
@@ -50,6 +57,23 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         [0.0, 0.0, -9.81],
         'Gravity acceleration vector g in R_b [m/s^2]. Enters the model as a base acceleration '
         '-g.',
+        length=3,
+    ),
+    ParameterSpec(
+        'home.position',
+        'double_array',
+        [0.0, 0.0, 0.78],
+        'Home position of the platform origin C in R_b [m] (default: the paper section 8 home '
+        'p_C = [0, 0, 0.78] m): the centre of the generated trajectories and of the '
+        'identification excitation, the pose of stewart-dynamics show and check.',
+        length=3,
+    ),
+    ParameterSpec(
+        'home.orientation',
+        'double_array',
+        [0.0, 0.0, 0.0],
+        'Home orientation of R_p in R_b as the Bryan angles [alpha, beta, gamma] of the paper '
+        '(eq. 1), R = Rx(alpha) Ry(beta) Rz(gamma) [rad]; default level (no rotation).',
         length=3,
     ),
     ParameterSpec(

@@ -105,13 +105,16 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
     merged = default_parameter_values()
     merged.update(values)
     canonical = {s.name: coerce_value(s, merged[s.name]) for s in PARAMETER_SPECS}
-    frame = canonical['base_frame']
-    if not frame.strip() or frame.startswith('/') or frame != frame.strip():
-        raise ParameterError(
-            'base_frame',
-            f'must be a frame id: non-empty, no leading or trailing blanks, no leading /, got '
-            f'{frame!r}',
-        )
+    for name in ('base_frame', 'platform_frame'):
+        frame = canonical[name]
+        if not frame.strip() or frame.startswith('/') or frame != frame.strip():
+            raise ParameterError(
+                name,
+                f'must be a frame id: non-empty, no leading or trailing blanks, no leading /, '
+                f'got {frame!r}',
+            )
+    if canonical['platform_frame'] == canonical['base_frame']:
+        raise ParameterError('platform_frame', 'must differ from base_frame')
 
     warnings: list[str] = []
     for name in ('cylinder.inertia', 'piston.inertia', 'platform.inertia'):
@@ -260,8 +263,10 @@ class PlatformParameters:
     ``cylinder_inertia``, ``piston_inertia`` (3,) principal moments in leg axes [kg m^2];
     ``platform_com`` (3,) g_p in R_p [m]; ``platform_inertia`` (3,) principal moments about G in
     R_p axes [kg m^2]; ``base_joint_axes`` (6, 3) unit a_i in R_b, ``platform_joint_axes`` (6, 3)
-    unit c_i in R_p; ``actuator_*`` the drive parameters (``actuator.*`` of the table, same units).
-    ``warnings`` lists the validator's warnings.
+    unit c_i in R_p; ``actuator_*`` the drive parameters (``actuator.*`` of the table, same units);
+    ``home_position`` (3,) C in R_b [m] and ``home_orientation`` (3,) Bryan angles
+    [alpha, beta, gamma] of R = Rx Ry Rz [rad] (the home pose); ``platform_frame`` the frame id
+    of R_p. ``warnings`` lists the validator's warnings.
     """
 
     base_anchors: np.ndarray
@@ -290,7 +295,11 @@ class PlatformParameters:
     actuator_coulomb_velocity: float
     actuator_torque_constant: float
     actuator_zero_length: float
+    home_position: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.array([0.0, 0.0, 0.78]))
+    home_orientation: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
     base_frame: str = 'stewart_base'
+    platform_frame: str = 'stewart_platform'
     joint_names: tuple[str, ...] = tuple(f'leg_{i}' for i in range(1, 7))
     actuator_joint_names: tuple[str, ...] = tuple(f'motor_{i}' for i in range(1, 7))
     warnings: tuple[str, ...] = ()
@@ -298,6 +307,9 @@ class PlatformParameters:
     # attribute name <-> ROS parameter name
     _FIELD_TO_PARAM = {
         'base_frame': 'base_frame',
+        'platform_frame': 'platform_frame',
+        'home_position': 'home.position',
+        'home_orientation': 'home.orientation',
         'joint_names': 'joint_names',
         'gravity': 'gravity',
         'base_anchors': 'geometry.base_anchors',
@@ -355,12 +367,15 @@ class PlatformParameters:
             platform_mass=canonical['platform.mass'],
             platform_com=arr('platform.com', (3,)),
             platform_inertia=arr('platform.inertia', (3,)),
+            home_position=arr('home.position', (3,)),
+            home_orientation=arr('home.orientation', (3,)),
             **{
                 field: canonical[name]
                 for field, name in cls._FIELD_TO_PARAM.items()
                 if name.startswith('actuator.') and name != 'actuator.joint_names'
             },
             base_frame=canonical['base_frame'],
+            platform_frame=canonical['platform_frame'],
             joint_names=tuple(canonical['joint_names']),
             actuator_joint_names=tuple(canonical['actuator.joint_names']),
             warnings=tuple(warnings),
