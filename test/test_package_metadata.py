@@ -64,7 +64,7 @@ REQUIREMENT_KEYS = {
 # distribution without a key -> the key of the package that depends on it
 BROUGHT_BY = {'llvmlite': 'python3-numba', 'mcap': 'mcap-ros2-support'}
 # import name -> requirements.txt distribution, where they differ
-MODULE_DISTRIBUTIONS = {'yaml': 'pyyaml', 'mcap_ros2': 'mcap-ros2-support'}
+MODULE_DISTRIBUTIONS = {'yaml': 'pyyaml', 'mcap_ros2': 'mcap-ros2-support', 'pinocchio': 'pin'}
 # build and test tooling imported by the tests: import name -> rosdep key
 TOOLING_KEYS = {
     'pytest': 'python3-pytest',

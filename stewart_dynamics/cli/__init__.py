@@ -13,6 +13,7 @@ Verbs (``stewart-dynamics VERB --help`` for each), one module each under this pa
     demo                                         trajectory -> node -> record -> compare -> plot
     golden                                       re-record bags/paper_feedforward through the node
     identify LOG --params START --output ID.yaml [--validate LOG2]   parameters from a log
+    urdf [--params P] [--output FILE]            the machine as a URDF (robot_description)
 
 Exit status: 0 success; 1 ``compare``/``demo`` found a mismatch, or ``play --strict``: a setpoint
 got no output; 2 bad input (missing path, corrupt bag, wrong topics or types, bad parameters, no
@@ -44,6 +45,7 @@ from stewart_dynamics.cli import (
     replay,
     simulate,
     trajectory,
+    urdf,
 )
 from stewart_dynamics.cli.common import (
     CliError,
@@ -58,7 +60,7 @@ from stewart_dynamics.errors import ToolError
 __all__ = ['main', 'build_parser', 'CliError', 'PROG', 'EXIT_MISMATCH', 'EXIT_BAD_INPUT']
 
 #: The verbs, in the order of ``--help``.
-VERBS = (trajectory, replay, simulate, identify, play, compare, plot, demo, golden)
+VERBS = (trajectory, replay, simulate, identify, play, compare, plot, demo, golden, urdf)
 
 
 def build_parser() -> argparse.ArgumentParser:
