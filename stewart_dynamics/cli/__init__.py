@@ -14,6 +14,8 @@ Verbs (``stewart-dynamics VERB --help`` for each), one module each under this pa
     golden                                       re-record bags/paper_feedforward through the node
     identify LOG --params START --output ID.yaml [--validate LOG2]   parameters from a log
     urdf [--params P] [--output FILE]            the machine as a URDF (robot_description)
+    check [--params P]                           home pose, margins, the file's mistakes
+    show [--params P] [--pose X Y Z A B G] --output FIG.png   a picture of the machine
 
 Exit status: 0 success; 1 ``compare``/``demo`` found a mismatch, or ``play --strict``: a setpoint
 got no output; 2 bad input (missing path, corrupt bag, wrong topics or types, bad parameters, no
@@ -36,6 +38,7 @@ import sys
 from typing import Optional, Sequence
 
 from stewart_dynamics.cli import (
+    check,
     compare,
     demo,
     golden,
@@ -43,6 +46,7 @@ from stewart_dynamics.cli import (
     play,
     plot,
     replay,
+    show,
     simulate,
     trajectory,
     urdf,
@@ -60,7 +64,9 @@ from stewart_dynamics.errors import ToolError
 __all__ = ['main', 'build_parser', 'CliError', 'PROG', 'EXIT_MISMATCH', 'EXIT_BAD_INPUT']
 
 #: The verbs, in the order of ``--help``.
-VERBS = (trajectory, replay, simulate, identify, play, compare, plot, demo, golden, urdf)
+VERBS = (
+    trajectory, replay, simulate, identify, play, compare, plot, demo, golden, urdf, check, show
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

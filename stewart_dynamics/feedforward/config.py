@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import array
 from dataclasses import dataclass
-from typing import Any, Callable, Dict, Mapping, Optional, Tuple
+from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Tuple
 
 import numpy as np
 
@@ -34,6 +34,8 @@ __all__ = [
     'FeedforwardConfig',
     'plain_value',
     'parameter_table_markdown',
+    'RCLPY_PARAMETER_PREFIXES',
+    'unknown_overrides',
 ]
 
 #: Defaults of the node-only parameters.
@@ -124,6 +126,20 @@ ALL_PARAMETERS: Tuple[ParameterSpec, ...] = (
 PARAMETERS_BY_NAME: Dict[str, ParameterSpec] = {p.name: p for p in ALL_PARAMETERS}
 assert len(PARAMETERS_BY_NAME) == len(ALL_PARAMETERS), 'a parameter name is listed twice'
 _CORE_NAMES = tuple(s.name for s in PARAMETER_SPECS)
+
+
+#: Parameters rclpy declares or handles on every node (not in the table, never unknown).
+RCLPY_PARAMETER_PREFIXES = ('use_sim_time', 'qos_overrides.', 'start_type_description_service')
+
+
+def unknown_overrides(
+    names: Iterable[str], known: Iterable[str] = PARAMETERS_BY_NAME
+) -> List[str]:
+    """Return the sorted ``names`` that are neither ``known`` (the table) nor handled by rclpy."""
+    known = set(known)
+    return sorted(
+        n for n in names if n not in known and not n.startswith(RCLPY_PARAMETER_PREFIXES)
+    )
 
 
 def plain_value(value: Any) -> Any:

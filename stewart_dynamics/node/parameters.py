@@ -32,7 +32,13 @@ from rcl_interfaces.msg import (
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 
-from stewart_dynamics.feedforward.config import ALL_PARAMETERS, PARAMETERS_BY_NAME, plain_value
+from stewart_dynamics.feedforward.config import (
+    ALL_PARAMETERS,
+    PARAMETERS_BY_NAME,
+    plain_value,
+    RCLPY_PARAMETER_PREFIXES,
+    unknown_overrides,
+)
 from stewart_dynamics.model.param_files import params_file_warning, params_files
 from stewart_dynamics.model.parameters import ParameterError, ParameterSpec
 
@@ -47,8 +53,6 @@ __all__ = [
 ]
 
 #: Parameters that rclpy itself handles (never refused as unknown overrides).
-RCLPY_PARAMETER_PREFIXES = ('use_sim_time', 'qos_overrides.', 'start_type_description_service')
-
 _INT64_MIN = -(2**63)
 _INT64_MAX = 2**63 - 1
 
@@ -96,16 +100,6 @@ def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
             )
         ]
     return d
-
-
-def unknown_overrides(
-    names: Iterable[str], known: Iterable[str] = PARAMETERS_BY_NAME
-) -> List[str]:
-    """Return the sorted ``names`` that are neither ``known`` (the table) nor handled by rclpy."""
-    known = set(known)
-    return sorted(
-        n for n in names if n not in known and not n.startswith(RCLPY_PARAMETER_PREFIXES)
-    )
 
 
 def declare_parameters(

@@ -26,7 +26,7 @@ import numpy as np
 from stewart_dynamics.bags import BagError, FeedforwardSeries
 from stewart_dynamics.feedforward.setpoints import SetpointBatch
 
-__all__ = ['figure_data', 'plot_figures', 'draw_figure', 'checked_figure_path']
+__all__ = ['figure_data', 'plot_figures', 'draw_figure', 'checked_figure_path', 'save_figure']
 
 
 def figure_data(
@@ -104,8 +104,6 @@ def draw_figure(d: Dict[str, Any], output: Path) -> Path:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    output = Path(output)
-    parent = output.parent if str(output.parent) else Path('.')
     fig, axes = plt.subplots(4, 2, figsize=(13, 14), constrained_layout=True)
     axes = axes.ravel()
     xyz = ('x', 'y', 'z')
@@ -146,10 +144,19 @@ def draw_figure(d: Dict[str, Any], output: Path) -> Path:
     for a in axes[:7]:
         a.set_xlabel('t [s]')
         a.grid(True, alpha=0.3)
+    return save_figure(fig, output)
+
+
+def save_figure(fig: Any, output: Path, dpi: int = 80) -> Path:
+    """Write the matplotlib figure ``fig`` atomically to ``output`` (PNG) and close it."""
+    import matplotlib.pyplot as plt
+
+    output = Path(output)
+    parent = output.parent if str(output.parent) else Path('.')
     fd, tmp = tempfile.mkstemp(prefix=f'.{output.name}.', suffix='.png', dir=parent)
     os.close(fd)
     try:
-        fig.savefig(tmp, dpi=80, format='png')
+        fig.savefig(tmp, dpi=dpi, format='png')
         os.chmod(tmp, 0o644)
         os.replace(tmp, output)
     except BaseException:
