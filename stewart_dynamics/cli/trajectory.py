@@ -1,9 +1,12 @@
 """
 ``stewart-dynamics trajectory``: write a setpoint stream as a bag.
 
-``--profile paper`` (default): the paper's section 8 trajectory; ``--profile excitation``: the
-periodic multi-sine of :func:`~stewart_dynamics.identification.excitation.multisine_excitation` for
-identification, inside the leg-length limits and the conditioning bound of ``--params``.
+``--profile paper`` (default): the paper's section 8 trajectory (``--home``: about the home pose of
+``--params`` instead of the paper's); ``--profile excitation``: the periodic multi-sine of
+:func:`~stewart_dynamics.identification.excitation.multisine_excitation` for identification, about
+the home pose and inside the leg-length limits and the conditioning bound of ``--params``;
+``--csv FILE``: setpoints imported from a CSV of time and pose
+(:mod:`stewart_dynamics.trajectories.csv_setpoints`).
 """
 
 from __future__ import annotations
@@ -90,6 +93,28 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     add_params_option(t)
     t.add_argument(
+        '--home',
+        action='store_true',
+        help='paper: move about the home pose of --params (home.position, home.orientation) '
+        "instead of the paper's p_C = [0, 0, 0.78] m and Rx(15) Ry(10) Rz(5) deg (the "
+        'excitation always uses the home pose of --params)',
+    )
+    t.add_argument(
+        '--amplitude',
+        type=float,
+        nargs=3,
+        metavar=('AX', 'AY', 'AZ'),
+        help='paper: amplitudes a_x, a_y, a_z of the figure-of-eight [m] '
+        '(default: 0.04 0.03 0.02)',
+    )
+    t.add_argument(
+        '--csv',
+        metavar='FILE',
+        help='import the setpoints from a CSV with a header: t [s], x, y, z [m], qx, qy, qz, qw '
+        'or alpha, beta, gamma [rad], optionally vx, vy, vz, wx, wy, wz and ax, ay, az, dwx, dwy, '
+        'dwz (missing ones derived by finite differences); --rate and --duration do not apply',
+    )
+    t.add_argument(
         '--max-joint-angles',
         type=positive,
         nargs=2,
@@ -123,6 +148,9 @@ def _output(args: argparse.Namespace) -> str:
             ('--duration', args.duration, DEFAULT_DURATION_S),
             ('--frame-id', args.frame_id, DEFAULT_FRAME_ID),
             ('--message', args.message, 'three-topics'),
+            ('--home', args.home, False),
+            ('--amplitude', args.amplitude, None),
+            ('--csv', args.csv, None),
         )
         if value != default
     ]
@@ -140,16 +168,24 @@ def run(args: argparse.Namespace) -> int:
     from stewart_dynamics.paths import check_output_path
 
     output = _output(args)
-    check_output_path(output, [args.params])
+    check_output_path(output, [args.params, args.csv])
     p = args.points_per_message
     note = ''
     try:
-        if args.profile == 'excitation':
+        if args.csv is not None:
+            from stewart_dynamics.trajectories.csv_setpoints import read_csv_setpoints
+
+            batch = read_csv_setpoints(Path(args.csv), DEFAULT_START_NS, args.frame_id)
+            blocks = iter([batch])
+            t = batch.times
+            args.duration, args.rate = float(t[-1] - t[0]), (len(t) - 1) / float(t[-1] - t[0])
+        elif args.profile == 'excitation':
             batch, note = _excitation(args)
             blocks = iter([batch])
         else:  # blocks of whole messages: ~10 000 setpoints, bounded memory for any duration
             blocks = paper_trajectory_blocks(
-                args.rate, args.duration, block=max(1, 10_000 // p) * p, frame_id=args.frame_id
+                args.rate, args.duration, block=max(1, 10_000 // p) * p, frame_id=args.frame_id,
+                **_paper_options(args),
             )
     except ValueError as exc:
         raise CliError(str(exc)) from None
@@ -167,6 +203,20 @@ def run(args: argparse.Namespace) -> int:
     if note:
         print(note)
     return 0
+
+
+def _paper_options(args: argparse.Namespace) -> dict:
+    """Return the home and amplitude keywords of the paper trajectory from the options."""
+    options = {}
+    if args.amplitude is not None:
+        options['amplitude'] = tuple(args.amplitude)
+    if args.home:
+        from stewart_dynamics.feedforward.param_file import load_config
+
+        params = load_config(args.params).params
+        options['home'] = tuple(params.home_position)
+        options['angles_deg'] = tuple(math.degrees(a) for a in params.home_orientation)
+    return options
 
 
 def _excitation(args: argparse.Namespace):

@@ -117,8 +117,10 @@ def _coordinates(t, period, harmonics, weights, phases):
 
 
 def _pose_and_derivatives(home, X, dX, ddX):
-    p = np.asarray(home, dtype=float) + X[:, :3]
-    al, be, ga = X[:, 3], X[:, 4], X[:, 5]
+    home = np.asarray(home, dtype=float)
+    offset = home[3:6] if home.size == 6 else np.zeros(3)  # home Bryan angles [rad]
+    p = home[:3] + X[:, :3]
+    al, be, ga = X[:, 3] + offset[0], X[:, 4] + offset[1], X[:, 5] + offset[2]
     dal, dbe, dga = dX[:, 3], dX[:, 4], dX[:, 5]
     q = bryan_quaternions(al, be, ga)
     n = X.shape[0]
@@ -154,7 +156,7 @@ def multisine_excitation(
     period: float = 10.0,
     harmonics: int = 4,
     amplitudes=DEFAULT_AMPLITUDES,
-    home=HOME_POSITION,
+    home=None,
     leg_limits=(0.6, 1.1),
     margin: float = 0.02,
     joint_limits=None,
@@ -167,7 +169,9 @@ def multisine_excitation(
     Build the multi-sine of the module docstring for ``duration`` [s] at ``rate`` [Hz].
 
     ``params`` gives the geometry and the joint axes. ``amplitudes`` (6,) bound x, y, z [m] and
-    alpha, beta, gamma [rad]; ``home`` (3,) [m] is the mean position; ``leg_limits`` (min, max)
+    alpha, beta, gamma [rad]; ``home`` (3,) [m] is the mean position, or (6,) the position and the
+    Bryan angles [rad] the angles oscillate about (default: the home pose of ``params``,
+    ``home.position`` and ``home.orientation``); ``leg_limits`` (min, max)
     [m] with ``margin`` [m] inside them; ``joint_limits`` (max base, max platform joint angle)
     [rad] or None; ``max_condition`` bounds the conditioning of the inverse Jacobian. ``dofs``
     selects the moving DOF (the others stay at home; a poor excitation for tests). ``seed`` draws
@@ -176,6 +180,8 @@ def multisine_excitation(
     breaks a limit (no scale works).
     The trajectory is sampled at ``t = k / rate``, k = 0 .. N-1, ``N = round(duration rate)``.
     """
+    if home is None:
+        home = np.concatenate([params.home_position, params.home_orientation])
     if not (duration > 0 and rate > 0 and period > 0 and harmonics >= 1):
         raise ValueError('duration, rate, period and harmonics must be positive')
     amplitudes = np.asarray(amplitudes, dtype=float)
