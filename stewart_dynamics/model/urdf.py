@@ -39,7 +39,7 @@ import numpy as np
 
 from stewart_dynamics.model.drive import transmission_ratio
 from stewart_dynamics.model.kinematics import (
-    bryan_to_quaternion,
+    bryan_quaternions,
     inverse_kinematics,
     leg_frames,
     normalize_quaternions,
@@ -197,7 +197,7 @@ def robot_description(
     home = robot_joint_positions(
         params,
         params.home_position[None],
-        bryan_to_quaternion(params.home_orientation)[None],
+        bryan_quaternions(*params.home_orientation)[None],
     )[0]
     out = [
         '<?xml version="1.0"?>\n',

@@ -26,7 +26,7 @@ from stewart_dynamics.feedforward.config import (
     PARAMETERS_BY_NAME,
     unknown_overrides,
 )
-from stewart_dynamics.model.kinematics import bryan_to_quaternion
+from stewart_dynamics.model.kinematics import bryan_quaternions
 from stewart_dynamics.model.param_files import section_keys
 from stewart_dynamics.model.parameters import NODE_NAME
 
@@ -128,7 +128,7 @@ def machine_report(
     a = np.asarray(params.home_orientation if angles is None else angles, dtype=float)
     z = np.zeros((1, 3))
     try:
-        r = config.model.inverse_dynamics(p[None], bryan_to_quaternion(a)[None], z, z, z, z)
+        r = config.model.inverse_dynamics(p[None], bryan_quaternions(*a)[None], z, z, z, z)
     except ValueError as exc:
         raise ToolError(f'the model refuses the pose: {exc}') from None
     lengths, phi_b, phi_p = r.lengths[0], r.base_joint_angles[0], r.platform_joint_angles[0]

@@ -15,7 +15,7 @@ from typing import Sequence
 import numpy as np
 
 from stewart_dynamics.model.kinematics import (
-    bryan_to_quaternion,
+    bryan_quaternions,
     inverse_kinematics,
     leg_frames,
     quaternion_to_rotation,
@@ -45,7 +45,7 @@ def draw_machine(
     import matplotlib.pyplot as plt
 
     p = np.asarray(position, dtype=float)
-    R = quaternion_to_rotation(bryan_to_quaternion(np.asarray(angles, dtype=float)))
+    R = quaternion_to_rotation(bryan_quaternions(*np.asarray(angles, dtype=float)))
     r_b, lengths, n = inverse_kinematics(params.base_anchors, params.platform_anchors, p[None],
                                          R[None])
     R_bi = leg_frames(n)[0][0]

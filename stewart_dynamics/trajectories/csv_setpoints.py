@@ -25,7 +25,7 @@ import numpy as np
 
 from stewart_dynamics.feedforward.setpoints import SetpointBatch
 from stewart_dynamics.model.forward_kinematics import quaternion_multiply
-from stewart_dynamics.model.kinematics import bryan_to_quaternion, normalize_quaternions
+from stewart_dynamics.model.kinematics import bryan_quaternions, normalize_quaternions
 
 __all__ = ['read_csv_setpoints', 'derived_angular_velocity']
 
@@ -95,7 +95,7 @@ def read_csv_setpoints(
     if all(n in index for n in ('qx', 'qy', 'qz', 'qw')):
         q = normalize_quaternions(cols(['qx', 'qy', 'qz', 'qw']))
     elif all(n in index for n in ('alpha', 'beta', 'gamma')):
-        q = bryan_to_quaternion(cols(['alpha', 'beta', 'gamma']))
+        q = bryan_quaternions(*cols(['alpha', 'beta', 'gamma']).T)
     else:
         raise ValueError(f'{path}: an orientation is needed: qx, qy, qz, qw or alpha, beta, gamma')
     given: Dict[str, np.ndarray] = {

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from stewart_dynamics.model.kinematics import (
-    bryan_to_quaternion,
+    bryan_quaternions,
     quaternion_to_rotation,
     rotation_to_bryan,
 )
@@ -28,7 +28,7 @@ def _rz(a):
 
 def test_bryan_quaternion_is_rx_ry_rz_and_inverts():
     angles = np.random.default_rng(19).uniform(-1.5, 1.5, (200, 3))
-    R = quaternion_to_rotation(bryan_to_quaternion(angles))
+    R = quaternion_to_rotation(bryan_quaternions(*angles.T))
     for k in range(0, 200, 37):
         a, b, c = angles[k]
         np.testing.assert_allclose(R[k], _rx(a) @ _ry(b) @ _rz(c), rtol=0, atol=1e-14)

@@ -16,7 +16,7 @@ import pytest
 
 from stewart_dynamics.model.dynamics import _platform_com_and_inertia, piston_inertia
 from stewart_dynamics.model.kinematics import (
-    bryan_to_quaternion,
+    bryan_quaternions,
     inverse_kinematics,
     leg_frames,
     quaternion_to_rotation,
@@ -65,7 +65,7 @@ def _urdf(params):
 def _poses(params, n=7):
     rng = np.random.default_rng(7)
     p = params.home_position + rng.uniform(-0.05, 0.05, (n, 3))
-    q = bryan_to_quaternion(params.home_orientation + rng.uniform(-0.2, 0.2, (n, 3)))
+    q = bryan_quaternions(*(params.home_orientation + rng.uniform(-0.2, 0.2, (n, 3))).T)
     return p, q
 
 

@@ -7,7 +7,7 @@ import pytest
 
 from stewart_dynamics import cli
 from stewart_dynamics.feedforward.param_file import load_config
-from stewart_dynamics.model.kinematics import bryan_to_quaternion
+from stewart_dynamics.model.kinematics import bryan_quaternions
 from stewart_dynamics.offline.replay import replay_bag
 from stewart_dynamics.paths import default_params
 from stewart_dynamics.trajectories.csv_setpoints import (
@@ -66,7 +66,7 @@ def _circle_csv(path: Path, with_rates: bool, quaternion: bool) -> dict:
     ang = np.c_[0.05 * np.sin(w * t), 0 * t, 0 * t]
     cols = {'t': t, 'x': pos[:, 0], 'y': pos[:, 1], 'z': pos[:, 2]}
     if quaternion:
-        q = bryan_to_quaternion(ang)
+        q = bryan_quaternions(*ang.T)
         cols.update(qx=q[:, 0], qy=q[:, 1], qz=q[:, 2], qw=q[:, 3])
     else:
         cols.update(alpha=ang[:, 0], beta=ang[:, 1], gamma=ang[:, 2])
