@@ -29,6 +29,13 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <!-- rclpy.lifecycle (feedforward_lifecycle_node) and its services' types -->
   <exec_depend>lifecycle_msgs</exec_depend>
+  <!-- legs/markers (visualization_msgs/MarkerArray) -->
+  <exec_depend>visualization_msgs</exec_depend>
+  <!-- launch/stewart_view.launch.py: the node, robot_state_publisher and RViz -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>rviz2</exec_depend>
 
   <!-- Python packages (requirements.txt pins the tested versions). Keys from rosdistro's
        rosdep/python.yaml. From the system packages: -->
@@ -53,6 +60,10 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <!-- test/model/test_urdf.py: an independent URDF consumer (pin on PyPI) and urdfdom's
+       check_urdf -->
+  <test_depend>pinocchio</test_depend>
+  <test_depend>liburdfdom-tools</test_depend>
   <!-- test_flake8.py / test_pep257.py, as in the ROS 2 ament_python template -->
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

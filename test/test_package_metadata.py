@@ -45,6 +45,7 @@ ROS_PACKAGES = {
     'rosgraph_msgs',
     'diagnostic_msgs',
     'lifecycle_msgs',
+    'visualization_msgs',
 }
 # requirements.txt distribution -> rosdep key (rosdistro rosdep/python.yaml, checked at commit
 # 8468e88ccd523427f9131e39d2af0938f1c298b2), or None where rosdistro has no key: package.xml must
@@ -64,13 +65,14 @@ REQUIREMENT_KEYS = {
 # distribution without a key -> the key of the package that depends on it
 BROUGHT_BY = {'llvmlite': 'python3-numba', 'mcap': 'mcap-ros2-support'}
 # import name -> requirements.txt distribution, where they differ
-MODULE_DISTRIBUTIONS = {'yaml': 'pyyaml', 'mcap_ros2': 'mcap-ros2-support', 'pinocchio': 'pin'}
+MODULE_DISTRIBUTIONS = {'yaml': 'pyyaml', 'mcap_ros2': 'mcap-ros2-support'}
 # build and test tooling imported by the tests: import name -> rosdep key
 TOOLING_KEYS = {
     'pytest': 'python3-pytest',
     'setuptools': 'python3-setuptools',
     'ament_flake8': 'ament_flake8',
     'ament_pep257': 'ament_pep257',
+    'pinocchio': 'pinocchio',  # pin on PyPI (requirements-dev.txt), ros-jazzy-pinocchio on apt
 }
 CONSOLE_SCRIPTS = {
     'feedforward_node': 'stewart_dynamics.node.node:main',

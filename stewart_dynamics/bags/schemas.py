@@ -15,7 +15,7 @@ from typing import Dict, List, Sequence
 
 from stewart_dynamics.feedforward import topics
 
-__all__ = ['MSGDEFS', 'TYPE_HASHES', 'OFFERED_QOS']
+__all__ = ['MSGDEFS', 'TYPE_HASHES', 'OFFERED_QOS', 'message_definition']
 
 _SEP = '=' * 80 + '\n'
 
@@ -132,3 +132,21 @@ OFFERED_QOS: List[dict] = [
         'avoid_ros_namespace_conventions': False,
     }
 ]
+
+
+def message_definition(msgtype: str) -> tuple[str, str]:
+    """
+    Return ``(schema text, RIHS01 hash)`` of ``msgtype``: :data:`MSGDEFS`, else rosbags' store.
+
+    The fallback serves the types the robot-state outputs write (``visualization_msgs/msg/
+    MarkerArray``, ``std_msgs/msg/String``), whose definitions rosbags holds; raises KeyError for
+    a type neither knows.
+    """
+    if msgtype in MSGDEFS:
+        return MSGDEFS[msgtype], TYPE_HASHES[msgtype]
+    from rosbags.typesys import get_typestore, Stores
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    if msgtype not in store.fielddefs:
+        raise KeyError(msgtype)
+    return store.generate_msgdef(msgtype, ros_version=2)[0], store.hash_rihs01(msgtype)

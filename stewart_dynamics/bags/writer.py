@@ -20,7 +20,7 @@ from typing import Any, Dict, Iterable, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from stewart_dynamics.bags.container import BagError, PathLike
-from stewart_dynamics.bags.schemas import MSGDEFS, OFFERED_QOS, TYPE_HASHES
+from stewart_dynamics.bags.schemas import message_definition, OFFERED_QOS
 
 __all__ = ['BagWriter', 'write_bag']
 
@@ -29,7 +29,8 @@ class BagWriter:
     """
     Write a bag atomically: a rosbag2 directory, or a bare MCAP file if ``path`` ends in ``.mcap``.
 
-    ``topics`` maps absolute topic names to ROS 2 types (keys of :data:`MSGDEFS`); every topic gets
+    ``topics`` maps absolute topic names to ROS 2 types (:data:`MSGDEFS`, or
+    any type of rosbags' Jazzy store); every topic gets
     a channel and a metadata.yaml entry even if no message is written to it. Use as a context
     manager: on a clean exit the temporary output is renamed to ``path`` (replacing an existing bag
     there), on an exception it is deleted. Messages are dicts (or objects) with the message's
@@ -51,10 +52,14 @@ class BagWriter:
         parent = self.path.parent if str(self.path.parent) else Path('.')
         if not parent.is_dir():
             raise BagError(f'{self.path}: output directory {parent} does not exist')
-        unknown = [t for t in topics.values() if t not in MSGDEFS]
-        if unknown:
-            raise ValueError(f'no message definition for {unknown}')
+        definitions = {}
+        for msgtype in topics.values():
+            try:
+                definitions[msgtype] = message_definition(msgtype)
+            except KeyError:
+                raise ValueError(f'no message definition for {msgtype}') from None
         self.topics = dict(topics)
+        self._hashes = {t: d[1] for t, d in definitions.items()}
         self._tmp = Path(tempfile.mkdtemp(prefix=f'.{self.path.name}.', suffix='.tmp', dir=parent))
         try:
             umask = os.umask(0)
@@ -78,17 +83,18 @@ class BagWriter:
         schema_ids: Dict[str, int] = {}
         for topic, msgtype in self.topics.items():
             if msgtype not in schema_ids:
+                text = definitions[msgtype][0]
                 schema_ids[msgtype] = self._writer.register_schema(
-                    msgtype, 'ros2msg', MSGDEFS[msgtype].encode()
+                    msgtype, 'ros2msg', text.encode()
                 )
-                self._encoders[msgtype] = serialize_dynamic(msgtype, MSGDEFS[msgtype])[msgtype]
+                self._encoders[msgtype] = serialize_dynamic(msgtype, text)[msgtype]
             self._channels[topic] = self._writer.register_channel(
                 topic=topic,
                 message_encoding='cdr',
                 schema_id=schema_ids[msgtype],
                 metadata={
                     'offered_qos_profiles': qos_text,
-                    'topic_type_hash': TYPE_HASHES[msgtype],
+                    'topic_type_hash': definitions[msgtype][1],
                 },
             )
         self._counts = {t: 0 for t in self.topics}
@@ -182,7 +188,7 @@ class BagWriter:
                             'type': ty,
                             'serialization_format': 'cdr',
                             'offered_qos_profiles': copy.deepcopy(OFFERED_QOS),
-                            'type_description_hash': TYPE_HASHES[ty],
+                            'type_description_hash': self._hashes[ty],
                         },
                         'message_count': self._counts[t],
                     }

@@ -43,6 +43,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         'torque [N m], names actuator.joint_names)',
     )
     r.add_argument(
+        '--robot-state',
+        action='store_true',
+        help='also write NS/setpoint/joint_states (every URDF joint), NS/legs/markers and the '
+        'URDF on NS/robot_description (std_msgs/String), to watch the bag in Foxglove or RViz '
+        '(docs/visualization.md); outputs.setpoint_joint_states and outputs.markers of --params '
+        'turn on the first two as well',
+    )
+    r.add_argument(
         '--json',
         action='store_true',
         help='print the counts and the sizing report as one JSON object on stdout (SI units, '
@@ -65,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
         namespace=args.namespace,
         keep_outputs=False,
         motor_feedforward=args.motor_feedforward,
+        robot_state=args.robot_state,
     )
     for warning in summary.warnings:
         print(f'{PROG} replay: warning: {warning}', file=sys.stderr)

@@ -6,13 +6,9 @@ import argparse
 import sys
 
 from stewart_dynamics.cli.common import add_params_option, positive
+from stewart_dynamics.model.urdf import DEFAULT_MAX_FORCE, DEFAULT_MAX_RATE
 
-__all__ = ['add_parser', 'run', 'DEFAULT_MAX_FORCE', 'DEFAULT_MAX_RATE']
-
-#: Effort [N] and velocity [m/s] limits of the prismatic joints when not given: URDF requires
-#: them and no parameter of the model gives them; replace them with the actuator's data.
-DEFAULT_MAX_FORCE = 1000.0
-DEFAULT_MAX_RATE = 0.5
+__all__ = ['add_parser', 'run']
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

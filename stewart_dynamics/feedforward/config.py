@@ -43,6 +43,8 @@ DEFAULT_SYNC_QUEUE_SIZE = 100
 DEFAULT_SYNC_TIMEOUT_S = 0.5
 DEFAULT_SETPOINT_QOS_DEPTH = 1000
 DEFAULT_SYNC_RESTART_THRESHOLD_S = 1.0
+DEFAULT_MARKER_RATE_HZ = 10.0
+DEFAULT_MARKER_FORCE_SCALE_N = 100.0
 
 #: The node's own parameters (synchroniser, QoS, output switches).
 NODE_PARAMETER_SPECS: Tuple[ParameterSpec, ...] = (
@@ -117,6 +119,44 @@ NODE_PARAMETER_SPECS: Tuple[ParameterSpec, ...] = (
         'Publish motors/current_command (std_msgs/Float64MultiArray, the six motor currents '
         'tau / torque_constant [A]).',
     ),
+    ParameterSpec(
+        'outputs.setpoint_joint_states',
+        'bool',
+        False,
+        'Publish setpoint/joint_states (sensor_msgs/JointState, the stamp of legs/feedforward, '
+        'frame base_frame): the position of every movable joint of the URDF '
+        '(stewart-dynamics urdf) at each answered setpoint: the six virtual platform joints '
+        '(C in R_b [m], Bryan angles [rad]), per leg the U angles beta_i, gamma_i [rad] and the '
+        'leg length l_i [m]; for robot_state_publisher.',
+    ),
+    ParameterSpec(
+        'outputs.markers',
+        'bool',
+        False,
+        'Publish legs/markers (visualization_msgs/MarkerArray in base_frame): each leg from A_i '
+        'to B_i coloured by its force against markers.force_scale, its joints by the margin to '
+        'the nearest limit, its force as text; a refused setpoint drawn grey with its reason. At '
+        'most markers.rate arrays per second of setpoint time.',
+    ),
+    ParameterSpec(
+        'markers.rate',
+        'double',
+        DEFAULT_MARKER_RATE_HZ,
+        'Largest rate of legs/markers [Hz], counted in setpoint stamps: a setpoint less than '
+        '1 / rate after the last one drawn is not drawn.',
+        min_value=0.0,
+        max_value=1000.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'markers.force_scale',
+        'double',
+        DEFAULT_MARKER_FORCE_SCALE_N,
+        'Leg force |Gamma_i| [N] drawn fully red in legs/markers (0 N green); e.g. the peak '
+        'force of the drive.',
+        min_value=0.0,
+        exclusive_min=True,
+    ),
 )
 
 #: Every parameter the node declares, each name once.
@@ -158,8 +198,9 @@ class FeedforwardConfig:
     ``params`` / ``model``: the core; ``limits``: output checks; ``sync_capacity`` [-],
     ``sync_timeout_ns`` [ns], ``restart_threshold_ns`` [ns]; ``publish_joint_state``,
     ``publish_effort_command``, ``publish_motor_feedforward``, ``publish_motor_effort_command``,
-    ``publish_motor_current_command``: output switches; ``setpoint_qos_depth`` [messages]. Never
-    half-applied.
+    ``publish_motor_current_command``, ``publish_setpoint_joint_states``, ``publish_markers``:
+    output switches; ``setpoint_qos_depth`` [messages]; ``marker_rate`` [Hz] and
+    ``marker_force_scale`` [N] of legs/markers. Never half-applied.
     """
 
     values: Dict[str, Any]
@@ -175,6 +216,10 @@ class FeedforwardConfig:
     publish_motor_effort_command: bool
     publish_motor_current_command: bool
     setpoint_qos_depth: int
+    publish_setpoint_joint_states: bool = False
+    publish_markers: bool = False
+    marker_rate: float = DEFAULT_MARKER_RATE_HZ
+    marker_force_scale: float = DEFAULT_MARKER_FORCE_SCALE_N
 
     @classmethod
     def from_values(
@@ -219,6 +264,10 @@ class FeedforwardConfig:
             publish_motor_effort_command=node['outputs.motor_effort_command'],
             publish_motor_current_command=node['outputs.motor_current_command'],
             setpoint_qos_depth=node['qos.setpoint_depth'],
+            publish_setpoint_joint_states=node['outputs.setpoint_joint_states'],
+            publish_markers=node['outputs.markers'],
+            marker_rate=node['markers.rate'],
+            marker_force_scale=node['markers.force_scale'],
         )
 
 

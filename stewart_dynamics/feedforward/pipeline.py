@@ -78,11 +78,19 @@ class Outputs:
 
     ``stamps`` (M,) int64 [ns]; ``result``: the model's :class:`InverseDynamicsResult` for those M
     setpoints (``lengths``, ``rates``, ``accelerations``, ``forces`` (M, 6) legs 1..6 [m, m/s,
-    m/s^2, N], ``condition`` (M,)).
+    m/s^2, N], ``condition`` (M,)); ``values`` (M, 19) the setpoints themselves (R_b, SI, the
+    columns of :data:`~stewart_dynamics.feedforward.setpoints.LAYOUT`, quaternion normalised).
+    ``refused_stamps`` (K,), ``refused_values`` (K, 19) and ``refused_reasons`` (K,) the setpoints
+    the output checks refused (their pose is valid: the robot-state outputs draw them).
     """
 
     stamps: np.ndarray
     result: Optional[InverseDynamicsResult]
+    values: Optional[np.ndarray] = None
+    refused_stamps: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.zeros(0, dtype=np.int64))
+    refused_values: Optional[np.ndarray] = None
+    refused_reasons: Tuple[str, ...] = ()
 
     def __len__(self) -> int:
         return int(self.stamps.shape[0])
@@ -323,8 +331,12 @@ class FeedforwardPipeline:
             cfg.limits,
         )
         published = self._indices_kept(stamps_[keep], rejected)
+        refused = {}
         if len(published) != len(keep):
             result = take_rows(result, published)
+            out = [keep[k] for k, r in enumerate(rejected) if r is not None]
+            refused = {'refused_stamps': stamps_[out], 'refused_values': values[out],
+                       'refused_reasons': tuple(r.reason for r in rejected if r is not None)}
             keep = [keep[k] for k in published]
         self.statistics.record_published(
             compute_ns,
@@ -335,7 +347,7 @@ class FeedforwardPipeline:
             result.motor_torques,
             result.motor_velocities,
         )
-        return Outputs(stamps_[keep], result)
+        return Outputs(stamps_[keep], result, values[keep], **refused)
 
     def take_refusals(self) -> List[Refusal]:
         """Return the refusals and drops since the last call (oldest first) and forget them."""

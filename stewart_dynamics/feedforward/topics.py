@@ -24,6 +24,10 @@ __all__ = [
     'MOTOR_FEEDFORWARD',
     'MOTOR_EFFORT_COMMAND',
     'MOTOR_CURRENT_COMMAND',
+    'SETPOINT_JOINT_STATES',
+    'MARKERS',
+    'ROBOT_DESCRIPTION',
+    'ROBOT_STATE_OUTPUTS',
     'DIAGNOSTICS',
     'SETPOINT_PARTS',
     'INPUTS',
@@ -61,6 +65,11 @@ EFFORT_COMMAND = Topic('legs/effort_command', 'std_msgs/msg/Float64MultiArray', 
 MOTOR_FEEDFORWARD = Topic('motors/feedforward', 'sensor_msgs/msg/JointState', 'out')
 MOTOR_EFFORT_COMMAND = Topic('motors/effort_command', 'std_msgs/msg/Float64MultiArray', 'out')
 MOTOR_CURRENT_COMMAND = Topic('motors/current_command', 'std_msgs/msg/Float64MultiArray', 'out')
+#: The robot state (issue 19): every URDF joint at each answered setpoint, the legs as markers,
+#: and the URDF itself (in bags; live, robot_state_publisher publishes it).
+SETPOINT_JOINT_STATES = Topic('setpoint/joint_states', 'sensor_msgs/msg/JointState', 'out')
+MARKERS = Topic('legs/markers', 'visualization_msgs/msg/MarkerArray', 'out')
+ROBOT_DESCRIPTION = Topic('robot_description', 'std_msgs/msg/String', 'out')
 #: Absolute by convention (every node publishes on the one /diagnostics).
 DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'out')
 
@@ -90,6 +99,8 @@ MOTOR_OUTPUTS: Tuple[Topic, ...] = (
     MOTOR_EFFORT_COMMAND,
     MOTOR_CURRENT_COMMAND,
 )
+#: The robot-state outputs, behind ``outputs.setpoint_joint_states`` and ``outputs.markers``.
+ROBOT_STATE_OUTPUTS: Tuple[Topic, ...] = (SETPOINT_JOINT_STATES, MARKERS)
 
 
 def normalize_namespace(namespace: str) -> str:

@@ -55,8 +55,14 @@ __all__ = [
     'robot_joint_positions',
     'u_joint_limits',
     'robot_description',
+    'DEFAULT_MAX_FORCE',
+    'DEFAULT_MAX_RATE',
 ]
 
+#: Effort [N] and velocity [m/s] limits of the leg joints when not given: URDF requires them and
+#: no parameter of the model gives them; replace them with the actuator's data.
+DEFAULT_MAX_FORCE = 1000.0
+DEFAULT_MAX_RATE = 0.5
 #: Suffixes of the six virtual joints from the base to the platform, in chain order.
 PLATFORM_AXES = ('x', 'y', 'z', 'alpha', 'beta', 'gamma')
 
@@ -171,8 +177,8 @@ def robot_description(
     params: PlatformParameters,
     leg_length_limits: Sequence[float],
     base_max_angle: float,
-    max_force: float,
-    max_rate: float,
+    max_force: float = DEFAULT_MAX_FORCE,
+    max_rate: float = DEFAULT_MAX_RATE,
     robot_name: str = 'stewart_platform',
 ) -> str:
     """

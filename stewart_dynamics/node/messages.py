@@ -19,8 +19,9 @@ Frames and units: every setpoint is in the base frame R_b, SI units, quaternions
 from __future__ import annotations
 
 import array
+import importlib
 from types import SimpleNamespace
-from typing import Iterable, Iterator, Sequence, Tuple, Union
+from typing import Any, Iterable, Iterator, Sequence, Tuple, Union
 
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -37,14 +38,17 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from stewart_dynamics.feedforward import stamps
+from stewart_dynamics.feedforward.markers import fill_marker_array, LegMarkerBuilder
 from stewart_dynamics.feedforward.setpoints import Setpoint
 from stewart_dynamics.model.model import InverseDynamicsResult
+from stewart_dynamics.model.urdf import robot_joint_names, robot_joint_positions
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 __all__ = [
     'ns_to_stamp',
     'ns_to_duration',
     'OutputMessages',
+    'ros_message',
     'joint_state',
     'effort_command',
     'diagnostic_array',
@@ -95,6 +99,18 @@ def _fill_joint_states(
         yield msg
 
 
+_CLASSES: dict = {}
+
+
+def ros_message(typename: str) -> Any:
+    """Return a new default rclpy message of ``typename`` (``'visualization_msgs/msg/Marker'``)."""
+    cls = _CLASSES.get(typename)
+    if cls is None:
+        package, _, name = typename.split('/')
+        cls = _CLASSES[typename] = getattr(importlib.import_module(f'{package}.msg'), name)
+    return cls()
+
+
 class OutputMessages:
     """
     The output messages of the node, filled for each row of a batch of model results.
@@ -104,7 +120,8 @@ class OutputMessages:
     motors 1..6). Each method yields one message per row: the SAME message object each time,
     refilled (publish it before taking the next one; rclpy serialises it in ``publish``). Only the
     stamp and the values change per row; each array is an ``array.array('d')``, one conversion
-    per result array.
+    per result array. ``config`` (a FeedforwardConfig) is needed by the robot-state outputs only
+    (:meth:`robot_joint_states`, :meth:`leg_markers`).
     """
 
     def __init__(
@@ -112,8 +129,17 @@ class OutputMessages:
         frame_id: str,
         names: Sequence[str],
         motor_names: Sequence[str] = tuple(f'motor_{i}' for i in range(1, 7)),
+        config: Any = None,
     ):
         self.frame_id = frame_id
+        self._config = config
+        if config is not None:
+            self._markers = LegMarkerBuilder(
+                config.params, config.limits, config.marker_force_scale, config.marker_rate
+            )
+            self._robot_state = JointState()
+            self._robot_state.header.frame_id = frame_id
+            self._robot_state.name = robot_joint_names(config.params)
         self.names = list(names)
         self.motor_names = list(motor_names)
         self._joint_state = JointState()
@@ -142,6 +168,24 @@ class OutputMessages:
         return _fill_joint_states(
             self._joint_state, stamps_ns, result.lengths, result.rates, result.forces
         )
+
+    def robot_joint_states(self, outputs: Any) -> Iterator[JointState]:
+        """
+        Yield setpoint/joint_states for each answered setpoint of ``outputs`` (its stamp).
+
+        ``name`` every movable URDF joint (:func:`~stewart_dynamics.model.urdf.robot_joint_names`),
+        ``position`` their values at the setpoint pose (m and rad), no velocity or effort.
+        """
+        values = outputs.values
+        positions = robot_joint_positions(self._config.params, values[:, 0:3], values[:, 3:7])
+        empty = np.zeros((len(outputs), 0))
+        return _fill_joint_states(self._robot_state, outputs.stamps, positions, empty, empty)
+
+    def leg_markers(self, outputs: Any) -> Iterator[Any]:
+        """Yield legs/markers (MarkerArray) of the setpoints of ``outputs`` due at markers.rate."""
+        for drawing in self._markers.build(outputs):
+            yield fill_marker_array(ros_message, self.frame_id, drawing,
+                                    ns_to_stamp(drawing.stamp_ns))
 
     def effort_commands(self, result: InverseDynamicsResult) -> Iterator[Float64MultiArray]:
         """

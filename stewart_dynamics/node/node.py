@@ -63,6 +63,7 @@ from stewart_dynamics.node.parameters import (
 )
 from stewart_dynamics.node.runner import run_node
 from trajectory_msgs.msg import MultiDOFJointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 __all__ = ['FeedforwardNode', 'StartupError', 'main', 'run_feedforward_node']
 
@@ -141,6 +142,7 @@ class FeedforwardNode(Node):
             config.params.base_frame,
             config.params.joint_names,
             config.params.actuator_joint_names,
+            config=config,
         )
         self._staged: Optional[FeedforwardConfig] = None
         self._warn = ThrottledWarnings(self._log.warning, int(WARN_THROTTLE_S * stamps.NS_PER_S))
@@ -192,6 +194,13 @@ class FeedforwardNode(Node):
                 qos,
                 event_callbacks=pub_events,
             ),
+            # the robot state (docs/visualization.md), published only while switched on
+            self.create_publisher(
+                JointState, topics.SETPOINT_JOINT_STATES.name, qos, event_callbacks=pub_events
+            ),
+            self.create_publisher(
+                MarkerArray, topics.MARKERS.name, qos, event_callbacks=pub_events
+            ),
         ]
         (
             self._joint_state_pub,
@@ -200,6 +209,8 @@ class FeedforwardNode(Node):
             self._motor_state_pub,
             self._motor_effort_pub,
             self._motor_current_pub,
+            self._robot_state_pub,
+            self._markers_pub,
         ) = publishers
         #: The switched outputs: (publisher attribute, its ``outputs.NAME`` switch, its messages).
         self._switched = (
@@ -213,6 +224,9 @@ class FeedforwardNode(Node):
              lambda o: self._outputs.motor_effort_commands(o.result)),
             ('_motor_current_pub', 'motor_current_command',
              lambda o: self._outputs.motor_current_commands(o.result)),
+            ('_robot_state_pub', 'setpoint_joint_states',
+             lambda o: self._outputs.robot_joint_states(o)),
+            ('_markers_pub', 'markers', lambda o: self._outputs.leg_markers(o)),
         )
         subscriptions = [
             self.create_subscription(
@@ -375,6 +389,7 @@ class FeedforwardNode(Node):
             staged.params.base_frame,
             staged.params.joint_names,
             staged.params.actuator_joint_names,
+            config=staged,
         )
         self._statistics.parameter_updates += 1
         self._warn_once(staged.params.warnings)
@@ -570,7 +585,7 @@ class FeedforwardNode(Node):
     # ---------------------------------------------------------------------------------------
     def _publish(self, out: Outputs) -> None:
         """Publish every row of ``out``; record the latency; log the refusals of the callback."""
-        if len(out):
+        if len(out) or len(out.refused_stamps):  # refused ones: drawn by legs/markers
             cfg = self._pipeline.config
             for attr, name, messages_of in self._switched:
                 if getattr(cfg, f'publish_{name}'):

@@ -277,6 +277,7 @@ def replay_bag(
     namespace: str = '',
     stream: Optional[TextIO] = None,
     motor_feedforward: bool = False,
+    robot_state: bool = False,
     keep_outputs: bool = True,
     chunk_records: int = 10_000,
 ) -> ReplaySummary:
@@ -290,7 +291,9 @@ def replay_bag(
     (``NS/legs/feedforward``: JointState, header.stamp = setpoint stamp, frame_id =
     ``base_frame``, names = ``joint_names``; ``NS/legs/effort_command``: the six forces), log time
     = setpoint stamp, as the node's ``outputs.*`` switches select; ``motor_feedforward=True`` also
-    writes ``NS/motors/feedforward`` (:class:`~stewart_dynamics.offline.output.OutputWriter`).
+    writes ``NS/motors/feedforward``, ``robot_state=True`` the robot state
+    (``NS/setpoint/joint_states``, ``NS/legs/markers``, ``NS/robot_description``; also each by its
+    ``outputs.*`` switch) (:class:`~stewart_dynamics.offline.output.OutputWriter`).
     ``output=None`` writes nothing; an output that is the input, inside it or containing it is
     refused before anything is read
     (:class:`~stewart_dynamics.paths.OutputPathError`). ``keep_outputs``: keep the
@@ -316,7 +319,7 @@ def replay_bag(
         writer = sink = None
         if output is not None:
             names = bags.topic_map(topics.OUTPUTS, ns)
-            sink = OutputWriter(None, config, ns, motor_feedforward)
+            sink = OutputWriter(None, config, ns, motor_feedforward, robot_state)
             names.update({name: t.type for name, t in sink.topics})
             writer = sink.writer = bags.BagWriter(output, names)
         collect = OutputCollector(sink, keep_outputs)

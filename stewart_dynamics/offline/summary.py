@@ -195,6 +195,8 @@ class OutputCollector:
     def __call__(self, outputs: Outputs) -> None:
         """Account for (and pass on) the outputs of one ``compute()``."""
         if not len(outputs):
+            if self.sink is not None and len(outputs.refused_stamps):
+                self.sink(outputs)  # refused setpoints only: the markers draw them
             return
         r = outputs.result
         self.published += len(outputs)

@@ -260,7 +260,7 @@ def test_the_node_counts_polled_losses_in_its_diagnostics():
     node = None
     try:
         node = FeedforwardNode(context=context, namespace=f'{NAMESPACE}_events')
-        assert node._events.size == 4 * 3 + 6 * 2  # every endpoint's events: 4 readers, 6 writers
+        assert node._events.size == 4 * 3 + 8 * 2  # every endpoint's events: 4 readers, 8 writers
         node._events.destroy()
         logged = []
         node._log = SimpleNamespace(warning=logged.append)

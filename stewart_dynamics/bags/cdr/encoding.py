@@ -29,6 +29,8 @@ __all__ = [
     'encode_joint_state',
     'encode_float64_multi_array',
     'encode_multidof_joint_trajectory',
+    'new_message',
+    'encode_messages',
 ]
 
 
@@ -400,3 +402,52 @@ def encode(batch: Any) -> list[bytes]:
     if isinstance(batch, MultiDOFJointTrajectoryBatch):
         return _encode_trajectory(batch)
     raise TypeError(f'cannot encode {type(batch).__name__}')
+
+
+# ------------------------------------------------------- the fallback: any type, one at a time
+
+_BASE_DEFAULTS = {'string': '', 'bool': False, 'float32': 0.0, 'float64': 0.0}
+
+
+def _default(node: Any) -> Any:
+    kind, spec = node
+    ts = _typestore()
+    if kind.name == 'BASE':
+        name = spec[0]
+        return _BASE_DEFAULTS.get(name, 0)
+    if kind.name == 'NAME':
+        return new_message(spec)
+    if kind.name == 'SEQUENCE':
+        inner = spec[0]
+        if inner[0].name == 'BASE' and inner[1][0] not in ('string', 'bool'):
+            return np.zeros(0, dtype=ts.types.get(inner[1][0], inner[1][0]))
+        return []
+    # ARRAY: a fixed-length array
+    inner, length = spec
+    if inner[0].name == 'BASE' and inner[1][0] not in ('string', 'bool'):
+        return np.zeros(length, dtype=inner[1][0])
+    return [_default(inner) for _ in range(length)]
+
+
+def new_message(msgtype: str) -> Any:
+    """
+    Return a rosbags message object of ``msgtype`` with every field at its default.
+
+    Numbers 0, strings empty, sequences empty (NumPy arrays for numbers, as rosbags holds them),
+    nested messages default-valued; the fields are then set by attribute, as on rclpy messages.
+    """
+    ts = _typestore()
+    _, fields = ts.fielddefs[msgtype]
+    return ts.types[msgtype](**{name: _default(node) for name, node in fields})
+
+
+def encode_messages(msgtype: str, messages: Any) -> list[bytes]:
+    """
+    Encode message objects of any type (e.g. from :func:`new_message`) with rosbags, one by one.
+
+    The fallback of this codec for the types it has no vectorised layout for
+    (``visualization_msgs/msg/MarkerArray``, ``std_msgs/msg/String``); canonical CDR as rosbags
+    writes it.
+    """
+    ts = _typestore()
+    return [bytes(ts.serialize_cdr(m, msgtype, little_endian=True)) for m in messages]
