@@ -36,6 +36,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
         ('share/' + package_name + '/launch', sorted(glob('launch/*.launch.py'))),
+        ('share/' + package_name + '/rviz', sorted(glob('rviz/*.rviz'))),
     ]
     + _bag_data_files(),
     install_requires=['setuptools', 'numpy', 'pyyaml'],

@@ -342,7 +342,44 @@ def _launch_constants():
 def test_launch_file_is_installed(monkeypatch):
     kwargs = _run_setup_capture(monkeypatch, ROOT)
     data = dict(kwargs['data_files'])
-    assert data['share/%s/launch' % PKG] == ['launch/stewart_feedforward.launch.py']
+    assert data['share/%s/launch' % PKG] == [
+        'launch/stewart_feedforward.launch.py', 'launch/stewart_view.launch.py']
+    assert data['share/%s/rviz' % PKG] == ['rviz/stewart_view.rviz']
+
+
+def test_view_launch_file_names_installed_files(monkeypatch):
+    """launch/stewart_view.launch.py parses and names what the package installs."""
+    import yaml
+
+    path = os.path.join(ROOT, 'launch', 'stewart_view.launch.py')
+    tree = ast.parse(open(path).read())
+    consts = {
+        t.id: n.value.value
+        for n in tree.body
+        if isinstance(n, ast.Assign) and isinstance(n.value, ast.Constant)
+        for t in n.targets
+    }
+    assert consts['PACKAGE'] == PKG and consts['NODE_NAME'] == 'stewart_feedforward'
+    assert {consts['PLAIN_EXECUTABLE'], consts['URDF_EXECUTABLE']} <= set(CONSOLE_SCRIPTS)
+    data = dict(_run_setup_capture(monkeypatch, ROOT)['data_files'])
+    assert 'config/' + consts['PARAMS_FILE'] in data['share/%s/config' % PKG]
+    assert 'rviz/' + consts['RVIZ_CONFIG'] in data['share/%s/rviz' % PKG]
+    rviz = yaml.safe_load(open(os.path.join(ROOT, 'rviz', consts['RVIZ_CONFIG'])))
+    displays = {d['Class']: d for d in rviz['Visualization Manager']['Displays']}
+    assert displays['rviz_default_plugins/MarkerArray']['Topic']['Value'] == 'legs/markers'
+    assert rviz['Visualization Manager']['Global Options']['Fixed Frame'] == 'stewart_base'
+    declared = {
+        n.args[0].value
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call) and getattr(n.func, 'id', None) == 'DeclareLaunchArgument'
+    }
+    assert declared == {'namespace', 'params_file', 'use_sim_time', 'frame_prefix', 'rviz'}
+    text = open(path).read()
+    # robot_state_publisher draws the node's setpoint/joint_states with the generated URDF
+    assert "('joint_states', 'setpoint/joint_states')" in text
+    assert "' urdf --params '" in text and 'Command(' in text
+    for switch in ('outputs.setpoint_joint_states', 'outputs.markers'):
+        assert f"'{switch}': True" in text
 
 
 def test_launch_file_names_installed_executables_and_parameter_file(monkeypatch):
