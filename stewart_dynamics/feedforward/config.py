@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import array
 from dataclasses import dataclass
-from typing import Any, Callable, Dict, Mapping, Optional, Tuple
+from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Tuple
 
 import numpy as np
 
@@ -34,6 +34,8 @@ __all__ = [
     'FeedforwardConfig',
     'plain_value',
     'parameter_table_markdown',
+    'RCLPY_PARAMETER_PREFIXES',
+    'unknown_overrides',
 ]
 
 #: Defaults of the node-only parameters.
@@ -41,6 +43,8 @@ DEFAULT_SYNC_QUEUE_SIZE = 100
 DEFAULT_SYNC_TIMEOUT_S = 0.5
 DEFAULT_SETPOINT_QOS_DEPTH = 1000
 DEFAULT_SYNC_RESTART_THRESHOLD_S = 1.0
+DEFAULT_MARKER_RATE_HZ = 10.0
+DEFAULT_MARKER_FORCE_SCALE_N = 100.0
 
 #: The node's own parameters (synchroniser, QoS, output switches).
 NODE_PARAMETER_SPECS: Tuple[ParameterSpec, ...] = (
@@ -115,6 +119,44 @@ NODE_PARAMETER_SPECS: Tuple[ParameterSpec, ...] = (
         'Publish motors/current_command (std_msgs/Float64MultiArray, the six motor currents '
         'tau / torque_constant [A]).',
     ),
+    ParameterSpec(
+        'outputs.setpoint_joint_states',
+        'bool',
+        False,
+        'Publish setpoint/joint_states (sensor_msgs/JointState, the stamp of legs/feedforward, '
+        'frame base_frame): the position of every movable joint of the URDF '
+        '(stewart-dynamics urdf) at each answered setpoint: the six virtual platform joints '
+        '(C in R_b [m], Bryan angles [rad]), per leg the U angles beta_i, gamma_i [rad] and the '
+        'leg length l_i [m]; for robot_state_publisher.',
+    ),
+    ParameterSpec(
+        'outputs.markers',
+        'bool',
+        False,
+        'Publish legs/markers (visualization_msgs/MarkerArray in base_frame): each leg from A_i '
+        'to B_i coloured by its force against markers.force_scale, its joints by the margin to '
+        'the nearest limit, its force as text; a refused setpoint drawn grey with its reason. At '
+        'most markers.rate arrays per second of setpoint time.',
+    ),
+    ParameterSpec(
+        'markers.rate',
+        'double',
+        DEFAULT_MARKER_RATE_HZ,
+        'Largest rate of legs/markers [Hz], counted in setpoint stamps: a setpoint less than '
+        '1 / rate after the last one drawn is not drawn.',
+        min_value=0.0,
+        max_value=1000.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'markers.force_scale',
+        'double',
+        DEFAULT_MARKER_FORCE_SCALE_N,
+        'Leg force |Gamma_i| [N] drawn fully red in legs/markers (0 N green); e.g. the peak '
+        'force of the drive.',
+        min_value=0.0,
+        exclusive_min=True,
+    ),
 )
 
 #: Every parameter the node declares, each name once.
@@ -124,6 +166,20 @@ ALL_PARAMETERS: Tuple[ParameterSpec, ...] = (
 PARAMETERS_BY_NAME: Dict[str, ParameterSpec] = {p.name: p for p in ALL_PARAMETERS}
 assert len(PARAMETERS_BY_NAME) == len(ALL_PARAMETERS), 'a parameter name is listed twice'
 _CORE_NAMES = tuple(s.name for s in PARAMETER_SPECS)
+
+
+#: Parameters rclpy declares or handles on every node (not in the table, never unknown).
+RCLPY_PARAMETER_PREFIXES = ('use_sim_time', 'qos_overrides.', 'start_type_description_service')
+
+
+def unknown_overrides(
+    names: Iterable[str], known: Iterable[str] = PARAMETERS_BY_NAME
+) -> List[str]:
+    """Return the sorted ``names`` that are neither ``known`` (the table) nor handled by rclpy."""
+    known = set(known)
+    return sorted(
+        n for n in names if n not in known and not n.startswith(RCLPY_PARAMETER_PREFIXES)
+    )
 
 
 def plain_value(value: Any) -> Any:
@@ -142,8 +198,10 @@ class FeedforwardConfig:
     ``params`` / ``model``: the core; ``limits``: output checks; ``sync_capacity`` [-],
     ``sync_timeout_ns`` [ns], ``restart_threshold_ns`` [ns]; ``publish_joint_state``,
     ``publish_effort_command``, ``publish_motor_feedforward``, ``publish_motor_effort_command``,
-    ``publish_motor_current_command``: output switches; ``setpoint_qos_depth`` [messages]. Never
-    half-applied. :attr:`model_outputs` names the core outputs the switches and checks read.
+    ``publish_motor_current_command``, ``publish_setpoint_joint_states``, ``publish_markers``:
+    output switches; ``setpoint_qos_depth`` [messages]; ``marker_rate`` [Hz] and
+    ``marker_force_scale`` [N] of legs/markers. Never half-applied.
+    :attr:`model_outputs` names the core outputs the switches and checks read.
     """
 
     values: Dict[str, Any]
@@ -159,6 +217,10 @@ class FeedforwardConfig:
     publish_motor_effort_command: bool
     publish_motor_current_command: bool
     setpoint_qos_depth: int
+    publish_setpoint_joint_states: bool = False
+    publish_markers: bool = False
+    marker_rate: float = DEFAULT_MARKER_RATE_HZ
+    marker_force_scale: float = DEFAULT_MARKER_FORCE_SCALE_N
 
     @property
     def model_outputs(self) -> Tuple[str, ...]:
@@ -222,6 +284,10 @@ class FeedforwardConfig:
             publish_motor_effort_command=node['outputs.motor_effort_command'],
             publish_motor_current_command=node['outputs.motor_current_command'],
             setpoint_qos_depth=node['qos.setpoint_depth'],
+            publish_setpoint_joint_states=node['outputs.setpoint_joint_states'],
+            publish_markers=node['outputs.markers'],
+            marker_rate=node['markers.rate'],
+            marker_force_scale=node['markers.force_scale'],
         )
 
 

@@ -39,6 +39,7 @@ __all__ = [
     'quaternion_to_rotation',
     'bryan_quaternions',
     'bryan_angular_motion',
+    'rotation_to_bryan',
     'inverse_kinematics',
     'inverse_jacobian',
     'leg_frames',
@@ -171,6 +172,27 @@ def bryan_angular_motion(angles: np.ndarray, rates: np.ndarray, accelerations: n
         + rates[:, 2:3] * np.cross(w_xy, u_z)
     )
     return omega, domega
+
+
+def rotation_to_bryan(R: np.ndarray) -> np.ndarray:
+    """
+    Eq. (1) inverted: Bryan angles (..., 3) [alpha, beta, gamma] [rad] of ``R`` (..., 3, 3).
+
+    ``R = Rx(alpha) Ry(beta) Rz(gamma)``: ``R_02 = sin(beta)``, ``R_12 = -sin(alpha) cos(beta)``,
+    ``R_22 = cos(alpha) cos(beta)``, ``R_01 = -cos(beta) sin(gamma)``,
+    ``R_00 = cos(beta) cos(gamma)``; beta in [-pi/2, pi/2], alpha and gamma in (-pi, pi]. At
+    ``|beta| = pi/2`` (gimbal lock) only ``alpha + gamma`` or ``alpha - gamma`` is defined and
+    gamma is returned as 0.
+    """
+    R = np.asarray(R, dtype=float)
+    c_b = np.hypot(R[..., 0, 0], R[..., 0, 1])
+    beta = np.arctan2(R[..., 0, 2], c_b)
+    lock = c_b < 1e-12
+    alpha = np.where(
+        lock, np.arctan2(R[..., 2, 1], R[..., 1, 1]), np.arctan2(-R[..., 1, 2], R[..., 2, 2])
+    )
+    gamma = np.where(lock, 0.0, np.arctan2(-R[..., 0, 1], R[..., 0, 0]))
+    return np.stack([alpha, beta, gamma], axis=-1)
 
 
 def inverse_kinematics(A: np.ndarray, b: np.ndarray, p_C: np.ndarray, R: np.ndarray):
