@@ -62,6 +62,8 @@
       coulomb_velocity: 0.001               # [m/s], > 0: tanh smoothing speed of the Coulomb term
       torque_constant: 0.1                  # K_t [N m/A], > 0
       zero_length: 0.829815                 # leg length at motor angle 0 [m] (home pose: 0.829815)
+      motor_signs: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]    # +1: a positive motor angle extends the leg
+      zero_offsets: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # motor angle at l = zero_length [rad]
     # Passive joint limits [rad] (docs/drive.md, "Joint limits"): a setpoint with a U (base) or S
     # (platform) joint angle above its limit is refused (joint_limit). The default geometry reaches
     # at most 40 / 57 deg within a +-0.1 m box and +-15 deg rotations about the home pose.

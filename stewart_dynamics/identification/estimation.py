@@ -378,7 +378,8 @@ def identify_motor_log(
 
     ``motor_positions`` (N, 6) theta_m [rad], ``motor_torques`` (N, 6) tau_m [N m],
     ``motor_velocities`` (N, 6) omega_m [rad/s] or None, motors 1..6, sampled at ``rate`` [Hz].
-    The legs are ``l = zero_length + r theta_m`` with START's drive; measured velocities, when
+    The legs are ``l = zero_length + r s_m (theta_m - theta_0)`` with START's drive (its motor
+    signs and zero offsets); measured velocities, when
     given, are the leg rates ``r omega_m`` of the friction and efficiency-branch terms (the
     kinematics uses the differentiated poses either way); without them the rates are the
     Savitzky-Golay derivatives of the legs. ``hold``: how a torque relates to its stamp
@@ -397,8 +398,12 @@ def identify_motor_log(
         raise ValueError(f'motor_positions and motor_torques must both be (N, 6), got '
                          f'{theta.shape} and {tau.shape}')
     r = drive.transmission_ratio(start.actuator_screw_lead, start.actuator_gear_ratio)
-    states = states_from_lengths(start, start.actuator_zero_length + r * theta, rate,
-                                 window_seconds, polyorder, initial_pose)
+    # The fit works in the leg-extending convention (motor signs +1): a mounted motor's torque
+    # and speed are s_m times it.
+    s_m = start.actuator_motor_signs
+    tau = s_m * tau
+    lengths = drive.leg_lengths(start, theta)
+    states = states_from_lengths(start, lengths, rate, window_seconds, polyorder, initial_pose)
     timings = {'kinematics': time.perf_counter() - t0}
     rows = states.valid & np.isfinite(tau).all(axis=1)
     omega = None
@@ -406,9 +411,9 @@ def identify_motor_log(
         omega = np.asarray(motor_velocities, dtype=float)
         if omega.shape != theta.shape:
             raise ValueError(f'motor_velocities must be {theta.shape}, got {omega.shape}')
+        omega = s_m * omega
         rows &= np.isfinite(omega).all(axis=1)
     h = states.window // 2
-    lengths = start.actuator_zero_length + r * theta
     leg_rates = (r * omega if omega is not None
                  else savgol(lengths, states.window, polyorder, 1, 1.0 / rate))
     basis = exclude = low_speed = rest = None

@@ -54,7 +54,7 @@ SINGULAR_PIVOT_TOL = 1e-14
 
 #: Layout of the packed constant vector (see :func:`pack_constants`).
 _A, _B, _L, _G, _LEG, _PLAT, _TOL, _AXA, _AXC, _DRV = 0, 18, 36, 37, 40, 52, 59, 63, 81, 99
-N_CONSTANTS = 107
+N_CONSTANTS = 119
 
 #: Rows of the output buffer ``out`` (N_OUTPUTS, N, 6), named as the result fields.
 OUTPUT_FIELDS = (
@@ -82,8 +82,8 @@ def pack_constants(
     A (18), b (18), L_char, g (3), leg = [m1, c1, I1x, I1y, I1z, m2, c2, I2x, I2y, I2z, k, l0],
     platform = [mp, g_p (3), I_p (3)], the tolerances [qtol, min_leg, u_tol, max_cond], the unit
     joint axes a_i (18, R_b) and c_i (18, R_p), and drive = [r, J_m, viscous_friction,
-    coulomb_friction, coulomb_velocity, efficiency, torque_constant, zero_length] with ``r`` and
-    ``J_m`` from :mod:`stewart_dynamics.model.drive`. Fewer arguments make the numba call cheaper.
+    coulomb_friction, coulomb_velocity, efficiency, torque_constant, zero_length, motor_signs (6),
+    zero_offsets (6)] with ``r`` and ``J_m`` from :mod:`stewart_dynamics.model.drive`. Fewer arguments make the numba call cheaper.
     """
     out = np.concatenate(
         [
@@ -353,7 +353,7 @@ def _inverse_dynamics_one(
         for col in range(6):
             x = W[r, col] * sr
             fro_Ji += x * x
-    # drive model (drive.py), per leg: r, J_m, b, F_c, v_c, eta, K_t, zero_length
+    # drive model (drive.py), per leg: r, J_m, b, F_c, v_c, eta, K_t, zero_length, s_m, theta_0
     r_m, J_m, b_v, F_c, v_c = c[_DRV], c[_DRV + 1], c[_DRV + 2], c[_DRV + 3], c[_DRV + 4]
     eta, K_t, l_zero = c[_DRV + 5], c[_DRV + 6], c[_DRV + 7]
     for i in range(6):
@@ -363,13 +363,14 @@ def _inverse_dynamics_one(
         out[_FORCE, k, i] = s
         dl = out[_RATE, k, i]
         F_load = s + b_v * dl + F_c * math.tanh(dl / v_c)
-        alpha_m = out[_ACC, k, i] / r_m
+        s_m = c[_DRV + 8 + i]
+        alpha_m = s_m * (out[_ACC, k, i] / r_m)
         if F_load * dl >= 0.0:  # the motor drives the load
-            tau_m = J_m * alpha_m + r_m * F_load / eta
+            tau_m = J_m * alpha_m + s_m * (r_m * F_load / eta)
         else:  # the load back-drives the motor
-            tau_m = J_m * alpha_m + r_m * F_load * eta
-        out[_THETA, k, i] = (out[_LEN, k, i] - l_zero) / r_m
-        out[_OMEGA, k, i] = dl / r_m
+            tau_m = J_m * alpha_m + s_m * (r_m * F_load * eta)
+        out[_THETA, k, i] = s_m * ((out[_LEN, k, i] - l_zero) / r_m) + c[_DRV + 14 + i]
+        out[_OMEGA, k, i] = s_m * (dl / r_m)
         out[_TAU, k, i] = tau_m
         out[_CURRENT, k, i] = tau_m / K_t
     cond = math.sqrt(fro_J * fro_Ji) / 6.0

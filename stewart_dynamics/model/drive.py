@@ -15,7 +15,10 @@ symbol (code)          meaning                                          unit
 =====================  ===============================================  =====================
 ``r``                  transmission ratio, leg extension per motor     m/rad
                        radian, ``screw_lead / (2 pi gear_ratio)``
-``theta_m``            motor angle, 0 at ``l = zero_length``            rad
+``s_m``                motor mounting sign, +1 or -1 (``motor_signs``)  -
+``theta_0``            motor angle at ``l = zero_length``               rad
+                       (``zero_offsets``)
+``theta_m``            motor angle, ``theta_0`` at ``l = zero_length``  rad
 ``omega_m``            motor angular velocity                          rad/s
 ``alpha_m``            motor angular acceleration                      rad/s^2
 ``J_m``                drive inertia reflected to the motor            kg m^2
@@ -24,10 +27,13 @@ symbol (code)          meaning                                          unit
 ``i_m``                motor current                                   A
 =====================  ===============================================  =====================
 
-Signs: a positive motor angle, velocity, torque or current extends the leg (the screw's handedness
-is absorbed in this convention), as a positive ``Gamma_i`` does.
+Signs: with ``s_m = +1`` (the default) a positive motor angle, velocity, torque or current extends
+the leg, as a positive ``Gamma_i`` does; ``s_m = -1`` (a mirrored mounting, the other screw hand)
+flips every motor quantity of that leg. The friction, efficiency and power-direction rules act on
+the leg motion and do not depend on ``s_m``.
 
-Shapes: per-leg quantities are ``(N, 6)``, batch first, legs 1..6; drive parameters are scalars.
+Shapes: per-leg quantities are ``(N, 6)``, batch first, legs 1..6; drive parameters are scalars,
+``motor_signs`` and ``zero_offsets`` scalars or (6,) per leg.
 Every function checks the shapes of its array arguments at entry and raises ValueError.
 """
 
@@ -44,6 +50,7 @@ __all__ = [
     'transmission_ratio',
     'reflected_inertia',
     'motor_positions',
+    'leg_lengths',
     'motor_velocities',
     'motor_accelerations',
     'load_forces',
@@ -87,27 +94,43 @@ def reflected_inertia(rotor_inertia: float, screw_inertia: float, gear_ratio: fl
     return rotor_inertia + screw_inertia / (gear_ratio * gear_ratio)
 
 
-def motor_positions(lengths: np.ndarray, zero_length: float, r: float) -> np.ndarray:
+def motor_positions(
+    lengths: np.ndarray, zero_length: float, r: float, signs=1.0, zero_offsets=0.0
+) -> np.ndarray:
     """
-    Motor angles ``theta_m = (l - zero_length) / r`` (N, 6) [rad] from leg lengths (N, 6) [m].
+    Motor angles ``theta_m = s_m (l - zero_length) / r + theta_0`` (N, 6) [rad], lengths [m].
 
-    ``zero_length`` [m] is the leg length at motor angle 0; ``r`` [m/rad] from
-    :func:`transmission_ratio`.
+    ``zero_length`` [m] is the leg length at motor angle ``theta_0 = zero_offsets`` [rad] (scalar
+    or (6,)); ``r`` [m/rad] from :func:`transmission_ratio`; ``signs`` ``s_m`` +1 or -1 (scalar or
+    (6,)).
     """
     lengths = _legs('lengths', lengths)
-    return (lengths - zero_length) / r
+    return signs * ((lengths - zero_length) / r) + zero_offsets
 
 
-def motor_velocities(rates: np.ndarray, r: float) -> np.ndarray:
-    """Motor angular velocities ``omega_m = (dl/dt) / r`` (N, 6) [rad/s] from rates [m/s]."""
+def leg_lengths(params: PlatformParameters, theta_m: np.ndarray) -> np.ndarray:
+    """
+    Leg lengths ``l = zero_length + r s_m (theta_m - theta_0)`` (N, 6) [m] from motor angles [rad].
+
+    The inverse of :func:`motor_positions` with the ``actuator.*`` parameters of ``params``
+    (``s_m = 1 / s_m`` for signs of +1 or -1).
+    """
+    theta_m = _legs('theta_m', theta_m)
+    p = params
+    r = transmission_ratio(p.actuator_screw_lead, p.actuator_gear_ratio)
+    return p.actuator_zero_length + r * (p.actuator_motor_signs * (theta_m - p.actuator_zero_offsets))
+
+
+def motor_velocities(rates: np.ndarray, r: float, signs=1.0) -> np.ndarray:
+    """Motor angular velocities ``omega_m = s_m (dl/dt) / r`` (N, 6) [rad/s], rates [m/s]."""
     rates = _legs('rates', rates)
-    return rates / r
+    return signs * (rates / r)
 
 
-def motor_accelerations(accelerations: np.ndarray, r: float) -> np.ndarray:
-    """Motor angular accelerations ``alpha_m = (d2l/dt2) / r`` (N, 6) [rad/s^2], from [m/s^2]."""
+def motor_accelerations(accelerations: np.ndarray, r: float, signs=1.0) -> np.ndarray:
+    """Motor angular accelerations ``alpha_m = s_m (d2l/dt2) / r`` (N, 6) [rad/s^2], [m/s^2]."""
     accelerations = _legs('accelerations', accelerations)
-    return accelerations / r
+    return signs * (accelerations / r)
 
 
 def load_forces(
@@ -138,13 +161,15 @@ def motor_torques(
     F_load: np.ndarray,
     rates: np.ndarray,
     efficiency: float,
+    signs=1.0,
 ) -> np.ndarray:
     """
-    Motor torques ``tau_m = J_m alpha_m + r F_load / eta`` or ``J_m alpha_m + r F_load eta`` [N m].
+    Motor torques ``tau_m = J_m alpha_m + s_m r F_load / eta`` or ``... s_m r F_load eta`` [N m].
 
-    ``alpha_m`` (N, 6) [rad/s^2] from :func:`motor_accelerations`, ``J_m`` [kg m^2] from
-    :func:`reflected_inertia`, ``r`` [m/rad], ``F_load`` (N, 6) [N] from :func:`load_forces`,
-    ``rates`` (N, 6) [m/s], ``eta = efficiency`` in (0, 1]. Where ``F_load dl/dt >= 0`` the motor
+    ``alpha_m`` (N, 6) [rad/s^2] from :func:`motor_accelerations` (with the same ``signs``),
+    ``J_m`` [kg m^2] from :func:`reflected_inertia`, ``r`` [m/rad], ``F_load`` (N, 6) [N] from
+    :func:`load_forces`, ``rates`` (N, 6) [m/s], ``eta = efficiency`` in (0, 1], ``signs`` ``s_m``
+    +1 or -1 (scalar or (6,)). Where ``F_load dl/dt >= 0`` the motor
     drives the load and the losses add to its torque (``/ eta``); elsewhere the load back-drives
     the motor and the losses relieve it (``* eta``). At ``dl/dt = 0`` (holding) the driving form
     is used; the torque therefore jumps by ``r F_load (1/eta - eta)`` when ``dl/dt`` changes sign
@@ -154,7 +179,8 @@ def motor_torques(
     F_load = _legs('F_load', F_load, alpha_m)
     rates = _legs('rates', rates, alpha_m)
     drives = F_load * rates >= 0.0
-    return J_m * alpha_m + np.where(drives, r * F_load / efficiency, r * F_load * efficiency)
+    screw = np.where(drives, r * F_load / efficiency, r * F_load * efficiency)
+    return J_m * alpha_m + signs * screw
 
 
 def motor_currents(tau_m: np.ndarray, torque_constant: float) -> np.ndarray:
@@ -191,7 +217,8 @@ def drive_state(
     Apply the drive model to the leg motion and the actuator forces ``Gamma`` of eq. (97).
 
     ``lengths`` [m], ``rates`` [m/s], ``accelerations`` [m/s^2] and ``forces`` [N] are (N, 6),
-    legs 1..6; ``params`` supplies the ``actuator.*`` parameters. Chains
+    legs 1..6; ``params`` supplies the ``actuator.*`` parameters (with the per-motor signs and zero
+    offsets). Chains
     :func:`transmission_ratio`, :func:`reflected_inertia`, :func:`motor_positions`,
     :func:`motor_velocities`, :func:`motor_accelerations`, :func:`load_forces`,
     :func:`motor_torques` and :func:`motor_currents`.
@@ -204,7 +231,8 @@ def drive_state(
     J_m = reflected_inertia(
         p.actuator_rotor_inertia, p.actuator_screw_inertia, p.actuator_gear_ratio
     )
-    alpha_m = motor_accelerations(accelerations, r)
+    s_m = p.actuator_motor_signs
+    alpha_m = motor_accelerations(accelerations, r, s_m)
     F_load = load_forces(
         forces,
         rates,
@@ -212,10 +240,12 @@ def drive_state(
         p.actuator_coulomb_friction,
         p.actuator_coulomb_velocity,
     )
-    tau_m = motor_torques(alpha_m, J_m, r, F_load, rates, p.actuator_efficiency)
+    tau_m = motor_torques(alpha_m, J_m, r, F_load, rates, p.actuator_efficiency, s_m)
     return DriveState(
-        positions=motor_positions(lengths, p.actuator_zero_length, r),
-        velocities=motor_velocities(rates, r),
+        positions=motor_positions(
+            lengths, p.actuator_zero_length, r, s_m, p.actuator_zero_offsets
+        ),
+        velocities=motor_velocities(rates, r, s_m),
         accelerations=alpha_m,
         load_forces=F_load,
         torques=tau_m,

@@ -65,17 +65,18 @@ class InverseDynamicsResult:
         rigid-body force of eq. (97): the drive model does not change it.
     condition: (N,) homogenised Frobenius condition number of the inverse Jacobian (see
         :func:`condition_number`); 1 is isotropic, it grows without bound near a singularity.
-    motor_positions: (N, 6) motor angles theta_m = (l_i - zero_length) / r [rad], with
-        r = screw_lead / (2 pi gear_ratio) [m/rad].
-    motor_velocities: (N, 6) omega_m = (dl_i/dt) / r [rad/s].
-    motor_torques: (N, 6) tau_m = J_m alpha_m + r F_load / eta when the motor drives the load
-        (F_load dl_i/dt >= 0), J_m alpha_m + r F_load eta when the load back-drives it [N m];
-        F_load = Gamma_i + viscous and Coulomb friction, alpha_m = (d2l_i/dt2) / r.
+    motor_positions: (N, 6) motor angles theta_m = s_m (l_i - zero_length) / r + theta_0 [rad],
+        with r = screw_lead / (2 pi gear_ratio) [m/rad], s_m = actuator.motor_signs[i] (+1 or
+        -1) and theta_0 = actuator.zero_offsets[i] [rad].
+    motor_velocities: (N, 6) omega_m = s_m (dl_i/dt) / r [rad/s].
+    motor_torques: (N, 6) tau_m = J_m alpha_m + s_m r F_load / eta when the motor drives the
+        load (F_load dl_i/dt >= 0), J_m alpha_m + s_m r F_load eta when the load back-drives it
+        [N m]; F_load = Gamma_i + viscous and Coulomb friction, alpha_m = s_m (d2l_i/dt2) / r.
     motor_currents: (N, 6) tau_m / torque_constant [A].
     base_joint_angles: (N, 6) U-joint angles angle(n_i, a_i) in [0, pi] [rad].
     platform_joint_angles: (N, 6) S-joint angles angle(n_i, R c_i) in [0, pi] [rad].
 
-    Positive motor quantities extend the leg. With the numba backend all (N, 6) fields are views
+    With s_m = +1 positive motor quantities extend the leg. With the numba backend all (N, 6) fields are views
     into one buffer filled by the kernel.
 
     """
@@ -180,6 +181,8 @@ class PlatformModel:
                     p.actuator_efficiency,
                     p.actuator_torque_constant,
                     p.actuator_zero_length,
+                    *p.actuator_motor_signs,
+                    *p.actuator_zero_offsets,
                 ],
             )
             self._warm_up()

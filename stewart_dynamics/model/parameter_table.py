@@ -263,6 +263,25 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         min_value=0.0,
     ),
     ParameterSpec(
+        'actuator.motor_signs',
+        'double_array',
+        [1.0] * 6,
+        'Mounting sign of each motor, legs 1..6 [-], +1 or -1: with +1 a positive motor angle, '
+        'speed, torque and current extend the leg, with -1 (a mirrored mounting, the other screw '
+        'hand) they retract it. Applies to every motor output and the motor trajectory.',
+        length=6,
+        min_value=-1.0,
+        max_value=1.0,
+    ),
+    ParameterSpec(
+        'actuator.zero_offsets',
+        'double_array',
+        [0.0] * 6,
+        'Motor angle of each motor at l_i = zero_length, legs 1..6 [rad at the motor] (an encoder '
+        'offset): theta_m = motor_sign (l_i - zero_length) / r + zero_offset.',
+        length=6,
+    ),
+    ParameterSpec(
         'actuator.joint_names',
         'string_array',
         [f'motor_{i}' for i in range(1, 7)],

@@ -74,6 +74,13 @@ AXIS_UNIT_TOL = 4.0 * np.finfo(float).eps
 
 
 _SPECS_BY_NAME = {s.name: s for s in PARAMETER_SPECS}
+# The actuator parameters that are not scalars of PlatformParameters.
+_ACTUATOR_ARRAYS = ('actuator.joint_names', 'actuator.motor_signs', 'actuator.zero_offsets')
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
 
 
 def default_parameter_values() -> dict[str, Any]:
@@ -93,8 +100,8 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
     ``(canonical, warnings)``: the canonical dict (floats, lists) and human-readable warnings.
     Raises :class:`ParameterError` naming the first parameter that breaks a rule. Rules: array
     lengths, finite numbers, masses > 0, principal moments > 0, CoM distances >= 0, distinct
-    anchors, non-zero joint axes (returned normalised), the drive ranges of the table, a
-    non-degenerate geometry (the inverse Jacobian at the nominal pose has full rank), a
+    anchors, non-zero joint axes (returned normalised), the drive ranges of the table, motor signs
+    of exactly +1 or -1, a non-degenerate geometry (the inverse Jacobian at the nominal pose has full rank), a
     ``base_frame`` that is a tf2 frame id (non-empty, no blanks around it, no leading ``/``).
     The triangle inequality of principal moments is only a warning: the paper's Table 1 piston
     breaks it (13 > 6.25 + 6.25, times 1e-4) and the paper's parameters must load.
@@ -137,6 +144,10 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
 
     for name in ('geometry.base_joint_axes', 'geometry.platform_joint_axes'):
         canonical[name] = _unit_axes(name, canonical[name])
+
+    signs = canonical['actuator.motor_signs']
+    if any(x not in (-1.0, 1.0) for x in signs):
+        raise ParameterError('actuator.motor_signs', f'every element must be +1 or -1, got {signs}')
 
     _check_geometry(canonical)
     return canonical, warnings
@@ -260,7 +271,8 @@ class PlatformParameters:
     ``cylinder_inertia``, ``piston_inertia`` (3,) principal moments in leg axes [kg m^2];
     ``platform_com`` (3,) g_p in R_p [m]; ``platform_inertia`` (3,) principal moments about G in
     R_p axes [kg m^2]; ``base_joint_axes`` (6, 3) unit a_i in R_b, ``platform_joint_axes`` (6, 3)
-    unit c_i in R_p; ``actuator_*`` the drive parameters (``actuator.*`` of the table, same units).
+    unit c_i in R_p; ``actuator_*`` the drive parameters (``actuator.*`` of the table, same units;
+    ``actuator_motor_signs`` and ``actuator_zero_offsets`` are (6,), legs 1..6).
     ``warnings`` lists the validator's warnings.
     """
 
@@ -290,6 +302,10 @@ class PlatformParameters:
     actuator_coulomb_velocity: float
     actuator_torque_constant: float
     actuator_zero_length: float
+    actuator_motor_signs: np.ndarray = dataclasses.field(
+        default_factory=lambda: _frozen(np.ones(6)))
+    actuator_zero_offsets: np.ndarray = dataclasses.field(
+        default_factory=lambda: _frozen(np.zeros(6)))
     base_frame: str = 'stewart_base'
     joint_names: tuple[str, ...] = tuple(f'leg_{i}' for i in range(1, 7))
     actuator_joint_names: tuple[str, ...] = tuple(f'motor_{i}' for i in range(1, 7))
@@ -325,6 +341,8 @@ class PlatformParameters:
         'actuator_coulomb_velocity': 'actuator.coulomb_velocity',
         'actuator_torque_constant': 'actuator.torque_constant',
         'actuator_zero_length': 'actuator.zero_length',
+        'actuator_motor_signs': 'actuator.motor_signs',
+        'actuator_zero_offsets': 'actuator.zero_offsets',
         'actuator_joint_names': 'actuator.joint_names',
     }
 
@@ -358,8 +376,10 @@ class PlatformParameters:
             **{
                 field: canonical[name]
                 for field, name in cls._FIELD_TO_PARAM.items()
-                if name.startswith('actuator.') and name != 'actuator.joint_names'
+                if name.startswith('actuator.') and name not in _ACTUATOR_ARRAYS
             },
+            actuator_motor_signs=arr('actuator.motor_signs', (6,)),
+            actuator_zero_offsets=arr('actuator.zero_offsets', (6,)),
             base_frame=canonical['base_frame'],
             joint_names=tuple(canonical['joint_names']),
             actuator_joint_names=tuple(canonical['actuator.joint_names']),

@@ -64,6 +64,11 @@ PARAMETER_CASES = {
         'base_joint_axes': np.random.default_rng(17).normal(size=(6, 3)) * [1.0, 2.0, 5.0],
         'platform_joint_axes': np.random.default_rng(18).normal(size=(6, 3)) * 3.0,
     },
+    # mirrored motors 2, 3, 5 and encoder offsets: every motor output of both backends
+    'mirrored_motors_zero_offsets': {
+        'actuator_motor_signs': [1.0, -1.0, -1.0, 1.0, -1.0, 1.0],
+        'actuator_zero_offsets': [0.0, 1.5, -3.25, 12.0, 0.125, -0.5],
+    },
 }
 
 #: Every (N, 6) field of InverseDynamicsResult, and the conditioning.
@@ -320,3 +325,38 @@ def test_non_contiguous_and_integer_inputs_are_accepted_without_recompiling():
     )
     assert np.isfinite(r.forces).all()
     assert len(_kernel.inverse_dynamics_batch.signatures) == n_signatures
+
+
+def test_motor_signs_and_zero_offsets_map_each_motor(models):
+    """
+    Check theta_m = s_m theta_+ + theta_0, and omega_m, tau_m, i_m = s_m times the default mount.
+
+    The leg-space outputs do not depend on the mounting; each motor output of a mirrored motor
+    is minus the default one, exactly (the sign multiplies the same floating-point product).
+    """
+    case = PARAMETER_CASES['mirrored_motors_zero_offsets']
+    s_m, theta_0 = np.array(case['actuator_motor_signs']), np.array(case['actuator_zero_offsets'])
+    args = random_setpoints(np.random.default_rng(21), 50, scale=2.0)
+    for mounted, plain in zip(models['mirrored_motors_zero_offsets'], models['table1']):
+        a, b = mounted.inverse_dynamics(*args), plain.inverse_dynamics(*args)
+        for field in ('lengths', 'rates', 'accelerations', 'forces', 'condition'):
+            np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+        np.testing.assert_allclose(a.motor_positions, s_m * b.motor_positions + theta_0,
+                                   rtol=1e-12, atol=1e-9)
+        for field in ('motor_velocities', 'motor_torques', 'motor_currents'):
+            np.testing.assert_allclose(getattr(a, field), s_m * getattr(b, field),
+                                       rtol=1e-12, atol=0, err_msg=field)
+
+
+def test_motor_signs_must_be_plus_or_minus_one():
+    with pytest.raises(ValueError, match='actuator.motor_signs'):
+        PlatformParameters.default().replace(actuator_motor_signs=[1.0, 0.5, 1, 1, 1, 1])
+
+
+def test_leg_lengths_invert_the_mounted_motor_positions(models):
+    from stewart_dynamics.model.drive import leg_lengths
+
+    fast, _ = models['mirrored_motors_zero_offsets']
+    r = fast.inverse_dynamics(*random_setpoints(np.random.default_rng(22), 20))
+    np.testing.assert_allclose(leg_lengths(fast.params, r.motor_positions), r.lengths,
+                               rtol=0, atol=1e-12)
