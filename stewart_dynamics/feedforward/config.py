@@ -115,6 +115,25 @@ NODE_PARAMETER_SPECS: Tuple[ParameterSpec, ...] = (
         'Publish motors/current_command (std_msgs/Float64MultiArray, the six motor currents '
         'tau / torque_constant [A]).',
     ),
+    ParameterSpec(
+        'outputs.leg_trajectory',
+        'bool',
+        False,
+        'Publish legs/joint_trajectory (trajectory_msgs/JointTrajectory for '
+        'joint_trajectory_controller, names joint_names) for each platform/trajectory_setpoint, '
+        'at once: positions = leg lengths l_i [m], velocities [m/s], accelerations [m/s^2], '
+        'effort = Gamma_i [N]; the input header stamp and time_from_start; a refused point refuses the '
+        'whole input.',
+    ),
+    ParameterSpec(
+        'outputs.motor_trajectory',
+        'bool',
+        False,
+        'Publish motors/joint_trajectory (trajectory_msgs/JointTrajectory, names '
+        'actuator.joint_names) for each platform/trajectory_setpoint, at once: motor angle theta '
+        '[rad], speed [rad/s], angular acceleration [rad/s^2], effort = motor torque tau [N m], '
+        'with actuator.motor_signs and zero_offsets; as outputs.leg_trajectory otherwise.',
+    ),
 )
 
 #: Every parameter the node declares, each name once.
@@ -142,7 +161,8 @@ class FeedforwardConfig:
     ``params`` / ``model``: the core; ``limits``: output checks; ``sync_capacity`` [-],
     ``sync_timeout_ns`` [ns], ``restart_threshold_ns`` [ns]; ``publish_joint_state``,
     ``publish_effort_command``, ``publish_motor_feedforward``, ``publish_motor_effort_command``,
-    ``publish_motor_current_command``: output switches; ``setpoint_qos_depth`` [messages]. Never
+    ``publish_motor_current_command``, ``publish_leg_trajectory``, ``publish_motor_trajectory``:
+    output switches; ``setpoint_qos_depth`` [messages]. Never
     half-applied.
     """
 
@@ -159,6 +179,8 @@ class FeedforwardConfig:
     publish_motor_effort_command: bool
     publish_motor_current_command: bool
     setpoint_qos_depth: int
+    publish_leg_trajectory: bool = False
+    publish_motor_trajectory: bool = False
 
     @classmethod
     def from_values(
@@ -203,6 +225,8 @@ class FeedforwardConfig:
             publish_motor_effort_command=node['outputs.motor_effort_command'],
             publish_motor_current_command=node['outputs.motor_current_command'],
             setpoint_qos_depth=node['qos.setpoint_depth'],
+            publish_leg_trajectory=node['outputs.leg_trajectory'],
+            publish_motor_trajectory=node['outputs.motor_trajectory'],
         )
 
 

@@ -25,6 +25,13 @@ is counted in :attr:`~FeedforwardPipeline.statistics` and kept for
 each executor callback, the replay after each chunk of a bag: the same code decides, so both answer
 the same stamps with the same values.
 
+Trajectory outputs (``outputs.leg_trajectory``, ``outputs.motor_trajectory``, for
+joint_trajectory_controller): :meth:`~FeedforwardPipeline.compute_trajectory` answers a whole
+MultiDOFJointTrajectory at once, as one batch, without waiting for its points' times (the
+controller does the timing) and without touching the stamp order of the timed path. If any point
+is refused, the whole input is: a trajectory with a hole would make the controller interpolate
+through the refused pose.
+
 Streams (docs/node.md, "Streams and restarts"): a stamp older than the last accepted one by more
 than ``sync.restart_threshold`` starts a new stream (:meth:`~FeedforwardPipeline.reset`, counted
 ``stream_restarts``); the node also resets on a backward jump of its ROS clock.
@@ -47,7 +54,9 @@ from stewart_dynamics.feedforward.playout import TrajectoryPlayout
 from stewart_dynamics.feedforward.reasons import (
     Refusal,
     REJECT_DUPLICATE_STAMP,
+    REJECT_MALFORMED,
     REJECT_MODEL_ERROR,
+    REJECT_TRAJECTORY_ENDED,
     REJECT_TRAJECTORY_NOT_INCREASING,
     SetpointRejected,
 )
@@ -59,9 +68,10 @@ from stewart_dynamics.feedforward.setpoints import (
 )
 from stewart_dynamics.feedforward.statistics import FeedforwardStatistics
 from stewart_dynamics.feedforward.sync import Drop, StampSynchronizer
+from stewart_dynamics.model import drive
 from stewart_dynamics.model.model import InverseDynamicsResult
 
-__all__ = ['Outputs', 'FeedforwardPipeline', 'take_rows']
+__all__ = ['Outputs', 'TrajectoryAnswer', 'FeedforwardPipeline', 'take_rows']
 
 
 def take_rows(result: InverseDynamicsResult, index: Any) -> InverseDynamicsResult:
@@ -89,6 +99,28 @@ class Outputs:
 
 
 _NO_OUTPUTS = Outputs(np.zeros(0, dtype=np.int64), None)
+
+
+@dataclass(frozen=True)
+class TrajectoryAnswer:
+    """
+    The model's answer to every point of one MultiDOFJointTrajectory, for a JointTrajectory out.
+
+    ``header_stamp_ns`` [ns]: the input's header stamp (0 stays 0: "start now");
+    ``times_from_start_ns`` (M,) int64 [ns]: the points' ``time_from_start``, strictly increasing;
+    ``result``: the :class:`InverseDynamicsResult` of the M points (legs: ``lengths``, ``rates``,
+    ``accelerations``, ``forces`` (M, 6) [m, m/s, m/s^2, N]; motors: ``motor_positions``,
+    ``motor_velocities``, ``motor_torques`` (M, 6) [rad, rad/s, N m] with the mounting signs and
+    zero offsets); ``motor_accelerations`` (M, 6) alpha_m = s_m (d2l/dt2) / r [rad/s^2].
+    """
+
+    header_stamp_ns: int
+    times_from_start_ns: np.ndarray
+    result: InverseDynamicsResult
+    motor_accelerations: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.times_from_start_ns.shape[0])
 
 
 class FeedforwardPipeline:
@@ -337,6 +369,81 @@ class FeedforwardPipeline:
         )
         return Outputs(stamps_[keep], result)
 
+    def compute_trajectory(self, msg: Any, now_ns: int) -> Optional[TrajectoryAnswer]:
+        """
+        Answer every point of a MultiDOFJointTrajectory as one batch, or refuse it as a whole.
+
+        ``msg``: the message (any object shaped like it); ``now_ns`` [ns]: the clock the
+        controller compares the trajectory's end with (ROS time in the node, log time offline).
+        The checks are those of the timed path (malformed points, input checks, the model, the
+        output checks) plus joint_trajectory_controller's: at least one point, strictly increasing
+        ``time_from_start`` (``trajectory_not_increasing``), and, for a non-zero header stamp, an
+        end ``header.stamp + time_from_start`` of the last point not before ``now_ns``
+        (``trajectory_ended``). The first failing check refuses the whole input: each of its
+        points is counted under that reason and one refusal is kept for the log; None is
+        returned. Otherwise the answered points are counted as ``trajectory_points``.
+        """
+        header_ns = stamps.to_ns(msg.header.stamp)
+        points = trajectory_setpoints(msg, header_ns)
+        n = len(points)
+        if n == 0:
+            return self._refuse_trajectory(REJECT_MALFORMED, 'the trajectory has no points', 1)
+        tfs = np.array([stamp_ns - header_ns for stamp_ns, _ in points], dtype=np.int64)
+        for k, (_, item) in enumerate(points):
+            if isinstance(item, SetpointRejected):
+                return self._refuse_trajectory(item.reason, item.detail, n)
+        if n > 1 and not (np.diff(tfs) > 0).all():
+            k = int(np.flatnonzero(np.diff(tfs) <= 0)[0])
+            return self._refuse_trajectory(
+                REJECT_TRAJECTORY_NOT_INCREASING,
+                f'time_from_start of point {k + 1} ({tfs[k + 1]} ns) is not after that of point '
+                f'{k} ({tfs[k]} ns)',
+                n,
+            )
+        if header_ns != 0 and header_ns + int(tfs[-1]) < now_ns:
+            return self._refuse_trajectory(
+                REJECT_TRAJECTORY_ENDED,
+                f'it ends at {stamps.format_ns(header_ns + int(tfs[-1]))}, before now '
+                f'{stamps.format_ns(now_ns)}',
+                n,
+            )
+        cfg = self._config
+        values = np.array([item.values for _, item in points], dtype=float)
+        values, rejected = input_rejections(
+            values, [item.frame_ids for _, item in points], cfg.params.base_frame
+        )
+        first = _first_rejection(rejected)
+        if first is not None:
+            k, rejection = first
+            return self._refuse_trajectory(rejection.reason, f'point {k}: {rejection.detail}', n)
+        try:
+            result = cfg.model.inverse_dynamics(*_columns(values))
+        except ValueError as exc:
+            return self._refuse_trajectory(REJECT_MODEL_ERROR, str(exc), n)
+        first = _first_rejection(
+            output_rejections(
+                result.lengths,
+                result.rates,
+                result.accelerations,
+                result.forces,
+                result.condition,
+                result.base_joint_angles,
+                result.platform_joint_angles,
+                cfg.limits,
+            )
+        )
+        if first is not None:
+            k, rejection = first
+            return self._refuse_trajectory(rejection.reason, f'point {k}: {rejection.detail}', n)
+        p = cfg.params
+        alpha_m = drive.motor_accelerations(
+            result.accelerations,
+            drive.transmission_ratio(p.actuator_screw_lead, p.actuator_gear_ratio),
+            p.actuator_motor_signs,
+        )
+        self.statistics.record_event('trajectory_points', n)
+        return TrajectoryAnswer(header_ns, tfs, result, alpha_m)
+
     def take_refusals(self) -> List[Refusal]:
         """Return the refusals and drops since the last call (oldest first) and forget them."""
         out, self._refusals = self._refusals, []
@@ -466,6 +573,14 @@ class FeedforwardPipeline:
         self.statistics.record_rejected(reason, detail + where)
         self._refusals.append(Refusal(reason, detail, stamp_ns))
 
+    def _refuse_trajectory(self, reason: str, detail: str, n: int) -> Optional[TrajectoryAnswer]:
+        """Count the ``n`` points of a trajectory under ``reason``; keep one refusal to log."""
+        text = f'trajectory of {n} point(s) refused as a whole: {detail}'
+        for _ in range(n):
+            self.statistics.record_rejected(reason, text)
+        self._refusals.append(Refusal(reason, text, None))
+        return None  # the caller returns this: nothing to publish
+
     def _record_drops(self, drops: Sequence[Drop]) -> None:
         for drop in drops:
             text = (
@@ -482,6 +597,16 @@ class _HeldRefusal:
 
     stamp_ns: int
     rejection: SetpointRejected
+
+
+def _first_rejection(
+    rejected: Sequence[Optional[SetpointRejected]],
+) -> Optional[Tuple[int, SetpointRejected]]:
+    """Return ``(index, rejection)`` of the first refused row, or None."""
+    for k, rejection in enumerate(rejected):
+        if rejection is not None:
+            return k, rejection
+    return None
 
 
 def _columns(rows: np.ndarray) -> Tuple[np.ndarray, ...]:

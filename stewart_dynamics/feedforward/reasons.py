@@ -25,6 +25,7 @@ __all__ = [
     'REJECT_JOINT_LIMIT',
     'REJECT_CONDITIONING',
     'REJECT_TRAJECTORY_NOT_INCREASING',
+    'REJECT_TRAJECTORY_ENDED',
     'REJECT_REASONS',
     'DROP_TIMEOUT',
     'DROP_SUPERSEDED',
@@ -63,6 +64,9 @@ REJECT_INACTIVE = 'inactive'
 #: A trajectory whose point times (header.stamp + time_from_start) do not strictly increase: the
 #: whole message is refused (counted once), the plan held so far is kept.
 REJECT_TRAJECTORY_NOT_INCREASING = 'trajectory_not_increasing'
+#: A trajectory with a non-zero header stamp whose last point (header.stamp + time_from_start)
+#: is already past: joint_trajectory_controller would discard its translation, so none is made.
+REJECT_TRAJECTORY_ENDED = 'trajectory_ended'
 
 #: Every refusal reason, in the order the diagnostics list them.
 REJECT_REASONS: Tuple[str, ...] = (
@@ -79,6 +83,7 @@ REJECT_REASONS: Tuple[str, ...] = (
     REJECT_CONDITIONING,
     REJECT_INACTIVE,
     REJECT_TRAJECTORY_NOT_INCREASING,
+    REJECT_TRAJECTORY_ENDED,
 )
 
 #: A partial setpoint stayed incomplete longer than ``sync.timeout``.

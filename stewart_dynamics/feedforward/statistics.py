@@ -36,8 +36,11 @@ KEY_PUBLISHED_TOTAL = 'published setpoints (total)'
 KEY_PENDING = 'pending partial setpoints'
 #: Counters of stream events that are neither refusals nor drops (each a /diagnostics key):
 #: trajectory points already due on arrival (published at once), held trajectory points a replan
-#: or a new stream replaced, stamps that started a new stream, backward jumps of the ROS clock.
-STREAM_EVENTS = ('late_points', 'replaced_points', 'stream_restarts', 'clock_jumps')
+#: or a new stream replaced, stamps that started a new stream, backward jumps of the ROS clock,
+#: points answered as trajectory outputs (:meth:`FeedforwardPipeline.compute_trajectory`).
+STREAM_EVENTS = (
+    'late_points', 'replaced_points', 'stream_restarts', 'clock_jumps', 'trajectory_points'
+)
 
 
 @dataclass

@@ -24,11 +24,14 @@ __all__ = [
     'MOTOR_FEEDFORWARD',
     'MOTOR_EFFORT_COMMAND',
     'MOTOR_CURRENT_COMMAND',
+    'LEG_TRAJECTORY',
+    'MOTOR_TRAJECTORY',
     'DIAGNOSTICS',
     'SETPOINT_PARTS',
     'INPUTS',
     'OUTPUTS',
     'MOTOR_OUTPUTS',
+    'TRAJECTORY_OUTPUTS',
     'absolute',
     'normalize_namespace',
 ]
@@ -61,6 +64,11 @@ EFFORT_COMMAND = Topic('legs/effort_command', 'std_msgs/msg/Float64MultiArray', 
 MOTOR_FEEDFORWARD = Topic('motors/feedforward', 'sensor_msgs/msg/JointState', 'out')
 MOTOR_EFFORT_COMMAND = Topic('motors/effort_command', 'std_msgs/msg/Float64MultiArray', 'out')
 MOTOR_CURRENT_COMMAND = Topic('motors/current_command', 'std_msgs/msg/Float64MultiArray', 'out')
+#: joint_trajectory_controller inputs, one message per platform/trajectory_setpoint
+#: (docs/ros2_control.md):
+#: leg space (l, dl/dt, d2l/dt2, Gamma) and motor space (theta, omega, alpha_m, tau).
+LEG_TRAJECTORY = Topic('legs/joint_trajectory', 'trajectory_msgs/msg/JointTrajectory', 'out')
+MOTOR_TRAJECTORY = Topic('motors/joint_trajectory', 'trajectory_msgs/msg/JointTrajectory', 'out')
 #: Absolute by convention (every node publishes on the one /diagnostics).
 DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'out')
 
@@ -90,6 +98,8 @@ MOTOR_OUTPUTS: Tuple[Topic, ...] = (
     MOTOR_EFFORT_COMMAND,
     MOTOR_CURRENT_COMMAND,
 )
+#: The trajectory outputs, behind ``outputs.leg_trajectory`` / ``outputs.motor_trajectory``.
+TRAJECTORY_OUTPUTS: Tuple[Topic, ...] = (LEG_TRAJECTORY, MOTOR_TRAJECTORY)
 
 
 def normalize_namespace(namespace: str) -> str:
@@ -120,4 +130,5 @@ def absolute(topic: Topic, namespace: str = '') -> str:
 
 def table(namespace: str = '') -> Dict[str, str]:
     """Return ``{absolute name: type}`` of the inputs and outputs in ``namespace``."""
-    return {absolute(t, namespace): t.type for t in INPUTS + OUTPUTS + MOTOR_OUTPUTS}
+    every = INPUTS + OUTPUTS + MOTOR_OUTPUTS + TRAJECTORY_OUTPUTS
+    return {absolute(t, namespace): t.type for t in every}

@@ -204,8 +204,8 @@ def predict_log(params: PlatformParameters, log: JointLog, start: PlatformParame
     """
     Predict the efforts of ``log`` with ``params``; states from START's drive kinematics.
 
-    The legs come from the log (``zero_length + r s_m (theta_m - theta_0)`` with START's drive for motor
-    logs),
+    The legs come from the log (``zero_length + r s_m (theta_m - theta_0)`` with START's drive
+    for motor logs),
     the states by the same forward kinematics and Savitzky-Golay derivatives as the fit
     (:func:`~stewart_dynamics.identification.states_from_lengths`); the model's
     ``motor_torques`` [N m] (or ``forces`` Gamma [N]) are compared with the log's efforts on the

@@ -83,7 +83,8 @@ def pack_constants(
     platform = [mp, g_p (3), I_p (3)], the tolerances [qtol, min_leg, u_tol, max_cond], the unit
     joint axes a_i (18, R_b) and c_i (18, R_p), and drive = [r, J_m, viscous_friction,
     coulomb_friction, coulomb_velocity, efficiency, torque_constant, zero_length, motor_signs (6),
-    zero_offsets (6)] with ``r`` and ``J_m`` from :mod:`stewart_dynamics.model.drive`. Fewer arguments make the numba call cheaper.
+    zero_offsets (6)] with ``r`` and ``J_m`` from :mod:`stewart_dynamics.model.drive`. Fewer
+    arguments make the numba call cheaper.
     """
     out = np.concatenate(
         [

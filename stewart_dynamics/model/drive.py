@@ -118,7 +118,8 @@ def leg_lengths(params: PlatformParameters, theta_m: np.ndarray) -> np.ndarray:
     theta_m = _legs('theta_m', theta_m)
     p = params
     r = transmission_ratio(p.actuator_screw_lead, p.actuator_gear_ratio)
-    return p.actuator_zero_length + r * (p.actuator_motor_signs * (theta_m - p.actuator_zero_offsets))
+    unsigned = p.actuator_motor_signs * (theta_m - p.actuator_zero_offsets)
+    return p.actuator_zero_length + r * unsigned
 
 
 def motor_velocities(rates: np.ndarray, r: float, signs=1.0) -> np.ndarray:

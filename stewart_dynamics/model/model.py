@@ -76,8 +76,8 @@ class InverseDynamicsResult:
     base_joint_angles: (N, 6) U-joint angles angle(n_i, a_i) in [0, pi] [rad].
     platform_joint_angles: (N, 6) S-joint angles angle(n_i, R c_i) in [0, pi] [rad].
 
-    With s_m = +1 positive motor quantities extend the leg. With the numba backend all (N, 6) fields are views
-    into one buffer filled by the kernel.
+    With s_m = +1 positive motor quantities extend the leg. With the numba backend all (N, 6)
+    fields are views into one buffer filled by the kernel.
 
     """
 

@@ -101,8 +101,9 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
     Raises :class:`ParameterError` naming the first parameter that breaks a rule. Rules: array
     lengths, finite numbers, masses > 0, principal moments > 0, CoM distances >= 0, distinct
     anchors, non-zero joint axes (returned normalised), the drive ranges of the table, motor signs
-    of exactly +1 or -1, a non-degenerate geometry (the inverse Jacobian at the nominal pose has full rank), a
-    ``base_frame`` that is a tf2 frame id (non-empty, no blanks around it, no leading ``/``).
+    of exactly +1 or -1, a non-degenerate geometry (the inverse Jacobian at the nominal pose has
+    full rank), a ``base_frame`` that is a tf2 frame id (non-empty, no blanks around it, no
+    leading ``/``).
     The triangle inequality of principal moments is only a warning: the paper's Table 1 piston
     breaks it (13 > 6.25 + 6.25, times 1e-4) and the paper's parameters must load.
     """
@@ -147,7 +148,9 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
 
     signs = canonical['actuator.motor_signs']
     if any(x not in (-1.0, 1.0) for x in signs):
-        raise ParameterError('actuator.motor_signs', f'every element must be +1 or -1, got {signs}')
+        raise ParameterError(
+            'actuator.motor_signs', f'every element must be +1 or -1, got {signs}'
+        )
 
     _check_geometry(canonical)
     return canonical, warnings

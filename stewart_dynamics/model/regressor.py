@@ -365,7 +365,8 @@ def motor_torque_regressor(
     Return ``Y_tau`` (N, 6, 23), ``tau_m = Y_tau @ phi_tau``, columns :data:`TORQUE_PARAMETERS`.
 
     ``tau_m = J_m (d2l/dt2) / r + r e (Gamma + b dl/dt + F_c tanh(dl/dt / v_c))`` (the torque
-    of a motor with mounting sign +1; a motor with ``actuator.motor_signs`` -1 applies minus it) with
+    of a motor with mounting sign +1; a motor with ``actuator.motor_signs`` -1 applies minus it)
+    with
     ``r = screw_lead / (2 pi gear_ratio)`` and ``e = 1 / eta`` where ``drives`` else ``eta``
     (``docs/drive.md``). ``drives`` (N, 6) bool is the efficiency branch; None takes the one the
     model has with ``params`` (:func:`drive_branch`, using the inertial and friction values of

@@ -9,7 +9,9 @@ rclpy and decoded-bag messages alike by attribute access. This module builds ROS
   (:mod:`stewart_dynamics.feedforward.stamps`, which also reads them back: ``stamps.to_ns``);
 * outputs: :class:`OutputMessages` (legs/feedforward, legs/effort_command, motors/feedforward,
   motors/effort_command, motors/current_command for a batch of model results, one conversion per
-  array) and :func:`diagnostic_array` (/diagnostics);
+  array), :func:`joint_trajectory` (legs/joint_trajectory, motors/joint_trajectory for one
+  :class:`~stewart_dynamics.feedforward.pipeline.TrajectoryAnswer`) and :func:`diagnostic_array`
+  (/diagnostics);
 * inputs for tests and tools: :func:`setpoint_messages` (the three messages of a
   :class:`~stewart_dynamics.feedforward.setpoints.Setpoint`) and :func:`trajectory_message`.
 
@@ -37,14 +39,21 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from stewart_dynamics.feedforward import stamps
+from stewart_dynamics.feedforward.pipeline import TrajectoryAnswer
 from stewart_dynamics.feedforward.setpoints import Setpoint
 from stewart_dynamics.model.model import InverseDynamicsResult
-from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+from trajectory_msgs.msg import (
+    JointTrajectory,
+    JointTrajectoryPoint,
+    MultiDOFJointTrajectory,
+    MultiDOFJointTrajectoryPoint,
+)
 
 __all__ = [
     'ns_to_stamp',
     'ns_to_duration',
     'OutputMessages',
+    'joint_trajectory',
     'joint_state',
     'effort_command',
     'diagnostic_array',
@@ -184,6 +193,38 @@ class OutputMessages:
         for current in _rows(result.motor_currents):
             msg.data = current
             yield msg
+
+
+def joint_trajectory(
+    answer: TrajectoryAnswer, names: Sequence[str], space: str
+) -> JointTrajectory:
+    """
+    Return the JointTrajectory of one answered MultiDOFJointTrajectory, for the given ``space``.
+
+    ``header.stamp`` = the input's header stamp (zero stays zero: joint_trajectory_controller's
+    "start now"), ``joint_names`` = ``names``, one point per input point with its
+    ``time_from_start``. ``space='legs'``: positions = l_i [m], velocities = dl_i/dt [m/s],
+    accelerations = d2l_i/dt2 [m/s^2], effort = Gamma_i [N]; ``space='motors'``: theta_m [rad],
+    omega_m [rad/s], alpha_m [rad/s^2], tau_m [N m] (with the mounting signs and zero offsets).
+    """
+    r = answer.result
+    if space == 'legs':
+        columns = (r.lengths, r.rates, r.accelerations, r.forces)
+    elif space == 'motors':
+        columns = (r.motor_positions, r.motor_velocities, answer.motor_accelerations,
+                   r.motor_torques)
+    else:
+        raise ValueError(f"space must be 'legs' or 'motors', got {space!r}")
+    msg = JointTrajectory()
+    msg.header.stamp = ns_to_stamp(answer.header_stamp_ns)
+    msg.joint_names = list(names)
+    rows = zip(answer.times_from_start_ns.tolist(), *(_rows(c) for c in columns))
+    for tfs_ns, p, v, a, e in rows:
+        msg.points.append(JointTrajectoryPoint(
+            positions=p, velocities=v, accelerations=a, effort=e,
+            time_from_start=ns_to_duration(tfs_ns),
+        ))
+    return msg
 
 
 def joint_state(

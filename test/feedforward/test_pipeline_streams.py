@@ -34,7 +34,9 @@ def plan(first_ns, n, step_ns=100 * MS, k0=0):
 
 def test_the_new_reason_and_events_are_diagnostics_keys():
     assert 'trajectory_not_increasing' in REJECT_REASONS
-    assert STREAM_EVENTS == ('late_points', 'replaced_points', 'stream_restarts', 'clock_jumps')
+    assert STREAM_EVENTS == (
+        'late_points', 'replaced_points', 'stream_restarts', 'clock_jumps', 'trajectory_points'
+    )
 
 
 def test_points_reach_the_queue_only_when_due(pipeline, config):
