@@ -122,8 +122,8 @@ NODE_PARAMETER_SPECS: Tuple[ParameterSpec, ...] = (
         'Publish legs/joint_trajectory (trajectory_msgs/JointTrajectory for '
         'joint_trajectory_controller, names joint_names) for each platform/trajectory_setpoint, '
         'at once: positions = leg lengths l_i [m], velocities [m/s], accelerations [m/s^2], '
-        'effort = Gamma_i [N]; the input header stamp and time_from_start; a refused point refuses the '
-        'whole input.',
+        'effort = Gamma_i [N]; the input header stamp and time_from_start; a refused point '
+        'refuses the whole input.',
     ),
     ParameterSpec(
         'outputs.motor_trajectory',
