@@ -32,6 +32,11 @@ Usage (repo root)::
     .venv/bin/python benchmarks/bench_node.py --target --duration 110 --repeat 1   # RSS
     .venv/bin/python benchmarks/bench_node.py --sweep [--input trajectory]   # 1..3 kHz
     .venv/bin/python benchmarks/bench_node.py --executors single,multi,events --duration 10
+    .venv/bin/python benchmarks/bench_node.py --load [--help]   # with a CPU hog on one core
+
+``--load`` (first argument) runs benchmarks/bench_load.py: 1 kHz three-topic input and 50-point
+trajectory chunks every 50 ms, each with and without a busy loop pinned to one core, node against
+echo (drops, p50/p99 latency, recovery time after the hog stops; docs/benchmarks.md, "Under load").
 
 ``--executor`` single|multi|events: the executor of the node under test. ``single`` runs the real
 ``feedforward_node`` console script (rclpy.spin = SingleThreadedExecutor); ``multi``/``events``
@@ -354,4 +359,8 @@ if __name__ == '__main__':
         sys.exit(receiver_main(sys.argv[2], depth, '--no-raw' not in sys.argv))
     if len(sys.argv) >= 3 and sys.argv[1] == '--_serve':
         sys.exit(serve_feedforward(sys.argv[2]))
+    if len(sys.argv) >= 2 and sys.argv[1] == '--load':  # under load: benchmarks/bench_load.py
+        from bench_load import main as load_main
+
+        sys.exit(load_main(sys.argv[2:]))
     sys.exit(main())

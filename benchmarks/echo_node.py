@@ -16,6 +16,8 @@ Run (from the repo root)::
     .venv/bin/python benchmarks/echo_node.py [--executor single|multi|events] --ros-args \
         [-p qos.setpoint_depth:=1000] [-r __node:=stewart_echo]
 
+``--input chunks``: one trajectory_msgs/JointTrajectory on ``legs/joint_trajectory`` per
+MultiDOFJointTrajectory of many points, one point per point (the node's outputs.leg_trajectory).
 ``--input trajectory``: subscribe to ``platform/trajectory_setpoint``
 (trajectory_msgs/MultiDOFJointTrajectory, one point) instead of the three topics and echo one
 JointState + Float64MultiArray per message. ``--mimic-entities``: the executor entities of the
@@ -91,7 +93,21 @@ class EchoNode(Node):
                     **kw,
                 )
             self._timer = self.create_timer(1.0, lambda: None)
-        if input_mode == 'trajectory':
+        if input_mode == 'chunks':
+            from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
+
+            self._jt_pub = self.create_publisher(
+                JointTrajectory, 'legs/joint_trajectory', qos, **pub_kw
+            )
+            self._traj_sub = self.create_subscription(
+                MultiDOFJointTrajectory,
+                'platform/trajectory_setpoint',
+                self._on_chunk,
+                qos,
+                **kw,
+            )
+            parts = None
+        elif input_mode == 'trajectory':
             from trajectory_msgs.msg import MultiDOFJointTrajectory
 
             self._traj_sub = self.create_subscription(
@@ -142,6 +158,26 @@ class EchoNode(Node):
             pt.velocities[0].linear,
             pt.accelerations[0].linear,
         )
+
+    def _on_chunk(self, msg) -> None:
+        """Answer a MultiDOFJointTrajectory chunk with one JointTrajectory (legs/joint_trajectory)."""
+        from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+        out = JointTrajectory()
+        out.header.stamp = msg.header.stamp
+        out.joint_names = JOINT_NAMES
+        for pt in msg.points:
+            p, v, a = (pt.transforms[0].translation, pt.velocities[0].linear,
+                       pt.accelerations[0].linear)
+            out.points.append(JointTrajectoryPoint(
+                positions=[p.x, p.y, p.z, p.x, p.y, p.z],
+                velocities=[v.x, v.y, v.z, v.x, v.y, v.z],
+                accelerations=[a.x, a.y, a.z, a.x, a.y, a.z],
+                effort=[a.x, a.y, a.z, a.x, a.y, a.z],
+                time_from_start=pt.time_from_start,
+            ))
+        self._jt_pub.publish(out)
+        self.published += 1
 
     def _on_part(self, index: int, msg) -> None:
         stamp = msg.header.stamp
@@ -225,10 +261,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     )
     ap.add_argument(
         '--input',
-        choices=('three-topics', 'trajectory'),
+        choices=('three-topics', 'trajectory', 'chunks'),
         default='three-topics',
         help='three-topics: pose+twist+accel joined by stamp (default); trajectory: one 1-point '
-        'MultiDOFJointTrajectory per setpoint on platform/trajectory_setpoint',
+        'MultiDOFJointTrajectory per setpoint on platform/trajectory_setpoint; chunks: one '
+        'JointTrajectory on legs/joint_trajectory per MultiDOFJointTrajectory of many points',
     )
     args = ap.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
     rclpy.init(args=argv)

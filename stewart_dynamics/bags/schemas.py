@@ -38,6 +38,10 @@ _DEF = {
     ),
     'std_msgs/MultiArrayLayout': 'std_msgs/MultiArrayDimension[] dim\nuint32 data_offset\n',
     'std_msgs/MultiArrayDimension': 'string label\nuint32 size\nuint32 stride\n',
+    'trajectory_msgs/JointTrajectoryPoint': (
+        'float64[] positions\nfloat64[] velocities\nfloat64[] accelerations\nfloat64[] effort\n'
+        'builtin_interfaces/Duration time_from_start\n'
+    ),
 }
 
 
@@ -98,6 +102,16 @@ MSGDEFS: Dict[str, str] = {
         'std_msgs/MultiArrayLayout layout\nfloat64[] data\n',
         ['std_msgs/MultiArrayLayout', 'std_msgs/MultiArrayDimension'],
     ),
+    topics.LEG_TRAJECTORY.type: _msgdef(
+        'std_msgs/Header header\nstring[] joint_names\n'
+        'trajectory_msgs/JointTrajectoryPoint[] points\n',
+        [
+            'std_msgs/Header',
+            'builtin_interfaces/Time',
+            'trajectory_msgs/JointTrajectoryPoint',
+            'builtin_interfaces/Duration',
+        ],
+    ),
 }
 
 #: RIHS01 type hashes of the Jazzy definitions (metadata.yaml ``type_description_hash``; rosbags
@@ -114,6 +128,9 @@ TYPE_HASHES: Dict[str, str] = {
     ),
     topics.EFFORT_COMMAND.type: (
         'RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f'
+    ),
+    topics.LEG_TRAJECTORY.type: (
+        'RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e'
     ),
 }
 

@@ -85,6 +85,38 @@ NODE_PARAMETER_SPECS: Tuple[ParameterSpec, ...] = (
         read_only=True,
     ),
     ParameterSpec(
+        'commands.timeout',
+        'double',
+        0.0,
+        'Policy of the unstamped commands (legs/effort_command, motors/effort_command, '
+        'motors/current_command) when setpoints stop or are refused [s]: 0 holds the last '
+        'command until the next answered setpoint; T > 0 holds it for T (steady clock), then '
+        "publishes one command of zeros on each switched command topic (event 'zeroed_commands'); "
+        'read-only.',
+        min_value=0.0,
+        max_value=3600.0,
+        read_only=True,
+    ),
+    ParameterSpec(
+        'diagnostics.latency_warn',
+        'double',
+        0.05,
+        '/diagnostics warns when, in a period, a setpoint message waited longer than this from '
+        "the middleware's receive time to the publish of its answer [s].",
+        min_value=0.0,
+        max_value=3600.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
+        'diagnostics.backlog_warn',
+        'integer',
+        30,
+        '/diagnostics warns when one executor callback took more than this many messages from '
+        'the setpoint queues (the node was behind) [messages].',
+        min_value=1,
+        max_value=100000,
+    ),
+    ParameterSpec(
         'outputs.joint_state', 'bool', True, 'Publish legs/feedforward (sensor_msgs/JointState).'
     ),
     ParameterSpec(
@@ -162,7 +194,9 @@ class FeedforwardConfig:
     ``sync_timeout_ns`` [ns], ``restart_threshold_ns`` [ns]; ``publish_joint_state``,
     ``publish_effort_command``, ``publish_motor_feedforward``, ``publish_motor_effort_command``,
     ``publish_motor_current_command``, ``publish_leg_trajectory``, ``publish_motor_trajectory``:
-    output switches; ``setpoint_qos_depth`` [messages]. Never
+    output switches; ``setpoint_qos_depth`` [messages]; ``command_timeout_ns`` [ns] the stale
+    command policy (:mod:`stewart_dynamics.feedforward.stale`); ``latency_warn_ns`` [ns],
+    ``backlog_warn`` [messages]: the /diagnostics thresholds. Never
     half-applied.
     """
 
@@ -181,6 +215,9 @@ class FeedforwardConfig:
     setpoint_qos_depth: int
     publish_leg_trajectory: bool = False
     publish_motor_trajectory: bool = False
+    command_timeout_ns: int = 0
+    latency_warn_ns: int = 50_000_000
+    backlog_warn: int = 30
 
     @classmethod
     def from_values(
@@ -227,6 +264,9 @@ class FeedforwardConfig:
             setpoint_qos_depth=node['qos.setpoint_depth'],
             publish_leg_trajectory=node['outputs.leg_trajectory'],
             publish_motor_trajectory=node['outputs.motor_trajectory'],
+            command_timeout_ns=int(round(node['commands.timeout'] * 1e9)),
+            latency_warn_ns=int(round(node['diagnostics.latency_warn'] * 1e9)),
+            backlog_warn=node['diagnostics.backlog_warn'],
         )
 
 

@@ -37,9 +37,11 @@ KEY_PENDING = 'pending partial setpoints'
 #: Counters of stream events that are neither refusals nor drops (each a /diagnostics key):
 #: trajectory points already due on arrival (published at once), held trajectory points a replan
 #: or a new stream replaced, stamps that started a new stream, backward jumps of the ROS clock,
-#: points answered as trajectory outputs (:meth:`FeedforwardPipeline.compute_trajectory`).
+#: points answered as trajectory outputs (:meth:`FeedforwardPipeline.compute_trajectory`),
+#: zero commands published after ``commands.timeout`` (:mod:`~stewart_dynamics.feedforward.stale`).
 STREAM_EVENTS = (
-    'late_points', 'replaced_points', 'stream_restarts', 'clock_jumps', 'trajectory_points'
+    'late_points', 'replaced_points', 'stream_restarts', 'clock_jumps', 'trajectory_points',
+    'zeroed_commands',
 )
 
 
@@ -60,6 +62,16 @@ class _Window:
     peak_motor_speed: float = -math.inf
     rejected: int = 0
     dropped: int = 0
+    foreign_stamps: int = 0
+    receive_ns_sum: int = 0
+    receive_ns_max: Optional[int] = None
+    receive_count: int = 0
+    backlog_max: int = 0
+
+
+#: A setpoint stamp farther than this from the node's clock is not on that clock (e.g. a bag's
+#: old stamps): its stamp-to-publish latency is not reported [ns].
+STAMP_CLOCK_WINDOW_NS = 60 * 1_000_000_000
 
 
 @dataclass
@@ -127,12 +139,35 @@ class FeedforwardStatistics:
             w.peak_motor_speed = max(w.peak_motor_speed, _largest(motor_velocities, True))
 
     def record_latency(self, latency_ns: int) -> None:
-        """Record the stamp-to-publish latency [ns] of one published setpoint (node only)."""
+        """
+        Record the stamp-to-publish latency [ns] of one published setpoint (node only).
+
+        A latency beyond :data:`STAMP_CLOCK_WINDOW_NS` either way means the stamp is not from the
+        node's clock (a replayed bag's stamps): it is counted, not averaged.
+        """
         w = self.window
+        if abs(latency_ns) > STAMP_CLOCK_WINDOW_NS:
+            w.foreign_stamps += 1
+            return
         w.latency_ns_sum += latency_ns
         w.latency_count += 1
         if w.latency_ns_max is None or latency_ns > w.latency_ns_max:
             w.latency_ns_max = latency_ns
+
+    def record_receive(self, latency_ns: int, taken: int) -> None:
+        """
+        Record one executor callback: receive-to-publish latency [ns] of its oldest message.
+
+        ``latency_ns``: publish time - the middleware's receive time of the oldest message it
+        answered (both on the system clock); ``taken``: the messages it took from the queues
+        (a backlog shows as more than one setpoint's worth).
+        """
+        w = self.window
+        w.receive_ns_sum += latency_ns
+        w.receive_count += 1
+        if w.receive_ns_max is None or latency_ns > w.receive_ns_max:
+            w.receive_ns_max = latency_ns
+        w.backlog_max = max(w.backlog_max, taken)
 
     def record_rejected(self, reason: str, text: str) -> None:
         """Count one refused setpoint (``reason`` of :data:`REJECT_REASONS`)."""
@@ -156,18 +191,26 @@ class FeedforwardStatistics:
         out.update({f'dropped.{r}': n for r, n in self.dropped.items()})
         return out
 
-    def report(self, period_s: float, pending: int) -> Tuple[int, str, List[Tuple[str, str]]]:
+    def report(
+        self,
+        period_s: float,
+        pending: int,
+        latency_warn_ns: Optional[int] = None,
+        backlog_warn: Optional[int] = None,
+    ) -> Tuple[int, str, List[Tuple[str, str]]]:
         """
         Return ``(level, message, key/values)`` of the last period and reset the window.
 
         Level: :data:`LEVEL_OK`; :data:`LEVEL_WARN` when a setpoint was refused or dropped during
-        the period. ``period_s`` [s] is the measured period; ``pending`` the partial setpoints
-        buffered.
+        the period, when the receive-to-publish latency passed ``latency_warn_ns`` [ns] or one
+        callback took more than ``backlog_warn`` messages (None: not checked). ``period_s`` [s]
+        is the measured period; ``pending`` the partial setpoints buffered.
         """
         w = self.window
         self.window = _Window()
         ms = 1e-6
         n = w.published
+        stamp_na = 'n/a (stamps not on the node clock)' if w.foreign_stamps else 'n/a'
         values: List[Tuple[str, str]] = [
             ('setpoint rate [Hz]', f'{n / period_s:.1f}'),
             (KEY_PUBLISHED_TOTAL, str(self.published)),
@@ -175,12 +218,22 @@ class FeedforwardStatistics:
             ('compute time max [ms]', f'{w.compute_ns_max * ms:.4f}' if n else 'n/a'),
             (
                 'latency stamp to publish mean [ms]',
-                f'{w.latency_ns_sum / w.latency_count * ms:.3f}' if w.latency_count else 'n/a',
+                f'{w.latency_ns_sum / w.latency_count * ms:.3f}' if w.latency_count
+                else stamp_na,
             ),
             (
                 'latency stamp to publish max [ms]',
-                f'{w.latency_ns_max * ms:.3f}' if w.latency_ns_max is not None else 'n/a',
+                f'{w.latency_ns_max * ms:.3f}' if w.latency_ns_max is not None else stamp_na,
             ),
+            (
+                'latency receive to publish mean [ms]',
+                f'{w.receive_ns_sum / w.receive_count * ms:.3f}' if w.receive_count else 'n/a',
+            ),
+            (
+                'latency receive to publish max [ms]',
+                f'{w.receive_ns_max * ms:.3f}' if w.receive_ns_max is not None else 'n/a',
+            ),
+            ('backlog max [messages per callback]', str(w.backlog_max)),
             ('leg length min [m]', f'{w.leg_min:.6f}' if n else 'n/a'),
             ('leg length max [m]', f'{w.leg_max:.6f}' if n else 'n/a'),
             ('worst conditioning [-]', f'{w.worst_condition:.4g}' if n else 'n/a'),
@@ -202,9 +255,16 @@ class FeedforwardStatistics:
             ('parameter refusals', str(self.parameter_refusals)),
             ('last error', self.last_error),
         ]
+        slow = (latency_warn_ns is not None and w.receive_ns_max is not None
+                and w.receive_ns_max > latency_warn_ns)
+        backlog = backlog_warn is not None and w.backlog_max > backlog_warn
         if w.rejected or w.dropped:
             level = LEVEL_WARN
             message = f'{w.rejected} setpoint(s) rejected, {w.dropped} partial setpoint(s) dropped'
+        elif slow or backlog:
+            level = LEVEL_WARN
+            message = (f'behind: receive-to-publish latency max {w.receive_ns_max * ms:.1f} ms, '
+                       f'{w.backlog_max} messages in one callback')
         else:
             level = LEVEL_OK
             message = 'ok' if n else 'ok, no setpoints'

@@ -50,8 +50,10 @@ class DiagnosticsReport:
         now_ns = time.monotonic_ns()
         period_s = max(now_ns - self._last_report_ns, 1) * 1e-9
         self._last_report_ns = now_ns
-        level, message, values = self._statistics.report(period_s, self._pipeline.pending_count)
         cfg = self._pipeline.config
+        level, message, values = self._statistics.report(
+            period_s, self._pipeline.pending_count, cfg.latency_warn_ns, cfg.backlog_warn
+        )
         values = values + [
             ('model backend', cfg.model.backend),
             ('base_frame', cfg.params.base_frame),

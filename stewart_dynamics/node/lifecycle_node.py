@@ -83,10 +83,10 @@ class FeedforwardLifecycleNode(FeedforwardNode, LifecycleNode):
 
     # inputs while inactive
     # ------------------------------------------------------------------------------------
-    def _on_part(self, part: str, msg: Any) -> None:
+    def _on_part(self, part: str, msg: Any, info: Any) -> None:
         """Serve the part while active; else count a pose part as one ``inactive`` setpoint."""
         if self._active:
-            super()._on_part(part, msg)
+            super()._on_part(part, msg, info)
         elif part == 'pose':
             self._statistics.record_rejected(REJECT_INACTIVE, 'the node is not active')
 

@@ -25,10 +25,12 @@ from __future__ import annotations
 import functools
 import sys
 import time
+from types import SimpleNamespace
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -40,6 +42,7 @@ from stewart_dynamics.feedforward.config import FeedforwardConfig
 from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs
 from stewart_dynamics.feedforward.reasons import Refusal
 from stewart_dynamics.feedforward.setpoints import part_values
+from stewart_dynamics.feedforward.stale import StaleCommands
 from stewart_dynamics.model.parameters import NODE_NAME
 from stewart_dynamics.node import events, messages
 from stewart_dynamics.node.diagnostics import DiagnosticsReport, ThrottledWarnings
@@ -51,7 +54,7 @@ from stewart_dynamics.node.parameters import (
 )
 from stewart_dynamics.node.playout import TimedPlayout
 from stewart_dynamics.node.runner import run_node
-from trajectory_msgs.msg import MultiDOFJointTrajectory
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
 __all__ = ['FeedforwardNode', 'StartupError', 'ThrottledWarnings', 'main', 'run_feedforward_node']
 
@@ -68,6 +71,9 @@ BACKLOG_NS = int(BACKLOG_S * 1e9)
 WARN_THROTTLE_S = 1.0
 #: Depth of the /diagnostics publisher (KEEP_LAST).
 DIAGNOSTICS_QOS_DEPTH = 10
+
+#: The unstamped command outputs the stale-command policy zeroes (``outputs.NAME``).
+_COMMAND_OUTPUTS = ('effort_command', 'motor_effort_command', 'motor_current_command')
 
 _MESSAGE_TYPES = {
     topics.POSE: PoseStamped,
@@ -177,6 +183,9 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
                 qos,
                 event_callbacks=pub_events,
             ),
+        ] + [  # the joint_trajectory_controller inputs, one per answered trajectory
+            self.create_publisher(JointTrajectory, t.name, qos, event_callbacks=pub_events)
+            for t in topics.TRAJECTORY_OUTPUTS
         ]
         (
             self._joint_state_pub,
@@ -185,6 +194,8 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
             self._motor_state_pub,
             self._motor_effort_pub,
             self._motor_current_pub,
+            self._leg_trajectory_pub,
+            self._motor_trajectory_pub,
         ) = publishers
         #: The switched outputs: (publisher attribute, its ``outputs.NAME`` switch, its messages).
         self._switched = (
@@ -198,6 +209,11 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
              lambda o: self._outputs.motor_effort_commands(o.result)),
             ('_motor_current_pub', 'motor_current_command',
              lambda o: self._outputs.motor_current_commands(o.result)),
+        )
+        #: The switched trajectory outputs: (publisher, switch, joint names of the config, space).
+        self._switched_trajectories = (
+            ('_leg_trajectory_pub', 'leg_trajectory', 'joint_names', 'legs'),
+            ('_motor_trajectory_pub', 'motor_trajectory', 'actuator_joint_names', 'motors'),
         )
         subscriptions = [
             self.create_subscription(
@@ -230,6 +246,12 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
             clock=Clock(clock_type=ClockType.STEADY_TIME),
         )
         self._last_report_ns = time.monotonic_ns()
+        # The stale-command policy (commands.timeout, read-only): hold, or hold then zero.
+        self._stale = StaleCommands(config.command_timeout_ns)
+        period = self._stale.check_period_s()
+        self._stale_timer = None if period is None else self.create_timer(
+            period, self._on_stale_timer, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
         self._start_playout()
         self._own_subscriptions = subscriptions + [self._trajectory_sub]
         self._own_publishers = publishers
@@ -247,6 +269,8 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
         self._jump_handle.unregister()
         self.destroy_timer(self._diag_timer)
         self.destroy_timer(self._playout_timer)
+        if self._stale_timer is not None:
+            self.destroy_timer(self._stale_timer)
         for sub in self._own_subscriptions:
             self.destroy_subscription(sub)
         for pub in self._own_publishers:
@@ -263,7 +287,7 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
         subs = ', '.join(s.topic_name for s in list(subscriptions) + [self._trajectory_sub])
         off = {
             id(getattr(self, attr)): name
-            for attr, name, _ in self._switched
+            for attr, name, *_ in self._switched + self._switched_trajectories
             if not getattr(cfg, f'publish_{name}')
         }
         pubs = ', '.join(
@@ -347,7 +371,7 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
 
     # inputs: executor callbacks
     # ------------------------------------------------------------------------------------
-    def _on_part(self, part: str, msg: Any) -> None:
+    def _on_part(self, part: str, msg: Any, info: Dict[str, Any]) -> None:
         """
         Add the part, take the parts its setpoint still lacks, publish; catch up if behind.
 
@@ -357,6 +381,7 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
         :data:`MAX_TAKES_PER_CALLBACK` messages, and one ``compute()`` answers all of it.
         """
         budget = [MAX_TAKES_PER_CALLBACK]
+        self._oldest_rx_ns = info['received_timestamp']
         stamp_ns = self._add_part(part, msg)
         while self._drain_parts(stamp_ns, budget) > BACKLOG_NS and budget[0] > 0:
             taken = self._take(part, budget)
@@ -364,6 +389,10 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
                 break
             stamp_ns = self._add_part(part, taken[0])
         self._publish(self._pipeline.compute())
+        # receive (middleware, system clock) to publish, of the oldest message of the callback
+        self._statistics.record_receive(
+            time.time_ns() - self._oldest_rx_ns, MAX_TAKES_PER_CALLBACK - budget[0] + 1
+        )
 
     def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
         """Add the trajectory and the ones queued behind it, publish the due points, arm."""
@@ -383,7 +412,10 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
         budget[0] -= 1
         handle, msg_type = self._takers[part]
         with handle:
-            return handle.take_message(msg_type, False)
+            taken = handle.take_message(msg_type, False)
+        if taken is not None:
+            self._oldest_rx_ns = min(self._oldest_rx_ns, taken[1]['received_timestamp'])
+        return taken
 
     def _add_part(self, part: str, msg: Any) -> int:
         header = msg.header
@@ -399,6 +431,15 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
         if start_ns == 0:  # trajectory_msgs convention: a zero stamp means "start now"
             start_ns = now_ns
         self._pipeline.add_trajectory(msg, start_ns, now_ns)
+        cfg = self._pipeline.config
+        on = [t for t in self._switched_trajectories if getattr(cfg, f'publish_{t[1]}')]
+        if on:  # at once, as one batch: joint_trajectory_controller does the timing
+            answer = self._pipeline.compute_trajectory(msg, now_ns)
+            if answer is not None:
+                for attr, _, names, space in on:
+                    getattr(self, attr).publish(
+                        messages.joint_trajectory(answer, getattr(cfg.params, names), space)
+                    )
 
     def _drain_parts(self, stamp_ns: int, budget: List[int]) -> int:
         """
@@ -442,6 +483,7 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
                     publish = getattr(self, attr).publish
                     for msg in messages_of(out):
                         publish(msg)
+            self._stale.published(time.monotonic_ns())
             now_ns = self._now_ns()
             record = self._statistics.record_latency
             for stamp_ns in out.stamps.tolist():
@@ -451,6 +493,23 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
             self._log_refusals(refusals)
         for text in self._pipeline.take_notices():  # a new stream: one line each
             self._log.warning(text)
+
+    def _on_stale_timer(self) -> None:
+        """Publish zero commands once no setpoint was answered for ``commands.timeout``."""
+        if not self._stale.zero_due(time.monotonic_ns()):
+            return
+        cfg = self._pipeline.config
+        zeros = SimpleNamespace(**{f: np.zeros((1, 6)) for f in
+                                   ('forces', 'motor_torques', 'motor_currents')})
+        for attr, name, messages_of in self._switched:
+            if name in _COMMAND_OUTPUTS and getattr(cfg, f'publish_{name}'):
+                for msg in messages_of(SimpleNamespace(result=zeros)):
+                    getattr(self, attr).publish(msg)
+        self._statistics.record_event('zeroed_commands')
+        self._log.warning(
+            f'no setpoint answered for commands.timeout = {cfg.command_timeout_ns * 1e-9:g} s: '
+            'published zero effort commands'
+        )
 
     def _now_ns(self) -> int:
         """Return the node clock's time [ns] (ROS time: simulated under use_sim_time)."""

@@ -2,7 +2,8 @@
 Where a replay's outputs go: the output bag, encoded in batches, and the rule that protects inputs.
 
 :class:`OutputWriter` encodes what each ``compute()`` publishes with the vectorised codec
-(:mod:`stewart_dynamics.bags.cdr`: ``sensor_msgs/JointState``, ``std_msgs/Float64MultiArray``)
+(:mod:`stewart_dynamics.bags.cdr`: ``sensor_msgs/JointState``, ``std_msgs/Float64MultiArray``,
+``trajectory_msgs/JointTrajectory``)
 and writes the payloads as they are (:meth:`~stewart_dynamics.bags.BagWriter.write_rows`),
 one row per setpoint in stamp order, so that the output bag is written as the replay goes and
 nothing accumulates. The writer replaces what is at its path when it closes: every verb checks its
@@ -18,10 +19,12 @@ import numpy as np
 from stewart_dynamics.bags import BagWriter
 from stewart_dynamics.feedforward import topics
 from stewart_dynamics.feedforward.config import FeedforwardConfig
-from stewart_dynamics.feedforward.pipeline import Outputs
+from stewart_dynamics.feedforward.pipeline import Outputs, TrajectoryAnswer
 
 __all__ = [
     'MOTOR_FEEDFORWARD',
+    'SWITCHED_OUTPUTS',
+    'SWITCHED_TRAJECTORIES',
     'output_topics',
     'OutputWriter',
 ]
@@ -32,18 +35,35 @@ __all__ = [
 MOTOR_FEEDFORWARD = topics.MOTOR_FEEDFORWARD
 
 
+#: The outputs a replay writes, in row order, each with its ``outputs.NAME`` switch (as the node).
+SWITCHED_OUTPUTS = (
+    ('joint_state', topics.JOINT_STATE),
+    ('effort_command', topics.EFFORT_COMMAND),
+    ('motor_feedforward', topics.MOTOR_FEEDFORWARD),
+    ('motor_effort_command', topics.MOTOR_EFFORT_COMMAND),
+    ('motor_current_command', topics.MOTOR_CURRENT_COMMAND),
+)
+#: The trajectory outputs (one message per answered input trajectory), with their switches.
+SWITCHED_TRAJECTORIES = (
+    ('leg_trajectory', topics.LEG_TRAJECTORY),
+    ('motor_trajectory', topics.MOTOR_TRAJECTORY),
+)
+
+
 def output_topics(
     config: FeedforwardConfig, namespace: str = '', motor_feedforward: bool = False
 ) -> List[Tuple[str, topics.Topic]]:
-    """Return ``[(absolute name, Topic)]`` of the outputs a replay writes, in row order."""
-    out = []
-    if config.publish_joint_state:
-        out.append((topics.absolute(topics.JOINT_STATE, namespace), topics.JOINT_STATE))
-    if config.publish_effort_command:
-        out.append((topics.absolute(topics.EFFORT_COMMAND, namespace), topics.EFFORT_COMMAND))
-    if motor_feedforward:
-        out.append((topics.absolute(MOTOR_FEEDFORWARD, namespace), MOTOR_FEEDFORWARD))
-    return out
+    """
+    Return ``[(absolute name, Topic)]`` of the outputs a replay writes, in row order.
+
+    Every output whose ``outputs.*`` switch the configuration turns on, as the node publishes
+    them; ``motor_feedforward=True`` (the command line's ``--motor-feedforward``) adds
+    motors/feedforward to the file's switches, it never removes one.
+    """
+    on = [t for name, t in SWITCHED_OUTPUTS + SWITCHED_TRAJECTORIES
+          if getattr(config, f'publish_{name}')
+          or (motor_feedforward and t is topics.MOTOR_FEEDFORWARD)]
+    return [(topics.absolute(t, namespace), t) for t in on]
 
 
 class OutputWriter:
@@ -54,10 +74,12 @@ class OutputWriter:
     stamp = setpoint stamp, frame_id = ``base_frame``, name = ``joint_names``, position = l_i [m],
     velocity = dl_i/dt [m/s], effort = Gamma_i [N]) if ``outputs.joint_state``,
     ``NS/legs/effort_command`` (Float64MultiArray, the six forces, one dimension ``legs``) if
-    ``outputs.effort_command``, and with ``motor_feedforward`` ``NS/motors/feedforward``
-    (JointState: the same header, name = ``actuator.joint_names``, position = motor angles [rad],
-    velocity [rad/s], effort = motor torques [N m]). Log time = the setpoint stamp (0 for a
-    negative one).
+    ``outputs.effort_command``, ``NS/motors/feedforward`` (JointState: the same header, name =
+    ``actuator.joint_names``, position = motor angles [rad], velocity [rad/s], effort = motor
+    torques [N m]) if ``outputs.motor_feedforward`` or ``motor_feedforward``,
+    ``NS/motors/effort_command`` and ``NS/motors/current_command`` (dimension ``motors``: tau
+    [N m], i [A]) if switched on. Log time = the setpoint stamp (0 for a negative one).
+    :meth:`trajectory` writes the JointTrajectory outputs of one answered trajectory.
     """
 
     def __init__(
@@ -81,6 +103,7 @@ class OutputWriter:
         r = outputs.result
         p = self.config.params
         st = outputs.stamps
+        motors = (('motors', 6, 6),)
         columns = []
         for name, topic in self.topics:
             if topic is topics.JOINT_STATE:
@@ -89,7 +112,7 @@ class OutputWriter:
                 )
             elif topic is topics.EFFORT_COMMAND:
                 data = cdr.encode_float64_multi_array(r.forces)
-            else:
+            elif topic is topics.MOTOR_FEEDFORWARD:
                 data = cdr.encode_joint_state(
                     st,
                     p.base_frame,
@@ -98,6 +121,40 @@ class OutputWriter:
                     r.motor_velocities,
                     r.motor_torques,
                 )
+            elif topic is topics.MOTOR_EFFORT_COMMAND:
+                data = cdr.encode_float64_multi_array(r.motor_torques, motors)
+            elif topic is topics.MOTOR_CURRENT_COMMAND:
+                data = cdr.encode_float64_multi_array(r.motor_currents, motors)
+            else:
+                continue  # a trajectory output: written by trajectory()
             self.bytes += sum(map(len, data))
             columns.append((name, data))
         self.writer.write_rows(np.maximum(st, 0), columns)
+
+    def trajectory(self, log_time: int, answer: TrajectoryAnswer) -> None:
+        """
+        Write the JointTrajectory outputs of one answered trajectory at ``log_time`` [ns].
+
+        As the node publishes them on receipt: header stamp = the input's (0 stays 0), one point
+        per input point with its time_from_start; legs/joint_trajectory (names ``joint_names``:
+        l, dl/dt, d2l/dt2, Gamma) and motors/joint_trajectory (``actuator.joint_names``: theta,
+        omega, alpha_m, tau), each if switched on.
+        """
+        from stewart_dynamics.bags import cdr
+
+        p, r = self.config.params, answer.result
+        for name, topic in self.topics:
+            if topic is topics.LEG_TRAJECTORY:
+                names = p.joint_names
+                columns = (r.lengths, r.rates, r.accelerations, r.forces)
+            elif topic is topics.MOTOR_TRAJECTORY:
+                names = p.actuator_joint_names
+                columns = (r.motor_positions, r.motor_velocities, answer.motor_accelerations,
+                           r.motor_torques)
+            else:
+                continue
+            data = cdr.encode_joint_trajectory(
+                answer.header_stamp_ns, list(names), answer.times_from_start_ns, *columns
+            )
+            self.bytes += len(data)
+            self.writer.write_raw(name, max(int(log_time), 0), data)

@@ -53,7 +53,7 @@ from stewart_dynamics.bags.records import pick
 from stewart_dynamics.feedforward import stamps, topics
 from stewart_dynamics.feedforward.config import FeedforwardConfig
 from stewart_dynamics.feedforward.param_file import load_config
-from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs
+from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs, TrajectoryAnswer
 from stewart_dynamics.feedforward.setpoints import part_values, PARTS
 from stewart_dynamics.offline.output import OutputWriter
 from stewart_dynamics.offline.summary import DistinctStamps, OutputCollector, ReplaySummary
@@ -111,6 +111,9 @@ class StreamReplay:
         self._new_stamps: List[np.ndarray] = []
         self.last_log_time: Optional[int] = None
         self.examples: Dict[str, str] = {}
+        #: Called with ``(log_time, TrajectoryAnswer)`` for each answered trajectory when a
+        #: trajectory output is switched on (the node publishes those on receipt).
+        self.on_trajectory: Optional[Callable[[int, TrajectoryAnswer], None]] = None
 
     @property
     def topic_names(self) -> Tuple[str, ...]:
@@ -147,6 +150,11 @@ class StreamReplay:
         self.pipeline.release(log_time)  # the node's playout timer runs between messages
         self.pipeline.expire(log_time)  # the node's timer runs between messages too
         self.pipeline.add_trajectory(msg, start, log_time)
+        cfg = self.config
+        if cfg.publish_leg_trajectory or cfg.publish_motor_trajectory:
+            answer = self.pipeline.compute_trajectory(msg, log_time)
+            if answer is not None and self.on_trajectory is not None:
+                self.on_trajectory(log_time, answer)
 
     def feed_chunk(self, chunk: bags.RecordChunk) -> None:
         """
@@ -289,8 +297,9 @@ def replay_bag(
     ``namespace`` (``NS/platform/...``; other topics are ignored) and the outputs written under it
     (``NS/legs/feedforward``: JointState, header.stamp = setpoint stamp, frame_id =
     ``base_frame``, names = ``joint_names``; ``NS/legs/effort_command``: the six forces), log time
-    = setpoint stamp, as the node's ``outputs.*`` switches select; ``motor_feedforward=True`` also
-    writes ``NS/motors/feedforward`` (:class:`~stewart_dynamics.offline.output.OutputWriter`).
+    = setpoint stamp, every output the node's ``outputs.*`` switches select (motors, the
+    JointTrajectory outputs at the input's log time); ``motor_feedforward=True`` adds
+    ``NS/motors/feedforward`` (:class:`~stewart_dynamics.offline.output.OutputWriter`).
     ``output=None`` writes nothing; an output that is the input, inside it or containing it is
     refused before anything is read
     (:class:`~stewart_dynamics.paths.OutputPathError`). ``keep_outputs``: keep the
@@ -319,6 +328,7 @@ def replay_bag(
             sink = OutputWriter(None, config, ns, motor_feedforward)
             names.update({name: t.type for name, t in sink.topics})
             writer = sink.writer = bags.BagWriter(output, names)
+            replay.on_trajectory = sink.trajectory
         collect = OutputCollector(sink, keep_outputs)
         try:
             for chunk in src.chunks():

@@ -55,7 +55,8 @@ def test_the_one_table():
         if p.kind in ('double', 'double_array', 'integer'):
             assert '[' in p.description, f'{p.name}: no unit in the description'
     assert PARAMETERS_BY_NAME['qos.setpoint_depth'].read_only
-    assert sum(p.read_only for p in ALL_PARAMETERS) == 1
+    read_only = {p.name for p in ALL_PARAMETERS if p.read_only}
+    assert read_only == {'qos.setpoint_depth', 'commands.timeout'}
 
 
 def test_defaults_make_a_config():

@@ -35,7 +35,8 @@ def plan(first_ns, n, step_ns=100 * MS, k0=0):
 def test_the_new_reason_and_events_are_diagnostics_keys():
     assert 'trajectory_not_increasing' in REJECT_REASONS
     assert STREAM_EVENTS == (
-        'late_points', 'replaced_points', 'stream_restarts', 'clock_jumps', 'trajectory_points'
+        'late_points', 'replaced_points', 'stream_restarts', 'clock_jumps', 'trajectory_points',
+        'zeroed_commands',
     )
 
 

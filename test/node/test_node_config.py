@@ -281,7 +281,7 @@ def test_the_node_counts_polled_losses_in_its_diagnostics():
     node = None
     try:
         node = FeedforwardNode(context=context, namespace=f'{NAMESPACE}_events')
-        assert node._events.size == 4 * 3 + 6 * 2  # every endpoint's events: 4 readers, 6 writers
+        assert node._events.size == 4 * 3 + 8 * 2  # every endpoint's events: 4 readers, 8 writers
         node._events.destroy()
         logged = []
         node._log = SimpleNamespace(warning=logged.append)
@@ -373,7 +373,8 @@ def test_the_drain_takes_what_a_setpoint_lacks_and_clears_a_backlog(behind):
         for part in ('twist', 'accel'):
             queues[part].items = [(m[part], received) for m in msgs]
         node._takers = {part: (q, None) for part, q in queues.items()}
-        node._on_part('pose', msgs[0]['pose'])  # the executor hands over the first pose
+        # the executor hands over the first pose, with its message info
+        node._on_part('pose', msgs[0]['pose'], {'received_timestamp': received})
         if behind:
             assert published == [sp.stamp_ns for sp in sps]  # one callback, every setpoint
             assert [q.takes for q in queues.values()] == [5, 5, 5]  # and one empty pose take

@@ -37,7 +37,8 @@ from stewart_dynamics.bags.cdr.batches import (
 from stewart_dynamics.bags.cdr.decoding import decode, FAST_TYPES
 from stewart_dynamics.bags.cdr.encoding import (
     encode, encode_accel_stamped, encode_float64_multi_array, encode_joint_state,
-    encode_multidof_joint_trajectory, encode_pose_stamped, encode_twist_stamped,
+    encode_joint_trajectory, encode_multidof_joint_trajectory, encode_pose_stamped,
+    encode_twist_stamped, JOINT_TRAJECTORY_TYPE,
 )
 from stewart_dynamics.bags.cdr.layout import _typestore, CdrError, split_rows
 
@@ -46,7 +47,7 @@ __all__ = [
     'JointStateBatch', 'Float64MultiArrayBatch', 'MultiDOFJointTrajectoryBatch', 'FAST_TYPES',
     'decode', 'encode', 'encode_pose_stamped', 'encode_twist_stamped', 'encode_accel_stamped',
     'encode_joint_state', 'encode_float64_multi_array', 'encode_multidof_joint_trajectory',
-    'split_rows', 'typestore',
+    'encode_joint_trajectory', 'JOINT_TRAJECTORY_TYPE', 'split_rows', 'typestore',
 ]
 
 #: rosbags' Jazzy type store (loaded once, on first use).

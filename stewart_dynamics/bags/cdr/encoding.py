@@ -29,7 +29,12 @@ __all__ = [
     'encode_joint_state',
     'encode_float64_multi_array',
     'encode_multidof_joint_trajectory',
+    'encode_joint_trajectory',
+    'JOINT_TRAJECTORY_TYPE',
 ]
+
+#: The joint_trajectory_controller input (legs/joint_trajectory, motors/joint_trajectory).
+JOINT_TRAJECTORY_TYPE = 'trajectory_msgs/msg/JointTrajectory'
 
 
 def _codes(values: Any, n: int, what: str) -> tuple[np.ndarray, list]:
@@ -376,6 +381,47 @@ def encode_multidof_joint_trajectory(
         accelerations=Ragged(np.asarray(accelerations, np.float64).reshape(n * p, 6), point_offs),
     )
     return _encode_trajectory(batch)
+
+
+def encode_joint_trajectory(
+    stamp: int,
+    joint_names: Any,
+    time_from_start: Any,
+    positions: Any,
+    velocities: Any,
+    accelerations: Any,
+    effort: Any,
+    frame_id: str = '',
+) -> bytes:
+    """
+    Encode one ``trajectory_msgs/JointTrajectory`` of P points and k joints to a CDR payload.
+
+    ``stamp`` [ns] (header; 0 is "start now"); ``joint_names`` k str; ``time_from_start`` (P,)
+    int [ns]; ``positions``, ``velocities``, ``accelerations``, ``effort`` (P, k) float64, written
+    as given. One message per trajectory (tens of them per second), so this is the ``rosbags``
+    serialiser itself, the reference the vectorised encoders are tested against.
+    """
+    T = _typestore().types
+    Duration = T['builtin_interfaces/msg/Duration']
+    Point = T['trajectory_msgs/msg/JointTrajectoryPoint']
+    tfs = np.asarray(time_from_start, dtype=np.int64).reshape(-1)
+    arrays = [np.asarray(a, dtype=np.float64).reshape(tfs.shape[0], -1)
+              for a in (positions, velocities, accelerations, effort)]
+    points = []
+    for k, t in enumerate(tfs.tolist()):
+        sec, nanosec = divmod(t, _NS)
+        p, v, a, e = (np.ascontiguousarray(x[k]) for x in arrays)
+        points.append(Point(positions=p, velocities=v, accelerations=a, effort=e,
+                            time_from_start=Duration(sec=int(sec), nanosec=int(nanosec))))
+    times = _stamp_parts(stamp, 1)
+    header = T['std_msgs/msg/Header'](
+        stamp=T['builtin_interfaces/msg/Time'](
+            sec=int(times['sec'][0]), nanosec=int(times['nanosec'][0])
+        ),
+        frame_id=frame_id,
+    )
+    msg = T[JOINT_TRAJECTORY_TYPE](header=header, joint_names=list(joint_names), points=points)
+    return bytes(_typestore().serialize_cdr(msg, JOINT_TRAJECTORY_TYPE, little_endian=True))
 
 
 def encode(batch: Any) -> list[bytes]:

@@ -1,0 +1,43 @@
+"""
+DDS test of the stale-command policy (issue 18): ``commands.timeout`` holds, then zeroes once.
+
+Its own node subprocess (no other node of the session publishes in its namespace meanwhile).
+Every wait is bounded; ROS_DOMAIN_ID is isolated by conftest.py.
+"""
+
+import time
+
+from node_helpers import running_node
+
+
+def test_stale_effort_commands_are_zeroed_after_commands_timeout():
+    """commands.timeout = 0.3 s: the last command holds 0.3 s, then one zero command, counted."""
+    from node_helpers import make_setpoint, StampClock
+
+    with running_node('commands.timeout:=0.3', 'outputs.motor_effort_command:=true') as (
+        node, client,
+    ):
+        from std_msgs.msg import Float64MultiArray
+
+        motors = []
+        client.node.create_subscription(Float64MultiArray, 'motors/effort_command',
+                                        motors.append, 1000)
+        ns = client.node.get_namespace()
+        client.wait_for(lambda: client.node.count_publishers(f'{ns}/motors/effort_command') >= 1,
+                        what='motors/effort_command')
+        client.spin_for(0.3)
+        (stamp,) = StampClock().take(1)
+        client.publish_parts(make_setpoint(stamp, 0.2))
+        client.wait_for(lambda: len(client.efforts) >= 1 and len(motors) >= 1,
+                        what='the commands of the setpoint')
+        assert any(abs(x) > 1.0 for x in client.efforts[0].data)
+        sent = time.monotonic()
+        client.wait_for(lambda: len(client.efforts) >= 2 and len(motors) >= 2, timeout=5.0,
+                        what='the zero commands')
+        assert time.monotonic() - sent >= 0.25  # held for the timeout first
+        assert list(client.efforts[1].data) == [0.0] * 6
+        assert list(motors[1].data) == [0.0] * 6
+        client.spin_for(1.0)
+        assert len(client.efforts) == 2  # once
+        client.wait_diagnostics(lambda d: d.get('zeroed_commands') == '1',
+                                what='zeroed_commands = 1')
