@@ -90,10 +90,22 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         'independent of it, and half speed keeps the three processes of the loop on two cores '
         '(default: %(default)g)',
     )
+    d.add_argument(
+        '--live-input',
+        choices=('chunks', 'three-topics'),
+        default='chunks',
+        help='input of the live node run: chunks = the setpoints as MultiDOFJointTrajectory '
+        f'messages of {CHUNK_POINTS} points (20 messages/s, sustained on a busy 2-core machine), '
+        'three-topics = the bag as recorded, 3000 messages/s (drops when a core is taken by '
+        'another process; docs/benchmarks.md, "Under load") (default: %(default)s)',
+    )
     d.add_argument('--rtol', type=non_negative, default=1e-12)
     d.add_argument('--atol', type=non_negative, default=1e-12)
     d.set_defaults(func=run)
 
+
+#: Points per trajectory message of the live run's chunked input (50 ms at 1 kHz).
+CHUNK_POINTS = 50
 
 #: The least RMS leg-error ratio PD alone / PD + FF the closed-loop part accepts (measured: 30x).
 MIN_FEEDFORWARD_GAIN = 10.0
@@ -164,6 +176,26 @@ def _live_closed_loop(args: argparse.Namespace, workdir: Path) -> tuple:
     return figure, ok
 
 
+def _chunked(trajectory: Path, workdir: Path) -> Path:
+    """
+    Write the setpoints of ``trajectory`` as MultiDOFJointTrajectory chunks; return the bag.
+
+    :data:`CHUNK_POINTS` points per message, header stamp and log time = its first point's stamp,
+    so every point keeps its stamp (header.stamp + time_from_start) and the node answers the same
+    setpoints, with the same values, as from the three topics.
+    """
+    from stewart_dynamics import bags
+    from stewart_dynamics.feedforward import topics
+    from stewart_dynamics.live.runs import ensure_trajectory
+    from stewart_dynamics.paths import check_output_path
+
+    ensure_trajectory(trajectory)
+    out = workdir / 'paper_trajectory_chunks'
+    check_output_path(out, [trajectory])
+    return bags.write_bag(out, bags.topic_map((topics.TRAJECTORY,)),
+                          bags.multidof_messages(bags.read_setpoints(trajectory), CHUNK_POINTS))
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the demo; exit 1 if a setpoint got no output or a comparison fails."""
     from stewart_dynamics import bags
@@ -177,7 +209,14 @@ def run(args: argparse.Namespace) -> int:
     workdir = Path(args.workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     live_out = workdir / 'paper_feedforward_live'
-    report = run_live_from_args(args, live_out, workdir)
+    live_args = args
+    if args.live_input == 'chunks':
+        live_args = argparse.Namespace(**vars(args))
+        live_args.trajectory = str(_chunked(Path(args.trajectory), workdir))
+        print(f'{PROG}: live input: the setpoints of {args.trajectory} as trajectory chunks of '
+              f'{CHUNK_POINTS} points ({live_args.trajectory}; --live-input three-topics plays '
+              'the three topics at 1 kHz)')
+    report = run_live_from_args(live_args, live_out, workdir)
     print(report.text())
     status = EXIT_MISMATCH if (report.unanswered or report.lost) else 0
     replay_out = workdir / 'paper_feedforward_replay'

@@ -36,8 +36,11 @@ __all__ = [
     'parameter_table_markdown',
 ]
 
-#: Defaults of the node-only parameters.
-DEFAULT_SYNC_QUEUE_SIZE = 100
+#: Defaults of the node-only parameters. The synchroniser holds as many partial setpoints as a
+#: setpoint topic's DDS queue (KEEP_LAST ``qos.setpoint_depth``): under load the three
+#: subscriptions are served up to a queue apart, and a smaller buffer dropped partial setpoints
+#: (``overflow``) whose missing parts were still in the queues (issue 18, docs/benchmarks.md).
+DEFAULT_SYNC_QUEUE_SIZE = 1000
 DEFAULT_SYNC_TIMEOUT_S = 0.5
 DEFAULT_SETPOINT_QOS_DEPTH = 1000
 DEFAULT_SYNC_RESTART_THRESHOLD_S = 1.0
@@ -49,7 +52,9 @@ NODE_PARAMETER_SPECS: Tuple[ParameterSpec, ...] = (
         'integer',
         DEFAULT_SYNC_QUEUE_SIZE,
         'Maximum number of partial setpoints (stamps with some but not all of pose/twist/accel) '
-        "buffered; beyond it the oldest stamp is dropped (counted as 'overflow') [-].",
+        "buffered; beyond it the oldest stamp is dropped (counted as 'overflow') [-]. The default "
+        'is the depth of the setpoint queues, so that no partial is dropped while its missing '
+        'parts can still be in them.',
         min_value=1,
         max_value=100000,
     ),

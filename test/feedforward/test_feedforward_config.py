@@ -63,7 +63,7 @@ def test_defaults_make_a_config():
     cfg = FeedforwardConfig.from_values({}, model_factory=FakeModel)
     assert set(cfg.values) == set(PARAMETERS_BY_NAME)
     assert (cfg.sync_capacity, cfg.sync_timeout_ns, cfg.setpoint_qos_depth) == (
-        100,
+        1000,  # the synchroniser holds what the setpoint queues hold
         500_000_000,
         1000,
     )
@@ -80,7 +80,7 @@ def test_the_model_is_reused_unless_a_core_parameter_changes():
     c = FeedforwardConfig.from_values(values(**{'piston.mass': 2}), b, model_factory=FakeModel)
     assert c.model is not b.model and c.params.piston_mass == 2.0
     assert c.sync_timeout_ns == int(0.5e9)
-    assert c.values['piston.mass'] == 2 and c.values['sync.queue_size'] == 100
+    assert c.values['piston.mass'] == 2 and c.values['sync.queue_size'] == 1000
 
 
 @pytest.mark.parametrize(
