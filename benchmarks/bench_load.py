@@ -8,8 +8,10 @@ the echo baseline (benchmarks/echo_node.py), one subprocess per run:
 * ``three-topics``: pose + twist + accel at ``--rate`` Hz (default 1000; bench_drivers.Driver),
   latency = legs/feedforward arrival - the publish of the last part (monotonic clock);
 * ``chunks``: a MultiDOFJointTrajectory of ``--chunk-points`` points (1 ms apart; default 50)
-  every ``--chunk-period`` s (default 0.05), header stamp 0.1 s ahead of its send; the node with
-  ``outputs.leg_trajectory:=true``; latency = legs/joint_trajectory arrival - the publish.
+  every ``--chunk-period`` s (default 0.05), header stamp ``--chunk-lead`` s (default 0.1) ahead
+  of its send; the node with ``outputs.leg_trajectory:=true`` and the timed outputs off (a JTC
+  setup); latency = legs/joint_trajectory arrival - the publish. A chunk that reaches the node
+  after its last point is refused (``trajectory_ended``, as JTC would) and counts as a drop.
 
 With ``--hog`` cases, a busy loop (``python -c 'while 1: pass'``, pinned with ``taskset -c
 --hog-core``, default 1) runs from ``--hog-start`` s into the measured phase until ``--hog-stop``
@@ -83,8 +85,9 @@ def node_cmd(target: str, input_mode: str, depth: int, extra: Sequence[str]) -> 
                 '--ros-args', '-p', f'qos.setpoint_depth:={depth}']
     cmd = [sys.executable, '-m', 'stewart_dynamics.node.node', '--ros-args', '--params-file',
            str(PARAMS_FILE), '-p', f'qos.setpoint_depth:={depth}']
-    if input_mode == 'chunks':
-        cmd += ['-p', 'outputs.leg_trajectory:=true']
+    if input_mode == 'chunks':  # what a joint_trajectory_controller setup switches on
+        cmd += ['-p', 'outputs.leg_trajectory:=true', '-p', 'outputs.joint_state:=false',
+                '-p', 'outputs.effort_command:=false']
     for e in extra:
         cmd += ['-p', e]
     return cmd
@@ -157,8 +160,8 @@ class ChunkDriver:
             msg.points.append(pt)
         return msg
 
-    def run(self, period_s: float, n: int) -> None:
-        """Publish ``n`` chunks ``period_s`` apart on absolute deadlines, stamped 0.1 s ahead."""
+    def run(self, period_s: float, n: int, lead_s: float = 0.1) -> None:
+        """Publish ``n`` chunks ``period_s`` apart on absolute deadlines, ``lead_s`` ahead."""
         t0 = time.monotonic_ns() + 1_000_000
         for k in range(n):
             if self.stop_event.is_set():
@@ -166,7 +169,7 @@ class ChunkDriver:
             d = t0 + int(k * period_s * NS) - time.monotonic_ns()
             if d > 0:
                 time.sleep(d / NS)
-            msg = self.message(time.time_ns() + NS // 10)
+            msg = self.message(time.time_ns() + int(lead_s * NS))
             key = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
             self.sent[key] = time.monotonic_ns()
             self.pub.publish(msg)
@@ -224,7 +227,8 @@ def run_one(target: str, input_mode: str, hog: bool, args) -> LoadResult:
             time.sleep(0.5)
             driver.sent, driver.arrivals = {}, {}
             n = int(round(args.duration / args.chunk_period))
-            work = threading.Thread(target=driver.run, args=(args.chunk_period, n), daemon=True)
+            work = threading.Thread(target=driver.run, args=(args.chunk_period, n, args.chunk_lead),
+                                    daemon=True)
         all0, _ = cpu_total()
         w0 = time.monotonic()
         t_start = time.monotonic_ns()
@@ -292,6 +296,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument('--repeat', type=int, default=1)
     ap.add_argument('--chunk-points', type=int, default=50)
     ap.add_argument('--chunk-period', type=float, default=0.05, help='[s] between chunks')
+    ap.add_argument('--chunk-lead', type=float, default=0.1,
+                    help='[s] from a chunk\'s send to its first point')
     ap.add_argument('--hog-core', type=int, default=1, help='taskset core (-1: not pinned)')
     ap.add_argument('--hog-start', type=float, default=2.0, help='[s] into the phase')
     ap.add_argument('--hog-stop', type=float, default=4.0, help='[s] before its end')

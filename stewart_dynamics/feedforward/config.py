@@ -224,6 +224,18 @@ class FeedforwardConfig:
     latency_warn_ns: int = 50_000_000
     backlog_warn: int = 30
 
+    @property
+    def timed_outputs(self) -> bool:
+        """
+        Tell whether an output of the timed path is switched on (all but the trajectories).
+
+        With only ``outputs.leg_trajectory`` / ``outputs.motor_trajectory`` on, nothing would
+        publish the timed playout's answers, so the node and the replay skip it.
+        """
+        return (self.publish_joint_state or self.publish_effort_command
+                or self.publish_motor_feedforward or self.publish_motor_effort_command
+                or self.publish_motor_current_command)
+
     @classmethod
     def from_values(
         cls,

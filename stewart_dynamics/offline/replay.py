@@ -98,8 +98,10 @@ class StreamReplay:
     Feed decoded messages one by one (:meth:`feed`) or raw record chunks (:meth:`feed_chunk`).
     """
 
-    def __init__(self, config: FeedforwardConfig, namespace: str = ''):
+    def __init__(self, config: FeedforwardConfig, namespace: str = '', timed: bool = True):
         self.config = config
+        #: Feed trajectories to the timed playout (the node skips it when no timed output is on).
+        self.timed = timed
         self.pipeline = FeedforwardPipeline(config)
         self._parts = {topics.absolute(t, namespace): t.part for t in topics.SETPOINT_PARTS}
         self._trajectory = topics.absolute(topics.TRAJECTORY, namespace)
@@ -149,8 +151,9 @@ class StreamReplay:
         self._new_stamps.append(np.asarray(_points(msg, start), dtype=np.int64))
         self.pipeline.release(log_time)  # the node's playout timer runs between messages
         self.pipeline.expire(log_time)  # the node's timer runs between messages too
-        self.pipeline.add_trajectory(msg, start, log_time)
         cfg = self.config
+        if self.timed:
+            self.pipeline.add_trajectory(msg, start, log_time)
         if cfg.publish_leg_trajectory or cfg.publish_motor_trajectory:
             answer = self.pipeline.compute_trajectory(msg, log_time)
             if answer is not None and self.on_trajectory is not None:
@@ -315,7 +318,7 @@ def replay_bag(
     if output is not None:
         check_output_path(output, [input_path])
     config = params if isinstance(params, FeedforwardConfig) else load_config(params)
-    replay = StreamReplay(config, ns)
+    replay = StreamReplay(config, ns, timed=config.timed_outputs or motor_feedforward)
     with bags.BagSource(input_path, replay.topic_names, chunk_records=chunk_records) as src:
         wanted = bags.select_inputs(src.topics, ns, input_path)
         src.wanted = set(wanted)
