@@ -17,8 +17,9 @@ With ``--hog`` cases, a busy loop (``python -c 'while 1: pass'``, pinned with ``
 --hog-core``, default 1) runs from ``--hog-start`` s into the measured phase until ``--hog-stop``
 s before its end. Reported per run: sent, received, drops (sent - distinct answered within a 2 s
 drain), p50 / p99 / max latency [ms] over the whole phase and during the hog, and the recovery
-time [ms]: from the hog's end to the send of the last message whose latency exceeded
-``--recovered-ms`` (0 when none did after the hog's end). The load of the machine (other
+time [ms]: from the hog's end to the send of the last message whose latency exceeded the larger of
+``--recovered-ms`` and 1.5 x the p99 before the hog started (0 when none did after the hog's end),
+or that was lost. The load of the machine (other
 processes, as a share of one core) is printed with each run: on a shared machine the figures are
 only comparable within one session. Every wait is bounded; children are stopped on exit.
 """
@@ -258,7 +259,9 @@ def run_one(target: str, input_mode: str, hog: bool, args) -> LoadResult:
             during = sorted(v for s, v in lat.items() if hog_on <= sent[s] <= hog_off)
             if during:
                 r.hog_p50_ms, r.hog_p99_ms = percentile(during, 50), percentile(during, 99)
-            slow = [sent[s] for s, v in lat.items() if sent[s] > hog_off and v > args.recovered_ms]
+            before = sorted(v for s, v in lat.items() if sent[s] < hog_on)
+            limit = max(args.recovered_ms, 1.5 * percentile(before, 99) if before else 0.0)
+            slow = [sent[s] for s, v in lat.items() if sent[s] > hog_off and v > limit]
             lost_after = [t for s, t in sent.items() if s not in lat and t > hog_off]
             last = max(slow + lost_after, default=None)
             r.recovery_ms = 0.0 if last is None else (last - hog_off) / 1e6

@@ -40,7 +40,9 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
         default=str(default_file('bags/paper_feedforward')),
         help='golden output bag (default: %(default)s)',
     )
-    add_live_options(parser, timeout=30.0)
+    # a busy machine delivers the outputs of a chunked input seconds late; the wait ends as soon
+    # as everything arrived, so a long grace costs nothing on a quiet one
+    add_live_options(parser, timeout=30.0, grace=30.0)
 
 
 def add_run_parser(
@@ -238,7 +240,7 @@ def run(args: argparse.Namespace) -> int:
     )
     tracking = _closed_loop(args, workdir)
     status |= 0 if tracking[1] >= MIN_FEEDFORWARD_GAIN else EXIT_MISMATCH
-    live_loop = _live_closed_loop(args, workdir)
+    live_loop = _live_closed_loop(live_args, workdir)  # the same live input
     status |= 0 if live_loop[1] else EXIT_MISMATCH
     print(f'actuator sizing (live node): {len(live_ff)} setpoints')
     print('\n'.join(sizing_table(sizing_report(live_ff.lengths, live_ff.rates, live_ff.forces))))

@@ -15,7 +15,9 @@ from stewart_dynamics.cli.common import (
 __all__ = ['add_parser', 'run', 'add_live_options']
 
 
-def add_live_options(parser: argparse.ArgumentParser, timeout: float) -> None:
+def add_live_options(
+    parser: argparse.ArgumentParser, timeout: float, grace: float = 5.0
+) -> None:
     """Add the options of a live run: ``--rate-factor``, ``--timeout``, ``--grace``, namespace."""
     parser.add_argument(
         '--rate-factor',
@@ -32,7 +34,7 @@ def add_live_options(parser: argparse.ArgumentParser, timeout: float) -> None:
     parser.add_argument(
         '--grace',
         type=non_negative,
-        default=5.0,
+        default=grace,
         help='after the last setpoint, wait at most this long for the node to settle: every '
         'output received, its /diagnostics counts final [s] (default: %(default)g)',
     )

@@ -344,16 +344,7 @@ class FeedforwardPipeline:
         compute_ns = time.perf_counter_ns() - t0
         if result is None:
             return _NO_OUTPUTS
-        rejected = output_rejections(
-            result.lengths,
-            result.rates,
-            result.accelerations,
-            result.forces,
-            result.condition,
-            result.base_joint_angles,
-            result.platform_joint_angles,
-            cfg.limits,
-        )
+        rejected = _output_rejections(result, cfg)
         published = self._indices_kept(stamps_[keep], rejected)
         if len(published) != len(keep):
             result = take_rows(result, published)
@@ -420,18 +411,7 @@ class FeedforwardPipeline:
             result = cfg.model.inverse_dynamics(*_columns(values))
         except ValueError as exc:
             return self._refuse_trajectory(REJECT_MODEL_ERROR, str(exc), n)
-        first = _first_rejection(
-            output_rejections(
-                result.lengths,
-                result.rates,
-                result.accelerations,
-                result.forces,
-                result.condition,
-                result.base_joint_angles,
-                result.platform_joint_angles,
-                cfg.limits,
-            )
-        )
+        first = _first_rejection(_output_rejections(result, cfg))
         if first is not None:
             k, rejection = first
             return self._refuse_trajectory(rejection.reason, f'point {k}: {rejection.detail}', n)
@@ -597,6 +577,22 @@ class _HeldRefusal:
 
     stamp_ns: int
     rejection: SetpointRejected
+
+
+def _output_rejections(
+    result: InverseDynamicsResult, config: FeedforwardConfig
+) -> List[Optional[SetpointRejected]]:
+    """Apply :func:`~stewart_dynamics.feedforward.checks.output_rejections` to a model result."""
+    return output_rejections(
+        result.lengths,
+        result.rates,
+        result.accelerations,
+        result.forces,
+        result.condition,
+        result.base_joint_angles,
+        result.platform_joint_angles,
+        config.limits,
+    )
 
 
 def _first_rejection(

@@ -67,6 +67,10 @@ class PlayInput:
             self.source.wanted = set(self.wanted)
             counts = self.source.message_counts or {}
             self.total = sum(counts.get(n, 0) for n in self.wanted)
+            #: Trajectory messages of the bag (each may answer as many setpoints as it has points).
+            self.trajectories = sum(
+                counts.get(n, 0) for n, t in self.wanted.items() if t is topics.TRAJECTORY
+            )
         except BaseException:
             self.source.close()
             raise

@@ -53,6 +53,10 @@ def message_type(type_name: str) -> Any:
     return getattr(importlib.import_module(f'{package}.{kind}'), name)
 
 
+#: Points per trajectory message the recording's queues are sized for (the node answers a
+#: message's late points in one burst; the demo's chunks have 50).
+POINTS_PER_TRAJECTORY = 100
+
 class PlayError(LiveError):
     """The node cannot be played to (none answering, two answering, it exited): one line."""
 
@@ -250,7 +254,10 @@ def play(
         writer = bags.BagWriter(output, bags.topic_map(topics.OUTPUTS, source.namespace))
         rec = _Recording(recorder, writer, source.namespace)
         try:
-            run = _Session(recorder, source.wanted, ns, max(source.total, 1), node_process)
+            # queue depth for the outputs: one per setpoint, counting a trajectory message as up
+            # to POINTS_PER_TRAJECTORY (a chunked bag answers in bursts of its points)
+            expected = source.total + (POINTS_PER_TRAJECTORY - 1) * source.trajectories
+            run = _Session(recorder, source.wanted, ns, max(expected, 1), node_process)
             try:
                 run.wait_for_node(discovery_timeout)
                 baseline = recorder.last_report()[1]

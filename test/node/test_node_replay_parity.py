@@ -44,19 +44,10 @@ def _live(params_file, chunk_list):
     from stewart_dynamics.node.messages import ns_to_stamp, trajectory_message
     from trajectory_msgs.msg import JointTrajectory
 
-    got = {'legs': [], 'motors': []}
     with running_node(params_file=params_file) as (node, client):
-        for space in got:
-            client.node.create_subscription(
-                JointTrajectory, f'{space}/joint_trajectory', got[space].append, 1000
-            )
-        ns = client.node.get_namespace()
-        client.wait_for(
-            lambda: all(client.node.count_publishers(f'{ns}/{s}/joint_trajectory') >= 1
-                        for s in got),
-            what='the trajectory publishers',
-        )
-        client.spin_for(0.3)
+        out = client.subscribe_outputs(JointTrajectory, ['legs/joint_trajectory',
+                                                         'motors/joint_trajectory'])
+        got = {'legs': out['legs/joint_trajectory'], 'motors': out['motors/joint_trajectory']}
         for chunk in chunk_list:
             msg = trajectory_message(chunk, 'stewart_base', chunk[0].stamp_ns)
             msg.header.stamp = ns_to_stamp(0)

@@ -19,13 +19,8 @@ def test_stale_effort_commands_are_zeroed_after_commands_timeout():
     ):
         from std_msgs.msg import Float64MultiArray
 
-        motors = []
-        client.node.create_subscription(Float64MultiArray, 'motors/effort_command',
-                                        motors.append, 1000)
-        ns = client.node.get_namespace()
-        client.wait_for(lambda: client.node.count_publishers(f'{ns}/motors/effort_command') >= 1,
-                        what='motors/effort_command')
-        client.spin_for(0.3)
+        motors = client.subscribe_outputs(Float64MultiArray, ['motors/effort_command'])[
+            'motors/effort_command']
         (stamp,) = StampClock().take(1)
         client.publish_parts(make_setpoint(stamp, 0.2))
         client.wait_for(lambda: len(client.efforts) >= 1 and len(motors) >= 1,

@@ -291,6 +291,22 @@ class TestClient:
             + self.node_log()[-3000:]
         )
 
+    def subscribe_outputs(self, msg_type, topic_names: Sequence[str]) -> Dict[str, List]:
+        """Subscribe to the node's outputs ``topic_names`` (relative); wait for their publishers.
+
+        Returns ``{name: received messages}``, filled while the client spins.
+        """
+        got: Dict[str, List] = {name: [] for name in topic_names}
+        for name in topic_names:
+            self.node.create_subscription(msg_type, name, got[name].append, 1000)
+        ns = self.node.get_namespace()
+        self.wait_for(
+            lambda: all(self.node.count_publishers(f'{ns}/{n}') >= 1 for n in topic_names),
+            what=f'the publishers of {list(topic_names)}',
+        )
+        self.spin_for(0.3)
+        return got
+
     def wait_connected(self, timeout: float = STARTUP_TIMEOUT_S) -> None:
         """Wait until the node's subscriptions match our publishers and its publishers ours."""
 
