@@ -245,21 +245,25 @@ def run_live_loop(
     gains = resolve_gains(model_params, kp, kd)
     tag = 'ff' if feedforward else 'pd'
     recording = workdir / f'closed_loop_{tag}'
+    # Every queue on the way holds the whole run: the lock-step plant may lag the stream by
+    # seconds on a busy machine, and a KEEP_LAST queue that overflows loses commands.
+    depth = max(1000, len(setpoints) + 100)
     env = enter_isolated_environment()
     nodes = []
     try:
         nodes.append(NodeProcess(
             Path(params), workdir / f'node_closed_loop_{tag}.log', env, namespace,
-            overrides=['outputs.motor_feedforward:=true'],
+            overrides=['outputs.motor_feedforward:=true', f'qos.setpoint_depth:={depth}'],
         ))
         nodes.append(NodeProcess(
             None, workdir / f'sim_node_{tag}.log', env, namespace, module=SIM_NODE_MODULE,
-            overrides=node_overrides(plant, setpoints, feedforward, gains),
+            overrides=node_overrides(plant, setpoints, feedforward, gains)
+            + [f'queue_depth:={depth}'],
         ))
         say(f'closed loop ({"PD + feedforward" if feedforward else "PD alone"}): started '
             f'stewart_feedforward (pid {nodes[0].pid}) and stewart_sim (pid {nodes[1].pid}), '
             f'ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]}')
-        with recording_plant(recording, namespace, timeout, nodes) as rec:
+        with recording_plant(recording, namespace, timeout, nodes, depth) as rec:
             report = play(
                 Path(trajectory), workdir / f'closed_loop_{tag}_feedforward',
                 rate_factor=rate_factor, discovery_timeout=timeout, grace=grace,
@@ -293,20 +297,25 @@ def _reference_lengths(setpoints: SetpointBatch, model: PlatformParameters) -> n
 
 @contextlib.contextmanager
 def recording_plant(
-    output: PathLike, namespace: str = '', timeout: float = 30.0, processes: Sequence[Any] = ()
+    output: PathLike,
+    namespace: str = '',
+    timeout: float = 30.0,
+    processes: Sequence[Any] = (),
+    depth: int = 1000,
 ) -> Iterator[Any]:
     """
     Record the plant node's three topics (in ``namespace``) to the bag ``output`` during the body.
 
     Waits at most ``timeout`` [s] for the plant node (its three publishers and its subscription
-    to ``motors/feedforward``) first; ``processes`` (NodeProcess) are watched meanwhile. Yields
+    to ``motors/feedforward``) first; ``processes`` (NodeProcess) are watched meanwhile;
+    ``depth``: the recorder's KEEP_LAST depth [messages]. Yields
     the :class:`~stewart_dynamics.live.recorder.TopicRecorder`; the bag is kept when the body
     ends normally, removed otherwise. Raises :class:`~stewart_dynamics.errors.LiveError`
     when no plant node comes up.
     """
     from stewart_dynamics.live.recorder import TopicRecorder
 
-    with TopicRecorder(output, topics.PLANT_OUTPUTS, namespace) as rec:
+    with TopicRecorder(output, topics.PLANT_OUTPUTS, namespace, depth=depth) as rec:
         _wait_for_plant(rec, processes, timeout, namespace)
         yield rec
 
