@@ -28,11 +28,14 @@ __all__ = [
     'MARKERS',
     'ROBOT_DESCRIPTION',
     'ROBOT_STATE_OUTPUTS',
+    'LEG_TRAJECTORY',
+    'MOTOR_TRAJECTORY',
     'DIAGNOSTICS',
     'SETPOINT_PARTS',
     'INPUTS',
     'OUTPUTS',
     'MOTOR_OUTPUTS',
+    'TRAJECTORY_OUTPUTS',
     'absolute',
     'normalize_namespace',
 ]
@@ -65,11 +68,16 @@ EFFORT_COMMAND = Topic('legs/effort_command', 'std_msgs/msg/Float64MultiArray', 
 MOTOR_FEEDFORWARD = Topic('motors/feedforward', 'sensor_msgs/msg/JointState', 'out')
 MOTOR_EFFORT_COMMAND = Topic('motors/effort_command', 'std_msgs/msg/Float64MultiArray', 'out')
 MOTOR_CURRENT_COMMAND = Topic('motors/current_command', 'std_msgs/msg/Float64MultiArray', 'out')
-#: The robot state (issue 19): every URDF joint at each answered setpoint, the legs as markers,
+#: The robot state: every URDF joint at each answered setpoint, the legs as markers,
 #: and the URDF itself (in bags; live, robot_state_publisher publishes it).
 SETPOINT_JOINT_STATES = Topic('setpoint/joint_states', 'sensor_msgs/msg/JointState', 'out')
 MARKERS = Topic('legs/markers', 'visualization_msgs/msg/MarkerArray', 'out')
 ROBOT_DESCRIPTION = Topic('robot_description', 'std_msgs/msg/String', 'out')
+#: joint_trajectory_controller inputs, one message per platform/trajectory_setpoint
+#: (docs/ros2_control.md):
+#: leg space (l, dl/dt, d2l/dt2, Gamma) and motor space (theta, omega, alpha_m, tau).
+LEG_TRAJECTORY = Topic('legs/joint_trajectory', 'trajectory_msgs/msg/JointTrajectory', 'out')
+MOTOR_TRAJECTORY = Topic('motors/joint_trajectory', 'trajectory_msgs/msg/JointTrajectory', 'out')
 #: Absolute by convention (every node publishes on the one /diagnostics).
 DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'out')
 
@@ -101,6 +109,8 @@ MOTOR_OUTPUTS: Tuple[Topic, ...] = (
 )
 #: The robot-state outputs, behind ``outputs.setpoint_joint_states`` and ``outputs.markers``.
 ROBOT_STATE_OUTPUTS: Tuple[Topic, ...] = (SETPOINT_JOINT_STATES, MARKERS)
+#: The trajectory outputs, behind ``outputs.leg_trajectory`` / ``outputs.motor_trajectory``.
+TRAJECTORY_OUTPUTS: Tuple[Topic, ...] = (LEG_TRAJECTORY, MOTOR_TRAJECTORY)
 
 
 def normalize_namespace(namespace: str) -> str:
@@ -131,4 +141,5 @@ def absolute(topic: Topic, namespace: str = '') -> str:
 
 def table(namespace: str = '') -> Dict[str, str]:
     """Return ``{absolute name: type}`` of the inputs and outputs in ``namespace``."""
-    return {absolute(t, namespace): t.type for t in INPUTS + OUTPUTS + MOTOR_OUTPUTS}
+    every = INPUTS + OUTPUTS + MOTOR_OUTPUTS + TRAJECTORY_OUTPUTS
+    return {absolute(t, namespace): t.type for t in every}

@@ -37,10 +37,12 @@ import functools
 import math
 import sys
 import time
+from types import SimpleNamespace
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
 from rclpy.duration import Duration
@@ -53,6 +55,7 @@ from stewart_dynamics.feedforward.config import FeedforwardConfig
 from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs
 from stewart_dynamics.feedforward.reasons import DROP_MIDDLEWARE_LOST, Refusal
 from stewart_dynamics.feedforward.setpoints import part_values
+from stewart_dynamics.feedforward.stale import StaleCommands
 from stewart_dynamics.feedforward.statistics import ThrottledWarnings
 from stewart_dynamics.model.parameters import NODE_NAME
 from stewart_dynamics.node import events, messages
@@ -62,7 +65,7 @@ from stewart_dynamics.node.parameters import (
     startup_warnings,
 )
 from stewart_dynamics.node.runner import run_node
-from trajectory_msgs.msg import MultiDOFJointTrajectory
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 __all__ = ['FeedforwardNode', 'StartupError', 'main', 'run_feedforward_node']
@@ -84,6 +87,9 @@ DIAGNOSTICS_QOS_DEPTH = 10
 CLOCK_JUMP_BACK_NS = 1
 #: Shortest wait the playout timer is armed for [ns] (rcl refuses a zero period).
 MIN_PLAYOUT_WAIT_NS = 1000
+
+#: The unstamped command outputs the stale-command policy zeroes (``outputs.NAME``).
+_COMMAND_OUTPUTS = ('effort_command', 'motor_effort_command', 'motor_current_command')
 
 _MESSAGE_TYPES = {
     topics.POSE: PoseStamped,
@@ -201,6 +207,9 @@ class FeedforwardNode(Node):
             self.create_publisher(
                 MarkerArray, topics.MARKERS.name, qos, event_callbacks=pub_events
             ),
+        ] + [  # the joint_trajectory_controller inputs, one per answered trajectory
+            self.create_publisher(JointTrajectory, t.name, qos, event_callbacks=pub_events)
+            for t in topics.TRAJECTORY_OUTPUTS
         ]
         (
             self._joint_state_pub,
@@ -211,6 +220,8 @@ class FeedforwardNode(Node):
             self._motor_current_pub,
             self._robot_state_pub,
             self._markers_pub,
+            self._leg_trajectory_pub,
+            self._motor_trajectory_pub,
         ) = publishers
         #: The switched outputs: (publisher attribute, its ``outputs.NAME`` switch, its messages).
         self._switched = (
@@ -227,6 +238,11 @@ class FeedforwardNode(Node):
             ('_robot_state_pub', 'setpoint_joint_states',
              lambda o: self._outputs.robot_joint_states(o)),
             ('_markers_pub', 'markers', lambda o: self._outputs.leg_markers(o)),
+        )
+        #: The switched trajectory outputs: (publisher, switch, joint names of the config, space).
+        self._switched_trajectories = (
+            ('_leg_trajectory_pub', 'leg_trajectory', 'joint_names', 'legs'),
+            ('_motor_trajectory_pub', 'motor_trajectory', 'actuator_joint_names', 'motors'),
         )
         subscriptions = [
             self.create_subscription(
@@ -259,6 +275,12 @@ class FeedforwardNode(Node):
             clock=Clock(clock_type=ClockType.STEADY_TIME),
         )
         self._last_report_ns = time.monotonic_ns()
+        # The stale-command policy (commands.timeout, read-only): hold, or hold then zero.
+        self._stale = StaleCommands(config.command_timeout_ns)
+        period = self._stale.check_period_s()
+        self._stale_timer = None if period is None else self.create_timer(
+            period, self._on_stale_timer, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
         self._start_playout()
         self._own_subscriptions = subscriptions + [self._trajectory_sub]
         self._own_publishers = publishers
@@ -276,6 +298,8 @@ class FeedforwardNode(Node):
         self._jump_handle.unregister()
         self.destroy_timer(self._diag_timer)
         self.destroy_timer(self._playout_timer)
+        if self._stale_timer is not None:
+            self.destroy_timer(self._stale_timer)
         for sub in self._own_subscriptions:
             self.destroy_subscription(sub)
         for pub in self._own_publishers:
@@ -292,7 +316,7 @@ class FeedforwardNode(Node):
         subs = ', '.join(s.topic_name for s in list(subscriptions) + [self._trajectory_sub])
         off = {
             id(getattr(self, attr)): name
-            for attr, name, _ in self._switched
+            for attr, name, *_ in self._switched + self._switched_trajectories
             if not getattr(cfg, f'publish_{name}')
         }
         pubs = ', '.join(
@@ -401,7 +425,7 @@ class FeedforwardNode(Node):
 
     # inputs: executor callbacks
     # ------------------------------------------------------------------------------------
-    def _on_part(self, part: str, msg: Any) -> None:
+    def _on_part(self, part: str, msg: Any, info: Dict[str, Any]) -> None:
         """
         Add the part, take the parts its setpoint still lacks, publish; catch up if behind.
 
@@ -411,6 +435,7 @@ class FeedforwardNode(Node):
         :data:`MAX_TAKES_PER_CALLBACK` messages, and one ``compute()`` answers all of it.
         """
         budget = [MAX_TAKES_PER_CALLBACK]
+        self._oldest_rx_ns = info['received_timestamp']
         stamp_ns = self._add_part(part, msg)
         while self._drain_parts(stamp_ns, budget) > BACKLOG_NS and budget[0] > 0:
             taken = self._take(part, budget)
@@ -418,6 +443,10 @@ class FeedforwardNode(Node):
                 break
             stamp_ns = self._add_part(part, taken[0])
         self._publish(self._pipeline.compute())
+        # receive (middleware, system clock) to publish, of the oldest message of the callback
+        self._statistics.record_receive(
+            time.time_ns() - self._oldest_rx_ns, MAX_TAKES_PER_CALLBACK - budget[0] + 1
+        )
 
     def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
         """Add the trajectory and the ones queued behind it, publish the due points, arm."""
@@ -437,7 +466,10 @@ class FeedforwardNode(Node):
         budget[0] -= 1
         handle, msg_type = self._takers[part]
         with handle:
-            return handle.take_message(msg_type, False)
+            taken = handle.take_message(msg_type, False)
+        if taken is not None:
+            self._oldest_rx_ns = min(self._oldest_rx_ns, taken[1]['received_timestamp'])
+        return taken
 
     def _add_part(self, part: str, msg: Any) -> int:
         header = msg.header
@@ -452,7 +484,17 @@ class FeedforwardNode(Node):
         now_ns = self._now_ns()
         if start_ns == 0:  # trajectory_msgs convention: a zero stamp means "start now"
             start_ns = now_ns
-        self._pipeline.add_trajectory(msg, start_ns, now_ns)
+        cfg = self._pipeline.config
+        if cfg.timed_outputs:  # else nothing would publish the timed playout's answers
+            self._pipeline.add_trajectory(msg, start_ns, now_ns)
+        on = [t for t in self._switched_trajectories if getattr(cfg, f'publish_{t[1]}')]
+        if on:  # at once, as one batch: joint_trajectory_controller does the timing
+            answer = self._pipeline.compute_trajectory(msg, now_ns)
+            if answer is not None:
+                for attr, _, names, space in on:
+                    getattr(self, attr).publish(
+                        messages.joint_trajectory(answer, getattr(cfg.params, names), space)
+                    )
 
     def _drain_parts(self, stamp_ns: int, budget: List[int]) -> int:
         """
@@ -558,8 +600,10 @@ class FeedforwardNode(Node):
         now_ns = time.monotonic_ns()
         period_s = max(now_ns - self._last_report_ns, 1) * 1e-9
         self._last_report_ns = now_ns
-        level, message, values = self._statistics.report(period_s, self._pipeline.pending_count)
         cfg = self._pipeline.config
+        level, message, values = self._statistics.report(
+            period_s, self._pipeline.pending_count, cfg.latency_warn_ns, cfg.backlog_warn
+        )
         values = values + [
             ('model backend', cfg.model.backend),
             ('base_frame', cfg.params.base_frame),
@@ -592,6 +636,7 @@ class FeedforwardNode(Node):
                     publish = getattr(self, attr).publish
                     for msg in messages_of(out):
                         publish(msg)
+            self._stale.published(time.monotonic_ns())
             now_ns = self._now_ns()
             record = self._statistics.record_latency
             for stamp_ns in out.stamps.tolist():
@@ -601,6 +646,23 @@ class FeedforwardNode(Node):
             self._log_refusals(refusals)
         for text in self._pipeline.take_notices():  # a new stream: one line each
             self._log.warning(text)
+
+    def _on_stale_timer(self) -> None:
+        """Publish zero commands once no setpoint was answered for ``commands.timeout``."""
+        if not self._stale.zero_due(time.monotonic_ns()):
+            return
+        cfg = self._pipeline.config
+        zeros = SimpleNamespace(**{f: np.zeros((1, 6)) for f in
+                                   ('forces', 'motor_torques', 'motor_currents')})
+        for attr, name, messages_of in self._switched:
+            if name in _COMMAND_OUTPUTS and getattr(cfg, f'publish_{name}'):
+                for msg in messages_of(SimpleNamespace(result=zeros)):
+                    getattr(self, attr).publish(msg)
+        self._statistics.record_event('zeroed_commands')
+        self._log.warning(
+            f'no setpoint answered for commands.timeout = {cfg.command_timeout_ns * 1e-9:g} s: '
+            'published zero effort commands'
+        )
 
     def _now_ns(self) -> int:
         """Return the node clock's time [ns] (ROS time: simulated under use_sim_time)."""
