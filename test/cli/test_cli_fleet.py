@@ -9,7 +9,7 @@ its reason while the others are written, and the exit status says a bag failed (
 import json
 from pathlib import Path
 
-from bag_shapes import records, three_topics, write_bagwriter
+from bag_shapes import as_series, records, three_topics, write_bagwriter
 import numpy as np
 import pytest
 
@@ -31,13 +31,7 @@ def logs(tmp_path_factory):
     traj = paper_trajectory(200.0, 3.0)
     for k in range(3):
         p = traj.select(slice(200 * k, 200 * (k + 1)))
-        s = {
-            'stamp': p.stamps, 'position': p.position, 'orientation': p.orientation,
-            'linear_velocity': p.linear_velocity, 'angular_velocity': p.angular_velocity,
-            'linear_acceleration': p.linear_acceleration,
-            'angular_acceleration': p.angular_acceleration,
-        }  # fmt: skip
-        write_bagwriter(tmp / f'run_{k}.mcap', records(s), three_topics())
+        write_bagwriter(tmp / f'run_{k}.mcap', records(as_series(p)), three_topics())
     (tmp / 'run_x.mcap').write_bytes(b'not an mcap file at all')
     return tmp
 

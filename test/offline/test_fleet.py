@@ -18,7 +18,7 @@ from pathlib import Path
 import shutil
 
 from bad_setpoints import bad_setpoint_bag
-from bag_shapes import input_names, records, three_topics, write_bagwriter
+from bag_shapes import as_series, input_names, records, three_topics, write_bagwriter
 import numpy as np
 import pytest
 
@@ -42,18 +42,6 @@ S = 10**9
 #: Seconds a cluster start, or a whole fleet run of these small bags, may take at most.
 BOUND_S = 120.0
 CORRUPT = 3  # its place in the list of 8
-
-
-def as_series(batch):
-    return {
-        'stamp': batch.stamps,
-        'position': batch.position,
-        'orientation': batch.orientation,
-        'linear_velocity': batch.linear_velocity,
-        'angular_velocity': batch.angular_velocity,
-        'linear_acceleration': batch.linear_acceleration,
-        'angular_acceleration': batch.angular_acceleration,
-    }
 
 
 @pytest.fixture(scope='module')

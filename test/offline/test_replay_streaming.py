@@ -20,7 +20,15 @@ import subprocess
 import sys
 
 from bad_setpoints import bad_setpoint_bag, printed_counts
-from bag_shapes import make_shape, records, SHAPES, three_topics, write_bagwriter, write_mcap
+from bag_shapes import (
+    as_series,
+    make_shape,
+    records,
+    SHAPES,
+    three_topics,
+    write_bagwriter,
+    write_mcap,
+)
 import numpy as np
 import pytest
 
@@ -37,19 +45,6 @@ EXE = Path(sys.executable).parent / 'stewart-dynamics'
 
 def run(*argv):
     return cli.main([str(a) for a in argv])
-
-
-def as_series(batch):
-    """Return a SetpointBatch as the dict of arrays bag_shapes.records() takes."""
-    return {
-        'stamp': batch.stamps,
-        'position': batch.position,
-        'orientation': batch.orientation,
-        'linear_velocity': batch.linear_velocity,
-        'angular_velocity': batch.angular_velocity,
-        'linear_acceleration': batch.linear_acceleration,
-        'angular_acceleration': batch.angular_acceleration,
-    }
 
 
 @pytest.fixture(scope='module')

@@ -34,6 +34,19 @@ def series(n, seed=0, t0=T0, dt=10**6):
     }
 
 
+def as_series(batch):
+    """Return a SetpointBatch as the dict of arrays records() takes (the keys of series())."""
+    return {
+        'stamp': batch.stamps,
+        'position': batch.position,
+        'orientation': batch.orientation,
+        'linear_velocity': batch.linear_velocity,
+        'angular_velocity': batch.angular_velocity,
+        'linear_acceleration': batch.linear_acceleration,
+        'angular_acceleration': batch.angular_acceleration,
+    }
+
+
 def records(s, namespace='', frame='stewart_base'):
     """Return the (topic, log_time, payload) records of the three setpoint topics, time-ordered."""
     names = list(input_names(namespace))
