@@ -29,6 +29,7 @@ import os
 from pathlib import Path
 import time
 from typing import Any, Dict, Iterable, List, Optional, Sequence, TextIO
+import uuid
 
 from stewart_dynamics.errors import ToolError
 from stewart_dynamics.feedforward import stamps
@@ -434,16 +435,17 @@ def _run_on_cluster(
                     own_client = Client(own_cluster, timeout=CONNECT_TIMEOUT_S)
                 else:
                     own_client = Client(str(scheduler), timeout=CONNECT_TIMEOUT_S)
-            except (OSError, TimeoutError) as exc:
+            except (OSError, TimeoutError, RuntimeError) as exc:  # no scheduler, workers died
                 where = f'scheduler {scheduler}' if scheduler is not None else 'local cluster'
                 raise FleetError(f'{where}: {_reason(exc)}') from None
             client = own_client
         shared = client.scatter(config, broadcast=True)
+        run = uuid.uuid4().hex[:12]  # keys unique to this run: other runs share the scheduler
         futures = {}
         for k, p, o in args:
             fut = client.submit(
                 replay_one, k, p, shared, o, namespace, motor_feedforward,
-                key=f'replay-{k}-{os.path.basename(p)}', pure=False, retries=0,
+                key=f'replay-{k}-{os.path.basename(p)}-{run}', pure=False, retries=0,
             )
             futures[fut] = (k, p)
         outcomes: Dict[int, BagOutcome] = {}
