@@ -108,3 +108,32 @@ def test_every_file_the_docs_name_exists(path):
 def test_the_path_check_knows_the_old_layout():
     assert _exists('offline/replay.py') and _exists('drive.py') and _exists('setup.py')
     assert not _exists('tools/replay.py') and not _exists('plot_stream.py')
+
+
+LINK = re.compile(r'\]\(([A-Za-z0-9_./-]*\.md)?#([^)\s]+)\)')
+
+
+def slug(heading: str) -> str:
+    """Return GitHub's anchor of a Markdown heading (lower case, punctuation out, '-' for ' ')."""
+    text = re.sub(r'[^\w\- ]', '', heading.strip().lower())
+    return text.replace(' ', '-')
+
+
+def _anchors(path: Path) -> set:
+    return {slug(h) for h in re.findall(r'^#+ (.+)$', path.read_text(), flags=re.M)}
+
+
+def test_slug_is_githubs():
+    assert slug('Bags: at the speed of the disk') == 'bags-at-the-speed-of-the-disk'
+    assert slug('`replay BAG... --output-dir DIR`') == 'replay-bag---output-dir-dir'
+
+
+@pytest.mark.parametrize('path', USER_DOCS)
+def test_every_anchor_link_names_a_heading(path):
+    src = ROOT / path
+    broken = []
+    for target, anchor in LINK.findall(src.read_text()):
+        doc = (src.parent / target) if target else src
+        if not doc.is_file() or anchor not in _anchors(doc):
+            broken.append(f'{target}#{anchor}')
+    assert broken == [], path
