@@ -20,6 +20,7 @@ import numpy as np
 
 from stewart_dynamics.feedforward.setpoints import SetpointBatch
 from stewart_dynamics.model.parameters import PlatformParameters
+from stewart_dynamics.paths import atomic_path
 from stewart_dynamics.simulation.simulate import simulate, SimulationResult
 
 __all__ = [
@@ -127,7 +128,8 @@ def plot_leg_errors(
     Write a figure of leg-length errors [µm] against time [s], one panel per (title, curves).
 
     Log scale; the first curve of a panel is drawn red (PD alone), the second blue (PD + FF).
-    Returns the path. matplotlib (Agg) is imported here only.
+    Written atomically (the format from the suffix, PNG without one); returns the path.
+    matplotlib (Agg) is imported here only.
     """
     import matplotlib
 
@@ -148,8 +150,11 @@ def plot_leg_errors(
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=dpi, format=path.suffix[1:] or 'png')
+    finally:
+        plt.close(fig)
     return path
 
 
