@@ -14,9 +14,14 @@ Stamps are integer nanoseconds everywhere (:mod:`stewart_dynamics.feedforward.st
 come from :mod:`stewart_dynamics.feedforward.topics` (absolute in a namespace, root by default).
 """
 
-from stewart_dynamics.bags.base import BagError, BagMessage
+from stewart_dynamics.bags.base import BagError, BagMessage, Unsorted
 from stewart_dynamics.bags.messages import time_dict, topic_map
-from stewart_dynamics.bags.outputs import FeedforwardSeries, output_topics, read_feedforward
+from stewart_dynamics.bags.outputs import (
+    FeedforwardSeries,
+    output_topics,
+    OutputStream,
+    read_feedforward,
+)
 from stewart_dynamics.bags.records import RecordChunk, SourceWarning
 from stewart_dynamics.bags.schemas import MSGDEFS, TYPE_HASHES
 from stewart_dynamics.bags.setpoints import (
@@ -24,7 +29,6 @@ from stewart_dynamics.bags.setpoints import (
     read_setpoints,
     select_inputs,
     setpoint_chunks,
-    Unsorted,
 )
 from stewart_dynamics.bags.source import bag_topics, BagSource, message_counts, read_messages
 from stewart_dynamics.bags.writer import BagWriter
@@ -41,6 +45,7 @@ __all__ = [
     'input_topics',
     'message_counts',
     'output_topics',
+    'OutputStream',
     'read_feedforward',
     'read_messages',
     'read_setpoints',

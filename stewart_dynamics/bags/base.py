@@ -19,6 +19,7 @@ __all__ = [
     'BagError',
     'BagMessage',
     'PathLike',
+    'Unsorted',
 ]
 
 PathLike = Union[str, 'os.PathLike[str]']
@@ -26,6 +27,10 @@ PathLike = Union[str, 'os.PathLike[str]']
 
 class BagError(ToolError):
     """A problem with a bag (missing, corrupt, wrong topics or types): a one-line message."""
+
+
+class Unsorted(Exception):
+    """A topic of the bag is not in stamp order: a streaming reader cannot merge it."""
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,7 @@ from typing import Any, Dict, Iterable, Iterator, List, Optional, Sequence
 
 import numpy as np
 
-from stewart_dynamics.bags.base import BagError, BagMessage, PathLike
+from stewart_dynamics.bags.base import BagError, BagMessage, PathLike, Unsorted
 from stewart_dynamics.bags.messages import topic_map
 from stewart_dynamics.bags.source import bag_topics, BagSource
 from stewart_dynamics.bags.writer import BagWriter
@@ -181,10 +181,6 @@ def _refuse_trajectory(bm: BagMessage) -> None:
     for stamp_ns, item in trajectory_setpoints(bm.msg, start):
         if isinstance(item, SetpointRejected):
             raise BagError(f'trajectory setpoint at stamp {stamp_ns} ns: {item.detail}')
-
-
-class Unsorted(Exception):
-    """A setpoint topic of the bag is not in stamp order (read it in memory instead)."""
 
 
 class _Buffer:

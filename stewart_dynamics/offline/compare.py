@@ -18,14 +18,13 @@ same way: small bags and unsorted ones go through the same merge.
 from __future__ import annotations
 
 from dataclasses import dataclass, field as dc_field
-import math
-from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from stewart_dynamics import bags
-from stewart_dynamics.bags.base import PathLike
-from stewart_dynamics.bags.outputs import output_topics
+from stewart_dynamics.bags.base import PathLike, Unsorted
+from stewart_dynamics.bags.outputs import output_topics, OutputStream
 from stewart_dynamics.feedforward import topics
 from stewart_dynamics.feedforward.stamps import format_ns
 
@@ -35,7 +34,6 @@ __all__ = ['CompareResult', 'compare_bags', 'format_compare', 'Tally', 'FIELDS']
 FIELDS = (('lengths', 'position'), ('rates', 'velocity'), ('forces', 'effort'))
 #: Missing stamps kept in a :class:`CompareResult` per side (all are counted).
 MISSING_KEPT = 1000
-_JOINT_STATE = topics.JOINT_STATE.type
 
 
 @dataclass
@@ -133,127 +131,6 @@ class Tally:
         return sum(t.mismatches for t in tallies), worst
 
 
-class _Unsorted(Exception):
-    """A JointState stamp older than the one before it (internal: read the bag whole, sorted)."""
-
-
-def _six(r: Any, what: str, stamps_ns: Any) -> np.ndarray:
-    try:
-        return r.to_dense(6)
-    except ValueError:
-        bad = int(np.flatnonzero(r.lengths != 6)[0])
-        where = f'stamp {format_ns(int(stamps_ns[bad]))}' if stamps_ns is not None else bad
-        raise bags.BagError(
-            f'{what} at {where} has {int(r.lengths[bad])} values, expected 6'
-        ) from None
-
-
-def _cat(parts: List[Tuple[np.ndarray, ...]]) -> Tuple[np.ndarray, ...]:
-    return tuple(np.concatenate([p[k] for p in parts]) for k in range(len(parts[0])))
-
-
-class _Stream:
-    """
-    One output bag read chunk by chunk, its rows buffered per topic.
-
-    A JointState topic's rows are (stamp, position, velocity, effort, names, frame id), a
-    Float64MultiArray topic's (k, 6) values.
-    """
-
-    def __init__(
-        self,
-        path: PathLike,
-        wanted: Dict[str, topics.Topic],
-        chunk_records: int,
-        whole: bool = False,
-    ):
-        from stewart_dynamics.bags import cdr
-
-        self.cdr = cdr
-        self.whole = whole
-        self.source = bags.BagSource(path, list(wanted), chunk_records=chunk_records)
-        self.chunks: Iterator[bags.RecordChunk] = self.source.chunks()
-        counts = self.source.message_counts
-        self.empty = {n for n in wanted if counts is not None and not counts.get(n, 0)}
-        self.joint_states = [n for n, t in wanted.items() if t.type == _JOINT_STATE]
-        self.buf: Dict[str, List[Tuple[np.ndarray, ...]]] = {n: [] for n in wanted}
-        self.last = {n: -math.inf for n in self.joint_states}
-        self.count = {n: 0 for n in wanted}
-        self.done = False
-
-    def more(self) -> None:
-        """Read the next chunk into the buffers (the whole bag, sorted, if ``whole``)."""
-        while True:
-            chunk = next(self.chunks, None)
-            if chunk is None:
-                break
-            self._add(chunk)
-            if not self.whole:
-                return
-        self.done = True
-        if self.whole:
-            for n in self.joint_states:
-                if self.buf[n]:
-                    rows = _cat(self.buf[n])
-                    order = np.argsort(rows[0], kind='stable')
-                    self.buf[n] = [tuple(c[order] for c in rows)]
-
-    def _add(self, chunk: Any) -> None:
-        for name, (ty, _, data) in chunk.by_topic().items():
-            b = self.cdr.decode(ty, data)
-            self.count[name] += len(b)
-            if name not in self.last:
-                self.buf[name].append((_six(b.data, name.rsplit('/', 2)[-1], None),))
-                continue
-            st = b.stamp
-            if not st.size:
-                continue
-            if not self.whole and (st[0] < self.last[name] or bool((np.diff(st) < 0).any())):
-                raise _Unsorted
-            self.last[name] = max(self.last[name], int(st[-1]))
-            self.buf[name].append((
-                st,
-                _six(b.position, 'JointState.position', st),
-                _six(b.velocity, 'JointState.velocity', st),
-                _six(b.effort, 'JointState.effort', st),
-                b.name,
-                b.frame_id,
-            ))
-
-    def limit(self, name: str) -> float:
-        """Return the stamp below which every buffered row of ``name`` is final."""
-        return math.inf if self.done or name in self.empty else self.last[name]
-
-    def take(self, name: str, below: float) -> Optional[Tuple[np.ndarray, ...]]:
-        """Remove and return the buffered JointState rows of ``name`` stamped below ``below``."""
-        if not self.buf[name]:
-            return None
-        cols = _cat(self.buf[name])
-        cut = len(cols[0]) if below == math.inf else int(
-            np.searchsorted(cols[0], below, side='left')
-        )
-        rest = tuple(c[cut:] for c in cols)
-        self.buf[name] = [rest] if rest[0].size else []
-        return tuple(c[:cut] for c in cols) if cut else None
-
-    def take_rows(self, name: str, n: int) -> np.ndarray:
-        """Remove and return the first ``n`` buffered rows of the array topic ``name``."""
-        rows = _cat(self.buf[name])[0] if self.buf[name] else np.zeros((0, 6))
-        self.buf[name] = [(rows[n:],)] if rows.shape[0] > n else []
-        return rows[:n]
-
-    def buffered(self, name: str) -> int:
-        """Return the rows buffered of the array topic ``name``."""
-        return sum(x[0].shape[0] for x in self.buf[name])
-
-    def key(self) -> float:
-        """Return the lowest limit of the stream's JointState topics (the one to read next)."""
-        return min((self.limit(n) for n in self.joint_states), default=math.inf)
-
-    def close(self) -> None:
-        self.source.close()
-
-
 class _Merge:
     """The comparison of one JointState topic while both streams are merged by stamp."""
 
@@ -344,10 +221,15 @@ def _relative(name: str, namespace: str) -> str:
 
 
 def _merge(
-    sa: _Stream, sb: _Stream, names: Sequence[str], namespace: str, rtol: float, atol: float
+    sa: OutputStream,
+    sb: OutputStream,
+    names: Sequence[str],
+    namespace: str,
+    rtol: float,
+    atol: float,
 ) -> CompareResult:
-    js = [n for n in names if n in sa.last]
-    arrays = [n for n in names if n not in sa.last]
+    js = [n for n in names if n in sa.joint_states]
+    arrays = [n for n in names if n not in sa.joint_states]
     merges = {
         n: _Merge(Tally(rtol, atol), '' if k == 0 else _relative(n, namespace))
         for k, n in enumerate(js)
@@ -413,14 +295,14 @@ def compare_bags(
         for n in mine if n not in other
     }  # fmt: skip
     for whole in (False, True):
-        sa = _Stream(path_a, wanted, chunk_records, whole)
+        sa = OutputStream(path_a, wanted, chunk_records, whole)
         try:
-            sb = _Stream(path_b, wanted, chunk_records, whole)
+            sb = OutputStream(path_b, wanted, chunk_records, whole)
             try:
                 res = _merge(sa, sb, names, ns, rtol, atol)
                 res.one_sided = one_sided
                 return res
-            except _Unsorted:
+            except Unsorted:
                 continue
             finally:
                 sb.close()

@@ -32,11 +32,11 @@ from typing import Any, Dict, List, Optional, Tuple
 import numpy as np
 
 from stewart_dynamics import bags
-from stewart_dynamics.bags.base import PathLike
-from stewart_dynamics.bags.setpoints import setpoint_chunks, Unsorted
+from stewart_dynamics.bags.base import PathLike, Unsorted
+from stewart_dynamics.bags.outputs import OutputStream
+from stewart_dynamics.bags.setpoints import setpoint_chunks
 from stewart_dynamics.feedforward import topics
 from stewart_dynamics.feedforward.stamps import NS_PER_S
-from stewart_dynamics.offline.compare import _Stream, _Unsorted
 from stewart_dynamics.paths import atomic_path, check_output_path, checked_output_dir
 
 __all__ = ['Decimator', 'draw_figure', 'figure_data', 'plot_bags', 'rotation_vector']
@@ -158,7 +158,7 @@ def figure_data(
         found = bags.output_topics(bags.bag_topics(feedforward), ns, feedforward)
         wanted = {n: t for n, t in found.items()
                   if t in (topics.JOINT_STATE, topics.MOTOR_FEEDFORWARD)}
-        ff = _Stream(feedforward, wanted, 10_000, whole)
+        ff = OutputStream(feedforward, wanted, 10_000, whole)
         feeds = [_Feed(n) for n in wanted]
     t0 = None
     try:
@@ -242,7 +242,7 @@ def plot_bags(
     checked_output_dir(output)
     try:
         d = figure_data(setpoints, feedforward, model, namespace, max_points)
-    except (Unsorted, _Unsorted):
+    except Unsorted:
         d = figure_data(setpoints, feedforward, model, namespace, max_points, whole=True)
     return draw_figure(d, output)
 
