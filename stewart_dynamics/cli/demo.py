@@ -109,14 +109,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 #: Points per trajectory message of the live run's chunked input (50 ms at 1 kHz).
 CHUNK_POINTS = 50
 
-#: The least RMS leg-error ratio PD alone / PD + FF the closed-loop part accepts (measured: 30x).
+#: The least RMS leg-error ratio PD alone / PD + FF the closed-loop part accepts (the measured
+#: ratio is in docs/simulation.md).
 MIN_FEEDFORWARD_GAIN = 10.0
 
 #: The live closed loop's default playback speed (see ``--loop-rate-factor``).
 LOOP_RATE_FACTOR = 0.5
 
-#: The largest |l_live - l_offline| [m] the live loop may show against ``simulate`` (measured:
-#: 3e-16 m, round-off; a command lost on the way makes it micrometres).
+#: The largest |l_live - l_offline| [m] the live loop may show against ``simulate``: the two agree
+#: to round-off, a command lost on the way makes it micrometres.
 LIVE_OFFLINE_ATOL = 1e-9
 
 

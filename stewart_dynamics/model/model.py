@@ -150,7 +150,7 @@ class PlatformModel:
             if _kernel is None:
                 _log.warning(
                     'numba is not installed: using the NumPy reference '
-                    '(about 20x slower per setpoint)'
+                    '(much slower per setpoint: docs/benchmarks.md)'
                 )
             backend = 'numpy' if _kernel is None else 'numba'
         if backend == 'numba' and _kernel is None:

@@ -68,7 +68,8 @@ class PlantOptions:
 
     ``max_timestep`` [s]: the plant never steps longer; an interval between two setpoints is cut
     into ``ceil(interval / max_timestep)`` equal steps. ``integrator``: MuJoCo's ``RK4`` (the
-    semi-implicit ``implicitfast`` is first order: 30x the open-loop drift at 1 ms).
+    semi-implicit ``implicitfast`` is first order, its open-loop drift much larger:
+    docs/simulation.md).
     ``iterations``, ``ls_iterations``, ``tolerance``: MuJoCo's Newton constraint solver.
     ``eq_solref``, ``eq_solimp``: the S-joint constraints (MuJoCo's ``solref``/``solimp``); the
     default ``solref`` (None) is ``(2 max_timestep, 1)``, the stiffest time constant MuJoCo
