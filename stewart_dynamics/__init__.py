@@ -7,7 +7,7 @@ Platform". The core (this package's top level, :mod:`.parameters`, :mod:`.kinema
 :mod:`.model`) is pure NumPy and imports no ROS module::
 
     from stewart_dynamics import PlatformModel
-    model = PlatformModel.from_yaml("config/stewart_platform.yaml")
+    model = PlatformModel.from_yaml("config/stewart_platform.yaml", "stewart_feedforward")
     r = model.inverse_dynamics(position, orientation, linear_velocity, angular_velocity,
                                linear_acceleration, angular_acceleration)
     r.lengths, r.rates, r.accelerations, r.forces   # (N, 6), legs 1..6

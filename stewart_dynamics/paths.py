@@ -2,8 +2,10 @@
 The package's files and the rule that an output never replaces an input (no ROS, no NumPy).
 
 :func:`check_output_path` is the one output guard: every verb and every library function that
-writes a file or a bag checks its output with it first. :func:`default_file` finds a file of the
-package (``config/stewart_platform.yaml``) in the source checkout, else in the installed share.
+writes a file or a bag checks its output with it first; :func:`atomic_write` writes a text file
+so that a reader sees the old file or the new one, never a part. :func:`default_file` finds a
+file of the package (``config/stewart_platform.yaml``) in the source checkout, else in the
+installed share.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from stewart_dynamics.errors import ToolError
 __all__ = [
     'OutputPathError',
     'check_output_path',
+    'atomic_write',
     'repo_root',
     'default_file',
     'default_params',
@@ -74,6 +77,24 @@ def check_output_path(
         raise OutputPathError(
             f'output {output} is an existing directory, not a file: refused (untouched)'
         )
+
+
+def atomic_write(path: PathLike, text: str) -> None:
+    """
+    Write ``text`` to the file ``path`` atomically: a temporary file beside it, then a rename.
+
+    The parent directories are created. On any error the temporary file is removed and the
+    previous file at ``path`` (if any) is untouched.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f'.{path.name}.tmp{os.getpid()}')
+    try:
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
 
 
 def repo_root() -> Path:

@@ -1,8 +1,9 @@
 """
 The node's configuration from a ROS 2 parameter file, for the offline tools (pure Python).
 
-:func:`load_config` reads the ``stewart_feedforward: ros__parameters:`` section (or its
-``/**/stewart_feedforward`` / ``/**`` wildcards, as the node reads it) and builds the same
+:func:`load_config` reads what the file gives the node ``stewart_feedforward`` (its plain section,
+``/**/stewart_feedforward``, ``/**``: rcl's key rules, through
+:func:`stewart_dynamics.model.param_files.node_parameters`) and builds the same
 :class:`~stewart_dynamics.feedforward.config.FeedforwardConfig` the node builds: model, output
 limits, synchroniser settings and output switches, validated as one batch by the one parameter
 table.
@@ -16,7 +17,8 @@ from typing import Union
 
 from stewart_dynamics.errors import ToolError
 from stewart_dynamics.feedforward.config import FeedforwardConfig, PARAMETERS_BY_NAME
-from stewart_dynamics.model.parameters import load_parameter_file
+from stewart_dynamics.feedforward.topics import FEEDFORWARD_NODE
+from stewart_dynamics.model.param_files import node_parameters
 
 __all__ = ['ParameterFileError', 'load_config']
 
@@ -25,9 +27,14 @@ class ParameterFileError(ToolError):
     """A parameter file that cannot be used: missing, not YAML, an invalid parameter (one line)."""
 
 
-def load_config(path: Union[str, 'os.PathLike[str]']) -> FeedforwardConfig:
+def load_config(
+    path: Union[str, 'os.PathLike[str]'], node: str = FEEDFORWARD_NODE
+) -> FeedforwardConfig:
     """
     Return the node's configuration from the parameter file ``path``.
+
+    ``node``: the node's name or fully qualified name (``/robot/stewart_feedforward`` reads the
+    sections that node gets in the namespace ``/robot``).
 
     Names the node does not declare (e.g. rclpy's ``use_sim_time``) are ignored here; every
     parameter the node declares is validated with the node's rules. Raises
@@ -37,7 +44,7 @@ def load_config(path: Union[str, 'os.PathLike[str]']) -> FeedforwardConfig:
     if not path.is_file():
         raise ParameterFileError(f'parameter file {path}: no such file')
     try:
-        section = load_parameter_file(path, model_only=False)
+        section = node_parameters(path, node)
         values = {k: v for k, v in section.items() if k in PARAMETERS_BY_NAME}
         return FeedforwardConfig.from_values(values)
     except ValueError as exc:  # ParameterError, or the model refusing its warm-up pose

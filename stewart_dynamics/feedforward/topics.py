@@ -1,5 +1,8 @@
 """
-The one topic table of the feedforward node: names, message types and directions (no ROS import).
+The one table of the ROS graph: the node names, every topic's name, type and direction (no ROS).
+
+The feedforward node :data:`FEEDFORWARD_NODE` and the plant node :data:`PLANT_NODE`, their
+topics, ``/diagnostics`` and ``/clock``.
 
 Names are relative (``platform/pose_setpoint``): the node resolves them in its namespace and with
 its remappings; bags store absolute names, which :func:`absolute` builds for a namespace (``''`` is
@@ -14,6 +17,8 @@ from dataclasses import dataclass
 from typing import Dict, Tuple
 
 __all__ = [
+    'FEEDFORWARD_NODE',
+    'PLANT_NODE',
     'Topic',
     'POSE',
     'TWIST',
@@ -32,6 +37,12 @@ __all__ = [
     'absolute',
     'normalize_namespace',
 ]
+
+
+#: The feedforward node's name (its parameter file's section: ``/**/stewart_feedforward``).
+FEEDFORWARD_NODE = 'stewart_feedforward'
+#: The plant node's name (``stewart_sim_node``).
+PLANT_NODE = 'stewart_sim'
 
 
 @dataclass(frozen=True)
@@ -76,8 +87,11 @@ LEG_STATES = Topic('legs/joint_states', 'sensor_msgs/msg/JointState', 'out')
 PLATFORM_POSE = Topic('platform/pose', 'geometry_msgs/msg/PoseStamped', 'out')
 #: What the plant publishes (and the simulation log holds), in this order.
 PLANT_OUTPUTS: Tuple[Topic, ...] = (MOTOR_STATES, LEG_STATES, PLATFORM_POSE)
+#: The plant's time, with ``publish_clock`` (absolute: the one /clock of a graph).
+CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock', 'out')
 
-__all__ += ['PLANT_COMMAND', 'MOTOR_STATES', 'LEG_STATES', 'PLATFORM_POSE', 'PLANT_OUTPUTS']
+__all__ += ['PLANT_COMMAND', 'MOTOR_STATES', 'LEG_STATES', 'PLATFORM_POSE', 'PLANT_OUTPUTS',
+            'CLOCK']
 
 #: The three topics of one setpoint, in part order (pose, twist, accel).
 SETPOINT_PARTS: Tuple[Topic, ...] = (POSE, TWIST, ACCEL)

@@ -33,7 +33,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import datetime
-import os
 from pathlib import Path
 from typing import Optional
 
@@ -44,7 +43,7 @@ from stewart_dynamics.errors import ToolError
 from stewart_dynamics.feedforward import topics
 from stewart_dynamics.feedforward.stamps import to_ns as stamp_to_ns
 from stewart_dynamics.model.model import PlatformModel
-from stewart_dynamics.model.parameters import NODE_NAME, PlatformParameters
+from stewart_dynamics.model.parameters import PlatformParameters
 
 __all__ = [
     'RATE_TOLERANCE',
@@ -334,47 +333,22 @@ def identify_bag(log_path, start_path, namespace: str = '', validate=None, hold:
                           time.perf_counter() - t0)
 
 
-def _nest(section: dict, dotted: str, value) -> None:
-    keys = dotted.split('.')
-    for k in keys[:-1]:
-        section = section.setdefault(k, {})
-    section[keys[-1]] = value
-
-
 def write_parameters(path, template_path, params: PlatformParameters, header=()) -> Path:
     """
     Write the parameter file ``template_path`` with the model parameters of ``params``, atomically.
 
-    The ``stewart_feedforward: ros__parameters:`` section (or the wildcard section the template
-    uses) gets every model parameter as nested keys (``geometry: base_anchors:``); the other
-    parameters of the template stay; ``header`` lines become ``#`` comments on top (the
-    template's own comments are not kept). Written to a temporary file then renamed; an existing
-    directory at ``path`` is refused
-    (:class:`~stewart_dynamics.paths.OutputPathError`).
+    The section of the template that applies to ``stewart_feedforward`` (the most specific:
+    its plain key, ``/**/stewart_feedforward`` or ``/**``) gets every model parameter as nested
+    keys (``geometry: base_anchors:``); the other parameters of the template stay; ``header``
+    lines become ``#`` comments on top (the template's own comments are not kept), through
+    :func:`stewart_dynamics.model.param_files.write_parameter_file`. An existing directory at
+    ``path`` is refused (:class:`~stewart_dynamics.paths.OutputPathError`).
     """
-    import yaml
-
+    from stewart_dynamics.model.param_files import write_parameter_file as write_file
     from stewart_dynamics.paths import check_output_path
 
-    path = Path(path)
     check_output_path(path, [], file_output=True)
-    doc = yaml.safe_load(Path(template_path).read_text())
-    key = next((k for k in (NODE_NAME, '/' + NODE_NAME, '/**/' + NODE_NAME, '/**')
-                if isinstance(doc.get(k), dict)), NODE_NAME)
-    section = doc.setdefault(key, {}).setdefault('ros__parameters', {})
-    for name, value in params.to_flat_dict().items():
-        _nest(section, name, value)
-    body = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
-    text = ''.join(f'# {h}\n' for h in header) + body
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f'.{path.name}.tmp{os.getpid()}')
-    try:
-        tmp.write_text(text)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    return write_file(path, template_path, topics.FEEDFORWARD_NODE, params.to_flat_dict(), header)
 
 
 def write_parameter_file(path, start_path, report: IdentifyReport) -> Path:

@@ -37,7 +37,6 @@ from stewart_dynamics.feedforward import stamps, topics
 from stewart_dynamics.feedforward.reasons import DROP_MIDDLEWARE_LOST
 from stewart_dynamics.feedforward.statistics import events_line, report_totals, ReportTotals
 from stewart_dynamics.live.play_input import PlayChunk, PlayInput, PlayTally
-from stewart_dynamics.model.parameters import NODE_NAME
 from stewart_dynamics.paths import check_output_path
 from stewart_dynamics.progress import Progress
 
@@ -246,7 +245,7 @@ def play(
         first = next(chunks, None)  # a bag without input messages: refused before DDS starts
         if first is None:
             raise bags.BagError(f'{input_path}: the setpoint topics hold no messages')
-        recorder = _Recorder(f'{ns}/{NODE_NAME}')
+        recorder = _Recorder(f'{ns}/{topics.FEEDFORWARD_NODE}')
         writer = bags.BagWriter(output, bags.topic_map(topics.OUTPUTS, source.namespace))
         rec = _Recording(recorder, writer, source.namespace)
         try:
@@ -400,7 +399,7 @@ class _Session:
                 break
             if time.monotonic() > deadline:
                 raise PlayError(
-                    f'no {NODE_NAME} node answered within {timeout:g} s '
+                    f'no {topics.FEEDFORWARD_NODE} node answered within {timeout:g} s '
                     f'(ROS_DOMAIN_ID={domain}, outputs {", ".join(self.outputs)}); start it first'
                 )
             time.sleep(0.05)

@@ -17,8 +17,7 @@ import subprocess
 import sys
 from typing import Dict, List, Mapping, Optional, Sequence
 
-from stewart_dynamics.feedforward.topics import normalize_namespace
-from stewart_dynamics.model.parameters import NODE_NAME
+from stewart_dynamics.feedforward.topics import FEEDFORWARD_NODE, normalize_namespace
 
 __all__ = [
     'NodeProcess',
@@ -71,8 +70,8 @@ def namespaced_parameter_file(params: Path, directory: Path) -> Path:
     import yaml
 
     doc = yaml.safe_load(Path(params).read_text())
-    if isinstance(doc, dict) and NODE_NAME in doc:
-        doc = {(f'/**/{NODE_NAME}' if k == NODE_NAME else k): v for k, v in doc.items()}
+    if isinstance(doc, dict) and FEEDFORWARD_NODE in doc:
+        doc = {(f'/**/{k}' if k == FEEDFORWARD_NODE else k): v for k, v in doc.items()}
     out = Path(directory) / f'{Path(params).stem}.namespaced.yaml'
     out.write_text(yaml.safe_dump(doc, sort_keys=False))
     return out

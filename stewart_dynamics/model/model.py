@@ -186,9 +186,9 @@ class PlatformModel:
 
     # --- construction ----------------------------------------------------------------------------
     @classmethod
-    def from_yaml(cls, path: str | Path, backend: str = 'auto') -> 'PlatformModel':
-        """Build a model from the ``stewart_feedforward: ros__parameters:`` section of a file."""
-        return cls(PlatformParameters.from_yaml(path), backend=backend)
+    def from_yaml(cls, path: str | Path, node: str, backend: str = 'auto') -> 'PlatformModel':
+        """Build a model from the model parameters a parameter file gives the ROS node ``node``."""
+        return cls(PlatformParameters.from_yaml(path, node), backend=backend)
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, Any], backend: str = 'auto') -> 'PlatformModel':

@@ -1,23 +1,47 @@
 """
-The ``--params-file`` arguments of a node and the sections of those files that apply to it.
+The one parameter-file module: read a node's parameters from ROS 2 parameter files, write one.
 
 rcl gives a node the ``ros__parameters`` of every section of every ``--params-file`` whose key
 matches the node's fully qualified name (FQN, e.g. ``/robot/stewart_feedforward``). Key rules
-(rcl's, tested over DDS in test/test_node_param_files.py): a key without a leading ``/`` is
+(rcl's, tested over DDS in test/node/test_node_param_files.py): a key without a leading ``/`` is
 rooted (``stewart_feedforward`` is ``/stewart_feedforward``, so it does NOT match inside a
 namespace: the namespace trap); between the ``/`` a ``*`` token matches exactly one name token and
 a ``**`` token any number (zero included), so ``/**`` matches every node and
-``/**/stewart_feedforward`` the node in any namespace. Pure Python (``yaml`` only): the node
-(:mod:`stewart_dynamics.node.node`) uses :func:`params_file_warning` to warn when a file was given
-but none of its sections gave the node any of its own parameters.
+``/**/stewart_feedforward`` the node in any namespace.
+
+* :func:`node_parameters` reads the flat ``{dotted name: value}`` a node gets from one file (every
+  matching section merged, the more specific key winning), :func:`key_matches` is the key rule;
+* :func:`params_files` and :func:`params_file_warning`: the ``--params-file`` arguments of a
+  process and the warning when none of their sections gave the node any of its parameters;
+* :func:`write_parameter_file` writes a file from a template with a node's values changed,
+  atomically (:func:`stewart_dynamics.paths.atomic_write`).
+
+Pure Python (``yaml`` only); the node names are the callers' (``feedforward/topics.py``).
 """
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
-from typing import Collection, List, Optional, Sequence
+from typing import Any, Collection, Dict, List, Mapping, Optional, Sequence, Union
 
-__all__ = ['params_files', 'key_matches', 'section_keys', 'params_file_warning']
+from stewart_dynamics.model.specs import ParameterError
+
+__all__ = [
+    'params_files',
+    'key_matches',
+    'fqn_of',
+    'flatten',
+    'read_parameter_file',
+    'node_parameters',
+    'section_keys',
+    'params_file_warning',
+    'write_parameter_file',
+]
+
+PathLike = Union[str, 'os.PathLike[str]']
+#: The name ``ParameterError`` gives to a problem of the file itself (not of one parameter).
+FILE = '<file>'
 
 
 def params_files(argv: Sequence[str]) -> List[str]:
@@ -69,35 +93,100 @@ def key_matches(key: str, fqn: str) -> bool:
     return match(0, 0)
 
 
-def _flat_names(tree: object, prefix: str = '') -> List[str]:
-    if not isinstance(tree, dict):
-        return [prefix[:-1]]
-    out: List[str] = []
-    for k, v in tree.items():
-        out += _flat_names(v, f'{prefix}{k}.')
+def fqn_of(node: str) -> str:
+    """Return the fully qualified name of ``node`` (a bare name is rooted: ``/name``)."""
+    return '/' + '/'.join(_tokens(node))
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = '') -> Dict[str, Any]:
+    """Return the nested ``ros__parameters`` mapping ``tree`` as ``{dotted name: value}``."""
+    out: Dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, Mapping):
+            out.update(flatten(value, name + '.'))
+        else:
+            out[name] = value
     return out
 
 
-def section_keys(path: str) -> dict:
+def read_parameter_file(path: PathLike) -> Dict[str, Mapping[str, Any]]:
+    """
+    Return the sections ``{key: ros__parameters}`` of a parameter file, checked as rcl reads it.
+
+    Raises :class:`~stewart_dynamics.model.specs.ParameterError` (parameter ``<file>``) for a
+    missing file, invalid YAML, a document that is not a mapping of sections, or a section
+    without a ``ros__parameters`` mapping.
+    """
+    import yaml  # local: the core needs yaml for parameter files only
+
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ParameterError(FILE, f'parameter file {path} does not exist') from None
+    except yaml.YAMLError as exc:
+        raise ParameterError(FILE, f'{path} is not valid YAML: {exc}') from None
+    if not isinstance(doc, Mapping):
+        raise ParameterError(FILE, f"{path} must map node names to 'ros__parameters'")
+    out = {}
+    for key, section in doc.items():
+        params = section.get('ros__parameters') if isinstance(section, Mapping) else None
+        if not isinstance(params, Mapping):
+            raise ParameterError(FILE, f"{path}: section '{key}' must contain 'ros__parameters'")
+        out[str(key)] = params
+    return out
+
+
+def _specificity(key: str) -> tuple:
+    """Return the sort key of a matching section: fewer literal tokens first, ``**`` before."""
+    tokens = _tokens(key)
+    return (sum(t not in ('*', '**') for t in tokens), -tokens.count('**'), -tokens.count('*'))
+
+
+def _matching_keys(sections: Mapping[str, Any], fqn: str) -> List[str]:
+    """Return the keys of ``sections`` that apply to ``fqn``, least specific first (stable)."""
+    return sorted((k for k in sections if key_matches(k, fqn)), key=_specificity)
+
+
+def node_parameters(path: PathLike, node: str) -> Dict[str, Any]:
+    """
+    Return the parameters the file ``path`` gives the node ``node``, as a flat dict.
+
+    ``node``: a node name or FQN (a bare name is rooted, as rcl roots a bare key). Every section
+    whose key matches (:func:`key_matches`: ``/**``, ``/**/name``, ``name``, ``/ns/*``, ...) is
+    merged, the more specific key winning (literal tokens over ``*`` over ``**``; the file's order
+    among equals). Nested keys become dotted names (``geometry: base_anchors:`` ->
+    ``geometry.base_anchors``). Raises :class:`~stewart_dynamics.model.specs.ParameterError` for
+    a bad file (:func:`read_parameter_file`) or one with no section for the node.
+    """
+    sections = read_parameter_file(path)
+    fqn = fqn_of(node)
+    keys = _matching_keys(sections, fqn)
+    if not keys:
+        name = _tokens(fqn)[-1]
+        raise ParameterError(
+            FILE, f"{path} has no section for {fqn} ('{name}: ros__parameters:' or "
+            f"'/**/{name}: ros__parameters:')"
+        )
+    flat: Dict[str, Any] = {}
+    for key in keys:
+        flat.update(flatten(sections[key]))
+    return flat
+
+
+def section_keys(path: PathLike) -> Dict[str, List[str]]:
     """
     Return ``{key: [parameter names]}`` of one parameter file (nested names dotted).
 
-    An unreadable file or one that is not a mapping of sections gives ``{}`` (rcl itself refuses
-    such a file before the node starts, with its own message).
+    A file :func:`read_parameter_file` refuses gives ``{}`` (rcl itself refuses such a file
+    before the node starts, with its own message).
     """
-    import yaml
-
     try:
-        doc = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError):
+        sections = read_parameter_file(path)
+    except ParameterError:
         return {}
-    if not isinstance(doc, dict):
-        return {}
-    out = {}
-    for key, section in doc.items():
-        params = section.get('ros__parameters') if isinstance(section, dict) else None
-        out[str(key)] = _flat_names(params) if isinstance(params, dict) else []
-    return out
+    return {key: list(flatten(params)) for key, params in sections.items()}
 
 
 def params_file_warning(
@@ -127,3 +216,43 @@ def params_file_warning(
         f'{where}: running on the defaults for them. Key the section '
         f"'/**/{name}:' (any namespace) or '{fqn}:'"
     )
+
+
+def _nest(section: Dict[str, Any], dotted: str, value: Any) -> None:
+    keys = dotted.split('.')
+    for k in keys[:-1]:
+        section = section.setdefault(k, {})
+    section[keys[-1]] = value
+
+
+def write_parameter_file(
+    path: PathLike,
+    template: PathLike,
+    node: str,
+    values: Mapping[str, Any],
+    header: Sequence[str] = (),
+) -> Path:
+    """
+    Write the parameter file ``template`` to ``path`` with ``values`` set for ``node``, atomically.
+
+    ``values``: flat ``{dotted name: value}`` (plain numbers, lists, strings). They go, as nested
+    keys, into the most specific section of the template that applies to ``node`` (or a new
+    ``node:`` section); the template's other sections and parameters stay; ``header`` lines become
+    ``#`` comments on top (the template's own comments are not kept). Written by
+    :func:`~stewart_dynamics.paths.atomic_write`: a reader sees the old file or the new one.
+    Raises :class:`~stewart_dynamics.model.specs.ParameterError` for a template it cannot read.
+    """
+    import yaml
+
+    from stewart_dynamics.paths import atomic_write
+
+    sections = read_parameter_file(template)
+    keys = _matching_keys(sections, fqn_of(node))
+    key = keys[-1] if keys else node
+    doc = {k: {'ros__parameters': dict(v)} for k, v in sections.items()}
+    section = doc.setdefault(key, {'ros__parameters': {}})['ros__parameters']
+    for name, value in values.items():
+        _nest(section, name, value)
+    body = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
+    atomic_write(path, ''.join(f'# {h}\n' for h in header) + body)
+    return Path(path)

@@ -36,6 +36,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from stewart_dynamics.model.param_files import node_parameters
 from stewart_dynamics.model.parameter_table import PARAMETER_SPECS
 from stewart_dynamics.model.specs import (
     checked_number,
@@ -52,15 +53,10 @@ __all__ = [
     'checked_number',
     'coerce_value',
     'PARAMETER_SPECS',
-    'NODE_NAME',
     'PlatformParameters',
     'default_parameter_values',
     'validate_parameters',
-    'load_parameter_file',
 ]
-
-#: Node name under which the YAML parameter file stores the parameters.
-NODE_NAME = 'stewart_feedforward'
 
 #: Two anchors closer than this [m] are considered the same point.
 ANCHOR_DISTINCT_TOL = 1e-6
@@ -195,60 +191,6 @@ def _check_geometry(canonical: Mapping[str, Any]) -> None:
         )
 
 
-def _flatten(tree: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in tree.items():
-        name = f'{prefix}{key}'
-        if isinstance(value, Mapping):
-            out.update(_flatten(value, name + '.'))
-        else:
-            out[name] = value
-    return out
-
-
-def load_parameter_file(
-    path: str | Path, node_name: str = NODE_NAME, model_only: bool = True
-) -> dict[str, Any]:
-    """
-    Read the ``<node_name>: ros__parameters:`` section of a ROS 2 parameter file as a flat dict.
-
-    The section may also be under the wildcards ``/**`` or ``/**/<node_name>`` (the key to use when
-    the node runs in a namespace); all are merged, the more specific key winning, as rcl does.
-    Nested keys become dotted names (``geometry: base_anchors:`` -> ``geometry.base_anchors``).
-    With ``model_only`` (default) only model parameters (those of :data:`PARAMETER_SPECS`) are
-    returned; otherwise the node-only parameters of the same file (limits, sync, QoS) are included
-    too.
-    """
-    import yaml  # local: the core does not need yaml for anything else
-
-    path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ParameterError('<file>', f'parameter file {path} does not exist') from None
-    except yaml.YAMLError as exc:
-        raise ParameterError('<file>', f'{path} is not valid YAML: {exc}') from None
-    if not isinstance(doc, Mapping):
-        raise ParameterError('<file>', f"{path} must map node names to 'ros__parameters'")
-    flat: dict[str, Any] = {}
-    found = False
-    for key in ('/**', '/**/' + node_name, node_name, '/' + node_name):
-        section = doc.get(key)
-        if section is None:
-            continue
-        if not isinstance(section, Mapping) or not isinstance(
-            section.get('ros__parameters'), Mapping
-        ):
-            raise ParameterError(
-                '<file>', f"{path}: section '{key}' must contain 'ros__parameters'"
-            )
-        flat.update(_flatten(section['ros__parameters']))
-        found = True
-    if not found:
-        raise ParameterError('<file>', f"{path} has no '{node_name}: ros__parameters:' section")
-    return {k: v for k, v in flat.items() if k in _SPECS_BY_NAME or not model_only}
-
-
 @dataclass(frozen=True, eq=False)
 class PlatformParameters:
     """
@@ -372,9 +314,16 @@ class PlatformParameters:
         return cls.from_flat_dict({})
 
     @classmethod
-    def from_yaml(cls, path: str | Path, node_name: str = NODE_NAME) -> 'PlatformParameters':
-        """Load and validate the ``<node_name>: ros__parameters:`` section of a parameter file."""
-        return cls.from_flat_dict(load_parameter_file(path, node_name))
+    def from_yaml(cls, path: str | Path, node: str) -> 'PlatformParameters':
+        """
+        Load and validate the model parameters a parameter file gives the ROS node ``node``.
+
+        ``node``: the node's name or fully qualified name; the sections are read with rcl's key
+        rules (:func:`stewart_dynamics.model.param_files.node_parameters`). Parameters that are
+        not the model's (the node's limits, QoS, ...) are left out.
+        """
+        flat = node_parameters(path, node)
+        return cls.from_flat_dict({k: v for k, v in flat.items() if k in _SPECS_BY_NAME})
 
     def to_flat_dict(self) -> dict[str, Any]:
         """Return the parameters as a flat ``{ros_name: value}`` dict of floats, lists, strings."""

@@ -29,7 +29,7 @@ from rclpy.lifecycle import Node as LifecycleNode
 
 from stewart_dynamics.feedforward.config import ALL_PARAMETERS, plain_value
 from stewart_dynamics.feedforward.reasons import REJECT_INACTIVE
-from stewart_dynamics.model.parameters import NODE_NAME
+from stewart_dynamics.feedforward.topics import FEEDFORWARD_NODE
 from stewart_dynamics.node.node import FeedforwardNode, run_feedforward_node, StartupError
 
 __all__ = ['FeedforwardLifecycleNode', 'main']
@@ -40,7 +40,7 @@ class FeedforwardLifecycleNode(FeedforwardNode, LifecycleNode):
 
     def __init__(self, argv: Optional[Sequence[str]] = None, **kwargs: Any):
         """Declare the parameters only (state ``unconfigured``); ``kwargs`` go to rclpy."""
-        LifecycleNode.__init__(self, NODE_NAME, **kwargs)
+        LifecycleNode.__init__(self, FEEDFORWARD_NODE, **kwargs)
         self._declare(argv, kwargs.get('cli_args'))
         self._active = False
 

@@ -54,7 +54,6 @@ from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs
 from stewart_dynamics.feedforward.reasons import DROP_MIDDLEWARE_LOST, Refusal
 from stewart_dynamics.feedforward.setpoints import part_values
 from stewart_dynamics.feedforward.statistics import ThrottledWarnings
-from stewart_dynamics.model.parameters import NODE_NAME
 from stewart_dynamics.node import events, messages
 from stewart_dynamics.node.parameters import (
     declare_parameters,
@@ -106,7 +105,7 @@ class FeedforwardNode(Node):
         ``argv``: the process's arguments, read for ``--params-file`` (default ``sys.argv``; the
         node's own ``cli_args`` are added); ``kwargs`` go to rclpy's ``Node``.
         """
-        super().__init__(NODE_NAME, **kwargs)
+        super().__init__(topics.FEEDFORWARD_NODE, **kwargs)
         self._wire(self._build_config(self._declare(argv, kwargs.get('cli_args'))))
 
     def _declare(self, argv: Optional[Sequence[str]], cli_args: Any) -> Dict[str, Any]:
@@ -606,7 +605,7 @@ def run_feedforward_node(
     """Run ``node_class`` (this node or its managed variant) as a process; :func:`run_node`."""
     return run_node(
         lambda: node_class(argv=sys.argv if args is None else args),
-        NODE_NAME,
+        topics.FEEDFORWARD_NODE,
         (StartupError,),
         args,
         help_text=help_text,

@@ -81,7 +81,7 @@ def core(model, batch):
 
 @pytest.fixture(scope='module')
 def model():
-    return PlatformModel.from_yaml(PARAMS)
+    return PlatformModel.from_yaml(PARAMS, 'stewart_feedforward')
 
 
 @pytest.fixture(scope='module')

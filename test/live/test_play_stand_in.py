@@ -22,7 +22,7 @@ from stewart_dynamics.feedforward import stamps, topics
 from stewart_dynamics.feedforward.param_file import load_config
 from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline
 from stewart_dynamics.feedforward.setpoints import part_values
-from stewart_dynamics.model.parameters import NODE_NAME
+from stewart_dynamics.feedforward.topics import FEEDFORWARD_NODE as NODE_NAME
 from stewart_dynamics.offline.compare_stream import compare_bags
 from stewart_dynamics.offline.replay import replay_bag
 

@@ -8,19 +8,21 @@ import numpy as np
 import pytest
 
 from stewart_dynamics import ParameterError, PlatformModel, PlatformParameters
+from stewart_dynamics.model.param_files import node_parameters
 from stewart_dynamics.model.parameters import (
     default_parameter_values,
-    load_parameter_file,
     PARAMETER_SPECS,
     validate_parameters,
 )
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'stewart_platform.yaml'
+#: The node whose section of the parameter file holds the model (the feedforward node).
+NODE = 'stewart_feedforward'
 
 
 def test_config_file_holds_table1_and_the_default_geometry():
     """Source of the numbers: the paper's Table 1 and the geometry stated in the core issue."""
-    p = PlatformParameters.from_yaml(CONFIG)
+    p = PlatformParameters.from_yaml(CONFIG, NODE)
     assert (p.cylinder_mass, p.piston_mass, p.platform_mass) == (0.5, 1.0, 3.0)
     np.testing.assert_array_equal(p.cylinder_inertia, [0.0002, 0.0038, 0.0038])
     np.testing.assert_allclose(p.piston_inertia, 1e-4 * np.array([13, 6.25, 6.25]), rtol=1e-15)
@@ -163,7 +165,7 @@ def test_yaml_integers_are_accepted_for_doubles(tmp_path):
     assert n_com == 1 and n_mass == 1
     f = tmp_path / 'ints.yaml'
     f.write_text(text)
-    p = PlatformParameters.from_yaml(f)
+    p = PlatformParameters.from_yaml(f, NODE)
     assert p.piston_mass == 1.0 and isinstance(p.piston_mass, float)
     np.testing.assert_array_equal(p.platform_com, [0.0, 0.0, 0.0])
 
@@ -175,13 +177,17 @@ def test_wildcard_section_and_node_section_merge(tmp_path):
         'stewart_feedforward:\n  ros__parameters:\n    piston:\n      mass: 3.0\n'
         '    max_condition_number: 100.0\n'
     )
-    flat = load_parameter_file(f)
+    flat = node_parameters(f, NODE)
     assert flat == {
         'platform.mass': 5.0,
         'piston.mass': 3.0,
-    }  # node section wins; node-only names left out
+        'max_condition_number': 100.0,
+    }  # node section wins
+    p = PlatformParameters.from_yaml(f, NODE)  # node-only names left out
+    assert (p.platform_mass, p.piston_mass) == (5.0, 3.0)
     f.write_text('/**/stewart_feedforward:\n  ros__parameters:\n    piston:\n      mass: 4.0\n')
-    assert load_parameter_file(f) == {'piston.mass': 4.0}  # the key for a node in a namespace
+    assert node_parameters(f, NODE) == {'piston.mass': 4.0}  # the key for a node in a namespace
+    assert node_parameters(f, '/robot/stewart_feedforward') == {'piston.mass': 4.0}
 
 
 @pytest.mark.parametrize(
@@ -189,7 +195,7 @@ def test_wildcard_section_and_node_section_merge(tmp_path):
     [
         (
             'other_node:\n  ros__parameters: {}\n',
-            "no 'stewart_feedforward: ros__parameters:' section",
+            'has no section for /stewart_feedforward',
         ),
         ('stewart_feedforward: [1, 2]\n', "must contain 'ros__parameters'"),
         ('stewart_feedforward: {ros__parameters: {a: [}\n', 'not valid YAML'),
@@ -199,12 +205,12 @@ def test_malformed_parameter_files_are_refused(tmp_path, content, words):
     f = tmp_path / 'bad.yaml'
     f.write_text(content)
     with pytest.raises(ParameterError, match=words):
-        PlatformParameters.from_yaml(f)
+        PlatformParameters.from_yaml(f, NODE)
 
 
 def test_missing_parameter_file_is_refused(tmp_path):
     with pytest.raises(ParameterError, match='does not exist'):
-        PlatformParameters.from_yaml(tmp_path / 'nope.yaml')
+        PlatformParameters.from_yaml(tmp_path / 'nope.yaml', NODE)
 
 
 def test_replace_validates_and_round_trips():

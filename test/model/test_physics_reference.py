@@ -65,7 +65,8 @@ def test_default_parameters_are_contract_table1():
     """
     rm.assert_params_match(PlatformParameters.default(), rm.RefParams())
     yaml = ROOT / 'config' / 'stewart_platform.yaml'
-    rm.assert_params_match(PlatformParameters.from_yaml(str(yaml)), rm.RefParams(), rtol=1e-12)
+    params = PlatformParameters.from_yaml(str(yaml), 'stewart_feedforward')
+    rm.assert_params_match(params, rm.RefParams(), rtol=1e-12)
 
 
 @pytest.mark.parametrize('case', list(CASES))

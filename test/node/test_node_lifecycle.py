@@ -45,7 +45,7 @@ def test_managed_node_publishes_only_while_active():
     from lifecycle_msgs.msg import Transition
     from stewart_dynamics import PlatformModel, PlatformParameters
 
-    model = PlatformModel(PlatformParameters.from_yaml(PARAMS_FILE))
+    model = PlatformModel(PlatformParameters.from_yaml(PARAMS_FILE, NODE_NAME))
     limits = list(PARAMETERS_BY_NAME['leg_length_limits'].default)  # not in the file
     stamps = StampClock(start_ns=1_900_000_000 * 10**9)
     node = NodeProcess(module='stewart_dynamics.node.lifecycle_node')

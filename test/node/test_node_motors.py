@@ -10,7 +10,14 @@ ROS_DOMAIN_ID is isolated by conftest.py.
 import math
 
 from joint_angles import EPS, independent_angles, node_values, random_poses
-from node_helpers import core_result, make_setpoint, PARAMS_FILE, running_node, StampClock
+from node_helpers import (
+    core_result,
+    make_setpoint,
+    NODE_NAME,
+    PARAMS_FILE,
+    running_node,
+    StampClock,
+)
 import numpy as np
 import pytest
 
@@ -26,7 +33,7 @@ RTOL = 1e-12
 def model():
     from stewart_dynamics import PlatformModel, PlatformParameters
 
-    return PlatformModel(PlatformParameters.from_yaml(PARAMS_FILE))
+    return PlatformModel(PlatformParameters.from_yaml(PARAMS_FILE, NODE_NAME))
 
 
 @pytest.fixture(scope='module')

@@ -53,7 +53,7 @@ def _roundtrip(client, stamps, model):
 def _model(**changes):
     from stewart_dynamics import PlatformModel, PlatformParameters
 
-    params = PlatformParameters.from_yaml(PARAMS_FILE)
+    params = PlatformParameters.from_yaml(PARAMS_FILE, NODE_NAME)
     return PlatformModel(params.replace(**changes) if changes else params)
 
 

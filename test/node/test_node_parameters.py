@@ -10,6 +10,7 @@ from node_helpers import (
     assert_matches_core,
     core_result,
     make_setpoint,
+    NODE_NAME,
     PARAMS_FILE,
     running_node,
     StampClock,
@@ -32,7 +33,7 @@ def stamps():
 def model_for(**changes):
     from stewart_dynamics import PlatformModel, PlatformParameters
 
-    return PlatformModel(PlatformParameters.from_yaml(PARAMS_FILE).replace(**changes))
+    return PlatformModel(PlatformParameters.from_yaml(PARAMS_FILE, NODE_NAME).replace(**changes))
 
 
 def roundtrip(client, stamps, k=0.4):
@@ -109,7 +110,7 @@ def test_atomic_geometry_change(system, stamps):
     _, client = system
     from stewart_dynamics.model.parameters import PlatformParameters
 
-    p = PlatformParameters.from_yaml(PARAMS_FILE)
+    p = PlatformParameters.from_yaml(PARAMS_FILE, NODE_NAME)
     A = (p.base_anchors * 1.1).reshape(-1).tolist()
     b = (p.platform_anchors * 0.9).reshape(-1).tolist()
     (res,) = client.set_parameters(

@@ -13,6 +13,7 @@ from node_helpers import (
     core_result,
     make_setpoint,
     NAMESPACE,
+    NODE_NAME,
     PARAMS_FILE,
     running_node,
     StampClock,
@@ -28,7 +29,7 @@ SYNC_QUEUE = 20
 def model():
     from stewart_dynamics import PlatformModel, PlatformParameters
 
-    return PlatformModel(PlatformParameters.from_yaml(PARAMS_FILE))
+    return PlatformModel(PlatformParameters.from_yaml(PARAMS_FILE, NODE_NAME))
 
 
 @pytest.fixture(scope='module')

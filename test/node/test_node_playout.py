@@ -11,7 +11,7 @@ conftest.py.
 import threading
 import time
 
-from node_helpers import core_result, make_setpoint, PARAMS_FILE, running_node
+from node_helpers import core_result, make_setpoint, NODE_NAME, PARAMS_FILE, running_node
 import numpy as np
 import pytest
 
@@ -27,7 +27,7 @@ LATE_NS = 60 * MS
 def model():
     from stewart_dynamics import PlatformModel, PlatformParameters
 
-    return PlatformModel(PlatformParameters.from_yaml(PARAMS_FILE))
+    return PlatformModel(PlatformParameters.from_yaml(PARAMS_FILE, NODE_NAME))
 
 
 class Arrivals:

@@ -87,7 +87,7 @@ def test_integers_for_doubles_and_sigint(tmp_path):
         (msg,) = client.wait_joint_states([s])
         from stewart_dynamics import PlatformModel, PlatformParameters
 
-        model = PlatformModel(PlatformParameters.from_yaml(path))
+        model = PlatformModel(PlatformParameters.from_yaml(path, NODE_NAME))
         assert model.params.cylinder_com == 0.0
         assert_matches_core(msg, core_result(model, sp), model.params.joint_names)
         node.proc.send_signal(signal.SIGINT)
