@@ -37,7 +37,8 @@ class ParameterSpec:
     ``kind`` is one of ``double``, ``double_array``, ``string``, ``string_array``, ``integer``,
     ``bool``. ``length`` is the required array length (``None`` for scalars). ``min_value`` /
     ``max_value`` bound every element (inclusive unless ``exclusive_min``). ``read_only``: fixed at
-    start-up (e.g. a QoS depth). ``description`` states units and frame. The same spec drives the
+    start-up (e.g. a QoS depth). ``choices``: the admissible values of a ``string``.
+    ``description`` states units and frame. The same spec drives the
     ROS descriptor, the validator (:func:`coerce_value`), the loader and the docs table.
     """
 
@@ -50,6 +51,7 @@ class ParameterSpec:
     max_value: float | None = None
     exclusive_min: bool = False
     read_only: bool = False
+    choices: tuple[str, ...] | None = None
 
     @property
     def range_text(self) -> str:
@@ -112,6 +114,9 @@ def coerce_value(spec: ParameterSpec, value: Any) -> Any:
     if spec.kind == 'string':
         if not isinstance(value, str):
             raise ParameterError(name, f'must be a string, got {type(value).__name__}')
+        if spec.choices is not None and value not in spec.choices:
+            allowed = ', '.join(repr(c) for c in spec.choices)
+            raise ParameterError(name, f'must be one of {allowed}, got {value!r}')
         return value
     if spec.kind == 'bool':
         if not isinstance(value, (bool, np.bool_)):

@@ -72,6 +72,8 @@ def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
         constraints.append(f'exactly {spec.length} elements')
     if spec.range_text:
         constraints.append(('each element in ' if spec.length else 'in ') + spec.range_text)
+    if spec.choices:
+        constraints.append('one of ' + ', '.join(spec.choices))
     if spec.kind in ('double', 'double_array'):
         constraints.append('integers are accepted and converted to doubles')
     d.additional_constraints = '; '.join(constraints)

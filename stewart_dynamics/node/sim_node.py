@@ -9,35 +9,16 @@ R_b, ``geometry_msgs/PoseStamped``), frame id ``base_frame``. The plant and the 
 :class:`~stewart_dynamics.simulation.loop.DriveLoop`, the same code as ``stewart-dynamics
 simulate``.
 
-The node's ROS parameters:
-
-* ``plant_file`` (string): the machine, a parameter file of the feedforward node (default: the
-  package's ``config/stewart_platform.yaml``).
-* ``kp`` [N m/rad], ``kd`` [N m s/rad] at the motor; negative (the default): the plant's
-  ``default_gains`` (20 Hz, critically damped). ``feedforward`` (bool, true): false drops tau_ff.
-* ``initial_position`` [m] (3) and ``initial_orientation`` (x, y, z, w) (4): the start pose, at
-  rest (default: the paper trajectory's start, ``(0, 0, 0.78)`` and Bryan angles (15, 10, 5) deg).
-* ``start`` (string): ``first_command`` (default) - in lock-step, the plant is put in the state
-  of the first command: the pose from the forward kinematics of its leg lengths (from the start
-  pose as the guess), the twist from its rates, as ``simulate`` starts at the first setpoint, so
-  no start-up transient; ``pose`` - it stays at the start pose, at rest. In wall mode the plant
-  always starts at the start pose (it runs before any command).
-* ``clock`` (string): ``wall`` - a wall timer at ``rate_hz`` steps the plant by ``1 / rate_hz``
-  each tick (real time) and the messages carry the node's clock; ``feedforward`` - each
-  ``motors/feedforward`` message steps the plant from the previous message's stamp to its own
-  and the outputs carry that stamp (lock-step: the same sequence as ``simulate``, independent of
-  the machine's speed).
-* ``queue_depth`` (integer, 1000): the KEEP_LAST depth of the subscription and the publishers
-  [messages]; in lock-step a message lost to a full queue would make the plant step across the
-  gap under the held torque, so the queue holds a second of commands at 1 kHz.
-* ``publish_clock`` (bool, false): publish ``/clock`` (rosgraph_msgs/Clock) with the plant's time
-  (wall: start + k / rate_hz; lock-step: the stamps), so a graph with ``use_sim_time`` follows the
-  plant.
+The node's ROS parameters (the plant file, the model the drives are tuned on, the gains, the
+start pose, the clock mode, the queue depth, /clock): the table
+:data:`~stewart_dynamics.simulation.plant_config.PLANT_NODE_PARAMETER_SPECS`, declared with the
+feedforward node's descriptors and validated as one batch
+(:class:`~stewart_dynamics.simulation.plant_config.PlantNodeConfig`); ``--help`` lists them. The
+drives' default gains are those of ``stewart-dynamics simulate``: the default gains of the model.
 """
 
 from __future__ import annotations
 
-import math
 import sys
 from typing import Any, Optional, Sequence
 
@@ -51,82 +32,40 @@ from sensor_msgs.msg import JointState
 from stewart_dynamics.errors import ToolError
 from stewart_dynamics.feedforward import stamps, topics
 from stewart_dynamics.node.messages import ns_to_stamp
+from stewart_dynamics.node.parameters import declare_parameters, unknown_overrides
 from stewart_dynamics.node.runner import run_node
+from stewart_dynamics.simulation.plant_config import (
+    PLANT_NODE_PARAMETER_SPECS,
+    plant_parameter_help,
+    PLANT_PARAMETERS_BY_NAME,
+    PlantNodeConfig,
+)
 
-__all__ = ['SIM_NODE_NAME', 'StewartSimNode', 'main']
-
-SIM_NODE_NAME = 'stewart_sim'
+__all__ = ['StewartSimNode', 'main']
 
 #: The first command farther than this from the plant's start [m of leg length] is warned about.
 FIRST_COMMAND_TOLERANCE_M = 1e-3
-
-
-def _default_plant_file() -> str:
-    from stewart_dynamics.paths import default_params
-
-    return str(default_params())
-
-
-def _default_orientation() -> list:
-    from stewart_dynamics.model.kinematics import bryan_quaternions
-    from stewart_dynamics.trajectories.paper import PAPER_ANGLES_DEG
-
-    a = np.radians(np.asarray(PAPER_ANGLES_DEG, dtype=float)).reshape(3, 1)
-    return bryan_quaternions(a[0], a[1], a[2])[0].tolist()
-
-
-def _checked(name: str, value: Any, kind: type, length: Optional[int]) -> Any:
-    """Return ``value`` of parameter ``name`` as ``kind`` (numbers as floats); raise ValueError."""
-    def number(v: Any) -> bool:
-        return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-    if kind is float and number(value):
-        return float(value)
-    if kind is list and isinstance(value, (list, tuple)) and len(value) == length and all(
-        number(v) for v in value
-    ):
-        return [float(v) for v in value]
-    if kind in (str, bool, int) and isinstance(value, kind) and not (
-        kind is int and isinstance(value, bool)
-    ):
-        return value
-    want = {float: 'a number', list: f'{length} numbers', str: 'a string', bool: 'true or false',
-            int: 'an integer'}[kind]
-    raise ValueError(f'parameter {name} must be {want}, got {value!r}')
 
 
 class StewartSimNode(Node):
     """The plant node (module docstring); raises ValueError for bad parameters at start."""
 
     def __init__(self, **kwargs: Any):
-        super().__init__(SIM_NODE_NAME, **kwargs)
-        from stewart_dynamics.feedforward.param_file import load_config
-        from stewart_dynamics.simulation.drives import default_gains, ServoGains
+        super().__init__(topics.PLANT_NODE, **kwargs)
         from stewart_dynamics.simulation.loop import DriveLoop
-        from stewart_dynamics.trajectories.paper import HOME_POSITION
 
-        p = self._declare_parameters(HOME_POSITION)
-        if p['start'] not in ('first_command', 'pose'):
-            raise ValueError(f"start must be 'first_command' or 'pose', got {p['start']!r}")
-        if p['clock'] not in ('wall', 'feedforward'):
-            raise ValueError(f"clock must be 'wall' or 'feedforward', got {p['clock']!r}")
-        if not (math.isfinite(p['rate_hz']) and p['rate_hz'] > 0):
-            raise ValueError(f"rate_hz must be > 0, got {p['rate_hz']!r}")
-        if p['queue_depth'] < 1:
-            raise ValueError(f"queue_depth must be an integer >= 1, got {p['queue_depth']!r}")
-        self.params = load_config(p['plant_file']).params
-        defaults = default_gains(self.params)
-        gains = ServoGains(
-            kp=defaults.kp if p['kp'] < 0 else p['kp'], kd=defaults.kd if p['kd'] < 0 else p['kd']
-        )
+        config = self._configure()
+        p = config.values
+        self.params = config.params
+        gains = config.gains
         self.loop = DriveLoop(
             self.params, gains, p['initial_position'], p['initial_orientation'],
-            feedforward=bool(p['feedforward']),
+            feedforward=p['feedforward'],
         )
         self.motor_names = list(self.params.actuator_joint_names)
         self.leg_names = list(self.params.joint_names)
         self.frame_id = self.params.base_frame
-        self.lockstep = p['clock'] == 'feedforward'
+        self.lockstep = config.lockstep
         self.start_at_first_command = self.lockstep and p['start'] == 'first_command'
         self.period_ns = int(round(1e9 / p['rate_hz']))
         self.last_stamp_ns: Optional[int] = None
@@ -141,7 +80,7 @@ class StewartSimNode(Node):
         self.pub_legs = self.create_publisher(JointState, topics.LEG_STATES.name, depth)
         self.pub_pose = self.create_publisher(PoseStamped, topics.PLATFORM_POSE.name, depth)
         self.pub_clock = (
-            self.create_publisher(Clock, '/clock', 10) if p['publish_clock'] else None
+            self.create_publisher(Clock, topics.CLOCK.name, 10) if p['publish_clock'] else None
         )
         self.create_subscription(JointState, topics.PLANT_COMMAND.name, self._on_command, depth)
         if not self.lockstep:
@@ -156,50 +95,22 @@ class StewartSimNode(Node):
             f'clock {p["clock"]}'
         )
 
-    def _declare_parameters(self, home: Sequence[float]) -> dict:
+    def _configure(self) -> PlantNodeConfig:
         """
-        Declare the parameters (module docstring); return their values, numbers as floats.
+        Declare the parameter table, validate it as one batch; raise ParameterError if invalid.
 
-        Integers are accepted where a double is declared (``rate_hz:=500``); a value of the wrong
-        type is a ValueError naming the parameter. Overrides that are not this node's (a typo such
-        as ``clok``) are named in one warning.
+        Integers are accepted where a double is declared (``rate_hz:=500``). Overrides that are
+        not this node's (a typo such as ``clok``) are named in one warning.
         """
-        from rcl_interfaces.msg import ParameterDescriptor
-        from rclpy.exceptions import InvalidParameterTypeException
-
-        from stewart_dynamics.node.parameters import unknown_overrides
-
-        table = (
-            ('plant_file', _default_plant_file(), str),
-            ('kp', -1.0, float),
-            ('kd', -1.0, float),
-            ('feedforward', True, bool),
-            ('initial_position', [float(v) for v in home], list),
-            ('initial_orientation', _default_orientation(), list),
-            ('clock', 'wall', str),
-            ('rate_hz', 1000.0, float),
-            ('publish_clock', False, bool),
-            ('queue_depth', 1000, int),
-            ('start', 'first_command', str),
-        )
-        values = {}
-        for name, default, kind in table:
-            numeric = kind in (float, list)
-            try:
-                value = self.declare_parameter(
-                    name, default, ParameterDescriptor(dynamic_typing=numeric)
-                ).value
-            except InvalidParameterTypeException as exc:
-                raise ValueError(f'parameter {name}: {exc}') from None
-            values[name] = _checked(name, value, kind, len(default) if kind is list else None)
+        values = declare_parameters(self, PLANT_NODE_PARAMETER_SPECS)
         unknown = unknown_overrides(getattr(self, '_parameter_overrides', {}),
-                                    known=[name for name, _, _ in table])
+                                    known=PLANT_PARAMETERS_BY_NAME)
         if unknown:
             self.get_logger().warning(
                 f"ignoring {len(unknown)} parameter(s) that are not this node's (a typo?): "
-                f'{", ".join(unknown)}; known: {", ".join(n for n, _, _ in table)}'
+                f'{", ".join(unknown)}; known: {", ".join(PLANT_PARAMETERS_BY_NAME)}'
             )
-        return values
+        return PlantNodeConfig.from_values(values)
 
     def _reference(self, msg: JointState) -> Optional[tuple]:
         """Return (theta, omega, tau) in ``actuator.joint_names`` order, or None (logged)."""
@@ -276,7 +187,7 @@ class StewartSimNode(Node):
     def destroy_node(self) -> None:
         """Log what the plant did (commands, refusals, lock-step gaps), then destroy the node."""
         # after SIGINT the context is shut down: a logger not tied to the node (its rosout fails)
-        rclpy_logging.get_logger(f'{SIM_NODE_NAME}_summary').info(
+        rclpy_logging.get_logger(f'{topics.PLANT_NODE}_summary').info(
             f'plant stopped: {self.commands} commands followed, {self.refused} refused, '
             f'{self.gaps} lock-step gaps, {self.loop.steps} plant steps'
         )
@@ -329,8 +240,8 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     lock-step gap the drives cannot bridge).
     """
     return run_node(
-        StewartSimNode, SIM_NODE_NAME, (ValueError, ToolError, FloatingPointError), args,
-        help_text=__doc__,
+        StewartSimNode, topics.PLANT_NODE, (ValueError, ToolError, FloatingPointError), args,
+        help_text=f'{__doc__.strip()}\n\nParameters:\n\n{plant_parameter_help()}',
     )
 
 

@@ -288,17 +288,19 @@ def test_help_prints_the_parameters_and_starts_nothing():
     p = subprocess.run([sys.executable, '-m', 'stewart_dynamics.node.sim_node', '--help'],
                        capture_output=True, text=True, timeout=STARTUP_TIMEOUT_S, cwd=str(REPO))
     assert p.returncode == 0, p.stderr
-    for name in ('plant_file', 'kp', 'clock', 'queue_depth', 'publish_clock', '--ros-args'):
+    for name in ('plant_file', 'model_file', 'kp', 'clock', 'queue_depth', 'publish_clock',
+                 '--ros-args'):
         assert name in p.stdout
     assert 'plant ready' not in p.stdout + p.stderr
 
 
 @pytest.mark.parametrize('override, message', [
-    ('kp:=abc', 'parameter kp must be a number'),
-    ('initial_position:=[0.0, 0.78]', 'parameter initial_position must be 3 numbers'),
-    ('clock:=bogus', "clock must be 'wall' or 'feedforward'"),
+    ('kp:=abc', "parameter 'kp': must be a number"),
+    ('initial_position:=[0.0, 0.78]', "parameter 'initial_position': must have 3 numbers"),
+    ('clock:=bogus', "parameter 'clock': must be one of 'wall', 'feedforward'"),
     ('plant_file:=/nonexistent/plant.yaml', 'no such file'),
-    ('queue_depth:=0', 'queue_depth must be an integer >= 1'),
+    ('queue_depth:=0', "parameter 'queue_depth'"),
+    ('rate_hz:=0.0', "parameter 'rate_hz': must be > 0"),
     # a drive 10^6 times too stiff for a 1 ms cycle: the plant diverges at the first ticks, and
     # the node says so in one FATAL line instead of a traceback
     ('kp:=1.0e6', 'the plant diverged'),
