@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 from stewart_dynamics.model.parameters import PlatformParameters
-from stewart_dynamics.simulation.mjcf import reflected_inertia, transmission_ratio
+from stewart_dynamics.simulation.plant import reflected_inertia, transmission_ratio
 
 __all__ = [
     'DEFAULT_BANDWIDTH_HZ',
