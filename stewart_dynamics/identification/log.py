@@ -345,9 +345,7 @@ def write_parameters(path, template_path, params: PlatformParameters, header=())
     ``path`` is refused (:class:`~stewart_dynamics.paths.OutputPathError`).
     """
     from stewart_dynamics.model.param_files import write_parameter_file as write_file
-    from stewart_dynamics.paths import check_output_path
 
-    check_output_path(path, [], file_output=True)
     return write_file(path, template_path, topics.FEEDFORWARD_NODE, params.to_flat_dict(), header)
 
 

@@ -14,7 +14,7 @@ a ``**`` token any number (zero included), so ``/**`` matches every node and
 * :func:`params_files` and :func:`params_file_warning`: the ``--params-file`` arguments of a
   process and the warning when none of their sections gave the node any of its parameters;
 * :func:`write_parameter_file` writes a file from a template with a node's values changed,
-  atomically (:func:`stewart_dynamics.paths.atomic_write`).
+  atomically (:func:`stewart_dynamics.paths.atomic_path`).
 
 Pure Python (``yaml`` only); the node names are the callers' (``feedforward/topics.py``).
 """
@@ -239,13 +239,17 @@ def write_parameter_file(
     keys, into the most specific section of the template that applies to ``node`` (or a new
     ``node:`` section); the template's other sections and parameters stay; ``header`` lines become
     ``#`` comments on top (the template's own comments are not kept). Written by
-    :func:`~stewart_dynamics.paths.atomic_write`: a reader sees the old file or the new one.
-    Raises :class:`~stewart_dynamics.model.specs.ParameterError` for a template it cannot read.
+    :func:`~stewart_dynamics.paths.atomic_path`: a reader sees the old file or the new one
+    (the parent directories are created).
+    Raises :class:`~stewart_dynamics.paths.OutputPathError` for an output that is the template
+    or an existing directory, :class:`~stewart_dynamics.model.specs.ParameterError` for a template
+    it cannot read.
     """
     import yaml
 
-    from stewart_dynamics.paths import atomic_write
+    from stewart_dynamics.paths import atomic_path, check_output_path
 
+    check_output_path(path, [template], file_output=True)
     sections = read_parameter_file(template)
     keys = _matching_keys(sections, fqn_of(node))
     key = keys[-1] if keys else node
@@ -254,5 +258,8 @@ def write_parameter_file(
     for name, value in values.items():
         _nest(section, name, value)
     body = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
-    atomic_write(path, ''.join(f'# {h}\n' for h in header) + body)
-    return Path(path)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        tmp.write_text(''.join(f'# {h}\n' for h in header) + body)
+    return path

@@ -31,8 +31,9 @@ from sensor_msgs.msg import JointState
 
 from stewart_dynamics.errors import ToolError
 from stewart_dynamics.feedforward import stamps, topics
+from stewart_dynamics.feedforward.config import unknown_overrides
 from stewart_dynamics.node.messages import ns_to_stamp
-from stewart_dynamics.node.parameters import declare_parameters, unknown_overrides
+from stewart_dynamics.node.parameters import declare_parameters
 from stewart_dynamics.node.runner import run_node
 from stewart_dynamics.simulation.plant_config import (
     PLANT_NODE_PARAMETER_SPECS,

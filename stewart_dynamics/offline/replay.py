@@ -48,13 +48,14 @@ from typing import Any, Callable, Dict, Iterable, List, Optional, TextIO, Tuple
 import numpy as np
 
 from stewart_dynamics import bags
-from stewart_dynamics.bags.container import PathLike
+from stewart_dynamics.bags.base import PathLike
 from stewart_dynamics.bags.records import pick
 from stewart_dynamics.feedforward import stamps, topics
 from stewart_dynamics.feedforward.config import FeedforwardConfig
 from stewart_dynamics.feedforward.param_file import load_config
 from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs
 from stewart_dynamics.feedforward.setpoints import part_values, PARTS
+from stewart_dynamics.model.model import OUTPUT_FIELDS
 from stewart_dynamics.offline.output import OutputWriter
 from stewart_dynamics.offline.summary import DistinctStamps, OutputCollector, ReplaySummary
 from stewart_dynamics.paths import check_output_path
@@ -100,7 +101,8 @@ class StreamReplay:
 
     def __init__(self, config: FeedforwardConfig, namespace: str = ''):
         self.config = config
-        self.pipeline = FeedforwardPipeline(config)
+        # every output: the summary's motor sizing reads the drive and the joint angles
+        self.pipeline = FeedforwardPipeline(config, outputs=OUTPUT_FIELDS)
         self._parts = {topics.absolute(t, namespace): t.part for t in topics.SETPOINT_PARTS}
         self._trajectory = topics.absolute(topics.TRAJECTORY, namespace)
         self._codes = {name: PARTS.index(part) for name, part in self._parts.items()}
@@ -277,6 +279,7 @@ def replay_bag(
     namespace: str = '',
     stream: Optional[TextIO] = None,
     motor_feedforward: bool = False,
+    robot_state: bool = False,
     keep_outputs: bool = True,
     chunk_records: int = 10_000,
 ) -> ReplaySummary:
@@ -290,7 +293,9 @@ def replay_bag(
     (``NS/legs/feedforward``: JointState, header.stamp = setpoint stamp, frame_id =
     ``base_frame``, names = ``joint_names``; ``NS/legs/effort_command``: the six forces), log time
     = setpoint stamp, as the node's ``outputs.*`` switches select; ``motor_feedforward=True`` also
-    writes ``NS/motors/feedforward`` (:class:`~stewart_dynamics.offline.output.OutputWriter`).
+    writes ``NS/motors/feedforward``, ``robot_state=True`` the robot state
+    (``NS/setpoint/joint_states``, ``NS/legs/markers``, ``NS/robot_description``; also each by its
+    ``outputs.*`` switch) (:class:`~stewart_dynamics.offline.output.OutputWriter`).
     ``output=None`` writes nothing; an output that is the input, inside it or containing it is
     refused before anything is read
     (:class:`~stewart_dynamics.paths.OutputPathError`). ``keep_outputs``: keep the
@@ -316,7 +321,7 @@ def replay_bag(
         writer = sink = None
         if output is not None:
             names = bags.topic_map(topics.OUTPUTS, ns)
-            sink = OutputWriter(None, config, ns, motor_feedforward)
+            sink = OutputWriter(None, config, ns, motor_feedforward, robot_state)
             names.update({name: t.type for name, t in sink.topics})
             writer = sink.writer = bags.BagWriter(output, names)
         collect = OutputCollector(sink, keep_outputs)

@@ -27,7 +27,13 @@ from stewart_dynamics.offline.sizing import (
     SizingAccumulator,
 )
 
-__all__ = ['DistinctStamps', 'ReplaySummary', 'OutputCollector']
+__all__ = [
+    'DistinctStamps',
+    'CountsByReason',
+    'throughput_line',
+    'ReplaySummary',
+    'OutputCollector',
+]
 
 
 class DistinctStamps:
@@ -73,15 +79,47 @@ class DistinctStamps:
         self._recent = [a for a in self._recent if int(a[-1]) >= floor]
 
 
+class CountsByReason:
+    """The totals of ``self.counts`` (/diagnostics key -> count): refused, dropped, non-zero."""
+
+    counts: Dict[str, int]
+
+    @property
+    def rejected(self) -> int:
+        """Return the number of refusals (``rejected.*``)."""
+        return sum(n for k, n in self.counts.items() if k.startswith('rejected.'))
+
+    @property
+    def dropped(self) -> int:
+        """Return the number of dropped partial setpoints (``dropped.*``)."""
+        return sum(n for k, n in self.counts.items() if k.startswith('dropped.'))
+
+    def reasons(self) -> Dict[str, int]:
+        """Return the non-zero counts by /diagnostics key, in the diagnostics' order."""
+        return {k: n for k, n in self.counts.items() if n}
+
+
+def throughput_line(title: str, setpoints: int, input_bytes: int, seconds: float) -> str:
+    """Return ``title: N setpoints, X MB in T s: R setpoints/s, M MB/s`` (MB of input payload)."""
+    s = max(seconds, 1e-9)
+    return (
+        f'{title}: {setpoints} setpoints, {input_bytes / 1e6:.1f} MB in '
+        f'{seconds:.2f} s: {setpoints / s:,.0f} setpoints/s, '
+        f'{input_bytes / 1e6 / s:.1f} MB/s'
+    )
+
+
 @dataclass
-class ReplaySummary:
+class ReplaySummary(CountsByReason):
     """
     The outcome of a replay: what was published, what was refused or dropped, and why.
 
     ``messages``: input messages fed; ``setpoints``: distinct setpoint stamps they carry
     (:class:`DistinctStamps`); ``published``: setpoints published; ``counts``: every /diagnostics
     key -> count; ``examples``: key -> the first refusal's detail; ``sizing_rows``: the actuator
-    sizing of the published setpoints; ``output``: the bag written, if any; ``warnings``: what the
+    sizing of the published setpoints, ``sizing_acc`` and ``motor_sizing_acc`` the accumulators
+    behind the leg and motor reports (with where each extreme happened; a fleet merges them);
+    ``output``: the bag written, if any; ``warnings``: what the
     bag reader reported (an unfinished file: how much was recovered); ``seconds``, ``input_bytes``:
     wall time and payload bytes read (the throughput line); ``events``: the stream events
     (``late_points``, ``replaced_points``, ``stream_restarts``, ``clock_jumps``, the /diagnostics
@@ -105,6 +143,7 @@ class ReplaySummary:
     output: Optional[Path] = None
     published_count: Optional[int] = None
     sizing_rows: Optional[List[LegSizing]] = None
+    sizing_acc: Optional[SizingAccumulator] = None
     motor_sizing_acc: Optional[MotorSizingAccumulator] = None
     warnings: List[str] = field(default_factory=list)
     seconds: float = 0.0
@@ -117,20 +156,6 @@ class ReplaySummary:
         if self.published_count is not None:
             return self.published_count
         return int(self.stamps.shape[0])
-
-    @property
-    def rejected(self) -> int:
-        """Return the number of refusals (``rejected.*``)."""
-        return sum(n for k, n in self.counts.items() if k.startswith('rejected.'))
-
-    @property
-    def dropped(self) -> int:
-        """Return the number of dropped partial setpoints (``dropped.*``)."""
-        return sum(n for k, n in self.counts.items() if k.startswith('dropped.'))
-
-    def reasons(self) -> Dict[str, int]:
-        """Return the non-zero counts by /diagnostics key, in the diagnostics' order."""
-        return {k: n for k, n in self.counts.items() if n}
 
     def sizing(self) -> List[LegSizing]:
         """Return the actuator sizing report of the published setpoints."""
@@ -166,12 +191,7 @@ class ReplaySummary:
 
     def throughput(self, title: str = 'replay') -> str:
         """Return the throughput line: setpoints/s and MB/s of input over the wall time."""
-        s = max(self.seconds, 1e-9)
-        return (
-            f'{title}: {self.setpoints} setpoints, {self.input_bytes / 1e6:.1f} MB in '
-            f'{self.seconds:.2f} s: {self.setpoints / s:,.0f} setpoints/s, '
-            f'{self.input_bytes / 1e6 / s:.1f} MB/s'
-        )
+        return throughput_line(title, self.setpoints, self.input_bytes, self.seconds)
 
 
 _FIELDS = (('lengths', 6), ('rates', 6), ('accelerations', 6), ('forces', 6), ('condition', 0))
@@ -195,16 +215,19 @@ class OutputCollector:
     def __call__(self, outputs: Outputs) -> None:
         """Account for (and pass on) the outputs of one ``compute()``."""
         if not len(outputs):
+            if self.sink is not None and len(outputs.refused_stamps):
+                self.sink(outputs)  # refused setpoints only: the markers draw them
             return
         r = outputs.result
         self.published += len(outputs)
-        self.sizing.add(r.lengths, r.rates, r.forces)
+        self.sizing.add(r.lengths, r.rates, r.forces, outputs.stamps)
         self.motor_sizing.add(
             r.motor_velocities,
             r.motor_torques,
             r.motor_currents,
             r.base_joint_angles,
             r.platform_joint_angles,
+            outputs.stamps,
         )
         if self.keep:
             self.chunks.append(outputs)
@@ -234,6 +257,7 @@ class OutputCollector:
             examples=dict(examples),
             published_count=self.published,
             sizing_rows=self.sizing.report(),
+            sizing_acc=self.sizing,
             motor_sizing_acc=self.motor_sizing,
             **{name: cat(name, width) for name, width in _FIELDS},
         )

@@ -45,15 +45,16 @@ def test_the_limit_refuses_exactly_the_poses_beyond_it(joint):
         )
         out, refusals = _run(above, position, q, T0 + k * MS)
         assert len(out) == 1 and refusals == []
-        got = getattr(out.result, f'{joint}_joint_angles')[0]
-        np.testing.assert_allclose(got, angles, rtol=0, atol=1e-12)
+        # the pipeline checks the cosines (no arctangent); they are those of the angles
+        got = getattr(out.result, f'{joint}_joint_cosines')[0]
+        np.testing.assert_allclose(got, np.cos(angles), rtol=0, atol=1e-15)
         below = FeedforwardConfig.from_values(
             node_values(**{name: worst * (1 - EPS), other: math.pi})
         )
         out, refusals = _run(below, position, q, T0 + k * MS)
         assert len(out) == 0 and [r.reason for r in refusals] == [REJECT_JOINT_LIMIT]
         kind = 'base (U)' if joint == 'base' else 'platform (S)'
-        assert f'leg {leg} {kind} joint angle' in refusals[0].detail
+        assert f'leg {leg} {kind} joint angle {worst:.6g} rad' in refusals[0].detail
         assert f'joint_limits.{joint}_max_angle' in refusals[0].detail
     assert legs_named == {1, 2, 3, 4, 5, 6}  # every leg's joint was the binding one once
 
@@ -84,3 +85,41 @@ def test_limits_out_of_range_are_refused(bad):
             OutputLimits.from_parameters({name: bad})
     assert OutputLimits.from_parameters({'joint_limits.base_max_angle': math.pi}).base_max_angle \
         == math.pi
+
+
+def _bryan_xyz(phi, theta, psi):
+    """Return the quaternion (x, y, z, w) of R = Rx(phi) Ry(theta) Rz(psi) (Bryan angles x-y-z)."""
+    def axis(k, a):
+        q = np.zeros(4)
+        q[k], q[3] = math.sin(a / 2), math.cos(a / 2)
+        return q
+
+    def mul(p, q):
+        (x1, y1, z1, w1), (x2, y2, z2, w2) = p, q
+        return np.array([w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                         w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                         w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+                         w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2])
+
+    return mul(mul(axis(0, phi), axis(1, theta)), axis(2, psi))
+
+
+def test_the_yaml_comment_states_the_workspace_joint_angles():
+    """The default file's comment: the largest U / S angles over the stated box, to 0.05 deg."""
+    import itertools
+    import re
+
+    from stewart_dynamics.paths import default_params
+
+    text = default_params().read_text()
+    got = re.search(r'at most ([\d.]+) / ([\d.]+) deg within a \+-0\.1 m box and \+-15 deg', text)
+    assert got, 'the joint-limit comment of config/stewart_platform.yaml changed its form'
+    values = node_values()
+    worst = np.zeros(2)
+    corners = np.linspace(-1.0, 1.0, 5)
+    for c in itertools.product(corners, repeat=6):
+        p = np.array([0.0, 0.0, 0.78]) + 0.1 * np.array(c[:3])
+        q = _bryan_xyz(*np.radians(15.0) * np.array(c[3:]))
+        base, plat = independent_angles(values, p, q)
+        worst = np.maximum(worst, [base.max(), plat.max()])
+    np.testing.assert_allclose(np.degrees(worst), [float(got[1]), float(got[2])], atol=0.05)

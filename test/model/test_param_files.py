@@ -11,6 +11,7 @@ import os
 import pytest
 from stewart_dynamics.model.param_files import node_parameters, write_parameter_file
 from stewart_dynamics.model.parameters import ParameterError
+from stewart_dynamics.paths import OutputPathError
 import yaml
 
 SECTIONS = (
@@ -82,7 +83,10 @@ def test_a_failed_write_leaves_the_old_file_and_no_temporary_one(tmp_path):
     target = tmp_path / 'dir'
     target.mkdir()
     (target / 'keep').write_text('x')
-    with pytest.raises(OSError):  # the rename onto a directory fails
+    with pytest.raises(OutputPathError, match='existing directory'):
         write_parameter_file(target, template, 'n', {'x': 1.0})
+    with pytest.raises(OutputPathError, match='is the input'):
+        write_parameter_file(template, template, 'n', {'x': 1.0})
+    assert template.read_text() == 'n:\n  ros__parameters: {}\n'
     assert sorted(os.listdir(tmp_path)) == ['dir', 'out.yaml', 't.yaml']
     assert os.listdir(target) == ['keep']

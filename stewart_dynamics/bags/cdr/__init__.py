@@ -12,7 +12,7 @@ Decoding groups the messages of a batch by byte length and then by *layout* (eve
 and sequence count, and so every field offset). Inside a group the offsets are the same for all
 messages, so each field is one strided NumPy copy over the group; strings (frame ids, joint names)
 are decoded once per distinct value. A message that does not fit (big endian, a malformed or
-unusual layout, more than ``_MAX_LAYOUTS`` layouts of one length) goes to the library:
+unusual layout, more than ``MAX_LAYOUTS`` layouts of one length) goes to the library:
 ``rosbags``' ``deserialize_cdr`` (Jazzy type store) decodes it, its ``serialize_cdr`` writes it
 back canonically and that is read by the same layout code, so the arrays are the same either way.
 Encoding builds one template per layout with ``rosbags``' serializer (zeros in the numbers) and
@@ -37,17 +37,15 @@ from stewart_dynamics.bags.cdr.batches import (
 from stewart_dynamics.bags.cdr.decoding import decode, FAST_TYPES
 from stewart_dynamics.bags.cdr.encoding import (
     encode, encode_accel_stamped, encode_float64_multi_array, encode_joint_state,
-    encode_multidof_joint_trajectory, encode_pose_stamped, encode_twist_stamped,
+    encode_messages, encode_multidof_joint_trajectory, encode_pose_stamped, encode_twist_stamped,
+    new_message,
 )
-from stewart_dynamics.bags.cdr.layout import _typestore, CdrError, split_rows
+from stewart_dynamics.bags.cdr.layout import CdrError, split_rows, typestore
 
 __all__ = [
     'CdrError', 'Ragged', 'PoseStampedBatch', 'TwistStampedBatch', 'AccelStampedBatch',
     'JointStateBatch', 'Float64MultiArrayBatch', 'MultiDOFJointTrajectoryBatch', 'FAST_TYPES',
     'decode', 'encode', 'encode_pose_stamped', 'encode_twist_stamped', 'encode_accel_stamped',
     'encode_joint_state', 'encode_float64_multi_array', 'encode_multidof_joint_trajectory',
-    'split_rows', 'typestore',
+    'split_rows', 'typestore', 'new_message', 'encode_messages',
 ]
-
-#: rosbags' Jazzy type store (loaded once, on first use).
-typestore = _typestore
