@@ -188,15 +188,14 @@ def _chunked(trajectory: Path, workdir: Path) -> Path:
     setpoints, with the same values, as from the three topics.
     """
     from stewart_dynamics import bags
-    from stewart_dynamics.feedforward import topics
+    from stewart_dynamics.bags.setpoints import write_setpoint_bag
     from stewart_dynamics.live.runs import ensure_trajectory
     from stewart_dynamics.paths import check_output_path
 
     ensure_trajectory(trajectory)
     out = workdir / 'paper_trajectory_chunks'
     check_output_path(out, [trajectory])
-    return bags.write_bag(out, bags.topic_map((topics.TRAJECTORY,)),
-                          bags.multidof_messages(bags.read_setpoints(trajectory), CHUNK_POINTS))
+    return write_setpoint_bag(out, bags.read_setpoints(trajectory), 'trajectory', CHUNK_POINTS)
 
 
 def run(args: argparse.Namespace) -> int:
