@@ -305,6 +305,8 @@ class FeedforwardConfig:
             or self.publish_motor_trajectory
         ):
             names += ('motor_positions', 'motor_velocities', 'motor_torques', 'motor_currents')
+        if self.publish_markers:  # the joints coloured by their margin to the limits
+            names += ('base_joint_angles', 'platform_joint_angles')
         return names
 
     @property
