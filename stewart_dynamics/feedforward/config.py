@@ -143,7 +143,8 @@ NODE_PARAMETER_SPECS: Tuple[ParameterSpec, ...] = (
         'double',
         DEFAULT_MARKER_RATE_HZ,
         'Largest rate of legs/markers [Hz], counted in setpoint stamps: a setpoint less than '
-        '1 / rate after the last one drawn is not drawn.',
+        '1 / rate after the last one drawn is not drawn, unless it changes from answered to '
+        'refused or back.',
         min_value=0.0,
         max_value=1000.0,
         exclusive_min=True,

@@ -7,9 +7,9 @@ per leg the segment A_i B_i in R_b [m], its colour by the force ``|Gamma_i|`` ag
 ``markers.force_scale`` (green 0 N, yellow half, red at or above the scale), its two joints'
 colour by the margin to the nearest limit (green: at least half the admissible range left, red:
 at the limit) and its force as text. A setpoint the output checks refused is drawn grey with the
-reason as text. :func:`fill_marker_array` writes a record into a ``visualization_msgs/MarkerArray``
-made by a factory of message objects: the node passes rclpy's classes, a replay rosbags' (no ROS
-import here).
+reason as text; a change between answered and refused is drawn at once. :func:`fill_marker_array`
+writes a record into a ``visualization_msgs/MarkerArray`` made by a factory of message objects:
+the node passes rclpy's classes, a replay rosbags' (no ROS import here).
 """
 
 from __future__ import annotations
@@ -89,16 +89,25 @@ class LegMarkerBuilder:
         self.force_scale = float(force_scale)
         self.period_ns = int(round(1e9 / float(rate)))
         self._last: Optional[int] = None
+        self._last_refused = False
 
-    def _due(self, stamp_ns: int) -> bool:
-        if self._last is not None and 0 <= stamp_ns - self._last < self.period_ns:
+    def _due(self, stamp_ns: int, refused: bool) -> bool:
+        """Return whether to draw: 1 / rate after the last drawing, or at a change of state."""
+        if (
+            self._last is not None
+            and refused == self._last_refused
+            and 0 <= stamp_ns - self._last < self.period_ns
+        ):
             return False
-        self._last = stamp_ns
+        self._last, self._last_refused = stamp_ns, refused
         return True
 
     def build(self, outputs: Any) -> List[LegMarkers]:
         """
         Return the drawings due among ``outputs`` (a pipeline ``Outputs``), in stamp order.
+
+        A setpoint is drawn ``1 / rate`` after the last drawing, or at once when it changes from
+        answered to refused or back (a refusal is never hidden by the rate limit).
 
         Answered setpoints use the model's lengths, forces and joint angles; refused ones (output
         checks) are drawn from their pose, grey, with their reason.
@@ -108,7 +117,7 @@ class LegMarkerBuilder:
         rows.sort()
         out = []
         for stamp, k, refused in rows:
-            if not self._due(stamp):
+            if not self._due(stamp, refused):
                 continue
             if refused:
                 out.append(self._refused(stamp, outputs.refused_values[k],

@@ -13,6 +13,7 @@ from stewart_dynamics.model.kinematics import (
     bryan_angular_motion,
     bryan_quaternions,
     quaternion_to_rotation,
+    rotation_to_bryan,
 )
 
 
@@ -106,3 +107,13 @@ def test_rates_about_one_axis_only():
     omega, domega = bryan_angular_motion(a, rate, np.zeros_like(a))
     np.testing.assert_array_equal(omega, np.tile([2.0, 0.0, 0.0], (10, 1)))
     np.testing.assert_array_equal(domega, np.zeros_like(a))
+
+
+def test_rotation_to_bryan_inverts_the_conversion():
+    """rotation_to_bryan(Rx(a) Ry(b) Rz(c)) = (a, b, c) for |b| < pi/2, |a|, |c| < pi."""
+    angles = np.random.default_rng(19).uniform(-1.5, 1.5, (200, 3))
+    R = np.array([_rx(a) @ _ry(b) @ _rz(c) for a, b, c in angles])
+    np.testing.assert_allclose(rotation_to_bryan(R), angles, rtol=0, atol=1e-12)
+    q = bryan_quaternions(angles[:, 0], angles[:, 1], angles[:, 2])
+    np.testing.assert_allclose(rotation_to_bryan(quaternion_to_rotation(q)), angles,
+                               rtol=0, atol=1e-12)

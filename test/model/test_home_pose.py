@@ -1,38 +1,9 @@
-"""The home pose parameters and the Bryan-angle conversions of eq. (1)."""
+"""The home pose and the platform frame in the parameter table."""
 
 import numpy as np
 import pytest
 
-from stewart_dynamics.model.kinematics import (
-    bryan_quaternions,
-    quaternion_to_rotation,
-    rotation_to_bryan,
-)
 from stewart_dynamics.model.parameters import ParameterError, PlatformParameters
-
-
-def _rx(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def _ry(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def _rz(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-
-
-def test_bryan_quaternion_is_rx_ry_rz_and_inverts():
-    angles = np.random.default_rng(19).uniform(-1.5, 1.5, (200, 3))
-    R = quaternion_to_rotation(bryan_quaternions(*angles.T))
-    for k in range(0, 200, 37):
-        a, b, c = angles[k]
-        np.testing.assert_allclose(R[k], _rx(a) @ _ry(b) @ _rz(c), rtol=0, atol=1e-14)
-    np.testing.assert_allclose(rotation_to_bryan(R), angles, rtol=0, atol=1e-12)
 
 
 def test_home_pose_defaults_and_round_trip():
