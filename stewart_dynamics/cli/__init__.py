@@ -5,6 +5,8 @@ Verbs (``stewart-dynamics VERB --help`` for each), one module each under this pa
 
     trajectory --output DIR|FILE.mcap [--rate HZ] [--duration S] [--message trajectory]
     replay IN [--params P.yaml] --output OUT     offline: the node's pipeline on every message
+    replay BAG... --output-dir DIR [--jobs N | --scheduler ADDRESS]   many bags, one report
+    sizing BAG... [--json] [--jobs N | --scheduler ADDRESS]   the merged sizing of many bags
     simulate IN [--params MODEL.yaml] [--plant PLANT.yaml] --output OUT [--kp KP --kd KD]
              [--no-feedforward] [--noise encoder=S,speed=S,torque=S,seed=N]   closed loop, MuJoCo
     play IN --output OUT [--rate-factor F]       live: through a running stewart_feedforward node
@@ -48,6 +50,7 @@ from stewart_dynamics.cli import (
     replay,
     show,
     simulate,
+    sizing,
     trajectory,
     urdf,
 )
@@ -65,7 +68,8 @@ __all__ = ['main', 'build_parser', 'CliError', 'PROG', 'EXIT_MISMATCH', 'EXIT_BA
 
 #: The verbs, in the order of ``--help``.
 VERBS = (
-    trajectory, replay, simulate, identify, play, compare, plot, demo, golden, urdf, check, show
+    trajectory, replay, sizing, simulate, identify, play, compare, plot, demo, golden, urdf, check,
+    show,
 )
 
 

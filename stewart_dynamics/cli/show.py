@@ -37,11 +37,11 @@ def run(args: argparse.Namespace) -> int:
     from stewart_dynamics.feedforward.param_file import load_config
     from stewart_dynamics.offline.machine import machine_report
     from stewart_dynamics.offline.machine_plot import draw_machine
-    from stewart_dynamics.offline.plotting import checked_figure_path
-    from stewart_dynamics.paths import check_output_path
+    from stewart_dynamics.paths import check_output_path, checked_output_dir
 
     check_output_path(args.output, [args.params], file_output=True)
-    output = checked_figure_path(args.output)
+    checked_output_dir(args.output)
+    output = args.output
     config = load_config(args.params)
     position = None if args.pose is None else args.pose[:3]
     angles = None if args.pose is None else args.pose[3:]

@@ -202,6 +202,7 @@ class FeedforwardConfig:
     ``publish_motor_current_command``, ``publish_setpoint_joint_states``, ``publish_markers``:
     output switches; ``setpoint_qos_depth`` [messages]; ``marker_rate`` [Hz] and
     ``marker_force_scale`` [N] of legs/markers. Never half-applied.
+    :attr:`model_outputs` names the core outputs the switches and checks read.
     """
 
     values: Dict[str, Any]
@@ -221,6 +222,25 @@ class FeedforwardConfig:
     publish_markers: bool = False
     marker_rate: float = DEFAULT_MARKER_RATE_HZ
     marker_force_scale: float = DEFAULT_MARKER_FORCE_SCALE_N
+
+    @property
+    def model_outputs(self) -> Tuple[str, ...]:
+        """
+        Return the outputs of the core this configuration reads (``outputs=`` of the model).
+
+        Always the joint-angle cosines (the joint-limit check and the worst angles of
+        /diagnostics; no arctangent); the motor fields (positions, velocities, torques, currents)
+        only while a motor output is on. The leg motion, forces and conditioning are always
+        computed by the core.
+        """
+        names = ('base_joint_cosines', 'platform_joint_cosines')
+        if (
+            self.publish_motor_feedforward
+            or self.publish_motor_effort_command
+            or self.publish_motor_current_command
+        ):
+            names += ('motor_positions', 'motor_velocities', 'motor_torques', 'motor_currents')
+        return names
 
     @classmethod
     def from_values(

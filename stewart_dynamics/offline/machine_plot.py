@@ -21,7 +21,7 @@ from stewart_dynamics.model.kinematics import (
     quaternion_to_rotation,
 )
 from stewart_dynamics.model.parameters import PlatformParameters
-from stewart_dynamics.offline.plotting import save_figure
+from stewart_dynamics.offline.plot import save_figure
 
 __all__ = ['draw_machine']
 
