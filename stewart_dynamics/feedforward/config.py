@@ -230,8 +230,8 @@ class FeedforwardConfig:
 
         Always the joint-angle cosines (the joint-limit check and the worst angles of
         /diagnostics; no arctangent); the motor fields (positions, velocities, torques, currents)
-        only while a motor output is on. The leg motion, forces and conditioning are always
-        computed by the core.
+        only while a motor output is on, the joint angles while ``outputs.markers`` is on. The leg
+        motion, forces and conditioning are always computed by the core.
         """
         names = ('base_joint_cosines', 'platform_joint_cosines')
         if (
@@ -240,6 +240,8 @@ class FeedforwardConfig:
             or self.publish_motor_current_command
         ):
             names += ('motor_positions', 'motor_velocities', 'motor_torques', 'motor_currents')
+        if self.publish_markers:  # legs/markers: the joints' margins
+            names += ('base_joint_angles', 'platform_joint_angles')
         return names
 
     @classmethod

@@ -409,7 +409,7 @@ _BASE_DEFAULTS = {'string': '', 'bool': False, 'float32': 0.0, 'float64': 0.0}
 
 def _default(node: Any) -> Any:
     kind, spec = node
-    ts = _typestore()
+    ts = typestore()
     if kind.name == 'BASE':
         name = spec[0]
         return _BASE_DEFAULTS.get(name, 0)
@@ -434,7 +434,7 @@ def new_message(msgtype: str) -> Any:
     Numbers 0, strings empty, sequences empty (NumPy arrays for numbers, as rosbags holds them),
     nested messages default-valued; the fields are then set by attribute, as on rclpy messages.
     """
-    ts = _typestore()
+    ts = typestore()
     _, fields = ts.fielddefs[msgtype]
     return ts.types[msgtype](**{name: _default(node) for name, node in fields})
 
@@ -447,5 +447,5 @@ def encode_messages(msgtype: str, messages: Any) -> list[bytes]:
     (``visualization_msgs/msg/MarkerArray``, ``std_msgs/msg/String``); canonical CDR as rosbags
     writes it.
     """
-    ts = _typestore()
+    ts = typestore()
     return [bytes(ts.serialize_cdr(m, msgtype, little_endian=True)) for m in messages]
