@@ -29,6 +29,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the report; print the mistakes and return 2 if there are any."""
+    from stewart_dynamics.errors import ToolError
     from stewart_dynamics.feedforward.param_file import load_config
     from stewart_dynamics.offline.machine import machine_report, parameter_file_problems
 
@@ -36,8 +37,8 @@ def run(args: argparse.Namespace) -> int:
     problems = parameter_file_problems(args.params, config)
     try:
         print(machine_report(config).text())
-    except ValueError:
-        pass  # the home pose the model refuses is one of the problems
+    except ToolError:
+        pass  # a home pose the model refuses is one of the problems
     for w in config.params.warnings:
         print(f'{PROG} check: warning: {w}', file=sys.stderr)
     for line in problems:
