@@ -36,8 +36,8 @@ def test_check_accepts_the_default_file(capsys):
     [
         ({'home.position': [0.0, 0.0, 0.5]}, 'home pose is beyond leg_length_limits[0]'),
         ({'joint_limits.base_max_angle': 0.3}, 'home pose is beyond joint_limits.base_max_angle'),
-        ({'home.position': [0.0, 0.0, 0.0]}, 'home pose (home.position, home.orientation): the '
-                                              'model refuses the pose'),
+        ({'home.position': [0.0, 0.0, 0.0]},
+         'home pose (home.position, home.orientation): the model refuses the pose'),
         ({'actuator.zero_length': 1.5}, 'actuator.zero_length 1.5 m is outside leg_length_limits'),
         ({'actuator.screw_lead': 5.0}, 'actuator.screw_lead 5 m per screw revolution is outside'),
         ({'actuator.gear_ratio': 2000.0}, 'actuator.gear_ratio 2000 motor revolutions'),
