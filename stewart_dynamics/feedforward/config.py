@@ -180,7 +180,8 @@ NODE_PARAMETER_SPECS: Tuple[ParameterSpec, ...] = (
         'double',
         DEFAULT_MARKER_RATE_HZ,
         'Largest rate of legs/markers [Hz], counted in setpoint stamps: a setpoint less than '
-        '1 / rate after the last one drawn is not drawn.',
+        '1 / rate after the last one drawn is not drawn, unless it changes from answered to '
+        'refused or back.',
         min_value=0.0,
         max_value=1000.0,
         exclusive_min=True,
@@ -293,9 +294,9 @@ class FeedforwardConfig:
 
         Always the joint-angle cosines (the joint-limit check and the worst angles of
         /diagnostics; no arctangent); the motor fields (positions, velocities, torques, currents)
-        only while a motor output is on (the motor trajectory included); the joint angles while
-        the robot-state outputs draw the machine. The leg motion, forces and conditioning are
-        always computed by the core.
+        only while a motor output is on (the motor trajectory included), the joint angles while
+        ``outputs.markers`` is on. The leg motion, forces and conditioning are always computed by
+        the core.
         """
         names = ('base_joint_cosines', 'platform_joint_cosines')
         if (
