@@ -18,6 +18,7 @@ from pathlib import Path
 import shutil
 
 from bad_setpoints import bad_setpoint_bag
+from bag_messages import resolve_mcap
 from bag_shapes import as_series, input_names, records, three_topics, write_bagwriter
 import numpy as np
 import pytest
@@ -67,7 +68,7 @@ def fleet(tmp_path_factory):
                                     three_topics()))
     bad, _ = bad_setpoint_bag(tmp / 'bad_setpoints', int(traj.stamps[-1]) + 5 * S)
     good.append(bad)
-    data = bytearray(bags.resolve_mcap(good[1]).read_bytes())
+    data = bytearray(resolve_mcap(good[1]).read_bytes())
     data[len(data) // 2:len(data) // 2 + 100] = b'\xff' * 100
     corrupt = tmp / 'corrupt.mcap'
     corrupt.write_bytes(bytes(data))
