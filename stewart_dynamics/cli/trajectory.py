@@ -32,6 +32,9 @@ from stewart_dynamics.trajectories.paper import (
 
 __all__ = ['add_parser', 'run']
 
+#: The excitation's default duration [s]: four periods of the multi-sine, as identify expects.
+EXCITATION_DURATION_S = 40.0
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add the ``trajectory`` verb to the subcommands ``sub``."""
@@ -61,9 +64,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     t.add_argument(
         '--duration',
         type=positive,
-        default=DEFAULT_DURATION_S,
-        help='duration [s] (default: %(default)g); paper: round(rate*duration)+1 setpoints (both '
-        'ends), excitation: round(rate*duration) (periodic: the end is the start, not repeated)',
+        default=None,
+        help=f'duration [s] (default: {DEFAULT_DURATION_S:g} for the paper, '
+        f'{EXCITATION_DURATION_S:g} (whole periods) for the excitation); paper: '
+        'round(rate*duration)+1 setpoints (both ends), excitation: round(rate*duration) '
+        '(periodic: the end is the start, not repeated)',
     )
     t.add_argument(
         '--frame-id', default=DEFAULT_FRAME_ID, help='header.frame_id (default: %(default)s)'
@@ -96,8 +101,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         '--home',
         action='store_true',
         help='paper: move about the home pose of --params (home.position, home.orientation) '
-        "instead of the paper's p_C = [0, 0, 0.78] m and Rx(15) Ry(10) Rz(5) deg (the "
-        'excitation always uses the home pose of --params)',
+        "instead of the paper's p_C = [0, 0, 0.78] m and Rx(15) Ry(10) Rz(5) deg; implied when "
+        "--params names another file than the package's (the excitation always uses the home "
+        'pose of --params)',
     )
     t.add_argument(
         '--amplitude',
@@ -145,7 +151,8 @@ def _output(args: argparse.Namespace) -> str:
         for option, value, default in (
             ('--profile', args.profile, 'paper'),
             ('--rate', args.rate, DEFAULT_RATE_HZ),
-            ('--duration', args.duration, DEFAULT_DURATION_S),
+            ('--duration', args.duration, None),
+            ('--params', _other_params(args), False),
             ('--frame-id', args.frame_id, DEFAULT_FRAME_ID),
             ('--message', args.message, 'three-topics'),
             ('--home', args.home, False),
@@ -162,6 +169,18 @@ def _output(args: argparse.Namespace) -> str:
     return _default_output()
 
 
+def _other_params(args: argparse.Namespace) -> bool:
+    """Tell whether ``--params`` names another file than the package's own."""
+    import os
+
+    from stewart_dynamics.paths import default_params
+
+    mine = default_params()
+    return not (
+        Path(args.params).exists() and mine.exists() and os.path.samefile(args.params, mine)
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     """Write the bag and say how many setpoints it holds."""
     from stewart_dynamics.bags.setpoints import write_setpoint_blocks
@@ -169,6 +188,9 @@ def run(args: argparse.Namespace) -> int:
 
     output = _output(args)
     check_output_path(output, [args.params, args.csv])
+    if args.duration is None:
+        excitation = args.profile == 'excitation'
+        args.duration = EXCITATION_DURATION_S if excitation else DEFAULT_DURATION_S
     p = args.points_per_message
     note = ''
     try:
@@ -210,7 +232,7 @@ def _paper_options(args: argparse.Namespace) -> dict:
     options = {}
     if args.amplitude is not None:
         options['amplitude'] = tuple(args.amplitude)
-    if args.home:
+    if args.home or _other_params(args):
         from stewart_dynamics.feedforward.param_file import load_config
 
         params = load_config(args.params).params

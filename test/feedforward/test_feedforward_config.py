@@ -204,3 +204,25 @@ def test_statistics_window_of_joint_angles_and_motor_peaks(rows):
     assert d['peak motor speed [rpm]'] == f'{w * 60 / (2 * math.pi):.6g}'
     d = dict(s.report(1.0, 0)[2])  # a new window without setpoints
     assert d['worst base joint angle [rad]'] == d['peak motor speed [rpm]'] == 'n/a'
+
+
+def test_a_typo_in_the_file_is_warned_about_once_and_ignored(tmp_path, caplog):
+    """``platfrom:`` for ``platform:``: the tools say so, as the node does, and use the default."""
+    import logging
+
+    from stewart_dynamics.feedforward.param_file import load_config
+    from stewart_dynamics.paths import default_params
+
+    text = default_params().read_text()
+    assert '\n    platform:\n' in text
+    typo = tmp_path / 'typo.yaml'
+    typo.write_text(text.replace('\n    platform:\n', '\n    platfrom:\n'))
+    with caplog.at_level(logging.WARNING, logger='stewart_dynamics'):
+        config = load_config(typo)
+    warned = [r.getMessage() for r in caplog.records if r.name == 'stewart_dynamics']
+    assert len(warned) == 1 and 'platfrom.mass' in warned[0] and str(typo) in warned[0]
+    assert config.params.platform_mass == load_config(default_params()).params.platform_mass
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger='stewart_dynamics'):
+        load_config(default_params())
+    assert [r for r in caplog.records if r.name == 'stewart_dynamics'] == []

@@ -38,9 +38,15 @@ def _refused(summary) -> int:
 def test_trajectory_home_replays_without_refusals(tmp_path, capsys):
     params = _low_machine(tmp_path, [0.05, 0.0, 0.1])
     paper = tmp_path / 'paper.mcap'
-    assert cli.main(['trajectory', '--params', str(params), '--duration', '1', '--rate', '200',
+    assert cli.main(['trajectory', '--duration', '1', '--rate', '200',
                      '--output', str(paper)]) == 0
     assert replay_bag(paper, params).published == 0  # the paper's home: all refused
+    implied = tmp_path / 'implied.mcap'  # --params of another machine implies its home
+    assert cli.main(['trajectory', '--params', str(params), '--duration', '1', '--rate', '200',
+                     '--output', str(implied)]) == 0
+    s = replay_bag(implied, params)
+    assert s.published == 201 and _refused(s) == 0
+    assert 0.4 < s.lengths.min() and s.lengths.max() < 0.7
     home = tmp_path / 'home.mcap'
     assert cli.main(['trajectory', '--params', str(params), '--duration', '1', '--rate', '200',
                      '--home', '--amplitude', '0.02', '0.02', '0.01',
@@ -127,3 +133,22 @@ def test_derived_angular_velocity_of_a_steady_spin():
     q[50:] *= -1.0  # a sign flip of the same rotations
     w = derived_angular_velocity(t, q)
     np.testing.assert_allclose(w, np.tile([0, 0, 2.0], (101, 1)), rtol=0, atol=1e-3)
+
+
+def test_the_package_file_named_explicitly_gives_the_paper_stream(tmp_path):
+    """--params config/stewart_platform.yaml is the default: the paper's pose, not the level home."""
+    a, b = tmp_path / 'a.mcap', tmp_path / 'b.mcap'
+    assert cli.main(['trajectory', '--duration', '0.5', '--output', str(a)]) == 0
+    assert cli.main(['trajectory', '--params', str(default_params()), '--duration', '0.5',
+                     '--output', str(b)]) == 0
+    from stewart_dynamics import bags
+
+    np.testing.assert_array_equal(bags.read_setpoints(a).values, bags.read_setpoints(b).values)
+
+
+def test_the_excitation_is_whole_periods_by_default(tmp_path, capsys):
+    """Without --duration the excitation is 40 s: four periods, not the paper's 4 s."""
+    out = tmp_path / 'ex.mcap'
+    assert cli.main(['trajectory', '--profile', 'excitation', '--rate', '20',
+                     '--output', str(out)]) == 0
+    assert 'trajectory: 800 setpoints at 20 Hz over 40 s' in capsys.readouterr().out
