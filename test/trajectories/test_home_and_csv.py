@@ -136,7 +136,7 @@ def test_derived_angular_velocity_of_a_steady_spin():
 
 
 def test_the_package_file_named_explicitly_gives_the_paper_stream(tmp_path):
-    """--params config/stewart_platform.yaml is the default: the paper's pose, not the level one."""
+    """--params config/stewart_platform.yaml is the default: the paper's pose, not the home."""
     a, b = tmp_path / 'a.mcap', tmp_path / 'b.mcap'
     assert cli.main(['trajectory', '--duration', '0.5', '--output', str(a)]) == 0
     assert cli.main(['trajectory', '--params', str(default_params()), '--duration', '0.5',
