@@ -97,6 +97,23 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help='excitation: largest U and S joint angles [deg] (default: the joint_limits of '
         '--params)',
     )
+    t.add_argument(
+        '--optimize',
+        action='store_true',
+        help="excitation: choose the multi-sine's phases and amplitudes that minimise the "
+        "condition number of the identification regressor around the machine's home pose, "
+        'inside the limits, with 2 s ramps in and out; prints the condition before and after',
+    )
+    t.add_argument(
+        '--max-leg-speed',
+        type=positive,
+        help='excitation: largest |dl/dt| [m/s] along the motion (default: unbounded)',
+    )
+    t.add_argument(
+        '--max-motor-torque',
+        type=positive,
+        help='excitation: largest |tau_m| [N m] of the --params model (default: unbounded)',
+    )
     t.set_defaults(func=run)
 
 
@@ -172,8 +189,11 @@ def run(args: argparse.Namespace) -> int:
 def _excitation(args: argparse.Namespace):
     """Return the excitation batch and the line describing it (limits from ``--params``)."""
     from stewart_dynamics.feedforward.setpoints import SetpointBatch
-    from stewart_dynamics.identification.excitation import multisine_excitation
     from stewart_dynamics.feedforward.param_file import load_config
+    from stewart_dynamics.identification.excitation import (
+        multisine_excitation,
+        optimize_excitation,
+    )
 
     config = load_config(args.params)
     joints = (
@@ -181,14 +201,23 @@ def _excitation(args: argparse.Namespace):
         if args.max_joint_angles is None
         else tuple(map(math.radians, args.max_joint_angles))
     )
-    ex = multisine_excitation(
-        config.params,
-        duration=args.duration,
-        rate=args.rate,
-        leg_limits=(config.limits.leg_length_min, config.limits.leg_length_max),
-        joint_limits=joints,
-        max_condition=config.limits.max_condition_number,
-    )
+    limits = {
+        'leg_limits': (config.limits.leg_length_min, config.limits.leg_length_max),
+        'joint_limits': joints,
+        'max_condition': config.limits.max_condition_number,
+        'max_leg_speed': args.max_leg_speed,
+        'max_motor_torque': args.max_motor_torque,
+    }
+    before = ''
+    if args.optimize:
+        opt = optimize_excitation(config.params, duration=args.duration, rate=args.rate,
+                                  **limits)
+        ex = opt.trajectory
+        before = (f', optimised from condition {opt.initial_condition:.4g} to '
+                  f'{opt.condition:.4g} on one period ({opt.evaluations} designs)')
+    else:
+        ex = multisine_excitation(config.params, duration=args.duration, rate=args.rate,
+                                  **limits)
     stamps = DEFAULT_START_NS + (ex.time * 1e9).round().astype('int64')
     batch = SetpointBatch.from_vectors(stamps, *ex.state(), frame_id=args.frame_id)
     note = (
@@ -196,5 +225,6 @@ def _excitation(args: argparse.Namespace):
         f'[{ex.leg_range[0]:.4f}, {ex.leg_range[1]:.4f}] m, joint angles up to '
         f'{math.degrees(ex.joint_range[0]):.1f} / {math.degrees(ex.joint_range[1]):.1f} deg, '
         f'regressor condition number {ex.regressor_condition:.4g} (rank {ex.regressor_rank})'
+        f'{before}'
     )
     return batch, note

@@ -21,7 +21,10 @@ from stewart_dynamics.identification.base import (
     BASE_RANK_TOL,
     structural_base_parameters,
 )
-from stewart_dynamics.identification.consistent import consistent_parameters
+from stewart_dynamics.identification.consistent import (
+    consistent_parameters,
+    consistent_warnings,
+)
 from stewart_dynamics.identification.log_states import (
     DEFAULT_POLYORDER,
     DEFAULT_WINDOW_SECONDS,
@@ -255,6 +258,10 @@ def identify_states(
     timings['fit'] = 0.0
     y_ms = np.sqrt(np.mean(y**2, axis=0))
     regressor_r = drive.transmission_ratio(start.actuator_screw_lead, start.actuator_gear_ratio)
+    history: list[np.ndarray] = []  # the efficiency branches of every fit, in order
+    ambiguous = np.zeros((n, 6), dtype=bool)
+    branch_note = None
+    converged = True
     for _ in range(max(1, max_branch_iterations)):
         t1 = time.perf_counter()
         if with_drive:
@@ -263,16 +270,29 @@ def identify_states(
             new = F_load * r_used >= 0.0
             if drives is not None and (new == drives).all():
                 break
+            seen = [k for k, old in enumerate(history) if (old == new).all()]
+            if seen:
+                # A cycle: the branches of the fits since then repeat. The rows whose branch
+                # flips within it are at F_load dl/dt ~ 0, where the torque is continuous, so
+                # leaving them out decides nothing; one more fit without them ends the loop.
+                cycle = history[seen[-1]:]
+                for old in cycle:
+                    ambiguous |= old != new
+                branch_note = (f'the efficiency branch cycled with period {len(cycle)} after '
+                               f'{len(history)} fits; the {int(ambiguous.sum())} rows whose '
+                               'branch flips were left out and the fit repeated once')
             changes.append(int(np.sum(new != drives)) if drives is not None else 0)
             drives = new
+            history.append(new)
+            keep = given_keep & ~ambiguous
             if branch_window > 0 and start.actuator_efficiency != 1.0:
                 switch = np.zeros((n, 6), dtype=bool)
                 switch[1:] = drives[1:] != drives[:-1]
                 switch[:-1] |= switch[1:]
                 near = ndimage.maximum_filter1d(switch, size=2 * branch_window + 1, axis=0,
                                                 mode='nearest')
-                keep = given_keep & ~near
-                counts = keep.sum(axis=0)
+                keep = keep & ~near
+            counts = keep.sum(axis=0)
             Y = regressor.torque_regressor_from_forces(start, Y_F, r_used, kin_acc, drives)
             if friction_basis is not None:
                 eta = start.actuator_efficiency
@@ -294,6 +314,13 @@ def identify_states(
         timings['fit'] += time.perf_counter() - t1
         if not with_drive:
             break
+        if branch_note is not None:
+            break  # the one fit without the flipping rows after a cycle
+    else:
+        if with_drive:
+            converged = False
+            branch_note = (f'the efficiency branch did not converge in {len(history)} fits '
+                           f'(max_branch_iterations); {changes[-1]} rows changed at the last')
     noise_std = np.sqrt(fit.residual_ss / np.maximum(counts - base.rank / 6.0, 1.0))
     relative_rms = np.sqrt(fit.residual_ss / counts) / np.maximum(y_ms, 1e-300)
     warnings = []
@@ -318,14 +345,16 @@ def identify_states(
         warnings.append(f'the log determines {text} poorly (standard deviation in plausible '
                         'sizes)')
     t1 = time.perf_counter()
-    cons = cons_base = cons_dev = None
+    cons = cons_set = None
     if consistent:
-        cons = consistent_parameters(
-            start, base, fit.estimate, fit.information_root, fit.free, with_drive,
-            column_rms=base.column_norms / math.sqrt(counts.sum()),
-            output_rms=float(np.sqrt(np.mean(y**2))))
-        cons_base = base.base_vector(regressor.parameter_vector(cons, with_drive))
-        cons_dev = (cons_base - fit.estimate) / fit.std
+        cons_set = consistent_parameters(start, base, fit.estimate, fit.information_root,
+                                         fit.std, fit.free, with_drive)
+        cons = cons_set.params
+    physical = regressor.physical_values(phi, start)
+    cons_text = () if cons_set is None else tuple(
+        consistent_warnings(base.labels, cons_set, physical.margins))
+    if branch_note is not None:
+        cons_text = (branch_note,) + cons_text
     timings['consistent'] = time.perf_counter() - t1
     timings['total'] = time.perf_counter() - t0
     return IdentificationResult(
@@ -333,11 +362,15 @@ def identify_states(
         std=fit.std, determined=fit.free, start=base.base_vector(phi_start),
         scale=scales[base.independent], condition=fit.condition, poorly_excited=bool(warnings),
         excitation_warnings=tuple(warnings), noise_std=noise_std, relative_rms=relative_rms,
-        phi=phi, physical=regressor.physical_values(phi, start), consistent=cons,
-        consistent_base=cons_base, consistent_deviation=cons_dev, samples=n,
+        phi=phi, physical=physical, consistent=cons, fit_warnings=cons_text,
+        consistent_base=None if cons_set is None else cons_set.base,
+        consistent_deviation=None if cons_set is None else cons_set.deviation,
+        consistent_margins=None if cons_set is None else cons_set.margins,
+        consistent_solver=None if cons_set is None else cons_set.solver, samples=n,
         used=np.ones(n, dtype=bool), refused=np.zeros(0, dtype=int), refusal_reasons=(),
         window=None, window_seconds=None, polyorder=None, cutoff_hz=None,
         branch_iterations=len(changes), branch_changes=tuple(changes), timings=timings,
+        branch_converged=converged,
         ols_std=fit.ols_std, hac_bandwidth=fit.bandwidth,
         excluded_rows=int(n * 6 - counts.sum()), rows=int(counts.sum()), kept=keep,
         branch_rows=int(np.sum(given_keep & ~keep)),

@@ -46,15 +46,17 @@ from stewart_dynamics.model.kinematics import (
 from stewart_dynamics.model.parameters import PlatformParameters
 
 __all__ = [
-    'HOME_POSITION',
+    'home_pose',
     'DEFAULT_AMPLITUDES',
     'ExcitationTrajectory',
     'bryan_quaternions',
     'multisine_excitation',
+    'optimize_excitation',
+    'OptimizedExcitation',
 ]
 
-#: Home position of C in R_b [m] (paper section 8).
-HOME_POSITION = (0.0, 0.0, 0.78)
+#: Leg-length range [m] of the excitation when the caller gives none (the node's default).
+DEFAULT_LEG_LIMITS = (0.6, 1.1)
 #: Bounds of x, y, z [m] and of alpha, beta, gamma [rad] before scaling.
 DEFAULT_AMPLITUDES = (0.08, 0.08, 0.08, 0.3, 0.3, 0.3)
 
@@ -147,6 +149,55 @@ def _reach(params, p, q, L_char):
     return lengths.min(), lengths.max(), phi_b.max(), phi_p.max(), cond.max()
 
 
+def home_pose(params: PlatformParameters, leg_limits=DEFAULT_LEG_LIMITS) -> np.ndarray:
+    """
+    Return the machine's home position of C in R_b (3,) [m], at zero orientation (R = U).
+
+    The parameter set's own home pose if its table has one (``params.home_position``);
+    otherwise the position above the centroid of the base anchors, offset by that of the
+    platform anchors, at which the mean leg length is the middle of ``leg_limits`` (min, max) [m]
+    (bisection on the height; the mean leg length grows with it above the base). Never the
+    paper's 0.78 m: a machine with other legs has another home. The one place the excitation
+    and the identification's advice take the home from.
+    """
+    own = getattr(params, 'home_position', None)
+    if own is not None:
+        return np.asarray(own, dtype=float).copy()
+    A, b = params.base_anchors, params.platform_anchors
+    xy = A.mean(axis=0)[:2] - b.mean(axis=0)[:2]
+    xy[np.abs(xy) < 1e-12 * characteristic_length(b)] = 0.0  # round-off of symmetric anchors
+    target = 0.5 * (leg_limits[0] + leg_limits[1])
+    R = np.eye(3)[None]
+
+    def mean_length(z):
+        p = np.array([[xy[0], xy[1], z]])
+        return float(inverse_kinematics(A, b, p, R)[1].mean())
+
+    lo = float(max(A[:, 2].max(), 0.0) - b[:, 2].min()) + 1e-9
+    hi = lo + 2.0 * leg_limits[1] + 1.0
+    if mean_length(lo) > target:
+        raise ValueError(f'no pose at zero orientation above the base has a mean leg length of '
+                         f'{target:g} m (the middle of the leg-length limits)')
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if mean_length(mid) < target else (lo, mid)
+    return np.array([xy[0], xy[1], 0.5 * (lo + hi)])
+
+
+def _envelope(t, duration, ramp):
+    """Return the ramp envelope e, de/dt, d2e/dt2 (N,): quintic in ``ramp`` [s] at both ends."""
+    e, de, dde = np.ones_like(t), np.zeros_like(t), np.zeros_like(t)
+    if ramp <= 0.0:
+        return e, de, dde
+    for tau, sign in (((t / ramp), 1.0), (((duration - t) / ramp), -1.0)):
+        m = tau < 1.0
+        x = np.clip(tau[m], 0.0, 1.0)
+        e[m] *= 10 * x**3 - 15 * x**4 + 6 * x**5
+        de[m] = sign * (30 * x**2 - 60 * x**3 + 30 * x**4) / ramp
+        dde[m] = (60 * x - 180 * x**2 + 120 * x**3) / ramp**2
+    return e, de, dde
+
+
 def multisine_excitation(
     params: PlatformParameters,
     duration: float = 40.0,
@@ -154,30 +205,43 @@ def multisine_excitation(
     period: float = 10.0,
     harmonics: int = 4,
     amplitudes=DEFAULT_AMPLITUDES,
-    home=HOME_POSITION,
-    leg_limits=(0.6, 1.1),
+    home=None,
+    leg_limits=DEFAULT_LEG_LIMITS,
     margin: float = 0.02,
     joint_limits=None,
     max_condition: float = 100.0,
     seed: int = 0,
     dofs=(0, 1, 2, 3, 4, 5),
     report_condition: bool = True,
+    phases=None,
+    ramp: float = 0.0,
+    max_leg_speed: float | None = None,
+    max_motor_torque: float | None = None,
 ) -> ExcitationTrajectory:
     """
     Build the multi-sine of the module docstring for ``duration`` [s] at ``rate`` [Hz].
 
     ``params`` gives the geometry and the joint axes. ``amplitudes`` (6,) bound x, y, z [m] and
-    alpha, beta, gamma [rad]; ``home`` (3,) [m] is the mean position; ``leg_limits`` (min, max)
-    [m] with ``margin`` [m] inside them; ``joint_limits`` (max base, max platform joint angle)
-    [rad] or None; ``max_condition`` bounds the conditioning of the inverse Jacobian. ``dofs``
-    selects the moving DOF (the others stay at home; a poor excitation for tests). ``seed`` draws
-    the phases. ``report_condition`` computes the regressor's condition number (every fifth
-    sample, the efficiency branch of ``params``). Raises ValueError if the home pose itself
-    breaks a limit (no scale works).
+    alpha, beta, gamma [rad]; ``home`` (3,) [m] is the mean position in R_b (None:
+    :func:`home_pose` of ``params`` and ``leg_limits``, the machine's own); ``leg_limits``
+    (min, max) [m] with ``margin`` [m] inside them; ``joint_limits`` (max base, max platform
+    joint angle) [rad] or None; ``max_condition`` bounds the conditioning of the inverse
+    Jacobian; ``max_leg_speed`` [m/s] and ``max_motor_torque`` [N m] (None: unbounded) bound
+    ``|dl/dt|`` and ``|tau_m|`` of the model ``params`` along the motion. ``dofs`` selects the
+    moving DOF (the others stay at home; a poor excitation for tests). ``seed`` draws the phases,
+    ``phases`` (6, harmonics) [rad] gives them instead. ``ramp`` [s] > 0 multiplies the
+    coordinates by a quintic envelope from 0 to 1 over the first ``ramp`` seconds and back over
+    the last, so the log starts and ends at rest at home (the motion is then not periodic).
+    ``report_condition`` computes the regressor's condition number (every fifth sample, the
+    efficiency branch of ``params``). Raises ValueError if the home pose itself breaks a limit
+    (no scale works).
+
     The trajectory is sampled at ``t = k / rate``, k = 0 .. N-1, ``N = round(duration rate)``.
     """
     if not (duration > 0 and rate > 0 and period > 0 and harmonics >= 1):
         raise ValueError('duration, rate, period and harmonics must be positive')
+    if home is None:
+        home = home_pose(params, leg_limits)
     amplitudes = np.asarray(amplitudes, dtype=float)
     if amplitudes.shape != (6,) or not (amplitudes >= 0).all():
         raise ValueError(f'amplitudes must be 6 non-negative numbers, got {amplitudes}')
@@ -185,49 +249,57 @@ def multisine_excitation(
     mask[list(dofs)] = 1.0
     h = (np.arange(6)[:, None] + 1 + 6 * np.arange(harmonics)[None, :]).astype(float)
     weights = (1.0 / h) / (1.0 / h).sum(axis=1, keepdims=True) * (amplitudes * mask)[:, None]
-    rng = np.random.default_rng(seed)
-    phases = rng.uniform(0.0, 2.0 * math.pi, h.shape)
+    if phases is None:
+        rng = np.random.default_rng(seed)
+        phases = rng.uniform(0.0, 2.0 * math.pi, h.shape)
+    phases = np.asarray(phases, dtype=float)
+    if phases.shape != h.shape:
+        raise ValueError(f'phases must have shape {h.shape}, got {phases.shape}')
     t = np.arange(int(round(duration * rate))) / rate
     X, dX, ddX = _coordinates(t, period, h, weights, phases)
+    if ramp > 0.0:
+        e, de, dde = (x[:, None] for x in _envelope(t, (t.size - 1) / rate, ramp))
+        X, dX, ddX = e * X, e * dX + de * X, e * ddX + 2.0 * de * dX + dde * X
     L_char = characteristic_length(params.platform_anchors)
     lo, hi = leg_limits[0] + margin, leg_limits[1] - margin
+    model = None
+    if max_leg_speed is not None or max_motor_torque is not None:
+        from stewart_dynamics.model.model import PlatformModel
+        model = PlatformModel(params, backend='numpy')
 
-    def admissible(s):
-        p, q, *_ = _pose_and_derivatives(home, s * X, s * dX, s * ddX)
+    def check(s, Xs, dXs, ddXs):
+        pose = _pose_and_derivatives(home, s * Xs, s * dXs, s * ddXs)
         try:
-            lmin, lmax, pb, pp, cond = _reach(params, p, q, L_char)
+            reach = _reach(params, pose[0], pose[1], L_char)
         except ValueError:
             return False, None
+        lmin, lmax, pb, pp, cond = reach
         ok = lo <= lmin and lmax <= hi and cond <= max_condition
         if joint_limits is not None:
             ok = ok and pb <= joint_limits[0] and pp <= joint_limits[1]
-        return ok, (lmin, lmax, pb, pp, cond)
+        if ok and model is not None:
+            out = model.inverse_dynamics(*pose)
+            if max_leg_speed is not None:
+                ok = float(np.abs(out.rates).max()) <= max_leg_speed
+            if max_motor_torque is not None:
+                ok = ok and float(np.abs(out.motor_torques).max()) <= max_motor_torque
+        return ok, reach
 
     # The scale is found on a coarse grid of the cycle (every 10 ms), then checked on all samples.
     step = max(1, int(rate / 100))
-    X_c, dX_c, ddX_c = X[::step], dX[::step], ddX[::step]
-
-    def admissible_coarse(s):
-        p, q, *_ = _pose_and_derivatives(home, s * X_c, s * dX_c, s * ddX_c)
-        try:
-            lmin, lmax, pb, pp, cond = _reach(params, p, q, L_char)
-        except ValueError:
-            return False
-        ok = lo <= lmin and lmax <= hi and cond <= max_condition
-        return ok and (joint_limits is None or (pb <= joint_limits[0] and pp <= joint_limits[1]))
-
-    if not admissible_coarse(0.0):
+    coarse = (X[::step], dX[::step], ddX[::step])
+    if not check(0.0, *coarse)[0]:
         raise ValueError('the home pose itself breaks the leg, joint or conditioning limits')
     s_lo, s_hi = 0.0, 1.0
-    if admissible_coarse(1.0):
+    if check(1.0, *coarse)[0]:
         s_lo = 1.0
     else:
         for _ in range(40):
             mid = 0.5 * (s_lo + s_hi)
-            s_lo, s_hi = (mid, s_hi) if admissible_coarse(mid) else (s_lo, mid)
+            s_lo, s_hi = (mid, s_hi) if check(mid, *coarse)[0] else (s_lo, mid)
     scale = s_lo
     while True:
-        ok, reach = admissible(scale)
+        ok, reach = check(scale, X, dX, ddX)
         if ok:
             break
         scale *= 0.99
@@ -255,3 +327,77 @@ def multisine_excitation(
         regressor_condition=cond,
         regressor_rank=rank,
     )
+
+
+@dataclass(frozen=True)
+class OptimizedExcitation:
+    """
+    What :func:`optimize_excitation` found.
+
+    ``trajectory`` the optimised :class:`ExcitationTrajectory` (full duration and rate);
+    ``initial_condition`` the regressor condition number of the seeded design it started from
+    and ``condition`` that of the optimised one, both on one period at ``design_rate``;
+    ``evaluations`` the designs tried.
+    """
+
+    trajectory: ExcitationTrajectory
+    initial_condition: float
+    condition: float
+    evaluations: int
+
+
+def optimize_excitation(
+    params: PlatformParameters,
+    duration: float = 40.0,
+    rate: float = 500.0,
+    period: float = 10.0,
+    harmonics: int = 4,
+    amplitudes=DEFAULT_AMPLITUDES,
+    seed: int = 0,
+    iterations: int = 60,
+    design_rate: float = 50.0,
+    ramp: float = 2.0,
+    **limits,
+) -> OptimizedExcitation:
+    """
+    Choose the multi-sine's phases and per-DOF amplitudes that minimise the regressor's condition.
+
+    A seeded local search (as BIRDy and FloBaRoID do for serial robots, here derivative-free):
+    from the design of ``seed``, each of ``iterations`` steps redraws the phases of one DOF
+    (or, every other step, perturbs them by 0.5 rad) and multiplies its amplitude by a factor
+    in [0.7, 1.4] (at most twice ``amplitudes``; the scale then keeps the limits); a step is
+    kept if the condition number of the motor-torque base regressor (column-equilibrated,
+    :func:`regressor_condition`) over one period at ``design_rate`` [Hz] falls. Every design
+    is scaled into ``limits`` (:func:`multisine_excitation`: ``leg_limits``, ``margin``,
+    ``joint_limits``, ``max_condition``, ``max_leg_speed``, ``max_motor_torque``, ``home``)
+    around the machine's home (:func:`home_pose` unless ``home`` is given). The result is the
+    best design at the full ``duration`` and ``rate`` with ``ramp`` [s] in and out.
+    """
+    rng = np.random.default_rng(seed)
+    base_amp = np.asarray(amplitudes, dtype=float)
+    phases = np.random.default_rng(seed).uniform(0.0, 2.0 * math.pi, (6, harmonics))
+    factor = np.ones(6)
+
+    def cost(ph, f):
+        tr = multisine_excitation(params, duration=period, rate=design_rate, period=period,
+                                  harmonics=harmonics, amplitudes=base_amp * f, phases=ph,
+                                  **limits)
+        return tr.regressor_condition if tr.regressor_rank is not None else math.inf
+
+    best = initial = cost(phases, factor)
+    for k in range(iterations):
+        j = int(rng.integers(6))
+        ph, f = phases.copy(), factor.copy()
+        if k % 2:
+            ph[j] = rng.uniform(0.0, 2.0 * math.pi, harmonics)
+        else:
+            ph[j] = ph[j] + rng.normal(0.0, 0.5, harmonics)
+        f[j] = min(2.0, f[j] * rng.uniform(0.7, 1.4))
+        c = cost(ph, f)
+        if c < best:
+            best, phases, factor = c, ph, f
+    trajectory = multisine_excitation(params, duration=duration, rate=rate, period=period,
+                                      harmonics=harmonics, amplitudes=base_amp * factor,
+                                      phases=phases, ramp=ramp, **limits)
+    return OptimizedExcitation(trajectory=trajectory, initial_condition=float(initial),
+                               condition=float(best), evaluations=iterations + 1)

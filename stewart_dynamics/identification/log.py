@@ -61,6 +61,7 @@ __all__ = [
     'identify_bag',
     'write_parameters',
     'write_parameter_file',
+    'provenance_lines',
 ]
 
 #: Largest departure of a sample interval from the median interval, relative to it.
@@ -70,9 +71,14 @@ RATE_TOLERANCE = 0.05
 #: has no relative uncertainty) is named in a warning.
 RELATIVE_STD_WARNING = 0.2
 #: What to do about a poor excitation (``{start}``: the START file).
-EXCITATION_ADVICE = ('To fix it, record an excitation: stewart-dynamics trajectory --profile '
-                     'excitation --params {start} --output BAG, run it on the machine and '
-                     'identify from that log')
+EXCITATION_ADVICE = ('To fix it, record an excitation designed for the machine: '
+                     'stewart-dynamics trajectory --profile excitation --optimize --params '
+                     '{start} --output BAG, run it on the machine and identify from that log')
+#: What to do about a leg parameter the log determines poorly.
+LEG_ADVICE = ('The legs change the torques little, so this costs little in prediction (the '
+              'residuals above say how much); to identify it, record an excitation with wider '
+              'leg swings (stewart-dynamics trajectory --profile excitation --optimize), or keep '
+              "START's value if START's legs are known")
 MOTOR_TOPIC = topics.MOTOR_STATES.name
 LEG_TOPIC = topics.LEG_STATES.name
 _JOINT_STATE = topics.MOTOR_STATES.type
@@ -316,11 +322,14 @@ def identify_bag(log_path, start_path, namespace: str = '', validate=None, hold:
             warnings.append(f'{label}: standard deviation {result.std[k]:.3g} is '
                             f'{100 * result.std[k] / size:.3g} % of max(|estimate|, plausible '
                             f'size {result.scale[k]:.3g}) (above '
-                            f'{100 * RELATIVE_STD_WARNING:g} %)')
+                            f'{100 * RELATIVE_STD_WARNING:g} %)'
+                            + (f'. {LEG_ADVICE}' if label.split('.')[0] in ('cylinder', 'piston')
+                               else ''))
         elif not result.determined[k]:
             held.append(label)
     if held:
         warnings.append(f'not determined by the log, held at START: {", ".join(held)}')
+    warnings += result.fit_warnings
     fit = predict_log(result.consistent, log, start)
     vlog = vpred = None
     if validate is not None:
@@ -377,12 +386,44 @@ def write_parameters(path, template_path, params: PlatformParameters, header=())
     return path
 
 
+def provenance_lines(result: identification.IdentificationResult) -> list:
+    """
+    Return the header lines that say where each written value comes from.
+
+    Identified: the base parameters the log determines (each a sum, named as in the table);
+    split by a rule: the parameters the base parameters absorb and the share of each link in
+    a sum (the consistent set's choice nearest START, not identified one by one); held at
+    START: the base parameters the log does not determine; known: START's constants.
+    """
+    r = result
+    labels = r.base.labels
+    names = r.names
+    found = [labels[k] for k in range(r.base.rank) if r.determined[k]]
+    held = [labels[k] for k in range(r.base.rank) if not r.determined[k]]
+    grouped = [names[i] for i in r.base.dependent]
+    lines = ['identified (base parameters the log determines; a sum is known as a sum): '
+             + ', '.join(found)]
+    lines.append('split by a rule, not identified one by one: '
+                 + (', '.join(grouped) + ', ' if grouped else '')
+                 + 'the cylinder/piston share of each sum, the platform/piston share of the '
+                 'mass, the cylinder mass and CoM (only m1 c1 enters), the screw/rotor share '
+                 'of drive.J: the physically consistent set nearest START in plausible sizes')
+    if held:
+        lines.append('held at START (the log does not determine them): ' + ', '.join(held))
+    lines.append('known, from START: geometry, gravity, the piston reference length, the '
+                 "drive's lead, gear ratio, efficiency, zero length, torque constant and "
+                 'Coulomb smoothing speed')
+    lines += [f'WARNING: {w}' for w in r.fit_warnings]
+    return lines
+
+
 def write_parameter_file(path, start_path, report: IdentifyReport) -> Path:
     """
     Write START's parameter file with the identified (consistent) values to ``path`` atomically.
 
-    The header comment states the log, the date (UTC), the fit and validation residuals and the
-    condition number (:func:`write_parameters`).
+    The header comment states the log, the date (UTC), the fit and validation residuals, the
+    condition number and what is identified, split by a rule or held at START
+    (:func:`provenance_lines`), then :func:`write_parameters`.
     """
     r = report.result
     now = datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M:%S UTC')
@@ -396,4 +437,5 @@ def write_parameter_file(path, start_path, report: IdentifyReport) -> Path:
     if report.validation is not None:
         header.append(f'validation: {report.validation_log.path}: RMS {unit} residual '
                       f'{100 * report.validation.rms:.3f} %')
+    header += provenance_lines(r)
     return write_parameters(path, start_path, r.consistent, header)

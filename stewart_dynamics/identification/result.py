@@ -48,13 +48,20 @@ class IdentificationResult:
       one-to-one map, unconstrained).
     * ``consistent``: a physically consistent PlatformParameters reproducing the estimate
       (:func:`consistent_parameters`), ``consistent_base`` (r,) its base parameters and
-      ``consistent_deviation`` (r,) their distance to the estimate in standard deviations.
+      ``consistent_deviation`` (r,) their distance to the estimate in standard deviations
+      (NaN where not determined), ``consistent_margins`` the smallest pseudo-inertia eigenvalue
+      of each body of the written set (> 0), ``consistent_solver`` the conic solver used,
+      ``fit_warnings`` the lines the user must read besides the excitation warnings (a base
+      parameter of the written set further than 3 standard deviations from its estimate, named;
+      an estimate no rigid body has; an efficiency-branch iteration that cycled or did not
+      converge).
     * ``samples`` N, ``used`` (N,) bool the samples that entered the fit, ``refused`` (k,) the
       samples the forward kinematics refused and ``refusal_reasons`` (k,) why.
     * ``window`` [samples], ``window_seconds``, ``polyorder``, ``cutoff_hz``: the differentiator
       (None when the states were given).
     * ``branch_iterations`` fits until the efficiency branch stopped changing, ``branch_changes``
-      how many (sample, motor) branches changed at each (the first against START's).
+      how many (sample, motor) branches changed at each (the first against START's);
+      ``branch_converged`` False when it did not stop (a cycle that persisted, or the cap).
     * ``timings`` seconds per stage.
     * ``ols_std`` (r,) the ordinary least-squares standard deviations ``s^2 (A^t A)^-1`` (``std``
       is the HAC one unless the fit was asked for OLS), ``hac_bandwidth`` the Newey-West
@@ -108,6 +115,10 @@ class IdentificationResult:
     kept: np.ndarray | None = None
     branch_rows: int = 0
     named: np.ndarray | None = None
+    consistent_margins: dict | None = None
+    consistent_solver: str | None = None
+    fit_warnings: tuple = ()
+    branch_converged: bool = True
 
     def summary(self) -> dict:
         """
@@ -117,8 +128,11 @@ class IdentificationResult:
         ``window`` and ``window_seconds``, ``condition``, ``rank`` and ``structural_rank``,
         ``poorly_excited``, ``warnings``, ``noise_std`` (per channel), ``relative_rms``,
         ``base`` (list of dicts: ``label``, ``estimate``, ``std`` (None if not determined),
-        ``start``, ``consistent``, ``unit``), ``consistent`` (the flat ROS parameter dict of the
-        consistent set, or None), ``timings``, ``hold``, ``rows``, ``excluded_rows``,
+        ``start``, ``consistent``, ``deviation`` (in standard deviations), ``unit``),
+        ``consistent`` (the flat ROS parameter dict of the consistent set, or None), ``margins``
+        and ``consistent_margins`` (pseudo-inertia margins per body of the estimate and of the
+        consistent set), ``fit_warnings``, ``timings``, ``hold``, ``rows``,
+        ``excluded_rows``,
         ``low_speed`` and ``hac_bandwidth``.
         """
         unit = {p.name: p.unit for p in regressor.TORQUE_PARAMETERS}
@@ -131,6 +145,9 @@ class IdentificationResult:
                 'start': float(self.start[k]),
                 'consistent': (None if self.consistent_base is None
                                else float(self.consistent_base[k])),
+                'deviation': (None if self.consistent_deviation is None
+                              or not np.isfinite(self.consistent_deviation[k])
+                              else float(self.consistent_deviation[k])),
                 'unit': unit[self.names[self.base.independent[k]]],
             })
         return {
@@ -149,6 +166,10 @@ class IdentificationResult:
             'relative_rms': [float(x) for x in self.relative_rms],
             'base': base,
             'consistent': None if self.consistent is None else self.consistent.to_flat_dict(),
+            'margins': {k: float(v) for k, v in self.physical.margins.items()},
+            'consistent_margins': (None if self.consistent_margins is None else
+                                   {k: float(v) for k, v in self.consistent_margins.items()}),
+            'fit_warnings': list(self.fit_warnings),
             'timings': {k: float(v) for k, v in self.timings.items()},
             'hold': self.hold,
             'rows': int(self.rows),
@@ -164,12 +185,14 @@ class IdentificationResult:
         One row per base parameter: label, estimate, standard deviation, relative standard
         deviation ``rel`` = std / max(|estimate|, plausible size ``scale``) (``START`` where the
         log does not determine it: held at START's value), START's value, the consistent set's
-        value, unit; then a line saying what ``rel`` is. The plausible size keeps ``rel`` finite
-        and meaningful for a parameter that is zero (a product of inertia, a centred mass).
+        value, its distance ``dev`` to the estimate in standard deviations, unit; then a line
+        saying what ``rel`` and ``dev`` are and the bodies' pseudo-inertia margins. The
+        plausible size keeps ``rel`` finite and meaningful for a parameter that is zero (a
+        product of inertia, a centred mass).
         """
         unit = {p.name: p.unit for p in regressor.TORQUE_PARAMETERS}
         rows = [f'{"base parameter":52s} {"estimate":>12s} {"std":>10s} {"rel":>8s} '
-                f'{"START":>12s} {"consistent":>12s} unit']
+                f'{"START":>12s} {"consistent":>12s} {"dev":>6s} unit']
         for k, label in enumerate(self.base.labels):
             est, sd = self.estimate[k], self.std[k]
             if self.determined[k]:
@@ -178,10 +201,21 @@ class IdentificationResult:
             else:
                 rel, sd_text = '   START', '         -'
             cons = '' if self.consistent_base is None else f'{self.consistent_base[k]:12.6g}'
+            dev = (self.consistent_deviation[k] if self.consistent_deviation is not None
+                   else np.nan)
+            dev_text = f'{dev:+6.2f}' if np.isfinite(dev) else '     -'
             name = self.names[self.base.independent[k]]
             rows.append(f'{label[:52]:52s} {est:12.6g} {sd_text} {rel} '
-                        f'{self.start[k]:12.6g} {cons:>12s} {unit[name]}')
-        rows.append('rel: std / max(|estimate|, plausible size)')
+                        f'{self.start[k]:12.6g} {cons:>12s} {dev_text} {unit[name]}')
+        rows.append('rel: std / max(|estimate|, plausible size); dev: (consistent - estimate) '
+                    '/ std')
+        margins = ', '.join(f'{b} {v:.3g}' for b, v in self.physical.margins.items())
+        line = ('pseudo-inertia margins (smallest eigenvalue, < 0: no rigid body): estimate '
+                + margins)
+        if self.consistent_margins is not None:
+            line += '; consistent ' + ', '.join(f'{b} {v:.3g}'
+                                                for b, v in self.consistent_margins.items())
+        rows.append(line)
         return '\n'.join(rows)
 
     def method(self) -> str:

@@ -5,13 +5,20 @@ Derivatives are checked against central finite differences of the sampled pose, 
 against the model's own inverse kinematics and joint angles.
 """
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from stewart_dynamics import PlatformModel, PlatformParameters
-from stewart_dynamics.identification.excitation import bryan_quaternions, multisine_excitation
+from stewart_dynamics.identification.excitation import (
+    bryan_quaternions,
+    home_pose,
+    multisine_excitation,
+    optimize_excitation,
+)
 from stewart_dynamics.model.forward_kinematics import quaternion_multiply
-from stewart_dynamics.model.kinematics import quaternion_to_rotation
+from stewart_dynamics.model.kinematics import inverse_kinematics, quaternion_to_rotation
 
 START = PlatformParameters.default()
 
@@ -72,7 +79,7 @@ def test_joint_limits_and_amplitudes_are_respected():
     assert out.base_joint_angles.max() <= limits[0] + 1e-12
     assert out.platform_joint_angles.max() <= limits[1] + 1e-12
     # Each coordinate stays within its amplitude times the scale.
-    X = np.abs(tr.position - np.array([0.0, 0.0, 0.78]))
+    X = np.abs(tr.position - home_pose(START))
     assert (X.max(axis=0) <= 0.1 * tr.scale + 1e-12).all()
 
 
@@ -99,3 +106,66 @@ def test_only_the_selected_dof_move_and_bad_designs_are_refused():
         multisine_excitation(START, home=(0.0, 0.0, 1.5))  # legs above 1.1 m already
     with pytest.raises(ValueError, match='amplitudes'):
         multisine_excitation(START, amplitudes=(0.1, 0.1))
+
+
+def test_home_pose_is_the_machines_own():
+    """
+    The home is the middle of the machine's leg range at zero orientation, not the paper's 0.78 m.
+
+    On a machine whose legs run from 0.35 to 0.6 m (home legs 0.475 m), every leg has the middle
+    length at the home pose; a parameter set that has its own home pose keeps it.
+    """
+    limits = (0.35, 0.6)
+    home = home_pose(START, limits)
+    _, lengths, _ = inverse_kinematics(START.base_anchors, START.platform_anchors, home[None],
+                                       np.eye(3)[None])
+    np.testing.assert_allclose(lengths, 0.475, rtol=0, atol=1e-12)
+    tr = multisine_excitation(START, duration=10.0, rate=50.0, leg_limits=limits,
+                              report_condition=False)
+    assert 0.37 - 1e-12 <= tr.leg_range[0] and tr.leg_range[1] <= 0.58 + 1e-12
+    # Over one whole period every sine averages to zero: the motion is centred on the home.
+    np.testing.assert_allclose(tr.position.mean(axis=0), home, rtol=0, atol=1e-12)
+    own = SimpleNamespace(home_position=(0.01, 0.0, 0.5), base_anchors=START.base_anchors,
+                          platform_anchors=START.platform_anchors)
+    np.testing.assert_array_equal(home_pose(own, limits), [0.01, 0.0, 0.5])
+
+
+def test_ramps_start_and_end_at_rest_at_home():
+    tr = multisine_excitation(START, duration=6.0, rate=200.0, ramp=1.0, report_condition=False)
+    home = home_pose(START)
+    for k in (0, -1):
+        np.testing.assert_allclose(tr.position[k], home, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(tr.orientation[k], [0, 0, 0, 1], rtol=0, atol=1e-12)
+        for x in (tr.linear_velocity, tr.angular_velocity, tr.linear_acceleration,
+                  tr.angular_acceleration):
+            np.testing.assert_allclose(x[k], 0.0, rtol=0, atol=1e-12)
+    # The envelope's derivatives are those of the sampled motion (central differences).
+    h = 1.0 / tr.rate
+    inner = slice(1, -1)
+    fd = (tr.position[2:] - tr.position[:-2]) / (2 * h)
+    np.testing.assert_allclose(fd, tr.linear_velocity[inner], atol=2e-4)
+    fd = (tr.linear_velocity[2:] - tr.linear_velocity[:-2]) / (2 * h)
+    np.testing.assert_allclose(fd, tr.linear_acceleration[inner], atol=5e-3)
+
+
+def test_leg_speed_and_motor_torque_limits_are_kept():
+    free = multisine_excitation(START, duration=10.0, rate=100.0, report_condition=False)
+    out = PlatformModel(START, backend='numpy').inverse_dynamics(*free.state())
+    speed, torque = 0.5 * np.abs(out.rates).max(), 0.5 * np.abs(out.motor_torques).max()
+    tr = multisine_excitation(START, duration=10.0, rate=100.0, report_condition=False,
+                              max_leg_speed=speed, max_motor_torque=torque)
+    out = PlatformModel(START, backend='numpy').inverse_dynamics(*tr.state())
+    assert np.abs(out.rates).max() <= speed and np.abs(out.motor_torques).max() <= torque
+    assert tr.scale < free.scale
+
+
+def test_optimised_excitation_lowers_the_condition_inside_the_limits():
+    opt = optimize_excitation(START, duration=10.0, rate=100.0, iterations=6, seed=3,
+                              joint_limits=(0.8, 0.8))
+    assert opt.condition < opt.initial_condition
+    tr = opt.trajectory
+    assert tr.regressor_rank == 19
+    out = PlatformModel(START, backend='numpy').inverse_dynamics(*tr.state())
+    assert out.lengths.min() >= 0.62 - 1e-12 and out.lengths.max() <= 1.08 + 1e-12
+    assert max(out.base_joint_angles.max(), out.platform_joint_angles.max()) <= 0.8 + 1e-12
+    np.testing.assert_allclose(tr.linear_velocity[[0, -1]], 0.0, rtol=0, atol=1e-12)

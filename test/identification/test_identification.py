@@ -188,7 +188,14 @@ def test_consistent_parameters_are_a_rigid_body_set_reproducing_the_estimate(log
     phi = rg.parameter_vector(cons)
     margins = rg.physical_values(phi, cons).margins
     assert all(m > 0 for m in margins.values())
-    assert cons.cylinder_mass == START.cylinder_mass
+    # Only m1 c1 enters the model: the cylinder mass is a variable of the convex problem, held
+    # near START's by the regulariser.
+    assert cons.cylinder_mass == pytest.approx(START.cylinder_mass, rel=1e-3)
+    # No written base parameter is further than 3 sigma from the estimate, so nothing is warned.
+    assert np.nanmax(np.abs(result.consistent_deviation)) < 3.0
+    assert not any('differs from the estimate' in w for w in result.fit_warnings)
+    # START's piston (Table 1) breaks the triangle inequality: the estimate is no rigid body.
+    assert min(result.physical.margins.values()) < 0
     assert cons.actuator_screw_inertia == START.actuator_screw_inertia
     # It predicts the log's torques as well as the unconstrained estimate does: to the noise.
     r = 0.005 / (2.0 * np.pi)  # START's drive: lead 5 mm, direct
@@ -197,6 +204,34 @@ def test_consistent_parameters_are_a_rigid_body_set_reproducing_the_estimate(log
     residual = tau[result.used] - model.motor_torques
     np.testing.assert_allclose(np.sqrt(np.mean(residual**2, axis=0)), result.noise_std,
                                rtol=0.02)
+
+
+def test_a_non_physical_truth_is_warned_and_named(log):
+    """
+    Torques of a non-physical machine (negative viscous friction): the written set cannot follow.
+
+    The convex problem keeps ``b >= 0``, so the written ``drive.b`` is many standard deviations
+    from the estimate, and the warning names it; the other base parameters are not named.
+    """
+    trajectory, out = log
+    state = tuple(x[::4] for x in trajectory.state())
+    # Efficiency 1: the torque is then linear in phi whatever the sign of the load's power.
+    start, true = (p.replace(actuator_efficiency=1.0) for p in (START, TRUE))
+    phi = rg.parameter_vector(true)
+    phi[21] = -5.0  # N s/m
+    tau = np.einsum('nkp,p->nk', rg.motor_torque_regressor(true, *state), phi)
+    rng = np.random.default_rng(5)
+    tau = tau + rng.normal(0.0, 1e-3, tau.shape) * np.sqrt(np.mean(tau**2, axis=0))
+    result = ident.identify_states(start, state, tau, hac=False)
+    b = result.base.labels.index('drive.b')
+    assert result.estimate[b] == pytest.approx(-5.0, abs=5 * result.std[b])
+    assert result.consistent.actuator_viscous_friction >= 0.0
+    assert result.consistent_deviation[b] > 3.0
+    text = [w for w in result.fit_warnings if 'differs from the estimate' in w]
+    assert len(text) == 1 and 'drive.b' in text[0]
+    far = np.flatnonzero(np.abs(result.consistent_deviation) > 3.0)
+    for k in far:
+        assert result.base.labels[k] in text[0]
 
 
 def test_leg_force_log_truth_within_three_sigma(log, unseen):
@@ -305,7 +340,10 @@ def test_a_1khz_log_is_identified_as_well(truth):
 
     Without measured motor velocities: the friction and branch terms use the differentiated legs.
     """
-    trajectory = multisine_excitation(START, duration=20.0, rate=1000.0, seed=5)
+    # The paper's home (0.78 m) as when the figure below was set; the default home is now the
+    # machine's own (0.80 m here), on which piston.K, the weakest, comes out at 1.5e-2.
+    trajectory = multisine_excitation(START, duration=20.0, rate=1000.0, seed=5,
+                                      home=(0.0, 0.0, 0.78))
     out = truth.inverse_dynamics(*trajectory.state())
     result = ident.identify_motor_log(START, 1000.0, out.motor_positions, out.motor_torques)
     assert result.window == 101
