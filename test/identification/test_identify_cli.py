@@ -275,6 +275,14 @@ def test_output_file_is_start_with_the_identified_values(frictional, files, tmp_
     text = out.read_text()
     assert text.startswith('# Identified by stewart-dynamics identify on ')
     assert 'validation:' in text.splitlines()[3]
+    # The header says where each value comes from: identified, split by a rule, held, known.
+    header = [line for line in text.splitlines() if line.startswith('#')]
+    r = report.result
+    found = next(h for h in header if h.startswith('# identified'))
+    for k, label in enumerate(r.base.labels):
+        assert (label in found) == bool(r.determined[k]), label
+    assert any(h.startswith('# split by a rule') and 'piston.M' in h for h in header)
+    assert any(h.startswith('# known, from START') for h in header)
     got = load_config(out).params.to_flat_dict()
     assert got == report.result.consistent.to_flat_dict()
     # Geometry and drive kinematics are START's.
@@ -323,9 +331,10 @@ def test_poor_excitation_is_reported(files, tmp_path, capsys):
     poor = [w for w in warnings if 'poor excitation' in w]
     assert len(poor) == 1, warnings
     assert sum('condition number' in w for w in warnings) <= 1, warnings
-    assert poor[0].endswith('To fix it, record an excitation: stewart-dynamics trajectory '
-                            f'--profile excitation --params {start} --output BAG, run it on the '
-                            'machine and identify from that log'), poor[0]
+    assert poor[0].endswith('To fix it, record an excitation designed for the machine: '
+                            'stewart-dynamics trajectory --profile excitation --optimize '
+                            f'--params {start} --output BAG, run it on the machine and identify '
+                            'from that log'), poor[0]
     report = identify_bag(log, start)
     r = report.result
     assert r.poorly_excited and r.named is not None
@@ -335,14 +344,18 @@ def test_poor_excitation_is_reported(files, tmp_path, capsys):
     # its own standard-deviation warning or the list of those held at START.
     for k, label in enumerate(r.base.labels):
         word = re.compile(rf'(?<![\w.]){re.escape(label)}(?![\w.])')
-        mine = [w for w in warnings if word.search(w)]
+        # (The written set's distance to the estimate is another fact: fit_warnings.)
+        mine = [w for w in warnings
+                if word.search(w) and w[len('warning: '):] not in r.fit_warnings]
         assert len(mine) <= 1, (label, mine)
         assert bool(r.named[k]) == bool(mine and mine[0] == poor[0]), (label, mine)
         if not r.determined[k]:
             assert mine and 'held at START' in mine[0], (label, mine)
     # The table's rel column and the warnings share one denominator: max(|estimate|, size).
-    rows = {line[:52].strip(): line[52:].split() for line in r.table().splitlines()[1:-1]}
-    assert r.table().splitlines()[-1] == 'rel: std / max(|estimate|, plausible size)'
+    rows = {line[:52].strip(): line[52:].split() for line in r.table().splitlines()[1:-2]}
+    assert r.table().splitlines()[-2] == ('rel: std / max(|estimate|, plausible size); dev: '
+                                          '(consistent - estimate) / std')
+    assert r.table().splitlines()[-1].startswith('pseudo-inertia margins')
     for k, label in enumerate(r.base.labels):
         if r.determined[k]:
             rel = 100 * r.std[k] / max(abs(r.estimate[k]), r.scale[k])
