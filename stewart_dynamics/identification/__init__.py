@@ -41,14 +41,13 @@ set the caller gives, and are taken as known. From a log at a fixed rate:
    log is reported poorly excited when its rank is below the structural rank, its condition number
    above :data:`POOR_EXCITATION_CONDITION` or a platform or drive base parameter has a standard
    deviation above :data:`POORLY_DETERMINED_RATIO` (1) times its plausible size;
-7. a physically consistent parameter set that reproduces the estimate: a bounded nonlinear least
-   squares on the model's own parameters (masses > 0, principal moments from non-negative second
-   moments, so positive and satisfying the triangle inequality, CoM distances, ``k``, friction and
-   rotor inertia >= 0), minimising the whitened distance of its base parameters to the estimate
-   plus small pulls to START that only decide what the log does not: the directions the base
-   parameters do not see stay at START, and the parameters grouped into another one (the
-   dependent ones) and the undetermined base parameters are held at START more firmly than the
-   base ones that absorb them.
+7. a physically consistent parameter set near the estimate, as one convex problem
+   (:mod:`.consistent`): weighted least squares on the parameter vector (in standard
+   deviations of the estimate) subject to each body's pseudo-inertia being positive
+   semidefinite, ``k``, friction and rotor inertia >= 0, with a small pull to START in
+   plausible sizes for what the log does not determine; then once more with the model's own
+   platform (principal inertia in R_p). Its distance to the estimate is reported per base
+   parameter and every base parameter moved by more than 3 standard deviations is named.
 
 ``docs/identification.md`` describes the method and the figures of the synthetic tests.
 The steps live in submodules, re-exported here: :mod:`.log_states` (1-3), :mod:`.base` (5),

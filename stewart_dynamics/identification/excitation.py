@@ -258,6 +258,9 @@ def multisine_excitation(
     t = np.arange(int(round(duration * rate))) / rate
     X, dX, ddX = _coordinates(t, period, h, weights, phases)
     if ramp > 0.0:
+        if 2.0 * ramp > duration:
+            raise ValueError(f'the ramps ({ramp:g} s in and out) are longer than the log '
+                             f'({duration:g} s)')
         e, de, dde = (x[:, None] for x in _envelope(t, (t.size - 1) / rate, ramp))
         X, dX, ddX = e * X, e * dX + de * X, e * ddX + 2.0 * de * dX + dde * X
     L_char = characteristic_length(params.platform_anchors)
