@@ -29,6 +29,13 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <!-- rclpy.lifecycle (feedforward_lifecycle_node) and its services' types -->
   <exec_depend>lifecycle_msgs</exec_depend>
+  <!-- legs/markers (visualization_msgs/MarkerArray) -->
+  <exec_depend>visualization_msgs</exec_depend>
+  <!-- launch/stewart_view.launch.py: the node, robot_state_publisher and RViz -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>rviz2</exec_depend>
 
   <!-- Python packages (requirements.txt pins the tested versions). Keys from rosdistro's
        rosdep/python.yaml. From the system packages: -->
@@ -51,8 +58,16 @@
   <!-- rosbags (from pip): the bag tools read every rosbag2 shape with it (mcap and sqlite3
        storage, split, compressed) and use its Jazzy type store as the reference CDR codec. -->
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- dask (dask[distributed], from pip; optional): replay and sizing of many bags in parallel
+       (the jobs and scheduler options). dask has no rosdep key in rosdistro's rosdep/python.yaml, so it is
+       not declared here: install it with pip where the parallel fleet runs are needed
+       (requirements.txt pins it); without it the many-bag commands run one bag at a time. -->
 
   <test_depend>python3-pytest</test_depend>
+  <!-- test/model/test_urdf.py: an independent URDF consumer (pin on PyPI) and urdfdom's
+       check_urdf -->
+  <test_depend>pinocchio</test_depend>
+  <test_depend>liburdfdom-tools</test_depend>
   <!-- test_flake8.py / test_pep257.py, as in the ROS 2 ament_python template -->
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

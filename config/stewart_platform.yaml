@@ -5,6 +5,10 @@
 /**/stewart_feedforward:  # any namespace (a plain key matches /stewart_feedforward only)
   ros__parameters:
     base_frame: stewart_base
+    platform_frame: stewart_platform        # frame id of R_p (origin C): the URDF's platform link
+    home:                                   # home pose: trajectories, excitation, show, check
+      position: [0.0, 0.0, 0.78]            # C in R_b [m] (paper section 8)
+      orientation: [0.0, 0.0, 0.0]          # Bryan angles R = Rx(alpha) Ry(beta) Rz(gamma) [rad]
     joint_names: [leg_1, leg_2, leg_3, leg_4, leg_5, leg_6]
     gravity: [0.0, 0.0, -9.81]            # g in R_b [m/s^2]
     geometry:
@@ -62,9 +66,12 @@
       coulomb_velocity: 0.001               # [m/s], > 0: tanh smoothing speed of the Coulomb term
       torque_constant: 0.1                  # K_t [N m/A], > 0
       zero_length: 0.829815                 # leg length at motor angle 0 [m] (home pose: 0.829815)
+      motor_signs: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]    # +1: a positive motor angle extends the leg
+      zero_offsets: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # motor angle at l = zero_length [rad]
     # Passive joint limits [rad] (docs/drive.md, "Joint limits"): a setpoint with a U (base) or S
     # (platform) joint angle above its limit is refused (joint_limit). The default geometry reaches
-    # at most 40 / 57 deg within a +-0.1 m box and +-15 deg rotations about the home pose.
+    # at most 41.4 / 59.1 deg within a +-0.1 m box and +-15 deg Bryan angles (x-y-z) about the
+    # home pose: the S joints come within 1 deg of their 60 deg limit there.
     joint_limits:
       base_max_angle: 0.7853981633974483      # 45 deg, U joints, angle(n_i, a_i)
       platform_max_angle: 1.0471975511965976  # 60 deg, S joints, angle(n_i, R c_i)

@@ -45,6 +45,7 @@ ROS_PACKAGES = {
     'rosgraph_msgs',
     'diagnostic_msgs',
     'lifecycle_msgs',
+    'visualization_msgs',
 }
 # requirements.txt distribution -> rosdep key (rosdistro rosdep/python.yaml, checked at commit
 # 8468e88ccd523427f9131e39d2af0938f1c298b2), or None where rosdistro has no key: package.xml must
@@ -60,7 +61,11 @@ REQUIREMENT_KEYS = {
     'mcap': None,
     'rosbags': 'python3-rosbags-pip',  # a pip key
     'mujoco': 'python3-mujoco-pip',  # a pip key
+    'dask': None,  # optional, no key: OPTIONAL_WITHOUT_KEY
 }
+# optional distributions without a rosdep key, imported only inside the functions of one feature:
+# package.xml must name them in a comment (how to install them), no key is declared
+OPTIONAL_WITHOUT_KEY = {'dask'}
 # distribution without a key -> the key of the package that depends on it
 BROUGHT_BY = {'llvmlite': 'python3-numba', 'mcap': 'mcap-ros2-support'}
 # import name -> requirements.txt distribution, where they differ
@@ -71,6 +76,7 @@ TOOLING_KEYS = {
     'setuptools': 'python3-setuptools',
     'ament_flake8': 'ament_flake8',
     'ament_pep257': 'ament_pep257',
+    'pinocchio': 'pinocchio',  # pin on PyPI (requirements-dev.txt), ros-jazzy-pinocchio on apt
 }
 CONSOLE_SCRIPTS = {
     'feedforward_node': 'stewart_dynamics.node.node:main',
@@ -120,7 +126,7 @@ def _requirements():
 
 def _third_party_imports(folder):
     """Top-level modules imported by the .py files under ROOT/folder: not stdlib, not local."""
-    local = {PKG} | {f.stem for f in pathlib.Path(ROOT, folder).glob('*.py')}
+    local = {PKG} | {f.stem for f in pathlib.Path(ROOT, folder).rglob('*.py')}
     found = {}
     for path in sorted(pathlib.Path(ROOT, folder).rglob('*.py')):
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
@@ -158,6 +164,8 @@ def test_every_requirement_is_declared_in_package_xml(package_xml):
             assert re.search(rf'\b{re.escape(dist)}\b[^.]*\bno rosdep\s+key', comments), (
                 f'{dist} has no rosdep key: package.xml must say so in a comment'
             )
+            if dist in OPTIONAL_WITHOUT_KEY:
+                continue
             key = BROUGHT_BY[dist]
         assert key in declared, f'{dist}: package.xml does not declare {key}'
 
@@ -182,6 +190,8 @@ def test_every_import_of_the_package_is_an_exec_depend(package_xml):
             f'{where} imports {module}: a ROS package goes to ROS_PACKAGES and package.xml, a '
             f'Python one to requirements.txt, REQUIREMENT_KEYS and package.xml'
         )
+        if dist in OPTIONAL_WITHOUT_KEY:
+            continue  # checked by test_every_requirement_is_declared_in_package_xml
         key = REQUIREMENT_KEYS.get(dist) or BROUGHT_BY.get(dist)
         assert key in exec_deps, f'{where} imports {module}: package.xml needs <exec_depend>{key}'
 
@@ -200,6 +210,8 @@ def test_every_import_of_the_tests_is_declared(package_xml):
         else:
             dist = MODULE_DISTRIBUTIONS.get(module, module)
             assert dist in requirements, f'{where} imports {module}: add {dist} to requirements'
+            if dist in OPTIONAL_WITHOUT_KEY:
+                continue
             key = REQUIREMENT_KEYS.get(dist) or BROUGHT_BY.get(dist)
         assert key in declared, f'{where} imports {module}: package.xml must declare {key}'
 
@@ -288,7 +300,7 @@ def test_setup_py_data_files(monkeypatch):
         if '__init__.py' in files
     )
     assert sorted(kwargs['packages']) == expected
-    assert PKG + '.core' in expected and PKG + '.ros' in expected
+    assert {PKG + '.model', PKG + '.node', PKG + '.bags.cdr', PKG + '.live'} <= set(expected)
     data = dict(kwargs['data_files'])
     assert data['share/ament_index/resource_index/packages'] == ['resource/' + PKG]
     assert data['share/' + PKG] == ['package.xml']
@@ -340,7 +352,44 @@ def _launch_constants():
 def test_launch_file_is_installed(monkeypatch):
     kwargs = _run_setup_capture(monkeypatch, ROOT)
     data = dict(kwargs['data_files'])
-    assert data['share/%s/launch' % PKG] == ['launch/stewart_feedforward.launch.py']
+    assert data['share/%s/launch' % PKG] == [
+        'launch/stewart_feedforward.launch.py', 'launch/stewart_view.launch.py']
+    assert data['share/%s/rviz' % PKG] == ['rviz/stewart_view.rviz']
+
+
+def test_view_launch_file_names_installed_files(monkeypatch):
+    """launch/stewart_view.launch.py parses and names what the package installs."""
+    import yaml
+
+    path = os.path.join(ROOT, 'launch', 'stewart_view.launch.py')
+    tree = ast.parse(open(path).read())
+    consts = {
+        t.id: n.value.value
+        for n in tree.body
+        if isinstance(n, ast.Assign) and isinstance(n.value, ast.Constant)
+        for t in n.targets
+    }
+    assert consts['PACKAGE'] == PKG and consts['NODE_NAME'] == 'stewart_feedforward'
+    assert {consts['PLAIN_EXECUTABLE'], consts['URDF_EXECUTABLE']} <= set(CONSOLE_SCRIPTS)
+    data = dict(_run_setup_capture(monkeypatch, ROOT)['data_files'])
+    assert 'config/' + consts['PARAMS_FILE'] in data['share/%s/config' % PKG]
+    assert 'rviz/' + consts['RVIZ_CONFIG'] in data['share/%s/rviz' % PKG]
+    rviz = yaml.safe_load(open(os.path.join(ROOT, 'rviz', consts['RVIZ_CONFIG'])))
+    displays = {d['Class']: d for d in rviz['Visualization Manager']['Displays']}
+    assert displays['rviz_default_plugins/MarkerArray']['Topic']['Value'] == 'legs/markers'
+    assert rviz['Visualization Manager']['Global Options']['Fixed Frame'] == 'stewart_base'
+    declared = {
+        n.args[0].value
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call) and getattr(n.func, 'id', None) == 'DeclareLaunchArgument'
+    }
+    assert declared == {'namespace', 'params_file', 'use_sim_time', 'frame_prefix', 'rviz'}
+    text = open(path).read()
+    # robot_state_publisher draws the node's setpoint/joint_states with the generated URDF
+    assert "('joint_states', 'setpoint/joint_states')" in text
+    assert "' urdf --params '" in text and 'Command(' in text
+    for switch in ('outputs.setpoint_joint_states', 'outputs.markers'):
+        assert f"'{switch}': True" in text
 
 
 def test_launch_file_names_installed_executables_and_parameter_file(monkeypatch):

@@ -5,7 +5,7 @@ Pure data, no ROS import. :data:`MSGDEFS` holds, per ROS 2 type of the topic tab
 (:mod:`stewart_dynamics.feedforward.topics`), the rosbag2 schema text: the top-level definition
 followed by every dependency as a ``MSG: pkg/Type`` section, so that any rosbag2/MCAP reader
 decodes the messages without the message packages. :data:`TYPE_HASHES` are the RIHS01 hashes of the
-Jazzy definitions (``type_description_hash`` in metadata.yaml); test/test_bags.py checks both
+Jazzy definitions (``type_description_hash`` in metadata.yaml); test/bags/test_bags.py checks both
 against rosbags' Jazzy type store.
 """
 
@@ -15,7 +15,7 @@ from typing import Dict, List, Sequence
 
 from stewart_dynamics.feedforward import topics
 
-__all__ = ['MSGDEFS', 'TYPE_HASHES', 'OFFERED_QOS']
+__all__ = ['MSGDEFS', 'TYPE_HASHES', 'OFFERED_QOS', 'message_definition']
 
 _SEP = '=' * 80 + '\n'
 
@@ -38,6 +38,10 @@ _DEF = {
     ),
     'std_msgs/MultiArrayLayout': 'std_msgs/MultiArrayDimension[] dim\nuint32 data_offset\n',
     'std_msgs/MultiArrayDimension': 'string label\nuint32 size\nuint32 stride\n',
+    'trajectory_msgs/JointTrajectoryPoint': (
+        'float64[] positions\nfloat64[] velocities\nfloat64[] accelerations\nfloat64[] effort\n'
+        'builtin_interfaces/Duration time_from_start\n'
+    ),
 }
 
 
@@ -98,6 +102,16 @@ MSGDEFS: Dict[str, str] = {
         'std_msgs/MultiArrayLayout layout\nfloat64[] data\n',
         ['std_msgs/MultiArrayLayout', 'std_msgs/MultiArrayDimension'],
     ),
+    topics.LEG_TRAJECTORY.type: _msgdef(
+        'std_msgs/Header header\nstring[] joint_names\n'
+        'trajectory_msgs/JointTrajectoryPoint[] points\n',
+        [
+            'std_msgs/Header',
+            'builtin_interfaces/Time',
+            'trajectory_msgs/JointTrajectoryPoint',
+            'builtin_interfaces/Duration',
+        ],
+    ),
 }
 
 #: RIHS01 type hashes of the Jazzy definitions (metadata.yaml ``type_description_hash``; rosbags
@@ -114,6 +128,9 @@ TYPE_HASHES: Dict[str, str] = {
     ),
     topics.EFFORT_COMMAND.type: (
         'RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f'
+    ),
+    topics.LEG_TRAJECTORY.type: (
+        'RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e'
     ),
 }
 
@@ -132,3 +149,21 @@ OFFERED_QOS: List[dict] = [
         'avoid_ros_namespace_conventions': False,
     }
 ]
+
+
+def message_definition(msgtype: str) -> tuple[str, str]:
+    """
+    Return ``(schema text, RIHS01 hash)`` of ``msgtype``: :data:`MSGDEFS`, else rosbags' store.
+
+    The fallback serves the types the robot-state outputs write (``visualization_msgs/msg/
+    MarkerArray``, ``std_msgs/msg/String``), whose definitions rosbags holds; raises KeyError for
+    a type neither knows.
+    """
+    if msgtype in MSGDEFS:
+        return MSGDEFS[msgtype], TYPE_HASHES[msgtype]
+    from rosbags.typesys import get_typestore, Stores
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    if msgtype not in store.fielddefs:
+        raise KeyError(msgtype)
+    return store.generate_msgdef(msgtype, ros_version=2)[0], store.hash_rihs01(msgtype)

@@ -11,25 +11,25 @@ by :meth:`BagWriter.close`; on error nothing is left behind and an existing bag 
 from __future__ import annotations
 
 import copy
-import os
 from pathlib import Path
 import shutil
-import tempfile
-from typing import Any, Dict, Iterable, Mapping, Optional, Sequence, Tuple
+from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from stewart_dynamics.bags.container import BagError, PathLike
-from stewart_dynamics.bags.schemas import MSGDEFS, OFFERED_QOS, TYPE_HASHES
+from stewart_dynamics.bags.base import PathLike
+from stewart_dynamics.bags.schemas import message_definition, OFFERED_QOS
+from stewart_dynamics.paths import checked_output_dir, replace_path, temporary_sibling
 
-__all__ = ['BagWriter', 'write_bag']
+__all__ = ['BagWriter']
 
 
 class BagWriter:
     """
     Write a bag atomically: a rosbag2 directory, or a bare MCAP file if ``path`` ends in ``.mcap``.
 
-    ``topics`` maps absolute topic names to ROS 2 types (keys of :data:`MSGDEFS`); every topic gets
+    ``topics`` maps absolute topic names to ROS 2 types (:data:`MSGDEFS`, or
+    any type of rosbags' Jazzy store); every topic gets
     a channel and a metadata.yaml entry even if no message is written to it. Use as a context
     manager: on a clean exit the temporary output is renamed to ``path`` (replacing an existing bag
     there), on an exception it is deleted. Messages are dicts (or objects) with the message's
@@ -48,18 +48,17 @@ class BagWriter:
 
         self.path = Path(path)
         self.bare = self.path.suffix == '.mcap'
-        parent = self.path.parent if str(self.path.parent) else Path('.')
-        if not parent.is_dir():
-            raise BagError(f'{self.path}: output directory {parent} does not exist')
-        unknown = [t for t in topics.values() if t not in MSGDEFS]
-        if unknown:
-            raise ValueError(f'no message definition for {unknown}')
+        checked_output_dir(self.path)
+        definitions = {}
+        for msgtype in topics.values():
+            try:
+                definitions[msgtype] = message_definition(msgtype)
+            except KeyError:
+                raise ValueError(f'no message definition for {msgtype}') from None
         self.topics = dict(topics)
-        self._tmp = Path(tempfile.mkdtemp(prefix=f'.{self.path.name}.', suffix='.tmp', dir=parent))
+        self._hashes = {t: d[1] for t, d in definitions.items()}
+        self._tmp = temporary_sibling(self.path, directory=True)
         try:
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(self._tmp, 0o777 & ~umask)
             self._mcap_name = self.path.name if self.bare else f'{self.path.name}_0.mcap'
             self._fh = open(self._tmp / self._mcap_name, 'wb')
             self._writer = Writer(
@@ -78,17 +77,18 @@ class BagWriter:
         schema_ids: Dict[str, int] = {}
         for topic, msgtype in self.topics.items():
             if msgtype not in schema_ids:
+                text = definitions[msgtype][0]
                 schema_ids[msgtype] = self._writer.register_schema(
-                    msgtype, 'ros2msg', MSGDEFS[msgtype].encode()
+                    msgtype, 'ros2msg', text.encode()
                 )
-                self._encoders[msgtype] = serialize_dynamic(msgtype, MSGDEFS[msgtype])[msgtype]
+                self._encoders[msgtype] = serialize_dynamic(msgtype, text)[msgtype]
             self._channels[topic] = self._writer.register_channel(
                 topic=topic,
                 message_encoding='cdr',
                 schema_id=schema_ids[msgtype],
                 metadata={
                     'offered_qos_profiles': qos_text,
-                    'topic_type_hash': TYPE_HASHES[msgtype],
+                    'topic_type_hash': definitions[msgtype][1],
                 },
             )
         self._counts = {t: 0 for t in self.topics}
@@ -182,7 +182,7 @@ class BagWriter:
                             'type': ty,
                             'serialization_format': 'cdr',
                             'offered_qos_profiles': copy.deepcopy(OFFERED_QOS),
-                            'type_description_hash': TYPE_HASHES[ty],
+                            'type_description_hash': self._hashes[ty],
                         },
                         'message_count': self._counts[t],
                     }
@@ -223,19 +223,7 @@ class BagWriter:
             (self._tmp / 'metadata.yaml').write_text(
                 yaml.safe_dump(self._metadata(), sort_keys=False)
             )
-        src = self._tmp / self._mcap_name if self.bare else self._tmp
-        old = None
-        if self.path.is_dir() and not self.path.is_symlink():
-            old = self.path.with_name(f'.{self.path.name}.old.{os.getpid()}')
-            os.rename(self.path, old)
-        try:
-            os.replace(src, self.path)
-        except BaseException:
-            if old is not None:
-                os.rename(old, self.path)
-            raise
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+        replace_path(self._tmp / self._mcap_name if self.bare else self._tmp, self.path)
         if self.bare:
             shutil.rmtree(self._tmp, ignore_errors=True)
         self._done = True
@@ -264,13 +252,3 @@ class BagWriter:
     def counts(self) -> Dict[str, int]:
         """Messages written so far, per topic."""
         return dict(self._counts)
-
-
-def write_bag(
-    path: PathLike, topics: Mapping[str, str], messages: Iterable[Tuple[str, int, Any]]
-) -> Path:
-    """Write ``(topic, log_time_ns, msg)`` triples to a new bag at ``path`` atomically."""
-    with BagWriter(path, topics) as w:
-        for topic, t, msg in messages:
-            w.write(topic, t, msg)
-    return w.path

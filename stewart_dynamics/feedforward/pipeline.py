@@ -25,6 +25,13 @@ is counted in :attr:`~FeedforwardPipeline.statistics` and kept for
 each executor callback, the replay after each chunk of a bag: the same code decides, so both answer
 the same stamps with the same values.
 
+Trajectory outputs (``outputs.leg_trajectory``, ``outputs.motor_trajectory``, for
+joint_trajectory_controller): :meth:`~FeedforwardPipeline.compute_trajectory` answers a whole
+MultiDOFJointTrajectory at once, as one batch, without waiting for its points' times (the
+controller does the timing) and without touching the stamp order of the timed path. If any point
+is refused, the whole input is: a trajectory with a hole would make the controller interpolate
+through the refused pose.
+
 Streams (docs/node.md, "Streams and restarts"): a stamp older than the last accepted one by more
 than ``sync.restart_threshold`` starts a new stream (:meth:`~FeedforwardPipeline.reset`, counted
 ``stream_restarts``); the node also resets on a backward jump of its ROS clock.
@@ -47,7 +54,9 @@ from stewart_dynamics.feedforward.playout import TrajectoryPlayout
 from stewart_dynamics.feedforward.reasons import (
     Refusal,
     REJECT_DUPLICATE_STAMP,
+    REJECT_MALFORMED,
     REJECT_MODEL_ERROR,
+    REJECT_TRAJECTORY_ENDED,
     REJECT_TRAJECTORY_NOT_INCREASING,
     SetpointRejected,
 )
@@ -59,16 +68,16 @@ from stewart_dynamics.feedforward.setpoints import (
 )
 from stewart_dynamics.feedforward.statistics import FeedforwardStatistics
 from stewart_dynamics.feedforward.sync import Drop, StampSynchronizer
+from stewart_dynamics.model import drive
 from stewart_dynamics.model.model import InverseDynamicsResult
 
-__all__ = ['Outputs', 'FeedforwardPipeline', 'take_rows']
+__all__ = ['Outputs', 'TrajectoryAnswer', 'FeedforwardPipeline', 'take_rows']
 
 
 def take_rows(result: InverseDynamicsResult, index: Any) -> InverseDynamicsResult:
-    """Return the rows ``index`` (mask or indices) of every (N, ...) field of a model result."""
-    return type(result)(
-        **{f.name: getattr(result, f.name)[index] for f in dataclasses.fields(result)}
-    )
+    """Return the rows ``index`` (mask or indices) of every computed field of a model result."""
+    fields = ((f.name, getattr(result, f.name)) for f in dataclasses.fields(result))
+    return type(result)(**{name: x[index] for name, x in fields if x is not None})
 
 
 @dataclass(frozen=True)
@@ -78,11 +87,19 @@ class Outputs:
 
     ``stamps`` (M,) int64 [ns]; ``result``: the model's :class:`InverseDynamicsResult` for those M
     setpoints (``lengths``, ``rates``, ``accelerations``, ``forces`` (M, 6) legs 1..6 [m, m/s,
-    m/s^2, N], ``condition`` (M,)).
+    m/s^2, N], ``condition`` (M,), and the outputs the pipeline requested; the others ``None``); ``values`` (M, 19) the setpoints themselves (R_b, SI, the
+    columns of :data:`~stewart_dynamics.feedforward.setpoints.LAYOUT`, quaternion normalised).
+    ``refused_stamps`` (K,), ``refused_values`` (K, 19) and ``refused_reasons`` (K,) the setpoints
+    the output checks refused (their pose is valid: the robot-state outputs draw them).
     """
 
     stamps: np.ndarray
     result: Optional[InverseDynamicsResult]
+    values: Optional[np.ndarray] = None
+    refused_stamps: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.zeros(0, dtype=np.int64))
+    refused_values: Optional[np.ndarray] = None
+    refused_reasons: Tuple[str, ...] = ()
 
     def __len__(self) -> int:
         return int(self.stamps.shape[0])
@@ -91,19 +108,50 @@ class Outputs:
 _NO_OUTPUTS = Outputs(np.zeros(0, dtype=np.int64), None)
 
 
+@dataclass(frozen=True)
+class TrajectoryAnswer:
+    """
+    The model's answer to every point of one MultiDOFJointTrajectory, for a JointTrajectory out.
+
+    ``header_stamp_ns`` [ns]: the input's header stamp (0 stays 0: "start now");
+    ``times_from_start_ns`` (M,) int64 [ns]: the points' ``time_from_start``, strictly increasing;
+    ``result``: the :class:`InverseDynamicsResult` of the M points (legs: ``lengths``, ``rates``,
+    ``accelerations``, ``forces`` (M, 6) [m, m/s, m/s^2, N]; motors: ``motor_positions``,
+    ``motor_velocities``, ``motor_torques`` (M, 6) [rad, rad/s, N m] with the mounting signs and
+    zero offsets); ``motor_accelerations`` (M, 6) alpha_m = s_m (d2l/dt2) / r [rad/s^2].
+    """
+
+    header_stamp_ns: int
+    times_from_start_ns: np.ndarray
+    result: InverseDynamicsResult
+    motor_accelerations: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.times_from_start_ns.shape[0])
+
+
 class FeedforwardPipeline:
     """
     Stamp order, synchronisation, input checks, model, output checks and statistics (module doc).
 
     ``config``: the :class:`FeedforwardConfig` (swap it with :meth:`configure`); ``statistics``:
-    where counts go (a new :class:`FeedforwardStatistics` by default). Not thread-safe: one thread
-    (the node's single-threaded executor) calls it.
+    where counts go (a new :class:`FeedforwardStatistics` by default); ``outputs``: the names of
+    :data:`~stewart_dynamics.model.model.OUTPUT_FIELDS` the caller reads from
+    :attr:`Outputs.result` besides those of the configuration
+    (:attr:`FeedforwardConfig.model_outputs`; the replay passes them all). The model computes
+    only those: a field neither names is ``None`` in the result. The published values do not
+    depend on it. Not thread-safe: one thread (the node's single-threaded executor) calls it.
     """
 
     def __init__(
-        self, config: FeedforwardConfig, statistics: Optional[FeedforwardStatistics] = None
+        self,
+        config: FeedforwardConfig,
+        statistics: Optional[FeedforwardStatistics] = None,
+        outputs: Sequence[str] = (),
     ):
+        self._extra_outputs = tuple(outputs)
         self._config = config
+        self._outputs = self._model_outputs(config)
         self.statistics = statistics if statistics is not None else FeedforwardStatistics()
         self._sync = StampSynchronizer(PARTS, config.sync_capacity, config.sync_timeout_ns)
         self._order = StampOrder()
@@ -122,6 +170,7 @@ class FeedforwardPipeline:
     def configure(self, config: FeedforwardConfig) -> None:
         """Make ``config`` active (between setpoints); a smaller sync buffer drops the oldest."""
         self._config = config
+        self._outputs = self._model_outputs(config)
         self._record_drops(self._sync.configure(config.sync_capacity, config.sync_timeout_ns))
 
     @property
@@ -312,30 +361,89 @@ class FeedforwardPipeline:
         compute_ns = time.perf_counter_ns() - t0
         if result is None:
             return _NO_OUTPUTS
-        rejected = output_rejections(
-            result.lengths,
-            result.rates,
-            result.accelerations,
-            result.forces,
-            result.condition,
-            result.base_joint_angles,
-            result.platform_joint_angles,
-            cfg.limits,
-        )
+        rejected = _output_rejections(result, cfg)
         published = self._indices_kept(stamps_[keep], rejected)
+        refused = {}
         if len(published) != len(keep):
             result = take_rows(result, published)
+            out = [keep[k] for k, r in enumerate(rejected) if r is not None]
+            refused = {'refused_stamps': stamps_[out], 'refused_values': values[out],
+                       'refused_reasons': tuple(r.reason for r in rejected if r is not None)}
             keep = [keep[k] for k in published]
         self.statistics.record_published(
             compute_ns,
             result.lengths,
             result.condition,
-            result.base_joint_angles,
-            result.platform_joint_angles,
+            result.base_joint_cosines,
+            result.platform_joint_cosines,
             result.motor_torques,
             result.motor_velocities,
         )
-        return Outputs(stamps_[keep], result)
+        return Outputs(stamps_[keep], result, values[keep], **refused)
+
+    def compute_trajectory(self, msg: Any, now_ns: int) -> Optional[TrajectoryAnswer]:
+        """
+        Answer every point of a MultiDOFJointTrajectory as one batch, or refuse it as a whole.
+
+        ``msg``: the message (any object shaped like it); ``now_ns`` [ns]: the clock the
+        controller compares the trajectory's end with (ROS time in the node, log time offline).
+        The checks are those of the timed path (malformed points, input checks, the model, the
+        output checks) plus joint_trajectory_controller's: at least one point, strictly increasing
+        ``time_from_start`` (``trajectory_not_increasing``), and, for a non-zero header stamp, an
+        end ``header.stamp + time_from_start`` of the last point not before ``now_ns``
+        (``trajectory_ended``). The first failing check refuses the whole input: each of its
+        points is counted under that reason and one refusal is kept for the log; None is
+        returned. Otherwise the answered points are counted as ``trajectory_points``.
+        """
+        header_ns = stamps.to_ns(msg.header.stamp)
+        points = trajectory_setpoints(msg, header_ns)
+        n = len(points)
+        if n == 0:
+            return self._refuse_trajectory(REJECT_MALFORMED, 'the trajectory has no points', 1)
+        tfs = np.array([stamp_ns - header_ns for stamp_ns, _ in points], dtype=np.int64)
+        for k, (_, item) in enumerate(points):
+            if isinstance(item, SetpointRejected):
+                return self._refuse_trajectory(item.reason, item.detail, n)
+        if n > 1 and not (np.diff(tfs) > 0).all():
+            k = int(np.flatnonzero(np.diff(tfs) <= 0)[0])
+            return self._refuse_trajectory(
+                REJECT_TRAJECTORY_NOT_INCREASING,
+                f'time_from_start of point {k + 1} ({tfs[k + 1]} ns) is not after that of point '
+                f'{k} ({tfs[k]} ns)',
+                n,
+            )
+        if header_ns != 0 and header_ns + int(tfs[-1]) < now_ns:
+            return self._refuse_trajectory(
+                REJECT_TRAJECTORY_ENDED,
+                f'it ends at {stamps.format_ns(header_ns + int(tfs[-1]))}, before now '
+                f'{stamps.format_ns(now_ns)}',
+                n,
+            )
+        cfg = self._config
+        values = np.array([item.values for _, item in points], dtype=float)
+        values, rejected = input_rejections(
+            values, [item.frame_ids for _, item in points], cfg.params.base_frame
+        )
+        first = _first_rejection(rejected)
+        if first is not None:
+            k, rejection = first
+            return self._refuse_trajectory(rejection.reason, f'point {k}: {rejection.detail}', n)
+        try:
+            result = cfg.model.inverse_dynamics(*_columns(values), outputs=self._outputs)
+        except ValueError as exc:
+            return self._refuse_trajectory(REJECT_MODEL_ERROR, str(exc), n)
+        first = _first_rejection(_output_rejections(result, cfg))
+        if first is not None:
+            k, rejection = first
+            return self._refuse_trajectory(rejection.reason, f'point {k}: {rejection.detail}', n)
+        p = cfg.params
+        alpha_m = drive.motor_accelerations(
+            result.accelerations,
+            drive.transmission_ratio(p.actuator_screw_lead, p.actuator_gear_ratio),
+            p.actuator_motor_signs,
+        )
+        self.statistics.record_event('trajectory_points', n)
+        return TrajectoryAnswer(header_ns, tfs, result, alpha_m)
 
     def take_refusals(self) -> List[Refusal]:
         """Return the refusals and drops since the last call (oldest first) and forget them."""
@@ -362,6 +470,10 @@ class FeedforwardPipeline:
 
     # internals
     # -------------------------------------------------------------------------------------
+    def _model_outputs(self, config: FeedforwardConfig) -> frozenset:
+        """Return the outputs the model computes: the configuration's and the caller's."""
+        return frozenset(config.model_outputs + self._extra_outputs)
+
     def _block_may_start(self, stamp_ns: int) -> bool:
         """Tell whether a run of regular triples at ``stamp_ns`` decides as the parts would."""
         if self._sync.pending_count:
@@ -444,27 +556,35 @@ class FeedforwardPipeline:
         """Run the model on the rows ``keep``; isolate the rows the core refuses (model_error)."""
         if not keep:
             return None, keep
-        model = self._config.model
+        model, outputs = self._config.model, self._outputs
         rows = values if len(keep) == values.shape[0] else values[keep]
         try:
-            return model.inverse_dynamics(*_columns(rows)), keep
+            return model.inverse_dynamics(*_columns(rows), outputs=outputs), keep
         except ValueError:
             pass
         good = []
         for k in keep:
             try:
-                model.inverse_dynamics(*_columns(values[k:k + 1]))
+                model.inverse_dynamics(*_columns(values[k:k + 1]), outputs=outputs)
                 good.append(k)
             except ValueError as exc:
                 self._refuse(REJECT_MODEL_ERROR, str(exc), int(stamps_ns[k]))
         if not good:
             return None, good
-        return model.inverse_dynamics(*_columns(values[good])), good
+        return model.inverse_dynamics(*_columns(values[good]), outputs=outputs), good
 
     def _refuse(self, reason: str, detail: str, stamp_ns: Optional[int] = None) -> None:
         where = f' (stamp {stamp_ns} ns)' if stamp_ns is not None else ''
         self.statistics.record_rejected(reason, detail + where)
         self._refusals.append(Refusal(reason, detail, stamp_ns))
+
+    def _refuse_trajectory(self, reason: str, detail: str, n: int) -> Optional[TrajectoryAnswer]:
+        """Count the ``n`` points of a trajectory under ``reason``; keep one refusal to log."""
+        text = f'trajectory of {n} point(s) refused as a whole: {detail}'
+        for _ in range(n):
+            self.statistics.record_rejected(reason, text)
+        self._refusals.append(Refusal(reason, text, None))
+        return None  # the caller returns this: nothing to publish
 
     def _record_drops(self, drops: Sequence[Drop]) -> None:
         for drop in drops:
@@ -482,6 +602,32 @@ class _HeldRefusal:
 
     stamp_ns: int
     rejection: SetpointRejected
+
+
+def _output_rejections(
+    result: InverseDynamicsResult, config: FeedforwardConfig
+) -> List[Optional[SetpointRejected]]:
+    """Apply :func:`~stewart_dynamics.feedforward.checks.output_rejections` to a model result."""
+    return output_rejections(
+        result.lengths,
+        result.rates,
+        result.accelerations,
+        result.forces,
+        result.condition,
+        result.base_joint_cosines,
+        result.platform_joint_cosines,
+        config.limits,
+    )
+
+
+def _first_rejection(
+    rejected: Sequence[Optional[SetpointRejected]],
+) -> Optional[Tuple[int, SetpointRejected]]:
+    """Return ``(index, rejection)`` of the first refused row, or None."""
+    for k, rejection in enumerate(rejected):
+        if rejection is not None:
+            return k, rejection
+    return None
 
 
 def _columns(rows: np.ndarray) -> Tuple[np.ndarray, ...]:

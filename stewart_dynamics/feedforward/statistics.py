@@ -4,17 +4,21 @@ Counters of the feedforward and the per-period window behind /diagnostics (pure 
 The pipeline records every published, refused and dropped setpoint here; the node adds the latency
 and reports the window once per diagnostics period; the replay prints the totals. Level codes are
 the integers of diagnostic_msgs/DiagnosticStatus (0 OK, 1 WARN), so that nothing here imports ROS.
+:class:`ThrottledWarnings` is the node's policy for its refusal warnings: one per reason per
+period, the others counted.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
-from typing import Dict, Iterable, List, Optional, Tuple
+import time
+from typing import Any, Callable, Dict, Iterable, List, Optional, Tuple
 
 import numpy as np
 
 from stewart_dynamics.feedforward.reasons import DROP_REASONS, REJECT_REASONS
+from stewart_dynamics.model.kinematics import angle_from_cosine
 
 __all__ = [
     'LEVEL_OK',
@@ -25,6 +29,7 @@ __all__ = [
     'FeedforwardStatistics',
     'ReportTotals',
     'report_totals',
+    'ThrottledWarnings',
 ]
 
 #: diagnostic_msgs/DiagnosticStatus.OK and WARN as integers.
@@ -36,8 +41,13 @@ KEY_PUBLISHED_TOTAL = 'published setpoints (total)'
 KEY_PENDING = 'pending partial setpoints'
 #: Counters of stream events that are neither refusals nor drops (each a /diagnostics key):
 #: trajectory points already due on arrival (published at once), held trajectory points a replan
-#: or a new stream replaced, stamps that started a new stream, backward jumps of the ROS clock.
-STREAM_EVENTS = ('late_points', 'replaced_points', 'stream_restarts', 'clock_jumps')
+#: or a new stream replaced, stamps that started a new stream, backward jumps of the ROS clock,
+#: points answered as trajectory outputs (:meth:`FeedforwardPipeline.compute_trajectory`),
+#: zero commands published after ``commands.timeout`` (:mod:`~stewart_dynamics.feedforward.stale`).
+STREAM_EVENTS = (
+    'late_points', 'replaced_points', 'stream_restarts', 'clock_jumps', 'trajectory_points',
+    'zeroed_commands',
+)
 
 
 @dataclass
@@ -51,12 +61,22 @@ class _Window:
     leg_min: float = math.inf
     leg_max: float = -math.inf
     worst_condition: float = -math.inf
-    worst_base_angle: float = -math.inf
-    worst_platform_angle: float = -math.inf
+    least_base_cosine: float = math.inf
+    least_platform_cosine: float = math.inf
     peak_motor_torque: float = -math.inf
     peak_motor_speed: float = -math.inf
     rejected: int = 0
     dropped: int = 0
+    foreign_stamps: int = 0
+    receive_ns_sum: int = 0
+    receive_ns_max: Optional[int] = None
+    receive_count: int = 0
+    backlog_max: int = 0
+
+
+#: A setpoint stamp farther than this from the node's clock is not on that clock (e.g. a bag's
+#: old stamps): its stamp-to-publish latency is not reported [ns].
+STAMP_CLOCK_WINDOW_NS = 60 * 1_000_000_000
 
 
 @dataclass
@@ -87,8 +107,8 @@ class FeedforwardStatistics:
         compute_ns: int,
         lengths: np.ndarray,
         condition: np.ndarray,
-        base_joint_angles: Optional[np.ndarray] = None,
-        platform_joint_angles: Optional[np.ndarray] = None,
+        base_joint_cosines: Optional[np.ndarray] = None,
+        platform_joint_cosines: Optional[np.ndarray] = None,
         motor_torques: Optional[np.ndarray] = None,
         motor_velocities: Optional[np.ndarray] = None,
     ) -> None:
@@ -96,9 +116,10 @@ class FeedforwardStatistics:
         Count M published setpoints computed in ``compute_ns`` [ns] in all.
 
         ``lengths`` (M, 6) [m] and ``condition`` (M,) [-] feed the window's range and worst value;
-        the (M, 6) joint angles [rad], motor torques [N m] and motor speeds [rad/s] (the core's
-        result fields) its worst angles and peaks (the pipeline passes them all; one not given
-        reads ``n/a`` in the report).
+        the (M, 6) cosines of the base (U) and platform (S) joint angles [-], motor torques [N m]
+        and motor speeds [rad/s] (the core's result fields) its worst angles (the angle of the
+        smallest cosine) and peaks. One not given (``None``: the core did not compute it, e.g.
+        the motor fields while every motor output is off) reads ``n/a`` in the report.
         """
         m = int(np.shape(condition)[0])
         if m == 0:
@@ -112,11 +133,11 @@ class FeedforwardStatistics:
         w.leg_min = min(w.leg_min, float(lengths.min()))
         w.leg_max = max(w.leg_max, float(lengths.max()))
         w.worst_condition = max(w.worst_condition, float(condition.max()))
-        if base_joint_angles is not None:
-            w.worst_base_angle = max(w.worst_base_angle, _largest(base_joint_angles, False))
-        if platform_joint_angles is not None:
-            w.worst_platform_angle = max(
-                w.worst_platform_angle, _largest(platform_joint_angles, False)
+        if base_joint_cosines is not None:
+            w.least_base_cosine = min(w.least_base_cosine, _smallest(base_joint_cosines))
+        if platform_joint_cosines is not None:
+            w.least_platform_cosine = min(
+                w.least_platform_cosine, _smallest(platform_joint_cosines)
             )
         if motor_torques is not None:
             w.peak_motor_torque = max(w.peak_motor_torque, _largest(motor_torques, True))
@@ -124,12 +145,35 @@ class FeedforwardStatistics:
             w.peak_motor_speed = max(w.peak_motor_speed, _largest(motor_velocities, True))
 
     def record_latency(self, latency_ns: int) -> None:
-        """Record the stamp-to-publish latency [ns] of one published setpoint (node only)."""
+        """
+        Record the stamp-to-publish latency [ns] of one published setpoint (node only).
+
+        A latency beyond :data:`STAMP_CLOCK_WINDOW_NS` either way means the stamp is not from the
+        node's clock (a replayed bag's stamps): it is counted, not averaged.
+        """
         w = self.window
+        if abs(latency_ns) > STAMP_CLOCK_WINDOW_NS:
+            w.foreign_stamps += 1
+            return
         w.latency_ns_sum += latency_ns
         w.latency_count += 1
         if w.latency_ns_max is None or latency_ns > w.latency_ns_max:
             w.latency_ns_max = latency_ns
+
+    def record_receive(self, latency_ns: int, taken: int) -> None:
+        """
+        Record one executor callback: receive-to-publish latency [ns] of its oldest message.
+
+        ``latency_ns``: publish time - the middleware's receive time of the oldest message it
+        answered (both on the system clock); ``taken``: the messages it took from the queues
+        (a backlog shows as more than one setpoint's worth).
+        """
+        w = self.window
+        w.receive_ns_sum += latency_ns
+        w.receive_count += 1
+        if w.receive_ns_max is None or latency_ns > w.receive_ns_max:
+            w.receive_ns_max = latency_ns
+        w.backlog_max = max(w.backlog_max, taken)
 
     def record_rejected(self, reason: str, text: str) -> None:
         """Count one refused setpoint (``reason`` of :data:`REJECT_REASONS`)."""
@@ -153,18 +197,30 @@ class FeedforwardStatistics:
         out.update({f'dropped.{r}': n for r, n in self.dropped.items()})
         return out
 
-    def report(self, period_s: float, pending: int) -> Tuple[int, str, List[Tuple[str, str]]]:
+    def report(
+        self,
+        period_s: float,
+        pending: int,
+        latency_warn_ns: Optional[int] = None,
+        backlog_warn: Optional[int] = None,
+    ) -> Tuple[int, str, List[Tuple[str, str]]]:
         """
         Return ``(level, message, key/values)`` of the last period and reset the window.
 
         Level: :data:`LEVEL_OK`; :data:`LEVEL_WARN` when a setpoint was refused or dropped during
-        the period. ``period_s`` [s] is the measured period; ``pending`` the partial setpoints
-        buffered.
+        the period, when the receive-to-publish latency passed ``latency_warn_ns`` [ns] or one
+        callback took more than ``backlog_warn`` messages (None: not checked). ``period_s`` [s]
+        is the measured period; ``pending`` the partial setpoints buffered.
         """
         w = self.window
         self.window = _Window()
         ms = 1e-6
+        base_angle, platform_angle = (
+            float(angle_from_cosine(c)) if c < math.inf else -math.inf
+            for c in (w.least_base_cosine, w.least_platform_cosine)
+        )
         n = w.published
+        stamp_na = 'n/a (stamps not on the node clock)' if w.foreign_stamps else 'n/a'
         values: List[Tuple[str, str]] = [
             ('setpoint rate [Hz]', f'{n / period_s:.1f}'),
             (KEY_PUBLISHED_TOTAL, str(self.published)),
@@ -172,19 +228,29 @@ class FeedforwardStatistics:
             ('compute time max [ms]', f'{w.compute_ns_max * ms:.4f}' if n else 'n/a'),
             (
                 'latency stamp to publish mean [ms]',
-                f'{w.latency_ns_sum / w.latency_count * ms:.3f}' if w.latency_count else 'n/a',
+                f'{w.latency_ns_sum / w.latency_count * ms:.3f}' if w.latency_count
+                else stamp_na,
             ),
             (
                 'latency stamp to publish max [ms]',
-                f'{w.latency_ns_max * ms:.3f}' if w.latency_ns_max is not None else 'n/a',
+                f'{w.latency_ns_max * ms:.3f}' if w.latency_ns_max is not None else stamp_na,
             ),
+            (
+                'latency receive to publish mean [ms]',
+                f'{w.receive_ns_sum / w.receive_count * ms:.3f}' if w.receive_count else 'n/a',
+            ),
+            (
+                'latency receive to publish max [ms]',
+                f'{w.receive_ns_max * ms:.3f}' if w.receive_ns_max is not None else 'n/a',
+            ),
+            ('backlog max [messages per callback]', str(w.backlog_max)),
             ('leg length min [m]', f'{w.leg_min:.6f}' if n else 'n/a'),
             ('leg length max [m]', f'{w.leg_max:.6f}' if n else 'n/a'),
             ('worst conditioning [-]', f'{w.worst_condition:.4g}' if n else 'n/a'),
-            ('worst base joint angle [rad]', _max_text(w.worst_base_angle, 1.0)),
-            ('worst base joint angle [deg]', _max_text(w.worst_base_angle, _DEG)),
-            ('worst platform joint angle [rad]', _max_text(w.worst_platform_angle, 1.0)),
-            ('worst platform joint angle [deg]', _max_text(w.worst_platform_angle, _DEG)),
+            ('worst base joint angle [rad]', _max_text(base_angle, 1.0)),
+            ('worst base joint angle [deg]', _max_text(base_angle, _DEG)),
+            ('worst platform joint angle [rad]', _max_text(platform_angle, 1.0)),
+            ('worst platform joint angle [deg]', _max_text(platform_angle, _DEG)),
             ('peak motor torque [N m]', _max_text(w.peak_motor_torque, 1.0)),
             ('peak motor speed [rad/s]', _max_text(w.peak_motor_speed, 1.0)),
             ('peak motor speed [rpm]', _max_text(w.peak_motor_speed, _RPM)),
@@ -199,17 +265,25 @@ class FeedforwardStatistics:
             ('parameter refusals', str(self.parameter_refusals)),
             ('last error', self.last_error),
         ]
+        slow = (latency_warn_ns is not None and w.receive_ns_max is not None
+                and w.receive_ns_max > latency_warn_ns)
+        backlog = backlog_warn is not None and w.backlog_max > backlog_warn
         if w.rejected or w.dropped:
             level = LEVEL_WARN
             message = f'{w.rejected} setpoint(s) rejected, {w.dropped} partial setpoint(s) dropped'
+        elif slow or backlog:
+            level = LEVEL_WARN
+            message = (f'behind: receive-to-publish latency max {w.receive_ns_max * ms:.1f} ms, '
+                       f'{w.backlog_max} messages in one callback')
         else:
             level = LEVEL_OK
             message = 'ok' if n else 'ok, no setpoints'
         return level, message, values
 
 
-#: Up to this many values, :func:`_largest` reduces in plain Python on ``tolist()`` (the node's
-#: one-setpoint batch: a fraction of the cost of a NumPy reduction); beyond it, NumPy.
+#: Up to this many values, :func:`_largest` and :func:`_smallest` reduce in plain Python on
+#: ``tolist()`` (the node's one-setpoint batch: a fraction of the cost of a NumPy reduction);
+#: beyond it, NumPy.
 _SMALL = 48
 
 
@@ -219,6 +293,13 @@ def _largest(values: np.ndarray, absolute: bool) -> float:
         flat = values.ravel().tolist()
         return float(max(map(abs, flat)) if absolute else max(flat))
     return float(np.abs(values).max() if absolute else values.max())
+
+
+def _smallest(values: np.ndarray) -> float:
+    """Return min(values) of an array (published: finite)."""
+    if values.size <= _SMALL:
+        return float(min(values.ravel().tolist()))
+    return float(values.min())
 
 
 _DEG = 180.0 / math.pi
@@ -284,3 +365,34 @@ def events_line(events: Dict[str, int]) -> Optional[str]:
     """Return ``'  stream events: late_points 3, ...'`` of the non-zero ``events``, or None."""
     nonzero = [f'{k} {n}' for k, n in events.items() if n]
     return f'  stream events: {", ".join(nonzero)}' if nonzero else None
+
+
+class ThrottledWarnings:
+    """
+    At most one warning per key per ``period_ns``; the next one says how many were suppressed.
+
+    ``warn``: the logging function (the node logger's ``warning``); ``clock``: monotonic [ns].
+    """
+
+    def __init__(
+        self,
+        warn: Callable[[str], Any],
+        period_ns: int,
+        clock: Callable[[], int] = time.monotonic_ns,
+    ):
+        self._warn = warn
+        self._period_ns = period_ns
+        self._clock = clock
+        self._last_ns: Dict[str, int] = {}
+        self._suppressed: Dict[str, int] = {}
+
+    def __call__(self, key: str, text: str) -> None:
+        """Log ``text`` unless ``key`` was logged less than the period ago (then count it)."""
+        now = self._clock()
+        last = self._last_ns.get(key)
+        if last is not None and now - last < self._period_ns:
+            self._suppressed[key] = self._suppressed.get(key, 0) + 1
+            return
+        self._last_ns[key] = now
+        more = self._suppressed.pop(key, 0)
+        self._warn(text + (f" [+{more} more '{key}' since the last warning]" if more else ''))

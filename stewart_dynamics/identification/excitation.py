@@ -34,9 +34,11 @@ import math
 import numpy as np
 
 from stewart_dynamics.identification import regressor_condition, StateArrays
-from stewart_dynamics.model.forward_kinematics import homogenised_condition, quaternion_multiply
+from stewart_dynamics.model.forward_kinematics import homogenised_condition
 from stewart_dynamics.model.kinematics import (
     base_joint_angles,
+    bryan_angular_motion,
+    bryan_quaternions,
     characteristic_length,
     inverse_jacobian,
     inverse_kinematics,
@@ -49,7 +51,6 @@ __all__ = [
     'home_pose',
     'DEFAULT_AMPLITUDES',
     'ExcitationTrajectory',
-    'bryan_quaternions',
     'multisine_excitation',
     'optimize_excitation',
     'OptimizedExcitation',
@@ -92,22 +93,6 @@ class ExcitationTrajectory(StateArrays):
     regressor_rank: int | None
 
 
-def _axis_quaternions(angle: np.ndarray, axis: int) -> np.ndarray:
-    q = np.zeros(angle.shape + (4,))
-    q[..., axis] = np.sin(0.5 * angle)
-    q[..., 3] = np.cos(0.5 * angle)
-    return q
-
-
-def bryan_quaternions(alpha, beta, gamma) -> np.ndarray:
-    """Return quaternions (N, 4) (x, y, z, w) of ``R = Rx(alpha) Ry(beta) Rz(gamma)`` (eq. 1)."""
-    alpha, beta, gamma = (np.asarray(x, dtype=float) for x in (alpha, beta, gamma))
-    return quaternion_multiply(
-        quaternion_multiply(_axis_quaternions(alpha, 0), _axis_quaternions(beta, 1)),
-        _axis_quaternions(gamma, 2),
-    )
-
-
 def _coordinates(t, period, harmonics, weights, phases):
     """Return X, dX/dt, d2X/dt2 (N, 6) of the multi-sine with unit scale."""
     w = 2.0 * math.pi * harmonics / period  # (6, K) rad/s
@@ -119,23 +104,11 @@ def _coordinates(t, period, harmonics, weights, phases):
 
 
 def _pose_and_derivatives(home, X, dX, ddX):
-    p = np.asarray(home, dtype=float) + X[:, :3]
-    al, be, ga = X[:, 3], X[:, 4], X[:, 5]
-    dal, dbe, dga = dX[:, 3], dX[:, 4], dX[:, 5]
-    q = bryan_quaternions(al, be, ga)
-    n = X.shape[0]
-    e_x = np.broadcast_to([1.0, 0.0, 0.0], (n, 3))
-    Rx = quaternion_to_rotation(_axis_quaternions(al, 0))
-    RxRy = quaternion_to_rotation(quaternion_multiply(_axis_quaternions(al, 0),
-                                                      _axis_quaternions(be, 1)))
-    u2 = Rx[:, :, 1]
-    u3 = RxRy[:, :, 2]
-    omega = e_x * dal[:, None] + u2 * dbe[:, None] + u3 * dga[:, None]
-    omega_12 = e_x * dal[:, None] + u2 * dbe[:, None]
-    alpha = (
-        e_x * ddX[:, 3:4] + u2 * ddX[:, 4:5] + u3 * ddX[:, 5:6]
-        + (dal * dbe)[:, None] * np.cross(e_x, u2) + dga[:, None] * np.cross(omega_12, u3)
-    )
+    home = np.asarray(home, dtype=float)
+    angles = X[:, 3:] + (home[3:6] if home.size == 6 else 0.0)  # about the home Bryan angles
+    p = home[:3] + X[:, :3]
+    q = bryan_quaternions(angles[:, 0], angles[:, 1], angles[:, 2])
+    omega, alpha = bryan_angular_motion(angles, dX[:, 3:], ddX[:, 3:])
     return p, q, dX[:, :3].copy(), omega, ddX[:, :3].copy(), alpha
 
 
@@ -149,20 +122,22 @@ def _reach(params, p, q, L_char):
     return lengths.min(), lengths.max(), phi_b.max(), phi_p.max(), cond.max()
 
 
-def home_pose(params: PlatformParameters, leg_limits=DEFAULT_LEG_LIMITS) -> np.ndarray:
+def home_pose(params, leg_limits=DEFAULT_LEG_LIMITS) -> np.ndarray:
     """
-    Return the machine's home position of C in R_b (3,) [m], at zero orientation (R = U).
+    Return the machine's home pose (6,): C in R_b [m] and the Bryan angles [rad] of R_p.
 
-    The parameter set's own home pose if its table has one (``params.home_position``);
-    otherwise the position above the centroid of the base anchors, offset by that of the
-    platform anchors, at which the mean leg length is the middle of ``leg_limits`` (min, max) [m]
-    (bisection on the height; the mean leg length grows with it above the base). Never the
-    paper's 0.78 m: a machine with other legs has another home. The one place the excitation
-    and the identification's advice take the home from.
+    The parameter set's own home pose (``home_position``, ``home_orientation``: the file's
+    ``home.position`` and ``home.orientation``). A set without one (an object with anchors only)
+    gets the pose at zero orientation above the centroid of the base anchors, offset by that of
+    the platform anchors, at which the mean leg length is the middle of ``leg_limits`` (min,
+    max) [m] (bisection on the height). The one place the excitation and the identification's
+    advice take the home from.
     """
     own = getattr(params, 'home_position', None)
     if own is not None:
-        return np.asarray(own, dtype=float).copy()
+        angles = getattr(params, 'home_orientation', None)
+        angles = np.zeros(3) if angles is None else np.asarray(angles, dtype=float)
+        return np.concatenate([np.asarray(own, dtype=float), angles])
     A, b = params.base_anchors, params.platform_anchors
     xy = A.mean(axis=0)[:2] - b.mean(axis=0)[:2]
     xy[np.abs(xy) < 1e-12 * characteristic_length(b)] = 0.0  # round-off of symmetric anchors
@@ -181,7 +156,7 @@ def home_pose(params: PlatformParameters, leg_limits=DEFAULT_LEG_LIMITS) -> np.n
     for _ in range(100):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if mean_length(mid) < target else (lo, mid)
-    return np.array([xy[0], xy[1], 0.5 * (lo + hi)])
+    return np.array([xy[0], xy[1], 0.5 * (lo + hi), 0.0, 0.0, 0.0])
 
 
 def _envelope(t, duration, ramp):
@@ -222,14 +197,15 @@ def multisine_excitation(
     Build the multi-sine of the module docstring for ``duration`` [s] at ``rate`` [Hz].
 
     ``params`` gives the geometry and the joint axes. ``amplitudes`` (6,) bound x, y, z [m] and
-    alpha, beta, gamma [rad]; ``home`` (3,) [m] is the mean position in R_b (None:
-    :func:`home_pose` of ``params`` and ``leg_limits``, the machine's own); ``leg_limits``
-    (min, max) [m] with ``margin`` [m] inside them; ``joint_limits`` (max base, max platform
-    joint angle) [rad] or None; ``max_condition`` bounds the conditioning of the inverse
-    Jacobian; ``max_leg_speed`` [m/s] and ``max_motor_torque`` [N m] (None: unbounded) bound
-    ``|dl/dt|`` and ``|tau_m|`` of the model ``params`` along the motion. ``dofs`` selects the
-    moving DOF (the others stay at home; a poor excitation for tests). ``seed`` draws the phases,
-    ``phases`` (6, harmonics) [rad] gives them instead. ``ramp`` [s] > 0 multiplies the
+    alpha, beta, gamma [rad]; ``home`` (3,) [m] is the mean position in R_b, or (6,) the
+    position and the Bryan angles [rad] the angles oscillate about (None: :func:`home_pose` of
+    ``params``, the machine's own: its file's ``home.position`` and ``home.orientation``);
+    ``leg_limits`` (min, max) [m] with ``margin`` [m] inside them; ``joint_limits`` (max base,
+    max platform joint angle) [rad] or None; ``max_condition`` bounds the conditioning of the
+    inverse Jacobian; ``max_leg_speed`` [m/s] and ``max_motor_torque`` [N m] (None: unbounded)
+    bound ``|dl/dt|`` and ``|tau_m|`` of the model ``params`` along the motion. ``dofs`` selects
+    the moving DOF (the others stay at home; a poor excitation for tests). ``seed`` draws the
+    phases, ``phases`` (6, harmonics) [rad] gives them instead. ``ramp`` [s] > 0 multiplies the
     coordinates by a quintic envelope from 0 to 1 over the first ``ramp`` seconds and back over
     the last, so the log starts and ends at rest at home (the motion is then not periodic).
     ``report_condition`` computes the regressor's condition number (every fifth sample, the

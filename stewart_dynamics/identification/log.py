@@ -33,7 +33,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import datetime
-import os
 from pathlib import Path
 from typing import Optional
 
@@ -210,7 +209,8 @@ def predict_log(params: PlatformParameters, log: JointLog, start: PlatformParame
     """
     Predict the efforts of ``log`` with ``params``; states from START's drive kinematics.
 
-    The legs come from the log (``zero_length + r theta_m`` with START's drive for motor logs),
+    The legs come from the log (``zero_length + r s_m (theta_m - theta_0)`` with START's drive
+    for motor logs),
     the states by the same forward kinematics and Savitzky-Golay derivatives as the fit
     (:func:`~stewart_dynamics.identification.states_from_lengths`); the model's
     ``motor_torques`` [N m] (or ``forces`` Gamma [N]) are compared with the log's efforts on the
@@ -219,8 +219,7 @@ def predict_log(params: PlatformParameters, log: JointLog, start: PlatformParame
     if log.kind == 'motor_torques':
         from stewart_dynamics.model import drive
 
-        r = drive.transmission_ratio(start.actuator_screw_lead, start.actuator_gear_ratio)
-        lengths = start.actuator_zero_length + r * log.positions
+        lengths = drive.leg_lengths(start, log.positions)
     else:
         lengths = log.positions
     states = identification.states_from_lengths(start, lengths, log.rate, window_seconds,
@@ -363,7 +362,7 @@ def write_parameters(path, template_path, params: PlatformParameters, header=())
     """
     import yaml
 
-    from stewart_dynamics.paths import check_output_path
+    from stewart_dynamics.paths import atomic_path, check_output_path
 
     path = Path(path)
     check_output_path(path, [], file_output=True)
@@ -376,13 +375,8 @@ def write_parameters(path, template_path, params: PlatformParameters, header=())
     body = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
     text = ''.join(f'# {h}\n' for h in header) + body
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f'.{path.name}.tmp{os.getpid()}')
-    try:
+    with atomic_path(path) as tmp:
         tmp.write_text(text)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return path
 
 

@@ -19,7 +19,7 @@ from typing import Dict, Iterator, List, Sequence, Tuple
 import numpy as np
 
 from stewart_dynamics import bags
-from stewart_dynamics.bags.container import PathLike
+from stewart_dynamics.bags.base import PathLike
 from stewart_dynamics.feedforward import topics
 
 __all__ = ['PlayChunk', 'PlayInput', 'PlayTally']
@@ -67,6 +67,10 @@ class PlayInput:
             self.source.wanted = set(self.wanted)
             counts = self.source.message_counts or {}
             self.total = sum(counts.get(n, 0) for n in self.wanted)
+            #: Trajectory messages of the bag (each may answer as many setpoints as it has points).
+            self.trajectories = sum(
+                counts.get(n, 0) for n, t in self.wanted.items() if t is topics.TRAJECTORY
+            )
         except BaseException:
             self.source.close()
             raise

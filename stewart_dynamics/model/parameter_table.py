@@ -38,6 +38,13 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         'must be expressed in it (an empty frame_id counts as this frame).',
     ),
     ParameterSpec(
+        'platform_frame',
+        'string',
+        'stewart_platform',
+        'ROS frame id of the platform frame R_p (origin C): the platform link of the URDF '
+        '(stewart-dynamics urdf) and the child frame of the platform pose in TF.',
+    ),
+    ParameterSpec(
         'joint_names',
         'string_array',
         [f'leg_{i}' for i in range(1, 7)],
@@ -50,6 +57,23 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         [0.0, 0.0, -9.81],
         'Gravity acceleration vector g in R_b [m/s^2]. Enters the model as a base acceleration '
         '-g.',
+        length=3,
+    ),
+    ParameterSpec(
+        'home.position',
+        'double_array',
+        [0.0, 0.0, 0.78],
+        'Home position of the platform origin C in R_b [m] (default: the paper section 8 home '
+        'p_C = [0, 0, 0.78] m): the centre of the generated trajectories and of the '
+        'identification excitation, the pose of stewart-dynamics show and check.',
+        length=3,
+    ),
+    ParameterSpec(
+        'home.orientation',
+        'double_array',
+        [0.0, 0.0, 0.0],
+        'Home orientation of R_p in R_b as the Bryan angles [alpha, beta, gamma] of the paper '
+        '(eq. 1), R = Rx(alpha) Ry(beta) Rz(gamma) [rad]; default level (no rotation).',
         length=3,
     ),
     ParameterSpec(
@@ -261,6 +285,25 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         'Leg length at motor angle 0 [m]; the default is the home-pose leg length of the default '
         'geometry (0.82981467 m at p_C = [0, 0, 0.78] m) rounded to 1 um. Example value.',
         min_value=0.0,
+    ),
+    ParameterSpec(
+        'actuator.motor_signs',
+        'double_array',
+        [1.0] * 6,
+        'Mounting sign of each motor, legs 1..6 [-], +1 or -1: with +1 a positive motor angle, '
+        'speed, torque and current extend the leg, with -1 (a mirrored mounting, the other screw '
+        'hand) they retract it. Applies to every motor output and the motor trajectory.',
+        length=6,
+        min_value=-1.0,
+        max_value=1.0,
+    ),
+    ParameterSpec(
+        'actuator.zero_offsets',
+        'double_array',
+        [0.0] * 6,
+        'Motor angle of each motor at l_i = zero_length, legs 1..6 [rad at the motor] (an encoder '
+        'offset): theta_m = motor_sign (l_i - zero_length) / r + zero_offset.',
+        length=6,
     ),
     ParameterSpec(
         'actuator.joint_names',

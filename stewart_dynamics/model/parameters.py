@@ -74,6 +74,13 @@ AXIS_UNIT_TOL = 4.0 * np.finfo(float).eps
 
 
 _SPECS_BY_NAME = {s.name: s for s in PARAMETER_SPECS}
+# The actuator parameters that are not scalars of PlatformParameters.
+_ACTUATOR_ARRAYS = ('actuator.joint_names', 'actuator.motor_signs', 'actuator.zero_offsets')
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
 
 
 def default_parameter_values() -> dict[str, Any]:
@@ -93,9 +100,10 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
     ``(canonical, warnings)``: the canonical dict (floats, lists) and human-readable warnings.
     Raises :class:`ParameterError` naming the first parameter that breaks a rule. Rules: array
     lengths, finite numbers, masses > 0, principal moments > 0, CoM distances >= 0, distinct
-    anchors, non-zero joint axes (returned normalised), the drive ranges of the table, a
-    non-degenerate geometry (the inverse Jacobian at the nominal pose has full rank), a
-    ``base_frame`` that is a tf2 frame id (non-empty, no blanks around it, no leading ``/``).
+    anchors, non-zero joint axes (returned normalised), the drive ranges of the table, motor signs
+    of exactly +1 or -1, a non-degenerate geometry (the inverse Jacobian at the nominal pose has
+    full rank), a ``base_frame`` that is a tf2 frame id (non-empty, no blanks around it, no
+    leading ``/``).
     The triangle inequality of principal moments is only a warning: the paper's Table 1 piston
     breaks it (13 > 6.25 + 6.25, times 1e-4) and the paper's parameters must load.
     """
@@ -105,13 +113,16 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
     merged = default_parameter_values()
     merged.update(values)
     canonical = {s.name: coerce_value(s, merged[s.name]) for s in PARAMETER_SPECS}
-    frame = canonical['base_frame']
-    if not frame.strip() or frame.startswith('/') or frame != frame.strip():
-        raise ParameterError(
-            'base_frame',
-            f'must be a frame id: non-empty, no leading or trailing blanks, no leading /, got '
-            f'{frame!r}',
-        )
+    for name in ('base_frame', 'platform_frame'):
+        frame = canonical[name]
+        if not frame.strip() or frame.startswith('/') or frame != frame.strip():
+            raise ParameterError(
+                name,
+                f'must be a frame id: non-empty, no leading or trailing blanks, no leading /, '
+                f'got {frame!r}',
+            )
+    if canonical['platform_frame'] == canonical['base_frame']:
+        raise ParameterError('platform_frame', 'must differ from base_frame')
 
     warnings: list[str] = []
     for name in ('cylinder.inertia', 'piston.inertia', 'platform.inertia'):
@@ -137,6 +148,12 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
 
     for name in ('geometry.base_joint_axes', 'geometry.platform_joint_axes'):
         canonical[name] = _unit_axes(name, canonical[name])
+
+    signs = canonical['actuator.motor_signs']
+    if any(x not in (-1.0, 1.0) for x in signs):
+        raise ParameterError(
+            'actuator.motor_signs', f'every element must be +1 or -1, got {signs}'
+        )
 
     _check_geometry(canonical)
     return canonical, warnings
@@ -260,8 +277,11 @@ class PlatformParameters:
     ``cylinder_inertia``, ``piston_inertia`` (3,) principal moments in leg axes [kg m^2];
     ``platform_com`` (3,) g_p in R_p [m]; ``platform_inertia`` (3,) principal moments about G in
     R_p axes [kg m^2]; ``base_joint_axes`` (6, 3) unit a_i in R_b, ``platform_joint_axes`` (6, 3)
-    unit c_i in R_p; ``actuator_*`` the drive parameters (``actuator.*`` of the table, same units).
-    ``warnings`` lists the validator's warnings.
+    unit c_i in R_p; ``actuator_*`` the drive parameters (``actuator.*`` of the table, same units;
+    ``actuator_motor_signs`` and ``actuator_zero_offsets`` are (6,), legs 1..6);
+    ``home_position`` (3,) C in R_b [m] and ``home_orientation`` (3,) Bryan angles
+    [alpha, beta, gamma] of R = Rx Ry Rz [rad] (the home pose); ``platform_frame`` the frame id
+    of R_p. ``warnings`` lists the validator's warnings.
     """
 
     base_anchors: np.ndarray
@@ -290,7 +310,15 @@ class PlatformParameters:
     actuator_coulomb_velocity: float
     actuator_torque_constant: float
     actuator_zero_length: float
+    actuator_motor_signs: np.ndarray = dataclasses.field(
+        default_factory=lambda: _frozen(np.ones(6)))
+    actuator_zero_offsets: np.ndarray = dataclasses.field(
+        default_factory=lambda: _frozen(np.zeros(6)))
+    home_position: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.array([0.0, 0.0, 0.78]))
+    home_orientation: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
     base_frame: str = 'stewart_base'
+    platform_frame: str = 'stewart_platform'
     joint_names: tuple[str, ...] = tuple(f'leg_{i}' for i in range(1, 7))
     actuator_joint_names: tuple[str, ...] = tuple(f'motor_{i}' for i in range(1, 7))
     warnings: tuple[str, ...] = ()
@@ -298,6 +326,9 @@ class PlatformParameters:
     # attribute name <-> ROS parameter name
     _FIELD_TO_PARAM = {
         'base_frame': 'base_frame',
+        'platform_frame': 'platform_frame',
+        'home_position': 'home.position',
+        'home_orientation': 'home.orientation',
         'joint_names': 'joint_names',
         'gravity': 'gravity',
         'base_anchors': 'geometry.base_anchors',
@@ -325,6 +356,8 @@ class PlatformParameters:
         'actuator_coulomb_velocity': 'actuator.coulomb_velocity',
         'actuator_torque_constant': 'actuator.torque_constant',
         'actuator_zero_length': 'actuator.zero_length',
+        'actuator_motor_signs': 'actuator.motor_signs',
+        'actuator_zero_offsets': 'actuator.zero_offsets',
         'actuator_joint_names': 'actuator.joint_names',
     }
 
@@ -355,12 +388,17 @@ class PlatformParameters:
             platform_mass=canonical['platform.mass'],
             platform_com=arr('platform.com', (3,)),
             platform_inertia=arr('platform.inertia', (3,)),
+            home_position=arr('home.position', (3,)),
+            home_orientation=arr('home.orientation', (3,)),
             **{
                 field: canonical[name]
                 for field, name in cls._FIELD_TO_PARAM.items()
-                if name.startswith('actuator.') and name != 'actuator.joint_names'
+                if name.startswith('actuator.') and name not in _ACTUATOR_ARRAYS
             },
+            actuator_motor_signs=arr('actuator.motor_signs', (6,)),
+            actuator_zero_offsets=arr('actuator.zero_offsets', (6,)),
             base_frame=canonical['base_frame'],
+            platform_frame=canonical['platform_frame'],
             joint_names=tuple(canonical['joint_names']),
             actuator_joint_names=tuple(canonical['actuator.joint_names']),
             warnings=tuple(warnings),

@@ -9,9 +9,9 @@ The actuator forces of eq. (97) and the motor torques of the drive model (``docs
 
 built from the model's own kinematics
 (:func:`stewart_dynamics.model.kinematics.segment_kinematics`) and checked against
-:meth:`stewart_dynamics.model.model.PlatformModel.inverse_dynamics` by ``test/test_regressor.py``.
-Batch first, legs next: ``Y[n, i, k]`` is the contribution of parameter k to leg (or motor) i at
-sample n.
+:meth:`stewart_dynamics.model.model.PlatformModel.inverse_dynamics` by
+``test/model/test_regressor.py``. Batch first, legs next: ``Y[n, i, k]`` is the contribution of
+parameter k to leg (or motor) i at sample n.
 
 The parameter vector (:data:`FORCE_PARAMETERS`, :data:`TORQUE_PARAMETERS`), all SI:
 
@@ -364,7 +364,9 @@ def motor_torque_regressor(
     """
     Return ``Y_tau`` (N, 6, 23), ``tau_m = Y_tau @ phi_tau``, columns :data:`TORQUE_PARAMETERS`.
 
-    ``tau_m = J_m (d2l/dt2) / r + r e (Gamma + b dl/dt + F_c tanh(dl/dt / v_c))`` with
+    ``tau_m = J_m (d2l/dt2) / r + r e (Gamma + b dl/dt + F_c tanh(dl/dt / v_c))`` (the torque
+    of a motor with mounting sign +1; a motor with ``actuator.motor_signs`` -1 applies minus it)
+    with
     ``r = screw_lead / (2 pi gear_ratio)`` and ``e = 1 / eta`` where ``drives`` else ``eta``
     (``docs/drive.md``). ``drives`` (N, 6) bool is the efficiency branch; None takes the one the
     model has with ``params`` (:func:`drive_branch`, using the inertial and friction values of

@@ -9,7 +9,9 @@ rclpy and decoded-bag messages alike by attribute access. This module builds ROS
   (:mod:`stewart_dynamics.feedforward.stamps`, which also reads them back: ``stamps.to_ns``);
 * outputs: :class:`OutputMessages` (legs/feedforward, legs/effort_command, motors/feedforward,
   motors/effort_command, motors/current_command for a batch of model results, one conversion per
-  array) and :func:`diagnostic_array` (/diagnostics);
+  array), :func:`joint_trajectory` (legs/joint_trajectory, motors/joint_trajectory for one
+  :class:`~stewart_dynamics.feedforward.pipeline.TrajectoryAnswer`) and :func:`diagnostic_array`
+  (/diagnostics);
 * inputs for tests and tools: :func:`setpoint_messages` (the three messages of a
   :class:`~stewart_dynamics.feedforward.setpoints.Setpoint`) and :func:`trajectory_message`.
 
@@ -19,8 +21,9 @@ Frames and units: every setpoint is in the base frame R_b, SI units, quaternions
 from __future__ import annotations
 
 import array
+import importlib
 from types import SimpleNamespace
-from typing import Iterable, Iterator, Sequence, Tuple, Union
+from typing import Any, Iterable, Iterator, Sequence, Tuple, Union
 
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -37,14 +40,24 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from stewart_dynamics.feedforward import stamps
+from stewart_dynamics.feedforward.markers import fill_marker_array, LegMarkerBuilder
+from stewart_dynamics.feedforward.pipeline import TrajectoryAnswer
 from stewart_dynamics.feedforward.setpoints import Setpoint
 from stewart_dynamics.model.model import InverseDynamicsResult
-from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+from stewart_dynamics.model.urdf import robot_joint_names, robot_joint_positions
+from trajectory_msgs.msg import (
+    JointTrajectory,
+    JointTrajectoryPoint,
+    MultiDOFJointTrajectory,
+    MultiDOFJointTrajectoryPoint,
+)
 
 __all__ = [
     'ns_to_stamp',
     'ns_to_duration',
     'OutputMessages',
+    'ros_message',
+    'joint_trajectory',
     'joint_state',
     'effort_command',
     'diagnostic_array',
@@ -95,6 +108,18 @@ def _fill_joint_states(
         yield msg
 
 
+_CLASSES: dict = {}
+
+
+def ros_message(typename: str) -> Any:
+    """Return a new default rclpy message of ``typename`` (``'visualization_msgs/msg/Marker'``)."""
+    cls = _CLASSES.get(typename)
+    if cls is None:
+        package, _, name = typename.split('/')
+        cls = _CLASSES[typename] = getattr(importlib.import_module(f'{package}.msg'), name)
+    return cls()
+
+
 class OutputMessages:
     """
     The output messages of the node, filled for each row of a batch of model results.
@@ -104,7 +129,8 @@ class OutputMessages:
     motors 1..6). Each method yields one message per row: the SAME message object each time,
     refilled (publish it before taking the next one; rclpy serialises it in ``publish``). Only the
     stamp and the values change per row; each array is an ``array.array('d')``, one conversion
-    per result array.
+    per result array. ``config`` (a FeedforwardConfig) is needed by the robot-state outputs only
+    (:meth:`robot_joint_states`, :meth:`leg_markers`).
     """
 
     def __init__(
@@ -112,8 +138,17 @@ class OutputMessages:
         frame_id: str,
         names: Sequence[str],
         motor_names: Sequence[str] = tuple(f'motor_{i}' for i in range(1, 7)),
+        config: Any = None,
     ):
         self.frame_id = frame_id
+        self._config = config
+        if config is not None:
+            self._markers = LegMarkerBuilder(
+                config.params, config.limits, config.marker_force_scale, config.marker_rate
+            )
+            self._robot_state = JointState()
+            self._robot_state.header.frame_id = frame_id
+            self._robot_state.name = robot_joint_names(config.params)
         self.names = list(names)
         self.motor_names = list(motor_names)
         self._joint_state = JointState()
@@ -142,6 +177,24 @@ class OutputMessages:
         return _fill_joint_states(
             self._joint_state, stamps_ns, result.lengths, result.rates, result.forces
         )
+
+    def robot_joint_states(self, outputs: Any) -> Iterator[JointState]:
+        """
+        Yield setpoint/joint_states for each answered setpoint of ``outputs`` (its stamp).
+
+        ``name`` every movable URDF joint (:func:`~stewart_dynamics.model.urdf.robot_joint_names`),
+        ``position`` their values at the setpoint pose (m and rad), no velocity or effort.
+        """
+        values = outputs.values
+        positions = robot_joint_positions(self._config.params, values[:, 0:3], values[:, 3:7])
+        empty = np.zeros((len(outputs), 0))
+        return _fill_joint_states(self._robot_state, outputs.stamps, positions, empty, empty)
+
+    def leg_markers(self, outputs: Any) -> Iterator[Any]:
+        """Yield legs/markers (MarkerArray) of the setpoints of ``outputs`` due at markers.rate."""
+        for drawing in self._markers.build(outputs):
+            yield fill_marker_array(ros_message, self.frame_id, drawing,
+                                    ns_to_stamp(drawing.stamp_ns))
 
     def effort_commands(self, result: InverseDynamicsResult) -> Iterator[Float64MultiArray]:
         """
@@ -184,6 +237,38 @@ class OutputMessages:
         for current in _rows(result.motor_currents):
             msg.data = current
             yield msg
+
+
+def joint_trajectory(
+    answer: TrajectoryAnswer, names: Sequence[str], space: str
+) -> JointTrajectory:
+    """
+    Return the JointTrajectory of one answered MultiDOFJointTrajectory, for the given ``space``.
+
+    ``header.stamp`` = the input's header stamp (zero stays zero: joint_trajectory_controller's
+    "start now"), ``joint_names`` = ``names``, one point per input point with its
+    ``time_from_start``. ``space='legs'``: positions = l_i [m], velocities = dl_i/dt [m/s],
+    accelerations = d2l_i/dt2 [m/s^2], effort = Gamma_i [N]; ``space='motors'``: theta_m [rad],
+    omega_m [rad/s], alpha_m [rad/s^2], tau_m [N m] (with the mounting signs and zero offsets).
+    """
+    r = answer.result
+    if space == 'legs':
+        columns = (r.lengths, r.rates, r.accelerations, r.forces)
+    elif space == 'motors':
+        columns = (r.motor_positions, r.motor_velocities, answer.motor_accelerations,
+                   r.motor_torques)
+    else:
+        raise ValueError(f"space must be 'legs' or 'motors', got {space!r}")
+    msg = JointTrajectory()
+    msg.header.stamp = ns_to_stamp(answer.header_stamp_ns)
+    msg.joint_names = list(names)
+    rows = zip(answer.times_from_start_ns.tolist(), *(_rows(c) for c in columns))
+    for tfs_ns, p, v, a, e in rows:
+        msg.points.append(JointTrajectoryPoint(
+            positions=p, velocities=v, accelerations=a, effort=e,
+            time_from_start=ns_to_duration(tfs_ns),
+        ))
+    return msg
 
 
 def joint_state(

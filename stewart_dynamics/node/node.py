@@ -10,6 +10,17 @@ refusals (throttled) and publishes /diagnostics once a second (steady clock: als
 before any /clock). :mod:`stewart_dynamics.node.lifecycle_node` is the managed variant of this
 class. Topics, parameters, QoS and the bad-input policy: docs/node.md.
 
+Timed playout: the pipeline holds the points of the current trajectory plan
+(:mod:`stewart_dynamics.feedforward.playout`); a one-shot timer on the node's clock (ROS time: it
+follows /clock under use_sim_time) is armed for the earliest held point and publishes the points
+due when it fires, never before their time. A backward jump of the ROS clock starts a new stream
+(docs/node.md, "Trajectories" and "Streams and restarts").
+
+Diagnostics: once a second, on a steady clock, the node polls the middleware's events (messages
+lost, QoS and type incompatibilities), expires partial setpoints and publishes one
+DiagnosticStatus: the statistics of the period (feedforward/statistics.py) and the limits in force
+(docs/node.md, "Diagnostics").
+
 Run::
 
     feedforward_node --ros-args --params-file config/stewart_platform.yaml
@@ -23,14 +34,18 @@ between two setpoints.
 from __future__ import annotations
 
 import functools
+import math
 import sys
 import time
+from types import SimpleNamespace
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -38,22 +53,22 @@ from std_msgs.msg import Float64MultiArray
 from stewart_dynamics.feedforward import stamps, topics
 from stewart_dynamics.feedforward.config import FeedforwardConfig
 from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs
-from stewart_dynamics.feedforward.reasons import Refusal
+from stewart_dynamics.feedforward.reasons import DROP_MIDDLEWARE_LOST, Refusal
 from stewart_dynamics.feedforward.setpoints import part_values
+from stewart_dynamics.feedforward.stale import StaleCommands
+from stewart_dynamics.feedforward.statistics import ThrottledWarnings
 from stewart_dynamics.model.parameters import NODE_NAME
 from stewart_dynamics.node import events, messages
-from stewart_dynamics.node.diagnostics import DiagnosticsReport, ThrottledWarnings
 from stewart_dynamics.node.parameters import (
     declare_parameters,
-    LoggedRefusals,
     proposed_values,
     startup_warnings,
 )
-from stewart_dynamics.node.playout import TimedPlayout
 from stewart_dynamics.node.runner import run_node
-from trajectory_msgs.msg import MultiDOFJointTrajectory
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
+from visualization_msgs.msg import MarkerArray
 
-__all__ = ['FeedforwardNode', 'StartupError', 'ThrottledWarnings', 'main', 'run_feedforward_node']
+__all__ = ['FeedforwardNode', 'StartupError', 'main', 'run_feedforward_node']
 
 #: Period of the /diagnostics message [s] (diagnostic_updater's default).
 DIAGNOSTICS_PERIOD_S = 1.0
@@ -68,6 +83,13 @@ BACKLOG_NS = int(BACKLOG_S * 1e9)
 WARN_THROTTLE_S = 1.0
 #: Depth of the /diagnostics publisher (KEEP_LAST).
 DIAGNOSTICS_QOS_DEPTH = 10
+#: A backward jump of the ROS clock by more than this starts a new stream [ns]: any jump back.
+CLOCK_JUMP_BACK_NS = 1
+#: Shortest wait the playout timer is armed for [ns] (rcl refuses a zero period).
+MIN_PLAYOUT_WAIT_NS = 1000
+
+#: The unstamped command outputs the stale-command policy zeroes (``outputs.NAME``).
+_COMMAND_OUTPUTS = ('effort_command', 'motor_effort_command', 'motor_current_command')
 
 _MESSAGE_TYPES = {
     topics.POSE: PoseStamped,
@@ -81,7 +103,7 @@ class StartupError(RuntimeError):
     """Invalid start-up configuration: the node logs it and exits non-zero."""
 
 
-class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
+class FeedforwardNode(Node):
     """The ``stewart_feedforward`` node (see the module docstring and docs/node.md)."""
 
     def __init__(self, argv: Optional[Sequence[str]] = None, **kwargs: Any):
@@ -126,6 +148,7 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
             config.params.base_frame,
             config.params.joint_names,
             config.params.actuator_joint_names,
+            config=config,
         )
         self._staged: Optional[FeedforwardConfig] = None
         self._warn = ThrottledWarnings(self._log.warning, int(WARN_THROTTLE_S * stamps.NS_PER_S))
@@ -177,6 +200,16 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
                 qos,
                 event_callbacks=pub_events,
             ),
+            # the robot state (docs/visualization.md), published only while switched on
+            self.create_publisher(
+                JointState, topics.SETPOINT_JOINT_STATES.name, qos, event_callbacks=pub_events
+            ),
+            self.create_publisher(
+                MarkerArray, topics.MARKERS.name, qos, event_callbacks=pub_events
+            ),
+        ] + [  # the joint_trajectory_controller inputs, one per answered trajectory
+            self.create_publisher(JointTrajectory, t.name, qos, event_callbacks=pub_events)
+            for t in topics.TRAJECTORY_OUTPUTS
         ]
         (
             self._joint_state_pub,
@@ -185,6 +218,10 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
             self._motor_state_pub,
             self._motor_effort_pub,
             self._motor_current_pub,
+            self._robot_state_pub,
+            self._markers_pub,
+            self._leg_trajectory_pub,
+            self._motor_trajectory_pub,
         ) = publishers
         #: The switched outputs: (publisher attribute, its ``outputs.NAME`` switch, its messages).
         self._switched = (
@@ -198,6 +235,14 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
              lambda o: self._outputs.motor_effort_commands(o.result)),
             ('_motor_current_pub', 'motor_current_command',
              lambda o: self._outputs.motor_current_commands(o.result)),
+            ('_robot_state_pub', 'setpoint_joint_states',
+             lambda o: self._outputs.robot_joint_states(o)),
+            ('_markers_pub', 'markers', lambda o: self._outputs.leg_markers(o)),
+        )
+        #: The switched trajectory outputs: (publisher, switch, joint names of the config, space).
+        self._switched_trajectories = (
+            ('_leg_trajectory_pub', 'leg_trajectory', 'joint_names', 'legs'),
+            ('_motor_trajectory_pub', 'motor_trajectory', 'actuator_joint_names', 'motors'),
         )
         subscriptions = [
             self.create_subscription(
@@ -230,6 +275,12 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
             clock=Clock(clock_type=ClockType.STEADY_TIME),
         )
         self._last_report_ns = time.monotonic_ns()
+        # The stale-command policy (commands.timeout, read-only): hold, or hold then zero.
+        self._stale = StaleCommands(config.command_timeout_ns)
+        period = self._stale.check_period_s()
+        self._stale_timer = None if period is None else self.create_timer(
+            period, self._on_stale_timer, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
         self._start_playout()
         self._own_subscriptions = subscriptions + [self._trajectory_sub]
         self._own_publishers = publishers
@@ -247,6 +298,8 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
         self._jump_handle.unregister()
         self.destroy_timer(self._diag_timer)
         self.destroy_timer(self._playout_timer)
+        if self._stale_timer is not None:
+            self.destroy_timer(self._stale_timer)
         for sub in self._own_subscriptions:
             self.destroy_subscription(sub)
         for pub in self._own_publishers:
@@ -263,7 +316,7 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
         subs = ', '.join(s.topic_name for s in list(subscriptions) + [self._trajectory_sub])
         off = {
             id(getattr(self, attr)): name
-            for attr, name, _ in self._switched
+            for attr, name, *_ in self._switched + self._switched_trajectories
             if not getattr(cfg, f'publish_{name}')
         }
         pubs = ', '.join(
@@ -291,6 +344,30 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
 
     # parameters
     # ------------------------------------------------------------------------------------
+    # rclpy's own checks (the descriptor's range, type, read-only; an undeclared name) refuse a
+    # request without calling the on-set-parameters callback, so the node hooks the two public
+    # setters where every request, the parameter services' included, ends.
+    def set_parameters(self, parameter_list: List[Any]) -> List[SetParametersResult]:
+        """Set parameters one by one (rclpy); report each refusal, rclpy's own included."""
+        results = self._reported_set(parameter_list, super().set_parameters)
+        for p, r in zip(parameter_list, results):
+            self._log_refusal([p], r)
+        return results
+
+    def set_parameters_atomically(self, parameter_list: List[Any]) -> SetParametersResult:
+        """Set parameters as one batch (rclpy, the parameter services); report a refusal."""
+        result = self._reported_set(parameter_list, super().set_parameters_atomically)
+        self._log_refusal(parameter_list, result)
+        return result
+
+    def _reported_set(self, parameter_list: List[Any], setter: Any) -> Any:
+        try:
+            return setter(parameter_list)
+        except Exception as exc:  # e.g. ParameterNotDeclaredException: reported, then raised
+            refused = SetParametersResult(successful=False, reason=str(exc))
+            self._log_refusal(parameter_list, refused)
+            raise
+
     def _log_refusal(self, parameters: List[Any], result: SetParametersResult) -> None:
         """
         Count and log a refused change, whoever refused it.
@@ -336,6 +413,7 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
             staged.params.base_frame,
             staged.params.joint_names,
             staged.params.actuator_joint_names,
+            config=staged,
         )
         self._statistics.parameter_updates += 1
         self._warn_once(staged.params.warnings)
@@ -347,7 +425,7 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
 
     # inputs: executor callbacks
     # ------------------------------------------------------------------------------------
-    def _on_part(self, part: str, msg: Any) -> None:
+    def _on_part(self, part: str, msg: Any, info: Dict[str, Any]) -> None:
         """
         Add the part, take the parts its setpoint still lacks, publish; catch up if behind.
 
@@ -357,6 +435,7 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
         :data:`MAX_TAKES_PER_CALLBACK` messages, and one ``compute()`` answers all of it.
         """
         budget = [MAX_TAKES_PER_CALLBACK]
+        self._oldest_rx_ns = info['received_timestamp']
         stamp_ns = self._add_part(part, msg)
         while self._drain_parts(stamp_ns, budget) > BACKLOG_NS and budget[0] > 0:
             taken = self._take(part, budget)
@@ -364,6 +443,10 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
                 break
             stamp_ns = self._add_part(part, taken[0])
         self._publish(self._pipeline.compute())
+        # receive (middleware, system clock) to publish, of the oldest message of the callback
+        self._statistics.record_receive(
+            time.time_ns() - self._oldest_rx_ns, MAX_TAKES_PER_CALLBACK - budget[0] + 1
+        )
 
     def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
         """Add the trajectory and the ones queued behind it, publish the due points, arm."""
@@ -383,7 +466,10 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
         budget[0] -= 1
         handle, msg_type = self._takers[part]
         with handle:
-            return handle.take_message(msg_type, False)
+            taken = handle.take_message(msg_type, False)
+        if taken is not None:
+            self._oldest_rx_ns = min(self._oldest_rx_ns, taken[1]['received_timestamp'])
+        return taken
 
     def _add_part(self, part: str, msg: Any) -> int:
         header = msg.header
@@ -398,7 +484,17 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
         now_ns = self._now_ns()
         if start_ns == 0:  # trajectory_msgs convention: a zero stamp means "start now"
             start_ns = now_ns
-        self._pipeline.add_trajectory(msg, start_ns, now_ns)
+        cfg = self._pipeline.config
+        if cfg.timed_outputs:  # else nothing would publish the timed playout's answers
+            self._pipeline.add_trajectory(msg, start_ns, now_ns)
+        on = [t for t in self._switched_trajectories if getattr(cfg, f'publish_{t[1]}')]
+        if on:  # at once, as one batch: joint_trajectory_controller does the timing
+            answer = self._pipeline.compute_trajectory(msg, now_ns)
+            if answer is not None:
+                for attr, _, names, space in on:
+                    getattr(self, attr).publish(
+                        messages.joint_trajectory(answer, getattr(cfg.params, names), space)
+                    )
 
     def _drain_parts(self, stamp_ns: int, budget: List[int]) -> int:
         """
@@ -431,17 +527,116 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
                 stamp_ns = took
         return waited_ns
 
+    # timed playout
+    # ---------------------------------------------------------------------------------------
+    def _start_playout(self) -> None:
+        """
+        Create the playout timer (stopped) and the callback of backward ROS clock jumps.
+
+        The timer runs on the node's clock (ROS time: it follows /clock under use_sim_time) and is
+        armed as a one-shot for the earliest held trajectory point (:meth:`_arm_playout`).
+        """
+        self._playout_timer = self.create_timer(1.0, self._on_playout_timer, autostart=False)
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(
+                min_forward=None,
+                min_backward=Duration(nanoseconds=-CLOCK_JUMP_BACK_NS),
+                on_clock_change=True,
+            ),
+            post_callback=self._on_clock_jump,
+        )
+
+    def _arm_playout(self) -> None:
+        """Arm the playout timer for the earliest held trajectory point (stop it when none)."""
+        due_ns = self._pipeline.next_due_ns
+        timer = self._playout_timer
+        if due_ns is None:
+            timer.cancel()
+            return
+        timer.timer_period_ns = max(due_ns - self._now_ns(), MIN_PLAYOUT_WAIT_NS)
+        timer.reset()
+
+    def _on_playout_timer(self) -> None:
+        """Publish the held trajectory points due now on the node's clock, re-arm for the next."""
+        self._pipeline.release(self._now_ns())
+        self._publish(self._pipeline.compute())
+        self._arm_playout()
+
+    def _on_clock_jump(self, jump: TimeJump) -> None:
+        """Start a new stream on a backward jump of the ROS clock (a looping bag, a new run)."""
+        self._pipeline.reset()
+        self._statistics.record_event('clock_jumps')
+        self._log.warning(
+            f'ROS clock jumped by {jump.delta.nanoseconds * 1e-9:.3f} s ({jump.clock_change}): '
+            'new stream (stamp order, partial setpoints and held trajectory points forgotten)'
+        )
+        self._arm_playout()
+
+    # diagnostics
+    # ---------------------------------------------------------------------------------------
+    def _on_diagnostics_timer(self) -> None:
+        self.poll_events()
+        self._pipeline.expire(time.monotonic_ns())
+        self._log_refusals(self._pipeline.take_refusals())
+        self._diag_pub.publish(self.diagnostics_message())
+
+    def poll_events(self) -> None:
+        """Count the messages the middleware lost; log the QoS and type incompatibilities."""
+        for event in self._events.poll():
+            if event.kind == events.MESSAGE_LOST:
+                text = event.warning()
+                self._statistics.record_dropped(DROP_MIDDLEWARE_LOST, event.count, text)
+                self._warn(DROP_MIDDLEWARE_LOST, text)
+            else:
+                self._log.warning(event.warning())
+
+    def diagnostics_message(self) -> DiagnosticArray:
+        """
+        Return the /diagnostics message of the period since the last one (resets the period).
+
+        The rate divides by the measured period, not the timer's nominal one: a timer can fire
+        late.
+        """
+        now_ns = time.monotonic_ns()
+        period_s = max(now_ns - self._last_report_ns, 1) * 1e-9
+        self._last_report_ns = now_ns
+        cfg = self._pipeline.config
+        level, message, values = self._statistics.report(
+            period_s, self._pipeline.pending_count, cfg.latency_warn_ns, cfg.backlog_warn
+        )
+        values = values + [
+            ('model backend', cfg.model.backend),
+            ('base_frame', cfg.params.base_frame),
+            (
+                'leg_length_limits [m]',
+                f'[{cfg.limits.leg_length_min:g}, {cfg.limits.leg_length_max:g}]',
+            ),
+            ('max_condition_number', f'{cfg.limits.max_condition_number:g}'),
+            (
+                'joint_limits base/platform [deg]',
+                f'{math.degrees(cfg.limits.base_max_angle):.4g} / '
+                f'{math.degrees(cfg.limits.platform_max_angle):.4g}',
+            ),
+            ('parameter warnings', '; '.join(cfg.params.warnings) or 'none'),
+        ]
+        name = f'{self.get_fully_qualified_name()}: inverse dynamics feedforward'
+        return messages.diagnostic_array(
+            self._now_ns(),
+            [(name, level, message, cfg.params.base_frame, values)],
+        )
+
     # outputs
     # ---------------------------------------------------------------------------------------
     def _publish(self, out: Outputs) -> None:
         """Publish every row of ``out``; record the latency; log the refusals of the callback."""
-        if len(out):
+        if len(out) or len(out.refused_stamps):  # refused ones: drawn by legs/markers
             cfg = self._pipeline.config
             for attr, name, messages_of in self._switched:
                 if getattr(cfg, f'publish_{name}'):
                     publish = getattr(self, attr).publish
                     for msg in messages_of(out):
                         publish(msg)
+            self._stale.published(time.monotonic_ns())
             now_ns = self._now_ns()
             record = self._statistics.record_latency
             for stamp_ns in out.stamps.tolist():
@@ -451,6 +646,23 @@ class FeedforwardNode(LoggedRefusals, TimedPlayout, DiagnosticsReport, Node):
             self._log_refusals(refusals)
         for text in self._pipeline.take_notices():  # a new stream: one line each
             self._log.warning(text)
+
+    def _on_stale_timer(self) -> None:
+        """Publish zero commands once no setpoint was answered for ``commands.timeout``."""
+        if not self._stale.zero_due(time.monotonic_ns()):
+            return
+        cfg = self._pipeline.config
+        zeros = SimpleNamespace(**{f: np.zeros((1, 6)) for f in
+                                   ('forces', 'motor_torques', 'motor_currents')})
+        for attr, name, messages_of in self._switched:
+            if name in _COMMAND_OUTPUTS and getattr(cfg, f'publish_{name}'):
+                for msg in messages_of(SimpleNamespace(result=zeros)):
+                    getattr(self, attr).publish(msg)
+        self._statistics.record_event('zeroed_commands')
+        self._log.warning(
+            f'no setpoint answered for commands.timeout = {cfg.command_timeout_ns * 1e-9:g} s: '
+            'published zero effort commands'
+        )
 
     def _now_ns(self) -> int:
         """Return the node clock's time [ns] (ROS time: simulated under use_sim_time)."""

@@ -48,13 +48,14 @@ from typing import Any, Callable, Dict, Iterable, List, Optional, TextIO, Tuple
 import numpy as np
 
 from stewart_dynamics import bags
-from stewart_dynamics.bags.container import PathLike
+from stewart_dynamics.bags.base import PathLike
 from stewart_dynamics.bags.records import pick
 from stewart_dynamics.feedforward import stamps, topics
 from stewart_dynamics.feedforward.config import FeedforwardConfig
 from stewart_dynamics.feedforward.param_file import load_config
-from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs
+from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs, TrajectoryAnswer
 from stewart_dynamics.feedforward.setpoints import part_values, PARTS
+from stewart_dynamics.model.model import OUTPUT_FIELDS
 from stewart_dynamics.offline.output import OutputWriter
 from stewart_dynamics.offline.summary import DistinctStamps, OutputCollector, ReplaySummary
 from stewart_dynamics.paths import check_output_path
@@ -98,9 +99,12 @@ class StreamReplay:
     Feed decoded messages one by one (:meth:`feed`) or raw record chunks (:meth:`feed_chunk`).
     """
 
-    def __init__(self, config: FeedforwardConfig, namespace: str = ''):
+    def __init__(self, config: FeedforwardConfig, namespace: str = '', timed: bool = True):
         self.config = config
-        self.pipeline = FeedforwardPipeline(config)
+        #: Feed trajectories to the timed playout (the node skips it when no timed output is on).
+        self.timed = timed
+        # every output: the summary's motor sizing reads the drive and the joint angles
+        self.pipeline = FeedforwardPipeline(config, outputs=OUTPUT_FIELDS)
         self._parts = {topics.absolute(t, namespace): t.part for t in topics.SETPOINT_PARTS}
         self._trajectory = topics.absolute(topics.TRAJECTORY, namespace)
         self._codes = {name: PARTS.index(part) for name, part in self._parts.items()}
@@ -111,6 +115,9 @@ class StreamReplay:
         self._new_stamps: List[np.ndarray] = []
         self.last_log_time: Optional[int] = None
         self.examples: Dict[str, str] = {}
+        #: Called with ``(log_time, TrajectoryAnswer)`` for each answered trajectory when a
+        #: trajectory output is switched on (the node publishes those on receipt).
+        self.on_trajectory: Optional[Callable[[int, TrajectoryAnswer], None]] = None
 
     @property
     def topic_names(self) -> Tuple[str, ...]:
@@ -146,7 +153,13 @@ class StreamReplay:
         self._new_stamps.append(np.asarray(_points(msg, start), dtype=np.int64))
         self.pipeline.release(log_time)  # the node's playout timer runs between messages
         self.pipeline.expire(log_time)  # the node's timer runs between messages too
-        self.pipeline.add_trajectory(msg, start, log_time)
+        cfg = self.config
+        if self.timed:
+            self.pipeline.add_trajectory(msg, start, log_time)
+        if cfg.publish_leg_trajectory or cfg.publish_motor_trajectory:
+            answer = self.pipeline.compute_trajectory(msg, log_time)
+            if answer is not None and self.on_trajectory is not None:
+                self.on_trajectory(log_time, answer)
 
     def feed_chunk(self, chunk: bags.RecordChunk) -> None:
         """
@@ -277,6 +290,7 @@ def replay_bag(
     namespace: str = '',
     stream: Optional[TextIO] = None,
     motor_feedforward: bool = False,
+    robot_state: bool = False,
     keep_outputs: bool = True,
     chunk_records: int = 10_000,
 ) -> ReplaySummary:
@@ -289,8 +303,11 @@ def replay_bag(
     ``namespace`` (``NS/platform/...``; other topics are ignored) and the outputs written under it
     (``NS/legs/feedforward``: JointState, header.stamp = setpoint stamp, frame_id =
     ``base_frame``, names = ``joint_names``; ``NS/legs/effort_command``: the six forces), log time
-    = setpoint stamp, as the node's ``outputs.*`` switches select; ``motor_feedforward=True`` also
-    writes ``NS/motors/feedforward`` (:class:`~stewart_dynamics.offline.output.OutputWriter`).
+    = setpoint stamp, every output the node's ``outputs.*`` switches select (motors, the robot
+    state, the JointTrajectory outputs at the input's log time); ``motor_feedforward=True`` adds
+    ``NS/motors/feedforward`` and ``robot_state=True`` the robot state (``NS/setpoint/joint_states``,
+    ``NS/legs/markers``, ``NS/robot_description``) to the file's switches
+    (:class:`~stewart_dynamics.offline.output.OutputWriter`).
     ``output=None`` writes nothing; an output that is the input, inside it or containing it is
     refused before anything is read
     (:class:`~stewart_dynamics.paths.OutputPathError`). ``keep_outputs``: keep the
@@ -306,7 +323,7 @@ def replay_bag(
     if output is not None:
         check_output_path(output, [input_path])
     config = params if isinstance(params, FeedforwardConfig) else load_config(params)
-    replay = StreamReplay(config, ns)
+    replay = StreamReplay(config, ns, timed=config.timed_outputs or motor_feedforward)
     with bags.BagSource(input_path, replay.topic_names, chunk_records=chunk_records) as src:
         wanted = bags.select_inputs(src.topics, ns, input_path)
         src.wanted = set(wanted)
@@ -316,9 +333,10 @@ def replay_bag(
         writer = sink = None
         if output is not None:
             names = bags.topic_map(topics.OUTPUTS, ns)
-            sink = OutputWriter(None, config, ns, motor_feedforward)
+            sink = OutputWriter(None, config, ns, motor_feedforward, robot_state)
             names.update({name: t.type for name, t in sink.topics})
             writer = sink.writer = bags.BagWriter(output, names)
+            replay.on_trajectory = sink.trajectory
         collect = OutputCollector(sink, keep_outputs)
         try:
             for chunk in src.chunks():

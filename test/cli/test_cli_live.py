@@ -21,13 +21,14 @@ from bad_setpoints import (
     printed_counts,
     printed_events,
 )
+from bag_messages import multidof_messages, setpoint_messages, write_bag
 import numpy as np
 import pytest
 
 from stewart_dynamics import bags, cli
 from stewart_dynamics.feedforward import topics
 from stewart_dynamics.live.processes import NodeProcess
-from stewart_dynamics.offline.compare import compare_feedforward, format_compare
+from stewart_dynamics.offline.compare import compare_bags, format_compare
 from stewart_dynamics.trajectories.paper import paper_trajectory
 
 REPO = Path(__file__).resolve().parents[2]
@@ -97,10 +98,10 @@ def test_play_the_paper_trajectory_matches_the_golden_bag(node, tmp_path, capsys
 def test_play_command_with_trajectory_messages_equals_offline_replay(node, tmp_path, capsys):
     # stamps in the past: the node's clock (wall time) is past every point, nothing is held
     series = paper_trajectory(500.0, 0.4, start_ns=1_700_000_000 * 10**9)
-    inp = bags.write_bag(
+    inp = write_bag(
         tmp_path / 'md.mcap',
         bags.topic_map((topics.TRAJECTORY,)),
-        bags.multidof_messages(series, 20),
+        multidof_messages(series, 20),
     )
     argv = ['play', str(inp), '--output', str(tmp_path / 'live.mcap'), '--rate-factor', '2']
     assert cli.main(argv + ['--timeout', '30', '--namespace', NAMESPACE, '--strict']) == 0
@@ -145,16 +146,16 @@ def test_parity_of_replay_and_play_with_bad_setpoints(tmp_path, capsys):
     live_ff, offline_ff = bags.read_feedforward(live), bags.read_feedforward(offline)
     assert len(set(live_ff.stamps.tolist())) == len(live_ff)  # each answered once
     assert sorted(live_ff.stamps.tolist()) == offline_ff.stamps.tolist() == answered
-    result = compare_feedforward(live_ff, offline_ff, rtol=1e-12, atol=1e-15)
+    result = compare_bags(live, offline, rtol=1e-12, atol=1e-15)
     assert result.ok, format_compare(result, 'live', 'offline', 1e-12, 1e-15)
     np.testing.assert_array_equal(live_ff.effort_commands.shape, offline_ff.effort_commands.shape)
 
 
 def test_play_without_a_node_fails_within_its_timeout(tmp_path, capsys):
-    small = bags.write_bag(
+    small = write_bag(
         tmp_path / 's',
         bags.topic_map(topics.SETPOINT_PARTS),
-        bags.setpoint_messages(paper_trajectory(10.0, 0.5)),
+        setpoint_messages(paper_trajectory(10.0, 0.5)),
     )
     argv = ['play', str(small), '--output', str(tmp_path / 'o'), '--timeout', '1']
     assert cli.main(argv + ['--namespace', f'{NAMESPACE}_nobody']) == 2
@@ -220,10 +221,10 @@ def test_a_bag_played_twice_is_a_new_stream_or_a_failure(node, tmp_path, capsys)
     for name, duration, second_code in (('long', 2.0, 0), ('short', 0.3, 1)):
         start_ns = (1_600_000_000 + int(duration * 1000)) * 10**9  # a stamp range per bag
         series = paper_trajectory(100.0, duration, start_ns=start_ns)
-        bag = bags.write_bag(
+        bag = write_bag(
             tmp_path / f'{name}.mcap',
             bags.topic_map(topics.SETPOINT_PARTS),
-            bags.setpoint_messages(series),
+            setpoint_messages(series),
         )
         codes = []
         for k in range(2):

@@ -55,14 +55,15 @@ def test_the_one_table():
         if p.kind in ('double', 'double_array', 'integer'):
             assert '[' in p.description, f'{p.name}: no unit in the description'
     assert PARAMETERS_BY_NAME['qos.setpoint_depth'].read_only
-    assert sum(p.read_only for p in ALL_PARAMETERS) == 1
+    read_only = {p.name for p in ALL_PARAMETERS if p.read_only}
+    assert read_only == {'qos.setpoint_depth', 'commands.timeout'}
 
 
 def test_defaults_make_a_config():
     cfg = FeedforwardConfig.from_values({}, model_factory=FakeModel)
     assert set(cfg.values) == set(PARAMETERS_BY_NAME)
     assert (cfg.sync_capacity, cfg.sync_timeout_ns, cfg.setpoint_qos_depth) == (
-        100,
+        1000,  # the synchroniser holds what the setpoint queues hold
         500_000_000,
         1000,
     )
@@ -79,7 +80,7 @@ def test_the_model_is_reused_unless_a_core_parameter_changes():
     c = FeedforwardConfig.from_values(values(**{'piston.mass': 2}), b, model_factory=FakeModel)
     assert c.model is not b.model and c.params.piston_mass == 2.0
     assert c.sync_timeout_ns == int(0.5e9)
-    assert c.values['piston.mass'] == 2 and c.values['sync.queue_size'] == 100
+    assert c.values['piston.mass'] == 2 and c.values['sync.queue_size'] == 1000
 
 
 @pytest.mark.parametrize(
@@ -181,14 +182,17 @@ def test_statistics_window_of_joint_angles_and_motor_peaks(rows):
             1000,
             np.full((len(range(rows)[part]), 6), 0.8),
             np.ones(len(range(rows)[part])),
-            base[part],
-            platform[part],
+            np.cos(base[part]),
+            np.cos(platform[part]),
             tau[part],
             omega[part],
         )
     d = dict(s.report(1.0, 0)[2])
-    b = max(base.ravel().tolist())
-    p = max(platform.ravel().tolist())
+    # the worst angle is the angle of the smallest cosine: acos(cos(x)) = x to ~1e-16 here
+    b = math.acos(min(np.cos(base).ravel().tolist()))
+    p = math.acos(min(np.cos(platform).ravel().tolist()))
+    assert b == pytest.approx(base.max(), rel=1e-14)
+    assert p == pytest.approx(platform.max(), rel=1e-14)
     t = max(abs(x) for x in tau.ravel().tolist())
     w = max(abs(x) for x in omega.ravel().tolist())
     assert d['worst base joint angle [rad]'] == f'{b:.6g}'

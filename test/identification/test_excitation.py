@@ -12,13 +12,12 @@ import pytest
 
 from stewart_dynamics import PlatformModel, PlatformParameters
 from stewart_dynamics.identification.excitation import (
-    bryan_quaternions,
     home_pose,
     multisine_excitation,
     optimize_excitation,
 )
 from stewart_dynamics.model.forward_kinematics import quaternion_multiply
-from stewart_dynamics.model.kinematics import inverse_kinematics, quaternion_to_rotation
+from stewart_dynamics.model.kinematics import inverse_kinematics
 
 START = PlatformParameters.default()
 
@@ -79,23 +78,8 @@ def test_joint_limits_and_amplitudes_are_respected():
     assert out.base_joint_angles.max() <= limits[0] + 1e-12
     assert out.platform_joint_angles.max() <= limits[1] + 1e-12
     # Each coordinate stays within its amplitude times the scale.
-    X = np.abs(tr.position - home_pose(START))
+    X = np.abs(tr.position - home_pose(START)[:3])
     assert (X.max(axis=0) <= 0.1 * tr.scale + 1e-12).all()
-
-
-def test_bryan_quaternions_are_rx_ry_rz():
-    a, b, c = 0.3, -0.2, 0.5
-    q = bryan_quaternions(np.array([a]), np.array([b]), np.array([c]))[0]
-
-    def rot(axis, t):
-        R = np.eye(3)
-        i, j = [k for k in range(3) if k != axis]
-        R[i, i] = R[j, j] = np.cos(t)
-        R[i, j], R[j, i] = -np.sin(t), np.sin(t)
-        return R if axis != 1 else R.T
-
-    np.testing.assert_allclose(quaternion_to_rotation(q[None])[0],
-                               rot(0, a) @ rot(1, b) @ rot(2, c), atol=1e-15)
 
 
 def test_only_the_selected_dof_move_and_bad_designs_are_refused():
@@ -110,29 +94,34 @@ def test_only_the_selected_dof_move_and_bad_designs_are_refused():
 
 def test_home_pose_is_the_machines_own():
     """
-    The home is the middle of the machine's leg range at zero orientation, not the paper's 0.78 m.
+    The excitation's home is the parameter file's home pose; without one, the legs' middle.
 
-    On a machine whose legs run from 0.35 to 0.6 m (home legs 0.475 m), every leg has the middle
-    length at the home pose; a parameter set that has its own home pose keeps it.
+    A machine whose legs run from 0.35 to 0.6 m: a set without a home pose (anchors only) gets
+    the pose at zero orientation where every leg has the middle length, 0.475 m; with that home
+    in its file, the excitation runs around it inside the short legs' limits (the paper's 0.78 m
+    would put every leg at 0.83 m).
     """
     limits = (0.35, 0.6)
-    home = home_pose(START, limits)
-    _, lengths, _ = inverse_kinematics(START.base_anchors, START.platform_anchors, home[None],
+    bare = SimpleNamespace(base_anchors=START.base_anchors,
+                           platform_anchors=START.platform_anchors)
+    home = home_pose(bare, limits)
+    np.testing.assert_array_equal(home[3:], 0.0)
+    _, lengths, _ = inverse_kinematics(START.base_anchors, START.platform_anchors, home[None, :3],
                                        np.eye(3)[None])
     np.testing.assert_allclose(lengths, 0.475, rtol=0, atol=1e-12)
-    tr = multisine_excitation(START, duration=10.0, rate=50.0, leg_limits=limits,
+    short = START.replace(home_position=home[:3])
+    np.testing.assert_array_equal(home_pose(short), home)
+    np.testing.assert_array_equal(home_pose(START)[:3], START.home_position)
+    tr = multisine_excitation(short, duration=10.0, rate=50.0, leg_limits=limits,
                               report_condition=False)
     assert 0.37 - 1e-12 <= tr.leg_range[0] and tr.leg_range[1] <= 0.58 + 1e-12
     # Over one whole period every sine averages to zero: the motion is centred on the home.
-    np.testing.assert_allclose(tr.position.mean(axis=0), home, rtol=0, atol=1e-12)
-    own = SimpleNamespace(home_position=(0.01, 0.0, 0.5), base_anchors=START.base_anchors,
-                          platform_anchors=START.platform_anchors)
-    np.testing.assert_array_equal(home_pose(own, limits), [0.01, 0.0, 0.5])
+    np.testing.assert_allclose(tr.position.mean(axis=0), home[:3], rtol=0, atol=1e-12)
 
 
 def test_ramps_start_and_end_at_rest_at_home():
     tr = multisine_excitation(START, duration=6.0, rate=200.0, ramp=1.0, report_condition=False)
-    home = home_pose(START)
+    home = home_pose(START)[:3]
     for k in (0, -1):
         np.testing.assert_allclose(tr.position[k], home, rtol=0, atol=1e-12)
         np.testing.assert_allclose(tr.orientation[k], [0, 0, 0, 1], rtol=0, atol=1e-12)

@@ -64,6 +64,11 @@ PARAMETER_CASES = {
         'base_joint_axes': np.random.default_rng(17).normal(size=(6, 3)) * [1.0, 2.0, 5.0],
         'platform_joint_axes': np.random.default_rng(18).normal(size=(6, 3)) * 3.0,
     },
+    # mirrored motors 2, 3, 5 and encoder offsets: every motor output of both backends
+    'mirrored_motors_zero_offsets': {
+        'actuator_motor_signs': [1.0, -1.0, -1.0, 1.0, -1.0, 1.0],
+        'actuator_zero_offsets': [0.0, 1.5, -3.25, 12.0, 0.125, -0.5],
+    },
 }
 
 #: Every (N, 6) field of InverseDynamicsResult, and the conditioning.
@@ -79,7 +84,23 @@ RESULT_FIELDS = (
     'motor_currents',
     'base_joint_angles',
     'platform_joint_angles',
+    'base_joint_cosines',
+    'platform_joint_cosines',
 )
+#: Always computed, whatever is requested.
+CORE = ('lengths', 'rates', 'accelerations', 'forces', 'condition')
+#: Requests of outputs (``outputs=``): nothing beyond the core, each output alone, the node's
+#: default configuration (the joint-limit check's cosines), and everything.
+REQUESTS = {
+    'core': (),
+    **{name: (name,) for name in RESULT_FIELDS if name not in CORE},
+    'node_default': ('base_joint_cosines', 'platform_joint_cosines'),
+    'motors_and_cosines': (
+        'motor_positions', 'motor_velocities', 'motor_torques', 'motor_currents',
+        'base_joint_cosines', 'platform_joint_cosines',
+    ),
+    'all': tuple(RESULT_FIELDS),
+}
 
 
 @pytest.fixture(scope='module')
@@ -117,12 +138,71 @@ def test_kernel_equals_numpy_reference(models, case):
     assert (F_load * b.rates > 0).sum() > 20 and (F_load * b.rates < 0).sum() > 20
 
 
+@pytest.mark.parametrize('request_name', REQUESTS)
+@pytest.mark.parametrize('case', ['table1', 'geared_drive_tilted_joint_axes'])
+def test_requested_outputs_equal_between_backends_and_to_the_full_call(models, case, request_name):
+    """
+    A request computes exactly the fields it names (and the core), the same in both backends.
+
+    Each computed field equals the kernel's own full call bit for bit (a request only skips
+    work) and the NumPy reference to round-off; every field not requested is None in both.
+    """
+    fast, ref = models[case]
+    outputs = REQUESTS[request_name]
+    args = random_setpoints(np.random.default_rng(23), 200, scale=2.0)
+    full = fast.inverse_dynamics(*args)
+    a = fast.inverse_dynamics(*args, outputs=outputs)
+    b = ref.inverse_dynamics(*args, outputs=outputs)
+    for field in RESULT_FIELDS:
+        x, y = getattr(a, field), getattr(b, field)
+        if field in CORE or field in outputs:
+            assert x is not None and y is not None, field
+            np.testing.assert_array_equal(x, getattr(full, field), err_msg=field)
+            np.testing.assert_allclose(
+                x, y, rtol=RTOL, atol=RTOL * np.abs(y).max(), err_msg=field
+            )
+        else:
+            assert x is None and y is None, field
+    # a list, a frozenset and a tuple are the same request
+    again = fast.inverse_dynamics(*args, outputs=list(outputs))
+    other = fast.inverse_dynamics(*args, outputs=frozenset(outputs))
+    for field in CORE + outputs:
+        np.testing.assert_array_equal(getattr(again, field), getattr(a, field))
+        np.testing.assert_array_equal(getattr(other, field), getattr(a, field))
+
+
+def test_joint_cosines_are_the_cosines_of_the_joint_angles(models):
+    """cos(phi) = n . a: agreement to round-off, and the angle back from the cosine."""
+    from stewart_dynamics.model.kinematics import angle_from_cosine
+
+    fast, _ = models['geared_drive_tilted_joint_axes']  # tilted, normalised axes
+    r = fast.inverse_dynamics(*random_setpoints(np.random.default_rng(29), 300, scale=2.0))
+    for joint in ('base', 'platform'):
+        angles = getattr(r, f'{joint}_joint_angles')
+        cosines = getattr(r, f'{joint}_joint_cosines')
+        np.testing.assert_allclose(cosines, np.cos(angles), rtol=0, atol=4e-16)
+        # acos amplifies the cosine's round-off by 1 / sin(phi): the digits lost near 0 and pi
+        assert 0.01 < angles.min() and angles.max() < np.pi - 0.01
+        error = np.abs(angle_from_cosine(cosines) - angles)
+        assert (error <= 8 * np.finfo(float).eps / np.sin(angles)).all()
+
+
+@pytest.mark.parametrize('backend', ['numba', 'numpy'])
+def test_an_unknown_output_name_is_refused(backend):
+    model = PlatformModel(PlatformParameters.default(), backend=backend)
+    args = random_setpoints(np.random.default_rng(31), 2)
+    with pytest.raises(ValueError, match="unknown output 'motor_torque'"):
+        model.inverse_dynamics(*args, outputs=('forces', 'motor_torque'))
+    with pytest.raises(ValueError, match="unknown output 'forces'"):
+        model.inverse_dynamics(*args, outputs='forces')  # a name, not a sequence of names
+
+
 def test_kernel_result_fields_are_views_into_one_buffer(models):
-    """The kernel fills one (10, N, 6) buffer; the result fields are views, not copies."""
+    """The kernel fills one (12, N, 6) buffer; the result fields are views, not copies."""
     fast, _ = models['table1']
     r = fast.inverse_dynamics(*random_setpoints(np.random.default_rng(19), 3))
     buffer = r.lengths.base
-    assert buffer is not None and buffer.shape == (10, 3, 6)
+    assert buffer is not None and buffer.shape == (12, 3, 6)
     for field in RESULT_FIELDS:
         if field != 'condition':
             assert getattr(r, field).base is buffer, field
@@ -132,6 +212,19 @@ def test_kernel_result_fields_are_views_into_one_buffer(models):
     assert repr(rebuilt) == repr(r)
     with pytest.raises(dataclasses.FrozenInstanceError):
         r.forces = r.lengths
+    # a request: one buffer of the requested rows only, in the same order
+    r = fast.inverse_dynamics(
+        *random_setpoints(np.random.default_rng(19), 3),
+        outputs=('platform_joint_cosines', 'motor_torques'),
+    )
+    buffer = r.lengths.base
+    assert buffer.shape == (6, 3, 6)
+    for row, field in enumerate(
+        ('lengths', 'rates', 'accelerations', 'forces', 'motor_torques', 'platform_joint_cosines')
+    ):
+        assert getattr(r, field).base is buffer
+        np.testing.assert_array_equal(getattr(r, field), buffer[row])
+    assert repr(InverseDynamicsResult(**{f: getattr(r, f) for f in RESULT_FIELDS})) == repr(r)
 
 
 def test_single_setpoint_fast_path_equals_batch(models):
@@ -257,6 +350,11 @@ def test_a_drive_output_that_overflows_raises_instead_of_returning_inf(backend):
     z = np.zeros((1, 3))
     with pytest.raises(ValueError, match='not finite'):
         model.inverse_dynamics(HOME[None, :], np.array([[0.0, 0.0, 0.0, 1.0]]), z, z, z, z)
+    # Not requested, theta_m is not computed: the rest of the model is fine.
+    r = model.inverse_dynamics(
+        HOME[None, :], np.array([[0.0, 0.0, 0.0, 1.0]]), z, z, z, z, outputs=('motor_torques',)
+    )
+    assert np.isfinite(r.forces).all() and r.motor_positions is None
 
 
 @pytest.mark.parametrize('backend', ['numba', 'numpy'])
@@ -319,4 +417,42 @@ def test_non_contiguous_and_integer_inputs_are_accepted_without_recompiling():
         big[:, :3], q, np.zeros((2, 3), dtype=int), big[:, 3:], big[:, 3:], big[:, 3:]
     )
     assert np.isfinite(r.forces).all()
+    for outputs in REQUESTS.values():  # a request is an integer argument: no new signature
+        model.inverse_dynamics(big[:, :3], q, big[:, 3:], big[:, 3:], big[:, 3:], big[:, 3:],
+                               outputs=outputs)
     assert len(_kernel.inverse_dynamics_batch.signatures) == n_signatures
+
+
+def test_motor_signs_and_zero_offsets_map_each_motor(models):
+    """
+    Check theta_m = s_m theta_+ + theta_0, and omega_m, tau_m, i_m = s_m times the default mount.
+
+    The leg-space outputs do not depend on the mounting; each motor output of a mirrored motor
+    is minus the default one, exactly (the sign multiplies the same floating-point product).
+    """
+    case = PARAMETER_CASES['mirrored_motors_zero_offsets']
+    s_m, theta_0 = np.array(case['actuator_motor_signs']), np.array(case['actuator_zero_offsets'])
+    args = random_setpoints(np.random.default_rng(21), 50, scale=2.0)
+    for mounted, plain in zip(models['mirrored_motors_zero_offsets'], models['table1']):
+        a, b = mounted.inverse_dynamics(*args), plain.inverse_dynamics(*args)
+        for field in ('lengths', 'rates', 'accelerations', 'forces', 'condition'):
+            np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+        np.testing.assert_allclose(a.motor_positions, s_m * b.motor_positions + theta_0,
+                                   rtol=1e-12, atol=1e-9)
+        for field in ('motor_velocities', 'motor_torques', 'motor_currents'):
+            np.testing.assert_allclose(getattr(a, field), s_m * getattr(b, field),
+                                       rtol=1e-12, atol=0, err_msg=field)
+
+
+def test_motor_signs_must_be_plus_or_minus_one():
+    with pytest.raises(ValueError, match='actuator.motor_signs'):
+        PlatformParameters.default().replace(actuator_motor_signs=[1.0, 0.5, 1, 1, 1, 1])
+
+
+def test_leg_lengths_invert_the_mounted_motor_positions(models):
+    from stewart_dynamics.model.drive import leg_lengths
+
+    fast, _ = models['mirrored_motors_zero_offsets']
+    r = fast.inverse_dynamics(*random_setpoints(np.random.default_rng(22), 20))
+    np.testing.assert_allclose(leg_lengths(fast.params, r.motor_positions), r.lengths,
+                               rtol=0, atol=1e-12)

@@ -1,8 +1,8 @@
 """
 The node's ROS layer without DDS traffic: descriptors, docs table, messages, warnings, events.
 
-Descriptors and the docs table from the one parameter table, the message conversions, the
-throttled warnings and the polled middleware events.
+Descriptors and the docs table from the one parameter table, the message conversions and the
+polled middleware events.
 
 The pure logic (config, statistics, pipeline) is tested in test_feedforward_config.py and
 test_pipeline.py; here only what turns it into ROS objects.
@@ -18,11 +18,11 @@ from stewart_dynamics.feedforward import stamps
 from stewart_dynamics.feedforward.config import ALL_PARAMETERS, parameter_table_markdown
 from stewart_dynamics.feedforward.reasons import REJECT_MALFORMED, SetpointRejected
 from stewart_dynamics.feedforward.setpoints import part_values, trajectory_setpoints
+from stewart_dynamics.feedforward.statistics import ThrottledWarnings
 from stewart_dynamics.model.model import InverseDynamicsResult
 from stewart_dynamics.model.parameters import PARAMETER_SPECS
 from stewart_dynamics.node import events, messages
 from stewart_dynamics.node.events import EventPoll
-from stewart_dynamics.node.node import ThrottledWarnings
 from stewart_dynamics.node.parameters import descriptor, proposed_values, unknown_overrides
 
 DOCS = Path(__file__).resolve().parents[2] / 'docs' / 'node.md'
@@ -157,27 +157,6 @@ def test_single_output_messages_and_diagnostics():
     assert arr.status[1].level == b'\x00' and stamps.to_ns(arr.header.stamp) == 5
 
 
-def test_throttled_warnings():
-    logged, now = [], [0]
-    warn = ThrottledWarnings(logged.append, 1000, clock=lambda: now[0])
-    warn('a', 'first a')
-    warn('a', 'second a')  # suppressed
-    warn('b', 'first b')  # another key is not throttled
-    now[0] = 999
-    warn('a', 'third a')  # still inside the period
-    now[0] = 1000
-    warn('a', 'fourth a')
-    warn('a', 'fifth a')
-    now[0] = 2000
-    warn('a', 'sixth a')
-    assert logged == [
-        'first a',
-        'first b',
-        "fourth a [+2 more 'a' since the last warning]",
-        "sixth a [+1 more 'a' since the last warning]",
-    ]
-
-
 class FakeEvent:
     """An rcl event handle: a context manager whose take_event gives the change since the last."""
 
@@ -281,7 +260,7 @@ def test_the_node_counts_polled_losses_in_its_diagnostics():
     node = None
     try:
         node = FeedforwardNode(context=context, namespace=f'{NAMESPACE}_events')
-        assert node._events.size == 4 * 3 + 6 * 2  # every endpoint's events: 4 readers, 6 writers
+        assert node._events.size == 4 * 3 + 10 * 2  # every endpoint's events: 4 readers, 10 writers
         node._events.destroy()
         logged = []
         node._log = SimpleNamespace(warning=logged.append)
@@ -373,7 +352,8 @@ def test_the_drain_takes_what_a_setpoint_lacks_and_clears_a_backlog(behind):
         for part in ('twist', 'accel'):
             queues[part].items = [(m[part], received) for m in msgs]
         node._takers = {part: (q, None) for part, q in queues.items()}
-        node._on_part('pose', msgs[0]['pose'])  # the executor hands over the first pose
+        # the executor hands over the first pose, with its message info
+        node._on_part('pose', msgs[0]['pose'], {'received_timestamp': received})
         if behind:
             assert published == [sp.stamp_ns for sp in sps]  # one callback, every setpoint
             assert [q.takes for q in queues.values()] == [5, 5, 5]  # and one empty pose take

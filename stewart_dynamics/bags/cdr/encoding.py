@@ -16,9 +16,8 @@ from stewart_dynamics.bags.cdr.batches import (
     JointStateBatch, MultiDOFJointTrajectoryBatch, POSE_TYPE, PoseStampedBatch, Ragged,
     TRAJECTORY_TYPE, TWIST_TYPE, TwistStampedBatch,
 )
-from stewart_dynamics.bags.cdr.decoding import _SPECS
 from stewart_dynamics.bags.cdr.layout import (
-    _INT32, _Layout, _layout, _NS, _put, _TIME, _typestore, CdrError, split_rows,
+    CdrError, INT32, Layout, layout_of, NS, put, split_rows, TIME, typestore,
 )
 
 __all__ = [
@@ -29,7 +28,14 @@ __all__ = [
     'encode_joint_state',
     'encode_float64_multi_array',
     'encode_multidof_joint_trajectory',
+    'new_message',
+    'encode_messages',
+    'encode_joint_trajectory',
+    'JOINT_TRAJECTORY_TYPE',
 ]
+
+#: The joint_trajectory_controller input (legs/joint_trajectory, motors/joint_trajectory).
+JOINT_TRAJECTORY_TYPE = 'trajectory_msgs/msg/JointTrajectory'
 
 
 def _codes(values: Any, n: int, what: str) -> tuple[np.ndarray, list]:
@@ -60,12 +66,12 @@ def _stamp_parts(stamp: Any, n: int, what: str = 'stamp') -> np.ndarray:
     ns = np.asarray(stamp, dtype=np.int64).reshape(-1)
     if ns.shape[0] != n:
         raise ValueError(f'{what}: {ns.shape[0]} values for {n} messages')
-    t = np.empty(n, dtype=_TIME)
-    sec = np.floor_divide(ns, _NS)
-    if n and (sec.min() < _INT32[0] or sec.max() > _INT32[1]):
+    t = np.empty(n, dtype=TIME)
+    sec = np.floor_divide(ns, NS)
+    if n and (sec.min() < INT32[0] or sec.max() > INT32[1]):
         raise ValueError(f'{what}: seconds outside int32')
     t['sec'] = sec
-    t['nanosec'] = ns - sec * _NS
+    t['nanosec'] = ns - sec * NS
     return t
 
 
@@ -73,7 +79,7 @@ def _encode(
     msgtype: str,
     keys: list[np.ndarray],
     template: Callable[[int], Any],
-    fill: Callable[[np.ndarray, _Layout, np.ndarray], None],
+    fill: Callable[[np.ndarray, Layout, np.ndarray], None],
     n: int,
 ) -> list[bytes]:
     """Group messages by layout key, build one template per group with rosbags, fill with NumPy."""
@@ -87,13 +93,12 @@ def _encode(
         inverse = inverse.reshape(-1)
         order = np.argsort(inverse, kind='stable')
         parts = np.split(order, np.flatnonzero(np.diff(inverse[order])) + 1)
-    ts = _typestore()
-    walk = _SPECS[msgtype].walk
+    ts = typestore()
     out: list = [None] * n if len(parts) > 1 else []
     for idx in parts:
         first = int(idx[0])
         tmpl = bytes(ts.serialize_cdr(template(first), msgtype, little_endian=True))
-        lay = _layout(walk, tmpl)
+        lay = layout_of(msgtype, tmpl)
         if lay is None:  # pragma: no cover - rosbags output always fits
             raise CdrError(f'{msgtype}: template does not fit the fast layout')
         # broadcast_to(...).copy() is a block copy; `rows[:] = row` runs a per-byte inner loop
@@ -133,7 +138,7 @@ def _take(r: Ragged, idx: np.ndarray) -> np.ndarray:
 
 
 def _header_msg(frame: str) -> Any:
-    T = _typestore().types
+    T = typestore().types
     return T['std_msgs/msg/Header'](
         stamp=T['builtin_interfaces/msg/Time'](sec=0, nanosec=0), frame_id=frame
     )
@@ -143,7 +148,7 @@ def _encode_stamped(msgtype: str, stamp: Any, frame_id: Any, values: np.ndarray)
     n = values.shape[0]
     fcodes, frames = _codes(frame_id, n, 'frame_id')
     times = _stamp_parts(stamp, n)
-    T = _typestore().types
+    T = typestore().types
     V = T['geometry_msgs/msg/Vector3']
 
     def template(i: int) -> Any:
@@ -160,9 +165,9 @@ def _encode_stamped(msgtype: str, stamp: Any, frame_id: Any, values: np.ndarray)
         zero = V(x=0.0, y=0.0, z=0.0)
         return T[msgtype](header=header, **{field: T[sub](linear=zero, angular=zero)})
 
-    def fill(rows: np.ndarray, lay: _Layout, idx: np.ndarray) -> None:
-        _put(rows, lay, 'stamp', times[idx])
-        _put(rows, lay, 'values', values[idx])
+    def fill(rows: np.ndarray, lay: Layout, idx: np.ndarray) -> None:
+        put(rows, lay, 'stamp', times[idx])
+        put(rows, lay, 'values', values[idx])
 
     return _encode(msgtype, [fcodes], template, fill, n)
 
@@ -228,7 +233,7 @@ def encode_joint_state(
         'velocity': _as_ragged(velocity, n, 'velocity'),
         'effort': _as_ragged(effort, n, 'effort'),
     }
-    T = _typestore().types
+    T = typestore().types
 
     def template(i: int) -> Any:
         z = {f: np.zeros(int(r.offsets[i + 1] - r.offsets[i])) for f, r in arrays.items()}
@@ -236,10 +241,10 @@ def encode_joint_state(
             header=_header_msg(frames[fcodes[i]]), name=list(names[ncodes[i]]), **z
         )
 
-    def fill(rows: np.ndarray, lay: _Layout, idx: np.ndarray) -> None:
-        _put(rows, lay, 'stamp', times[idx])
+    def fill(rows: np.ndarray, lay: Layout, idx: np.ndarray) -> None:
+        put(rows, lay, 'stamp', times[idx])
         for f, r in arrays.items():
-            _put(rows, lay, f, _take(r, idx))
+            put(rows, lay, f, _take(r, idx))
 
     keys = [fcodes, ncodes] + [r.lengths for r in arrays.values()]
     return _encode(JOINT_STATE_TYPE, keys, template, fill, n)
@@ -264,7 +269,7 @@ def encode_float64_multi_array(
     else:
         dcodes, dtable = _codes([tuple(tuple(x) for x in d) for d in dims], n, 'dim')
     offs = np.broadcast_to(np.asarray(data_offset, dtype=np.int64), (n,))
-    T = _typestore().types
+    T = typestore().types
 
     def template(i: int) -> Any:
         dm = [
@@ -276,8 +281,8 @@ def encode_float64_multi_array(
             data=np.zeros(int(r.offsets[i + 1] - r.offsets[i])),
         )
 
-    def fill(rows: np.ndarray, lay: _Layout, idx: np.ndarray) -> None:
-        _put(rows, lay, 'data', _take(r, idx))
+    def fill(rows: np.ndarray, lay: Layout, idx: np.ndarray) -> None:
+        put(rows, lay, 'data', _take(r, idx))
 
     return _encode(FLOAT64_ARRAY_TYPE, [dcodes, offs, r.lengths], template, fill, n)
 
@@ -299,7 +304,7 @@ def _encode_trajectory(batch: MultiDOFJointTrajectoryBatch) -> list[bytes]:
         [per_point[po[i]:po[i + 1]].tobytes() for i in range(n)], n, 'points'
     )
     tfs_parts = _stamp_parts(batch.time_from_start.values, int(po[-1]), 'time_from_start')
-    T = _typestore().types
+    T = typestore().types
     V = T['geometry_msgs/msg/Vector3']
     zero_v = V(x=0.0, y=0.0, z=0.0)
     zero_tw = T['geometry_msgs/msg/Twist'](linear=zero_v, angular=zero_v)
@@ -326,17 +331,17 @@ def _encode_trajectory(batch: MultiDOFJointTrajectoryBatch) -> list[bytes]:
             points=points,
         )
 
-    def fill(rows: np.ndarray, lay: _Layout, idx: np.ndarray) -> None:
-        _put(rows, lay, 'stamp', times[idx])
+    def fill(rows: np.ndarray, lay: Layout, idx: np.ndarray) -> None:
+        put(rows, lay, 'stamp', times[idx])
         k = int(po[idx[0] + 1] - po[idx[0]])
         pts = po[idx][:, None] + np.arange(k)  # (g, k) point indices
-        _put(rows, lay, 'time_from_start', tfs_parts[pts])
+        put(rows, lay, 'time_from_start', tfs_parts[pts])
         for f in ('transforms', 'velocities', 'accelerations'):
             r = getattr(batch, f)
             m = int(r.offsets[pts[0, -1] + 1] - r.offsets[pts[0, 0]]) if k else 0
             if m:
                 start = r.offsets[pts[:, 0]]
-                _put(rows, lay, f, r.values[start[:, None] + np.arange(m)])
+                put(rows, lay, f, r.values[start[:, None] + np.arange(m)])
 
     return _encode(TRAJECTORY_TYPE, [fcodes, ncodes, scodes], template, fill, n)
 
@@ -378,6 +383,47 @@ def encode_multidof_joint_trajectory(
     return _encode_trajectory(batch)
 
 
+def encode_joint_trajectory(
+    stamp: int,
+    joint_names: Any,
+    time_from_start: Any,
+    positions: Any,
+    velocities: Any,
+    accelerations: Any,
+    effort: Any,
+    frame_id: str = '',
+) -> bytes:
+    """
+    Encode one ``trajectory_msgs/JointTrajectory`` of P points and k joints to a CDR payload.
+
+    ``stamp`` [ns] (header; 0 is "start now"); ``joint_names`` k str; ``time_from_start`` (P,)
+    int [ns]; ``positions``, ``velocities``, ``accelerations``, ``effort`` (P, k) float64, written
+    as given. One message per trajectory (tens of them per second), so this is the ``rosbags``
+    serialiser itself, the reference the vectorised encoders are tested against.
+    """
+    T = _typestore().types
+    Duration = T['builtin_interfaces/msg/Duration']
+    Point = T['trajectory_msgs/msg/JointTrajectoryPoint']
+    tfs = np.asarray(time_from_start, dtype=np.int64).reshape(-1)
+    arrays = [np.asarray(a, dtype=np.float64).reshape(tfs.shape[0], -1)
+              for a in (positions, velocities, accelerations, effort)]
+    points = []
+    for k, t in enumerate(tfs.tolist()):
+        sec, nanosec = divmod(t, _NS)
+        p, v, a, e = (np.ascontiguousarray(x[k]) for x in arrays)
+        points.append(Point(positions=p, velocities=v, accelerations=a, effort=e,
+                            time_from_start=Duration(sec=int(sec), nanosec=int(nanosec))))
+    times = _stamp_parts(stamp, 1)
+    header = T['std_msgs/msg/Header'](
+        stamp=T['builtin_interfaces/msg/Time'](
+            sec=int(times['sec'][0]), nanosec=int(times['nanosec'][0])
+        ),
+        frame_id=frame_id,
+    )
+    msg = T[JOINT_TRAJECTORY_TYPE](header=header, joint_names=list(joint_names), points=points)
+    return bytes(_typestore().serialize_cdr(msg, JOINT_TRAJECTORY_TYPE, little_endian=True))
+
+
 def encode(batch: Any) -> list[bytes]:
     """
     Encode a ``*Batch`` (as :func:`decode` returns) back to N CDR payloads (list of bytes).
@@ -400,3 +446,52 @@ def encode(batch: Any) -> list[bytes]:
     if isinstance(batch, MultiDOFJointTrajectoryBatch):
         return _encode_trajectory(batch)
     raise TypeError(f'cannot encode {type(batch).__name__}')
+
+
+# ------------------------------------------------------- the fallback: any type, one at a time
+
+_BASE_DEFAULTS = {'string': '', 'bool': False, 'float32': 0.0, 'float64': 0.0}
+
+
+def _default(node: Any) -> Any:
+    kind, spec = node
+    ts = _typestore()
+    if kind.name == 'BASE':
+        name = spec[0]
+        return _BASE_DEFAULTS.get(name, 0)
+    if kind.name == 'NAME':
+        return new_message(spec)
+    if kind.name == 'SEQUENCE':
+        inner = spec[0]
+        if inner[0].name == 'BASE' and inner[1][0] not in ('string', 'bool'):
+            return np.zeros(0, dtype=ts.types.get(inner[1][0], inner[1][0]))
+        return []
+    # ARRAY: a fixed-length array
+    inner, length = spec
+    if inner[0].name == 'BASE' and inner[1][0] not in ('string', 'bool'):
+        return np.zeros(length, dtype=inner[1][0])
+    return [_default(inner) for _ in range(length)]
+
+
+def new_message(msgtype: str) -> Any:
+    """
+    Return a rosbags message object of ``msgtype`` with every field at its default.
+
+    Numbers 0, strings empty, sequences empty (NumPy arrays for numbers, as rosbags holds them),
+    nested messages default-valued; the fields are then set by attribute, as on rclpy messages.
+    """
+    ts = _typestore()
+    _, fields = ts.fielddefs[msgtype]
+    return ts.types[msgtype](**{name: _default(node) for name, node in fields})
+
+
+def encode_messages(msgtype: str, messages: Any) -> list[bytes]:
+    """
+    Encode message objects of any type (e.g. from :func:`new_message`) with rosbags, one by one.
+
+    The fallback of this codec for the types it has no vectorised layout for
+    (``visualization_msgs/msg/MarkerArray``, ``std_msgs/msg/String``); canonical CDR as rosbags
+    writes it.
+    """
+    ts = _typestore()
+    return [bytes(ts.serialize_cdr(m, msgtype, little_endian=True)) for m in messages]
