@@ -26,9 +26,9 @@ from stewart_dynamics.feedforward.config import (
     PARAMETERS_BY_NAME,
     unknown_overrides,
 )
+from stewart_dynamics.feedforward.topics import FEEDFORWARD_NODE as NODE_NAME
 from stewart_dynamics.model.kinematics import bryan_quaternions
 from stewart_dynamics.model.param_files import section_keys
-from stewart_dynamics.model.parameters import NODE_NAME
 
 __all__ = [
     'SCREW_LEAD_RANGE',
