@@ -62,6 +62,12 @@
        (the jobs and scheduler options). dask has no rosdep key in rosdistro's rosdep/python.yaml, so it is
        not declared here: install it with pip where the parallel fleet runs are needed
        (requirements.txt pins it); without it the many-bag commands run one bag at a time. -->
+  <!-- cvxpy (from pip): identify's physically consistent parameter set is a convex problem
+       (pseudo-inertia LMIs); cvxpy has no rosdep key verified here, so none is declared.
+       clarabel (from pip), its solver: clarabel has no rosdep key either.
+       scs (from pip), the fallback solver: scs has no rosdep key either. Install the three
+       with pip where identify runs (requirements.txt pins them); every other verb runs without
+       them. -->
 
   <test_depend>python3-pytest</test_depend>
   <!-- test/model/test_urdf.py: an independent URDF consumer (pin on PyPI) and urdfdom's

@@ -62,10 +62,13 @@ REQUIREMENT_KEYS = {
     'rosbags': 'python3-rosbags-pip',  # a pip key
     'mujoco': 'python3-mujoco-pip',  # a pip key
     'dask': None,  # optional, no key: OPTIONAL_WITHOUT_KEY
+    'cvxpy': None,  # identify's consistent step, no verified key: OPTIONAL_WITHOUT_KEY
+    'clarabel': None,
+    'scs': None,
 }
 # optional distributions without a rosdep key, imported only inside the functions of one feature:
 # package.xml must name them in a comment (how to install them), no key is declared
-OPTIONAL_WITHOUT_KEY = {'dask'}
+OPTIONAL_WITHOUT_KEY = {'dask', 'cvxpy', 'clarabel', 'scs'}
 # distribution without a key -> the key of the package that depends on it
 BROUGHT_BY = {'llvmlite': 'python3-numba', 'mcap': 'mcap-ros2-support'}
 # import name -> requirements.txt distribution, where they differ
