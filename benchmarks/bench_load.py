@@ -228,8 +228,9 @@ def run_one(target: str, input_mode: str, hog: bool, args) -> LoadResult:
             time.sleep(0.5)
             driver.sent, driver.arrivals = {}, {}
             n = int(round(args.duration / args.chunk_period))
-            work = threading.Thread(target=driver.run, args=(args.chunk_period, n, args.chunk_lead),
-                                    daemon=True)
+            work = threading.Thread(
+                target=driver.run, args=(args.chunk_period, n, args.chunk_lead), daemon=True
+            )
         all0, _ = cpu_total()
         w0 = time.monotonic()
         t_start = time.monotonic_ns()
@@ -300,7 +301,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument('--chunk-points', type=int, default=50)
     ap.add_argument('--chunk-period', type=float, default=0.05, help='[s] between chunks')
     ap.add_argument('--chunk-lead', type=float, default=0.1,
-                    help='[s] from a chunk\'s send to its first point')
+                    help="[s] from a chunk's send to its first point")
     ap.add_argument('--hog-core', type=int, default=1, help='taskset core (-1: not pinned)')
     ap.add_argument('--hog-start', type=float, default=2.0, help='[s] into the phase')
     ap.add_argument('--hog-stop', type=float, default=4.0, help='[s] before its end')

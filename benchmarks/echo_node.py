@@ -160,7 +160,7 @@ class EchoNode(Node):
         )
 
     def _on_chunk(self, msg) -> None:
-        """Answer a MultiDOFJointTrajectory chunk with one JointTrajectory (legs/joint_trajectory)."""
+        """Answer a MultiDOFJointTrajectory chunk with one JointTrajectory on legs/."""
         from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
         out = JointTrajectory()

@@ -187,15 +187,14 @@ def _chunked(trajectory: Path, workdir: Path) -> Path:
     setpoints, with the same values, as from the three topics.
     """
     from stewart_dynamics import bags
-    from stewart_dynamics.feedforward import topics
     from stewart_dynamics.live.runs import ensure_trajectory
     from stewart_dynamics.paths import check_output_path
 
     ensure_trajectory(trajectory)
     out = workdir / 'paper_trajectory_chunks'
     check_output_path(out, [trajectory])
-    return bags.write_bag(out, bags.topic_map((topics.TRAJECTORY,)),
-                          bags.multidof_messages(bags.read_setpoints(trajectory), CHUNK_POINTS))
+    batch = bags.read_setpoints(trajectory)
+    return bags.write_setpoint_bag(out, batch, 'trajectory', CHUNK_POINTS)
 
 
 def run(args: argparse.Namespace) -> int:

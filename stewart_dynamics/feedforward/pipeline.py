@@ -87,8 +87,9 @@ class Outputs:
 
     ``stamps`` (M,) int64 [ns]; ``result``: the model's :class:`InverseDynamicsResult` for those M
     setpoints (``lengths``, ``rates``, ``accelerations``, ``forces`` (M, 6) legs 1..6 [m, m/s,
-    m/s^2, N], ``condition`` (M,), and the outputs the pipeline requested; the others ``None``); ``values`` (M, 19) the setpoints themselves (R_b, SI, the
-    columns of :data:`~stewart_dynamics.feedforward.setpoints.LAYOUT`, quaternion normalised).
+    m/s^2, N], ``condition`` (M,), and the outputs the pipeline requested; the others
+    ``None``); ``values`` (M, 19) the setpoints themselves (R_b, SI, the columns of
+    :data:`~stewart_dynamics.feedforward.setpoints.LAYOUT`, quaternion normalised).
     ``refused_stamps`` (K,), ``refused_values`` (K, 19) and ``refused_reasons`` (K,) the setpoints
     the output checks refused (their pose is valid: the robot-state outputs draw them).
     """

@@ -57,6 +57,7 @@ def message_type(type_name: str) -> Any:
 #: message's late points in one burst; the demo's chunks have 50).
 POINTS_PER_TRAJECTORY = 100
 
+
 class PlayError(LiveError):
     """The node cannot be played to (none answering, two answering, it exited): one line."""
 

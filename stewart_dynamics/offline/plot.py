@@ -39,7 +39,9 @@ from stewart_dynamics.feedforward.stamps import NS_PER_S
 from stewart_dynamics.offline.compare import _Stream, _Unsorted
 from stewart_dynamics.paths import atomic_path, check_output_path, checked_output_dir
 
-__all__ = ['Decimator', 'draw_figure', 'figure_data', 'plot_bags', 'rotation_vector', 'save_figure']
+__all__ = [
+    'Decimator', 'draw_figure', 'figure_data', 'plot_bags', 'rotation_vector', 'save_figure',
+]
 
 #: (InverseDynamicsResult field, JointState field) of the motor panels.
 MOTOR_FIELDS = (('motor_positions', 'position'), ('motor_velocities', 'velocity'),

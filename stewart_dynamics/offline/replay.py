@@ -305,9 +305,9 @@ def replay_bag(
     ``base_frame``, names = ``joint_names``; ``NS/legs/effort_command``: the six forces), log time
     = setpoint stamp, every output the node's ``outputs.*`` switches select (motors, the robot
     state, the JointTrajectory outputs at the input's log time); ``motor_feedforward=True`` adds
-    ``NS/motors/feedforward`` and ``robot_state=True`` the robot state (``NS/setpoint/joint_states``,
-    ``NS/legs/markers``, ``NS/robot_description``) to the file's switches
-    (:class:`~stewart_dynamics.offline.output.OutputWriter`).
+    ``NS/motors/feedforward`` and ``robot_state=True`` the robot state
+    (``NS/setpoint/joint_states``, ``NS/legs/markers``, ``NS/robot_description``) to the file's
+    switches (:class:`~stewart_dynamics.offline.output.OutputWriter`).
     ``output=None`` writes nothing; an output that is the input, inside it or containing it is
     refused before anything is read
     (:class:`~stewart_dynamics.paths.OutputPathError`). ``keep_outputs``: keep the

@@ -260,7 +260,8 @@ def test_the_node_counts_polled_losses_in_its_diagnostics():
     node = None
     try:
         node = FeedforwardNode(context=context, namespace=f'{NAMESPACE}_events')
-        assert node._events.size == 4 * 3 + 10 * 2  # every endpoint's events: 4 readers, 10 writers
+        # every endpoint's events: 4 readers, 10 writers
+        assert node._events.size == 4 * 3 + 10 * 2
         node._events.destroy()
         logged = []
         node._log = SimpleNamespace(warning=logged.append)

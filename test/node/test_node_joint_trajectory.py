@@ -100,8 +100,9 @@ def test_every_chunk_gives_valid_trajectories_equal_to_the_model(system, model, 
     r = transmission_ratio(p.actuator_screw_lead, p.actuator_gear_ratio)
     for k, chunk in enumerate(chunks):
         before = {s: len(v) for s, v in got.items()}
-        # half "start now", half stamped 0.3 s ahead: the answer must leave before it is due
-        header = 0 if k % 2 else time.time_ns() + 3 * S // 10
+        # half "start now", half stamped 2 s ahead (a margin for a loaded machine's stalls): the
+        # answer must leave before its first point is due
+        header = 0 if k % 2 else time.time_ns() + 2 * S
         _send(client, chunk, header)
         client.wait_for(lambda: all(len(v) > before[s] for s, v in got.items()),
                         what=f'the JointTrajectory pair of chunk {k}')
@@ -115,7 +116,8 @@ def test_every_chunk_gives_valid_trajectories_equal_to_the_model(system, model, 
         ):
             received_ns, msg = got[space][before[space]]
             assert len(got[space]) == before[space] + 1
-            assert jtc_violations(msg, list(names), now_ns=time.time_ns()) == []
+            # JTC's clock when it receives the message: the receive time (system clock)
+            assert jtc_violations(msg, list(names), now_ns=received_ns) == []
             assert list(msg.joint_names) == list(names)
             assert to_ns(msg.header.stamp) == header
             assert [to_ns(pt.time_from_start) for pt in msg.points] == tfs

@@ -9,6 +9,7 @@ switches on; its legs/ and motors/joint_trajectory equal the node's messages (na
 times, values to 1e-12). Every wait is bounded; ROS_DOMAIN_ID is isolated by conftest.py.
 """
 
+from bag_messages import multidof_messages, write_bag
 from jtc_rules import jtc_violations
 from node_helpers import PARAMS_FILE, running_node
 import numpy as np
@@ -63,10 +64,10 @@ def _offline(params_file, batch, tmp_path):
     from stewart_dynamics.offline.replay import replay_bag
 
     entries = []
-    for topic, t, msg in bags.multidof_messages(batch, CHUNK):
+    for topic, t, msg in multidof_messages(batch, CHUNK):
         msg['header']['stamp'] = {'sec': 0, 'nanosec': 0}
         entries.append((topic, t, msg))
-    inp = bags.write_bag(tmp_path / 'in.mcap', bags.topic_map((topics.TRAJECTORY,)), entries)
+    inp = write_bag(tmp_path / 'in.mcap', bags.topic_map((topics.TRAJECTORY,)), entries)
     out = tmp_path / 'out'
     replay_bag(inp, params_file, out)
     return list(bags.read_messages(out))

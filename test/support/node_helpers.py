@@ -292,7 +292,8 @@ class TestClient:
         )
 
     def subscribe_outputs(self, msg_type, topic_names: Sequence[str]) -> Dict[str, List]:
-        """Subscribe to the node's outputs ``topic_names`` (relative); wait for their publishers.
+        """
+        Subscribe to the node's outputs ``topic_names`` (relative); wait for their publishers.
 
         Returns ``{name: received messages}``, filled while the client spins.
         """

@@ -401,7 +401,7 @@ def encode_joint_trajectory(
     as given. One message per trajectory (tens of them per second), so this is the ``rosbags``
     serialiser itself, the reference the vectorised encoders are tested against.
     """
-    T = _typestore().types
+    T = typestore().types
     Duration = T['builtin_interfaces/msg/Duration']
     Point = T['trajectory_msgs/msg/JointTrajectoryPoint']
     tfs = np.asarray(time_from_start, dtype=np.int64).reshape(-1)
@@ -409,7 +409,7 @@ def encode_joint_trajectory(
               for a in (positions, velocities, accelerations, effort)]
     points = []
     for k, t in enumerate(tfs.tolist()):
-        sec, nanosec = divmod(t, _NS)
+        sec, nanosec = divmod(t, NS)
         p, v, a, e = (np.ascontiguousarray(x[k]) for x in arrays)
         points.append(Point(positions=p, velocities=v, accelerations=a, effort=e,
                             time_from_start=Duration(sec=int(sec), nanosec=int(nanosec))))
@@ -421,7 +421,7 @@ def encode_joint_trajectory(
         frame_id=frame_id,
     )
     msg = T[JOINT_TRAJECTORY_TYPE](header=header, joint_names=list(joint_names), points=points)
-    return bytes(_typestore().serialize_cdr(msg, JOINT_TRAJECTORY_TYPE, little_endian=True))
+    return bytes(typestore().serialize_cdr(msg, JOINT_TRAJECTORY_TYPE, little_endian=True))
 
 
 def encode(batch: Any) -> list[bytes]:
@@ -455,7 +455,7 @@ _BASE_DEFAULTS = {'string': '', 'bool': False, 'float32': 0.0, 'float64': 0.0}
 
 def _default(node: Any) -> Any:
     kind, spec = node
-    ts = _typestore()
+    ts = typestore()
     if kind.name == 'BASE':
         name = spec[0]
         return _BASE_DEFAULTS.get(name, 0)
@@ -480,7 +480,7 @@ def new_message(msgtype: str) -> Any:
     Numbers 0, strings empty, sequences empty (NumPy arrays for numbers, as rosbags holds them),
     nested messages default-valued; the fields are then set by attribute, as on rclpy messages.
     """
-    ts = _typestore()
+    ts = typestore()
     _, fields = ts.fielddefs[msgtype]
     return ts.types[msgtype](**{name: _default(node) for name, node in fields})
 
@@ -493,5 +493,5 @@ def encode_messages(msgtype: str, messages: Any) -> list[bytes]:
     (``visualization_msgs/msg/MarkerArray``, ``std_msgs/msg/String``); canonical CDR as rosbags
     writes it.
     """
-    ts = _typestore()
+    ts = typestore()
     return [bytes(ts.serialize_cdr(m, msgtype, little_endian=True)) for m in messages]
