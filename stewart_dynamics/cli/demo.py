@@ -187,6 +187,7 @@ def _chunked(trajectory: Path, workdir: Path) -> Path:
     setpoints, with the same values, as from the three topics.
     """
     from stewart_dynamics import bags
+    from stewart_dynamics.bags.setpoints import write_setpoint_bag
     from stewart_dynamics.live.runs import ensure_trajectory
     from stewart_dynamics.paths import check_output_path
 
@@ -194,7 +195,7 @@ def _chunked(trajectory: Path, workdir: Path) -> Path:
     out = workdir / 'paper_trajectory_chunks'
     check_output_path(out, [trajectory])
     batch = bags.read_setpoints(trajectory)
-    return bags.write_setpoint_bag(out, batch, 'trajectory', CHUNK_POINTS)
+    return write_setpoint_bag(out, batch, 'trajectory', CHUNK_POINTS)
 
 
 def run(args: argparse.Namespace) -> int:
