@@ -187,9 +187,11 @@ def solve_forward_kinematics(
     the characteristic length of the conditioning measure [m]; ``lengths`` (N, 6) [m];
     ``position_guess`` (N, 3) in R_b [m] and ``orientation_guess`` (N, 4) (x, y, z, w, norm within
     :data:`~stewart_dynamics.model.kinematics.QUATERNION_NORM_TOL` of 1) one starting pose per
-    sample. Raises ValueError only for bad shapes, non-finite numbers, a length ``<=``
-    :data:`~stewart_dynamics.model.kinematics.MIN_LEG_LENGTH` or a bad guess quaternion; a sample
-    that cannot be solved is reported in :class:`ForwardKinematicsSolution`, not raised.
+    sample. ``tol`` [m] must not be below the round-off of the lengths, ``8 eps max L`` (a
+    residual below it cannot be reached). Raises ValueError only for bad shapes, non-finite
+    numbers, a length ``<=`` :data:`~stewart_dynamics.model.kinematics.MIN_LEG_LENGTH`, a bad
+    guess quaternion or such a ``tol``; a sample that cannot be solved is reported in
+    :class:`ForwardKinematicsSolution`, not raised.
     """
     L = _checked('lengths', lengths, 6, None)
     n = L.shape[0]
@@ -204,6 +206,10 @@ def solve_forward_kinematics(
     max_dp = FK_MAX_TRANSLATION_STEP * L_char
 
     floor = 8.0 * np.finfo(float).eps * L.max(axis=1)  # round-off of |d| for legs of length L
+    if n and not tol >= floor.max():
+        raise ValueError(
+            f'tol must be at least the round-off of the leg lengths, 8 eps max L = '
+            f'{floor.max():.3g} m, got {tol!r}: a residual below it cannot be reached')
     residual = np.full(n, np.inf)
     iterations = np.zeros(n, dtype=np.int64)
     degenerate = np.zeros(n, dtype=bool)

@@ -314,7 +314,8 @@ class PlatformModel:
         ``q <- exp(dtheta / 2) q`` on SO(3) (:mod:`stewart_dynamics.model.forward_kinematics`).
         Returns ``positions`` (N, 3) [m] and ``orientations`` (N, 4) (x, y, z, w) with ``w >=
         0``, whose inverse kinematics reproduces ``lengths`` to ``tol`` (default 1e-12 m). Raises
-        ValueError naming the first sample for bad shapes or non-finite input, and where a sample
+        ValueError for a ``tol`` below the round-off of the lengths (``8 eps max L``), naming
+        the first sample for bad shapes or non-finite input, and where a sample
         does not converge within ``max_iterations`` or reaches a pose whose conditioning
         (:func:`condition_number`) exceeds ``max_condition`` (default 1e6: the lengths no longer
         determine the pose). The solution is the assembly mode the guess leads to.

@@ -162,8 +162,11 @@ def test_quaternion_helpers():
     q = fk.rotation_vector_to_quaternion(theta)
     assert np.abs(np.linalg.norm(q, axis=1) - 1.0).max() < 1e-15
     R = quaternion_to_rotation(q)
-    # R maps theta to itself and turns a perpendicular vector by |theta|
+    # R maps theta to itself (the axis) and turns by |theta| (the angle: trace R = 1 + 2 cos)
     assert np.abs(np.einsum('nij,nj->ni', R, theta) - theta).max() < 1e-14
+    angle = np.linalg.norm(theta, axis=1)
+    np.testing.assert_allclose(np.trace(R, axis1=1, axis2=2), 1.0 + 2.0 * np.cos(angle),
+                               rtol=0, atol=1e-14)
     q2 = fk.rotation_vector_to_quaternion(rng.normal(0.0, 1.0, (50, 3)))
     R12 = quaternion_to_rotation(fk.quaternion_multiply(q, q2))
     assert np.abs(R12 - R @ quaternion_to_rotation(q2)).max() < 1e-14
@@ -182,3 +185,66 @@ def test_condition_measure_is_the_models():
     np.testing.assert_allclose(fk.homogenised_condition(J_inv, m.characteristic_length), cond,
                                rtol=1e-12)
     assert fk.homogenised_condition(np.zeros((1, 6, 6)), 1.0)[0] == np.inf
+
+
+def test_small_angle_series_is_sin_half_over_angle():
+    """Below 1e-4 rad the series ``1/2 - x^2/48`` equals ``sin(x/2)/x`` to round-off."""
+    angle = np.array([1e-6, 3e-5, 9.9e-5])
+    theta = angle[:, None] * np.array([0.6, 0.0, 0.8])
+    q = fk.rotation_vector_to_quaternion(theta)
+    np.testing.assert_allclose(q[:, :3], theta * (np.sin(0.5 * angle) / angle)[:, None],
+                               rtol=1e-15, atol=0)
+    np.testing.assert_allclose(q[:, 3], np.cos(0.5 * angle), rtol=0, atol=1e-16)
+
+
+def test_one_newton_step_is_limited_to_its_rotation_or_translation_bound(model):
+    """
+    One step from a guess far off moves by the tighter bound exactly.
+
+    0.5 rad of rotation or 0.5 characteristic lengths of C: the scaled step reaches one of them.
+    """
+    p, q = random_poses(3, seed=7)
+    L = lengths_of(model, p, q)
+    gp = p + np.array([[0.6, 0.0, 0.0], [0.0, -0.5, 0.3], [0.0, 0.0, 0.0]])
+    gq = fk.quaternion_multiply(
+        fk.rotation_vector_to_quaternion(np.array([[0.0, 0.0, 0.0], [0.2, 0.0, 0.0],
+                                                   [0.0, 1.5, 0.0]])), q)
+    sol = fk.solve_forward_kinematics(model.params.base_anchors, model.params.platform_anchors,
+                                      model.characteristic_length, L, gp, gq, max_iterations=1)
+    assert (sol.iterations == 1).all() and not sol.converged.any()
+    moved = np.linalg.norm(sol.positions - gp, axis=1) / (0.5 * model.characteristic_length)
+    turned = same_rotation(sol.orientations, fk.canonical_quaternions(gq)) / 0.5
+    np.testing.assert_allclose(np.maximum(moved, turned), 1.0, rtol=1e-12, atol=0)
+    assert fk.FK_MAX_ROTATION_STEP == 0.5 and fk.FK_MAX_TRANSLATION_STEP == 0.5
+
+
+def test_series_warm_starts_each_block_from_the_last_converged_sample(model):
+    """
+    Blocks of 2: the second block's samples equal the first block's last pose: no step needed.
+
+    Started from the first sample's pose (0.1 m and 0.3 rad away) or the initial guess, they would
+    take Newton steps.
+    """
+    p = np.array([HOME + [0.1, 0.0, 0.0], HOME + [0.0, 0.02, 0.0]])
+    q = fk.rotation_vector_to_quaternion(np.array([[0.3, 0.0, 0.0], [0.0, 0.0, 0.01]]))
+    L = lengths_of(model, p, q)
+    series = fk.solve_forward_kinematics_series(
+        model.params.base_anchors, model.params.platform_anchors, model.characteristic_length,
+        L[[0, 1, 1, 1]], HOME + [0.1, 0.0, 0.0], q[0], block=2)
+    assert series.converged.all()
+    assert series.iterations[0] == 0 and series.iterations[1] >= 2
+    assert (series.iterations[2:] == 0).all(), series.iterations
+    np.testing.assert_allclose(series.positions[1:], p[[1, 1, 1]], rtol=0, atol=1e-12)
+
+
+def test_tol_below_round_off_is_refused(model):
+    """``tol`` under ``8 eps max L`` (about 1.5e-15 m here) could never be met: a ValueError."""
+    p, q = random_poses(2, seed=8)
+    L = lengths_of(model, p, q)
+    floor = 8.0 * np.finfo(float).eps * L.max()
+    with pytest.raises(ValueError, match='tol must be at least the round-off'):
+        model.forward_kinematics(L, p, q, tol=0.5 * floor)
+    with pytest.raises(ValueError, match='tol must be at least'):
+        model.forward_kinematics(L, p, q, tol=float('nan'))
+    P, _ = model.forward_kinematics(L, p, q, tol=floor)  # at round-off: allowed
+    assert np.abs(P - p).max() < 1e-12
