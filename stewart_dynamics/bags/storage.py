@@ -15,6 +15,7 @@ from itertools import islice
 from operator import attrgetter, itemgetter
 import os
 from pathlib import Path
+import struct
 from typing import Any, Iterator
 
 import numpy as np
@@ -27,6 +28,8 @@ from stewart_dynamics.bags.records import (
 __all__ = ['open_file', 'RosbagsFile', 'merged_chunks', 'McapIndexedFile', 'McapStreamFile']
 
 _MCAP_MAGIC = b'\x89MCAP0\r\n'
+#: Why reading an unfinished MCAP file stopped when it was cut (the usual end of a killed recorder).
+CUT_RECORD = 'the file ends inside a record, which is cut off (a recording stopped mid-write)'
 
 
 class RosbagsFile:
@@ -211,10 +214,12 @@ class McapStreamFile:
                         schemas[rec.id] = rec.name
                     good = fh.tell()
                 out['reason'] = None
-            except EndOfFile:
-                out['reason'] = 'the file ends inside a record (EndOfFile)'
-            except Exception as exc:  # noqa: BLE001 - whatever the cut looks like
-                out['reason'] = _fmt_exc(exc)
+            except (EndOfFile, struct.error):
+                # EndOfFile: the cut fell in a record's body; struct.error (e.g. 'unpack requires
+                # a buffer of 8 bytes'): in its opcode, length or a field of its header.
+                out['reason'] = CUT_RECORD
+            except Exception as exc:  # noqa: BLE001 - whatever the damage looks like
+                out['reason'] = f'a record after it is damaged ({_fmt_exc(exc)})'
             out['stop'] = good
             out['size'] = os.fstat(fh.fileno()).st_size
 

@@ -70,6 +70,72 @@ def test_split_files_that_overlap_in_time_are_merged(tmp_path, sp):
     check_setpoints(got, sp)
 
 
+def test_split_files_that_touch_in_time_are_read_in_sequence(tmp_path, sp):
+    """Part 2 starts at part 1's last log time (one setpoint's parts on both sides): no merge."""
+    recs = records(sp)
+    cut = 3 * (N // 2) + 1  # after the pose of setpoint N // 2, before its twist and accel
+    assert recs[cut - 1][1] == recs[cut][1]
+    path = write_split(tmp_path / 'b', [recs[:cut], recs[cut:]], three_topics(), 'mcap')
+    with BagSource(path, input_names()) as src:
+        assert src.files == [path]  # one rosbags reader of the directory, files in sequence
+        got, _ = read_all(src)
+    check_setpoints(got, sp)
+
+
+def test_split_files_without_metadata_are_read_by_sequence_number(tmp_path, sp):
+    """``rec_2`` before ``rec_10``: the number of the split, not the name, orders the files."""
+    d = tmp_path / 'rec'
+    d.mkdir()
+    recs = records(sp)
+    half = 3 * (N // 2)
+    write_mcap(d / 'rec_10.mcap', recs[half:], three_topics(), 'zstd', 16 * 1024)
+    write_mcap(d / 'rec_2.mcap', recs[:half], three_topics(), 'zstd', 16 * 1024)
+    with BagSource(d, input_names()) as src:
+        assert [p.name for p in src.files] == ['rec_2.mcap', 'rec_10.mcap']
+        assert 'rec_2.mcap, rec_10.mcap' in str(src.warnings[0])
+        got, _ = read_all(src)  # asserts log-time order within and across chunks
+    check_setpoints(got, sp)
+
+
+def test_unfinished_mcap_is_sorted_by_log_time_within_its_window(tmp_path, sp):
+    """Setpoints written in swapped pairs (a recorder's threads) come back in log-time order."""
+    recs = records(sp)
+    swapped = []
+    for k in range(0, N - 1, 2):
+        swapped += recs[3 * k + 3:3 * k + 6] + recs[3 * k:3 * k + 3]
+    full = write_mcap(tmp_path / 'full.mcap', swapped, three_topics(), 'zstd', 16 * 1024)
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(full.read_bytes()[:-3000])
+    with BagSource(cut, input_names(), chunk_records=50) as src:  # not whole pairs
+        assert src.kind == 'mcap-stream'
+        got, sizes = read_all(src)  # asserts log-time order within and across chunks
+    assert len(sizes) > 10 and max(sizes) <= 50
+    for t in three_topics():
+        lt = got[t][0]
+        assert np.all(np.diff(lt) > 0) and set(lt.tolist()) <= set(sp['stamp'].tolist())
+        assert len(lt) > N // 2
+
+
+@pytest.mark.parametrize('keep', [0.31, 0.5, 0.77, 0.9])
+def test_a_cut_mcap_warns_in_words(tmp_path, keep):
+    """Wherever the cut falls (in a record's body, header or length), the warning says so."""
+    from stewart_dynamics.bags.storage import CUT_RECORD
+
+    s = series(300)
+    full = write_mcap(tmp_path / 'full.mcap', records(s), three_topics(), '', 1024)
+    data = full.read_bytes()
+    reasons = set()
+    for stop in range(int(len(data) * keep), int(len(data) * keep) + 40):
+        cut = tmp_path / 'cut.mcap'
+        cut.write_bytes(data[:stop])
+        with BagSource(cut, input_names()) as src:
+            read_all(src)
+            (w,) = src.warnings
+        reasons.add(w.reason)
+        assert str(w).endswith(CUT_RECORD) and 'unpack' not in str(w) and 'Error' not in str(w)
+    assert reasons == {CUT_RECORD}
+
+
 def test_unfinished_mcap_recovers_what_it_can(tmp_path, sp):
     full = write_mcap(tmp_path / 'full.mcap', records(sp), three_topics(), 'zstd', 16 * 1024)
     cut = tmp_path / 'cut.mcap'
