@@ -28,7 +28,7 @@ from stewart_dynamics.bags.records import (
 __all__ = ['open_file', 'RosbagsFile', 'merged_chunks', 'McapIndexedFile', 'McapStreamFile']
 
 _MCAP_MAGIC = b'\x89MCAP0\r\n'
-#: Why reading an unfinished MCAP file stopped when it was cut (the usual end of a killed recorder).
+#: Why reading an unfinished MCAP file stopped when it was cut (a killed recorder's usual end).
 CUT_RECORD = 'the file ends inside a record, which is cut off (a recording stopped mid-write)'
 
 
