@@ -53,9 +53,9 @@ class PlantLog:
 
     ``stamps`` (N,) int64 [ns], increasing; ``motor_positions`` theta [rad], ``motor_velocities``
     omega [rad/s], ``motor_torques`` the applied tau [N m] (N, 6) in ``actuator.joint_names``
-    order; ``leg_lengths`` l [m], ``leg_rates`` dl/dt [m/s], ``leg_forces`` tau / r [N] (N, 6)
-    in ``joint_names`` order; ``position`` (N, 3) [m] and ``orientation`` (N, 4) (x, y, z, w):
-    the true pose of R_p in R_b.
+    order; ``leg_lengths`` l [m], ``leg_rates`` dl/dt [m/s], ``leg_forces`` tau / r [N] (the
+    motor torque referred to the leg, not the leg force Gamma) (N, 6) in ``joint_names`` order;
+    ``position`` (N, 3) [m] and ``orientation`` (N, 4) (x, y, z, w): the true pose of R_p in R_b.
     """
 
     stamps: np.ndarray

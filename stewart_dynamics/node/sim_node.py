@@ -4,8 +4,9 @@
 Subscribes ``motors/feedforward`` (``sensor_msgs/JointState``, names ``actuator.joint_names``:
 position theta_ref [rad], velocity omega_ref [rad/s], effort tau_ff [N m]); publishes
 ``motors/joint_states`` (theta, omega, the applied tau), ``legs/joint_states`` (names
-``joint_names``: l [m], dl/dt [m/s], tau / r [N]) and ``platform/pose`` (the true pose of R_p in
-R_b, ``geometry_msgs/PoseStamped``), frame id ``base_frame``. The plant and the drives are
+``joint_names``: l [m], dl/dt [m/s], the motor torque referred to the leg tau / r [N], not the
+leg force Gamma) and ``platform/pose`` (the true pose of R_p in R_b,
+``geometry_msgs/PoseStamped``), frame id ``base_frame``. The plant and the drives are
 :class:`~stewart_dynamics.simulation.loop.DriveLoop`, the same code as ``stewart-dynamics
 simulate``.
 

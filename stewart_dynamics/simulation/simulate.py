@@ -16,8 +16,9 @@ Closed-loop simulation: setpoints -> model feedforward -> six servo drives -> Mu
    (:mod:`~stewart_dynamics.simulation.drives`); the torque is held until t_(k+1) while
    the plant steps (``max_timestep``, 1 ms by default, or finer).
 4. The log, stamped with the setpoint stamps: per motor the measured theta, omega and the applied
-   torque; per leg ``l = zero_length + r theta``, ``dl/dt = r omega`` and the actuator force at
-   the leg ``tau / r`` (the plant's own ``r`` and ``zero_length``, from the measured values);
+   torque; per leg ``l = zero_length + r theta``, ``dl/dt = r omega`` and the motor torque
+   referred to the leg ``tau / r`` (not the leg force Gamma: the reflected inertia, friction and
+   screw loss are in it; the plant's own ``r`` and ``zero_length``, from the measured values);
    the platform pose (ground truth). Sensor noise (Gaussian, from a seed) is what the drives see
    and what the log shows; the tracking errors use the true state.
 
@@ -190,8 +191,10 @@ class SimulationResult:
     Logged (as a robot's log, sensor noise included): ``motor_positions`` theta [rad],
     ``motor_velocities`` omega [rad/s], ``motor_torques`` tau [N m] (the applied torque as the
     drive measures it); ``leg_lengths`` ``zero_length + r theta`` [m], ``leg_rates`` ``r omega``
-    [m/s], ``leg_forces`` ``tau / r`` [N] (the actuator force at the leg); ``platform_position``
-    (N, 3) [m] and ``platform_orientation`` (N, 4) (x, y, z, w), ground truth in R_b.
+    [m/s], ``leg_forces`` ``tau / r`` [N] (the motor torque referred to the leg: the
+    rigid-body force ``Gamma`` plus the reflected inertia, friction and screw loss,
+    docs/simulation.md); ``platform_position`` (N, 3) [m] and ``platform_orientation`` (N, 4)
+    (x, y, z, w), ground truth in R_b.
     Ground truth and references: ``true_leg_lengths`` (N, 6) [m], ``reference_leg_lengths``
     (N, 6) [m] (the model's), ``applied_torques`` (N, 6) [N m] (without noise),
     ``feedforward_torques`` (N, 6) [N m] (the model's ``motor_torques``, zero without
@@ -399,7 +402,8 @@ def write_simulation_bag(path: str | os.PathLike, result: SimulationResult) -> P
     One message per setpoint and topic, header stamp = log time = the setpoint stamp, frame id
     ``result.frame_id``: ``/motors/joint_states`` (name = ``motor_names``, position theta [rad],
     velocity omega [rad/s], effort tau [N m]), ``/legs/joint_states`` (name = ``joint_names``,
-    position l [m], velocity dl/dt [m/s], effort the actuator force at the leg [N]) and
+    position l [m], velocity dl/dt [m/s], effort the motor torque referred to the leg tau / r [N],
+    not the leg force Gamma) and
     ``/platform/pose`` (the true pose of R_p in R_b). Atomic (``bags.BagWriter``): nothing is
     left at ``path`` on error.
     """

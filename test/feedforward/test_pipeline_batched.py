@@ -20,7 +20,7 @@ from stewart_dynamics.feedforward import topics
 from stewart_dynamics.feedforward.batching import regular_runs, regular_triples
 from stewart_dynamics.feedforward.param_file import load_config
 from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline
-from stewart_dynamics.feedforward.setpoints import PART_SLICES, part_values, PARTS
+from stewart_dynamics.feedforward.setpoints import PART_SLICES, part_values, PARTS, Setpoint
 from stewart_dynamics.trajectories.paper import paper_trajectory
 
 PARAMS = Path(__file__).resolve().parents[2] / 'config' / 'stewart_platform.yaml'
@@ -200,6 +200,75 @@ def test_the_bag_of_bad_setpoints_decides_the_same(tmp_path, config):
         msgs.append([p, s, m.msg.header.frame_id, v, m.log_time])
     _, counts = assert_same(config, msgs)
     assert counts['rejected.duplicate_stamp'] == 4
+
+
+def _feed_with_a_held_plan(config, msgs, plan_msg, start_ns, batched, rng=None):
+    """
+    Hold ``plan_msg`` at ``start_ns``, then feed ``msgs`` (now = log time).
+
+    Per message: release the points due first, then add_part (the caller's contract); batched:
+    add_parts in random chunks. One compute() per 40 messages and at the end.
+    """
+    pipe = FeedforwardPipeline(config)
+    pipe.add_trajectory(plan_msg, start_ns, now_ns=start_ns)
+    outs, i = [], 0
+    while i < len(msgs):
+        k = int(rng.integers(1, 120)) if batched else 1
+        chunk = msgs[i:i + k]
+        if batched:
+            pipe.add_parts(
+                np.array([m[0] for m in chunk]),
+                np.array([m[1] for m in chunk], dtype=np.int64),
+                [m[2] for m in chunk],
+                np.array([m[3] for m in chunk]).reshape(-1, 7),
+                np.array([m[4] for m in chunk], dtype=np.int64),
+            )
+        else:
+            p, st, fr, v, now = chunk[0]
+            pipe.release(now)
+            width = PART_SLICES[PARTS[p]].stop - PART_SLICES[PARTS[p]].start
+            pipe.add_part(PARTS[p], st, fr, tuple(v[:width].tolist()), now)
+        i += k
+        if batched or i % 40 == 0:
+            outs.append(pipe.compute())
+    pipe.release_all()
+    outs.append(pipe.compute())
+    return pipe, outs
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2])
+def test_held_trajectory_points_due_mid_batch_decide_as_add_part(config, seed):
+    """
+    Nine plan points due between the parts' stamps, inside add_parts' chunks and blocks.
+
+    add_parts must release each point before the first part received after it is due, exactly as
+    one add_part per message after a release: same outputs, bit for bit, and no refusal.
+    """
+    from test_pipeline import trajectory
+
+    batch = paper_trajectory(500.0, 0.5)
+    msgs = part_stream(batch)
+    for m in msgs:
+        m[4] -= MS  # received 1 ms before their stamps (2 ms apart)
+    st = batch.stamps
+    # runs of points, mid-run and near the end; each due exactly when setpoint k's parts arrive
+    # (1 ms before it) or 0.5 ms before that, between them
+    where = [3, 40, 41, 42, 117, 118, 180, 230, 248]
+    held = [Setpoint(int(st[k]) - MS - (MS // 2) * (j % 2), tuple(batch.values[k].tolist()),
+                     ('stewart_base',) * 3) for j, k in enumerate(where)]
+    start = int(st[0]) - 10 * MS
+    plan_msg = trajectory(held, start)
+    single, a = _feed_with_a_held_plan(config, msgs, plan_msg, start, batched=False)
+    batched, b = _feed_with_a_held_plan(config, msgs, plan_msg, start, batched=True,
+                                        rng=np.random.default_rng(seed))
+    sa, fa = joined(a)
+    sb, fb = joined(b)
+    assert len(sa) == len(batch) + 9 and set(sa.tolist()) >= {h.stamp_ns for h in held}
+    np.testing.assert_array_equal(sb, sa)
+    for name in fa:
+        np.testing.assert_array_equal(fb[name].view(np.uint8), fa[name].view(np.uint8))
+    assert single.take_refusals() == [] and batched.take_refusals() == []
+    assert batched.statistics.counts() == single.statistics.counts()
 
 
 def test_regular_triples_needs_the_three_parts_of_one_stamp_in_time():

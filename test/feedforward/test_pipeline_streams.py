@@ -15,6 +15,8 @@ from test_pipeline import add_parts, assert_outputs, MS, reasons, trajectory, va
 
 T0 = 1_700_000_000 * 10**9
 S = 10**9
+#: A clock time after every point of these tests (their points are due on arrival).
+LATE = T0 + 3600 * S
 
 
 @pytest.fixture(scope='module')
@@ -158,3 +160,35 @@ def test_reset_forgets_held_points(pipeline, config):
     assert pipeline.statistics.events['replaced_points'] == 3
     pipeline.release_all()
     assert len(pipeline.compute()) == 0
+
+
+def test_a_stamp_exactly_the_threshold_back_is_refused_one_ns_more_restarts(pipeline, config):
+    """``sync.restart_threshold`` = 1 s: 1 s back is an old stamp; 1 s + 1 ns is a new stream."""
+    add_parts(pipeline, make_setpoint(T0 + 5 * S))
+    pipeline.compute()
+    add_parts(pipeline, make_setpoint(T0 + 4 * S, 1))  # exactly the threshold back
+    assert len(pipeline.compute()) == 0
+    assert reasons(pipeline.take_refusals()) == ['stamp_backwards'] * 3
+    assert pipeline.statistics.events['stream_restarts'] == 0
+    beyond = make_setpoint(T0 + 4 * S - 1, 2)
+    add_parts(pipeline, beyond)
+    assert_outputs(config, pipeline.compute(), [beyond])
+    assert pipeline.statistics.events['stream_restarts'] == 1
+
+
+def test_a_trajectory_restart_is_decided_on_its_first_point(pipeline, config):
+    """A plan from 1.5 s back to 1 s ahead of the last setpoint: a new stream, every point out."""
+    pipeline.add_setpoint(make_setpoint(T0 + 10 * S))
+    pipeline.compute()
+    new = plan(T0 + 8500 * MS, 6, step_ns=500 * MS, k0=1)  # 8.5 s ... 11 s
+    pipeline.add_trajectory(trajectory(new, T0), T0, now_ns=T0 + 10 * S)
+    assert pipeline.statistics.events['stream_restarts'] == 1
+    pipeline.release_all()
+    assert_outputs(config, pipeline.compute(), new)
+    assert pipeline.take_refusals() == []
+    # within the threshold (its first point 0.5 s back): no restart, that point is refused
+    late = plan(T0 + 10500 * MS, 2, step_ns=S, k0=7)  # 10.5 s, 11.5 s
+    pipeline.add_trajectory(trajectory(late, T0), T0, now_ns=LATE)
+    assert pipeline.statistics.events['stream_restarts'] == 1
+    assert reasons(pipeline.take_refusals()) == ['stamp_backwards']
+    assert_outputs(config, pipeline.compute(), late[1:])

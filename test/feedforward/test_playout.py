@@ -65,3 +65,12 @@ def test_clear_forgets_everything():
     playout.insert(_points(1000, 3), now_ns=0)
     assert playout.clear() == (1000 * MS, 1100 * MS, 1200 * MS)
     assert playout.release_all() == [] and playout.next_due_ns is None
+
+
+def test_a_point_due_exactly_on_arrival_is_late_one_ns_later_is_held():
+    playout = TrajectoryPlayout()
+    assert playout.insert(_points(1000, 3), now_ns=1000 * MS).late == 1  # stamp == now: due
+    assert _stamps_ms(playout.release(1000 * MS)) == [1000]
+    playout = TrajectoryPlayout()
+    assert playout.insert(_points(1000, 3), now_ns=1000 * MS - 1).late == 0
+    assert playout.release(1000 * MS - 1) == [] and playout.next_due_ns == 1000 * MS

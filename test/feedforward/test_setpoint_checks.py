@@ -299,3 +299,118 @@ def test_small_batches_decide_as_the_numpy_checks(monkeypatch, n):
         every = not any(fast[0][1]) and not any(fast[1])
         passed, failed = passed + every, failed + (not every)
     assert passed > 20 and failed > 20  # both paths taken
+
+
+def _pipeline_run(backend, changes, setpoints):
+    """Run ``setpoints`` through a pipeline on the ``backend`` core with the node's ``changes``."""
+    from joint_angles import node_values
+    from stewart_dynamics.feedforward.config import FeedforwardConfig
+    from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline
+
+    config = FeedforwardConfig.from_values(
+        node_values(**changes), model_factory=lambda p: PlatformModel(p, backend=backend)
+    )
+    pipeline = FeedforwardPipeline(config)
+    for sp in setpoints:
+        pipeline.add_setpoint(sp)
+    return pipeline.compute(), pipeline.take_refusals()
+
+
+def _poses(n):
+    from node_helpers import make_setpoint
+
+    return [make_setpoint(1_000_000 * (k + 1), 0.7 * k) for k in range(n)]
+
+
+@pytest.mark.parametrize('small', [True, False], ids=['small-batch', 'numpy-path'])
+@pytest.mark.parametrize('backend', ['numba', 'numpy'])
+def test_outputs_exactly_at_their_limits_pass_one_ulp_beyond_refuse(monkeypatch, backend, small):
+    """
+    Limits set to the core's own extreme lengths and joint angles: inside; one ulp tighter: out.
+
+    Per core backend and per check path (plain Python for a small batch, NumPy); the refusal
+    names the leg whose value is beyond (the extreme one).
+    """
+    from stewart_dynamics.feedforward import checks
+
+    if not small:
+        monkeypatch.setattr(checks, 'SMALL_BATCH', 0)
+    sps = _poses(3)
+    out, refusals = _pipeline_run(backend, {}, sps)
+    assert len(out) == 3 and refusals == []
+    r = out.result
+    lo, hi = float(r.lengths.min()), float(r.lengths.max())
+    base, platform = float(r.base_joint_angles.max()), float(r.platform_joint_angles.max())
+    exact = {
+        'leg_length_limits': [lo, hi],
+        'joint_limits.base_max_angle': base,
+        'joint_limits.platform_max_angle': platform,
+    }
+    out, refusals = _pipeline_run(backend, exact, sps)
+    assert len(out) == 3 and refusals == []
+    tighter = [
+        ('leg_length_limits', [math.nextafter(lo, 1.0), hi], r.lengths, np.argmin,
+         REJECT_LEG_LENGTH_LIMITS, 'length'),
+        ('leg_length_limits', [lo, math.nextafter(hi, 0.0)], r.lengths, np.argmax,
+         REJECT_LEG_LENGTH_LIMITS, 'length'),
+        ('joint_limits.base_max_angle', math.nextafter(base, 0.0), r.base_joint_angles,
+         np.argmax, 'joint_limit', 'base (U) joint angle'),
+        ('joint_limits.platform_max_angle', math.nextafter(platform, 0.0),
+         r.platform_joint_angles, np.argmax, 'joint_limit', 'platform (S) joint angle'),
+    ]
+    for name, value, field, arg, reason, what in tighter:
+        out, refusals = _pipeline_run(backend, {**exact, name: value}, sps)
+        k, leg = divmod(int(arg(field)), 6)
+        kept = [s.stamp_ns for j, s in enumerate(sps) if j != k]
+        assert out.stamps.tolist() == kept, name
+        assert [x.reason for x in refusals] == [reason]
+        assert f'leg {leg + 1} {what}' in refusals[0].detail, (name, refusals[0].detail)
+
+
+@pytest.mark.parametrize('n', [1, 12], ids=['small-batch', 'numpy-path'])
+def test_a_refusal_names_the_first_leg_beyond_its_limit(n):
+    """Every leg beyond (the home pose, all legs alike): legs 1..6 in order, the first is named."""
+    home = np.array([0.0, 0.0, 0.78])
+    z, q = np.zeros((n, 3)), np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    r = PlatformModel(PlatformParameters.default(), backend='numpy').inverse_dynamics(
+        np.tile(home, (n, 1)), q, z, z, z, z)
+    args = (r.lengths, r.rates, r.accelerations, r.forces, r.condition)
+    lo = float(r.lengths.min())
+    b, p = float(r.base_joint_angles.min()), float(r.platform_joint_angles.min())
+    cases = [
+        (OutputLimits(0.5 * lo, 0.99 * lo, 100.0), 'leg 1 length'),
+        (OutputLimits(1.01 * lo, 2.0 * lo, 100.0), 'leg 1 length'),
+        (OutputLimits(0.5 * lo, 2.0 * lo, 100.0, 0.99 * b, math.pi), 'leg 1 base (U)'),
+        (OutputLimits(0.5 * lo, 2.0 * lo, 100.0, math.pi, 0.99 * p), 'leg 1 platform (S)'),
+    ]
+    for limits, named in cases:
+        out = output_rejections(*args, r.base_joint_angles, r.platform_joint_angles, limits)
+        assert all(x is not None and x.detail.startswith(named) for x in out), (named, out[0])
+
+
+def test_the_plain_python_pass_holds_exactly_at_the_limits():
+    """The small-batch shortcut passes values at their limits (not only the NumPy fallback)."""
+    from stewart_dynamics.feedforward import checks
+
+    lengths = np.array([[0.6, 1.1, 0.8, 0.8, 0.8, 0.8]])
+    base = np.full((1, 6), 0.3)
+    platform = np.full((1, 6), 0.4)
+    base[0, 2], platform[0, 5] = 0.8, 1.1
+    z = np.zeros((1, 6))
+    limits = OutputLimits(0.6, 1.1, 100.0, 0.8, 1.1)
+    assert checks._all_outputs_pass(lengths, z, z, z, np.array([100.0]), base, platform, limits)
+    assert output_rejections(lengths, z, z, z, np.array([100.0]), base, platform, limits) == [None]
+
+
+def test_a_leg_at_the_limit_is_not_named_the_one_beyond_is():
+    """Platform angle of leg 2 exactly at the limit, leg 4 beyond: the refusal names leg 4."""
+    lengths = np.full((1, 6), 0.8)
+    z = np.zeros((1, 6))
+    platform = np.full((1, 6), 0.4)
+    platform[0, 1], platform[0, 3] = 1.1, 1.2
+    limits = OutputLimits(0.6, 1.1, 100.0, 0.8, 1.1)
+    (r,) = output_rejections(lengths, z, z, z, np.array([1.0]), z, platform, limits)
+    assert r.detail.startswith('leg 4 platform (S) joint angle 1.2 rad')
+    lengths[0, 1], lengths[0, 4] = 1.1, 1.1 + 1e-9
+    (r,) = output_rejections(lengths, z, z, z, np.array([1.0]), z, z, limits)
+    assert r.detail.startswith('leg 5 length')

@@ -66,18 +66,24 @@ def _advance_for_diagnostics(client, clock, predicate, what):
 
 
 def test_trajectory_points_follow_the_simulated_clock(system):
+    """Points at +200, +250.5 and +300 ms: each leaves when the clock reaches it, not before."""
     _, client, clock = system
     start = clock.ns
-    sps = [make_setpoint(start + (200 + 100 * j) * MS, 0.2 * j) for j in range(2)]
+    due = [start + 200 * MS, start + 250 * MS + MS // 2, start + 300 * MS]
+    sps = [make_setpoint(t, 0.2 * j) for j, t in enumerate(due)]
     client.publish_trajectory(sps, start)
     client.spin_for(0.4)  # wall time passes, simulated time does not
-    assert client.joint_state_for(sps[0].stamp_ns) is None
-    clock.ns = start + 250 * MS
-    client.wait_joint_states([sps[0].stamp_ns])
+    assert client.joint_state_for(due[0]) is None
+    clock.ns = start + 250 * MS  # the timer fires for the first point
+    client.wait_joint_states([due[0]])
     client.spin_for(0.2)
-    assert client.joint_state_for(sps[1].stamp_ns) is None
-    clock.ns = start + 300 * MS
-    client.wait_joint_states([sps[1].stamp_ns])
+    assert client.joint_state_for(due[1]) is None  # 0.5 ms ahead of the clock: held
+    clock.ns = due[1]
+    client.wait_joint_states([due[1]])
+    client.spin_for(0.2)
+    assert client.joint_state_for(due[2]) is None
+    clock.ns = due[2]
+    client.wait_joint_states([due[2]])
 
 
 def test_a_clock_jump_back_starts_a_new_stream(system):
@@ -98,3 +104,37 @@ def test_a_clock_jump_back_starts_a_new_stream(system):
     assert int(d['stream_restarts']) == restarts0  # the jump, not the threshold
     assert int(d['rejected.stamp_backwards']) == 0
     assert node.log().count('ROS clock jumped') == jumps0 + 1  # logged once
+
+
+def test_a_clock_jump_back_of_two_seconds_starts_a_new_stream(system):
+    """Any jump back, not only a long one: 2 s back; then a setpoint 1 s older than the last."""
+    node, client, clock = system
+    before = make_setpoint(clock.ns + 500 * MS, 0.3)
+    client.publish_parts(before)
+    client.wait_joint_states([before.stamp_ns])
+    d = _advance_for_diagnostics(client, clock, lambda d: True, 'a report')
+    jumps0 = int(d['clock_jumps'])
+    clock.ns -= 2 * S
+    client.spin_for(0.3)
+    again = make_setpoint(before.stamp_ns - S, 0.4)  # refused as stamp_backwards without a reset
+    client.publish_parts(again)
+    client.wait_joint_states([again.stamp_ns])
+    _advance_for_diagnostics(
+        client, clock, lambda d: int(d['clock_jumps']) == jumps0 + 1, 'clock_jumps + 1'
+    )
+
+
+def test_a_zero_stamp_trajectory_starts_at_the_node_clock_now(system):
+    """trajectory_msgs convention: ``header.stamp`` 0 means "now" (the simulated clock here)."""
+    _, client, clock = system
+    start = clock.ns
+    client.spin_for(0.2)  # the node has this /clock
+    sps = [make_setpoint((200 + 100 * j) * MS, 0.5 + 0.2 * j) for j in range(2)]
+    msg = client.publish_trajectory(sps, 0)  # time_from_start 0.2 s, 0.3 s
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (0, 0)
+    client.spin_for(0.3)
+    assert client.joint_state_for(start + 200 * MS) is None  # held: not yet due
+    clock.ns = start + 350 * MS
+    js = client.wait_joint_states([start + 200 * MS, start + 300 * MS])
+    assert all(client.joint_state_for(sp.stamp_ns) is None for sp in sps)
+    assert len(js[0].effort) == 6

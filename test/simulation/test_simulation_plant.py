@@ -271,3 +271,52 @@ def test_the_core_motor_torques_drive_the_plant_with_its_drive():
     params = TABLE1.replace(actuator_efficiency=1.0, actuator_coulomb_friction=0.0)
     leg, pos, gap = _open_loop(params, 1000.0, {}, drive=True)
     assert leg <= 1e-6 and pos <= 2e-6 and gap <= 30e-9
+
+
+def _lossy_open_loop(rate, law, duration=1.0):
+    """
+    Drive the lossy plant (screw friction, eta = 0.9, no Coulomb) open loop; leg error after 1 s.
+
+    ``law='core'``: the core's motor torques (``r F_load / eta`` driving, ``r F_load eta``
+    back-driven). ``law='plant'``: the same with the plant's back-drive law, ``r F_load / (2 -
+    eta)`` (docs/simulation.md).
+    """
+    params = TABLE1.replace(actuator_coulomb_friction=0.0)
+    eta = params.actuator_efficiency
+    s = rotating_trajectory(rate, 2.0)
+    mid = rotating_trajectory(2 * rate, 2.0)
+    model = PlatformModel(params)
+    ref = model.inverse_dynamics(*s.model_inputs())
+    m = model.inverse_dynamics(*mid.model_inputs())
+    plant = StewartPlant(params, PlantOptions(max_timestep=1.0 / rate))
+    r = plant.ratio
+    load = m.forces + params.actuator_viscous_friction * m.rates
+    drives = load * m.rates >= 0.0
+    torques = m.motor_torques
+    if law == 'plant':
+        torques = torques + np.where(drives, 0.0, r * load * (1.0 / (2.0 - eta) - eta))
+    torques = torques[1::2]
+    x = s.values[0]
+    plant.set_state(x[0:3], x[3:7], x[7:10], x[10:13])
+    n = int(round(duration * rate))
+    for k in range(n):
+        plant.apply_motor_torques(torques[k])
+        plant.advance(1.0 / rate)
+    return np.abs(plant.read().leg_lengths - ref.lengths[n]).max()
+
+
+def test_the_lossy_plant_is_not_the_cores_machine_open_loop():
+    """
+    The screw-friction plant, fed the core's torques, leaves the motion by 0.1-1 mm in 1 s.
+
+    Two departures (docs/simulation.md): back-driven, the plant needs ``F_load / (2 - eta)`` where
+    the core gives ``eta F_load`` (1 % apart): an error that a finer step does not reduce
+    (measured 297 um at 1 ms, 365 um at 0.5 ms); and the loss uses the previous step's
+    acceleration: with the plant's own back-drive law the error is first order in the step (122
+    um at 1 ms, 56 um at 0.5 ms). The lossless drive follows to 1 um
+    (test_the_core_motor_torques_drive_the_plant_with_its_drive).
+    """
+    core_1, core_2 = _lossy_open_loop(1000.0, 'core'), _lossy_open_loop(2000.0, 'core')
+    assert 100e-6 <= core_1 <= 1e-3 and core_2 >= 0.8 * core_1
+    plant_1, plant_2 = _lossy_open_loop(1000.0, 'plant'), _lossy_open_loop(2000.0, 'plant')
+    assert plant_1 <= 0.6 * core_1 and plant_2 <= 0.6 * plant_1
