@@ -218,3 +218,19 @@ def test_an_output_through_a_symbolic_link_is_what_the_link_names(setup, tmp_pat
     assert digest(bag) == before
     with pytest.raises(OutputPathError, match='is the input'):
         check_output_path(tmp_path / 'link', [bag])
+
+
+def test_play_refuses_an_output_that_is_an_input_or_of_the_wrong_kind(setup, tmp_path, capsys):
+    """``play``'s guard comes before DDS: one line, exit 2, the bag untouched, no node needed."""
+    bag, _, _ = setup
+    notes = tmp_path / 'notes.txt'
+    notes.write_text('my notes')
+    before = digest(bag), digest(notes)
+    live = ['--timeout', 1, '--namespace', '/stewart_guard_nobody']
+    for out in (bag, bag / 'ff', bag / 'exc4_0.mcap', tmp_path / 'bags'):
+        refused(capsys, 'play', [bag, '--output', out, *live])
+    refused(capsys, 'play', [bag, '--output', notes, *live],
+            'is an existing file, not a bag directory')
+    refused(capsys, 'play', [bag, '--output', tmp_path / 'ff', '--plant-log', bag, *live])
+    assert (digest(bag), digest(notes)) == before
+    assert sorted(os.listdir(tmp_path)) == ['bags', 'model.yaml', 'notes.txt', 'plant.yaml']
