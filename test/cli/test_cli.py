@@ -565,7 +565,7 @@ def test_a_failing_close_leaves_no_temporary_and_no_output(tmp_path, monkeypatch
 
 def test_trajectory_max_joint_angles_bound_the_excitation(tmp_path, capsys):
     """
-    ``--max-joint-angles 20 30`` [deg]: the U joints reach 20 deg (binding), the S joints stay <= 30.
+    ``--max-joint-angles 20 30`` [deg]: the U joints reach 20 deg (binding), the S joints <= 30.
 
     The limits of --params (40 / 60 deg) would let the U joints go further; swapped limits would
     keep them below 20 deg.
@@ -576,5 +576,6 @@ def test_trajectory_max_joint_angles_bound_the_excitation(tmp_path, capsys):
     assert cli.main(argv) == 0
     assert 'joint angles up to 20.0 / ' in capsys.readouterr().out
     r = PlatformModel.from_yaml(PARAMS).inverse_dynamics(*bags.read_setpoints(out).model_inputs())
-    base, platform = np.degrees(r.base_joint_angles.max()), np.degrees(r.platform_joint_angles.max())
+    base = np.degrees(r.base_joint_angles.max())
+    platform = np.degrees(r.platform_joint_angles.max())
     assert 19.99 <= base <= 20.0 + 1e-9 and platform <= 30.0
