@@ -284,6 +284,39 @@ def test_lockstep_starts_in_the_first_commands_state(client):
     assert np.abs(length - at_rest.leg_lengths).max() > 1e-6
 
 
+def test_start_pose_is_initial_position_and_orientation(client):
+    """
+    start:=pose: the plant starts at ``initial_position`` / ``initial_orientation``, at rest.
+
+    A pose away from the default (0.2 rad about z, 3 cm off centre), held by its own command: the
+    first output is that pose and the command is not "far from the plant's start".
+    """
+    half = 0.1
+    q = np.array([0.0, 0.0, np.sin(half), np.cos(half)])
+    p = np.array([0.03, -0.02, 0.76])
+    z = np.zeros((1, 3))
+    ff = PlatformModel(PARAMS).inverse_dynamics(p[None], q[None], z, z, z, z)
+    sim = _start(client, 'clock:=feedforward', 'start:=pose',
+                 f'initial_position:=[{", ".join(map(repr, p.tolist()))}]',
+                 f'initial_orientation:=[{", ".join(map(repr, q.tolist()))}]')
+    try:
+        for k in range(3):
+            client.publish(10**9 + k * 10**6, ff.motor_positions[0], np.zeros(6),
+                           ff.motor_torques[0])
+        client.wait_for(lambda: len(client.got['pose']) >= 3, WAIT_TIMEOUT_S, '3 outputs',
+                        sim.log)
+    finally:
+        assert sim.stop() == 0
+    assert "from the plant's start pose" not in sim.final_log
+    first = client.got['pose'][0].pose
+    o = first.orientation
+    np.testing.assert_allclose([o.x, o.y, o.z, o.w], q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose([first.position.x, first.position.y, first.position.z], p,
+                               rtol=0, atol=1e-9)
+    _, length, _, _ = _arrays(client.got['legs'][:1])
+    np.testing.assert_allclose(length[0], ff.lengths[0], rtol=0, atol=1e-9)
+
+
 def test_help_prints_the_parameters_and_starts_nothing():
     p = subprocess.run([sys.executable, '-m', 'stewart_dynamics.node.sim_node', '--help'],
                        capture_output=True, text=True, timeout=STARTUP_TIMEOUT_S, cwd=str(REPO))

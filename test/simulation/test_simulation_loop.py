@@ -356,3 +356,22 @@ def test_start_at_rest_starts_the_plant_with_zero_twist():
     np.testing.assert_allclose(at_rest.motor_positions[0], along.motor_positions[0], rtol=0,
                                atol=1e-12)  # the same pose
     assert at_rest.errors.leg_rms > 10 * along.errors.leg_rms  # the start-up transient
+
+
+def test_speed_noise_is_what_the_drives_read_and_log(fast):
+    """
+    Speed noise alone: the first sample's logged speed is the true one plus the seed's draw.
+
+    The first state is the same with and without noise (set_state), so the difference there is
+    the draw exactly, and the drives act on it (their torque changes by ``-kd`` times it).
+    """
+    short = fast.select(np.arange(0, 50))
+    noise = SensorNoise(speed=0.02, seed=11)
+    a = simulate(short, MODEL, noise=noise)
+    b = simulate(short, MODEL)
+    _, speed, _ = noise.draw(len(short))
+    np.testing.assert_allclose(a.motor_velocities[0] - b.motor_velocities[0], speed[0],
+                               rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(a.applied_torques[0] - b.applied_torques[0],
+                               -a.gains.kd * speed[0], rtol=1e-9, atol=1e-12)
+    assert 0.01 < np.std(a.motor_velocities - b.motor_velocities) < 0.04
