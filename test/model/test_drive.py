@@ -320,8 +320,14 @@ def test_worked_example_of_docs_drive_md(backend):
         assert res.forces[0, 0] + friction == pytest.approx(F_load, abs=1e-6)
         assert res.motor_torques[0, 0] == pytest.approx(tau, abs=1e-7)
         assert res.motor_currents[0, 0] == pytest.approx(10.0 * tau, abs=1e-6)
-    # The parts of the torque: J_m alpha_m = 1.05e-4 * 0.9403198 / r, r F_load / eta (rising,
-    # the motor drives) and r F_load eta (lowering, the weight back-drives the motor).
-    assert 1.05e-4 * ddl / r == pytest.approx(0.1240723, abs=1e-7)
-    assert r * 22.950758 / 0.9 == pytest.approx(0.0202929, abs=1e-7)
-    assert r * 11.070820 * 0.9 == pytest.approx(0.0079289, abs=1e-7)
+    # The parts of the model's torque: J_m alpha_m (J_m = 1.05e-4 kg m^2, alpha_m = ddl / r), plus
+    # r F_load / eta rising (the motor drives) and r F_load eta lowering (the weight back-drives
+    # the motor), with F_load from the model's own force and the friction law.
+    for res, drives in ((up, True), (down, False)):
+        rate = res.rates[0, 0]
+        load = res.forces[0, 0] + 20.0 * rate + 5.0 * math.tanh(rate / 0.001)
+        transmitted = r * load / 0.9 if drives else r * load * 0.9
+        inertial = 1.05e-4 * res.accelerations[0, 0] / r
+        assert res.motor_torques[0, 0] == pytest.approx(inertial + transmitted, rel=1e-12)
+        assert inertial == pytest.approx(0.1240723, abs=1e-7)
+        assert transmitted == pytest.approx(0.0202929 if drives else 0.0079289, abs=1e-7)

@@ -99,7 +99,9 @@ def test_namespace_trap_rule(tmp_path):
     assert params_file_warning([str(plain)], f'/{NODE_NAME}', own) is None  # no namespace
     assert params_file_warning([], fqn, own) is None  # no file: defaults are intended
     # a /** section that sets none of the node's parameters does not hide the trap
-    assert params_file_warning([str(shared), str(plain)], fqn, own) is not None
+    both = params_file_warning([str(shared), str(plain)], fqn, own)
+    assert f"the section(s) '{NODE_NAME}' in {plain} do not match it" in both
+    assert f"'/**/{NODE_NAME}:'" in both and str(shared) in both.split(' sets ')[0]
     assert params_file_warning([str(shared), str(PARAMS_FILE)], fqn, own) is None
 
 
