@@ -26,6 +26,7 @@ from stewart_dynamics.feedforward.reasons import (
     SetpointRejected,
 )
 from stewart_dynamics.feedforward.setpoints import LAYOUT, Setpoint, SetpointBatch
+from stewart_dynamics.model.kinematics import angle_from_cosine
 from stewart_dynamics.model.parameters import ParameterError
 
 BASE = 'stewart_base'
@@ -323,14 +324,21 @@ def _poses(n):
     return [make_setpoint(1_000_000 * (k + 1), 0.7 * k) for k in range(n)]
 
 
+def _tighter(cosines):
+    """Return the angle limit [rad] whose cosine is 2 ulp above the smallest of ``cosines``."""
+    c = float(cosines.min())
+    return float(angle_from_cosine(math.nextafter(math.nextafter(c, 2.0), 2.0)))
+
+
 @pytest.mark.parametrize('small', [True, False], ids=['small-batch', 'numpy-path'])
 @pytest.mark.parametrize('backend', ['numba', 'numpy'])
 def test_outputs_exactly_at_their_limits_pass_one_ulp_beyond_refuse(monkeypatch, backend, small):
     """
-    Limits set to the core's own extreme lengths and joint angles: inside; one ulp tighter: out.
+    Limits set to the core's own extreme lengths and joint angles: inside; just tighter: out.
 
-    Per core backend and per check path (plain Python for a small batch, NumPy); the refusal
-    names the leg whose value is beyond (the extreme one).
+    Tighter: one ulp of length, or the angle of a cosine 2 ulp larger (the joint limits compare
+    cosines, which resolve an angle only to ``ulp(cos) / sin``). Per core backend and per check
+    path (plain Python for a small batch, NumPy); the refusal names the extreme leg.
     """
     from stewart_dynamics.feedforward import checks
 
@@ -341,7 +349,9 @@ def test_outputs_exactly_at_their_limits_pass_one_ulp_beyond_refuse(monkeypatch,
     assert len(out) == 3 and refusals == []
     r = out.result
     lo, hi = float(r.lengths.min()), float(r.lengths.max())
-    base, platform = float(r.base_joint_angles.max()), float(r.platform_joint_angles.max())
+    # the angles of the extreme cosines, as the refusals report them
+    base = float(angle_from_cosine(r.base_joint_cosines.min()))
+    platform = float(angle_from_cosine(r.platform_joint_cosines.min()))
     exact = {
         'leg_length_limits': [lo, hi],
         'joint_limits.base_max_angle': base,
@@ -354,10 +364,10 @@ def test_outputs_exactly_at_their_limits_pass_one_ulp_beyond_refuse(monkeypatch,
          REJECT_LEG_LENGTH_LIMITS, 'length'),
         ('leg_length_limits', [lo, math.nextafter(hi, 0.0)], r.lengths, np.argmax,
          REJECT_LEG_LENGTH_LIMITS, 'length'),
-        ('joint_limits.base_max_angle', math.nextafter(base, 0.0), r.base_joint_angles,
-         np.argmax, 'joint_limit', 'base (U) joint angle'),
-        ('joint_limits.platform_max_angle', math.nextafter(platform, 0.0),
-         r.platform_joint_angles, np.argmax, 'joint_limit', 'platform (S) joint angle'),
+        ('joint_limits.base_max_angle', _tighter(r.base_joint_cosines), r.base_joint_cosines,
+         np.argmin, 'joint_limit', 'base (U) joint angle'),
+        ('joint_limits.platform_max_angle', _tighter(r.platform_joint_cosines),
+         r.platform_joint_cosines, np.argmin, 'joint_limit', 'platform (S) joint angle'),
     ]
     for name, value, field, arg, reason, what in tighter:
         out, refusals = _pipeline_run(backend, {**exact, name: value}, sps)
@@ -377,7 +387,8 @@ def test_a_refusal_names_the_first_leg_beyond_its_limit(n):
         np.tile(home, (n, 1)), q, z, z, z, z)
     args = (r.lengths, r.rates, r.accelerations, r.forces, r.condition)
     lo = float(r.lengths.min())
-    b, p = float(r.base_joint_angles.min()), float(r.platform_joint_angles.min())
+    b = float(angle_from_cosine(r.base_joint_cosines.max()))
+    p = float(angle_from_cosine(r.platform_joint_cosines.max()))
     cases = [
         (OutputLimits(0.5 * lo, 0.99 * lo, 100.0), 'leg 1 length'),
         (OutputLimits(1.01 * lo, 2.0 * lo, 100.0), 'leg 1 length'),
@@ -385,7 +396,7 @@ def test_a_refusal_names_the_first_leg_beyond_its_limit(n):
         (OutputLimits(0.5 * lo, 2.0 * lo, 100.0, math.pi, 0.99 * p), 'leg 1 platform (S)'),
     ]
     for limits, named in cases:
-        out = output_rejections(*args, r.base_joint_angles, r.platform_joint_angles, limits)
+        out = output_rejections(*args, r.base_joint_cosines, r.platform_joint_cosines, limits)
         assert all(x is not None and x.detail.startswith(named) for x in out), (named, out[0])
 
 
@@ -394,9 +405,9 @@ def test_the_plain_python_pass_holds_exactly_at_the_limits():
     from stewart_dynamics.feedforward import checks
 
     lengths = np.array([[0.6, 1.1, 0.8, 0.8, 0.8, 0.8]])
-    base = np.full((1, 6), 0.3)
-    platform = np.full((1, 6), 0.4)
-    base[0, 2], platform[0, 5] = 0.8, 1.1
+    base = np.full((1, 6), math.cos(0.3))  # joint cosines
+    platform = np.full((1, 6), math.cos(0.4))
+    base[0, 2], platform[0, 5] = math.cos(0.8), math.cos(1.1)
     z = np.zeros((1, 6))
     limits = OutputLimits(0.6, 1.1, 100.0, 0.8, 1.1)
     assert checks._all_outputs_pass(lengths, z, z, z, np.array([100.0]), base, platform, limits)
@@ -406,12 +417,12 @@ def test_the_plain_python_pass_holds_exactly_at_the_limits():
 def test_a_leg_at_the_limit_is_not_named_the_one_beyond_is():
     """Platform angle of leg 2 exactly at the limit, leg 4 beyond: the refusal names leg 4."""
     lengths = np.full((1, 6), 0.8)
-    z = np.zeros((1, 6))
-    platform = np.full((1, 6), 0.4)
-    platform[0, 1], platform[0, 3] = 1.1, 1.2
+    z, one = np.zeros((1, 6)), np.ones((1, 6))
+    platform = np.full((1, 6), math.cos(0.4))  # joint cosines
+    platform[0, 1], platform[0, 3] = math.cos(1.1), math.cos(1.2)
     limits = OutputLimits(0.6, 1.1, 100.0, 0.8, 1.1)
-    (r,) = output_rejections(lengths, z, z, z, np.array([1.0]), z, platform, limits)
+    (r,) = output_rejections(lengths, z, z, z, np.array([1.0]), one, platform, limits)
     assert r.detail.startswith('leg 4 platform (S) joint angle 1.2 rad')
     lengths[0, 1], lengths[0, 4] = 1.1, 1.1 + 1e-9
-    (r,) = output_rejections(lengths, z, z, z, np.array([1.0]), z, z, limits)
+    (r,) = output_rejections(lengths, z, z, z, np.array([1.0]), one, one, limits)
     assert r.detail.startswith('leg 5 length')
