@@ -102,9 +102,11 @@ def _coordinates(t, period, harmonics, weights, phases):
 
 
 def _pose_and_derivatives(home, X, dX, ddX):
-    p = np.asarray(home, dtype=float) + X[:, :3]
-    q = bryan_quaternions(X[:, 3], X[:, 4], X[:, 5])
-    omega, alpha = bryan_angular_motion(X[:, 3:], dX[:, 3:], ddX[:, 3:])
+    home = np.asarray(home, dtype=float)
+    angles = X[:, 3:] + (home[3:6] if home.size == 6 else 0.0)  # about the home Bryan angles
+    p = home[:3] + X[:, :3]
+    q = bryan_quaternions(angles[:, 0], angles[:, 1], angles[:, 2])
+    omega, alpha = bryan_angular_motion(angles, dX[:, 3:], ddX[:, 3:])
     return p, q, dX[:, :3].copy(), omega, ddX[:, :3].copy(), alpha
 
 
@@ -125,7 +127,7 @@ def multisine_excitation(
     period: float = 10.0,
     harmonics: int = 4,
     amplitudes=DEFAULT_AMPLITUDES,
-    home=HOME_POSITION,
+    home=None,
     leg_limits=(0.6, 1.1),
     margin: float = 0.02,
     joint_limits=None,
@@ -138,7 +140,9 @@ def multisine_excitation(
     Build the multi-sine of the module docstring for ``duration`` [s] at ``rate`` [Hz].
 
     ``params`` gives the geometry and the joint axes. ``amplitudes`` (6,) bound x, y, z [m] and
-    alpha, beta, gamma [rad]; ``home`` (3,) [m] is the mean position; ``leg_limits`` (min, max)
+    alpha, beta, gamma [rad]; ``home`` (3,) [m] is the mean position, or (6,) the position and the
+    Bryan angles [rad] the angles oscillate about (default: the home pose of ``params``,
+    ``home.position`` and ``home.orientation``); ``leg_limits`` (min, max)
     [m] with ``margin`` [m] inside them; ``joint_limits`` (max base, max platform joint angle)
     [rad] or None; ``max_condition`` bounds the conditioning of the inverse Jacobian. ``dofs``
     selects the moving DOF (the others stay at home; a poor excitation for tests). ``seed`` draws
@@ -147,6 +151,8 @@ def multisine_excitation(
     breaks a limit (no scale works).
     The trajectory is sampled at ``t = k / rate``, k = 0 .. N-1, ``N = round(duration rate)``.
     """
+    if home is None:
+        home = np.concatenate([params.home_position, params.home_orientation])
     if not (duration > 0 and rate > 0 and period > 0 and harmonics >= 1):
         raise ValueError('duration, rate, period and harmonics must be positive')
     amplitudes = np.asarray(amplitudes, dtype=float)

@@ -39,7 +39,7 @@ from stewart_dynamics.feedforward.stamps import NS_PER_S
 from stewart_dynamics.offline.compare import _Stream, _Unsorted
 from stewart_dynamics.paths import atomic_path, check_output_path, checked_output_dir
 
-__all__ = ['Decimator', 'draw_figure', 'figure_data', 'plot_bags', 'rotation_vector']
+__all__ = ['Decimator', 'draw_figure', 'figure_data', 'plot_bags', 'rotation_vector', 'save_figure']
 
 #: (InverseDynamicsResult field, JointState field) of the motor panels.
 MOTOR_FIELDS = (('motor_positions', 'position'), ('motor_velocities', 'velocity'),
@@ -304,9 +304,16 @@ def draw_figure(d: Dict[str, Any], output: Path) -> Path:
     for a in axes[:11]:
         a.set_xlabel('t [s]')
         a.grid(True, alpha=0.3)
+    return save_figure(fig, output)
+
+
+def save_figure(fig: Any, output: Path, dpi: int = 80) -> Path:
+    """Write the matplotlib figure ``fig`` atomically to ``output`` (PNG) and close it."""
+    import matplotlib.pyplot as plt
+
     try:
         with atomic_path(output) as tmp:
-            fig.savefig(tmp, dpi=80, format='png')
+            fig.savefig(tmp, dpi=dpi, format='png')
     finally:
         plt.close(fig)
-    return output
+    return Path(output)
