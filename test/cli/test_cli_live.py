@@ -59,7 +59,7 @@ def node(localhost_discovery, tmp_path_factory):
     )
     yield proc
     code = proc.stop()
-    assert code is not None, 'the node did not stop'
+    assert code == 0, f'the node did not stop cleanly at SIGINT (exit {code}): {proc.log_tail(20)}'
 
 
 @pytest.mark.regression
@@ -133,7 +133,8 @@ def test_parity_of_replay_and_play_with_bad_setpoints(tmp_path, capsys):
         argv = ['play', str(bag), '--output', str(live), '--namespace', namespace]
         code = cli.main(argv + ['--timeout', '30', '--grace', '10'])
     finally:
-        assert node.stop() is not None
+        stopped = node.stop()
+    assert stopped == 0, f'the node did not stop cleanly (exit {stopped}): {node.log_tail(20)}'
     live_text = capsys.readouterr().out
     assert code == 0, live_text + node.log_tail(20)
     assert 'did not settle' not in live_text, live_text
@@ -164,24 +165,47 @@ def test_play_without_a_node_fails_within_its_timeout(tmp_path, capsys):
     assert not (tmp_path / 'o').exists()
 
 
-@pytest.mark.regression
-def test_demo_end_to_end(tmp_path):
-    """
-    Run `stewart-dynamics demo` end to end (regression test).
+#: The trajectory of test_golden_and_demo_end_to_end: the paper's first second at 500 Hz.
+SHORT_RATE_HZ, SHORT_DURATION_S = 500.0, 1.0
 
-    Its comparison of the live recording with the golden bag (the package's own output) is a
-    regression check.
-    """
+
+def _console(*argv, timeout=300):
+    """Run ``stewart-dynamics argv`` as a user does (the console script), localhost discovery."""
     exe = Path(sys.executable).parent / 'stewart-dynamics'
     cmd = [str(exe)] if exe.exists() else [sys.executable, '-m', 'stewart_dynamics.cli']
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    p = subprocess.run(
-        cmd + ['demo', '--workdir', str(tmp_path / 'demo'), '--namespace', f'{NAMESPACE}_demo'],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        env=env,
-    )
+    return subprocess.run(cmd + [str(a) for a in argv], capture_output=True, text=True,
+                          timeout=timeout, env=env)
+
+
+@pytest.mark.regression
+def test_golden_and_demo_end_to_end(tmp_path):
+    """
+    ``golden`` records a short trajectory's golden bag; ``demo`` runs end to end against it.
+
+    golden: through its own live node, checked against the offline replay, written (the replay's
+    stamps and values, 1e-9). demo (regression test): the live recording equals the replay and
+    that golden bag, every node it started is gone, the figures, both live closed loops carry
+    every setpoint and equal the offline simulate, the feedforward gains at least 10x, the sizing
+    rows. The full paper trajectory through the node is test_play_the_paper_trajectory_...
+    """
+    traj, golden = tmp_path / 'short', tmp_path / 'golden'
+    assert cli.main(['trajectory', '--rate', str(SHORT_RATE_HZ), '--duration',
+                     str(SHORT_DURATION_S), '--output', str(traj)]) == 0
+    n = round(SHORT_RATE_HZ * SHORT_DURATION_S) + 1
+    g = _console('golden', '--trajectory', traj, '--golden', golden,
+                 '--namespace', f'{NAMESPACE}_golden')
+    assert g.returncode == 0, g.stdout + g.stderr
+    assert f'stewart-dynamics golden: wrote {golden}' in g.stdout
+    assert cli.main(['replay', str(traj), '--params', str(PARAMS), '--output',
+                     str(tmp_path / 'replay')]) == 0
+    recorded = bags.read_feedforward(golden)
+    assert len(recorded) == n
+    result = compare_bags(golden, tmp_path / 'replay', rtol=1e-9, atol=1e-12)
+    assert result.ok, format_compare(result, 'golden', 'replay', 1e-9, 1e-12)
+
+    p = _console('demo', '--workdir', tmp_path / 'demo', '--trajectory', traj, '--golden', golden,
+                 '--namespace', f'{NAMESPACE}_demo')
     assert p.returncode == 0, p.stdout + p.stderr
     assert 'demo: OK' in p.stdout
     assert p.stdout.count('compare: OK') == 2  # against the offline replay and the golden bag
@@ -196,15 +220,14 @@ def test_demo_end_to_end(tmp_path):
     loops = re.findall(
         r'(PD alone|PD \+ feedforward) *: (\d+) plant cycles, leg error RMS ([0-9.]+) um.*'
         r'missing (\d+); live - offline ([0-9.e+-]+) m', p.stdout)
-    assert [(c, int(n), int(m)) for c, n, _, m, _ in loops] == [
-        ('PD alone', 4001, 0), ('PD + feedforward', 4001, 0)]
+    assert [(c, int(k), int(m)) for c, k, _, m, _ in loops] == [
+        ('PD alone', n, 0), ('PD + feedforward', n, 0)]
     assert all(float(gap) <= 1e-9 for *_, gap in loops)  # round-off, not a lost command
     assert float(loops[0][2]) > 10 * float(loops[1][2])
     for tag in ('pd', 'ff'):
         assert bags.bag_topics(tmp_path / 'demo' / f'closed_loop_{tag}')
     live = bags.read_feedforward(tmp_path / 'demo' / 'paper_feedforward_live')
-    golden = bags.read_feedforward(GOLDEN_BAG)
-    np.testing.assert_array_equal(live.stamps, golden.stamps)
+    np.testing.assert_array_equal(live.stamps, recorded.stamps)
     # the sizing summary: all six rows against per-leg values of the live recording
     sizing = p.stdout[p.stdout.index('actuator sizing (live node)'):]
     assert_sizing_rows(sizing, live.lengths, live.rates, live.forces)

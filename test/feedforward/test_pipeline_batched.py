@@ -57,6 +57,17 @@ def run_single(config, msgs):
     return pipe, outs
 
 
+def feed_parts(pipe, chunk):
+    """Feed the part messages ``chunk`` (as :func:`part_stream` gives them) in one add_parts."""
+    pipe.add_parts(
+        np.array([m[0] for m in chunk]),
+        np.array([m[1] for m in chunk], dtype=np.int64),
+        [m[2] for m in chunk],
+        np.array([m[3] for m in chunk]).reshape(-1, 7),
+        np.array([m[4] for m in chunk], dtype=np.int64),
+    )
+
+
 def run_batched(config, msgs, rng):
     pipe = FeedforwardPipeline(config)
     add_block = pipe._add_block
@@ -72,13 +83,7 @@ def run_batched(config, msgs, rng):
     while i < len(msgs):
         k = int(rng.integers(1, 400))
         chunk = msgs[i:i + k]
-        pipe.add_parts(
-            np.array([m[0] for m in chunk]),
-            np.array([m[1] for m in chunk], dtype=np.int64),
-            [m[2] for m in chunk],
-            np.array([m[3] for m in chunk]).reshape(-1, 7),
-            np.array([m[4] for m in chunk], dtype=np.int64),
-        )
+        feed_parts(pipe, chunk)
         outs.append(pipe.compute())
         i += k
     return pipe, outs
@@ -217,13 +222,7 @@ def _feed_with_a_held_plan(config, msgs, plan_msg, start_ns, batched, rng=None):
         k = int(rng.integers(1, 120)) if batched else 1
         chunk = msgs[i:i + k]
         if batched:
-            pipe.add_parts(
-                np.array([m[0] for m in chunk]),
-                np.array([m[1] for m in chunk], dtype=np.int64),
-                [m[2] for m in chunk],
-                np.array([m[3] for m in chunk]).reshape(-1, 7),
-                np.array([m[4] for m in chunk], dtype=np.int64),
-            )
+            feed_parts(pipe, chunk)
         else:
             p, st, fr, v, now = chunk[0]
             pipe.release(now)

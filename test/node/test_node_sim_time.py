@@ -86,42 +86,36 @@ def test_trajectory_points_follow_the_simulated_clock(system):
     client.wait_joint_states([due[2]])
 
 
-def test_a_clock_jump_back_starts_a_new_stream(system):
+@pytest.mark.parametrize('jump', ['far', 'two_seconds'])
+def test_a_clock_jump_back_starts_a_new_stream(system, jump):
+    """
+    A backward jump of /clock resets the stream: the bag loops (far back) or a 2 s jump.
+
+    Any jump back counts, not only a long one: after the 2 s jump a setpoint 1 s older than the
+    last is answered (refused as stamp_backwards without the reset; the threshold is 1000 s).
+    """
     node, client, clock = system
     before = make_setpoint(clock.ns + 500 * MS, 0.1)
     client.publish_parts(before)
     client.wait_joint_states([before.stamp_ns])
     d = _advance_for_diagnostics(client, clock, lambda d: True, 'a report')
     jumps0, restarts0 = int(d['clock_jumps']), int(d['stream_restarts'])
-    clock.ns = 10 * S  # the bag loops: /clock goes back by more than 90 s
+    backwards0 = int(d['rejected.stamp_backwards'])
+    if jump == 'far':
+        clock.ns = 10 * S  # the bag loops: /clock goes back by more than 90 s
+        again = make_setpoint(10 * S + 100 * MS, 0.2)  # far older than `before`
+    else:
+        clock.ns -= 2 * S
+        again = make_setpoint(before.stamp_ns - S, 0.2)
     client.spin_for(0.3)
-    again = make_setpoint(10 * S + 100 * MS, 0.2)  # far older than `before`, threshold 1000 s
     client.publish_parts(again)
     client.wait_joint_states([again.stamp_ns])
     d = _advance_for_diagnostics(
         client, clock, lambda d: int(d['clock_jumps']) == jumps0 + 1, 'clock_jumps + 1'
     )
     assert int(d['stream_restarts']) == restarts0  # the jump, not the threshold
-    assert int(d['rejected.stamp_backwards']) == 0
+    assert int(d['rejected.stamp_backwards']) == backwards0
     assert node.log().count('ROS clock jumped') == jumps0 + 1  # logged once
-
-
-def test_a_clock_jump_back_of_two_seconds_starts_a_new_stream(system):
-    """Any jump back, not only a long one: 2 s back; then a setpoint 1 s older than the last."""
-    node, client, clock = system
-    before = make_setpoint(clock.ns + 500 * MS, 0.3)
-    client.publish_parts(before)
-    client.wait_joint_states([before.stamp_ns])
-    d = _advance_for_diagnostics(client, clock, lambda d: True, 'a report')
-    jumps0 = int(d['clock_jumps'])
-    clock.ns -= 2 * S
-    client.spin_for(0.3)
-    again = make_setpoint(before.stamp_ns - S, 0.4)  # refused as stamp_backwards without a reset
-    client.publish_parts(again)
-    client.wait_joint_states([again.stamp_ns])
-    _advance_for_diagnostics(
-        client, clock, lambda d: int(d['clock_jumps']) == jumps0 + 1, 'clock_jumps + 1'
-    )
 
 
 def test_a_zero_stamp_trajectory_starts_at_the_node_clock_now(system):
