@@ -71,6 +71,25 @@ def test_split_files_that_overlap_in_time_are_merged(tmp_path, sp):
     check_setpoints(got, sp)
 
 
+def test_split_files_without_time_ranges_are_merged(tmp_path, sp):
+    """metadata.yaml without the files' durations: their order in time is unknown, so merged."""
+    import yaml
+
+    recs = records(sp)
+    by_k = [recs[3 * k:3 * k + 3] for k in range(N)]
+    even = [r for k in range(0, N, 2) for r in by_k[k]]
+    odd = [r for k in range(1, N, 2) for r in by_k[k]]
+    path = write_split(tmp_path / 'b', [even, odd], three_topics(), 'mcap')
+    meta = yaml.safe_load((path / 'metadata.yaml').read_text())
+    for f in meta['rosbag2_bagfile_information']['files']:
+        del f['duration']
+    (path / 'metadata.yaml').write_text(yaml.safe_dump(meta))
+    with BagSource(path, input_names()) as src:
+        assert len(src.files) == 2  # read file by file, merged
+        got, _ = read_all(src)
+    check_setpoints(got, sp)
+
+
 def test_split_files_that_touch_in_time_are_read_in_sequence(tmp_path, sp):
     """Part 2 starts at part 1's last log time (one setpoint's parts on both sides): no merge."""
     recs = records(sp)

@@ -208,6 +208,47 @@ def test_the_bag_of_bad_setpoints_decides_the_same(tmp_path, config):
     assert counts['rejected.duplicate_stamp'] == 4
 
 
+@pytest.mark.parametrize('back', [1, 2])
+def test_a_run_that_starts_at_or_before_the_last_stamp_decides_as_add_part(config, back):
+    """
+    A stream that repeats its last ``back`` setpoints (a resent batch) and goes on.
+
+    The repeated run of triples starts at the last completed stamp (or before it): a duplicate
+    or an old stamp, not a block; add_parts must refuse what add_part refuses.
+    """
+    msgs = part_stream(paper_trajectory(500.0, 0.4))
+    cut = 3 * 100
+    resent = msgs[:cut] + [list(m) for m in msgs[cut - 3 * back:cut]] + msgs[cut:]
+    _, counts = assert_same(config, resent)
+    assert counts['rejected.duplicate_stamp'] + counts['rejected.stamp_backwards'] == 3 * back
+
+
+def test_a_run_that_starts_at_a_released_point_stamp_decides_as_add_part(config):
+    """
+    Plan points stamped exactly as setpoints of the stream, due before their parts arrive.
+
+    Received 1 ms after their stamps, the parts of setpoint k come after the plan point of the
+    same stamp was released: the run of triples from k starts at the last accepted stamp (a
+    duplicate), so it is no block; add_parts must refuse setpoint k as add_part does.
+    """
+    from test_pipeline import trajectory
+
+    batch = paper_trajectory(500.0, 0.3)
+    msgs = part_stream(batch)
+    for m in msgs:
+        m[4] += MS
+    st = batch.stamps
+    held = [Setpoint(int(st[k]), tuple(batch.values[k].tolist()), ('stewart_base',) * 3)
+            for k in (20, 90)]
+    start = int(st[0]) - 10 * MS
+    single, a = _feed_with_a_held_plan(config, msgs, trajectory(held, start), start, False)
+    batched, b = _feed_with_a_held_plan(config, msgs, trajectory(held, start), start, True,
+                                        rng=np.random.default_rng(4))
+    np.testing.assert_array_equal(joined(b)[0], joined(a)[0])
+    assert batched.statistics.counts() == single.statistics.counts()
+    assert single.statistics.counts()['rejected.duplicate_stamp'] == 2  # setpoints 20, 90
+
+
 def _feed_with_a_held_plan(config, msgs, plan_msg, start_ns, batched, rng=None):
     """
     Hold ``plan_msg`` at ``start_ns``, then feed ``msgs`` (now = log time).

@@ -352,10 +352,12 @@ def test_outputs_exactly_at_their_limits_pass_one_ulp_beyond_refuse(monkeypatch,
     # the angles of the extreme cosines, as the refusals report them
     base = float(angle_from_cosine(r.base_joint_cosines.min()))
     platform = float(angle_from_cosine(r.platform_joint_cosines.min()))
+    cond = float(r.condition.max())
     exact = {
         'leg_length_limits': [lo, hi],
         'joint_limits.base_max_angle': base,
         'joint_limits.platform_max_angle': platform,
+        'max_condition_number': cond,
     }
     out, refusals = _pipeline_run(backend, exact, sps)
     assert len(out) == 3 and refusals == []
@@ -369,6 +371,9 @@ def test_outputs_exactly_at_their_limits_pass_one_ulp_beyond_refuse(monkeypatch,
         ('joint_limits.platform_max_angle', _tighter(r.platform_joint_cosines),
          r.platform_joint_cosines, np.argmin, 'joint_limit', 'platform (S) joint angle'),
     ]
+    out, refusals = _pipeline_run(
+        backend, {**exact, 'max_condition_number': math.nextafter(cond, 0.0)}, sps)
+    assert len(out) == 2 and [x.reason for x in refusals] == [REJECT_CONDITIONING]
     for name, value, field, arg, reason, what in tighter:
         out, refusals = _pipeline_run(backend, {**exact, name: value}, sps)
         k, leg = divmod(int(arg(field)), 6)
@@ -411,6 +416,8 @@ def test_the_plain_python_pass_holds_exactly_at_the_limits():
     z = np.zeros((1, 6))
     limits = OutputLimits(0.6, 1.1, 100.0, 0.8, 1.1)
     assert checks._all_outputs_pass(lengths, z, z, z, np.array([100.0]), base, platform, limits)
+    assert not checks._all_outputs_pass(lengths, z, z, z, np.array([math.nextafter(100.0, 200)]),
+                                        base, platform, limits)
     assert output_rejections(lengths, z, z, z, np.array([100.0]), base, platform, limits) == [None]
 
 
