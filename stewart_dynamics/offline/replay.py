@@ -53,7 +53,7 @@ from stewart_dynamics.bags.records import pick
 from stewart_dynamics.feedforward import stamps, topics
 from stewart_dynamics.feedforward.config import FeedforwardConfig
 from stewart_dynamics.feedforward.param_file import load_config
-from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs
+from stewart_dynamics.feedforward.pipeline import FeedforwardPipeline, Outputs, TrajectoryAnswer
 from stewart_dynamics.feedforward.setpoints import part_values, PARTS
 from stewart_dynamics.model.model import OUTPUT_FIELDS
 from stewart_dynamics.offline.output import OutputWriter
@@ -99,8 +99,10 @@ class StreamReplay:
     Feed decoded messages one by one (:meth:`feed`) or raw record chunks (:meth:`feed_chunk`).
     """
 
-    def __init__(self, config: FeedforwardConfig, namespace: str = ''):
+    def __init__(self, config: FeedforwardConfig, namespace: str = '', timed: bool = True):
         self.config = config
+        #: Feed trajectories to the timed playout (the node skips it when no timed output is on).
+        self.timed = timed
         # every output: the summary's motor sizing reads the drive and the joint angles
         self.pipeline = FeedforwardPipeline(config, outputs=OUTPUT_FIELDS)
         self._parts = {topics.absolute(t, namespace): t.part for t in topics.SETPOINT_PARTS}
@@ -113,6 +115,9 @@ class StreamReplay:
         self._new_stamps: List[np.ndarray] = []
         self.last_log_time: Optional[int] = None
         self.examples: Dict[str, str] = {}
+        #: Called with ``(log_time, TrajectoryAnswer)`` for each answered trajectory when a
+        #: trajectory output is switched on (the node publishes those on receipt).
+        self.on_trajectory: Optional[Callable[[int, TrajectoryAnswer], None]] = None
 
     @property
     def topic_names(self) -> Tuple[str, ...]:
@@ -148,7 +153,13 @@ class StreamReplay:
         self._new_stamps.append(np.asarray(_points(msg, start), dtype=np.int64))
         self.pipeline.release(log_time)  # the node's playout timer runs between messages
         self.pipeline.expire(log_time)  # the node's timer runs between messages too
-        self.pipeline.add_trajectory(msg, start, log_time)
+        cfg = self.config
+        if self.timed:
+            self.pipeline.add_trajectory(msg, start, log_time)
+        if cfg.publish_leg_trajectory or cfg.publish_motor_trajectory:
+            answer = self.pipeline.compute_trajectory(msg, log_time)
+            if answer is not None and self.on_trajectory is not None:
+                self.on_trajectory(log_time, answer)
 
     def feed_chunk(self, chunk: bags.RecordChunk) -> None:
         """
@@ -292,10 +303,11 @@ def replay_bag(
     ``namespace`` (``NS/platform/...``; other topics are ignored) and the outputs written under it
     (``NS/legs/feedforward``: JointState, header.stamp = setpoint stamp, frame_id =
     ``base_frame``, names = ``joint_names``; ``NS/legs/effort_command``: the six forces), log time
-    = setpoint stamp, as the node's ``outputs.*`` switches select; ``motor_feedforward=True`` also
-    writes ``NS/motors/feedforward``, ``robot_state=True`` the robot state
-    (``NS/setpoint/joint_states``, ``NS/legs/markers``, ``NS/robot_description``; also each by its
-    ``outputs.*`` switch) (:class:`~stewart_dynamics.offline.output.OutputWriter`).
+    = setpoint stamp, every output the node's ``outputs.*`` switches select (motors, the robot
+    state, the JointTrajectory outputs at the input's log time); ``motor_feedforward=True`` adds
+    ``NS/motors/feedforward`` and ``robot_state=True`` the robot state (``NS/setpoint/joint_states``,
+    ``NS/legs/markers``, ``NS/robot_description``) to the file's switches
+    (:class:`~stewart_dynamics.offline.output.OutputWriter`).
     ``output=None`` writes nothing; an output that is the input, inside it or containing it is
     refused before anything is read
     (:class:`~stewart_dynamics.paths.OutputPathError`). ``keep_outputs``: keep the
@@ -311,7 +323,7 @@ def replay_bag(
     if output is not None:
         check_output_path(output, [input_path])
     config = params if isinstance(params, FeedforwardConfig) else load_config(params)
-    replay = StreamReplay(config, ns)
+    replay = StreamReplay(config, ns, timed=config.timed_outputs or motor_feedforward)
     with bags.BagSource(input_path, replay.topic_names, chunk_records=chunk_records) as src:
         wanted = bags.select_inputs(src.topics, ns, input_path)
         src.wanted = set(wanted)
@@ -324,6 +336,7 @@ def replay_bag(
             sink = OutputWriter(None, config, ns, motor_feedforward, robot_state)
             names.update({name: t.type for name, t in sink.topics})
             writer = sink.writer = bags.BagWriter(output, names)
+            replay.on_trajectory = sink.trajectory
         collect = OutputCollector(sink, keep_outputs)
         try:
             for chunk in src.chunks():
