@@ -309,11 +309,10 @@ def test_the_lossy_plant_is_not_the_cores_machine_open_loop():
     """
     The screw-friction plant, fed the core's torques, leaves the motion by 0.1-1 mm in 1 s.
 
-    Two departures (docs/simulation.md): back-driven, the plant needs ``F_load / (2 - eta)`` where
-    the core gives ``eta F_load`` (1 % apart): an error that a finer step does not reduce
-    (measured 297 um at 1 ms, 365 um at 0.5 ms); and the loss uses the previous step's
-    acceleration: with the plant's own back-drive law the error is first order in the step (122
-    um at 1 ms, 56 um at 0.5 ms). The lossless drive follows to 1 um
+    Two departures (docs/simulation.md gives the measured figures): back-driven, the plant needs
+    ``F_load / (2 - eta)`` where the core gives ``eta F_load`` (1 % apart): an error that a finer
+    step does not reduce; and the loss uses the previous step's acceleration: with the plant's own
+    back-drive law the error is first order in the step. The lossless drive follows to 1 um
     (test_the_core_motor_torques_drive_the_plant_with_its_drive).
     """
     core_1, core_2 = _lossy_open_loop(1000.0, 'core'), _lossy_open_loop(2000.0, 'core')
