@@ -59,12 +59,17 @@ def test_every_shape_gives_the_records_back(tmp_path, sp, shape):
     check_setpoints(got, sp)
 
 
-def test_split_files_that_overlap_in_time_are_merged(tmp_path, sp):
+def _interleaved_split(tmp_path, sp):
+    """Write the even and the odd setpoints as the two files of a split bag (they overlap)."""
     recs = records(sp)
     by_k = [recs[3 * k:3 * k + 3] for k in range(N)]
     even = [r for k in range(0, N, 2) for r in by_k[k]]
     odd = [r for k in range(1, N, 2) for r in by_k[k]]
-    path = write_split(tmp_path / 'b', [even, odd], three_topics(), 'mcap')
+    return write_split(tmp_path / 'b', [even, odd], three_topics(), 'mcap')
+
+
+def test_split_files_that_overlap_in_time_are_merged(tmp_path, sp):
+    path = _interleaved_split(tmp_path, sp)
     with BagSource(path, input_names()) as src:
         assert len(src.files) == 2  # read file by file, merged
         got, sizes = read_all(src)
@@ -75,11 +80,7 @@ def test_split_files_without_time_ranges_are_merged(tmp_path, sp):
     """metadata.yaml without the files' durations: their order in time is unknown, so merged."""
     import yaml
 
-    recs = records(sp)
-    by_k = [recs[3 * k:3 * k + 3] for k in range(N)]
-    even = [r for k in range(0, N, 2) for r in by_k[k]]
-    odd = [r for k in range(1, N, 2) for r in by_k[k]]
-    path = write_split(tmp_path / 'b', [even, odd], three_topics(), 'mcap')
+    path = _interleaved_split(tmp_path, sp)
     meta = yaml.safe_load((path / 'metadata.yaml').read_text())
     for f in meta['rosbag2_bagfile_information']['files']:
         del f['duration']
