@@ -150,7 +150,7 @@ class PlatformModel:
             if _kernel is None:
                 _log.warning(
                     'numba is not installed: using the NumPy reference '
-                    '(about 20x slower per setpoint)'
+                    '(much slower per setpoint: docs/benchmarks.md)'
                 )
             backend = 'numpy' if _kernel is None else 'numba'
         if backend == 'numba' and _kernel is None:
@@ -206,9 +206,9 @@ class PlatformModel:
 
     # --- construction ----------------------------------------------------------------------------
     @classmethod
-    def from_yaml(cls, path: str | Path, backend: str = 'auto') -> 'PlatformModel':
-        """Build a model from the ``stewart_feedforward: ros__parameters:`` section of a file."""
-        return cls(PlatformParameters.from_yaml(path), backend=backend)
+    def from_yaml(cls, path: str | Path, node: str, backend: str = 'auto') -> 'PlatformModel':
+        """Build a model from the model parameters a parameter file gives the ROS node ``node``."""
+        return cls(PlatformParameters.from_yaml(path, node), backend=backend)
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, Any], backend: str = 'auto') -> 'PlatformModel':
