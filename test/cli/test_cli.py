@@ -582,7 +582,7 @@ def test_trajectory_max_joint_angles_bound_the_excitation(tmp_path, capsys):
             '--max-joint-angles', '20', '30', '--output', str(out)]
     assert cli.main(argv) == 0
     assert 'joint angles up to 20.0 / ' in capsys.readouterr().out
-    r = PlatformModel.from_yaml(PARAMS).inverse_dynamics(*bags.read_setpoints(out).model_inputs())
+    r = load_config(PARAMS).model.inverse_dynamics(*bags.read_setpoints(out).model_inputs())
     base = np.degrees(r.base_joint_angles.max())
     platform = np.degrees(r.platform_joint_angles.max())
     assert 19.99 <= base <= 20.0 + 1e-9 and platform <= 30.0
