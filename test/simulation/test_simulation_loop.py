@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 
 from stewart_dynamics import bags
-from stewart_dynamics.bags import BagError
 from stewart_dynamics.feedforward import stamps as stamps_codec
 from stewart_dynamics.feedforward.setpoints import SetpointBatch
 from stewart_dynamics.model.kinematics import quaternion_to_rotation
 from stewart_dynamics.model.model import PlatformModel
 from stewart_dynamics.model.parameters import PlatformParameters
+from stewart_dynamics.paths import OutputPathError
 from stewart_dynamics.simulation.drives import (
     CspServo,
     default_gains,
@@ -332,7 +332,7 @@ def test_the_log_bag_holds_the_three_topics(tmp_path, fast):
 
 def test_the_log_bag_is_written_atomically(tmp_path, fast):
     r = simulate(fast.select(np.arange(0, 20)), MODEL)
-    with pytest.raises(BagError):
+    with pytest.raises(OutputPathError, match='does not exist'):  # one line, exit 2
         write_simulation_bag(tmp_path / 'missing' / 'out', r)
     assert not (tmp_path / 'missing').exists()
     broken = type(r)(**{**r.__dict__, 'motor_positions': r.motor_positions[:5]})
