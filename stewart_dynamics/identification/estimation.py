@@ -48,6 +48,7 @@ __all__ = [
     'POOR_EXCITATION_CONDITION',
     'DETERMINED_RATIO',
     'POORLY_DETERMINED_RATIO',
+    'branch_change_rows',
     'identify_states',
     'identify_motor_log',
     'identify_force_log',
@@ -64,6 +65,24 @@ DETERMINED_RATIO = 10.0
 #: A platform or drive base parameter whose standard deviation exceeds this many times its
 #: plausible size makes the log poorly excited.
 POORLY_DETERMINED_RATIO = 1.0
+
+
+def branch_change_rows(drives: np.ndarray, window: int) -> np.ndarray:
+    """
+    Return (N, 6) bool: the rows within ``window`` samples of a change of a motor's branch.
+
+    ``drives`` (N, 6) bool, per sample and motor whether the motor drives its load (efficiency
+    ``1 / eta``) or is back-driven (``eta``). A change lies between two samples; the rows on both
+    sides of it are marked, each with the ``window`` rows beyond it (``window`` 0: the two rows
+    of the change alone), since a matched torque there mixes both branches.
+    """
+    drives = np.asarray(drives, dtype=bool)
+    switch = np.zeros(drives.shape, dtype=bool)
+    switch[1:] = drives[1:] != drives[:-1]  # the row after the change
+    switch[:-1] |= switch[1:]  # and the row before it
+    if window <= 0:
+        return switch
+    return ndimage.maximum_filter1d(switch, size=2 * window + 1, axis=0, mode='nearest')
 
 
 def _fit(A: np.ndarray, b: np.ndarray, dof: float):
@@ -286,12 +305,7 @@ def identify_states(
             history.append(new)
             keep = given_keep & ~ambiguous
             if branch_window > 0 and start.actuator_efficiency != 1.0:
-                switch = np.zeros((n, 6), dtype=bool)
-                switch[1:] = drives[1:] != drives[:-1]
-                switch[:-1] |= switch[1:]
-                near = ndimage.maximum_filter1d(switch, size=2 * branch_window + 1, axis=0,
-                                                mode='nearest')
-                keep = keep & ~near
+                keep = keep & ~branch_change_rows(drives, branch_window)
             counts = keep.sum(axis=0)
             Y = regressor.torque_regressor_from_forces(start, Y_F, r_used, kin_acc, drives)
             if friction_basis is not None:

@@ -110,10 +110,9 @@ def z_scores(report, truth):
 
 
 def test_frictional_machine_predicts_an_unseen_motion(frictional):
-    report, seconds = frictional
+    report, _ = frictional  # the runtime: benchmarks/bench_identification.py
     r = report.result
     assert not r.poorly_excited and r.condition < 100.0
-    assert seconds < 120.0
     # The unseen motion's motor torques (measured, with noise) within 1.5 % RMS.
     assert report.validation.rms < 0.015, report.validation.relative_rms
     assert report.fit.rms < 0.015
