@@ -150,13 +150,13 @@ def worker() -> int:
             lat = single_latency(
                 fast.inverse_dynamics, data[key], req['calls'], kwargs, req['clock']
             )
-            reply = {'median': float(np.median(lat)), 'p99': float(np.percentile(lat, 99))}
+            reply = {'median': float(np.median(lat)), 'min': float(np.min(lat))}
         elif req['op'] == 'batch':
-            reply = {
-                'rate': batch_rate(
-                    fast.inverse_dynamics, data[key], req['repeats'], kwargs, req['clock']
-                )
-            }
+            times = [
+                req['n'] / batch_rate(fast.inverse_dynamics, data[key], 1, kwargs, req['clock'])
+                for _ in range(req['repeats'])
+            ]
+            reply = {'rate': req['n'] / float(np.median(times)), 'best': req['n'] / min(times)}
         else:  # 'reference': the NumPy reference and the dispatch floor, once
             reply = _reference(params, fast, req)
         print(json.dumps(reply), flush=True)
@@ -239,7 +239,7 @@ def baseline_tree(spec: str) -> Path:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--baseline', default=BASELINE_COMMIT,
-                    help='baseline commit or directory (default: the commit before the drive model)')
+                    help='baseline commit or directory (default: the commit before the drive)')
     ap.add_argument('--rounds', type=int, default=5, help='alternating rounds (default 5)')
     ap.add_argument('--batch', type=int, default=100_000, help='batch size N (default 100000)')
     ap.add_argument('--single', type=int, default=20_000,
@@ -275,6 +275,7 @@ def main(argv=None) -> int:
     single = {(who, k): [] for who in ('base', 'cur') for k in compared}
     single.update({('cur', k): [] for k in alone})
     rate = {key: [] for key in single}
+    fastest = {key: [] for key in single}  # (fastest single call or block [s], best rate [1/s])
     workers = {'base': base, 'cur': cur}
     for rnd in range(args.rounds):
         order = ('base', 'cur') if rnd % 2 == 0 else ('cur', 'base')
@@ -283,13 +284,16 @@ def main(argv=None) -> int:
                 if (who, name) not in single:
                     continue
                 w = workers[who]
-                single[who, name].append(w.ask(
+                one = w.ask(
                     op='single', n=1000, calls=args.single, outputs=outputs, clock=args.clock
-                )['median'])
-                rate[who, name].append(w.ask(
+                )
+                many = w.ask(
                     op='batch', n=args.batch, repeats=args.repeats, outputs=outputs,
                     clock=args.clock,
-                )['rate'])
+                )
+                single[who, name].append(one['median'])
+                rate[who, name].append(many['rate'])
+                fastest[who, name].append((one['min'], many['best']))
         print(f'  round {rnd + 1}/{args.rounds} done', flush=True)
     ref = cur.ask(op='reference', n=args.batch, calls=args.single)
     base.close()
@@ -299,7 +303,7 @@ def main(argv=None) -> int:
         return float(np.median(x))
 
     us = 1e6
-    per = 'call' if args.clock == 'wall' else f'block of {BLOCK} calls'
+    per = 'call' if args.clock == 'wall' else f'block of {BLOCK} call'
     print(f'\n{args.clock} clock; medians of {args.rounds} alternating rounds; single = median '
           f'over the {per}s of {args.single} calls, batch N = {args.batch} = median of '
           f'{args.repeats} calls')
@@ -311,20 +315,35 @@ def main(argv=None) -> int:
         rb, rc = med(rate['base', name]), med(rate['cur', name])
         print(f'{name:24s} {sb * us:7.2f} {sc * us:7.2f} {sc / sb:5.2f}x '
               f'{rb / 1e6:9.3f} {rc / 1e6:7.3f} {rc / rb:5.2f}x')
-    print('per-round ratios now / baseline (single; batch):')
+    print('median of the per-round ratios now / baseline (each pair timed back to back):')
     for name in compared:
         s = [c / b for c, b in zip(single['cur', name], single['base', name])]
         r = [c / b for c, b in zip(rate['cur', name], rate['base', name])]
-        print(f'  {name:22s} ' + ' '.join(f'{x:.2f}' for x in s) + ' ; '
-              + ' '.join(f'{x:.2f}' for x in r))
-    print('\nwhat each output costs (this tree, that output alone on top of the core):')
+        print(f'  {name:22s} single {med(s):.2f}x (rounds {min(s):.2f}..{max(s):.2f}), '
+              f'batch {med(r):.2f}x (rounds {min(r):.2f}..{max(r):.2f})')
+    print('fastest over all rounds (the least disturbed; a check of the medians on a loaded '
+          'machine), now / baseline:')
+    for name in compared:
+        sb = min(x[0] for x in fastest['base', name])
+        sc = min(x[0] for x in fastest['cur', name])
+        rb = max(x[1] for x in fastest['base', name])
+        rc = max(x[1] for x in fastest['cur', name])
+        print(f'  {name:22s} single {sb * us:.2f} -> {sc * us:.2f} us ({sc / sb:.2f}x), batch '
+              f'{rb / 1e6:.3f} -> {rc / 1e6:.3f} M/s ({rc / rb:.2f}x)')
+    print('\nwhat each output costs (this tree, that output alone on top of the core; the extra '
+          'is the median over the rounds of the difference to the core of the same round):')
     print(f'{"":24s} {"single [us]":>12s} {"+us":>6s} {"batch [ns/setpoint]":>20s} {"+ns":>6s}')
-    s0, t0 = med(single['cur', 'core only']), 1e9 / med(rate['cur', 'core only'])
+    core_s, core_t = single['cur', 'core only'], [1e9 / x for x in rate['cur', 'core only']]
     for name in list(alone) + list(compared):
-        s, t = med(single['cur', name]), 1e9 / med(rate['cur', name])
-        extra = '' if name == 'core only' else f'{(s - s0) * us:+6.2f}'
-        extra_t = '' if name == 'core only' else f'{t - t0:+6.0f}'
-        print(f'{name:24s} {s * us:12.2f} {extra:>6s} {t:20.0f} {extra_t:>6s}')
+        s, t = single['cur', name], [1e9 / x for x in rate['cur', name]]
+        extra = extra_t = ''
+        if name != 'core only':
+            extra = f'{med([a - b for a, b in zip(s, core_s)]) * us:+6.2f}'
+            extra_t = f'{med([a - b for a, b in zip(t, core_t)]):+6.0f}'
+        best_s = min(x[0] for x in fastest['cur', name])
+        best_t = 1e9 / max(x[1] for x in fastest['cur', name])
+        print(f'{name:24s} {med(s) * us:12.2f} {extra:>6s} {med(t):20.0f} {extra_t:>6s}'
+              f'   fastest {best_s * us:5.2f} us {best_t:5.0f} ns')
     print(f'\nNumPy reference: single {ref["numpy_single"] * us:.1f} us, batch '
           f'{ref["numpy_rate"] / 1e6:.3f} M setpoints/s (N = {args.batch // 10}); '
           f'empty numba call with the kernel\'s arguments {ref["floor"] * us:.2f} us')

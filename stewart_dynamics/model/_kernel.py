@@ -393,11 +393,14 @@ def _inverse_dynamics_one(
     row_theta, row_omega = rows[_THETA], rows[_OMEGA]
     row_tau, row_current = rows[_TAU], rows[_CURRENT]
     torque = row_tau >= 0 or row_current >= 0
+    drive = torque or row_theta >= 0 or row_omega >= 0
     for i in range(6):
         s = 0.0
         for r in range(6):
             s += W[r, i] * wrench[r]
         out[_FORCE, k, i] = s
+        if not drive:
+            continue
         dl = out[_RATE, k, i]
         if torque:
             F_load = s + b_v * dl + F_c * math.tanh(dl / v_c)
@@ -419,7 +422,13 @@ def _inverse_dynamics_one(
     if not cond <= max_cond:
         status[k] = STATUS_SINGULAR
         return
-    for j in range(out.shape[0]):  # finite inputs can still overflow (e.g. |omega| ~ 1e160)
+    # finite inputs can still overflow (e.g. |omega| ~ 1e160)
+    for j in range(_N_CORE):
+        for i in range(6):
+            if not math.isfinite(out[j, k, i]):
+                status[k] = STATUS_NON_FINITE_RESULT
+                return
+    for j in range(_N_CORE, out.shape[0]):
         for i in range(6):
             if not math.isfinite(out[j, k, i]):
                 status[k] = STATUS_NON_FINITE_RESULT
