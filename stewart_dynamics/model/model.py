@@ -160,7 +160,7 @@ class PlatformModel:
         self._A = params.base_anchors
         self._b = params.platform_anchors
         self._plan_all = _output_plan(OUTPUT_FIELDS)
-        self._plans = {}
+        self._plans = {None: self._plan_all}
         if backend == 'numba':
             p = params
             self._constants = _kernel.pack_constants(
@@ -256,7 +256,10 @@ class PlatformModel:
         field).
         The fields of the result are listed in :class:`InverseDynamicsResult`.
         """
-        plan = self._plan_all if outputs is None else self._plan(outputs)
+        try:
+            plan = self._plans[outputs]  # None: every output
+        except (KeyError, TypeError):
+            plan = self._plan(outputs)
         numba = self._backend == 'numba'
         args = _check_inputs(
             position, orientation, linear_velocity, angular_velocity, linear_acceleration,
@@ -268,14 +271,13 @@ class PlatformModel:
         return self._inverse_dynamics_numpy(plan, *args)
 
     def _plan(self, outputs) -> '_OutputPlan':
+        """Plan a request not seen before; remember it when it is hashable."""
+        plan = _output_plan(outputs)
         try:
-            return self._plans[outputs]
-        except KeyError:
-            plan = _output_plan(outputs)
             self._plans[outputs] = plan
-            return plan
-        except TypeError:  # not hashable (a list): no cache
-            return _output_plan(outputs)
+        except TypeError:  # not hashable (a list): planned again at every call
+            pass
+        return plan
 
     def _run_kernel(self, plan: '_OutputPlan', p, q, v, w, a, al) -> InverseDynamicsResult:
         n = p.shape[0]
@@ -435,11 +437,10 @@ if _kernel is not None:
 
 
 class _OutputPlan(NamedTuple):
-    """A request of outputs: kernel ``flags``, the computed field names, ``None`` for the rest."""
+    """A request of outputs: the kernel's ``flags`` and the names of the computed fields."""
 
     flags: int
     names: tuple
-    absent: dict
 
 
 def _output_plan(outputs: Iterable[str]) -> _OutputPlan:
@@ -454,7 +455,7 @@ def _output_plan(outputs: Iterable[str]) -> _OutputPlan:
         )
     names = tuple(f for f in OUTPUT_FIELDS if f in CORE_FIELDS or f in want)
     flags = sum(1 << j for j, f in enumerate(OUTPUT_FIELDS) if f in names)
-    return _OutputPlan(flags, names, {f: None for f in OUTPUT_FIELDS if f not in names})
+    return _OutputPlan(flags, names)
 
 
 def _result_from_buffer(
@@ -463,7 +464,9 @@ def _result_from_buffer(
     """
     Wrap the kernel's buffer ``out`` (M, N, 6), rows ``plan.names``, and ``condition`` (N,).
 
-    The fields are the row views of ``out`` (no copy), ``None`` where not requested. The frozen
+    The fields are the row views of ``out`` (no copy); one not requested is not set, so it reads
+    the class attribute the dataclass default leaves, ``None`` (``getattr``, ``repr``,
+    ``dataclasses.fields`` and equality see the same object as the constructor builds). The frozen
     dataclass ``__init__`` sets each of the 13 fields through ``object.__setattr__``, which
     costs a sizeable part of a single-setpoint call; filling the instance dict directly gives the
     same object (the class has no ``__post_init__``) at a fraction of that. The NumPy path uses
@@ -471,10 +474,9 @@ def _result_from_buffer(
     """
     result = object.__new__(InverseDynamicsResult)
     fields = result.__dict__
-    fields.update(plan.absent)
     fields.update(zip(plan.names, out))
     fields['condition'] = condition
-    return result
+    return result  # a field not requested reads its class default, None
 
 
 def _status_message(status: int, k: int, q: np.ndarray) -> str:
