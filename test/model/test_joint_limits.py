@@ -114,7 +114,7 @@ def test_the_yaml_comment_states_the_workspace_joint_angles():
     text = default_params().read_text()
     got = re.search(r'at most ([\d.]+) / ([\d.]+) deg within a \+-0\.1 m box and \+-15 deg', text)
     assert got, 'the joint-limit comment of config/stewart_platform.yaml changed its form'
-    values = _values()
+    values = node_values()
     worst = np.zeros(2)
     corners = np.linspace(-1.0, 1.0, 5)
     for c in itertools.product(corners, repeat=6):
