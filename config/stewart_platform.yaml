@@ -64,6 +64,8 @@
       viscous_friction: 20.0                # [N s/m at the leg], >= 0
       coulomb_friction: 5.0                 # [N at the leg], >= 0
       coulomb_velocity: 0.001               # [m/s], > 0: tanh smoothing speed of the Coulomb term
+      static_friction: 0.0                  # F_s [N at the leg]: 0 = no Stribeck term, else >= coulomb
+      stribeck_velocity: 0.01               # v_s [m/s], > 0: Stribeck decay speed (docs/drive.md)
       torque_constant: 0.1                  # K_t [N m/A], > 0
       zero_length: 0.829815                 # leg length at motor angle 0 [m] (home pose: 0.829815)
       motor_signs: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]    # +1: a positive motor angle extends the leg

@@ -59,7 +59,7 @@ SINGULAR_PIVOT_TOL = 1e-14
 
 #: Layout of the packed constant vector (see :func:`pack_constants`).
 _A, _B, _L, _G, _LEG, _PLAT, _TOL, _AXA, _AXC, _DRV = 0, 18, 36, 37, 40, 52, 59, 63, 81, 99
-N_CONSTANTS = 119
+N_CONSTANTS = 121
 
 #: Rows of the output buffer ``out`` (N_OUTPUTS, N, 6), named as the result fields.
 OUTPUT_FIELDS = (
@@ -106,8 +106,9 @@ def pack_constants(
     platform = [mp, g_p (3), I_p (3)], the tolerances [qtol, min_leg, u_tol, max_cond], the unit
     joint axes a_i (18, R_b) and c_i (18, R_p), and drive = [r, J_m, viscous_friction,
     coulomb_friction, coulomb_velocity, efficiency, torque_constant, zero_length, motor_signs (6),
-    zero_offsets (6)] with ``r`` and ``J_m`` from :mod:`stewart_dynamics.model.drive`. Fewer
-    arguments make the numba call cheaper.
+    zero_offsets (6), stribeck_amplitude, stribeck_velocity] with ``r``, ``J_m`` and
+    ``stribeck_amplitude`` from :mod:`stewart_dynamics.model.drive`. Fewer arguments make the
+    numba call cheaper.
     """
     out = np.concatenate(
         [
@@ -402,7 +403,8 @@ def _inverse_dynamics_one(
         dl = out[_RATE, k, i]
         s_m = c[_DRV + 8 + i]
         if torque:
-            F_load = s + b_v * dl + F_c * math.tanh(dl / v_c)
+            dry = F_c + c[_DRV + 20] * math.exp(-(dl / c[_DRV + 21]) ** 2)  # Stribeck
+            F_load = s + b_v * dl + dry * math.tanh(dl / v_c)
             alpha_m = s_m * (out[_ACC, k, i] / r_m)
             if F_load * dl >= 0.0:  # the motor drives the load
                 tau_m = J_m * alpha_m + s_m * (r_m * F_load / eta)

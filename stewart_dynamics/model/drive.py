@@ -53,6 +53,8 @@ __all__ = [
     'leg_lengths',
     'motor_velocities',
     'motor_accelerations',
+    'stribeck_amplitude',
+    'friction_forces',
     'load_forces',
     'motor_torques',
     'motor_currents',
@@ -134,25 +136,65 @@ def motor_accelerations(accelerations: np.ndarray, r: float, signs=1.0) -> np.nd
     return signs * (accelerations / r)
 
 
+def stribeck_amplitude(static_friction: float, coulomb_friction: float) -> float:
+    """
+    Stribeck amplitude ``F_s - F_c`` [N at the leg]; 0 when ``static_friction`` is 0 (off).
+
+    ``static_friction`` F_s and ``coulomb_friction`` F_c [N] are the ``actuator.*`` parameters;
+    the loader guarantees ``F_s >= F_c`` when ``F_s`` is set.
+    """
+    return 0.0 if static_friction == 0.0 else static_friction - coulomb_friction
+
+
+def friction_forces(
+    rates: np.ndarray,
+    viscous_friction: float,
+    coulomb_friction: float,
+    coulomb_velocity: float,
+    stribeck_amplitude: float = 0.0,
+    stribeck_velocity: float = 1.0,
+) -> np.ndarray:
+    """
+    Leg friction ``b v + (F_c + (F_s - F_c) exp(-(v / v_s)^2)) tanh(v / v_c)`` (N, 6) [N].
+
+    ``rates`` v = dl/dt (N, 6) [m/s]; ``b = viscous_friction`` [N s/m], ``F_c =
+    coulomb_friction`` [N], ``v_c = coulomb_velocity`` [m/s] > 0, ``stribeck_amplitude`` F_s -
+    F_c [N] from :func:`stribeck_amplitude` (0: no Stribeck term) and ``stribeck_velocity`` v_s
+    [m/s] > 0, all referred to the leg. The Stribeck excess is smoothed through zero by the same
+    ``tanh(v / v_c)`` as the Coulomb term, so the friction is 0 at rest, odd in v, and linear in
+    ``b``, ``F_c`` and ``F_s - F_c`` (regressor columns) at given ``v_c`` and ``v_s``.
+    """
+    dry = coulomb_friction
+    if stribeck_amplitude != 0.0:
+        dry = dry + stribeck_amplitude * np.exp(-np.square(rates / stribeck_velocity))
+    return viscous_friction * rates + dry * np.tanh(rates / coulomb_velocity)
+
+
 def load_forces(
     forces: np.ndarray,
     rates: np.ndarray,
     viscous_friction: float,
     coulomb_friction: float,
     coulomb_velocity: float,
+    stribeck_amplitude: float = 0.0,
+    stribeck_velocity: float = 1.0,
 ) -> np.ndarray:
     """
-    Screw force ``F_load = Gamma + b dl/dt + F_c tanh((dl/dt) / v_c)`` (N, 6) [N].
+    Screw force ``F_load = Gamma + F_f(dl/dt)`` (N, 6) [N], ``F_f`` of :func:`friction_forces`.
 
     ``forces`` (N, 6) are the rigid-body actuator forces ``Gamma_i`` of eq. (97) [N], ``rates``
-    (N, 6) the leg rates [m/s]; ``b = viscous_friction`` [N s/m], ``F_c = coulomb_friction`` [N]
-    and ``v_c = coulomb_velocity`` [m/s] > 0 are referred to the leg. The friction opposes the leg
-    motion, so the screw must push ``Gamma`` plus the friction. ``tanh`` smooths the Coulomb step
-    over ``|dl/dt| ~ v_c``; it is 0 at rest.
+    (N, 6) the leg rates [m/s]; the friction parameters, referred to the leg, are those of
+    :func:`friction_forces` (without ``stribeck_amplitude`` the law is ``b dl/dt + F_c
+    tanh((dl/dt) / v_c)``). The friction opposes the leg motion, so the screw must push
+    ``Gamma`` plus the friction. ``tanh`` smooths the dry friction over ``|dl/dt| ~ v_c``; it is
+    0 at rest.
     """
     forces = _legs('forces', forces)
     rates = _legs('rates', rates, forces)
-    return forces + viscous_friction * rates + coulomb_friction * np.tanh(rates / coulomb_velocity)
+    return forces + friction_forces(
+        rates, viscous_friction, coulomb_friction, coulomb_velocity,
+        stribeck_amplitude, stribeck_velocity,
+    )
 
 
 def motor_torques(
@@ -240,6 +282,8 @@ def drive_state(
         p.actuator_viscous_friction,
         p.actuator_coulomb_friction,
         p.actuator_coulomb_velocity,
+        stribeck_amplitude(p.actuator_static_friction, p.actuator_coulomb_friction),
+        p.actuator_stribeck_velocity,
     )
     tau_m = motor_torques(alpha_m, J_m, r, F_load, rates, p.actuator_efficiency, s_m)
     return DriveState(

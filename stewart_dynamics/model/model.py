@@ -80,7 +80,8 @@ class InverseDynamicsResult:
     motor_velocities: (N, 6) omega_m = s_m (dl_i/dt) / r [rad/s].
     motor_torques: (N, 6) tau_m = J_m alpha_m + s_m r F_load / eta when the motor drives the
         load (F_load dl_i/dt >= 0), J_m alpha_m + s_m r F_load eta when the load back-drives it
-        [N m]; F_load = Gamma_i + viscous and Coulomb friction, alpha_m = s_m (d2l_i/dt2) / r.
+        [N m]; F_load = Gamma_i + drive.friction_forces (viscous, Coulomb, Stribeck), alpha_m
+        = s_m (d2l_i/dt2) / r.
     motor_currents: (N, 6) tau_m / torque_constant [A].
     base_joint_angles: (N, 6) U-joint angles angle(n_i, a_i) in [0, pi] [rad].
     platform_joint_angles: (N, 6) S-joint angles angle(n_i, R c_i) in [0, pi] [rad].
@@ -200,6 +201,10 @@ class PlatformModel:
                     p.actuator_zero_length,
                     *p.actuator_motor_signs,
                     *p.actuator_zero_offsets,
+                    drive.stribeck_amplitude(
+                        p.actuator_static_friction, p.actuator_coulomb_friction
+                    ),
+                    p.actuator_stribeck_velocity,
                 ],
             )
             self._warm_up()

@@ -271,6 +271,26 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         exclusive_min=True,
     ),
     ParameterSpec(
+        'actuator.static_friction',
+        'double',
+        0.0,
+        'Static (breakaway) friction force F_s of the drive, referred to the leg [N at the leg]; '
+        '0 (the default) turns the Stribeck term off. When set it must be >= coulomb_friction: '
+        'the leg friction becomes (coulomb_friction + (static_friction - coulomb_friction) '
+        'exp(-((dl/dt) / stribeck_velocity)^2)) tanh((dl/dt) / coulomb_velocity) (docs/drive.md).',
+        min_value=0.0,
+    ),
+    ParameterSpec(
+        'actuator.stribeck_velocity',
+        'double',
+        0.01,
+        'Stribeck speed v_s of the drive [m/s at the leg]: at |dl/dt| = v_s the excess '
+        'static_friction - coulomb_friction has decayed to exp(-1) = 37%. Used only when '
+        'static_friction is set.',
+        min_value=0.0,
+        exclusive_min=True,
+    ),
+    ParameterSpec(
         'actuator.torque_constant',
         'double',
         0.1,

@@ -151,6 +151,14 @@ def validate_parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], list
             'actuator.motor_signs', f'every element must be +1 or -1, got {signs}'
         )
 
+    static = canonical['actuator.static_friction']
+    if static != 0.0 and static < canonical['actuator.coulomb_friction']:
+        raise ParameterError(
+            'actuator.static_friction',
+            f'must be 0 (Stribeck term off) or >= actuator.coulomb_friction '
+            f'({canonical["actuator.coulomb_friction"]:g} N), got {static:g} N',
+        )
+
     _check_geometry(canonical)
     return canonical, warnings
 
@@ -256,6 +264,8 @@ class PlatformParameters:
         default_factory=lambda: _frozen(np.ones(6)))
     actuator_zero_offsets: np.ndarray = dataclasses.field(
         default_factory=lambda: _frozen(np.zeros(6)))
+    actuator_static_friction: float = 0.0
+    actuator_stribeck_velocity: float = 0.01
     home_position: np.ndarray = dataclasses.field(
         default_factory=lambda: np.array([0.0, 0.0, 0.78]))
     home_orientation: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
@@ -296,6 +306,8 @@ class PlatformParameters:
         'actuator_viscous_friction': 'actuator.viscous_friction',
         'actuator_coulomb_friction': 'actuator.coulomb_friction',
         'actuator_coulomb_velocity': 'actuator.coulomb_velocity',
+        'actuator_static_friction': 'actuator.static_friction',
+        'actuator_stribeck_velocity': 'actuator.stribeck_velocity',
         'actuator_torque_constant': 'actuator.torque_constant',
         'actuator_zero_length': 'actuator.zero_length',
         'actuator_motor_signs': 'actuator.motor_signs',

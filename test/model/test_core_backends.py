@@ -64,6 +64,14 @@ PARAMETER_CASES = {
         'base_joint_axes': np.random.default_rng(17).normal(size=(6, 3)) * [1.0, 2.0, 5.0],
         'platform_joint_axes': np.random.default_rng(18).normal(size=(6, 3)) * 3.0,
     },
+    # the Stribeck term on, its speeds inside the range of the random leg rates (O(1) m/s)
+    'stribeck_friction': {
+        'actuator_coulomb_friction': 8.0,
+        'actuator_coulomb_velocity': 0.05,
+        'actuator_static_friction': 40.0,
+        'actuator_stribeck_velocity': 0.5,
+        'actuator_efficiency': 0.7,
+    },
     # mirrored motors 2, 3, 5 and encoder offsets: every motor output of both backends
     'mirrored_motors_zero_offsets': {
         'actuator_motor_signs': [1.0, -1.0, -1.0, 1.0, -1.0, 1.0],
@@ -136,6 +144,19 @@ def test_kernel_equals_numpy_reference(models, case):
         p.actuator_coulomb_velocity,
     )
     assert (F_load * b.rates > 0).sum() > 20 and (F_load * b.rates < 0).sum() > 20
+
+
+def test_the_stribeck_term_changes_the_torques_equally_in_both_backends(models):
+    """Without it the torques differ, so the backend equality above covers the Stribeck law."""
+    args = random_setpoints(np.random.default_rng(12), 200, scale=2.0)
+    on = models['stribeck_friction'][0].params
+    off = PlatformModel(on.replace(actuator_static_friction=0.0), backend='numpy')
+    for model in models['stribeck_friction']:
+        tau_on = model.inverse_dynamics(*args).motor_torques
+        tau_off = off.inverse_dynamics(*args).motor_torques
+        # the excess torque reaches half its bound r (F_s - F_c) / eta somewhere in the data
+        bound = 0.005 / (2 * np.pi) * (40.0 - 8.0) / 0.7
+        assert 0.5 * bound < np.abs(tau_on - tau_off).max() <= bound * (1 + 1e-12)
 
 
 @pytest.mark.parametrize('request_name', REQUESTS)

@@ -119,6 +119,39 @@ def test_holding_at_rest_the_motor_drives_and_divides_by_the_efficiency(backend)
 
 
 @pytest.mark.parametrize('backend', BACKENDS)
+def test_stribeck_excess_at_the_stribeck_speed_is_one_over_e(backend):
+    """At dl/dt = v_s the torque gains r (F_s - F_c) exp(-1) tanh(v_s / v_c) / eta (driving)."""
+    v_z = 0.02
+    v_s = v_z * math.cos(TILT_HOME)  # every leg's rate of the vertical motion
+    change = {'actuator_coulomb_velocity': 0.004, 'actuator_stribeck_velocity': v_s}
+    off = model(backend, **change).inverse_dynamics(*vertical(v_z))
+    on = model(backend, actuator_static_friction=12.0, **change).inverse_dynamics(*vertical(v_z))
+    np.testing.assert_allclose(off.rates, v_s, rtol=RTOL)
+    r = 0.005 / (2 * math.pi)
+    excess = r * (12.0 - 5.0) * math.exp(-1.0) * math.tanh(v_s / 0.004) / 0.9
+    np.testing.assert_allclose(on.motor_torques - off.motor_torques, excess, rtol=1e-9, atol=0)
+    np.testing.assert_array_equal(on.forces, off.forces)  # friction is not in Gamma
+
+
+def test_friction_law_is_zero_at_rest_odd_and_the_static_force_near_standstill():
+    v = np.array([[0.0, 1e-7, -1e-7, 0.05, -0.05, 0.3]])
+    F_c, v_c, F_s, v_s, b = 5.0, 1e-4, 9.0, 0.01, 20.0
+    f = drive.friction_forces(v, b, F_c, v_c, drive.stribeck_amplitude(F_s, F_c), v_s)
+    assert f[0, 0] == 0.0
+    np.testing.assert_allclose(f[0, 1], -f[0, 2], rtol=1e-15)
+    np.testing.assert_allclose(f[0, 3], -f[0, 4], rtol=1e-15)
+    # past v_c, well below v_s (5 v_c, v_s / 20): within 0.2 % of the breakaway force F_s
+    near = drive.friction_forces(np.array([[5e-4]]), 0.0, F_c, v_c, F_s - F_c, v_s)
+    np.testing.assert_allclose(near, F_s, rtol=2e-3)
+    # well past v_s (30 v_s): Coulomb + viscous
+    np.testing.assert_allclose(f[0, 5], b * 0.3 + F_c, rtol=1e-12)
+    # off: static_friction 0 gives amplitude 0 and the old law exactly
+    assert drive.stribeck_amplitude(0.0, F_c) == 0.0
+    np.testing.assert_array_equal(
+        drive.friction_forces(v, b, F_c, v_c), b * v + F_c * np.tanh(v / v_c))
+
+
+@pytest.mark.parametrize('backend', BACKENDS)
 @pytest.mark.parametrize(
     'v_z, b, regime',
     [

@@ -49,6 +49,8 @@ def test_config_file_holds_table1_and_the_default_geometry():
     assert (p.actuator_viscous_friction, p.actuator_coulomb_friction) == (20.0, 5.0)
     assert (p.actuator_coulomb_velocity, p.actuator_torque_constant) == (0.001, 0.1)
     assert p.actuator_zero_length == 0.829815
+    # the Stribeck term is off by default (static_friction 0): the drive law is unchanged
+    assert (p.actuator_static_friction, p.actuator_stribeck_velocity) == (0.0, 0.01)
     assert p.actuator_joint_names == tuple(f'motor_{i}' for i in range(1, 7))
     # The file and the built-in defaults are the same model.
     d = PlatformParameters.default()
@@ -99,6 +101,9 @@ def test_every_spec_has_a_description_with_a_unit_or_frame():
         ('actuator.viscous_friction', -1.0, 'must be >= 0'),
         ('actuator.coulomb_friction', -0.5, 'must be >= 0'),
         ('actuator.coulomb_velocity', 0.0, 'must be > 0'),
+        ('actuator.static_friction', 4.999, 'must be 0 .* or >= actuator.coulomb_friction'),
+        ('actuator.static_friction', -1.0, 'must be >= 0'),
+        ('actuator.stribeck_velocity', 0.0, 'must be > 0'),
         ('actuator.torque_constant', 0.0, 'must be > 0'),
         ('actuator.zero_length', -0.1, 'must be >= 0'),
         ('actuator.zero_length', [0.8], 'single number'),
