@@ -5,7 +5,8 @@ The actuator forces of eq. (97) and the motor torques of the drive model (``docs
 
 * ``Gamma = Y_F(state) phi_F``, ``Y_F`` (N, 6, 20): platform and leg parameters;
 * ``tau_m = Y_tau(state, branch) phi_tau``, ``Y_tau`` (N, 6, 23): the same and the drive's ``J_m``,
-  ``b``, ``F_c``.
+  ``b``, ``F_c``; with ``stribeck=True`` (N, 6, 24), one more column for the Stribeck excess
+  ``F_s - F_c`` at the known Stribeck speed ``v_s``.
 
 built from the model's own kinematics
 (:func:`stewart_dynamics.model.kinematics.segment_kinematics`) and checked against
@@ -38,6 +39,10 @@ The parameter vector (:data:`FORCE_PARAMETERS`, :data:`TORQUE_PARAMETERS`), all 
 * the drive (3): the reflected inertia ``J_m`` [kg m^2], the viscous ``b`` [N s/m] and Coulomb
   ``F_c`` [N] friction, with ``tau_m = J_m dl2/r + (r / eta or r eta) (Gamma + b dl +
   F_c tanh(dl / v_c))``. The lead, gear ratio, efficiency and smoothing speed ``v_c`` are known.
+  The optional Stribeck term (:func:`stewart_dynamics.model.drive.friction_forces`) adds
+  ``(F_s - F_c) exp(-(dl / v_s)^2) tanh(dl / v_c)`` to the friction: linear in ``F_s - F_c``
+  at a known ``v_s``, column 23 (``stribeck=True``). Without it the regressor equals the model
+  only where ``actuator.static_friction`` is 0 (off).
   The efficiency branch (``/ eta`` where the motor drives the load, ``F_load dl >= 0``, ``* eta``
   where the load back-drives it) makes ``tau_m`` piecewise linear; the regressor takes the branch
   as an input (``drives``), see :func:`drive_branch`.
@@ -77,6 +82,7 @@ __all__ = [
     'DRIVE_PARAMETERS',
     'FORCE_PARAMETERS',
     'TORQUE_PARAMETERS',
+    'STRIBECK_PARAMETER',
     'parameter_names',
     'parameter_vector',
     'parameter_scales',
@@ -130,20 +136,34 @@ DRIVE_PARAMETERS: tuple[RegressorParameter, ...] = (
     RegressorParameter('drive.b', 'N s/m', 'viscous friction at the leg'),
     RegressorParameter('drive.Fc', 'N', 'Coulomb friction at the leg (tanh law, v_c known)'),
 )
+#: The optional 24th column of :func:`motor_torque_regressor` (``stribeck=True``).
+STRIBECK_PARAMETER = RegressorParameter(
+    'drive.Fs-Fc', 'N', 'Stribeck excess F_s - F_c at the leg (exp law, v_s and v_c known)')
 #: The parameters of :func:`leg_force_regressor` (20), in column order.
 FORCE_PARAMETERS = PLATFORM_PARAMETERS + LEG_PARAMETERS
 #: The parameters of :func:`motor_torque_regressor` (23), in column order.
 TORQUE_PARAMETERS = FORCE_PARAMETERS + DRIVE_PARAMETERS
 
 
-def parameter_names(with_drive: bool = True) -> tuple[str, ...]:
+def _parameters(with_drive: bool, stribeck: bool) -> tuple[RegressorParameter, ...]:
+    if not with_drive:
+        return FORCE_PARAMETERS
+    return TORQUE_PARAMETERS + ((STRIBECK_PARAMETER,) if stribeck else ())
+
+
+def parameter_names(with_drive: bool = True, stribeck: bool = False) -> tuple[str, ...]:
     """Names of the columns of :func:`motor_torque_regressor` (or, without the drive, forces)."""
-    return tuple(p.name for p in (TORQUE_PARAMETERS if with_drive else FORCE_PARAMETERS))
+    return tuple(p.name for p in _parameters(with_drive, stribeck))
 
 
-def parameter_vector(params: PlatformParameters, with_drive: bool = True) -> np.ndarray:
+def parameter_vector(
+    params: PlatformParameters, with_drive: bool = True, stribeck: bool = False
+) -> np.ndarray:
     """
     Return ``phi`` (23,) (or (20,) without the drive) of a parameter set, module docstring order.
+
+    With ``stribeck`` (and the drive) (24,): the last entry is the Stribeck excess ``F_s - F_c``
+    [N] of :func:`stewart_dynamics.model.drive.stribeck_amplitude` (0 when it is off).
 
     Platform: ``I_C,p = diag(I_p) + m (|g_p|^2 U - g_p g_p^t)``; cylinder ``m1 c1`` and
     ``diag(I1) + m1 c1^2 diag(0, 1, 1)``; piston ``m2``, ``-m2 c2``,
@@ -170,12 +190,17 @@ def parameter_vector(params: PlatformParameters, with_drive: bool = True) -> np.
             p.actuator_viscous_friction,
             p.actuator_coulomb_friction,
         ]
+        if stribeck:
+            phi.append(drive.stribeck_amplitude(p.actuator_static_friction,
+                                                p.actuator_coulomb_friction))
     return np.array(phi, dtype=float)
 
 
-def parameter_scales(params: PlatformParameters, with_drive: bool = True) -> np.ndarray:
+def parameter_scales(
+    params: PlatformParameters, with_drive: bool = True, stribeck: bool = False
+) -> np.ndarray:
     """
-    Return a plausible size (23,) (or (20,)) of each parameter [SI], for scaling and for deciding.
+    Return a plausible size (23,) (or (20,), (24,)) of each parameter [SI], to scale and to decide.
 
     The size a parameter of this kind can have on a machine like ``params`` (usually START), never
     below START's own value: with ``L`` the RMS platform-anchor radius and ``l0`` the piston's
@@ -183,10 +208,11 @@ def parameter_scales(params: PlatformParameters, with_drive: bool = True) -> np.
     ``max(mean diag I_C, m L^2)`` (all six inertia entries); the cylinder and the piston
     ``m_j l0 / 2`` (first moment) and ``max(max_k I_jk, m_j l0^2 / 12)`` (the three inertias
     about A_i or B_i), ``m2`` and ``m2 / 12`` (``K``); the drive its own ``J_m``, ``b`` and
-    ``F_c`` (at least 1e-9 kg m^2, 1 N s/m and 1 N). Each entry is ``max(|phi_k|, size_k)``.
+    ``F_c`` (at least 1e-9 kg m^2, 1 N s/m and 1 N), and with ``stribeck`` ``max(F_c, 1
+    N)`` (the Stribeck excess). Each entry is ``max(|phi_k|, size_k)``.
     """
     p = params
-    phi = np.abs(parameter_vector(p, with_drive))
+    phi = np.abs(parameter_vector(p, with_drive, stribeck))
     L = characteristic_length(p.platform_anchors)
     l0 = p.piston_inertia_length_ref if p.piston_inertia_length_ref > 0 else L
     m, m1, m2 = p.platform_mass, p.cylinder_mass, p.piston_mass
@@ -198,6 +224,8 @@ def parameter_scales(params: PlatformParameters, with_drive: bool = True) -> np.
             m2, m2 * l0 / 2.0, I_2, I_2, I_2, m2 / 12.0]
     if with_drive:
         size += [1e-9, 1.0, 1.0]
+        if stribeck:
+            size.append(max(p.actuator_coulomb_friction, 1.0))
     return np.maximum(phi, np.array(size))
 
 
@@ -340,8 +368,9 @@ def drive_branch(
     Return ``drives`` (N, 6) bool: True where the motor drives the load, ``F_load dl/dt >= 0``.
 
     ``forces`` (N, 6) the actuator forces Gamma [N], ``rates`` (N, 6) dl/dt [m/s];
-    ``F_load = Gamma + b dl/dt + F_c tanh(dl/dt / v_c)`` with the friction of ``params``. This is
-    the branch the model uses (:func:`stewart_dynamics.model.drive.motor_torques`).
+    ``F_load = Gamma + b dl/dt + F_c tanh(dl/dt / v_c)`` (and the Stribeck term where it is set)
+    with the friction of ``params``. This is the branch the model uses
+    (:func:`stewart_dynamics.model.drive.motor_torques`).
     """
     F_load = drive.load_forces(
         forces,
@@ -349,6 +378,9 @@ def drive_branch(
         params.actuator_viscous_friction,
         params.actuator_coulomb_friction,
         params.actuator_coulomb_velocity,
+        drive.stribeck_amplitude(params.actuator_static_friction,
+                                 params.actuator_coulomb_friction),
+        params.actuator_stribeck_velocity,
     )
     return F_load * rates >= 0.0
 
@@ -360,9 +392,13 @@ def motor_torque_regressor(
     drives: np.ndarray | None = None,
     rates: np.ndarray | None = None,
     force_regressor: np.ndarray | None = None,
+    stribeck: bool = False,
 ) -> np.ndarray:
     """
     Return ``Y_tau`` (N, 6, 23), ``tau_m = Y_tau @ phi_tau``, columns :data:`TORQUE_PARAMETERS`.
+
+    With ``stribeck`` (N, 6, 24): column 23 (:data:`STRIBECK_PARAMETER`) multiplies ``F_s - F_c``
+    (see :func:`torque_regressor_from_forces`); ``v_s`` is a known constant of ``params``.
 
     ``tau_m = J_m (d2l/dt2) / r + r e (Gamma + b dl/dt + F_c tanh(dl/dt / v_c))`` (the torque
     of a motor with mounting sign +1; a motor with ``actuator.motor_signs`` -1 applies minus it)
@@ -386,7 +422,7 @@ def motor_torque_regressor(
     if drives is None:
         forces = Y_F @ parameter_vector(params, with_drive=False)
         drives = drive_branch(params, forces, rates)
-    return torque_regressor_from_forces(params, Y_F, rates, acc, drives)
+    return torque_regressor_from_forces(params, Y_F, rates, acc, drives, stribeck)
 
 
 def torque_regressor_from_forces(
@@ -395,13 +431,15 @@ def torque_regressor_from_forces(
     rates: np.ndarray,
     accelerations: np.ndarray,
     drives: np.ndarray,
+    stribeck: bool = False,
 ) -> np.ndarray:
     """
     Return ``Y_tau`` (N, 6, 23) from ``Y_F`` (N, 6, 20): the drive part of the regressor.
 
     ``[r e Y_F, (d2l/dt2) / r, r e dl/dt, r e tanh(dl/dt / v_c)]`` with ``e = 1 / eta`` where
     ``drives`` (N, 6) bool, else ``eta``; ``rates`` and ``accelerations`` (N, 6) [m/s, m/s^2]
-    (see :func:`motor_torque_regressor`).
+    (see :func:`motor_torque_regressor`). With ``stribeck`` (N, 6, 24), one more column
+    ``r e exp(-(dl/dt / v_s)^2) tanh(dl/dt / v_c)``, ``v_s = actuator.stribeck_velocity``.
     """
     Y_F = np.asarray(force_regressor, dtype=float)
     drives = np.asarray(drives, dtype=bool)
@@ -413,12 +451,15 @@ def torque_regressor_from_forces(
     r = drive.transmission_ratio(params.actuator_screw_lead, params.actuator_gear_ratio)
     eta = params.actuator_efficiency
     re = r * np.where(drives, 1.0 / eta, eta)
-    return np.concatenate(
-        [
-            re[..., None] * Y_F,
-            (np.asarray(accelerations) / r)[..., None],
-            (re * rates)[..., None],
-            (re * np.tanh(np.asarray(rates) / params.actuator_coulomb_velocity))[..., None],
-        ],
-        axis=-1,
-    )
+    rates = np.asarray(rates, dtype=float)
+    smooth = np.tanh(rates / params.actuator_coulomb_velocity)
+    columns = [
+        re[..., None] * Y_F,
+        (np.asarray(accelerations) / r)[..., None],
+        (re * rates)[..., None],
+        (re * smooth)[..., None],
+    ]
+    if stribeck:
+        decay = np.exp(-np.square(rates / params.actuator_stribeck_velocity))
+        columns.append((re * decay * smooth)[..., None])
+    return np.concatenate(columns, axis=-1)

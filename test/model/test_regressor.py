@@ -81,6 +81,27 @@ def test_regressor_times_phi_is_the_models_motor_torques(params, case):
     assert 0.2 < drives.mean() < 0.8
 
 
+@pytest.mark.parametrize('backend', ['numpy', 'numba'])
+def test_the_stribeck_column_times_its_excess_is_the_models_torque(params, backend):
+    """Y (N, 6, 24) phi = tau_m to 1e-12 with the Stribeck term on; leg rates span v_s."""
+    on = params.replace(actuator_static_friction=19.0, actuator_stribeck_velocity=0.05)
+    state = random_states(1000, seed=4)
+    result = PlatformModel(on, backend=backend).inverse_dynamics(*state)
+    Y = rg.motor_torque_regressor(on, *state, stribeck=True)
+    assert Y.shape == (1000, 6, 24) and rg.parameter_names(stribeck=True)[-1] == 'drive.Fs-Fc'
+    phi = rg.parameter_vector(on, stribeck=True)
+    assert phi[23] == 19.0 - 7.0
+    tol = 1e-12 * np.abs(result.motor_torques).max()
+    np.testing.assert_allclose(Y @ phi, result.motor_torques, rtol=1e-12, atol=tol)
+    # the column matters: without it the torques miss r e (F_s - F_c) exp(-(v/v_s)^2) tanh(v/v_c)
+    miss = np.abs(Y[..., :23] @ phi[:23] - result.motor_torques).max()
+    assert miss > 0.5 * rg.drive.transmission_ratio(0.01, 3.0) * 12.0 * 0.8
+    # the first 23 columns are the regressor without the term, and off means a zero excess
+    np.testing.assert_array_equal(Y[..., :23], rg.motor_torque_regressor(
+        on, *state, drives=rg.drive_branch(on, result.forces, result.rates)))
+    assert rg.parameter_vector(params, stribeck=True)[23] == 0.0
+
+
 def test_the_numba_model_agrees_too(params, case):
     state, _ = case
     result = PlatformModel(params, backend='numba').inverse_dynamics(*state)
