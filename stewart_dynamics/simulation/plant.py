@@ -43,6 +43,11 @@ Departures from the model (each is reported in :attr:`StewartPlant.notes`):
   model; when the load back-drives the motor the leg must push ``(2 - efficiency) F_s`` (the
   model: ``F_s / efficiency``, 1 % apart at 0.9). The rotor inertia carries no loss, as in the
   model. ``PlantOptions(efficiency='ideal')`` turns the loss off.
+* **Stribeck friction as an applied force.** MuJoCo has no Stribeck law. With
+  ``actuator.static_friction`` set, the excess ``(F_s - F_c) exp(-(dl/dt / v_s)^2) tanh(dl/dt /
+  v_c)`` of :func:`stewart_dynamics.model.drive.friction_forces` opposes each slide joint as a
+  generalized force (``qfrc_applied``), computed from the joint velocity at the start of every
+  step and held over it; ``frictionloss`` keeps the Coulomb part. Off (0) applies nothing.
 * **Soft constraints.** MuJoCo's constraints are soft, and its constraint model omits the
   velocity-product term ``dJ/dt qdot``: the S joints open by a small gap under load and speed
   (:meth:`StewartPlant.closure_gaps`; ``docs/simulation.md`` gives the figure).
@@ -450,6 +455,11 @@ class StewartPlant:
             if self.options.drive and self.options.efficiency == 'screw_friction'
             else 0.0
         )
+        self._stribeck = (
+            drive.stribeck_amplitude(self.params.actuator_static_friction,
+                                     self.params.actuator_coulomb_friction)
+            if self.options.drive else 0.0
+        )
         self._torque = np.zeros(6)
         self.time = 0.0
 
@@ -539,6 +549,12 @@ class StewartPlant:
             screw = self._torque / self.ratio - self.armature * self.data.qacc[self.slide_dof]
             friction = self._coulomb + self._loss * np.abs(screw)
             self.model.dof_frictionloss[self.slide_dof] = friction
+        if self._stribeck:
+            p = self.params
+            rate = self.data.qvel[self.slide_dof][None]
+            excess = drive.friction_forces(rate, 0.0, 0.0, p.actuator_coulomb_velocity,
+                                           self._stribeck, p.actuator_stribeck_velocity)
+            self.data.qfrc_applied[self.slide_dof] = -excess[0]
 
     def advance(self, duration: float) -> int:
         """

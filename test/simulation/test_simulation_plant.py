@@ -224,15 +224,19 @@ def test_mujoco_inverse_dynamics_with_the_drive_gives_the_core_motor_torques():
     assert np.abs(expected - core.forces).max() > 5 * np.abs(core.forces).max()
 
 
-def _open_loop(params, rate, options_kw, duration=1.0, drive=False):
-    """Apply the core's forces (at the interval midpoints) open loop; return errors and gaps."""
+def _open_loop(params, rate, options_kw, duration=1.0, drive=False, plant_params=None):
+    """
+    Apply the core's forces (at the interval midpoints) open loop; return errors and gaps.
+
+    ``plant_params``: the machine's parameters if not the core's.
+    """
     s = rotating_trajectory(rate, 2.0)
     mid = rotating_trajectory(2 * rate, 2.0)
     model = PlatformModel(params)
     ref = model.inverse_dynamics(*s.model_inputs())
     at_mid = model.inverse_dynamics(*mid.model_inputs())
     plant = StewartPlant(
-        params,
+        params if plant_params is None else plant_params,
         PlantOptions(max_timestep=1.0 / rate, drive=drive, efficiency='ideal', **options_kw),
     )
     torques = (at_mid.motor_torques if drive else at_mid.forces * plant.ratio)[1::2]
@@ -271,6 +275,28 @@ def test_the_core_motor_torques_drive_the_plant_with_its_drive():
     params = TABLE1.replace(actuator_efficiency=1.0, actuator_coulomb_friction=0.0)
     leg, pos, gap = _open_loop(params, 1000.0, {}, drive=True)
     assert leg <= 1e-6 and pos <= 2e-6 and gap <= 30e-9
+
+
+def test_the_plant_applies_the_cores_stribeck_friction():
+    """
+    The core's torques with the Stribeck term on move the plant with it along the motion.
+
+    F_s = 10 N over F_c = 0 (no MuJoCo dry friction), v_s = 20 mm/s, v_c = 5 mm/s; the rotating
+    motion's leg rates have a median of 61 mm/s and a quarter below 20 mm/s. The plant applies the
+    excess from the step's initial joint velocity, held over the step: first order in the step
+    (1.2 um at 1 ms, 0.58 um at 0.5 ms measured). A plant without the term, fed the same
+    torques, leaves the motion by 6.2 mm in the second.
+    """
+    on = TABLE1.replace(actuator_efficiency=1.0, actuator_coulomb_friction=0.0,
+                        actuator_coulomb_velocity=0.005, actuator_static_friction=10.0,
+                        actuator_stribeck_velocity=0.02)
+    leg1, pos1, gap1 = _open_loop(on, 1000.0, {}, drive=True)
+    leg2, _, _ = _open_loop(on, 2000.0, {}, drive=True)
+    assert leg1 <= 3e-6 and pos1 <= 6e-6 and gap1 <= 30e-9
+    assert leg2 <= 0.6 * leg1
+    off, _, _ = _open_loop(on, 1000.0, {}, drive=True,
+                           plant_params=on.replace(actuator_static_friction=0.0))
+    assert off >= 20 * leg1
 
 
 def _lossy_open_loop(rate, law, duration=1.0):
