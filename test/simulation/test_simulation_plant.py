@@ -281,11 +281,11 @@ def test_the_plant_applies_the_cores_stribeck_friction():
     """
     The core's torques with the Stribeck term on move the plant with it along the motion.
 
-    F_s = 10 N over F_c = 0 (no MuJoCo dry friction), v_s = 20 mm/s, v_c = 5 mm/s; the rotating
-    motion's leg rates have a median of 61 mm/s and a quarter below 20 mm/s. The plant applies the
-    excess from the step's initial joint velocity, held over the step: first order in the step
-    (1.2 um at 1 ms, 0.58 um at 0.5 ms measured). A plant without the term, fed the same
-    torques, leaves the motion by 6.2 mm in the second.
+    F_s = 10 N over F_c = 0 (no MuJoCo dry friction), v_s = 20 mm/s, v_c = 5 mm/s; about a
+    quarter of the rotating motion's leg rates are below v_s. The plant applies the excess from
+    the step's initial joint velocity, held over the step: the error is first order in the step.
+    A plant without the term, fed the same torques, must leave the motion much further
+    (docs/simulation.md gives the measured figures).
     """
     on = TABLE1.replace(actuator_efficiency=1.0, actuator_coulomb_friction=0.0,
                         actuator_coulomb_velocity=0.005, actuator_static_friction=10.0,
