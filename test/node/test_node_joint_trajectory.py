@@ -26,8 +26,9 @@ S = 1_000_000_000
 @pytest.fixture(scope='module')
 def model():
     from stewart_dynamics import PlatformModel, PlatformParameters
+    from stewart_dynamics.feedforward.topics import FEEDFORWARD_NODE
 
-    params = PlatformParameters.from_yaml(PARAMS_FILE).replace(
+    params = PlatformParameters.from_yaml(PARAMS_FILE, FEEDFORWARD_NODE).replace(
         actuator_motor_signs=SIGNS, actuator_zero_offsets=OFFSETS
     )
     return PlatformModel(params)
