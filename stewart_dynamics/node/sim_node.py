@@ -3,8 +3,9 @@
 
 Subscribes ``motors/feedforward`` (``sensor_msgs/JointState``, names ``actuator.joint_names``:
 position theta_ref [rad], velocity omega_ref [rad/s], effort tau_ff [N m]); publishes
-``motors/joint_states`` (theta, omega, the applied tau), ``legs/joint_states`` (names
-``joint_names``: l [m], dl/dt [m/s], the motor torque referred to the leg tau / r [N], not the
+``motors/joint_states`` (theta, omega, the applied tau, with the plant's mounting
+``actuator.motor_signs`` s_m and ``actuator.zero_offsets``), ``legs/joint_states`` (names
+``joint_names``: l [m], dl/dt [m/s], the motor torque referred to the leg s_m tau / r [N], not the
 leg force Gamma) and ``platform/pose`` (the true pose of R_p in R_b,
 ``geometry_msgs/PoseStamped``), frame id ``base_frame``. The plant and the drives are
 :class:`~stewart_dynamics.simulation.loop.DriveLoop`, the same code as ``stewart-dynamics
@@ -210,7 +211,9 @@ class StewartSimNode(Node):
         state, tau = self.loop.control()
         if self.pub_clock is not None:
             self.pub_clock.publish(Clock(clock=ns_to_stamp(stamp_ns)))
-        r, l0 = self.loop.plant.ratio, self.loop.plant.zero_length
+        lengths, rates, forces = self.loop.plant.leg_motion(
+            state.motor_positions, state.motor_velocities, tau
+        )
         header_stamp = ns_to_stamp(stamp_ns)
         m = JointState()
         m.header.stamp, m.header.frame_id = header_stamp, self.frame_id
@@ -221,9 +224,9 @@ class StewartSimNode(Node):
         g = JointState()
         g.header.stamp, g.header.frame_id = header_stamp, self.frame_id
         g.name = self.leg_names
-        g.position = (l0 + r * state.motor_positions).tolist()
-        g.velocity = (r * state.motor_velocities).tolist()
-        g.effort = (tau / r).tolist()
+        g.position = lengths.tolist()
+        g.velocity = rates.tolist()
+        g.effort = forces.tolist()
         pose = PoseStamped()
         pose.header.stamp, pose.header.frame_id = header_stamp, self.frame_id
         pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = state.position.tolist()

@@ -64,9 +64,10 @@ class DriveLoop:
         """
         Put the plant in the state of motor angles ``theta`` (6,) [rad], speeds ``omega`` [rad/s].
 
-        Leg lengths ``l = zero_length + r theta``; the pose by the forward kinematics of the
-        plant's geometry (Newton from the current pose, exact to 1e-12 m of leg length); the twist
-        from ``dl/dt = r omega = J_inv [omega_p; v_C]`` (eq. 9) at that pose. What ``simulate``
+        Leg lengths ``l = zero_length + r s_m (theta - theta_0)`` (the plant's mounting); the pose
+        by the forward kinematics of the plant's geometry (Newton from the current pose, exact to
+        1e-12 m of leg length); the twist from ``dl/dt = s_m r omega = J_inv [omega_p; v_C]``
+        (eq. 9) at that pose. What ``simulate``
         does at the first setpoint, here from a motor command. Raises ValueError where the forward
         kinematics does not converge or the pose is singular.
         """
@@ -74,7 +75,9 @@ class DriveLoop:
         from stewart_dynamics.model.model import PlatformModel
 
         plant = self.plant
-        lengths = plant.zero_length + plant.ratio * np.asarray(theta, dtype=float).reshape(1, 6)
+        lengths, rates, _ = plant.leg_motion(
+            np.asarray(theta, dtype=float).reshape(1, 6), np.asarray(omega, dtype=float), 0.0
+        )
         now = plant.read()
         p, q = PlatformModel(self.params, backend='numpy').forward_kinematics(
             lengths, now.position[None], now.orientation[None]
@@ -84,7 +87,7 @@ class DriveLoop:
             self.params.base_anchors, self.params.platform_anchors, p, R
         )
         J_inv = kinematics.inverse_jacobian(r_b, n)[0]
-        twist = np.linalg.solve(J_inv, plant.ratio * np.asarray(omega, dtype=float).reshape(6))
+        twist = np.linalg.solve(J_inv, rates.reshape(6))
         plant.set_state(p[0], q[0], twist[3:], twist[:3])
 
     def set_reference(self, theta_ref, omega_ref, tau_ff) -> None:

@@ -20,7 +20,8 @@ Bodies and joints (leg i = 1..6, all in the base frame ``R_b`` = MuJoCo's world 
   screw_inertia / gear_ratio^2``, ``r = screw_lead / (2 pi gear_ratio)``), ``damping =
   viscous_friction`` and ``frictionloss = coulomb_friction``: MuJoCo's dry friction, a
   constraint with stiction, not the model's ``tanh``. A motor actuator with gear ``1/r`` turns
-  the motor torque ``tau_i`` (the control, N m) into the leg force ``tau_i / r``.
+  the leg-direction torque ``s_i tau_i`` (the control ``tau_i``, N m, times the mounting sign
+  ``actuator.motor_signs``) into the leg force ``s_i tau_i / r``.
 * ``platform`` on a free joint: origin ``C``, frame ``R_p``, CoM ``platform.com``, principal
   inertia ``platform.inertia`` in ``R_p`` axes. Six ``connect`` equality constraints join site
   ``B_i`` of each piston to site ``b_i`` of the platform: the S joints.
@@ -374,10 +375,12 @@ class PlantState:
     What the plant's sensors (and ground truth) show at one instant.
 
     ``time`` [s] since :meth:`StewartPlant.set_state`; ``leg_lengths``, ``leg_rates`` (6,) [m,
-    m/s] (the slide joints); ``motor_positions`` (6,) ``theta = (l - zero_length) / r`` [rad],
-    ``motor_velocities`` (6,) ``omega = (dl/dt) / r`` [rad/s] (the plant's own ``r`` and
-    ``zero_length``); ``position`` p_C (3,) [m], ``orientation`` (4,) (x, y, z, w),
-    ``linear_velocity`` v_C (3,) [m/s] and ``angular_velocity`` omega (3,) [rad/s], all in R_b.
+    m/s] (the slide joints); ``motor_positions`` (6,) ``theta = s_m (l - zero_length) / r +
+    theta_0`` [rad], ``motor_velocities`` (6,) ``omega = s_m (dl/dt) / r`` [rad/s] (the plant's
+    own ``r``, ``zero_length`` and mounting ``s_m``, ``theta_0``: what its drives report, as
+    :mod:`stewart_dynamics.model.drive`); ``position`` p_C (3,) [m], ``orientation`` (4,)
+    (x, y, z, w), ``linear_velocity`` v_C (3,) [m/s] and ``angular_velocity`` omega (3,)
+    [rad/s], all in R_b.
     """
 
     time: float
@@ -443,6 +446,8 @@ class StewartPlant:
         )
         self.ratio = transmission_ratio(self.params)
         self.zero_length = self.params.actuator_zero_length
+        self.signs = np.asarray(self.params.actuator_motor_signs, dtype=float)
+        self.zero_offsets = np.asarray(self.params.actuator_zero_offsets, dtype=float)
         self.armature = float(m.dof_armature[self.slide_dof[0]])
         self._coulomb = float(m.dof_frictionloss[self.slide_dof[0]])
         self._loss = (
@@ -530,9 +535,30 @@ class StewartPlant:
 
     # --- actuation and stepping ------------------------------------------------------------------
     def apply_motor_torques(self, torques) -> None:
-        """Hold the motor torques ``tau`` (6,) [N m] (leg force ``tau / r``) until changed."""
-        self._torque = np.asarray(torques, dtype=float).reshape(6).copy()
+        """
+        Hold the motor torques ``tau_m`` (6,) [N m] until changed: leg force ``s_m tau_m / r``.
+
+        ``tau_m`` as the plant's drives take it (their mounting ``s_m``); the slide joints receive
+        the leg-direction torque ``s_m tau_m``.
+        """
+        tau_m = np.asarray(torques, dtype=float).reshape(6)
+        self._torque = self.signs * tau_m
         self.data.ctrl[:] = self._torque
+
+    def leg_motion(self, theta_m, omega_m, tau_m) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """
+        Return the leg ``l`` [m], ``dl/dt`` [m/s], ``s_m tau_m / r`` [N] of motor readings.
+
+        ``theta_m`` [rad], ``omega_m`` [rad/s], ``tau_m`` [N m], (6,) or (N, 6), as the plant's
+        drives report them: ``l = zero_length + r s_m (theta_m - theta_0)`` (the inverse of
+        :meth:`read`), ``dl/dt = s_m r omega_m`` and the motor torque referred to the leg. Same
+        shape as the arguments.
+        """
+        theta_m = np.asarray(theta_m, dtype=float)
+        lengths = drive.leg_lengths(self.params, theta_m.reshape(-1, 6)).reshape(theta_m.shape)
+        rates = self.signs * self.ratio * np.asarray(omega_m, dtype=float)
+        forces = self.signs * np.asarray(tau_m, dtype=float) / self.ratio
+        return lengths, rates, forces
 
     def _update_losses(self) -> None:
         if self._loss:
@@ -584,8 +610,10 @@ class StewartPlant:
             time=self.time,
             leg_lengths=length,
             leg_rates=rate,
-            motor_positions=(length - self.zero_length) / self.ratio,
-            motor_velocities=rate / self.ratio,
+            motor_positions=drive.motor_positions(
+                length[None], self.zero_length, self.ratio, self.signs, self.zero_offsets
+            )[0],
+            motor_velocities=drive.motor_velocities(rate[None], self.ratio, self.signs)[0],
             position=d.qpos[f:f + 3].copy(),
             orientation=q,
             linear_velocity=d.qvel[g:g + 3].copy(),

@@ -16,9 +16,11 @@ Closed-loop simulation: setpoints -> model feedforward -> six servo drives -> Mu
    (:mod:`~stewart_dynamics.simulation.drives`); the torque is held until t_(k+1) while
    the plant steps (``max_timestep``, 1 ms by default, or finer).
 4. The log, stamped with the setpoint stamps: per motor the measured theta, omega and the applied
-   torque; per leg ``l = zero_length + r theta``, ``dl/dt = r omega`` and the motor torque
-   referred to the leg ``tau / r`` (not the leg force Gamma: the reflected inertia, friction and
-   screw loss are in it; the plant's own ``r`` and ``zero_length``, from the measured values);
+   torque, as drives with the plant's mounting (``actuator.motor_signs`` s_m,
+   ``actuator.zero_offsets`` theta_0) report them; per leg ``l = zero_length + r s_m (theta -
+   theta_0)``, ``dl/dt = s_m r omega`` and the motor torque referred to the leg ``s_m tau / r``
+   (not the leg force Gamma: the reflected inertia, friction and screw loss are in it; the
+   plant's own drive parameters, from the measured values);
    the platform pose (ground truth). Sensor noise (Gaussian, from a seed) is what the drives see
    and what the log shows; the tracking errors use the true state.
 
@@ -190,8 +192,9 @@ class SimulationResult:
 
     Logged (as a robot's log, sensor noise included): ``motor_positions`` theta [rad],
     ``motor_velocities`` omega [rad/s], ``motor_torques`` tau [N m] (the applied torque as the
-    drive measures it); ``leg_lengths`` ``zero_length + r theta`` [m], ``leg_rates`` ``r omega``
-    [m/s], ``leg_forces`` ``tau / r`` [N] (the motor torque referred to the leg: the
+    drive measures it), with the plant's mounting ``s_m``, ``theta_0``; ``leg_lengths``
+    ``zero_length + r s_m (theta - theta_0)`` [m], ``leg_rates`` ``s_m r omega`` [m/s],
+    ``leg_forces`` ``s_m tau / r`` [N] (the motor torque referred to the leg: the
     rigid-body force ``Gamma`` plus the reflected inertia, friction and screw loss,
     docs/simulation.md); ``platform_position`` (N, 3) [m] and ``platform_orientation`` (N, 4)
     (x, y, z, w), ground truth in R_b.
@@ -362,8 +365,8 @@ def simulate(
                 steps += plant.advance(times[k + 1] - times[k])
             except FloatingPointError as exc:
                 raise SimulationError(str(exc)) from None
-    r = plant.ratio
     tau_meas = tau + torque_noise
+    leg_lengths, leg_rates, leg_forces = plant.leg_motion(theta, omega, tau_meas)
     errors = tracking_errors(
         l_true, ff.lengths, pos, setpoints.position, quat, setpoints.orientation
     )
@@ -372,9 +375,9 @@ def simulate(
         motor_positions=theta,
         motor_velocities=omega,
         motor_torques=tau_meas,
-        leg_lengths=plant.zero_length + r * theta,
-        leg_rates=r * omega,
-        leg_forces=tau_meas / r,
+        leg_lengths=leg_lengths,
+        leg_rates=leg_rates,
+        leg_forces=leg_forces,
         platform_position=pos,
         platform_orientation=quat,
         true_leg_lengths=l_true,
@@ -402,7 +405,8 @@ def write_simulation_bag(path: str | os.PathLike, result: SimulationResult) -> P
     One message per setpoint and topic, header stamp = log time = the setpoint stamp, frame id
     ``result.frame_id``: ``/motors/joint_states`` (name = ``motor_names``, position theta [rad],
     velocity omega [rad/s], effort tau [N m]), ``/legs/joint_states`` (name = ``joint_names``,
-    position l [m], velocity dl/dt [m/s], effort the motor torque referred to the leg tau / r [N],
+    position l [m], velocity dl/dt [m/s], effort the motor torque referred to the leg
+    s_m tau / r [N],
     not the leg force Gamma) and
     ``/platform/pose`` (the true pose of R_p in R_b). Atomic (``bags.BagWriter``): nothing is
     left at ``path`` on error.
