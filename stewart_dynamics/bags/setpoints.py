@@ -78,6 +78,7 @@ def write_setpoint_blocks(
     message: str = 'three-topics',
     points_per_message: int = 100,
     namespace: str = '',
+    start_now: bool = False,
 ) -> Path:
     """
     Write consecutive setpoint batches as one bag, block by block (atomic, bounded memory).
@@ -88,8 +89,14 @@ def write_setpoint_blocks(
     point's stamp = log time, ``time_from_start`` the offset of each point, one DOF ``platform``);
     a message never spans two blocks unless blocks are multiples of ``points_per_message``
     (:func:`~stewart_dynamics.trajectories.paper.paper_trajectory_blocks` with such a block).
+    ``start_now`` (trajectory messages only, else ValueError): header stamp 0, the
+    trajectory_msgs "start now" (each message's points relative to its receipt); the log time
+    stays the first point's stamp, which ``replay`` takes as the start of a zero stamp.
     """
     from stewart_dynamics.bags import cdr
+
+    if start_now and message != 'trajectory':
+        raise ValueError('start_now applies to trajectory messages only')
 
     table = (topics.TRAJECTORY,) if message == 'trajectory' else topics.SETPOINT_PARTS
     names = [topics.absolute(t, namespace) for t in table]
@@ -115,8 +122,9 @@ def write_setpoint_blocks(
                     continue
                 st = b.stamps[lo:hi].reshape(-1, k)
                 v = b.values[lo:hi].reshape(-1, k, 19)
+                header = np.zeros_like(st[:, 0]) if start_now else st[:, 0]
                 data = cdr.encode_multidof_joint_trajectory(
-                    st[:, 0], b.frame_id, ['platform'], st - st[:, :1],
+                    header, b.frame_id, ['platform'], st - st[:, :1],
                     v[:, :, 0:7], v[:, :, 7:13], v[:, :, 13:19],
                 )  # fmt: skip
                 w.write_batch(names[0], st[:, 0], data)

@@ -82,6 +82,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         '/platform/trajectory_setpoint (default: %(default)s)',
     )
     t.add_argument(
+        '--start-now',
+        action='store_true',
+        help='trajectory: header stamp 0, "start now" (the points of each message relative to '
+        'its receipt, as joint_trajectory_controller reads them), so a live node answers the '
+        'trajectory outputs on its own clock; the log time stays the stamp of the first point '
+        '(replay starts a zero stamp there)',
+    )
+    t.add_argument(
         '--points-per-message',
         type=positive_int,
         default=100,
@@ -172,6 +180,7 @@ def _output(args: argparse.Namespace) -> str:
             ('--params', _other_params(args), False),
             ('--frame-id', args.frame_id, DEFAULT_FRAME_ID),
             ('--message', args.message, 'three-topics'),
+            ('--start-now', args.start_now, False),
             ('--home', args.home, False),
             ('--amplitude', args.amplitude, None),
             ('--csv', args.csv, None),
@@ -205,6 +214,8 @@ def run(args: argparse.Namespace) -> int:
 
     output = _output(args)
     check_output_path(output, [args.params, args.csv])
+    if args.start_now and args.message != 'trajectory':
+        raise CliError('--start-now applies to --message trajectory only')
     if args.duration is None:
         excitation = args.profile == 'excitation'
         args.duration = EXCITATION_DURATION_S if excitation else DEFAULT_DURATION_S
@@ -235,7 +246,8 @@ def run(args: argparse.Namespace) -> int:
             count[0] += len(b)
             yield b
 
-    out = write_setpoint_blocks(Path(output), counted(), args.message, p)
+    out = write_setpoint_blocks(Path(output), counted(), args.message, p,
+                                start_now=args.start_now)
     print(
         f'trajectory: {count[0]} setpoints at {args.rate:g} Hz over {args.duration:g} s -> {out}'
     )
