@@ -406,7 +406,9 @@ def _inverse_dynamics_one(
         dl = out[_RATE, k, i]
         s_m = c[_DRV + 8 + i]
         if torque:
-            dry = F_c + c[_DRV + 20] * math.exp(-(dl / c[_DRV + 21]) ** 2)  # Stribeck
+            dry = F_c
+            if c[_DRV + 20] != 0.0:  # the Stribeck excess, off by default
+                dry += c[_DRV + 20] * math.exp(-(dl / c[_DRV + 21]) ** 2)
             F_load = s + b_v * dl + dry * math.tanh(dl / v_c)
             alpha_m = s_m * (out[_ACC, k, i] / r_m)
             if F_load * dl >= 0.0:  # the motor drives the load
