@@ -233,7 +233,6 @@ def run_one(target: str, input_mode: str, hog: bool, args) -> LoadResult:
             )
         all0, _ = cpu_total()
         w0 = time.monotonic()
-        t_start = time.monotonic_ns()
         work.start()
         hog_on = hog_off = None
         if hog:
@@ -266,14 +265,13 @@ def run_one(target: str, input_mode: str, hog: bool, args) -> LoadResult:
             lost_after = [t for s, t in sent.items() if s not in lat and t > hog_off]
             last = max(slow + lost_after, default=None)
             r.recovery_ms = 0.0 if last is None else (last - hog_off) / 1e6
-        del t_start
     finally:
         _stop(hog_proc)
         if driver is not None:
             if isinstance(driver, ChunkDriver):
                 driver.close()
             else:
-                driver.node.destroy_node()
+                driver.destroy()
         if recorder is not None:
             recorder.stop()
         code = child.stop()

@@ -85,14 +85,12 @@ def _pseudo_map() -> np.ndarray:
     (:func:`~stewart_dynamics.model.regressor.pseudo_inertia`) is linear in its ten parameters;
     ``vec`` is column-major (symmetric, so either order).
     """
-    from stewart_dynamics.model.regressor import pseudo_inertia
-
     L = np.zeros((16, 10))
     for k in range(10):
         e = np.zeros(10)
         e[k] = 1.0
         I_O = np.array([[e[4], e[5], e[6]], [e[5], e[7], e[8]], [e[6], e[8], e[9]]])
-        L[:, k] = pseudo_inertia(e[0], e[1:4], I_O).ravel(order='F')
+        L[:, k] = regressor.pseudo_inertia(e[0], e[1:4], I_O).ravel(order='F')
     return L
 
 
