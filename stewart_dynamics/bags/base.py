@@ -10,10 +10,10 @@ with a one-line message naming the path and the problem.
 from __future__ import annotations
 
 from dataclasses import dataclass
-import os
-from typing import Any, Union
+from typing import Any
 
 from stewart_dynamics.errors import ToolError
+from stewart_dynamics.paths import PathLike  # noqa: F401 - one path type, re-exported
 
 __all__ = [
     'BagError',
@@ -21,8 +21,6 @@ __all__ = [
     'PathLike',
     'Unsorted',
 ]
-
-PathLike = Union[str, 'os.PathLike[str]']
 
 
 class BagError(ToolError):

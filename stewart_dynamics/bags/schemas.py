@@ -161,9 +161,9 @@ def message_definition(msgtype: str) -> tuple[str, str]:
     """
     if msgtype in MSGDEFS:
         return MSGDEFS[msgtype], TYPE_HASHES[msgtype]
-    from rosbags.typesys import get_typestore, Stores
+    from stewart_dynamics.bags.cdr.layout import typestore
 
-    store = get_typestore(Stores.ROS2_JAZZY)
+    store = typestore()  # the codec's one cached Jazzy store
     if msgtype not in store.fielddefs:
         raise KeyError(msgtype)
     return store.generate_msgdef(msgtype, ros_version=2)[0], store.hash_rihs01(msgtype)

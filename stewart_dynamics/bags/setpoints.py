@@ -201,7 +201,6 @@ class _Buffer:
         self.frames: List[np.ndarray] = []
         self.width = width
         self.last = -math.inf
-        self.seen = 0
 
     def add(self, st: np.ndarray, val: np.ndarray, frames: np.ndarray) -> None:
         if st.size == 0:
@@ -209,7 +208,6 @@ class _Buffer:
         if not self.whole and (st[0] < self.last or bool((np.diff(st) < 0).any())):
             raise Unsorted
         self.last = max(self.last, int(st[-1]))
-        self.seen += st.size
         self.st.append(st)
         self.val.append(val)
         self.frames.append(frames)
@@ -364,9 +362,5 @@ def read_setpoints(path: PathLike, namespace: str = '') -> SetpointBatch:
     :func:`setpoint_chunks` of the whole bag (any order of its records) and its refusals. The
     batch's ``frame_id`` is the first setpoint's header frame id.
     """
-    chunks = list(setpoint_chunks(path, namespace, whole=True))
-    return SetpointBatch(
-        np.concatenate([c.stamps for c in chunks]),
-        np.concatenate([c.values for c in chunks]),
-        chunks[0].frame_id,
-    )
+    (batch,) = setpoint_chunks(path, namespace, whole=True)  # whole: one batch, or it raises
+    return batch

@@ -19,6 +19,7 @@ quaternion) it is refused. Nothing is clamped: a value out of range is refused, 
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import math
 from typing import Any, List, Mapping, Optional, Sequence, Tuple
 
@@ -130,12 +131,12 @@ class OutputLimits:
     base_max_angle: float = math.pi
     platform_max_angle: float = math.pi
 
-    @property
+    @functools.cached_property
     def base_min_cosine(self) -> float:
         """Return cos(base_max_angle) [-], or -inf for pi (no limit: every cosine passes)."""
         return _min_cosine(self.base_max_angle)
 
-    @property
+    @functools.cached_property
     def platform_min_cosine(self) -> float:
         """Return cos(platform_max_angle) [-], or -inf for pi (no limit)."""
         return _min_cosine(self.platform_max_angle)

@@ -22,17 +22,11 @@ from stewart_dynamics.feedforward.config import FeedforwardConfig
 from stewart_dynamics.feedforward.pipeline import Outputs, TrajectoryAnswer
 
 __all__ = [
-    'MOTOR_FEEDFORWARD',
     'SWITCHED_OUTPUTS',
     'SWITCHED_TRAJECTORIES',
     'output_topics',
     'OutputWriter',
 ]
-
-#: The motors' feedforward (``sensor_msgs/JointState``: names ``actuator.joint_names``, position =
-#: motor angles [rad], velocity [rad/s], effort = motor torques [N m]), written by a replay with
-#: ``motor_feedforward=True``: the node's topic of the topic table.
-MOTOR_FEEDFORWARD = topics.MOTOR_FEEDFORWARD
 
 
 #: The outputs a replay writes, in row order, each with its ``outputs.NAME`` switch (as the node).

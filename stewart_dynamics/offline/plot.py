@@ -37,6 +37,7 @@ from stewart_dynamics.bags.outputs import OutputStream
 from stewart_dynamics.bags.setpoints import setpoint_chunks
 from stewart_dynamics.feedforward import topics
 from stewart_dynamics.feedforward.stamps import NS_PER_S
+from stewart_dynamics.model.forward_kinematics import canonical_quaternions
 from stewart_dynamics.paths import atomic_path, check_output_path, checked_output_dir
 
 __all__ = [
@@ -91,7 +92,7 @@ def rotation_vector(q: np.ndarray) -> np.ndarray:
     with np.errstate(invalid='ignore', divide='ignore'):
         q = np.asarray(q, dtype=float)
         q = q / np.linalg.norm(q, axis=1, keepdims=True)
-        q = np.where(q[:, 3:4] < 0, -q, q)  # w >= 0: theta <= pi
+        q = canonical_quaternions(q)  # w >= 0: theta <= pi
         s = np.linalg.norm(q[:, :3], axis=1)
         theta = 2.0 * np.arctan2(s, q[:, 3])
         scale = np.where(s > 0, theta / s, 2.0)  # theta / sin(theta / 2) -> 2 at theta = 0

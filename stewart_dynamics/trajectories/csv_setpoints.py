@@ -101,11 +101,10 @@ def read_csv_setpoints(
     given: Dict[str, np.ndarray] = {
         g[0]: cols(g) for g in _GROUPS if all(n in index for n in g)
     }
-    v = given.get('vx', np.gradient(position, t, axis=0))
-    w = given.get('wx')
-    w = derived_angular_velocity(t, q) if w is None else w
-    a = given.get('ax', np.gradient(v, t, axis=0))
-    dw = given.get('dwx', np.gradient(w, t, axis=0))
+    v = given['vx'] if 'vx' in given else np.gradient(position, t, axis=0)
+    w = given['wx'] if 'wx' in given else derived_angular_velocity(t, q)
+    a = given['ax'] if 'ax' in given else np.gradient(v, t, axis=0)
+    dw = given['dwx'] if 'dwx' in given else np.gradient(w, t, axis=0)
     offsets = np.rint(((t - t[0]) if time_offset else t) * 1e9).astype(np.int64)
     return SetpointBatch.from_vectors(np.int64(start_ns) + offsets, position, q, v, w, a, dw,
                                       frame_id=frame_id)
