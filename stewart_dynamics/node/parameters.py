@@ -34,22 +34,18 @@ from stewart_dynamics.feedforward.config import (
     ALL_PARAMETERS,
     PARAMETERS_BY_NAME,
     plain_value,
-    RCLPY_PARAMETER_PREFIXES,
     unknown_overrides,
 )
 from stewart_dynamics.model.param_files import params_file_warning, params_files
 from stewart_dynamics.model.parameters import ParameterError, ParameterSpec
 
 __all__ = [
-    'RCLPY_PARAMETER_PREFIXES',
     'descriptor',
     'declare_parameters',
-    'unknown_overrides',
     'startup_warnings',
     'proposed_values',
 ]
 
-#: Parameters that rclpy itself handles (never refused as unknown overrides).
 _INT64_MIN = -(2**63)
 _INT64_MAX = 2**63 - 1
 

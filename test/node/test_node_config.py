@@ -15,7 +15,11 @@ from node_helpers import make_setpoint, NAMESPACE
 import numpy as np
 import pytest
 from stewart_dynamics.feedforward import stamps
-from stewart_dynamics.feedforward.config import ALL_PARAMETERS, parameter_table_markdown
+from stewart_dynamics.feedforward.config import (
+    ALL_PARAMETERS,
+    parameter_table_markdown,
+    unknown_overrides,
+)
 from stewart_dynamics.feedforward.reasons import REJECT_MALFORMED, SetpointRejected
 from stewart_dynamics.feedforward.setpoints import part_values, trajectory_setpoints
 from stewart_dynamics.feedforward.statistics import ThrottledWarnings
@@ -23,7 +27,7 @@ from stewart_dynamics.model.model import InverseDynamicsResult
 from stewart_dynamics.model.parameters import PARAMETER_SPECS
 from stewart_dynamics.node import events, messages
 from stewart_dynamics.node.events import EventPoll
-from stewart_dynamics.node.parameters import descriptor, proposed_values, unknown_overrides
+from stewart_dynamics.node.parameters import descriptor, proposed_values
 
 DOCS = Path(__file__).resolve().parents[2] / 'docs' / 'node.md'
 
