@@ -37,13 +37,20 @@ Departures from the model (each is reported in :attr:`StewartPlant.notes`):
   two smaller moments by the least amount that makes the body physical (Table 1's piston:
   ``diag(13, 6.5, 6.5) 1e-4 kg m^2``) instead of MuJoCo's ``balanceinertia`` (which would set all
   three to their mean).
-* **Efficiency as screw friction.** The screw's losses are a dry friction proportional to the
-  force the screw transmits: ``frictionloss_i = coulomb_friction + (1 - efficiency) |F_s,i|`` with
-  ``F_s,i = tau_i / r - (J_m / r^2) d2l_i/dt2``, updated at every step from the previous step's
-  acceleration. While the motor drives the load the leg receives ``efficiency F_s``, as in the
-  model; when the load back-drives the motor the leg must push ``(2 - efficiency) F_s`` (the
-  model: ``F_s / efficiency``, 1 % apart at 0.9). The rotor inertia carries no loss, as in the
-  model. ``PlantOptions(efficiency='ideal')`` turns the loss off.
+* **Efficiency: the model's law, switched at every step.** The model's motor torque is
+  ``tau = J_m alpha + r e F_load``, ``e = 1 / efficiency`` while the motor drives the load
+  (``F_load dl/dt >= 0``) and ``e = efficiency`` while the load back-drives it, ``F_load`` the
+  force the leg delivers (mechanism plus friction). Divided by ``r e`` this is the slide joint's
+  equation with armature ``J_m / (r^2 e)`` and actuator gear ``1 / (r e)``: the plant sets both
+  before every step from the branch, decided by the sign of ``F_s dl/dt``, ``F_s = tau / r -
+  (J_m / r^2) d2l/dt2`` (``= e F_load``), from the previous step's acceleration. Between two
+  changes of branch the plant's drive is the model's exactly; where the branch changes,
+  ``F_load`` is near zero and both branches give nearly the same torque. The rotor inertia
+  carries no loss, as in the model. ``PlantOptions(efficiency='screw_friction')`` is a machine
+  outside the model: the loss is a dry friction ``frictionloss = coulomb_friction + (1 -
+  efficiency) |F_s|`` from the previous step, which gives the model's ``F_s = F_load /
+  efficiency`` driving but ``F_load / (2 - efficiency)`` back-driven (the model: ``efficiency
+  F_load``, 1 % apart at 0.9). ``'ideal'`` turns the loss off.
 * **Stribeck friction as an applied force.** MuJoCo has no Stribeck law. With
   ``actuator.static_friction`` set, the excess ``(F_s - F_c) exp(-(dl/dt / v_s)^2) tanh(dl/dt /
   v_c)`` of :func:`stewart_dynamics.model.drive.friction_forces` opposes each slide joint as a
@@ -78,6 +85,7 @@ from stewart_dynamics.model.kinematics import quaternion_to_rotation
 from stewart_dynamics.model.parameters import PlatformParameters
 
 __all__ = [
+    'EFFICIENCY_LAWS',
     'PlantOptions',
     'LegCoordinates',
     'PlantState',
@@ -123,6 +131,10 @@ def physical_inertia(moments: Sequence[float]) -> tuple[np.ndarray, bool]:
     return inertia, changed
 
 
+#: The plant's drive-loss laws (:class:`PlantOptions`, module docstring).
+EFFICIENCY_LAWS = ('model', 'screw_friction', 'ideal')
+
+
 @dataclass(frozen=True)
 class PlantOptions:
     """
@@ -138,8 +150,8 @@ class PlantOptions:
     accepts at that step, critically damped, and the impedance 0.9999 makes the constraints
     nearly hard. ``friction_solref``, ``friction_solimp``: the dry-friction constraints of the
     drives. ``drive``: False leaves out armature, damping, friction and losses (the bare rigid
-    body). ``efficiency``: ``'screw_friction'`` (module docstring) or
-    ``'ideal'`` (no loss).
+    body). ``efficiency``: ``'model'`` (the model's law, module docstring),
+    ``'screw_friction'`` (a dry-friction loss, outside the model) or ``'ideal'`` (no loss).
     """
 
     max_timestep: float = 1e-3
@@ -152,16 +164,16 @@ class PlantOptions:
     friction_solref: tuple[float, float] = (0.002, 1.0)
     friction_solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
     drive: bool = True
-    efficiency: str = 'screw_friction'
+    efficiency: str = 'model'
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.max_timestep) and self.max_timestep > 0):
             raise ValueError(f'max_timestep must be > 0, got {self.max_timestep!r}')
         if self.integrator not in ('Euler', 'implicit', 'implicitfast', 'RK4'):
             raise ValueError(f'unknown integrator {self.integrator!r}')
-        if self.efficiency not in ('screw_friction', 'ideal'):
+        if self.efficiency not in EFFICIENCY_LAWS:
             raise ValueError(
-                f"efficiency must be 'screw_friction' or 'ideal', got {self.efficiency!r}"
+                f'efficiency must be one of {", ".join(EFFICIENCY_LAWS)}, got {self.efficiency!r}'
             )
 
 
@@ -455,10 +467,10 @@ class StewartPlant:
         self.zero_offsets = np.asarray(self.params.actuator_zero_offsets, dtype=float)
         self.armature = float(m.dof_armature[self.slide_dof[0]])
         self._coulomb = float(m.dof_frictionloss[self.slide_dof[0]])
-        self._loss = (
-            1.0 - self.params.actuator_efficiency
-            if self.options.drive and self.options.efficiency == 'screw_friction'
-            else 0.0
+        self._gear = float(m.actuator_gear[0, 0])
+        self._efficiency = (
+            self.params.actuator_efficiency
+            if self.options.drive and self.options.efficiency != 'ideal' else 1.0
         )
         self._stribeck = (
             drive.stribeck_amplitude(self.params.actuator_static_friction,
@@ -501,6 +513,8 @@ class StewartPlant:
         d.qvel[self.free_dof + 3:self.free_dof + 6] = R.T @ w  # MuJoCo: body-frame omega
         self._torque = np.zeros(6)
         self.model.dof_frictionloss[self.slide_dof] = self._coulomb
+        self.model.dof_armature[self.slide_dof] = self.armature
+        self.model.actuator_gear[:, 0] = self._gear
         self.time = 0.0
         mujoco.mj_forward(self.model, d)
 
@@ -570,11 +584,38 @@ class StewartPlant:
         forces = self.signs * np.asarray(tau_m, dtype=float) / self.ratio
         return lengths, rates, forces
 
+    def _switch_efficiency_branch(self) -> None:
+        """
+        Set each drive's branch ``e`` for the next step: armature ``J_m / (r^2 e)``, gear ``1/(r e)``.
+
+        The branch is the sign of ``F_s dl/dt`` (module docstring) with ``F_s`` from the current
+        state's acceleration under the branch held so far and ``dl/dt`` predicted to the middle of
+        the step. A branch that changes is re-evaluated once under the new branch (the
+        acceleration depends on it); if the two disagree the second evaluation's is kept.
+        """
+        m, d = self.model, self.data
+        eta = self._efficiency
+        for _ in range(2):
+            mujoco.mj_forward(m, d)
+            acc = d.qacc[self.slide_dof]
+            screw = self._torque / self.ratio - self.armature * acc
+            rate = d.qvel[self.slide_dof] + 0.5 * m.opt.timestep * acc
+            e = np.where(screw * rate >= 0.0, 1.0 / eta, eta)
+            armature = self.armature / e
+            if np.array_equal(armature, m.dof_armature[self.slide_dof]):
+                return
+            m.dof_armature[self.slide_dof] = armature
+            m.actuator_gear[:, 0] = self._gear / e
+
     def _update_losses(self) -> None:
-        if self._loss:
-            screw = self._torque / self.ratio - self.armature * self.data.qacc[self.slide_dof]
-            friction = self._coulomb + self._loss * np.abs(screw)
-            self.model.dof_frictionloss[self.slide_dof] = friction
+        if self._efficiency < 1.0:
+            if self.options.efficiency == 'model':
+                self._switch_efficiency_branch()
+            else:
+                acc = self.data.qacc[self.slide_dof]
+                screw = self._torque / self.ratio - self.armature * acc
+                friction = self._coulomb + (1.0 - self._efficiency) * np.abs(screw)
+                self.model.dof_frictionloss[self.slide_dof] = friction
         if self._stribeck:
             p = self.params
             rate = self.data.qvel[self.slide_dof][None]

@@ -2,7 +2,8 @@
 The identification on machines it was not tuned to (issue 20): the battery, short and noisy.
 
 Machines of ``test/support/identification_battery.py`` (geared 3:1 with sharp Coulomb friction
-and rotor and screw inertia; efficiency 0.85 at 1 kHz), the MuJoCo plant in closed loop, the
+and rotor and screw inertia; geared 2:1 with efficiency 0.9 at 250 Hz; efficiency 0.85 at
+1 kHz), the MuJoCo plant in closed loop, the
 issue's sensor noise (encoder 5e-5 rad, speed 0.2 rad/s, torque 1 % of the RMS torque). The logs
 are 12 s here to keep the suite's time; the full 40 s battery, noise-free and noisy, is
 ``benchmarks/bench_identification_battery.py`` (figures in docs/identification.md).
@@ -12,8 +13,8 @@ import identification_battery as battery
 import numpy as np
 import pytest
 
-#: Four of the battery's machines; these two are the geared one and the 1 kHz one.
-MACHINES = [battery.machines()[k] for k in (1, 3)]
+#: Three of the battery's four machines: the geared one, the lossy 250 Hz and the lossy 1 kHz.
+MACHINES = [battery.machines()[k] for k in (1, 2, 3)]
 
 
 @pytest.fixture(scope='session', params=MACHINES, ids=lambda m: m.name)
@@ -32,18 +33,15 @@ def test_the_written_file_predicts_an_unseen_motion(outcome):
 
 def test_every_determined_base_parameter_is_covered(outcome):
     """
-    Each |z| = |estimate - truth| / std below 3.5, two thirds within 1.5 sigma (efficiency 1).
+    Each |z| = |estimate - truth| / std below 3.5, two thirds within 1.5 sigma.
 
     For 19 Gaussian z-scores, P(max |z| > 3.5) is 0.9 %; 3.5 bounds the largest of them
-    rather than a single one. With an efficiency below 1 the plant departs from the model
-    (docs/identification.md, the battery: the mass group and the friction at 5 to 15 sigma),
-    so the coverage is claimed for efficiency 1 only and the lossy machine is held to the
-    prediction bounds.
+    rather than a single one. The efficiency below 1 is held to the same bounds: the plant
+    follows the model's efficiency law (docs/simulation.md); with the screw-friction plant's
+    back-drive law (1 % from the model's) the mass group and the friction came out 5 to 15 sigma
+    off (docs/identification.md, the battery).
     """
-    machine, o = outcome
-    if machine.truth.actuator_efficiency < 1.0:
-        assert np.nanmax(np.abs(o.z)) > 3.0  # the known departure: fix it, then claim coverage
-        return
+    _, o = outcome
     z = np.abs(o.z[np.isfinite(o.z)])
     assert z.size >= 17
     assert z.max() < 3.5, dict(zip(o.result.base.labels, np.round(o.z, 2)))

@@ -299,13 +299,15 @@ def test_the_plant_applies_the_cores_stribeck_friction():
     assert off >= 20 * leg1
 
 
-def _lossy_open_loop(rate, law, duration=1.0):
+def _lossy_open_loop(rate, law, efficiency='model', duration=1.0):
     """
-    Drive the lossy plant (screw friction, eta = 0.9, no Coulomb) open loop; leg error after 1 s.
+    Drive the lossy plant (eta = 0.9, no Coulomb) open loop; leg error after 1 s.
 
     ``law='core'``: the core's motor torques (``r F_load / eta`` driving, ``r F_load eta``
-    back-driven). ``law='plant'``: the same with the plant's back-drive law, ``r F_load / (2 -
-    eta)`` (docs/simulation.md).
+    back-driven). ``law='plant'``: the same with the screw-friction plant's back-drive law,
+    ``r F_load / (2 - eta)`` (docs/simulation.md). ``efficiency``: the plant's loss law
+    (:class:`PlantOptions`). Returns the largest leg-length error [m] and the share of the
+    (interval, leg) pairs where the motor drives (the rest is back-driven).
     """
     params = TABLE1.replace(actuator_coulomb_friction=0.0)
     eta = params.actuator_efficiency
@@ -314,7 +316,7 @@ def _lossy_open_loop(rate, law, duration=1.0):
     model = PlatformModel(params)
     ref = model.inverse_dynamics(*s.model_inputs())
     m = model.inverse_dynamics(*mid.model_inputs())
-    plant = StewartPlant(params, PlantOptions(max_timestep=1.0 / rate))
+    plant = StewartPlant(params, PlantOptions(max_timestep=1.0 / rate, efficiency=efficiency))
     r = plant.ratio
     load = m.forces + params.actuator_viscous_friction * m.rates
     drives = load * m.rates >= 0.0
@@ -328,20 +330,37 @@ def _lossy_open_loop(rate, law, duration=1.0):
     for k in range(n):
         plant.apply_motor_torques(torques[k])
         plant.advance(1.0 / rate)
-    return np.abs(plant.read().leg_lengths - ref.lengths[n]).max()
+    return np.abs(plant.read().leg_lengths - ref.lengths[n]).max(), drives[1::2].mean()
 
 
-def test_the_lossy_plant_is_not_the_cores_machine_open_loop():
+def test_the_lossy_plant_is_the_cores_machine_open_loop():
     """
-    The screw-friction plant, fed the core's torques, leaves the motion by 0.1-1 mm in 1 s.
+    The plant's efficiency law is the core's: its motor torques drive it as the lossless drive.
+
+    eta = 0.9, both branches (a third of the pairs back-driven). The plant switches armature and
+    gear by the branch before every step; with the core's torques held over 1 ms the legs follow
+    to 1 um after 1 s and converge at half the step (the integrator's order, as the lossless
+    drive: test_the_core_motor_torques_drive_the_plant_with_its_drive). A branch decided from the
+    previous step's acceleration instead left the motion by 20 um, first order in the step.
+    """
+    leg_1, driving = _lossy_open_loop(1000.0, 'core')
+    leg_2, _ = _lossy_open_loop(2000.0, 'core')
+    assert 0.2 <= driving <= 0.8
+    assert leg_1 <= 1e-6 and leg_2 <= 0.4 * leg_1
+
+
+def test_the_screw_friction_plant_is_not_the_cores_machine_open_loop():
+    """
+    The screw-friction plant (a machine outside the model), fed the core's torques, leaves it.
 
     Two departures (docs/simulation.md gives the measured figures): back-driven, the plant needs
     ``F_load / (2 - eta)`` where the core gives ``eta F_load`` (1 % apart): an error that a finer
     step does not reduce; and the loss uses the previous step's acceleration: with the plant's own
-    back-drive law the error is first order in the step. The lossless drive follows to 1 um
-    (test_the_core_motor_torques_drive_the_plant_with_its_drive).
+    back-drive law the error is first order in the step.
     """
-    core_1, core_2 = _lossy_open_loop(1000.0, 'core'), _lossy_open_loop(2000.0, 'core')
+    core_1, _ = _lossy_open_loop(1000.0, 'core', 'screw_friction')
+    core_2, _ = _lossy_open_loop(2000.0, 'core', 'screw_friction')
     assert 100e-6 <= core_1 <= 1e-3 and core_2 >= 0.8 * core_1
-    plant_1, plant_2 = _lossy_open_loop(1000.0, 'plant'), _lossy_open_loop(2000.0, 'plant')
+    plant_1, _ = _lossy_open_loop(1000.0, 'plant', 'screw_friction')
+    plant_2, _ = _lossy_open_loop(2000.0, 'plant', 'screw_friction')
     assert plant_1 <= 0.6 * core_1 and plant_2 <= 0.6 * plant_1
