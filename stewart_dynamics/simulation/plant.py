@@ -586,7 +586,7 @@ class StewartPlant:
 
     def _switch_efficiency_branch(self) -> None:
         """
-        Set each drive's branch ``e`` for the next step: armature ``J_m / (r^2 e)``, gear ``1/(r e)``.
+        Set each drive's branch ``e`` before a step: armature ``J_m/(r^2 e)``, gear ``1/(r e)``.
 
         The branch is the sign of ``F_s dl/dt`` (module docstring) with ``F_s`` from the current
         state's acceleration under the branch held so far and ``dl/dt`` predicted to the middle of
