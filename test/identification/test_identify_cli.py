@@ -7,11 +7,11 @@ the log is the closed loop of ``simulate`` (PD + feedforward from START) along t
 ``trajectory --profile excitation`` (40 s at 500 Hz), with sensor noise from a seed, written as a
 robot's bag. The unseen motion is another multi-sine (other period, phases and amplitudes), 20 s.
 
-What makes the comparison fair: the plant cannot be what the model describes in three ways
+What makes the comparison fair: the plant cannot be what the model describes in two ways
 (docs/simulation.md), so START and the truth share the choices that remove them: ``k = 0`` (a
-MuJoCo body has a constant inertia), the piston's physical inertia (Table 1's breaks the triangle
-inequality and the plant would raise it), efficiency 1 (the plant's screw loss in back-driving is
-1 % from the model's). The fourth, the plant's dry friction (MuJoCo's frictionloss constraint,
+MuJoCo body has a constant inertia) and the piston's physical inertia (Table 1's breaks the
+triangle inequality and the plant would raise it). The drive is lossless (efficiency 1; the lossy
+drives are in test_identification_battery.py). The third, the plant's dry friction (MuJoCo's frictionloss constraint,
 with stiction, against the model's ``F_c tanh(v / v_c)``), is a real departure: the frictional
 machine (Coulomb 8 N, START 5 N) must be predicted within the figures, and every base parameter
 the log determines, the drive's included, must hold the truth within 3 sigma. What makes that
