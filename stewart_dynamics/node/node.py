@@ -635,7 +635,8 @@ class FeedforwardNode(Node):
                     publish = getattr(self, attr).publish
                     for msg in messages_of(out):
                         publish(msg)
-            self._stale.published(time.monotonic_ns())
+            if len(out):  # a refused setpoint answers nothing: the stale clock runs on
+                self._stale.published(time.monotonic_ns())
             now_ns = self._now_ns()
             record = self._statistics.record_latency
             for stamp_ns in out.stamps.tolist():
