@@ -10,9 +10,10 @@ robot's bag. The unseen motion is another multi-sine (other period, phases and a
 What makes the comparison fair: the plant cannot be what the model describes in two ways
 (docs/simulation.md), so START and the truth share the choices that remove them: ``k = 0`` (a
 MuJoCo body has a constant inertia) and the piston's physical inertia (Table 1's breaks the
-triangle inequality and the plant would raise it). The drive is lossless (efficiency 1; the lossy
-drives are in test_identification_battery.py). The third, the plant's dry friction (MuJoCo's frictionloss constraint,
-with stiction, against the model's ``F_c tanh(v / v_c)``), is a real departure: the frictional
+triangle inequality and the plant would raise it). The drive is lossless (efficiency 1; the
+lossy drives are in test_identification_battery.py). The third, the plant's dry friction
+(MuJoCo's frictionloss constraint, with stiction, against the model's ``F_c tanh(v / v_c)``),
+is a real departure: the frictional
 machine (Coulomb 8 N, START 5 N) must be predicted within the figures, and every base parameter
 the log determines, the drive's included, must hold the truth within 3 sigma. What makes that
 possible (docs/identification.md): the torques are matched to the differentiator's window (the
