@@ -275,6 +275,7 @@ def _excitation(args: argparse.Namespace):
     from stewart_dynamics.feedforward.setpoints import SetpointBatch
     from stewart_dynamics.feedforward.param_file import load_config
     from stewart_dynamics.identification.excitation import (
+        LIMIT_NAMES,
         multisine_excitation,
         optimize_excitation,
     )
@@ -304,8 +305,11 @@ def _excitation(args: argparse.Namespace):
                                   **limits)
     stamps = DEFAULT_START_NS + (ex.time * 1e9).round().astype('int64')
     batch = SetpointBatch.from_vectors(stamps, *ex.state(), frame_id=args.frame_id)
+    limited = ''
+    if ex.limited_by:
+        limited = f' (limited by {" and ".join(LIMIT_NAMES[k] for k in ex.limited_by)})'
     note = (
-        f'excitation: period {ex.period:g} s, scale {ex.scale:.3g}, legs '
+        f'excitation: period {ex.period:g} s, scale {ex.scale:.3g}{limited}, legs '
         f'[{ex.leg_range[0]:.4f}, {ex.leg_range[1]:.4f}] m, joint angles up to '
         f'{math.degrees(ex.joint_range[0]):.1f} / {math.degrees(ex.joint_range[1]):.1f} deg, '
         f'regressor condition number {ex.regressor_condition:.4g} (rank {ex.regressor_rank})'

@@ -292,7 +292,7 @@ def consistent_warnings(labels, cons: ConsistentSet, estimate_margins: dict) -> 
         out.append(f'the written set differs from the estimate by more than '
                    f'{DEVIATION_WARNING:g} standard deviations: {text}. The log asks for values '
                    'no rigid body with this drive has: check the log (units, torque sign, '
-                   "hold), START's known constants (gear ratio, lead, efficiency, v_c) and "
-                   'the friction law, or record an optimised excitation (stewart-dynamics '
+                   "--effort-hold), START's known constants (gear ratio, lead, efficiency, v_c) "
+                   'and the friction law, or record an optimised excitation (stewart-dynamics '
                    'trajectory --profile excitation --optimize)')
     return out

@@ -51,6 +51,7 @@ __all__ = [
     'home_pose',
     'DEFAULT_AMPLITUDES',
     'ExcitationTrajectory',
+    'LIMIT_NAMES',
     'multisine_excitation',
     'optimize_excitation',
     'OptimizedExcitation',
@@ -58,6 +59,14 @@ __all__ = [
 
 #: Leg-length range [m] of the excitation when the caller gives none (the node's default).
 DEFAULT_LEG_LIMITS = (0.6, 1.1)
+#: The limits that can bound the scale, and what each one is (``ExcitationTrajectory.limited_by``).
+LIMIT_NAMES = {
+    'legs': 'the leg-length limits less the margin',
+    'joints': 'the joint-angle limits',
+    'condition': 'the conditioning bound',
+    'leg_speed': 'the leg-speed bound',
+    'motor_torque': 'the motor-torque bound',
+}
 #: Bounds of x, y, z [m] and of alpha, beta, gamma [rad] before scaling.
 DEFAULT_AMPLITUDES = (0.08, 0.08, 0.08, 0.3, 0.3, 0.3)
 
@@ -71,10 +80,12 @@ class ExcitationTrajectory(StateArrays):
     ``linear_velocity``, ``angular_velocity`` (N, 3) [m/s, rad/s]; ``linear_acceleration``,
     ``angular_acceleration`` (N, 3) [m/s^2, rad/s^2]. The design: ``period`` T [s], ``harmonics``
     (6, K) integers h_jk, ``amplitudes`` (6,) a_j before scaling, ``phases`` (6, K) [rad],
-    ``scale`` s. What it reaches: ``leg_range`` (min, max) over all legs [m], ``joint_range``
-    (max base, max platform joint angle) [rad], ``max_condition`` the largest homogenised
-    conditioning of the inverse Jacobian; ``regressor_condition`` and ``regressor_rank`` the
-    condition number and rank of the motor-torque base regressor along the trajectory
+    ``scale`` s; ``limited_by`` the limits that stop a larger scale (keys of
+    :data:`LIMIT_NAMES`; empty at the full scale). What it reaches: ``leg_range`` (min, max)
+    over all legs [m], ``joint_range`` (max base, max platform joint angle) [rad],
+    ``max_condition`` the largest homogenised conditioning of the inverse Jacobian;
+    ``regressor_condition`` and ``regressor_rank`` the condition number and rank of the
+    motor-torque base regressor along the trajectory
     (:func:`~stewart_dynamics.identification.regressor_condition`, with ``params`` as the
     parameter set; None if not asked for).
     """
@@ -86,6 +97,7 @@ class ExcitationTrajectory(StateArrays):
     amplitudes: np.ndarray
     phases: np.ndarray
     scale: float
+    limited_by: tuple
     leg_range: tuple
     joint_range: tuple
     max_condition: float
@@ -246,23 +258,33 @@ def multisine_excitation(
         from stewart_dynamics.model.model import PlatformModel
         model = PlatformModel(params, backend='numpy')
 
-    def check(s, Xs, dXs, ddXs):
+    def broken(s, Xs, dXs, ddXs):
+        """Return the limits scale ``s`` breaks (keys of :data:`LIMIT_NAMES`) and the reach."""
         pose = _pose_and_derivatives(home, s * Xs, s * dXs, s * ddXs)
         try:
             reach = _reach(params, pose[0], pose[1], L_char)
         except ValueError:
-            return False, None
+            return ('legs',), None
         lmin, lmax, pb, pp, cond = reach
-        ok = lo <= lmin and lmax <= hi and cond <= max_condition
-        if joint_limits is not None:
-            ok = ok and pb <= joint_limits[0] and pp <= joint_limits[1]
-        if ok and model is not None:
-            out = model.inverse_dynamics(*pose)
-            if max_leg_speed is not None:
-                ok = float(np.abs(out.rates).max()) <= max_leg_speed
-            if max_motor_torque is not None:
-                ok = ok and float(np.abs(out.motor_torques).max()) <= max_motor_torque
-        return ok, reach
+        out = []
+        if not (lo <= lmin and lmax <= hi):
+            out.append('legs')
+        if joint_limits is not None and not (pb <= joint_limits[0] and pp <= joint_limits[1]):
+            out.append('joints')
+        if not cond <= max_condition:
+            out.append('condition')
+        if model is not None:
+            dyn = model.inverse_dynamics(*pose)
+            if max_leg_speed is not None and not float(np.abs(dyn.rates).max()) <= max_leg_speed:
+                out.append('leg_speed')
+            if (max_motor_torque is not None
+                    and not float(np.abs(dyn.motor_torques).max()) <= max_motor_torque):
+                out.append('motor_torque')
+        return tuple(out), reach
+
+    def check(s, Xs, dXs, ddXs):
+        bad, reach = broken(s, Xs, dXs, ddXs)
+        return not bad, reach
 
     # The scale is found on a coarse grid of the cycle (every 10 ms), then checked on all samples.
     step = max(1, int(rate / 100))
@@ -282,6 +304,8 @@ def multisine_excitation(
         if ok:
             break
         scale *= 0.99
+    # What stops a larger scale: the limits 2 % more would break (none at the full scale).
+    limited_by = () if scale >= 1.0 else broken(min(1.0, 1.02 * scale), X, dX, ddX)[0]
     p, q, v, w, a, al = _pose_and_derivatives(home, scale * X, scale * dX, scale * ddX)
     cond = rank = None
     if report_condition:
@@ -300,6 +324,7 @@ def multisine_excitation(
         amplitudes=amplitudes * mask,
         phases=phases,
         scale=float(scale),
+        limited_by=limited_by,
         leg_range=(float(reach[0]), float(reach[1])),
         joint_range=(float(reach[2]), float(reach[3])),
         max_condition=float(reach[4]),

@@ -76,8 +76,9 @@ EXCITATION_ADVICE = ('To fix it, record an excitation designed for the machine: 
 #: What to do about a leg parameter the log determines poorly.
 LEG_ADVICE = ('The legs change the torques little, so this costs little in prediction (the '
               'residuals above say how much); to identify it, record an excitation with wider '
-              'leg swings (stewart-dynamics trajectory --profile excitation --optimize), or keep '
-              "START's value if START's legs are known")
+              'leg swings (stewart-dynamics trajectory --profile excitation --optimize; if it '
+              'prints a scale below 1, the limit it names bounds the swings: relax it if the '
+              "machine allows), or keep START's value if START's legs are known")
 MOTOR_TOPIC = topics.MOTOR_STATES.name
 LEG_TOPIC = topics.LEG_STATES.name
 _JOINT_STATE = topics.MOTOR_STATES.type

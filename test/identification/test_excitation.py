@@ -148,6 +148,27 @@ def test_leg_speed_and_motor_torque_limits_are_kept():
     assert tr.scale < free.scale
 
 
+def test_the_limit_that_bounds_the_scale_is_named():
+    """
+    ``limited_by`` names the bound that stops a larger scale, and only that one.
+
+    At the full scale nothing limits it; with half the free motion's peak leg speed as a bound
+    the speed does, with half its torque the torque does, with the legs' range cut the legs do.
+    """
+    kw = {'duration': 10.0, 'rate': 100.0, 'report_condition': False}
+    free = multisine_excitation(START, **kw)
+    assert free.scale == 1.0 and free.limited_by == ()
+    out = PlatformModel(START, backend='numpy').inverse_dynamics(*free.state())
+    speed, torque = 0.5 * np.abs(out.rates).max(), 0.5 * np.abs(out.motor_torques).max()
+    by_speed = multisine_excitation(START, max_leg_speed=speed, **kw)
+    assert by_speed.scale < 1.0 and by_speed.limited_by == ('leg_speed',)
+    by_torque = multisine_excitation(START, max_motor_torque=torque, **kw)
+    assert by_torque.scale < 1.0 and by_torque.limited_by == ('motor_torque',)
+    mid = 0.5 * (out.lengths.min() + out.lengths.max())
+    by_legs = multisine_excitation(START, leg_limits=(mid - 0.1, mid + 0.1), margin=0.0, **kw)
+    assert by_legs.scale < 1.0 and by_legs.limited_by == ('legs',)
+
+
 def test_optimised_excitation_lowers_the_condition_inside_the_limits():
     opt = optimize_excitation(START, duration=10.0, rate=100.0, iterations=6, seed=3,
                               joint_limits=(0.8, 0.8))
