@@ -192,11 +192,18 @@ def held_to_midpoints(log: JointLog) -> JointLog:
 
 @dataclass
 class Prediction:
-    """The model against a log: ``relative_rms`` (6,) residual RMS / signal RMS per channel."""
+    """
+    The model against a log: ``relative_rms`` (6,) residual RMS / signal RMS per channel.
+
+    ``rms`` over all channels, ``samples`` the valid samples compared; ``noise`` the share of
+    the signal RMS that white noise of the given standard deviations alone would leave (the
+    floor no parameter set goes below), None when not given.
+    """
 
     relative_rms: np.ndarray
     rms: float
     samples: int
+    noise: Optional[float] = None
 
     @property
     def overall(self) -> float:
@@ -206,9 +213,13 @@ class Prediction:
 
 def predict_log(params: PlatformParameters, log: JointLog, start: PlatformParameters,
                 window_seconds: float = identification.DEFAULT_WINDOW_SECONDS,
-                polyorder: int = identification.DEFAULT_POLYORDER) -> Prediction:
+                polyorder: int = identification.DEFAULT_POLYORDER,
+                noise_std=None) -> Prediction:
     """
     Predict the efforts of ``log`` with ``params``; states from START's drive kinematics.
+
+    ``noise_std`` (6,) [N m or N]: the efforts' noise per channel (the fit's ``noise_std``), for
+    the floor :attr:`Prediction.noise`.
 
     The legs come from the log (``zero_length + r s_m (theta_m - theta_0)`` with START's drive
     for motor logs),
@@ -234,7 +245,10 @@ def predict_log(params: PlatformParameters, log: JointLog, start: PlatformParame
     res = pred - meas
     rel = np.sqrt(np.mean(res**2, axis=0) / np.mean(meas**2, axis=0))
     overall = float(np.sqrt(np.mean(res**2) / np.mean(meas**2)))
-    return Prediction(rel, overall, int(rows.sum()))
+    noise = None
+    if noise_std is not None:
+        noise = float(np.sqrt(np.mean(np.square(noise_std)) / np.mean(meas**2)))
+    return Prediction(rel, overall, int(rows.sum()), noise)
 
 
 @dataclass
@@ -248,6 +262,8 @@ class IdentifyReport:
     validation: Optional[Prediction]
     warnings: tuple
     wall_time: float
+    start_fit: Optional[Prediction] = None
+    start_validation: Optional[Prediction] = None
 
     def text(self) -> str:
         """Return what the verb prints: the table, the residuals, the warnings."""
@@ -260,14 +276,24 @@ class IdentifyReport:
                  r.method(),
                  r.table(),
                  f'RMS {unit} residual on the log: {100 * self.fit.rms:.3f} % '
-                 f'(per channel {_percent(self.fit.relative_rms)})']
+                 f'(per channel {_percent(self.fit.relative_rms)})'
+                 + _against(self.start_fit, self.fit, unit)]
         if self.validation is not None:
             lines.append(f'RMS {unit} residual on {self.validation_log.path}: '
                          f'{100 * self.validation.rms:.3f} % '
-                         f'(per channel {_percent(self.validation.relative_rms)})')
+                         f'(per channel {_percent(self.validation.relative_rms)})'
+                         + _against(self.start_validation, self.validation, unit))
         lines += [f'warning: {w}' for w in self.warnings]
         lines.append(f'identify: {self.wall_time:.1f} s')
         return '\n'.join(lines)
+
+
+def _against(start: Optional[Prediction], fit: Prediction, unit: str) -> str:
+    """Return what a residual is to be judged against: START's, and the noise floor."""
+    out = '' if start is None else f"; START's: {100 * start.rms:.3f} %"
+    if fit.noise is not None:
+        out += f'; the {unit} noise the fit estimates alone: {100 * fit.noise:.3f} %'
+    return out
 
 
 def _percent(values) -> str:
@@ -330,17 +356,20 @@ def identify_bag(log_path, start_path, namespace: str = '', validate=None, hold:
     if held:
         warnings.append(f'not determined by the log, held at START: {", ".join(held)}')
     warnings += result.fit_warnings
-    fit = predict_log(result.consistent, log, start)
-    vlog = vpred = None
+    noise = result.noise_std
+    fit = predict_log(result.consistent, log, start, noise_std=noise)
+    start_fit = predict_log(start, log, start)
+    vlog = vpred = start_vpred = None
     if validate is not None:
         vlog = read_joint_log(validate, start, namespace)
         if hold == 'zoh':
             vlog = held_to_midpoints(vlog)
         if vlog.kind != log.kind:
             raise LogError(f'{validate}: {vlog.topic}, but the log is {log.topic}')
-        vpred = predict_log(result.consistent, vlog, start)
+        vpred = predict_log(result.consistent, vlog, start, noise_std=noise)
+        start_vpred = predict_log(start, vlog, start)
     return IdentifyReport(result, log, fit, vlog, vpred, tuple(warnings),
-                          time.perf_counter() - t0)
+                          time.perf_counter() - t0, start_fit, start_vpred)
 
 
 def write_parameters(path, template_path, params: PlatformParameters, header=()) -> Path:

@@ -132,6 +132,30 @@ def test_frictional_machine_predicts_an_unseen_motion(frictional):
                    / np.mean(want**2)) > 0.05
 
 
+def test_residuals_are_printed_against_start_and_the_noise_floor(frictional):
+    """
+    Each residual line gives START's residual and the floor of the noise the fit estimates.
+
+    The log's torque noise is white, 1e-3 N m per motor: the floor is 1e-3 over the log's RMS
+    torque, and the fit estimates it to within 10 % (measured: 0.4 %). The identified set's
+    residual is at most 1.5 times the floor (measured 1.28 and 1.31: the encoder and speed noise
+    enter through the states) and START's is 10 times above it.
+    """
+    report, _ = frictional
+    for pred, start, log in ((report.fit, report.start_fit, report.log),
+                             (report.validation, report.start_validation,
+                              report.validation_log)):
+        rows = np.isfinite(log.efforts).all(axis=1)
+        floor = NOISE['torque'] / np.sqrt(np.mean(log.efforts[rows] ** 2))
+        assert 0.9 * floor <= pred.noise <= 1.1 * floor, (pred.noise, floor)
+        assert pred.noise <= pred.rms <= 1.5 * pred.noise
+        assert start.rms > 10 * pred.rms
+    text = report.text()
+    assert f"START's: {100 * report.start_fit.rms:.3f} %" in text
+    assert f'the torque noise the fit estimates alone: {100 * report.validation.noise:.3f} %' \
+        in text
+
+
 def regressor_r():
     from stewart_dynamics.model import drive
 
