@@ -158,6 +158,7 @@ def structural_base_parameters(
     center=None,
     samples: int = 200,
     seed: int = 0,
+    stribeck: bool = False,
 ) -> BaseParameters:
     """
     Return the base parameters of the model itself, from random generic states around a pose.
@@ -165,7 +166,8 @@ def structural_base_parameters(
     What any motion can at best determine (the structural identifiability): random poses within
     5 cm and 0.2 rad of ``center`` ``(position (3,), quaternion (4,))`` (default: level, above the
     anchors as in :func:`states_from_lengths`) with random velocities and accelerations. A log
-    whose rank is lower is poorly excited.
+    whose rank is lower is poorly excited. ``stribeck`` (with the drive): the regressor's 24th
+    column, the Stribeck excess at START's ``v_s``, is included.
     """
     if center is None:
         c = params.base_anchors.mean(0) - params.platform_anchors.mean(0)
@@ -174,11 +176,13 @@ def structural_base_parameters(
     state = _random_states(np.asarray(center[0], float), np.asarray(center[1], float), samples,
                            seed)
     if with_drive:
-        Y = regressor.motor_torque_regressor(params, *state)
+        Y = regressor.motor_torque_regressor(params, *state, stribeck=stribeck)
     else:
         Y = regressor.leg_force_regressor(params, *state)
-    return base_parameters(Y.reshape(-1, Y.shape[-1]), regressor.parameter_names(with_drive),
-                           regressor.parameter_scales(params, with_drive))
+    stribeck = stribeck and with_drive
+    return base_parameters(Y.reshape(-1, Y.shape[-1]),
+                           regressor.parameter_names(with_drive, stribeck),
+                           regressor.parameter_scales(params, with_drive, stribeck))
 
 
 def regressor_condition(params: PlatformParameters, state, with_drive: bool = True,

@@ -6,9 +6,10 @@ parameter vector ``phi`` (SI; the platform about C in R_p axes, the legs about A
 R_bi axes) subject to each body's pseudo-inertia being positive semidefinite (Wensing, Bhashkar
 and Kim, "Linear Matrix Inequalities for Physically Consistent Inertial Parameter
 Identification", 2017), the drive's reflected inertia at least the screw's and its frictions
-non-negative. The directions the log does not determine are held near START by a small
-regulariser in plausible sizes. The problem is convex, so its solution is the global one
-(cvxpy, Clarabel, SCS as fallback); cvxpy is imported inside the functions that need it.
+non-negative (the Stribeck excess ``F_s - F_c`` too, where fitted). The directions the log does
+not determine are held near START by a small regulariser in plausible sizes. The problem is
+convex, so its solution is the global one (cvxpy, Clarabel, SCS as fallback); cvxpy is imported
+inside the functions that need it.
 """
 
 from __future__ import annotations
@@ -133,8 +134,9 @@ def _problem(cp, start, B, U, estimate, free, with_drive, com):
     constraints, linear in ``(m, d)``); its pseudo-inertia is positive semidefinite iff ``m > 0``
     and the second moments about G ``tr(d)/2 - d`` are non-negative.
     """
-    size = regressor.parameter_scales(start, with_drive)
-    phi_start = regressor.parameter_vector(start, with_drive)
+    stribeck = B.shape[1] == 24
+    size = regressor.parameter_scales(start, with_drive, stribeck)
+    phi_start = regressor.parameter_vector(start, with_drive, stribeck)
     phi_est = np.asarray(estimate, dtype=float)
     M = U @ B[free] * size[None, :]
     W, S, Vt = np.linalg.svd(M, full_matrices=True)
@@ -177,6 +179,8 @@ def _problem(cp, start, B, U, estimate, free, with_drive, com):
     if with_drive:
         screw = start.actuator_screw_inertia / start.actuator_gear_ratio**2
         constraints += [legs[10] >= screw, legs[11] >= 0.0, legs[12] >= 0.0]
+        if stribeck:  # the parameter table's static_friction >= coulomb_friction
+            constraints.append(legs[13] >= 0.0)
     objective = (cp.sum_squares(z) + REGULARISATION * cp.sum_squares(x - phi_start / size)
                  + REGULARISATION * cp.square((m1 - m1_start) / m1_start))
     solver = _solve(cp, objective, constraints)
@@ -223,13 +227,15 @@ def consistent_parameters(
     Return the physically consistent parameter set nearest to ``estimate`` (module docstring).
 
     Minimises ``|U (B phi - estimate)|^2 + REGULARISATION |(phi - phi_START) / size|^2`` over
-    ``phi`` (P,) = (23,) or (20,) without the drive, ``B phi`` the base parameters (r,), ``U``
+    ``phi`` (P,) = (23,), (24,) with the Stribeck excess ``F_s - F_c`` (``base.names`` say which)
+    or (20,) without the drive, ``B phi`` the base parameters (r,), ``U``
     (f, f) ``information_root`` with ``U^t U = Cov^-1`` of the ``free`` (r,) ones (those the log
     determines; ``estimate`` (r,) and ``std`` (r,) the fit's), ``size`` the plausible sizes
     (:func:`~stewart_dynamics.model.regressor.parameter_scales`), subject to: the pseudo-inertias
     of the platform about C, the cylinder about A_i (with its mass ``m1`` a variable kept near
     START's, since only ``m1 c1`` enters) and the piston about B_i positive semidefinite, ``k >=
-    0``, ``J_m >=`` the screw's reflected inertia, ``b, F_c >= 0``. The model's platform inertia
+    0``, ``J_m >=`` the screw's reflected inertia, ``b, F_c >= 0`` and ``F_s - F_c >= 0`` (the
+    written ``actuator.static_friction`` is ``F_c + (F_s - F_c)``). The model's platform inertia
     is principal moments in R_p axes, so a second solve fixes the platform's CoM at the first
     one's and takes its mass and principal moments as variables; that set is the one returned,
     with its distance to the estimate in standard deviations.
@@ -237,16 +243,17 @@ def consistent_parameters(
     import cvxpy as cp
 
     P = len(base.names)
+    stribeck = P == 24
     free = np.ones(base.rank, dtype=bool) if free is None else np.asarray(free, dtype=bool)
     estimate = np.asarray(estimate, dtype=float)
     B = _base_matrix(base, P)
-    size_b = regressor.parameter_scales(start, with_drive)[base.independent][free]
+    size_b = regressor.parameter_scales(start, with_drive, stribeck)[base.independent][free]
     # The information in plausible sizes, U diag(size_b) = W S V^t, capped: the covariance
     # V S^-2 V^t + RESOLUTION^2 I has the inverse root diag(S / sqrt(1 + RESOLUTION^2 S^2)) V^t.
     _, S, Vt = np.linalg.svd(np.asarray(information_root, dtype=float) * size_b[None, :],
                              full_matrices=False)
     U = (S / np.sqrt(1.0 + (RESOLUTION * S) ** 2))[:, None] * Vt / size_b[None, :]
-    phi_est = base.full_vector(estimate, regressor.parameter_vector(start, with_drive))
+    phi_est = base.full_vector(estimate, regressor.parameter_vector(start, with_drive, stribeck))
     phi1, _, _ = _problem(cp, start, B, U, phi_est, free, with_drive, None)
     com = phi1[1:4] / _platform_mass(phi1, base, std, free)
     phi, m1, solver = _problem(cp, start, B, U, phi_est, free, with_drive, com)
@@ -258,9 +265,12 @@ def consistent_parameters(
         values['actuator_rotor_inertia'] = max(values['actuator_rotor_inertia'], 0.0)
         for key in ('actuator_viscous_friction', 'actuator_coulomb_friction'):
             values[key] = max(values[key], 0.0)
+        if stribeck:
+            values['actuator_static_friction'] = (values['actuator_coulomb_friction']
+                                                  + max(float(phi[23]), 0.0))
     values['piston_inertia_length_coeff'] = max(values['piston_inertia_length_coeff'], 0.0)
     params = start.replace(**values)
-    phi_w = regressor.parameter_vector(params, with_drive)
+    phi_w = regressor.parameter_vector(params, with_drive, stribeck)
     written = B @ phi_w
     deviation = np.full(base.rank, np.nan)
     std_eff = np.hypot(np.asarray(std, dtype=float)[free], RESOLUTION * size_b)

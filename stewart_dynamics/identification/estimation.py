@@ -217,7 +217,11 @@ def identify_states(
     ``exclude`` (N, 6) bool: (sample, channel) rows left out of the fit (e.g. near a standstill
     of that leg, :func:`~stewart_dynamics.identification.matched.low_speed_rows`);
     ``friction_basis`` (N, 6, 2): what the viscous and Coulomb columns multiply instead of
-    ``[dl/dt, tanh(dl/dt / v_c)]`` (their matched means, motor torques only). ``hac``: standard
+    ``[dl/dt, tanh(dl/dt / v_c)]`` (their matched means, motor torques only); (N, 6, 3) with the
+    Stribeck column's ``exp(-(dl/dt / v_s)^2) tanh(dl/dt / v_c)`` third. The Stribeck column
+    (``regressor.STRIBECK_PARAMETER``, the excess ``F_s - F_c`` at START's known ``v_s``) is
+    fitted when START has the term on (:func:`~stewart_dynamics.model.drive.stribeck_on`), like
+    any drive parameter; off, the 23 columns are those of before. ``hac``: standard
     deviations from the Newey-West covariance of the scores (``bandwidth`` [samples], None:
     Andrews' plug-in), else the ordinary least-squares ones (both are in the result).
     ``branch_window`` [rows] > 0 (matched efforts, efficiency below 1): a motor's rows within it
@@ -230,12 +234,13 @@ def identify_states(
     if kind not in ('motor_torques', 'leg_forces'):
         raise ValueError(f"kind must be 'motor_torques' or 'leg_forces', got {kind!r}")
     with_drive = kind == 'motor_torques'
+    stribeck = with_drive and drive.stribeck_on(start.actuator_static_friction)
     state = tuple(np.asarray(x, dtype=float) for x in state)
     y = np.asarray(observed, dtype=float)
     n = state[0].shape[0]
     if y.shape != (n, 6) or not np.isfinite(y).all():
         raise ValueError(f'observed must be finite with shape ({n}, 6), got {y.shape}')
-    names = regressor.parameter_names(with_drive)
+    names = regressor.parameter_names(with_drive, stribeck)
     if n * 6 < 2 * len(names):
         raise ValueError(f'{n} samples are too few to identify {len(names)} parameters')
     keep = np.ones((n, 6), dtype=bool)
@@ -251,18 +256,20 @@ def identify_states(
                          f'{len(names)} parameters')
     if friction_basis is not None:
         friction_basis = np.asarray(friction_basis, dtype=float)
-        if friction_basis.shape != (n, 6, 2) or not np.isfinite(friction_basis).all():
-            raise ValueError(f'friction_basis must be finite with shape ({n}, 6, 2), got '
+        width = 3 if stribeck else 2
+        if friction_basis.shape != (n, 6, width) or not np.isfinite(friction_basis).all():
+            raise ValueError(f'friction_basis must be finite with shape ({n}, 6, {width}), got '
                              f'{friction_basis.shape}')
-    phi_start = regressor.parameter_vector(start, with_drive)
-    scales = regressor.parameter_scales(start, with_drive)
+    phi_start = regressor.parameter_vector(start, with_drive, stribeck)
+    scales = regressor.parameter_scales(start, with_drive, stribeck)
     t1 = time.perf_counter()
     Y_F = regressor.leg_force_regressor(start, *state)
     if rest_correction is not None:
         Y_F = Y_F + rest_correction[0]
     timings = {'regressor': time.perf_counter() - t1}
     structural = structural_base_parameters(
-        start, with_drive, center=(np.median(state[0], axis=0), state[1][n // 2]))
+        start, with_drive, center=(np.median(state[0], axis=0), state[1][n // 2]),
+        stribeck=stribeck)
 
     phi = phi_start
     drives = None
@@ -285,7 +292,9 @@ def identify_states(
         t1 = time.perf_counter()
         if with_drive:
             F_load = drive.load_forces(Y_F @ phi[:20], r_used, phi[21], phi[22],
-                                       start.actuator_coulomb_velocity)
+                                       start.actuator_coulomb_velocity,
+                                       phi[23] if stribeck else 0.0,
+                                       start.actuator_stribeck_velocity)
             new = F_load * r_used >= 0.0
             if drives is not None and (new == drives).all():
                 break
@@ -307,11 +316,12 @@ def identify_states(
             if branch_window > 0 and start.actuator_efficiency != 1.0:
                 keep = keep & ~branch_change_rows(drives, branch_window)
             counts = keep.sum(axis=0)
-            Y = regressor.torque_regressor_from_forces(start, Y_F, r_used, kin_acc, drives)
+            Y = regressor.torque_regressor_from_forces(start, Y_F, r_used, kin_acc, drives,
+                                                       stribeck)
             if friction_basis is not None:
                 eta = start.actuator_efficiency
                 re = regressor_r * np.where(drives, 1.0 / eta, eta)
-                Y[:, :, 21:23] = re[..., None] * friction_basis
+                Y[:, :, 21:21 + friction_basis.shape[-1]] = re[..., None] * friction_basis
         else:
             Y = Y_F
             changes.append(0)
@@ -338,14 +348,19 @@ def identify_states(
     noise_std = np.sqrt(fit.residual_ss / np.maximum(counts - base.rank / 6.0, 1.0))
     relative_rms = np.sqrt(fit.residual_ss / counts) / np.maximum(y_ms, 1e-300)
     warnings = []
-    if base.rank < structural.rank:
+    # The Stribeck excess is reported on its own (_stribeck_warning): an excitation does not
+    # determine it, slow rows do.
+    s_col = len(names) - 1 if stribeck else -1
+    deficit = structural.rank - base.rank - int(s_col in structural.independent
+                                                and s_col not in base.independent)
+    if deficit > 0:
         lost = [structural.labels[k] for k, i in enumerate(structural.independent)
-                if i not in base.independent]
+                if i not in base.independent and i != s_col]
         warnings.append(f'rank {base.rank} below the structural rank {structural.rank}: the log '
                         f'does not excite {", ".join(lost) or "some combinations"}')
     if fit.condition > poor_condition:
         warnings.append(f'condition number {fit.condition:.4g} above {poor_condition:g}')
-    essential = np.array([names[i].split('.')[0] in ('platform', 'drive')
+    essential = np.array([names[i].split('.')[0] in ('platform', 'drive') and i != s_col
                           for i in base.independent])
     lost = np.flatnonzero(essential & ~fit.free)
     if lost.size:
@@ -367,6 +382,8 @@ def identify_states(
     physical = regressor.physical_values(phi, start)
     cons_text = () if cons_set is None else tuple(
         consistent_warnings(base.labels, cons_set, physical.margins))
+    if stribeck:
+        cons_text += _stribeck_warning(start, base, fit, s_col, scales[s_col])
     if branch_note is not None:
         cons_text = (branch_note,) + cons_text
     timings['consistent'] = time.perf_counter() - t1
@@ -390,6 +407,28 @@ def identify_states(
         branch_rows=int(np.sum(given_keep & ~keep)),
         named=essential & (~fit.free | np.isin(np.arange(fit.std.size), poor)),
     )
+
+
+def _stribeck_warning(start: PlatformParameters, base, fit: _Fit, column: int,
+                      size: float) -> tuple:
+    """
+    Return the line on a Stribeck excess ``F_s - F_c`` the rows do not determine, or ().
+
+    Not determined (not a base parameter, or held at START) or poorly determined (standard
+    deviation above its plausible size): usually ``v_s`` is below the speeds of the rows kept
+    (those near a standstill are left out, ``low_speed_factor`` times ``v_c``). ``column`` the
+    Stribeck column's index, ``size`` its plausible size [N].
+    """
+    where = np.flatnonzero(np.asarray(base.independent) == column)
+    if where.size and fit.free[where[0]] and fit.std[where[0]] <= POORLY_DETERMINED_RATIO * size:
+        return ()
+    state = ('held at START' if not where.size or not fit.free[where[0]]
+             else f'standard deviation {fit.std[where[0]]:.3g} N')
+    return (f'the Stribeck excess {regressor.STRIBECK_PARAMETER.name} is not determined by the '
+            f'rows of the fit ({state}): the rows near a standstill are left out, and with v_s '
+            f'= {start.actuator_stribeck_velocity:g} m/s the excess acts mostly there. Keep '
+            "more slow rows (identify --low-speed-factor, 0 keeps every row) or keep START's "
+            'static_friction',)
 
 
 def _with_log(result: IdentificationResult, states: LogStates, rows: np.ndarray, timings: dict):
@@ -470,8 +509,11 @@ def identify_motor_log(
         rest = rest_correction(start, states, polyorder, with_drive=True)
         rows &= np.isfinite(rest[1]).all(axis=1)
         v_c = start.actuator_coulomb_velocity
-        basis = matched_series(np.stack([leg_rates, np.tanh(leg_rates / v_c)], axis=-1),
-                               states.window, polyorder, 'sample')
+        columns = [leg_rates, np.tanh(leg_rates / v_c)]
+        if drive.stribeck_on(start.actuator_static_friction):  # the Stribeck column's, too
+            decay = np.exp(-np.square(leg_rates / start.actuator_stribeck_velocity))
+            columns.append(decay * columns[1])
+        basis = matched_series(np.stack(columns, axis=-1), states.window, polyorder, 'sample')
         rows &= np.isfinite(observed).all(axis=1) & np.isfinite(basis).all(axis=(1, 2))
     if low_speed_factor is not None:
         low_speed = low_speed_factor * start.actuator_coulomb_velocity

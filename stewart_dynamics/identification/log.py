@@ -42,6 +42,7 @@ from stewart_dynamics import identification
 from stewart_dynamics.errors import ToolError
 from stewart_dynamics.feedforward import topics
 from stewart_dynamics.feedforward.stamps import to_ns as stamp_to_ns
+from stewart_dynamics.model import regressor
 from stewart_dynamics.model.model import PlatformModel
 from stewart_dynamics.model.parameters import PlatformParameters
 
@@ -365,9 +366,12 @@ def provenance_lines(result: identification.IdentificationResult) -> list:
     Identified: the base parameters the log determines (each a sum, named as in the table);
     split by a rule: the parameters the base parameters absorb and the share of each link in
     a sum (the consistent set's choice nearest START, not identified one by one); held at
-    START: the base parameters the log does not determine; known: START's constants.
+    START: the base parameters the log does not determine; known: START's constants. With the
+    Stribeck column, the static friction is written as ``F_c + (F_s - F_c)`` and its speed
+    ``v_s`` is one of START's known constants, like ``v_c``.
     """
     r = result
+    stribeck = regressor.STRIBECK_PARAMETER.name in r.names
     labels = r.base.labels
     names = r.names
     found = [labels[k] for k in range(r.base.rank) if r.determined[k]]
@@ -375,6 +379,10 @@ def provenance_lines(result: identification.IdentificationResult) -> list:
     grouped = [names[i] for i in r.base.dependent]
     lines = ['identified (base parameters the log determines; a sum is known as a sum): '
              + ', '.join(found)]
+    if stribeck:
+        lines.append('static friction: actuator.static_friction = drive.Fc + '
+                     f'{regressor.STRIBECK_PARAMETER.name} (the Stribeck excess, identified '
+                     'where listed above, else held at START)')
     lines.append('split by a rule, not identified one by one: '
                  + (', '.join(grouped) + ', ' if grouped else '')
                  + 'the cylinder/piston share of each sum, the platform/piston share of the '
@@ -384,7 +392,8 @@ def provenance_lines(result: identification.IdentificationResult) -> list:
         lines.append('held at START (the log does not determine them): ' + ', '.join(held))
     lines.append('known, from START: geometry, gravity, the piston reference length, the '
                  "drive's lead, gear ratio, efficiency, zero length, torque constant and "
-                 'Coulomb smoothing speed')
+                 'Coulomb smoothing speed'
+                 + (' and Stribeck speed (actuator.stribeck_velocity)' if stribeck else ''))
     lines += [f'WARNING: {w}' for w in r.fit_warnings]
     return lines
 

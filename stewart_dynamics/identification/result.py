@@ -19,6 +19,10 @@ __all__ = [
     'IdentificationResult',
 ]
 
+#: The unit of every regressor parameter, the optional Stribeck excess included.
+_UNITS = {p.name: p.unit
+          for p in regressor.TORQUE_PARAMETERS + (regressor.STRIBECK_PARAMETER,)}
+
 
 @dataclass(frozen=True)
 class IdentificationResult:
@@ -135,7 +139,7 @@ class IdentificationResult:
         ``excluded_rows``,
         ``low_speed`` and ``hac_bandwidth``.
         """
-        unit = {p.name: p.unit for p in regressor.TORQUE_PARAMETERS}
+        unit = _UNITS
         base = []
         for k, label in enumerate(self.base.labels):
             base.append({
@@ -186,11 +190,13 @@ class IdentificationResult:
         deviation ``rel`` = std / max(|estimate|, plausible size ``scale``) (``START`` where the
         log does not determine it: held at START's value), START's value, the consistent set's
         value, its distance ``dev`` to the estimate in standard deviations, unit; then a line
-        saying what ``rel`` and ``dev`` are and the bodies' pseudo-inertia margins. The
+        saying what ``rel`` and ``dev`` are and the bodies' pseudo-inertia margins; with the
+        Stribeck excess, a line with the static friction ``F_s = F_c + (F_s - F_c)`` [N] of the
+        consistent set (written as ``actuator.static_friction``) and START's known ``v_s``. The
         plausible size keeps ``rel`` finite and meaningful for a parameter that is zero (a
         product of inertia, a centred mass).
         """
-        unit = {p.name: p.unit for p in regressor.TORQUE_PARAMETERS}
+        unit = _UNITS
         rows = [f'{"base parameter":52s} {"estimate":>12s} {"std":>10s} {"rel":>8s} '
                 f'{"START":>12s} {"consistent":>12s} {"dev":>6s} unit']
         for k, label in enumerate(self.base.labels):
@@ -216,6 +222,12 @@ class IdentificationResult:
             line += '; consistent ' + ', '.join(f'{b} {v:.3g}'
                                                 for b, v in self.consistent_margins.items())
         rows.append(line)
+        if regressor.STRIBECK_PARAMETER.name in self.names and self.consistent is not None:
+            c = self.consistent
+            rows.append(f'Stribeck: static friction F_s = F_c + (F_s - F_c) = '
+                        f'{c.actuator_static_friction:.6g} N written '
+                        f'(actuator.static_friction); v_s = {c.actuator_stribeck_velocity:g} '
+                        "m/s known (START's)")
         return '\n'.join(rows)
 
     def method(self) -> str:

@@ -53,6 +53,7 @@ __all__ = [
     'leg_lengths',
     'motor_velocities',
     'motor_accelerations',
+    'stribeck_on',
     'stribeck_amplitude',
     'friction_forces',
     'load_forces',
@@ -136,14 +137,19 @@ def motor_accelerations(accelerations: np.ndarray, r: float, signs=1.0) -> np.nd
     return signs * (accelerations / r)
 
 
+def stribeck_on(static_friction: float) -> bool:
+    """Return whether the Stribeck term is on: ``static_friction`` F_s [N at the leg] set (> 0)."""
+    return static_friction != 0.0
+
+
 def stribeck_amplitude(static_friction: float, coulomb_friction: float) -> float:
     """
     Stribeck amplitude ``F_s - F_c`` [N at the leg]; 0 when ``static_friction`` is 0 (off).
 
     ``static_friction`` F_s and ``coulomb_friction`` F_c [N] are the ``actuator.*`` parameters;
-    the loader guarantees ``F_s >= F_c`` when ``F_s`` is set.
+    the loader guarantees ``F_s >= F_c`` when ``F_s`` is set (:func:`stribeck_on`).
     """
-    return 0.0 if static_friction == 0.0 else static_friction - coulomb_friction
+    return static_friction - coulomb_friction if stribeck_on(static_friction) else 0.0
 
 
 def friction_forces(

@@ -75,18 +75,19 @@ class PhysicalValues:
 
 def physical_values(phi: np.ndarray, reference: PlatformParameters) -> PhysicalValues:
     """
-    Map ``phi`` (20,) or (23,) back to model parameters (inverse of :func:`parameter_vector`).
+    Map ``phi`` (20,), (23,) or (24,) back to model parameters (:func:`parameter_vector`'s inverse).
 
     ``g_p = (m g_p) / m``, ``I_p = diag(I_C,p - m (|g_p|^2 U - g_p g_p^t))``; ``c1 = MX1 / m1``
     with ``m1`` from ``reference``, ``I1 = [XX1, YY1 - m1 c1^2, ZZ1 - m1 c1^2]``;
     ``m2 = M2``, ``c2 = -MX2 / m2``, ``I2 = [XX2, YY2 - m2 c2^2, ZZ2 - m2 c2^2]``, ``k = K``;
-    ``rotor_inertia = J_m - screw_inertia / G^2`` with the reference screw. No validation: the
+    ``rotor_inertia = J_m - screw_inertia / G^2`` with the reference screw; with the Stribeck
+    excess (24,) ``static_friction = F_c + (F_s - F_c)`` [N at the leg]. No validation: the
     values may be unphysical (see ``margins``); build a parameter set with
     ``reference.replace(**result.values)``.
     """
     phi = np.asarray(phi, dtype=float)
-    if phi.shape not in ((20,), (23,)):
-        raise ValueError(f'phi must have shape (20,) or (23,), got {phi.shape}')
+    if phi.shape not in ((20,), (23,), (24,)):
+        raise ValueError(f'phi must have shape (20,), (23,) or (24,), got {phi.shape}')
     m, s = phi[0], phi[1:4]
     I_C = np.array([[phi[4], phi[5], phi[6]], [phi[5], phi[7], phi[8]], [phi[6], phi[8], phi[9]]])
     g = s / m
@@ -109,12 +110,14 @@ def physical_values(phi: np.ndarray, reference: PlatformParameters) -> PhysicalV
         'piston_inertia_length_coeff': phi[19],
     }
     pinned = ('cylinder_mass',)
-    if phi.shape == (23,):
+    if phi.shape[0] >= 23:
         values['actuator_rotor_inertia'] = phi[20] - (
             reference.actuator_screw_inertia / reference.actuator_gear_ratio**2
         )
         values['actuator_viscous_friction'] = phi[21]
         values['actuator_coulomb_friction'] = phi[22]
+        if phi.shape == (24,):
+            values['actuator_static_friction'] = phi[22] + phi[23]
         pinned += ('actuator_screw_inertia',)
     margins = {
         'platform': rigid_body_margin(m, s, I_C),

@@ -135,7 +135,9 @@ def identify(machine: Machine, log) -> Outcome:
     """Identify from ``log`` (theta, omega, tau), held torques, and predict the unseen motion."""
     theta, omega, tau = log
     result = identify_motor_log(machine.start, machine.rate, theta, tau, omega, hold='zoh')
-    truth_b = result.base.base_vector(regressor.parameter_vector(machine.truth))
+    stribeck = regressor.STRIBECK_PARAMETER.name in result.names
+    truth_b = result.base.base_vector(regressor.parameter_vector(machine.truth,
+                                                                 stribeck=stribeck))
     z = np.full(result.base.rank, np.nan)
     k = result.determined
     z[k] = (result.estimate[k] - truth_b[k]) / result.std[k]

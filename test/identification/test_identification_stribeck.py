@@ -1,0 +1,107 @@
+"""
+The Stribeck column in the identification (issue 20): fitted when START has the term on.
+
+A machine with Stribeck friction (``F_c`` 4 N, ``F_s`` 9 N, ``v_s`` 20 mm/s, ``v_c`` 4 mm/s):
+from the model's own exact states the excess ``F_s - F_c`` comes back to round-off; from the
+MuJoCo plant in closed loop with the issue's sensor noise, the excess, ``b`` and ``F_c`` are
+covered by their standard deviations and the written file predicts an unseen motion; the same
+log identified with the term off in START shows the bias the column removes. With the term off
+nothing changes: 23 columns and the numbers of before.
+"""
+
+import identification_battery as battery
+import numpy as np
+import pytest
+
+from stewart_dynamics import identification as ident
+from stewart_dynamics import PlatformModel, PlatformParameters
+from stewart_dynamics.identification.excitation import multisine_excitation
+from stewart_dynamics.identification.log import provenance_lines
+from stewart_dynamics.model import regressor as rg
+
+STRIBECK = rg.STRIBECK_PARAMETER.name
+#: The known drive constants of the Stribeck machine (START and truth share them).
+KNOWN = {'actuator_coulomb_velocity': 0.004, 'actuator_stribeck_velocity': 0.02,
+         'actuator_gear_ratio': 1.0, 'actuator_efficiency': 1.0}
+
+
+def _machine():
+    """Return the Stribeck machine of the battery's kind: START (term on, F_s = F_c) and truth."""
+    ex = battery.machines()[0].start.replace(**KNOWN)
+    start = ex.replace(actuator_static_friction=ex.actuator_coulomb_friction)
+    truth = start.replace(platform_mass=4.2, platform_com=[0.02, -0.015, 0.03],
+                          platform_inertia=[0.55, 0.3, 0.32], actuator_viscous_friction=30.0,
+                          actuator_coulomb_friction=4.0, actuator_static_friction=9.0,
+                          actuator_rotor_inertia=1.4e-4)
+    return battery.Machine('direct, Stribeck F_s 9 N, v_s 20 mm/s', start, truth, 500.0)
+
+
+MACHINE = _machine()
+
+
+def _index(result, name):
+    return [result.names[i] for i in result.base.independent].index(name)
+
+
+def test_exact_states_give_the_stribeck_excess_to_round_off():
+    """The model's own noise-free states and torques: 24 columns, F_s - F_c = 5 N to 1e-6."""
+    trajectory = multisine_excitation(MACHINE.start, duration=10.0, rate=250.0, seed=1,
+                                      report_condition=False)
+    out = PlatformModel(MACHINE.truth, backend='numpy').inverse_dynamics(*trajectory.state())
+    result = ident.identify_states(MACHINE.start, trajectory.state(), out.motor_torques,
+                                   rates=out.rates)
+    assert result.names == rg.parameter_names(stribeck=True)
+    k = _index(result, STRIBECK)
+    assert result.determined.all() and not result.poorly_excited
+    assert result.estimate[k] == pytest.approx(5.0, rel=1e-6)
+    truth_b = result.base.base_vector(rg.parameter_vector(MACHINE.truth, stribeck=True))
+    assert np.all(np.abs(result.estimate - truth_b) < 1e-6 * result.scale)
+    written = result.consistent
+    assert written.actuator_static_friction == pytest.approx(9.0, rel=1e-6)
+    assert written.actuator_coulomb_friction == pytest.approx(4.0, rel=1e-6)
+    assert written.actuator_stribeck_velocity == 0.02  # START's known constant
+    assert 'F_s = F_c + (F_s - F_c) = 9 N written' in result.table()
+    lines = '\n'.join(provenance_lines(result))
+    assert STRIBECK in lines and 'Stribeck speed (actuator.stribeck_velocity)' in lines
+
+
+def test_with_the_term_off_nothing_changes():
+    """
+    START without the term: the 23 columns, and the estimate and std of before to 1e-9.
+
+    The figures were computed with the pipeline before the Stribeck column existed
+    (identify_states, noisy torques on exact states, seed 5).
+    """
+    start = PlatformParameters.default()
+    truth = start.replace(platform_mass=3.9, platform_com=[0.01, -0.02, 0.04],
+                          actuator_viscous_friction=35.0, actuator_coulomb_friction=8.0)
+    trajectory = multisine_excitation(start, duration=10.0, rate=250.0, seed=1,
+                                      report_condition=False)
+    out = PlatformModel(truth, backend='numpy').inverse_dynamics(*trajectory.state())
+    rng = np.random.default_rng(5)
+    tau = out.motor_torques + rng.normal(0.0, 0.01, out.motor_torques.shape) * np.sqrt(
+        np.mean(out.motor_torques**2, axis=0))
+    result = ident.identify_states(start, trajectory.state(), tau, rates=out.rates)
+    assert result.names == rg.parameter_names() and len(result.names) == 23
+    assert STRIBECK not in result.base.labels
+    before = [
+        9.9173212646974154e+00, 3.6735299057695493e-02, -8.1848380137134982e-02,
+        1.5742572818288889e-01, 6.5587513982280277e-01, 1.1350101753318889e-03,
+        -5.7212752706604772e-03, 4.6085743015053060e-01, 3.9957682760972781e-03,
+        7.2806987922765332e-01, 1.5318373736120822e-01, 6.5837027983803989e-02,
+        1.1284403369076820e-01, 1.2866955583247844e-01, -2.6793881128717628e-01,
+        1.4985920378663715e+00, 1.0500010862992006e-04, 3.5089566182950840e+01,
+        7.9334204686870207e+00]
+    std = [
+        2.0039833264611753e-02, 2.6116400836991441e-03, 2.4170475763326598e-03,
+        5.8780422398839348e-03, 7.1905920457087233e-03, 3.3184895037956636e-03,
+        2.2857172614895722e-03, 6.5774749206501818e-03, 2.0307213907490092e-03,
+        4.8536033897161263e-03, 2.4419402175034730e-02, 1.2770213381336909e-01,
+        3.9533126435148842e-02, 3.8388101168614387e-02, 2.3388009077510197e-02,
+        7.0620532966267924e-01, 1.5537368371034958e-08, 2.0986817852092668e-01,
+        4.8364976429666542e-02]
+    np.testing.assert_allclose(result.estimate, before, rtol=1e-9, atol=0.0)
+    np.testing.assert_allclose(result.std, std, rtol=1e-9, atol=0.0)
+    assert result.consistent.actuator_static_friction == 0.0
+    assert 'Stribeck' not in result.table()
+    assert 'Stribeck' not in '\n'.join(provenance_lines(result))
