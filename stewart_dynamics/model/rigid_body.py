@@ -75,7 +75,7 @@ class PhysicalValues:
 
 def physical_values(phi: np.ndarray, reference: PlatformParameters) -> PhysicalValues:
     """
-    Map ``phi`` (20,), (23,) or (24,) back to model parameters (:func:`parameter_vector`'s inverse).
+    Map ``phi`` (20,), (23,), (24,) back to model parameters (:func:`parameter_vector`'s inverse).
 
     ``g_p = (m g_p) / m``, ``I_p = diag(I_C,p - m (|g_p|^2 U - g_p g_p^t))``; ``c1 = MX1 / m1``
     with ``m1`` from ``reference``, ``I1 = [XX1, YY1 - m1 c1^2, ZZ1 - m1 c1^2]``;

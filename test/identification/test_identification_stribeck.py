@@ -1,12 +1,13 @@
 """
 The Stribeck column in the identification (issue 20): fitted when START has the term on.
 
-A machine with Stribeck friction (``F_c`` 4 N, ``F_s`` 9 N, ``v_s`` 20 mm/s, ``v_c`` 4 mm/s):
+A machine with Stribeck friction (``F_c`` 4 N, ``F_s`` 9 N, ``v_s`` 20 mm/s, ``v_c`` 2 mm/s, so
+the rows slower than 10 mm/s are left out):
 from the model's own exact states the excess ``F_s - F_c`` comes back to round-off; from the
 MuJoCo plant in closed loop with the issue's sensor noise, the excess, ``b`` and ``F_c`` are
 covered by their standard deviations and the written file predicts an unseen motion; the same
-log identified with the term off in START shows the bias the column removes. With the term off
-nothing changes: 23 columns and the numbers of before.
+log identified with the term off in START gives a file that predicts it several times worse.
+With the term off nothing changes: 23 columns and the numbers of before.
 """
 
 import identification_battery as battery
@@ -21,7 +22,7 @@ from stewart_dynamics.model import regressor as rg
 
 STRIBECK = rg.STRIBECK_PARAMETER.name
 #: The known drive constants of the Stribeck machine (START and truth share them).
-KNOWN = {'actuator_coulomb_velocity': 0.004, 'actuator_stribeck_velocity': 0.02,
+KNOWN = {'actuator_coulomb_velocity': 0.002, 'actuator_stribeck_velocity': 0.02,
          'actuator_gear_ratio': 1.0, 'actuator_efficiency': 1.0}
 
 
@@ -105,3 +106,46 @@ def test_with_the_term_off_nothing_changes():
     assert result.consistent.actuator_static_friction == 0.0
     assert 'Stribeck' not in result.table()
     assert 'Stribeck' not in '\n'.join(provenance_lines(result))
+
+
+#: The plant log's length [s]: long enough for the bias of the fit without the column to stand
+#: out of its standard deviations.
+PLANT_SECONDS = 24.0
+
+
+@pytest.fixture(scope='module')
+def plant():
+    """Identify the noisy closed-loop plant log with the term on and off in START."""
+    log = battery.record(MACHINE, PLANT_SECONDS, noisy=True)
+    off = battery.Machine('off', MACHINE.start.replace(actuator_static_friction=0.0),
+                          MACHINE.truth, MACHINE.rate)
+    return battery.identify(MACHINE, log), battery.identify(off, log)
+
+
+def test_the_plant_log_gives_the_excess_within_its_std_and_predicts(plant):
+    """The issue's noise: F_s - F_c, b and F_c within 3.5 sigma; the unseen-motion bounds."""
+    on, _ = plant
+    r = on.result
+    for name in (STRIBECK, 'drive.b', 'drive.Fc'):
+        k = _index(r, name)
+        assert r.determined[k] and abs(on.z[k]) < 3.5, (name, r.estimate[k], r.std[k])
+    assert np.nanmax(np.abs(on.z)) < 3.5, dict(zip(r.base.labels, np.round(on.z, 2)))
+    assert on.torque_error < 0.015 and on.force_error < 0.03
+    c = r.consistent
+    assert c.actuator_static_friction - c.actuator_coulomb_friction >= 0.0
+    assert c.actuator_stribeck_velocity == MACHINE.start.actuator_stribeck_velocity
+
+
+def test_without_the_column_the_excess_biases_the_written_file(plant):
+    """
+    START with the term off, the same log: 23 columns, and a file that predicts worse.
+
+    The excess at the slow rows kept is folded into b and F_c: the written file predicts the
+    unseen motion's torques several times worse than with the column (0.16 % against 0.03 % on
+    this log). On b and F_c alone the bias is 1 to 3 of their standard deviations with the
+    issue's noise (docs/identification.md), too little to assert here.
+    """
+    on, off = plant
+    assert len(off.result.names) == 23
+    assert STRIBECK not in off.result.base.labels
+    assert off.torque_error > 3.0 * on.torque_error, (off.torque_error, on.torque_error)

@@ -131,10 +131,11 @@ class Outcome:
     force_error: float
 
 
-def identify(machine: Machine, log) -> Outcome:
+def identify(machine: Machine, log, **options) -> Outcome:
     """Identify from ``log`` (theta, omega, tau), held torques, and predict the unseen motion."""
     theta, omega, tau = log
-    result = identify_motor_log(machine.start, machine.rate, theta, tau, omega, hold='zoh')
+    result = identify_motor_log(machine.start, machine.rate, theta, tau, omega, hold='zoh',
+                                **options)
     stribeck = regressor.STRIBECK_PARAMETER.name in result.names
     truth_b = result.base.base_vector(regressor.parameter_vector(machine.truth,
                                                                  stribeck=stribeck))
