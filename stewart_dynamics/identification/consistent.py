@@ -119,9 +119,13 @@ def _solve(cp, objective, constraints):
     raise RuntimeError(f'the consistent set is not found (status {problem.status})')
 
 
-def _problem(cp, start, B, U, estimate, free, with_drive, com):
+def _problem(cp, start, B, U, estimate, free, with_drive, com, hold_excess=False):
     """
     Build and solve the problem; ``com`` (3,) fixes the platform's CoM in R_p, else free.
+
+    ``hold_excess``: the Stribeck excess (24th entry) is START's, the log does not determine it
+    (its column is then at round-off on the rows kept, and its grouping coefficients mean
+    nothing).
 
     The variables are well scaled: ``phi = size (x_est + A z + N z_0)`` with ``x_est`` the
     estimate's full vector in plausible sizes, ``M = U B diag(size)`` the whitened data map,
@@ -181,6 +185,8 @@ def _problem(cp, start, B, U, estimate, free, with_drive, com):
         constraints += [legs[10] >= screw, legs[11] >= 0.0, legs[12] >= 0.0]
         if stribeck:  # the parameter table's static_friction >= coulomb_friction
             constraints.append(legs[13] >= 0.0)
+            if hold_excess:
+                constraints.append(legs[13] == phi_start[23])
     objective = (cp.sum_squares(z) + REGULARISATION * cp.sum_squares(x - phi_start / size)
                  + REGULARISATION * cp.square((m1 - m1_start) / m1_start))
     solver = _solve(cp, objective, constraints)
@@ -235,7 +241,8 @@ def consistent_parameters(
     of the platform about C, the cylinder about A_i (with its mass ``m1`` a variable kept near
     START's, since only ``m1 c1`` enters) and the piston about B_i positive semidefinite, ``k >=
     0``, ``J_m >=`` the screw's reflected inertia, ``b, F_c >= 0`` and ``F_s - F_c >= 0`` (the
-    written ``actuator.static_friction`` is ``F_c + (F_s - F_c)``). The model's platform inertia
+    written ``actuator.static_friction`` is ``F_c + (F_s - F_c)``; START's excess where the log
+    does not determine it). The model's platform inertia
     is principal moments in R_p axes, so a second solve fixes the platform's CoM at the first
     one's and takes its mass and principal moments as variables; that set is the one returned,
     with its distance to the estimate in standard deviations.
@@ -254,9 +261,10 @@ def consistent_parameters(
                              full_matrices=False)
     U = (S / np.sqrt(1.0 + (RESOLUTION * S) ** 2))[:, None] * Vt / size_b[None, :]
     phi_est = base.full_vector(estimate, regressor.parameter_vector(start, with_drive, stribeck))
-    phi1, _, _ = _problem(cp, start, B, U, phi_est, free, with_drive, None)
+    hold = stribeck and 23 not in np.asarray(base.independent)[free]
+    phi1, _, _ = _problem(cp, start, B, U, phi_est, free, with_drive, None, hold)
     com = phi1[1:4] / _platform_mass(phi1, base, std, free)
-    phi, m1, solver = _problem(cp, start, B, U, phi_est, free, with_drive, com)
+    phi, m1, solver = _problem(cp, start, B, U, phi_est, free, with_drive, com, hold)
     reference = start.replace(cylinder_mass=m1)
     values = regressor.physical_values(phi, reference).values
     values['platform_com'] = com

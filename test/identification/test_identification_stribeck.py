@@ -10,15 +10,20 @@ log identified with the term off in START gives a file that predicts it several 
 With the term off nothing changes: 23 columns and the numbers of before.
 """
 
+import re
+
 import identification_battery as battery
 import numpy as np
 import pytest
 
 from stewart_dynamics import identification as ident
 from stewart_dynamics import PlatformModel, PlatformParameters
+from stewart_dynamics.cli import main
+from stewart_dynamics.feedforward.param_file import load_config
 from stewart_dynamics.identification.excitation import multisine_excitation
-from stewart_dynamics.identification.log import provenance_lines
+from stewart_dynamics.identification.log import provenance_lines, write_parameters
 from stewart_dynamics.model import regressor as rg
+from stewart_dynamics.simulation.simulate import simulate, write_simulation_bag
 
 STRIBECK = rg.STRIBECK_PARAMETER.name
 #: The known drive constants of the Stribeck machine (START and truth share them).
@@ -64,6 +69,51 @@ def test_exact_states_give_the_stribeck_excess_to_round_off():
     assert 'F_s = F_c + (F_s - F_c) = 9 N written' in result.table()
     lines = '\n'.join(provenance_lines(result))
     assert STRIBECK in lines and 'Stribeck speed (actuator.stribeck_velocity)' in lines
+
+
+def _model_log_result(v_s):
+    """Identify the model's own noise-free 12 s log (500 Hz) of the machine at v_s [m/s]."""
+    start = MACHINE.start.replace(actuator_stribeck_velocity=v_s)
+    truth = MACHINE.truth.replace(actuator_stribeck_velocity=v_s)
+    trajectory = multisine_excitation(start, duration=12.0, rate=500.0, seed=1,
+                                      report_condition=False)
+    out = PlatformModel(truth, backend='numpy').inverse_dynamics(*trajectory.state())
+    result = ident.identify_motor_log(start, 500.0, out.motor_positions, out.motor_torques,
+                                      out.motor_velocities)
+    return result, result.base.base_vector(rg.parameter_vector(truth, stribeck=True))
+
+
+def test_the_model_log_gives_the_excess_through_the_matched_kernel():
+    """
+    Motor angles, speeds and torques of the model: the Stribeck column's matched mean is right.
+
+    The Savitzky-Golay derivatives are the only error (1.1e-4 of the excess, measured); a
+    column taken at the sample instead of through the kernel would leave the excess's torque
+    unmatched at every reversal.
+    """
+    result, truth_b = _model_log_result(0.02)
+    k, b, c = (_index(result, n) for n in (STRIBECK, 'drive.b', 'drive.Fc'))
+    assert result.determined[k] and not result.poorly_excited
+    assert result.estimate[k] == pytest.approx(truth_b[k], rel=1e-3)
+    for i in (b, c):
+        assert abs(result.estimate[i] - truth_b[i]) < 1e-5 * result.scale[i]
+    assert result.fit_warnings == ()
+
+
+def test_an_excess_the_rows_do_not_reach_is_held_at_start_and_named():
+    """
+    v_s 1 mm/s, below the 10 mm/s cut: the column is not determined, START's excess is written.
+
+    It is named in its own warning (what to do: keep slow rows), not as a poor excitation.
+    """
+    result, truth_b = _model_log_result(0.001)
+    assert STRIBECK not in [result.base.labels[k] for k in np.flatnonzero(result.determined)]
+    assert not result.poorly_excited
+    assert any(STRIBECK in w and '--low-speed-factor' in w for w in result.fit_warnings)
+    c = result.consistent
+    assert abs(c.actuator_static_friction - c.actuator_coulomb_friction) < 1e-6
+    b = _index(result, 'drive.b')
+    assert abs(result.estimate[b] - truth_b[b]) < 1e-5 * result.scale[b]
 
 
 def test_with_the_term_off_nothing_changes():
@@ -149,3 +199,29 @@ def test_without_the_column_the_excess_biases_the_written_file(plant):
     assert len(off.result.names) == 23
     assert STRIBECK not in off.result.base.labels
     assert off.torque_error > 3.0 * on.torque_error, (off.torque_error, on.torque_error)
+
+
+def test_the_identify_verb_prints_and_writes_the_static_friction(tmp_path, capsys):
+    """
+    ``identify`` on a plant bag: the table has the excess and the written F_s, the file too.
+
+    A short noise-free log (8 s): what is checked is the verb's plumbing, not the coverage.
+    """
+    config = battery.ROOT / 'config' / 'stewart_platform.yaml'
+    start = write_parameters(tmp_path / 'start.yaml', config, MACHINE.start)
+    log = tmp_path / 'log.mcap'
+    setpoints = battery._setpoints(battery.excitation(MACHINE, 8.0))
+    write_simulation_bag(log, simulate(setpoints, MACHINE.start, MACHINE.truth))
+    out = tmp_path / 'identified.yaml'
+    assert main(['identify', str(log), '--params', str(start), '--output', str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert re.search(r'^drive\.Fs-Fc\s+\S+\s+\S+\s+\S+%\s+0\s', printed, re.M), printed
+    written = load_config(out).params
+    excess = written.actuator_static_friction - written.actuator_coulomb_friction
+    assert excess == pytest.approx(5.0, rel=0.05)
+    assert f'F_s = F_c + (F_s - F_c) = {written.actuator_static_friction:.6g} N' in printed
+    assert written.actuator_stribeck_velocity == MACHINE.start.actuator_stribeck_velocity
+    header = [line for line in out.read_text().splitlines() if line.startswith('#')]
+    assert any(h.startswith('# identified') and STRIBECK in h for h in header)
+    assert any(h.startswith('# static friction: actuator.static_friction') for h in header)
+    assert any(h.startswith('# known, from START') and 'stribeck_velocity' in h for h in header)
