@@ -95,10 +95,19 @@ def _pseudo_map() -> np.ndarray:
     return L
 
 
-def _psd(cp, L, p10, eps):
-    """Return the constraints ``pseudo(p10) - diag(eps) >> 0`` as a PSD variable and a vec."""
+def _psd(cp, L, p10, inertia_size, mass_size):
+    """
+    Return the constraint ``pseudo(p10) >= _MARGIN diag(I, I, I, m)`` (sizes ``I``, ``m``).
+
+    Posed on the congruent ``T pseudo T``, ``T = diag(I, I, I, m)^(-1/2)``: its entries are of
+    order one whatever the body's size (second moments over ``I``, first moments over
+    ``sqrt(I m)``, the mass over ``m``), so the solver's tolerance is relative to the body, and
+    the margin is ``_MARGIN`` times the identity.
+    """
+    t = 1.0 / np.sqrt(np.array([inertia_size] * 3 + [mass_size], dtype=float))
+    scaled = (np.outer(t, t).ravel(order='F'))[:, None] * L
     X = cp.Variable((4, 4), PSD=True)
-    return [cp.vec(X, order='F') == L @ p10 - np.diag(eps).ravel(order='F')]
+    return [cp.vec(X, order='F') == scaled @ p10 - _MARGIN * np.eye(4).ravel(order='F')]
 
 
 def _solve(cp, objective, constraints):
@@ -157,7 +166,7 @@ def _problem(cp, start, B, U, estimate, free, with_drive, com, hold_excess=False
     L = _pseudo_map()
     constraints = []
     if com is None:
-        constraints += _psd(cp, L, phi[:10], _MARGIN * np.array([size[4]] * 3 + [size[0]]))
+        constraints += _psd(cp, L, phi[:10], size[4], size[0])
     else:
         g = np.asarray(com, dtype=float)
         md = cp.Variable(4)  # m, then the principal moments d in R_p
@@ -177,8 +186,8 @@ def _problem(cp, start, B, U, estimate, free, with_drive, com, hold_excess=False
     Pm = np.zeros((10, legs.shape[0]))
     Pm[[0, 1, 4, 7, 9], [4, 5, 6, 7, 8]] = 1.0
     constraints += _psd(cp, L, C @ cp.hstack([legs, cp.reshape(m1, (1,), order='C')]),
-                        _MARGIN * np.array([size[11]] * 3 + [m1_start]))
-    constraints += _psd(cp, L, Pm @ legs, _MARGIN * np.array([size[16]] * 3 + [size[14]]))
+                        size[11], m1_start)
+    constraints += _psd(cp, L, Pm @ legs, size[16], size[14])
     constraints.append(legs[9] >= 0.0)  # k: the transverse piston inertia grows with (l - l0)^2
     if with_drive:
         screw = start.actuator_screw_inertia / start.actuator_gear_ratio**2
@@ -277,7 +286,12 @@ def consistent_parameters(
             values['actuator_static_friction'] = (values['actuator_coulomb_friction']
                                                   + max(float(phi[23]), 0.0))
     values['piston_inertia_length_coeff'] = max(values['piston_inertia_length_coeff'], 0.0)
-    params = start.replace(**values)
+    try:
+        params = start.replace(**values)
+    except ValueError as exc:  # the solver's answer is outside the bodies' cone
+        raise ValueError(f'the physically consistent step failed: the solver ({solver}) '
+                         f'returned a set the parameter table refuses ({exc}); the estimate '
+                         'is far from any rigid body for its standard deviations') from None
     phi_w = regressor.parameter_vector(params, with_drive, stribeck)
     written = B @ phi_w
     deviation = np.full(base.rank, np.nan)

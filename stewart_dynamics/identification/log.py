@@ -33,6 +33,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import datetime
+import math
 from pathlib import Path
 from typing import Optional
 
@@ -196,15 +197,16 @@ class Prediction:
     """
     The model against a log: ``relative_rms`` (6,) residual RMS / signal RMS per channel.
 
-    ``rms`` over all channels, ``samples`` the valid samples compared; ``noise`` the share of
-    the signal RMS that white noise of the given standard deviations alone would leave (the
-    floor no parameter set goes below), None when not given.
+    ``rms`` over all channels, ``samples`` the valid samples compared; ``floor`` the share of
+    the signal RMS above the differentiator's band (the efforts less their Savitzky-Golay
+    smoothing with the states' window and order): sensor noise and the controller's fast
+    content, which the smoothed states hardly predict; a residual near it is not model error.
     """
 
     relative_rms: np.ndarray
     rms: float
     samples: int
-    noise: Optional[float] = None
+    floor: float
 
     @property
     def overall(self) -> float:
@@ -214,13 +216,9 @@ class Prediction:
 
 def predict_log(params: PlatformParameters, log: JointLog, start: PlatformParameters,
                 window_seconds: float = identification.DEFAULT_WINDOW_SECONDS,
-                polyorder: int = identification.DEFAULT_POLYORDER,
-                noise_std=None) -> Prediction:
+                polyorder: int = identification.DEFAULT_POLYORDER) -> Prediction:
     """
     Predict the efforts of ``log`` with ``params``; states from START's drive kinematics.
-
-    ``noise_std`` (6,) [N m or N]: the efforts' noise per channel (the fit's ``noise_std``), for
-    the floor :attr:`Prediction.noise`.
 
     The legs come from the log (``zero_length + r s_m (theta_m - theta_0)`` with START's drive
     for motor logs),
@@ -246,10 +244,9 @@ def predict_log(params: PlatformParameters, log: JointLog, start: PlatformParame
     res = pred - meas
     rel = np.sqrt(np.mean(res**2, axis=0) / np.mean(meas**2, axis=0))
     overall = float(np.sqrt(np.mean(res**2) / np.mean(meas**2)))
-    noise = None
-    if noise_std is not None:
-        noise = float(np.sqrt(np.mean(np.square(noise_std)) / np.mean(meas**2)))
-    return Prediction(rel, overall, int(rows.sum()), noise)
+    smooth = identification.savgol(log.efforts, states.window, polyorder)[rows]
+    floor = float(np.sqrt(np.mean((meas - smooth) ** 2) / np.mean(meas**2)))
+    return Prediction(rel, overall, int(rows.sum()), floor)
 
 
 @dataclass
@@ -290,11 +287,11 @@ class IdentifyReport:
 
 
 def _against(start: Optional[Prediction], fit: Prediction, unit: str) -> str:
-    """Return what a residual is to be judged against: START's, and the noise floor."""
+    """Return what a residual is to be judged against: START's, and the log's floor."""
     out = '' if start is None else f"; START's: {100 * start.rms:.3f} %"
-    if fit.noise is not None:
-        out += f'; the {unit} noise the fit estimates alone: {100 * fit.noise:.3f} %'
-    return out
+    return out + (f"; the log's fast content (its {unit} above the differentiator's band: "
+                  f'noise, fast control), near which a residual is not model error: '
+                  f'{100 * fit.floor:.3f} %')
 
 
 def _percent(values) -> str:
@@ -340,7 +337,6 @@ def identify_bag(log_path, start_path, namespace: str = '', validate=None, hold:
                         f'{EXCITATION_ADVICE.format(start=start_path)}')
     named = (np.zeros(result.base.rank, dtype=bool) if result.named is None
              else result.named)
-    held = []
     for k, label in enumerate(result.base.labels):
         size = max(abs(result.estimate[k]), result.scale[k])
         if named[k]:
@@ -352,13 +348,17 @@ def identify_bag(log_path, start_path, namespace: str = '', validate=None, hold:
                             f'{100 * RELATIVE_STD_WARNING:g} %)'
                             + (f'. {LEG_ADVICE}' if label.split('.')[0] in ('cylinder', 'piston')
                                else ''))
-        elif not result.determined[k]:
-            held.append(label)
+    held, moved = held_at_start(result)
+    said = {result.base.labels[k] for k in np.flatnonzero(named)}  # by the excitation warning
+    held = [label for label in held if label not in said]
+    moved = [m for m in moved if m[0] not in said]
     if held:
         warnings.append(f'not determined by the log, held at START: {", ".join(held)}')
+    if moved:
+        warnings.append('not determined by the log, moved off START by the rigid-body '
+                        f'conditions: {_moved_text(moved)}')
     warnings += result.fit_warnings
-    noise = result.noise_std
-    fit = predict_log(result.consistent, log, start, noise_std=noise)
+    fit = predict_log(result.consistent, log, start)
     start_fit = predict_log(start, log, start)
     vlog = vpred = start_vpred = None
     if validate is not None:
@@ -367,7 +367,7 @@ def identify_bag(log_path, start_path, namespace: str = '', validate=None, hold:
             vlog = held_to_midpoints(vlog)
         if vlog.kind != log.kind:
             raise LogError(f'{validate}: {vlog.topic}, but the log is {log.topic}')
-        vpred = predict_log(result.consistent, vlog, start, noise_std=noise)
+        vpred = predict_log(result.consistent, vlog, start)
         start_vpred = predict_log(start, vlog, start)
     return IdentifyReport(result, log, fit, vlog, vpred, tuple(warnings),
                           time.perf_counter() - t0, start_fit, start_vpred)
@@ -389,23 +389,56 @@ def write_parameters(path, template_path, params: PlatformParameters, header=())
     return write_file(path, template_path, topics.FEEDFORWARD_NODE, params.to_flat_dict(), header)
 
 
-def provenance_lines(result: identification.IdentificationResult) -> list:
+#: A base parameter the log does not determine counts as moved off START when the written
+#: value differs from START's by more than this share of its plausible size.
+MOVED_FROM_START = 1e-3
+
+
+def held_at_start(result: identification.IdentificationResult) -> tuple[list, list]:
+    """
+    Split the base parameters the log does not determine: held at START, or moved off it.
+
+    The consistent step may move one to make a rigid body with the identified values (the
+    regulariser only pulls it towards START). Returns ``(held, moved)``: the labels held (within
+    :data:`MOVED_FROM_START` of their plausible size), and ``(label, START's value, written
+    value)`` of the others.
+    """
+    r = result
+    held, moved = [], []
+    for k in np.flatnonzero(~np.asarray(r.determined, dtype=bool)):
+        label = r.base.labels[k]
+        written = float(r.consistent_base[k]) if r.consistent_base is not None else r.start[k]
+        if abs(written - r.start[k]) <= MOVED_FROM_START * r.scale[k]:
+            held.append(label)
+        else:
+            moved.append((label, float(r.start[k]), written))
+    return held, moved
+
+
+def _moved_text(moved) -> str:
+    return ', '.join(f'{label} (START {a:.4g}, written {b:.4g})' for label, a, b in moved)
+
+
+def provenance_lines(result: identification.IdentificationResult,
+                     start: Optional[PlatformParameters] = None) -> list:
     """
     Return the header lines that say where each written value comes from.
 
     Identified: the base parameters the log determines (each a sum, named as in the table);
     split by a rule: the parameters the base parameters absorb and the share of each link in
     a sum (the consistent set's choice nearest START, not identified one by one); held at
-    START: the base parameters the log does not determine; known: START's constants. With the
-    Stribeck column, the static friction is written as ``F_c + (F_s - F_c)`` and its speed
-    ``v_s`` is one of START's known constants, like ``v_c``.
+    START: the base parameters the log does not determine (:func:`held_at_start`; those the
+    rigid-body conditions moved are listed with both values, as is the cylinder mass when it is
+    not ``start``'s); known: START's constants. With the Stribeck column, the static friction
+    is written as ``F_c + (F_s - F_c)`` and its speed ``v_s`` is one of START's known
+    constants, like ``v_c``.
     """
     r = result
     stribeck = regressor.STRIBECK_PARAMETER.name in r.names
     labels = r.base.labels
     names = r.names
     found = [labels[k] for k in range(r.base.rank) if r.determined[k]]
-    held = [labels[k] for k in range(r.base.rank) if not r.determined[k]]
+    held, moved = held_at_start(r)
     grouped = [names[i] for i in r.base.dependent]
     lines = ['identified (base parameters the log determines; a sum is known as a sum): '
              + ', '.join(found)]
@@ -420,6 +453,16 @@ def provenance_lines(result: identification.IdentificationResult) -> list:
                  'of drive.J: the physically consistent set nearest START in plausible sizes')
     if held:
         lines.append('held at START (the log does not determine them): ' + ', '.join(held))
+    if moved:
+        lines.append('not determined by the log, moved off START by the rigid-body conditions '
+                     "(START's value is no rigid body with the identified ones): "
+                     + _moved_text(moved))
+    if start is not None and r.consistent is not None and not math.isclose(
+            r.consistent.cylinder_mass, start.cylinder_mass, rel_tol=1e-3):
+        lines.append(f"the cylinder mass {r.consistent.cylinder_mass:.4g} kg is not START's "
+                     f'{start.cylinder_mass:.4g} kg: a rigid cylinder with the written first '
+                     'moment and inertia needs m1 >= (m1 c1)^2 / Sigma_xx (only m1 c1 enters '
+                     'the model; the mass is not identified)')
     lines.append('known, from START: geometry, gravity, the piston reference length, the '
                  "drive's lead, gear ratio, efficiency, zero length, torque constant and "
                  'Coulomb smoothing speed'
@@ -448,5 +491,7 @@ def write_parameter_file(path, start_path, report: IdentifyReport) -> Path:
     if report.validation is not None:
         header.append(f'validation: {report.validation_log.path}: RMS {unit} residual '
                       f'{100 * report.validation.rms:.3f} %')
-    header += provenance_lines(r)
+    from stewart_dynamics.feedforward.param_file import load_config
+
+    header += provenance_lines(r, load_config(start_path).params)
     return write_parameters(path, start_path, r.consistent, header)

@@ -202,6 +202,37 @@ def test_consistent_parameters_are_a_rigid_body_set_reproducing_the_estimate(log
                                rtol=0.02)
 
 
+def test_the_consistent_step_holds_a_body_pushed_to_the_edge_of_the_rigid_ones():
+    """
+    An estimate whose cylinder needs a large mass: the written set is still a valid rigid body.
+
+    The cylinder's first moment 0.4 kg m with inertia sums of 1.3e-3 kg m^2 about A_i is a rigid
+    body only with ``m1 >= (m1 c1)^2 / Sigma_xx`` (the Schur complement of its pseudo-inertia),
+    over 100 kg: far from START's, with a standard deviation of 1 % of each plausible size. A
+    new user's log gave such a set; the solver (Clarabel) then stopped at its iteration limit
+    on the unscaled pseudo-inertias, and the fallback's answer had a negative moment about the
+    CoM, which the parameter table refused. Posed on the scaled pseudo-inertias, Clarabel
+    solves it.
+    """
+    from stewart_dynamics.identification.base import structural_base_parameters
+    from stewart_dynamics.identification.consistent import consistent_parameters
+
+    start = START.replace(piston_inertia=[0.0013, 0.00065, 0.00065])
+    base = structural_base_parameters(start)
+    estimate = base.base_vector(rg.parameter_vector(start))
+    labels = list(base.labels)
+    for name, value in (('cylinder.MX', 0.4), ('cylinder.XX + piston.XX', 1e-7),
+                        ('cylinder.YY + piston.YY', 0.0013), ('cylinder.ZZ + piston.ZZ', 0.0013)):
+        estimate[labels.index(name)] = value
+    std = 1e-2 * rg.parameter_scales(start)[base.independent]
+    cons = consistent_parameters(start, base, estimate, np.diag(1.0 / std), std)
+    assert cons.solver == 'CLARABEL'
+    p = cons.params
+    assert min(cons.margins.values()) > 0 and min(p.cylinder_inertia) > 0
+    second = 0.5 * (p.cylinder_inertia[1] + p.cylinder_inertia[2] - p.cylinder_inertia[0])
+    assert p.cylinder_mass > 100.0 and second >= 0.0
+
+
 def test_a_non_physical_truth_is_warned_and_named(log):
     """
     Torques of a non-physical machine (negative viscous friction): the written set cannot follow.

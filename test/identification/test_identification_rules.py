@@ -8,7 +8,11 @@ The identification's rules at their boundaries, each from its statement (no simu
 * a base parameter whose standard deviation exceeds ``DETERMINED_RATIO`` (10) plausible sizes is
   held at START, one within it is fitted;
 * the plausible size of a link's inertia is at least that of a slender rod of the reference
-  length about its centre, ``m l0^2 / 12``.
+  length about its centre, ``m l0^2 / 12``;
+* a base parameter the log does not determine is "held at START" in the file's header only if
+  the written value is START's within ``MOVED_FROM_START`` of its plausible size; else it is
+  listed as moved by the rigid-body conditions, with both values, and so is a cylinder mass
+  that is not START's.
 """
 
 import numpy as np
@@ -81,3 +85,31 @@ def test_the_inertia_size_of_a_link_is_a_slender_rod_at_least():
     np.testing.assert_allclose(size[11:14], np.maximum(rod1, np.abs(phi[11:14]).max()), rtol=1e-12)
     np.testing.assert_allclose(size[16:19], np.maximum(rod2, np.abs(phi[16:19]).max()), rtol=1e-12)
     assert size[11] < tiny.cylinder_mass * l0**2 / 3.0  # not the rod about its end
+
+
+def test_a_held_parameter_the_rigid_body_conditions_moved_is_not_called_held():
+    """Held within 1e-3 plausible sizes: 'held at START'; moved beyond: listed with both values."""
+    from types import SimpleNamespace
+
+    from stewart_dynamics.identification.log import held_at_start, MOVED_FROM_START
+    from stewart_dynamics.identification.log import provenance_lines
+
+    start = PlatformParameters.default()
+    base = SimpleNamespace(labels=('a', 'b', 'c'), rank=3, dependent=[])
+    scale = np.array([1.0, 2.0, 4.0])
+    written = np.array([5.0, 2.0 + 0.99 * MOVED_FROM_START * 2.0,
+                        3.0 + 1.01 * MOVED_FROM_START * 4.0])
+    result = SimpleNamespace(
+        base=base, names=('a', 'b', 'c'), determined=np.array([True, False, False]),
+        start=np.array([4.0, 2.0, 3.0]), scale=scale, consistent_base=written,
+        consistent=start.replace(cylinder_mass=2.0 * start.cylinder_mass), fit_warnings=())
+    held, moved = held_at_start(result)
+    assert held == ['b'] and [m[0] for m in moved] == ['c']
+    assert moved[0][1:] == (3.0, pytest.approx(3.0 + 1.01 * MOVED_FROM_START * 4.0))
+    lines = provenance_lines(result, start)
+    assert any(line.startswith('held at START') and line.endswith(': b') for line in lines)
+    assert any('moved off START by the rigid-body conditions' in line and 'c (START 3' in line
+               for line in lines)
+    assert any(line.startswith('the cylinder mass') for line in lines)
+    same = SimpleNamespace(**{**vars(result), 'consistent': start})
+    assert not any(line.startswith('the cylinder mass') for line in provenance_lines(same, start))

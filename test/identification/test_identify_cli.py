@@ -132,28 +132,32 @@ def test_frictional_machine_predicts_an_unseen_motion(frictional):
                    / np.mean(want**2)) > 0.05
 
 
-def test_residuals_are_printed_against_start_and_the_noise_floor(frictional):
+def test_residuals_are_printed_against_start_and_the_floor_of_the_log(frictional):
     """
-    Each residual line gives START's residual and the floor of the noise the fit estimates.
+    Each residual line gives START's residual and the log's content above the differentiator.
 
-    The log's torque noise is white, 1e-3 N m per motor: the floor is 1e-3 over the log's RMS
-    torque, and the fit estimates it to within 10 % (measured: 0.4 %). The identified set's
-    residual is at most 1.5 times the floor (measured 1.28 and 1.31: the encoder and speed noise
-    enter through the states) and START's is 10 times above it.
+    The floor is the efforts less their Savitzky-Golay smoothing (the states' window and
+    order): the log's fast content. With white torque noise of 1e-3 N m it is at least the part
+    of that noise above the smoother's band (the noise less its smoothing: ``sqrt(1 - sum
+    c_k^2)`` of it). The identified set's residual is near it, within 0.7 to 1.3 times
+    (measured 0.88 and 0.86: the second-derivative filter of the states passes a little of what
+    the smoothing removes), START's more than 10 times.
     """
+    from stewart_dynamics.identification import savgol_coefficients, savgol_window
+
     report, _ = frictional
     for pred, start, log in ((report.fit, report.start_fit, report.log),
                              (report.validation, report.start_validation,
                               report.validation_log)):
+        c = savgol_coefficients(savgol_window(log.rate), 6)
         rows = np.isfinite(log.efforts).all(axis=1)
-        floor = NOISE['torque'] / np.sqrt(np.mean(log.efforts[rows] ** 2))
-        assert 0.9 * floor <= pred.noise <= 1.1 * floor, (pred.noise, floor)
-        assert pred.noise <= pred.rms <= 1.5 * pred.noise
+        white = NOISE['torque'] * np.sqrt(1.0 - np.sum(c**2))
+        assert pred.floor >= 0.95 * white / np.sqrt(np.mean(log.efforts[rows] ** 2))
+        assert 0.7 * pred.floor <= pred.rms <= 1.3 * pred.floor, (pred.rms, pred.floor)
         assert start.rms > 10 * pred.rms
     text = report.text()
     assert f"START's: {100 * report.start_fit.rms:.3f} %" in text
-    assert f'the torque noise the fit estimates alone: {100 * report.validation.noise:.3f} %' \
-        in text
+    assert f'is not model error: {100 * report.validation.floor:.3f} %' in text
 
 
 def regressor_r():
@@ -365,7 +369,8 @@ def test_poor_excitation_is_reported(files, tmp_path, capsys):
     for reason in r.excitation_warnings:
         assert reason in poor[0]
     # Each base parameter is named by one warning at most: the poor-excitation one (``named``),
-    # its own standard-deviation warning or the list of those held at START.
+    # its own standard-deviation warning or the list of those held at START (or moved off it by
+    # the rigid-body conditions, with both values).
     for k, label in enumerate(r.base.labels):
         word = re.compile(rf'(?<![\w.]){re.escape(label)}(?![\w.])')
         # (The written set's distance to the estimate is another fact: fit_warnings.)
@@ -374,7 +379,8 @@ def test_poor_excitation_is_reported(files, tmp_path, capsys):
         assert len(mine) <= 1, (label, mine)
         assert bool(r.named[k]) == bool(mine and mine[0] == poor[0]), (label, mine)
         if not r.determined[k]:
-            assert mine and 'held at START' in mine[0], (label, mine)
+            assert mine and ('held at START' in mine[0]
+                             or 'moved off START by the rigid-body' in mine[0]), (label, mine)
     # The table's rel column and the warnings share one denominator: max(|estimate|, size).
     rows = {line[:52].strip(): line[52:].split() for line in r.table().splitlines()[1:-2]}
     assert r.table().splitlines()[-2] == ('rel: std / max(|estimate|, plausible size); dev: '
