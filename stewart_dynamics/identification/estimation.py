@@ -37,6 +37,7 @@ from stewart_dynamics.identification.matched import (
     fit_covariance,
     LOW_SPEED_FACTOR,
     low_speed_rows,
+    matched_rates,
     matched_series,
     rest_correction,
 )
@@ -470,8 +471,12 @@ def identify_motor_log(
         rest = rest_correction(start, states, polyorder, with_drive=True)
         rows &= np.isfinite(rest[1]).all(axis=1)
         v_c = start.actuator_coulomb_velocity
-        basis = matched_series(np.stack([leg_rates, np.tanh(leg_rates / v_c)], axis=-1),
-                               states.window, polyorder, 'sample')
+        # The viscous column from the lengths and rates (exact under a held torque's kinked
+        # rate); the Coulomb column's tanh is saturated on the rows kept, the cubic rule holds.
+        basis = np.stack([
+            matched_rates(lengths, leg_rates, states.window, polyorder, 1.0 / rate),
+            matched_series(np.tanh(leg_rates / v_c), states.window, polyorder, 'sample'),
+        ], axis=-1)
         rows &= np.isfinite(observed).all(axis=1) & np.isfinite(basis).all(axis=(1, 2))
     if low_speed_factor is not None:
         low_speed = low_speed_factor * start.actuator_coulomb_velocity

@@ -36,6 +36,7 @@ __all__ = [
     'acceleration_kernel',
     'matched_weights',
     'matched_series',
+    'matched_rates',
     'low_speed_rows',
     'andrews_bandwidth',
     'hac_covariance',
@@ -94,8 +95,39 @@ def matched_series(x, window: int, polyorder: int, hold: str) -> np.ndarray:
     Rows within ``h = window // 2`` of either end, or whose support holds a non-finite value,
     are NaN. See :func:`matched_weights`.
     """
-    x = np.asarray(x, dtype=float)
-    w = matched_weights(window, polyorder, hold)
+    return _kernel_mean(np.asarray(x, dtype=float), matched_weights(window, polyorder, hold))
+
+
+def matched_rates(lengths, rates, window: int, polyorder: int, dt: float) -> np.ndarray:
+    """
+    Return ``integral K_n dl/dt dt`` (N, 6) [m/s] from the legs ``lengths`` and ``rates`` (N, 6).
+
+    ``lengths`` l [m] and ``rates`` dl/dt [m/s] sampled every ``dt`` [s], legs 1..6. Under a held
+    torque the acceleration jumps at every stamp, so the rate has a kink there and the cubic
+    rule of :func:`matched_weights` (``'sample'``) is off by ``dt / 12`` times each jump of the
+    acceleration, a bias of the viscous column of order ``dt^2`` times the jerk
+    (``docs/identification.md``). By parts the triangle mean of the rate is
+    ``(integral_right l - integral_left l) / dt^2``; each interval's integral by the trapezoid
+    corrected with the end rates (the motion is smooth within an interval) gives
+
+        T_m = (l_(m+1) - l_(m-1)) / (2 dt) + (2 v_m - v_(m-1) - v_(m+1)) / 12,
+
+    exact for a kink at every stamp and for a cubic rate, and then ``sum_k f_k T_(n+k)``
+    (:func:`acceleration_kernel`). NaN as :func:`matched_series` (the first and last sample
+    have no ``T``, so their windows are NaN too).
+    """
+    x = np.asarray(lengths, dtype=float)
+    v = np.asarray(rates, dtype=float)
+    if x.shape != v.shape:
+        raise ValueError(f'lengths and rates must have one shape, got {x.shape} and {v.shape}')
+    T = np.full_like(v, np.nan)
+    T[1:-1] = (x[2:] - x[:-2]) / (2.0 * dt) + (2.0 * v[1:-1] - v[:-2] - v[2:]) / 12.0
+    return _kernel_mean(T, acceleration_kernel(window, polyorder))
+
+
+def _kernel_mean(x: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Return ``sum_j w_j x_(n+j)`` along axis 0, NaN within h of the ends or of a NaN."""
+    window = w.size
     h = window // 2
     bad = ~np.isfinite(x)
     good = np.sum(~bad, axis=0)

@@ -61,3 +61,26 @@ def test_no_written_value_leaves_its_estimate_unnamed(outcome):
     margins = r.consistent_margins
     assert all(v > 0 for v in margins.values())
     assert r.consistent.warnings == ()
+
+
+@pytest.fixture(scope='module')
+def noise_free():
+    """Machine A (direct drive, 500 Hz) identified once from a noise-free 12 s log."""
+    machine = battery.machines()[0]
+    return machine, battery.identify(machine, battery.record(machine, 12.0, noisy=False))
+
+
+def test_noise_free_friction_holds_its_truth(noise_free):
+    """
+    Noise-free, viscous and Coulomb friction within 3 sigma and ``b`` within 1e-5 of its truth.
+
+    The held torque kinks the rate at every stamp; the viscous column's kernel mean from the
+    rates alone missed dt / 12 of each acceleration jump, and ``b`` came out 4.7 sigma low
+    (docs/identification.md, the battery).
+    """
+    machine, o = noise_free
+    labels = list(o.result.base.labels)
+    for name in ('drive.b', 'drive.Fc'):
+        assert abs(o.z[labels.index(name)]) < 3.0, (name, o.z[labels.index(name)])
+    b = o.result.estimate[labels.index('drive.b')]
+    assert b == pytest.approx(machine.truth.actuator_viscous_friction, rel=1e-5)

@@ -54,6 +54,59 @@ def test_sample_weights_are_exact_for_a_cubic_acceleration():
     np.testing.assert_allclose(a_sg[25:-25], a[25:-25], rtol=0, atol=1e-9)
 
 
+def _kinked_motion(n, seed):
+    """Return x, v, midpoint v of an acceleration linear per interval, jumping between."""
+    rng = np.random.default_rng(seed)
+    a0 = rng.normal(size=n)  # a(t) = a0_m + s_m (t - t_m) on [t_m, t_(m+1))
+    s = rng.normal(size=n) * 50.0
+    dv = a0 * DT + 0.5 * s * DT**2
+    v = np.concatenate([[0.3], 0.3 + np.cumsum(dv)])
+    dx = v[:-1] * DT + 0.5 * a0 * DT**2 + s * DT**3 / 6.0
+    x = np.concatenate([[0.8], 0.8 + np.cumsum(dx)])
+    # the rate at each interval's midpoint, for Simpson's rule
+    v_mid = v[:-1] + 0.5 * a0 * DT + 0.125 * s * DT**2
+    return x[:n], v[:n], v_mid[:n - 1]
+
+
+def test_matched_rates_are_the_exact_kernel_mean_of_a_kinked_rate():
+    """
+    Under a held torque the rate has a kink at every stamp: the length-and-rate rule is exact.
+
+    The reference integrates K_n v over each interval by Simpson's rule, exact here (K_n is
+    linear, v quadratic within an interval); the cubic 'sample' rule of the rates alone misses
+    dt / 12 of every jump of the acceleration.
+    """
+    n, window = 500, 51
+    h = window // 2
+    x, v, v_mid = _kinked_motion(n, seed=5)
+    f = matched.acceleration_kernel(window, 6)
+    exact = np.full(n, np.nan)
+    for k in range(h + 1, n - h - 1):
+        K = np.zeros(n)
+        K[k - h:k + h + 1] = f / DT
+        exact[k] = np.sum(DT / 6.0 * (K[:-1] * v[:-1] + (K[:-1] + K[1:]) * 2.0 * v_mid
+                                      + K[1:] * v[1:]))
+    got = matched.matched_rates(x, v, window, 6, DT)
+    inner = slice(h + 1, n - h - 1)
+    np.testing.assert_allclose(got[inner], exact[inner], rtol=0, atol=1e-12)
+    assert np.isnan(got[:h + 1]).all() and np.isnan(got[n - h - 1:]).all()
+    cubic = matched.matched_series(v, window, 6, 'sample')
+    assert np.abs(cubic[inner] - exact[inner]).max() > 1e-7  # the rule it replaces is off
+
+
+def test_matched_rates_are_exact_for_a_smooth_motion():
+    """A quartic length: the kernel mean of its cubic rate, from lengths and rates, to 1e-12."""
+    t = np.arange(400) * DT
+    c = np.array([0.8, 0.1, -0.4, 0.9, -1.3])
+    x = sum(ck * t**k for k, ck in enumerate(c))
+    v = sum(k * ck * t ** (k - 1) for k, ck in enumerate(c) if k >= 1)
+    got = matched.matched_rates(x[:, None], v[:, None], 51, 6, DT)[:, 0]
+    ref = matched.matched_series(v, 51, 6, 'sample')  # exact for a cubic rate
+    np.testing.assert_allclose(got[26:-26], ref[26:-26], rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match='one shape'):
+        matched.matched_rates(x, v[:-1], 51, 6, DT)
+
+
 def test_acceleration_kernel_sums_to_one_and_reproduces_the_sg_weights():
     f = matched.acceleration_kernel(51, 6)
     c = ident.savgol_coefficients(51, 6, 2, 1.0)
