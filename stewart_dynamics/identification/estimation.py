@@ -202,6 +202,7 @@ def identify_states(
     bandwidth: float | None = None,
     branch_window: int = 0,
     rest_correction=None,
+    leg_accelerations=None,
 ) -> IdentificationResult:
     """
     Identify the base parameters from platform states and the measured motor torques or forces.
@@ -223,9 +224,12 @@ def identify_states(
     Andrews' plug-in), else the ordinary least-squares ones (both are in the result).
     ``branch_window`` [rows] > 0 (matched efforts, efficiency below 1): a motor's rows within it
     of a change of its efficiency branch are left out too, since the matched torque there mixes
-    both branches (``e`` jumps from ``1 / eta`` to ``eta``). ``rest_correction``: ``(dY_F (N, 6,
-    20), dacc (N, 6))`` added to the force regressor and to the legs' accelerations: the matched
-    mean minus the sample value of their acceleration-free part (:func:`identify_motor_log`).
+    both branches (``e`` jumps from ``1 / eta`` to ``eta``). ``rest_correction``: ``dY_F (N, 6,
+    20)`` added to the force regressor: the matched mean minus the sample value of its
+    acceleration-free part (:func:`identify_motor_log`). ``leg_accelerations`` (N, 6) [m/s^2]:
+    what the drive's inertia column multiplies instead of the legs' accelerations of ``state``
+    (a log of lengths: their own SG second derivative, exactly the matched mean; motor torques
+    only).
     """
     t0 = time.perf_counter()
     if kind not in ('motor_torques', 'leg_forces'):
@@ -260,7 +264,7 @@ def identify_states(
     t1 = time.perf_counter()
     Y_F = regressor.leg_force_regressor(start, *state)
     if rest_correction is not None:
-        Y_F = Y_F + rest_correction[0]
+        Y_F = Y_F + rest_correction
     timings = {'regressor': time.perf_counter() - t1}
     structural = structural_base_parameters(
         start, with_drive, center=(np.median(state[0], axis=0), state[1][n // 2]))
@@ -270,8 +274,11 @@ def identify_states(
     changes: list[int] = []
     if with_drive:
         _, kin_rates, kin_acc = regressor.leg_motion(start, *state)
-        if rest_correction is not None:
-            kin_acc = kin_acc + rest_correction[1]
+        if leg_accelerations is not None:
+            kin_acc = np.asarray(leg_accelerations, dtype=float)
+            if kin_acc.shape != (n, 6) or not np.isfinite(kin_acc).all():
+                raise ValueError('leg_accelerations must be finite with shape '
+                                 f'({n}, 6), got {kin_acc.shape}')
         r_used = kin_rates if rates is None else np.asarray(rates, dtype=float)
         if r_used.shape != (n, 6) or not np.isfinite(r_used).all():
             raise ValueError(f'rates must be finite with shape ({n}, 6), got {r_used.shape}')
@@ -464,12 +471,16 @@ def identify_motor_log(
     h = states.window // 2
     leg_rates = (r * omega if omega is not None
                  else savgol(lengths, states.window, polyorder, 1, 1.0 / rate))
-    basis = exclude = low_speed = rest = None
+    basis = exclude = low_speed = rest = leg_acc = None
     observed = tau
     if hold is not None:
         observed = matched_series(tau, states.window, polyorder, hold)
-        rest = rest_correction(start, states, polyorder, with_drive=True)
-        rows &= np.isfinite(rest[1]).all(axis=1)
+        rest = rest_correction(start, states, polyorder)
+        # The matched mean of a leg's acceleration is the SG second derivative of its length,
+        # exactly; through the platform's states it would carry the variation of the legs'
+        # directions within the window, times the large reflected inertia.
+        leg_acc = savgol(lengths, states.window, polyorder, 2, 1.0 / rate)
+        rows &= np.isfinite(rest).all(axis=(1, 2)) & np.isfinite(leg_acc).all(axis=1)
         v_c = start.actuator_coulomb_velocity
         # The viscous column from the lengths and rates (exact under a held torque's kinked
         # rate); the Coulomb column's tanh is saturated on the rows kept, the cubic rule holds.
@@ -491,7 +502,8 @@ def identify_motor_log(
         exclude=None if exclude is None else exclude[rows],
         friction_basis=None if basis is None else basis[rows],
         branch_window=h + 1 if hold is not None else 0,
-        rest_correction=None if rest is None else (rest[0][rows], rest[1][rows]), **options)
+        rest_correction=None if rest is None else rest[rows],
+        leg_accelerations=None if leg_acc is None else leg_acc[rows], **options)
     result = as_raw_noise(dataclasses.replace(result, hold=hold, low_speed=low_speed),
                           states.window, polyorder)
     return _with_log(result, states, rows, timings)
@@ -525,11 +537,11 @@ def identify_force_log(
     rest = None
     if hold is not None:
         observed = matched_series(forces, states.window, polyorder, hold)
-        rest = rest_correction(start, states, polyorder, with_drive=False)
+        rest = rest_correction(start, states, polyorder)
     rows = states.valid & np.isfinite(observed).all(axis=1)
     if rest is not None:
-        rows &= np.isfinite(rest[1]).all(axis=1)
-        options['rest_correction'] = (rest[0][rows], rest[1][rows])
+        rows &= np.isfinite(rest).all(axis=(1, 2))
+        options['rest_correction'] = rest[rows]
     if rows.sum() == 0:
         raise ValueError('no sample of the log is usable')
     result = identify_states(start, states.state(rows), observed[rows], 'leg_forces',

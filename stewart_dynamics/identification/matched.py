@@ -232,32 +232,26 @@ def fit_covariance(Y, y, keep, columns, sigma, x_free, free, start_b, bandwidth)
     return 0.5 * (cov + cov.T), L
 
 
-def rest_correction(start, states, polyorder: int, with_drive: bool):
+def rest_correction(start, states, polyorder: int):
     """
-    Return ``(dY_F (N, 6, 20), dacc (N, 6))``: matched mean minus value of the rest's columns.
+    Return ``dY_F`` (N, 6, 20): the matched mean minus the value of the rest's force columns.
 
-    The force regressor and the legs' accelerations are affine in the platform's acceleration:
-    ``Y_F = Y_acc(q, a) + Y_F(q, v, 0)``. The acceleration part already is the matched mean
-    (the SG acceleration is); the rest (gravity, velocity products) is evaluated at the sample
-    and is taken through the same kernel here, as the torque is. NaN where the kernel reaches a
-    sample without a trustworthy state. ``start``: the known constants (PlatformParameters),
-    ``states``: the log's :class:`~stewart_dynamics.identification.LogStates` (R_b, SI).
+    The force regressor is affine in the platform's acceleration: ``Y_F = Y_acc(q, a) +
+    Y_F(q, v, 0)``. The acceleration part already is the matched mean (the SG acceleration is);
+    the rest (gravity, velocity products) is evaluated at the sample and is taken through the
+    same kernel here, as the torque is. NaN where the kernel reaches a sample without a
+    trustworthy state. ``start``: the known constants (PlatformParameters), ``states``: the log's
+    :class:`~stewart_dynamics.identification.LogStates` (R_b, SI). The drive's inertia column
+    needs no such correction: the matched mean of a leg's acceleration is the SG second
+    derivative of its length itself (:func:`identify_motor_log`).
     """
     n = states.valid.size
     idx = np.flatnonzero(states.valid)
     p, q, v, w, _, _ = states.state(idx)
     zero = np.zeros_like(v)
     Y0 = np.full((n, 6, 20), np.nan)
-    acc0 = np.full((n, 6), np.nan)
     Y0[idx] = regressor.leg_force_regressor(start, p, q, v, w, zero, zero)
-    if with_drive:
-        acc0[idx] = regressor.leg_motion(start, p, q, v, w, zero, zero)[2]
-    else:
-        acc0[idx] = 0.0
-    window = states.window
-    dY = matched_series(Y0, window, polyorder, 'sample') - Y0
-    dacc = matched_series(acc0, window, polyorder, 'sample') - acc0
-    return dY, dacc
+    return matched_series(Y0, states.window, polyorder, 'sample') - Y0
 
 
 def as_raw_noise(result, window: int, polyorder: int):

@@ -12,6 +12,8 @@ import identification_battery as battery
 import numpy as np
 import pytest
 
+from stewart_dynamics.model import regressor
+
 #: Four of the battery's machines; these two are the geared one and the 1 kHz one.
 MACHINES = [battery.machines()[k] for k in (1, 3)]
 
@@ -84,3 +86,21 @@ def test_noise_free_friction_holds_its_truth(noise_free):
         assert abs(o.z[labels.index(name)]) < 3.0, (name, o.z[labels.index(name)])
     b = o.result.estimate[labels.index('drive.b')]
     assert b == pytest.approx(machine.truth.actuator_viscous_friction, rel=1e-5)
+
+
+def test_noise_free_residual_is_the_rigid_body_window_only(noise_free):
+    """
+    Noise-free, the fit's residual below 1e-6 of the torque, each error below 5e-4 of its size.
+
+    The drive's inertia column takes the SG second derivative of the lengths, exactly the
+    matched mean of the legs' accelerations; through the platform's states it carried the
+    variation of the legs' directions within the window times the reflected inertia (a residual
+    of 1.2e-5, errors up to 4.6e-3 of a plausible size, docs/identification.md).
+    """
+    machine, o = noise_free
+    r = o.result
+    assert r.relative_rms.max() < 1e-6
+    truth = r.base.base_vector(regressor.parameter_vector(machine.truth))
+    size = regressor.parameter_scales(machine.start, True)[r.base.independent]
+    k = r.determined
+    assert np.max(np.abs(r.estimate[k] - truth[k]) / size[k]) < 5e-4
