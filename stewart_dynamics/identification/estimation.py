@@ -37,6 +37,7 @@ from stewart_dynamics.identification.matched import (
     fit_covariance,
     LOW_SPEED_FACTOR,
     low_speed_rows,
+    matched_accelerations,
     matched_rates,
     matched_series,
     rest_correction,
@@ -479,7 +480,7 @@ def identify_motor_log(
         # The matched mean of a leg's acceleration is the SG second derivative of its length,
         # exactly; through the platform's states it would carry the variation of the legs'
         # directions within the window, times the large reflected inertia.
-        leg_acc = savgol(lengths, states.window, polyorder, 2, 1.0 / rate)
+        leg_acc = matched_accelerations(lengths, states.window, polyorder, 1.0 / rate)
         rows &= np.isfinite(rest).all(axis=(1, 2)) & np.isfinite(leg_acc).all(axis=1)
         v_c = start.actuator_coulomb_velocity
         # The viscous column from the lengths and rates (exact under a held torque's kinked

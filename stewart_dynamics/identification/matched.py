@@ -37,6 +37,7 @@ __all__ = [
     'matched_weights',
     'matched_series',
     'matched_rates',
+    'matched_accelerations',
     'low_speed_rows',
     'andrews_bandwidth',
     'hac_covariance',
@@ -125,15 +126,31 @@ def matched_rates(lengths, rates, window: int, polyorder: int, dt: float) -> np.
     return _kernel_mean(T, acceleration_kernel(window, polyorder))
 
 
+def matched_accelerations(lengths, window: int, polyorder: int, dt: float) -> np.ndarray:
+    """
+    Return ``integral K_n d2l/dt2 dt`` (N, 6) [m/s^2]: the SG second derivative of ``lengths``.
+
+    ``lengths`` l (N, 6) [m] sampled every ``dt`` [s], legs 1..6. Exact for any motion with a
+    continuous rate (:func:`acceleration_kernel`), so the drive's inertia column needs no state;
+    NaN as :func:`matched_series` (a non-finite length spoils only the windows that reach it).
+    """
+    return _kernel_mean(np.asarray(lengths, dtype=float),
+                        savgol_coefficients(window, polyorder, deriv=2, delta=dt))
+
+
 def _kernel_mean(x: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Return ``sum_j w_j x_(n+j)`` along axis 0, NaN within h of the ends or of a NaN."""
+    """
+    Return ``sum_j w_j x_(n+j)`` along axis 0, NaN within h of the ends or of a NaN.
+
+    The mean of the finite values is taken out first (a length near 0.8 m costs no precision).
+    """
     window = w.size
     h = window // 2
     bad = ~np.isfinite(x)
     good = np.sum(~bad, axis=0)
     mean = np.sum(np.where(bad, 0.0, x), axis=0) / np.maximum(good, 1)
     z = np.where(bad, 0.0, x - mean)
-    out = ndimage.correlate1d(z, w, axis=0, mode='constant', cval=0.0) + mean
+    out = ndimage.correlate1d(z, w, axis=0, mode='constant', cval=0.0) + mean * w.sum()
     reach = ndimage.correlate1d(bad.astype(float), np.ones(window), axis=0, mode='constant',
                                 cval=1.0)
     out[reach > 0] = np.nan

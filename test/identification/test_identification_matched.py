@@ -107,6 +107,20 @@ def test_matched_rates_are_exact_for_a_smooth_motion():
         matched.matched_rates(x, v[:-1], 51, 6, DT)
 
 
+def test_matched_accelerations_are_the_sg_of_the_lengths_and_keep_a_nan_local():
+    """The drive's inertia column: the SG second derivative, a lost sample spoils its windows."""
+    x, _, _ = _kinked_motion(500, seed=6)
+    x = np.stack([x, 2.0 * x], axis=1)
+    got = matched.matched_accelerations(x, 51, 6, DT)
+    np.testing.assert_allclose(got[25:-25], ident.savgol(x, 51, 6, 2, DT)[25:-25], rtol=0,
+                               atol=1e-9)
+    x[200, 0] = np.nan
+    lost = matched.matched_accelerations(x, 51, 6, DT)
+    assert np.isnan(lost[175:226, 0]).all() and np.isfinite(lost[25:175, 0]).all()
+    assert np.isfinite(lost[226:-25, 0]).all() and np.isfinite(lost[25:-25, 1]).all()
+    np.testing.assert_array_equal(lost[25:-25, 1], got[25:-25, 1])
+
+
 def test_acceleration_kernel_sums_to_one_and_reproduces_the_sg_weights():
     f = matched.acceleration_kernel(51, 6)
     c = ident.savgol_coefficients(51, 6, 2, 1.0)
