@@ -22,8 +22,9 @@ set the caller gives, and are taken as known. From a log at a fixed rate:
    differentiator's own kernel (the SG acceleration is an exact kernel mean of the true one,
    :func:`matched_series`; the viscous column's from the lengths and rates,
    :func:`~stewart_dynamics.identification.matched.matched_rates`; the drive's inertia column
-   multiplies the SG second derivative of the lengths), and a motor's rows whose window reaches a leg speed below a few
-   ``v_c`` (or an efficiency-branch change) are left out (:func:`low_speed_rows`);
+   multiplies the SG second derivative of the lengths), and a motor's rows whose window
+   reaches a leg speed below a few ``v_c`` (or an efficiency-branch change) are left out
+   (:func:`low_speed_rows`);
 5. the base parameters: QR with column pivoting of the stacked regressor, its columns scaled by
    the plausible size of each parameter (``regressor.parameter_scales``), gives the rank
    (tolerance :data:`BASE_RANK_TOL` on ``|R_kk| / |R_00|``); the base parameters are the first
