@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from stewart_dynamics.model import regressor
+from stewart_dynamics.simulation.plant import PlantOptions
 
 #: Four of the battery's machines; these two are the geared one and the 1 kHz one.
 MACHINES = [battery.machines()[k] for k in (1, 3)]
@@ -65,11 +66,32 @@ def test_no_written_value_leaves_its_estimate_unnamed(outcome):
     assert r.consistent.warnings == ()
 
 
-@pytest.fixture(scope='module')
-def noise_free():
-    """Machine A (direct drive, 500 Hz) identified once from a noise-free 12 s log."""
-    machine = battery.machines()[0]
-    return machine, battery.identify(machine, battery.record(machine, 12.0, noisy=False))
+@pytest.fixture(scope='module', params=[0, 1], ids=['A', 'B'])
+def noise_free(request):
+    """
+    Machines A and B (efficiency 1, 500 Hz), each identified once from a noise-free 12 s log.
+
+    The plant steps at 0.25 ms: at 1 ms the S joints' soft closure (time constant 2 ms) puts
+    the leg parameters 4 to 5 sigma off once the pipeline's own departures are gone.
+    """
+    machine = battery.machines()[request.param]
+    log = battery.record(machine, 12.0, noisy=False, options=PlantOptions(max_timestep=2.5e-4))
+    return machine, battery.identify(machine, log)
+
+
+def test_noise_free_every_determined_base_parameter_holds_its_truth(noise_free):
+    """
+    Noise-free 12 s logs: every determined base parameter within 3 sigma (issue 20).
+
+    The departures that broke it (``b`` 4.7 sigma, then the leg parameters 4 to 8 sigma) were
+    the kinked rate, the drive's inertia column through the platform states and the plant's
+    soft S joints at 1 ms. The residual left is deterministic (the rigid-body coefficient within
+    the window), so on 40 s logs |z| is above 3 again (docs/identification.md).
+    """
+    _, o = noise_free
+    z = np.abs(o.z[np.isfinite(o.z)])
+    assert z.size >= 17
+    assert z.max() < 3.0, dict(zip(o.result.base.labels, np.round(o.z, 2)))
 
 
 def test_noise_free_friction_holds_its_truth(noise_free):

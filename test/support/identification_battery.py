@@ -108,16 +108,22 @@ def unseen(machine: Machine):
                                 report_condition=False)
 
 
-def record(machine: Machine, duration: float, noisy: bool, seed: int = 3):
-    """Return the plant's log (theta, omega, tau (N, 6)) along the excitation."""
+def record(machine: Machine, duration: float, noisy: bool, seed: int = 3, options=None):
+    """
+    Return the plant's log (theta, omega, tau (N, 6)) along the excitation.
+
+    ``options``: the plant's :class:`~stewart_dynamics.simulation.plant.PlantOptions` (default
+    steps of 1 ms; the S joints' soft closure, time constant twice the step, then shows in a
+    noise-free fit's leg parameters, docs/identification.md).
+    """
     sp = _setpoints(excitation(machine, duration))
-    clean = simulate(sp, machine.start, machine.truth)
+    clean = simulate(sp, machine.start, machine.truth, options=options)
     if not noisy:
         return clean.motor_positions, clean.motor_velocities, clean.motor_torques
     rms = float(np.sqrt(np.mean(clean.motor_torques**2)))
     noise = SensorNoise(encoder=ISSUE_NOISE['encoder'], speed=ISSUE_NOISE['speed'],
                         torque=ISSUE_NOISE['torque'] * rms, seed=seed)
-    run = simulate(sp, machine.start, machine.truth, noise=noise)
+    run = simulate(sp, machine.start, machine.truth, noise=noise, options=options)
     return run.motor_positions, run.motor_velocities, run.motor_torques
 
 
