@@ -42,6 +42,7 @@ from stewart_dynamics import identification
 from stewart_dynamics.errors import ToolError
 from stewart_dynamics.feedforward import topics
 from stewart_dynamics.feedforward.stamps import to_ns as stamp_to_ns
+from stewart_dynamics.model import regressor
 from stewart_dynamics.model.model import PlatformModel
 from stewart_dynamics.model.parameters import PlatformParameters
 
@@ -76,8 +77,9 @@ EXCITATION_ADVICE = ('To fix it, record an excitation designed for the machine: 
 #: What to do about a leg parameter the log determines poorly.
 LEG_ADVICE = ('The legs change the torques little, so this costs little in prediction (the '
               'residuals above say how much); to identify it, record an excitation with wider '
-              'leg swings (stewart-dynamics trajectory --profile excitation --optimize), or keep '
-              "START's value if START's legs are known")
+              'leg swings (stewart-dynamics trajectory --profile excitation --optimize; if it '
+              'prints a scale below 1, the limit it names bounds the swings: relax it if the '
+              "machine allows), or keep START's value if START's legs are known")
 MOTOR_TOPIC = topics.MOTOR_STATES.name
 LEG_TOPIC = topics.LEG_STATES.name
 _JOINT_STATE = topics.MOTOR_STATES.type
@@ -191,11 +193,18 @@ def held_to_midpoints(log: JointLog) -> JointLog:
 
 @dataclass
 class Prediction:
-    """The model against a log: ``relative_rms`` (6,) residual RMS / signal RMS per channel."""
+    """
+    The model against a log: ``relative_rms`` (6,) residual RMS / signal RMS per channel.
+
+    ``rms`` over all channels, ``samples`` the valid samples compared; ``noise`` the share of
+    the signal RMS that white noise of the given standard deviations alone would leave (the
+    floor no parameter set goes below), None when not given.
+    """
 
     relative_rms: np.ndarray
     rms: float
     samples: int
+    noise: Optional[float] = None
 
     @property
     def overall(self) -> float:
@@ -205,9 +214,13 @@ class Prediction:
 
 def predict_log(params: PlatformParameters, log: JointLog, start: PlatformParameters,
                 window_seconds: float = identification.DEFAULT_WINDOW_SECONDS,
-                polyorder: int = identification.DEFAULT_POLYORDER) -> Prediction:
+                polyorder: int = identification.DEFAULT_POLYORDER,
+                noise_std=None) -> Prediction:
     """
     Predict the efforts of ``log`` with ``params``; states from START's drive kinematics.
+
+    ``noise_std`` (6,) [N m or N]: the efforts' noise per channel (the fit's ``noise_std``), for
+    the floor :attr:`Prediction.noise`.
 
     The legs come from the log (``zero_length + r s_m (theta_m - theta_0)`` with START's drive
     for motor logs),
@@ -233,7 +246,10 @@ def predict_log(params: PlatformParameters, log: JointLog, start: PlatformParame
     res = pred - meas
     rel = np.sqrt(np.mean(res**2, axis=0) / np.mean(meas**2, axis=0))
     overall = float(np.sqrt(np.mean(res**2) / np.mean(meas**2)))
-    return Prediction(rel, overall, int(rows.sum()))
+    noise = None
+    if noise_std is not None:
+        noise = float(np.sqrt(np.mean(np.square(noise_std)) / np.mean(meas**2)))
+    return Prediction(rel, overall, int(rows.sum()), noise)
 
 
 @dataclass
@@ -247,6 +263,8 @@ class IdentifyReport:
     validation: Optional[Prediction]
     warnings: tuple
     wall_time: float
+    start_fit: Optional[Prediction] = None
+    start_validation: Optional[Prediction] = None
 
     def text(self) -> str:
         """Return what the verb prints: the table, the residuals, the warnings."""
@@ -259,14 +277,24 @@ class IdentifyReport:
                  r.method(),
                  r.table(),
                  f'RMS {unit} residual on the log: {100 * self.fit.rms:.3f} % '
-                 f'(per channel {_percent(self.fit.relative_rms)})']
+                 f'(per channel {_percent(self.fit.relative_rms)})'
+                 + _against(self.start_fit, self.fit, unit)]
         if self.validation is not None:
             lines.append(f'RMS {unit} residual on {self.validation_log.path}: '
                          f'{100 * self.validation.rms:.3f} % '
-                         f'(per channel {_percent(self.validation.relative_rms)})')
+                         f'(per channel {_percent(self.validation.relative_rms)})'
+                         + _against(self.start_validation, self.validation, unit))
         lines += [f'warning: {w}' for w in self.warnings]
         lines.append(f'identify: {self.wall_time:.1f} s')
         return '\n'.join(lines)
+
+
+def _against(start: Optional[Prediction], fit: Prediction, unit: str) -> str:
+    """Return what a residual is to be judged against: START's, and the noise floor."""
+    out = '' if start is None else f"; START's: {100 * start.rms:.3f} %"
+    if fit.noise is not None:
+        out += f'; the {unit} noise the fit estimates alone: {100 * fit.noise:.3f} %'
+    return out
 
 
 def _percent(values) -> str:
@@ -329,17 +357,20 @@ def identify_bag(log_path, start_path, namespace: str = '', validate=None, hold:
     if held:
         warnings.append(f'not determined by the log, held at START: {", ".join(held)}')
     warnings += result.fit_warnings
-    fit = predict_log(result.consistent, log, start)
-    vlog = vpred = None
+    noise = result.noise_std
+    fit = predict_log(result.consistent, log, start, noise_std=noise)
+    start_fit = predict_log(start, log, start)
+    vlog = vpred = start_vpred = None
     if validate is not None:
         vlog = read_joint_log(validate, start, namespace)
         if hold == 'zoh':
             vlog = held_to_midpoints(vlog)
         if vlog.kind != log.kind:
             raise LogError(f'{validate}: {vlog.topic}, but the log is {log.topic}')
-        vpred = predict_log(result.consistent, vlog, start)
+        vpred = predict_log(result.consistent, vlog, start, noise_std=noise)
+        start_vpred = predict_log(start, vlog, start)
     return IdentifyReport(result, log, fit, vlog, vpred, tuple(warnings),
-                          time.perf_counter() - t0)
+                          time.perf_counter() - t0, start_fit, start_vpred)
 
 
 def write_parameters(path, template_path, params: PlatformParameters, header=()) -> Path:
@@ -365,9 +396,12 @@ def provenance_lines(result: identification.IdentificationResult) -> list:
     Identified: the base parameters the log determines (each a sum, named as in the table);
     split by a rule: the parameters the base parameters absorb and the share of each link in
     a sum (the consistent set's choice nearest START, not identified one by one); held at
-    START: the base parameters the log does not determine; known: START's constants.
+    START: the base parameters the log does not determine; known: START's constants. With the
+    Stribeck column, the static friction is written as ``F_c + (F_s - F_c)`` and its speed
+    ``v_s`` is one of START's known constants, like ``v_c``.
     """
     r = result
+    stribeck = regressor.STRIBECK_PARAMETER.name in r.names
     labels = r.base.labels
     names = r.names
     found = [labels[k] for k in range(r.base.rank) if r.determined[k]]
@@ -375,6 +409,10 @@ def provenance_lines(result: identification.IdentificationResult) -> list:
     grouped = [names[i] for i in r.base.dependent]
     lines = ['identified (base parameters the log determines; a sum is known as a sum): '
              + ', '.join(found)]
+    if stribeck:
+        lines.append('static friction: actuator.static_friction = drive.Fc + '
+                     f'{regressor.STRIBECK_PARAMETER.name} (the Stribeck excess, identified '
+                     'where listed above, else held at START)')
     lines.append('split by a rule, not identified one by one: '
                  + (', '.join(grouped) + ', ' if grouped else '')
                  + 'the cylinder/piston share of each sum, the platform/piston share of the '
@@ -384,7 +422,8 @@ def provenance_lines(result: identification.IdentificationResult) -> list:
         lines.append('held at START (the log does not determine them): ' + ', '.join(held))
     lines.append('known, from START: geometry, gravity, the piston reference length, the '
                  "drive's lead, gear ratio, efficiency, zero length, torque constant and "
-                 'Coulomb smoothing speed')
+                 'Coulomb smoothing speed'
+                 + (' and Stribeck speed (actuator.stribeck_velocity)' if stribeck else ''))
     lines += [f'WARNING: {w}' for w in r.fit_warnings]
     return lines
 

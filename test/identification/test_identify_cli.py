@@ -7,12 +7,13 @@ the log is the closed loop of ``simulate`` (PD + feedforward from START) along t
 ``trajectory --profile excitation`` (40 s at 500 Hz), with sensor noise from a seed, written as a
 robot's bag. The unseen motion is another multi-sine (other period, phases and amplitudes), 20 s.
 
-What makes the comparison fair: the plant cannot be what the model describes in three ways
+What makes the comparison fair: the plant cannot be what the model describes in two ways
 (docs/simulation.md), so START and the truth share the choices that remove them: ``k = 0`` (a
-MuJoCo body has a constant inertia), the piston's physical inertia (Table 1's breaks the triangle
-inequality and the plant would raise it), efficiency 1 (the plant's screw loss in back-driving is
-1 % from the model's). The fourth, the plant's dry friction (MuJoCo's frictionloss constraint,
-with stiction, against the model's ``F_c tanh(v / v_c)``), is a real departure: the frictional
+MuJoCo body has a constant inertia) and the piston's physical inertia (Table 1's breaks the
+triangle inequality and the plant would raise it). The drive is lossless (efficiency 1; the
+lossy drives are in test_identification_battery.py). The third, the plant's dry friction
+(MuJoCo's frictionloss constraint, with stiction, against the model's ``F_c tanh(v / v_c)``),
+is a real departure: the frictional
 machine (Coulomb 8 N, START 5 N) must be predicted within the figures, and every base parameter
 the log determines, the drive's included, must hold the truth within 3 sigma. What makes that
 possible (docs/identification.md): the torques are matched to the differentiator's window (the
@@ -129,6 +130,30 @@ def test_frictional_machine_predicts_an_unseen_motion(frictional):
     # START itself is far off: the test would fail without identification.
     assert np.sqrt(np.mean((PlatformModel(START).inverse_dynamics(*x).forces - want) ** 2)
                    / np.mean(want**2)) > 0.05
+
+
+def test_residuals_are_printed_against_start_and_the_noise_floor(frictional):
+    """
+    Each residual line gives START's residual and the floor of the noise the fit estimates.
+
+    The log's torque noise is white, 1e-3 N m per motor: the floor is 1e-3 over the log's RMS
+    torque, and the fit estimates it to within 10 % (measured: 0.4 %). The identified set's
+    residual is at most 1.5 times the floor (measured 1.28 and 1.31: the encoder and speed noise
+    enter through the states) and START's is 10 times above it.
+    """
+    report, _ = frictional
+    for pred, start, log in ((report.fit, report.start_fit, report.log),
+                             (report.validation, report.start_validation,
+                              report.validation_log)):
+        rows = np.isfinite(log.efforts).all(axis=1)
+        floor = NOISE['torque'] / np.sqrt(np.mean(log.efforts[rows] ** 2))
+        assert 0.9 * floor <= pred.noise <= 1.1 * floor, (pred.noise, floor)
+        assert pred.noise <= pred.rms <= 1.5 * pred.noise
+        assert start.rms > 10 * pred.rms
+    text = report.text()
+    assert f"START's: {100 * report.start_fit.rms:.3f} %" in text
+    assert f'the torque noise the fit estimates alone: {100 * report.validation.noise:.3f} %' \
+        in text
 
 
 def regressor_r():
