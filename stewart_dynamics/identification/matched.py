@@ -36,6 +36,8 @@ __all__ = [
     'acceleration_kernel',
     'matched_weights',
     'matched_series',
+    'matched_rates',
+    'matched_accelerations',
     'low_speed_rows',
     'andrews_bandwidth',
     'hac_covariance',
@@ -94,14 +96,61 @@ def matched_series(x, window: int, polyorder: int, hold: str) -> np.ndarray:
     Rows within ``h = window // 2`` of either end, or whose support holds a non-finite value,
     are NaN. See :func:`matched_weights`.
     """
-    x = np.asarray(x, dtype=float)
-    w = matched_weights(window, polyorder, hold)
+    return _kernel_mean(np.asarray(x, dtype=float), matched_weights(window, polyorder, hold))
+
+
+def matched_rates(lengths, rates, window: int, polyorder: int, dt: float) -> np.ndarray:
+    """
+    Return ``integral K_n dl/dt dt`` (N, 6) [m/s] from the legs ``lengths`` and ``rates`` (N, 6).
+
+    ``lengths`` l [m] and ``rates`` dl/dt [m/s] sampled every ``dt`` [s], legs 1..6. Under a held
+    torque the acceleration jumps at every stamp, so the rate has a kink there and the cubic
+    rule of :func:`matched_weights` (``'sample'``) is off by ``dt / 12`` times each jump of the
+    acceleration, a bias of the viscous column of order ``dt^2`` times the jerk
+    (``docs/identification.md``). By parts the triangle mean of the rate is
+    ``(integral_right l - integral_left l) / dt^2``; each interval's integral by the trapezoid
+    corrected with the end rates (the motion is smooth within an interval) gives
+
+        T_m = (l_(m+1) - l_(m-1)) / (2 dt) + (2 v_m - v_(m-1) - v_(m+1)) / 12,
+
+    exact for a kink at every stamp and for a cubic rate, and then ``sum_k f_k T_(n+k)``
+    (:func:`acceleration_kernel`). NaN as :func:`matched_series` (the first and last sample
+    have no ``T``, so their windows are NaN too).
+    """
+    x = np.asarray(lengths, dtype=float)
+    v = np.asarray(rates, dtype=float)
+    if x.shape != v.shape:
+        raise ValueError(f'lengths and rates must have one shape, got {x.shape} and {v.shape}')
+    T = np.full_like(v, np.nan)
+    T[1:-1] = (x[2:] - x[:-2]) / (2.0 * dt) + (2.0 * v[1:-1] - v[:-2] - v[2:]) / 12.0
+    return _kernel_mean(T, acceleration_kernel(window, polyorder))
+
+
+def matched_accelerations(lengths, window: int, polyorder: int, dt: float) -> np.ndarray:
+    """
+    Return ``integral K_n d2l/dt2 dt`` (N, 6) [m/s^2]: the SG second derivative of ``lengths``.
+
+    ``lengths`` l (N, 6) [m] sampled every ``dt`` [s], legs 1..6. Exact for any motion with a
+    continuous rate (:func:`acceleration_kernel`), so the drive's inertia column needs no state;
+    NaN as :func:`matched_series` (a non-finite length spoils only the windows that reach it).
+    """
+    return _kernel_mean(np.asarray(lengths, dtype=float),
+                        savgol_coefficients(window, polyorder, deriv=2, delta=dt))
+
+
+def _kernel_mean(x: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """
+    Return ``sum_j w_j x_(n+j)`` along axis 0, NaN within h of the ends or of a NaN.
+
+    The mean of the finite values is taken out first (a length near 0.8 m costs no precision).
+    """
+    window = w.size
     h = window // 2
     bad = ~np.isfinite(x)
     good = np.sum(~bad, axis=0)
     mean = np.sum(np.where(bad, 0.0, x), axis=0) / np.maximum(good, 1)
     z = np.where(bad, 0.0, x - mean)
-    out = ndimage.correlate1d(z, w, axis=0, mode='constant', cval=0.0) + mean
+    out = ndimage.correlate1d(z, w, axis=0, mode='constant', cval=0.0) + mean * w.sum()
     reach = ndimage.correlate1d(bad.astype(float), np.ones(window), axis=0, mode='constant',
                                 cval=1.0)
     out[reach > 0] = np.nan
@@ -200,32 +249,26 @@ def fit_covariance(Y, y, keep, columns, sigma, x_free, free, start_b, bandwidth)
     return 0.5 * (cov + cov.T), L
 
 
-def rest_correction(start, states, polyorder: int, with_drive: bool):
+def rest_correction(start, states, polyorder: int):
     """
-    Return ``(dY_F (N, 6, 20), dacc (N, 6))``: matched mean minus value of the rest's columns.
+    Return ``dY_F`` (N, 6, 20): the matched mean minus the value of the rest's force columns.
 
-    The force regressor and the legs' accelerations are affine in the platform's acceleration:
-    ``Y_F = Y_acc(q, a) + Y_F(q, v, 0)``. The acceleration part already is the matched mean
-    (the SG acceleration is); the rest (gravity, velocity products) is evaluated at the sample
-    and is taken through the same kernel here, as the torque is. NaN where the kernel reaches a
-    sample without a trustworthy state. ``start``: the known constants (PlatformParameters),
-    ``states``: the log's :class:`~stewart_dynamics.identification.LogStates` (R_b, SI).
+    The force regressor is affine in the platform's acceleration: ``Y_F = Y_acc(q, a) +
+    Y_F(q, v, 0)``. The acceleration part already is the matched mean (the SG acceleration is);
+    the rest (gravity, velocity products) is evaluated at the sample and is taken through the
+    same kernel here, as the torque is. NaN where the kernel reaches a sample without a
+    trustworthy state. ``start``: the known constants (PlatformParameters), ``states``: the log's
+    :class:`~stewart_dynamics.identification.LogStates` (R_b, SI). The drive's inertia column
+    needs no such correction: the matched mean of a leg's acceleration is the SG second
+    derivative of its length itself (:func:`identify_motor_log`).
     """
     n = states.valid.size
     idx = np.flatnonzero(states.valid)
     p, q, v, w, _, _ = states.state(idx)
     zero = np.zeros_like(v)
     Y0 = np.full((n, 6, 20), np.nan)
-    acc0 = np.full((n, 6), np.nan)
     Y0[idx] = regressor.leg_force_regressor(start, p, q, v, w, zero, zero)
-    if with_drive:
-        acc0[idx] = regressor.leg_motion(start, p, q, v, w, zero, zero)[2]
-    else:
-        acc0[idx] = 0.0
-    window = states.window
-    dY = matched_series(Y0, window, polyorder, 'sample') - Y0
-    dacc = matched_series(acc0, window, polyorder, 'sample') - acc0
-    return dY, dacc
+    return matched_series(Y0, states.window, polyorder, 'sample') - Y0
 
 
 def as_raw_noise(result, window: int, polyorder: int):

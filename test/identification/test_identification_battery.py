@@ -13,6 +13,9 @@ import identification_battery as battery
 import numpy as np
 import pytest
 
+from stewart_dynamics.model import regressor
+from stewart_dynamics.simulation.plant import PlantOptions
+
 #: Three of the battery's four machines: the geared one, the lossy 250 Hz and the lossy 1 kHz.
 MACHINES = [battery.machines()[k] for k in (1, 2, 3)]
 
@@ -59,3 +62,65 @@ def test_no_written_value_leaves_its_estimate_unnamed(outcome):
     margins = r.consistent_margins
     assert all(v > 0 for v in margins.values())
     assert r.consistent.warnings == ()
+
+
+@pytest.fixture(scope='module', params=[0, 1], ids=['A', 'B'])
+def noise_free(request):
+    """
+    Machines A and B (efficiency 1, 500 Hz), each identified once from a noise-free 12 s log.
+
+    The plant steps at 0.25 ms: at 1 ms the S joints' soft closure (time constant 2 ms) puts
+    the leg parameters 4 to 5 sigma off once the pipeline's own departures are gone.
+    """
+    machine = battery.machines()[request.param]
+    log = battery.record(machine, 12.0, noisy=False, options=PlantOptions(max_timestep=2.5e-4))
+    return machine, battery.identify(machine, log)
+
+
+def test_noise_free_every_determined_base_parameter_holds_its_truth(noise_free):
+    """
+    Noise-free 12 s logs: every determined base parameter within 3 sigma (issue 20).
+
+    The departures that broke it (``b`` 4.7 sigma, then the leg parameters 4 to 8 sigma) were
+    the kinked rate, the drive's inertia column through the platform states and the plant's
+    soft S joints at 1 ms. The residual left is deterministic (the rigid-body coefficient within
+    the window), so on 40 s logs |z| is above 3 again (docs/identification.md).
+    """
+    _, o = noise_free
+    z = np.abs(o.z[np.isfinite(o.z)])
+    assert z.size >= 17
+    assert z.max() < 3.0, dict(zip(o.result.base.labels, np.round(o.z, 2)))
+
+
+def test_noise_free_friction_holds_its_truth(noise_free):
+    """
+    Noise-free, viscous and Coulomb friction within 3 sigma and ``b`` within 1e-5 of its truth.
+
+    The held torque kinks the rate at every stamp; the viscous column's kernel mean from the
+    rates alone missed dt / 12 of each acceleration jump, and ``b`` came out 4.7 sigma low
+    (docs/identification.md, the battery).
+    """
+    machine, o = noise_free
+    labels = list(o.result.base.labels)
+    for name in ('drive.b', 'drive.Fc'):
+        assert abs(o.z[labels.index(name)]) < 3.0, (name, o.z[labels.index(name)])
+    b = o.result.estimate[labels.index('drive.b')]
+    assert b == pytest.approx(machine.truth.actuator_viscous_friction, rel=1e-5)
+
+
+def test_noise_free_residual_is_the_rigid_body_window_only(noise_free):
+    """
+    Noise-free, the fit's residual below 1e-6 of the torque, each error below 5e-4 of its size.
+
+    The drive's inertia column takes the SG second derivative of the lengths, exactly the
+    matched mean of the legs' accelerations; through the platform's states it carried the
+    variation of the legs' directions within the window times the reflected inertia (a residual
+    of 1.2e-5, errors up to 4.6e-3 of a plausible size, docs/identification.md).
+    """
+    machine, o = noise_free
+    r = o.result
+    assert r.relative_rms.max() < 1e-6
+    truth = r.base.base_vector(regressor.parameter_vector(machine.truth))
+    size = regressor.parameter_scales(machine.start, True)[r.base.independent]
+    k = r.determined
+    assert np.max(np.abs(r.estimate[k] - truth[k]) / size[k]) < 5e-4
