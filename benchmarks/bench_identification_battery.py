@@ -3,7 +3,7 @@
 The identification's battery of test machines (issue 20): coverage and prediction, full length.
 
 Usage: ``.venv/bin/python benchmarks/bench_identification_battery.py [--duration 40]
-[--machines 0,1,2,3] [--json OUT]``.
+[--machines 0,1,2,3] [--json OUT] [--plant-step 1e-3]``.
 
 For each machine of ``test/support/identification_battery.py`` (the MuJoCo plant in closed loop
 along START's excitation), noise-free and with the issue's sensor noise: the condition number,
@@ -27,6 +27,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test' / 'support')
 
 import identification_battery as battery  # noqa: E402, I100
 
+from stewart_dynamics.simulation.plant import PlantOptions  # noqa: E402, I100
+
 
 def main() -> int:
     """Run the battery and print one line per machine and log."""
@@ -34,14 +36,18 @@ def main() -> int:
     parser.add_argument('--duration', type=float, default=40.0, help='log length [s]')
     parser.add_argument('--machines', default='0,1,2,3', help='indices into the battery')
     parser.add_argument('--json', help='write the figures to this file')
+    parser.add_argument('--plant-step', type=float, default=1e-3,
+                        help="the plant's largest step [s] (the noise-free logs need 0.25 ms: "
+                             'docs/identification.md)')
     args = parser.parse_args()
     rows = []
     machines = battery.machines()
+    options = PlantOptions(max_timestep=args.plant_step)
     for i in (int(k) for k in args.machines.split(',')):
         m = machines[i]
         for noisy in (False, True):
             t0 = time.perf_counter()
-            log = battery.record(m, args.duration, noisy)
+            log = battery.record(m, args.duration, noisy, options=options)
             t1 = time.perf_counter()
             o = battery.identify(m, log)
             t2 = time.perf_counter()
