@@ -286,6 +286,29 @@ class IdentifyReport:
         return '\n'.join(lines)
 
 
+def _outside_leg_limits(log: JointLog, start: PlatformParameters, limits) -> str:
+    """
+    Return a warning when the log's legs leave START's leg-length limits, else ''.
+
+    The legs of a motor log are START's drive kinematics of its angles (``zero_length + r s_m
+    (theta_m - theta_0)``); a machine that ran outside its own limits is more likely a wrong
+    drive constant in START (zero length, lead, gear ratio, mounting sign, zero offset).
+    """
+    if log.kind == 'motor_torques':
+        from stewart_dynamics.model import drive
+
+        lengths = drive.leg_lengths(start, log.positions)
+    else:
+        lengths = log.positions
+    lo, hi = float(np.nanmin(lengths)), float(np.nanmax(lengths))
+    if limits.leg_length_min <= lo and hi <= limits.leg_length_max:
+        return ''
+    return (f"the log's legs reach {lo:.4g} to {hi:.4g} m, outside START's leg_length_limits "
+            f"[{limits.leg_length_min:g}, {limits.leg_length_max:g}] m: check the drive's known "
+            'constants in START (zero_length, screw_lead, gear_ratio, motor_signs, '
+            'zero_offsets); a wrong one is absorbed by the fit, not shown by its residual')
+
+
 def _against(start: Optional[Prediction], fit: Prediction, unit: str) -> str:
     """Return what a residual is to be judged against: START's, and the log's floor."""
     out = '' if start is None else f"; START's: {100 * start.rms:.3f} %"
@@ -313,7 +336,8 @@ def identify_bag(log_path, start_path, namespace: str = '', validate=None, hold:
     from stewart_dynamics.feedforward.param_file import load_config
 
     t0 = time.perf_counter()
-    start = load_config(start_path).params
+    config = load_config(start_path)
+    start = config.params
     if hold not in ('zoh', 'sample'):
         raise ValueError(f"hold must be 'zoh' or 'sample', got {hold!r}")
     raw = read_joint_log(log_path, start, namespace)
@@ -332,6 +356,9 @@ def identify_bag(log_path, start_path, namespace: str = '', validate=None, hold:
     if result.consistent is None:
         raise LogError(f'{log_path}: no physically consistent parameter set fits the log')
     warnings = []
+    reach = _outside_leg_limits(raw, start, config.limits)
+    if reach:
+        warnings.append(reach)
     if result.poorly_excited:
         warnings.append(f'poor excitation: {"; ".join(result.excitation_warnings)}. '
                         f'{EXCITATION_ADVICE.format(start=start_path)}')

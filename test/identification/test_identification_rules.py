@@ -113,3 +113,26 @@ def test_a_held_parameter_the_rigid_body_conditions_moved_is_not_called_held():
     assert any(line.startswith('the cylinder mass') for line in lines)
     same = SimpleNamespace(**{**vars(result), 'consistent': start})
     assert not any(line.startswith('the cylinder mass') for line in provenance_lines(same, start))
+
+
+def test_legs_outside_starts_limits_are_warned_with_the_constants_to_check():
+    """A log whose legs (START's drive kinematics) leave leg_length_limits names the constants."""
+    from types import SimpleNamespace
+
+    from stewart_dynamics.identification.log import _outside_leg_limits
+
+    start = PlatformParameters.default()
+    limits = SimpleNamespace(leg_length_min=0.6, leg_length_max=1.1)
+    inside = SimpleNamespace(kind='leg_forces', positions=np.full((5, 6), 0.8))
+    assert _outside_leg_limits(inside, start, limits) == ''
+    legs = np.linspace(0.6, 1.1, 30).reshape(5, 6)
+    at_limits = SimpleNamespace(kind='leg_forces', positions=legs)
+    assert _outside_leg_limits(at_limits, start, limits) == ''
+    beyond = SimpleNamespace(kind='leg_forces', positions=legs + np.where(legs == 1.1, 1e-4, 0))
+    text = _outside_leg_limits(beyond, start, limits)
+    assert '1.1 m' in text and 'zero_length' in text and 'gear_ratio' in text
+    # A motor log: the legs come from the angles through START's drive (zero_length at angle 0).
+    motors = SimpleNamespace(kind='motor_torques', positions=np.zeros((5, 6)))
+    wrong = start.replace(actuator_zero_length=0.5)
+    assert 'outside' in _outside_leg_limits(motors, wrong, limits)
+    assert _outside_leg_limits(motors, start.replace(actuator_zero_length=0.8), limits) == ''
