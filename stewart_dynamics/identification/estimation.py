@@ -67,6 +67,10 @@ DETERMINED_RATIO = 10.0
 #: A platform or drive base parameter whose standard deviation exceeds this many times its
 #: plausible size makes the log poorly excited.
 POORLY_DETERMINED_RATIO = 1.0
+#: A cycle of the efficiency branch is resolved by leaving out the rows whose branch flips (at
+#: ``F_load dl/dt ~ 0`` the torque is continuous); it is a warning only when they are more than
+#: this share of the (sample, motor) rows, which a wrong efficiency in START would cause.
+CYCLE_WARNING_SHARE = 1e-3
 
 
 def branch_change_rows(drives: np.ndarray, window: int) -> np.ndarray:
@@ -315,9 +319,14 @@ def identify_states(
                 cycle = history[seen[-1]:]
                 for old in cycle:
                     ambiguous |= old != new
-                branch_note = (f'the efficiency branch cycled with period {len(cycle)} after '
-                               f'{len(history)} fits; the {int(ambiguous.sum())} rows whose '
-                               'branch flips were left out and the fit repeated once')
+                flips = int(ambiguous.sum())
+                branch_note = ''  # resolved: the flipping rows decide nothing
+                if flips > CYCLE_WARNING_SHARE * ambiguous.size:
+                    branch_note = (
+                        f'the efficiency branch cycled with period {len(cycle)} after '
+                        f'{len(history)} fits; the {flips} rows whose branch flips '
+                        f'({100 * flips / ambiguous.size:.2g} % of them) were left out and the '
+                        'fit repeated once: check the efficiency in START')
             changes.append(int(np.sum(new != drives)) if drives is not None else 0)
             drives = new
             history.append(new)
@@ -393,7 +402,7 @@ def identify_states(
         consistent_warnings(base.labels, cons_set, physical.margins))
     if stribeck:
         cons_text += _stribeck_warning(start, base, fit, s_col, scales[s_col])
-    if branch_note is not None:
+    if branch_note:
         cons_text = (branch_note,) + cons_text
     timings['consistent'] = time.perf_counter() - t1
     timings['total'] = time.perf_counter() - t0

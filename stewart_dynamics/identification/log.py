@@ -384,6 +384,9 @@ def identify_bag(log_path, start_path, namespace: str = '', validate=None, hold:
     if moved:
         warnings.append('not determined by the log, moved off START by the rigid-body '
                         f'conditions: {_moved_text(moved)}')
+    mass, far = cylinder_mass_note(result, start)
+    if far:
+        warnings.append(mass)
     warnings += result.fit_warnings
     fit = predict_log(result.consistent, log, start)
     start_fit = predict_log(start, log, start)
@@ -416,6 +419,8 @@ def write_parameters(path, template_path, params: PlatformParameters, header=())
     return write_file(path, template_path, topics.FEEDFORWARD_NODE, params.to_flat_dict(), header)
 
 
+#: A written cylinder mass more than this factor from START's (either way) is a header WARNING.
+CYLINDER_MASS_WARNING = 3.0
 #: A base parameter the log does not determine counts as moved off START when the written
 #: value differs from START's by more than this share of its plausible size.
 MOVED_FROM_START = 1e-3
@@ -440,6 +445,31 @@ def held_at_start(result: identification.IdentificationResult) -> tuple[list, li
         else:
             moved.append((label, float(r.start[k]), written))
     return held, moved
+
+
+def cylinder_mass_note(result: identification.IdentificationResult,
+                       start: Optional[PlatformParameters]) -> tuple[str, bool]:
+    """
+    Return what to say of a written cylinder mass that is not START's, and if it is far off.
+
+    Only ``m1 c1`` enters the model; the consistent set pulls ``m1`` towards START's, but a
+    rigid cylinder needs ``m1 >= (m1 c1)^2 / Sigma_xx``. ``''`` when it is START's (to 1e-3);
+    far when more than :data:`CYLINDER_MASS_WARNING` times off either way.
+    """
+    r = result
+    if start is None or r.consistent is None or math.isclose(
+            r.consistent.cylinder_mass, start.cylinder_mass, rel_tol=1e-3):
+        return '', False
+    ratio = r.consistent.cylinder_mass / start.cylinder_mass
+    far = not 1.0 / CYLINDER_MASS_WARNING <= ratio <= CYLINDER_MASS_WARNING
+    text = (f"the cylinder mass {r.consistent.cylinder_mass:.4g} kg is not START's "
+            f'{start.cylinder_mass:.4g} kg: a rigid cylinder with the written first moment and '
+            'inertia needs m1 >= (m1 c1)^2 / Sigma_xx (only m1 c1 enters the model; the mass is '
+            'not identified)')
+    if far:
+        text += (f"; {ratio:.3g} times START's: check the cylinder sums' standard deviations "
+                 "and START's drive constants (a wrong gear ratio or lead shows here)")
+    return text, far
 
 
 def _moved_text(moved) -> str:
@@ -469,6 +499,12 @@ def provenance_lines(result: identification.IdentificationResult,
     grouped = [names[i] for i in r.base.dependent]
     lines = ['identified (base parameters the log determines; a sum is known as a sum): '
              + ', '.join(found)]
+    poor = [f'{labels[k]} ({100 * r.std[k] / max(abs(r.estimate[k]), r.scale[k]):.3g} %)'
+            for k in range(r.base.rank) if r.determined[k]
+            and r.std[k] > RELATIVE_STD_WARNING * max(abs(r.estimate[k]), r.scale[k])]
+    if poor:
+        lines.append(f'of these, poorly (standard deviation above {100 * RELATIVE_STD_WARNING:g} '
+                     '% of max(|estimate|, plausible size)): ' + ', '.join(poor))
     if stribeck:
         lines.append('static friction: actuator.static_friction = drive.Fc + '
                      f'{regressor.STRIBECK_PARAMETER.name} (the Stribeck excess, identified '
@@ -476,7 +512,8 @@ def provenance_lines(result: identification.IdentificationResult,
     lines.append('split by a rule, not identified one by one: '
                  + (', '.join(grouped) + ', ' if grouped else '')
                  + 'the cylinder/piston share of each sum, the platform/piston share of the '
-                 'mass, the cylinder mass and CoM (only m1 c1 enters), the screw/rotor share '
+                 "mass (and so the platform's mass and CoM, its first moments over that mass), "
+                 'the cylinder mass and CoM (only m1 c1 enters), the screw/rotor share '
                  'of drive.J: the physically consistent set nearest START in plausible sizes')
     if held:
         lines.append('held at START (the log does not determine them): ' + ', '.join(held))
@@ -484,12 +521,9 @@ def provenance_lines(result: identification.IdentificationResult,
         lines.append('not determined by the log, moved off START by the rigid-body conditions '
                      "(START's value is no rigid body with the identified ones): "
                      + _moved_text(moved))
-    if start is not None and r.consistent is not None and not math.isclose(
-            r.consistent.cylinder_mass, start.cylinder_mass, rel_tol=1e-3):
-        lines.append(f"the cylinder mass {r.consistent.cylinder_mass:.4g} kg is not START's "
-                     f'{start.cylinder_mass:.4g} kg: a rigid cylinder with the written first '
-                     'moment and inertia needs m1 >= (m1 c1)^2 / Sigma_xx (only m1 c1 enters '
-                     'the model; the mass is not identified)')
+    mass, far = cylinder_mass_note(r, start)
+    if mass:
+        lines.append(('WARNING: ' if far else '') + mass)
     lines.append('known, from START: geometry, gravity, the piston reference length, the '
                  "drive's lead, gear ratio, efficiency, zero length, torque constant and "
                  'Coulomb smoothing speed'
@@ -510,7 +544,7 @@ def write_parameter_file(path, start_path, report: IdentifyReport) -> Path:
     now = datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M:%S UTC')
     unit = 'torque' if report.log.kind == 'motor_torques' else 'force'
     header = [f'Identified by stewart-dynamics identify on {now}',
-              f'log: {report.log.path} ({report.log.topic}, {len(report.log.stamps)} samples '
+              f'log: {report.log.path} ({report.log.topic}, {r.samples} samples '
               f'at {report.log.rate:.6g} Hz); START: {start_path}',
               f'fit: RMS {unit} residual {100 * report.fit.rms:.3f} % of the RMS {unit}, '
               f'condition {r.condition:.4g}, rank {r.base.rank}'

@@ -72,6 +72,14 @@ def format_range(
     return f'{left}{lo}, {hi}{right}'
 
 
+def _yaml_float(text: str) -> str:
+    """Return ``text`` (a float as a string, e.g. ``'5e-05'``) as YAML 1.1 reads a float."""
+    mantissa, _, exponent = text.strip().lower().partition('e')
+    if exponent and '.' not in mantissa:
+        return f'{mantissa}.0e{exponent}'
+    return text
+
+
 def checked_number(
     name: str,
     value: Any,
@@ -88,7 +96,15 @@ def checked_number(
     (e.g. ``'element 1 '``); ``name`` is the parameter (or option) the error names.
     """
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ParameterError(name, f'{where}must be a number, got {value!r}')
+        hint = ''
+        if isinstance(value, str):
+            try:
+                float(value)
+                hint = (' (YAML 1.1 reads a number without a decimal point before its exponent '
+                        f'as text: write {_yaml_float(value)})')
+            except ValueError:
+                pass
+        raise ParameterError(name, f'{where}must be a number, got {value!r}{hint}')
     f = float(value)
     if not math.isfinite(f):
         raise ParameterError(name, f'{where}must be finite, got {value!r}')

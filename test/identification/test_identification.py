@@ -397,3 +397,25 @@ def test_bad_logs_are_refused():
         ident.identify_motor_log(START, RATE, np.zeros((60, 6)), np.zeros((60, 6)))
     with pytest.raises(ValueError, match='kind'):
         ident.identify_states(START, [np.zeros((10, 3))] * 6, np.zeros((10, 6)), kind='x')
+
+
+def test_the_efficiency_branch_iteration_reports_when_it_stops_at_its_cap(log):
+    """
+    One fit allowed: the loop cannot see its branches stop changing, so it stops unconverged.
+
+    The result says so (``branch_converged`` False) and a fit warning names the cap; with the
+    default cap the same log converges and carries no branch warning (its few flipping rows, if
+    any, are below ``CYCLE_WARNING_SHARE``).
+    """
+    from stewart_dynamics.identification.estimation import CYCLE_WARNING_SHARE
+
+    _, out = log
+    theta, tau, _ = noisy(out, seed=8)
+    capped = ident.identify_motor_log(START, RATE, theta, tau, out.motor_velocities,
+                                      max_branch_iterations=1)
+    assert not capped.branch_converged
+    assert any('did not converge in 1 fits' in w for w in capped.fit_warnings)
+    free = ident.identify_motor_log(START, RATE, theta, tau, out.motor_velocities)
+    assert free.branch_converged
+    assert not any('efficiency branch' in w for w in free.fit_warnings)
+    assert 0.0 < CYCLE_WARNING_SHARE < 0.01

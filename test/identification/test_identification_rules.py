@@ -102,6 +102,7 @@ def test_a_held_parameter_the_rigid_body_conditions_moved_is_not_called_held():
     result = SimpleNamespace(
         base=base, names=('a', 'b', 'c'), determined=np.array([True, False, False]),
         start=np.array([4.0, 2.0, 3.0]), scale=scale, consistent_base=written,
+        estimate=np.array([5.0, 2.0, 3.0]), std=np.array([1.1, np.nan, np.nan]),
         consistent=start.replace(cylinder_mass=2.0 * start.cylinder_mass), fit_warnings=())
     held, moved = held_at_start(result)
     assert held == ['b'] and [m[0] for m in moved] == ['c']
@@ -111,8 +112,14 @@ def test_a_held_parameter_the_rigid_body_conditions_moved_is_not_called_held():
     assert any('moved off START by the rigid-body conditions' in line and 'c (START 3' in line
                for line in lines)
     assert any(line.startswith('the cylinder mass') for line in lines)
+    # 'a' is identified, its std 22 % of max(|estimate|, size): listed as poorly identified.
+    assert any(line.startswith('of these, poorly') and 'a (22 %)' in line for line in lines)
     same = SimpleNamespace(**{**vars(result), 'consistent': start})
     assert not any(line.startswith('the cylinder mass') for line in provenance_lines(same, start))
+    heavier = start.replace(cylinder_mass=3.1 * start.cylinder_mass)
+    heavy = SimpleNamespace(**{**vars(result), 'consistent': heavier})
+    assert any(line.startswith('WARNING: the cylinder mass') and 'gear ratio' in line
+               for line in provenance_lines(heavy, start))
 
 
 def test_legs_outside_starts_limits_are_warned_with_the_constants_to_check():

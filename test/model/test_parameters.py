@@ -87,6 +87,7 @@ def test_every_spec_has_a_description_with_a_unit_or_frame():
         ('cylinder.com', -0.1, 'must be >= 0'),
         ('platform.mass', True, 'must be a number'),
         ('platform.mass', '3.0', 'must be a number'),
+        ('actuator.rotor_inertia', '5e-05', r'as text: write 5\.0e-05\)$'),
         ('platform.mass', [3.0], 'single number'),
         ('joint_names', ['a', 'b', 'c', 'd', 'e'], 'must have 6 entries'),
         ('joint_names', ['a', 'a', 'c', 'd', 'e', 'f'], 'distinct'),
