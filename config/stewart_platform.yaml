@@ -77,3 +77,6 @@
     joint_limits:
       base_max_angle: 0.7853981633974483      # 45 deg, U joints, angle(n_i, a_i)
       platform_max_angle: 1.0471975511965976  # 60 deg, S joints, angle(n_i, R c_i)
+    # Admissible leg lengths [l_min, l_max] of A_i B_i [m], the actuators' stroke: a setpoint with
+    # a leg outside is refused (leg_length_limits), and the excitation stays 2 cm inside them.
+    leg_length_limits: [0.6, 1.1]

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import linalg
 
-from stewart_dynamics.model import regressor
+from stewart_dynamics.model import drive, regressor
 from stewart_dynamics.model.forward_kinematics import (
     quaternion_multiply,
     rotation_vector_to_quaternion,
@@ -192,13 +192,16 @@ def regressor_condition(params: PlatformParameters, state, with_drive: bool = Tr
 
     ``state`` is the six arrays of ``inverse_dynamics``; the efficiency branch is that of
     ``params``. The condition number is that of the column-equilibrated base regressor
-    (:func:`base_parameters`); the excitation generator reports it.
+    (:func:`base_parameters`); the excitation generator reports it. With the drive and the
+    Stribeck term on in ``params``, the regressor has its 24th column, as ``identify`` fits it.
     """
     state = tuple(np.asarray(x)[::stride] for x in state)
+    stribeck = with_drive and drive.stribeck_on(params.actuator_static_friction)
     if with_drive:
-        Y = regressor.motor_torque_regressor(params, *state)
+        Y = regressor.motor_torque_regressor(params, *state, stribeck=stribeck)
     else:
         Y = regressor.leg_force_regressor(params, *state)
-    base = base_parameters(Y.reshape(-1, Y.shape[-1]), regressor.parameter_names(with_drive),
-                           regressor.parameter_scales(params, with_drive))
+    base = base_parameters(Y.reshape(-1, Y.shape[-1]),
+                           regressor.parameter_names(with_drive, stribeck),
+                           regressor.parameter_scales(params, with_drive, stribeck))
     return base.condition, base.rank

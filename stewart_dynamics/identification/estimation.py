@@ -402,6 +402,7 @@ def identify_states(
         consistent_warnings(base.labels, cons_set, physical.margins))
     if stribeck:
         cons_text += _stribeck_warning(start, base, fit, s_col, scales[s_col])
+    cons_text += _negative_friction_warning(base, fit)
     if branch_note:
         cons_text = (branch_note,) + cons_text
     timings['consistent'] = time.perf_counter() - t1
@@ -462,6 +463,27 @@ def _with_log(result: IdentificationResult, states: LogStates, rows: np.ndarray,
         'cutoff_hz': states.cutoff_hz,
         'timings': {**timings, **result.timings},
     })
+
+
+def _negative_friction_warning(base, fit) -> tuple:
+    """
+    Return a line when the log's viscous or Coulomb friction is negative beyond 3 sigma.
+
+    No drive has a negative friction; the consistent set writes 0, and the deviation warning
+    names it among others. The usual causes are the pairing of efforts and states (the effort
+    hold) or the torque's sign, so this says it plainly.
+    """
+    bad = []
+    for label in ('drive.b', 'drive.Fc'):
+        if label in base.labels:
+            k = base.labels.index(label)
+            if fit.free[k] and fit.estimate[k] < -3.0 * fit.std[k]:
+                bad.append(f'{label} {fit.estimate[k]:.4g} +- {fit.std[k]:.2g}')
+    if not bad:
+        return ()
+    return (f'the log gives a negative friction ({", ".join(bad)}), which no drive has (the '
+            'file has 0): check the effort hold (--effort-hold zoh for a command held from its '
+            'stamp, sample for a torque measured at it) and the torque sign',)
 
 
 def identify_motor_log(

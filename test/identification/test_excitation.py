@@ -179,3 +179,12 @@ def test_optimised_excitation_lowers_the_condition_inside_the_limits():
     assert out.lengths.min() >= 0.62 - 1e-12 and out.lengths.max() <= 1.08 + 1e-12
     assert max(out.base_joint_angles.max(), out.platform_joint_angles.max()) <= 0.8 + 1e-12
     np.testing.assert_allclose(tr.linear_velocity[[0, -1]], 0.0, rtol=0, atol=1e-12)
+
+
+def test_the_regressor_condition_has_the_stribeck_column_when_the_term_is_on():
+    """START with the Stribeck term on: the excitation's rank counts its column, as identify."""
+    on = START.replace(actuator_static_friction=START.actuator_coulomb_friction + 4.0,
+                       actuator_stribeck_velocity=0.03)
+    off = multisine_excitation(START, duration=10.0, rate=100.0)
+    with_column = multisine_excitation(on, duration=10.0, rate=100.0)
+    assert off.regressor_rank == 19 and with_column.regressor_rank == 20

@@ -259,6 +259,10 @@ def test_a_non_physical_truth_is_warned_and_named(log):
     far = np.flatnonzero(np.abs(result.consistent_deviation) > 3.0)
     for k in far:
         assert result.base.labels[k] in text[0]
+    # And plainly: the log's friction is negative, with what to check; F_c (positive) is not.
+    negative = [w for w in result.fit_warnings if 'negative friction' in w]
+    assert len(negative) == 1 and 'drive.b -' in negative[0] and '--effort-hold' in negative[0]
+    assert 'drive.Fc' not in negative[0]
 
 
 def test_leg_force_log_truth_within_three_sigma(log, unseen):
