@@ -552,17 +552,14 @@ def identify_motor_log(
         # directions within the window, times the large reflected inertia.
         leg_acc = matched_accelerations(lengths, states.window, polyorder, 1.0 / rate)
         rows &= np.isfinite(rest).all(axis=(1, 2)) & np.isfinite(leg_acc).all(axis=1)
-        v_c = start.actuator_coulomb_velocity
         # The viscous column from the lengths and rates (exact under a held torque's kinked
         # rate); the Coulomb (and Stribeck) columns' tanh is saturated on the rows kept, the
         # cubic rule holds.
-        columns = [np.tanh(leg_rates / v_c)]
-        if drive.stribeck_on(start.actuator_static_friction):  # the Stribeck column's, too
-            decay = np.exp(-np.square(leg_rates / start.actuator_stribeck_velocity))
-            columns.append(decay * columns[0])
+        dry = regressor.friction_basis(start, leg_rates,
+                                       drive.stribeck_on(start.actuator_static_friction))[..., 1:]
         basis = np.concatenate([
             matched_rates(lengths, leg_rates, states.window, polyorder, 1.0 / rate)[..., None],
-            matched_series(np.stack(columns, axis=-1), states.window, polyorder, 'sample'),
+            matched_series(dry, states.window, polyorder, 'sample'),
         ], axis=-1)
         rows &= np.isfinite(observed).all(axis=1) & np.isfinite(basis).all(axis=(1, 2))
     if low_speed_factor is not None:

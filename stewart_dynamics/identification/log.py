@@ -56,6 +56,7 @@ __all__ = [
     'read_joint_log',
     'held_to_midpoints',
     'check_stamps',
+    'log_states',
     'predict_log',
     'Prediction',
     'IdentifyReport',
@@ -214,18 +215,16 @@ class Prediction:
         return float(self.rms)
 
 
-def predict_log(params: PlatformParameters, log: JointLog, start: PlatformParameters,
-                window_seconds: float = identification.DEFAULT_WINDOW_SECONDS,
-                polyorder: int = identification.DEFAULT_POLYORDER) -> Prediction:
+def log_states(log: JointLog, start: PlatformParameters,
+               window_seconds: float = identification.DEFAULT_WINDOW_SECONDS,
+               polyorder: int = identification.DEFAULT_POLYORDER):
     """
-    Predict the efforts of ``log`` with ``params``; states from START's drive kinematics.
+    Return the log's :class:`~stewart_dynamics.identification.LogStates`, as the fit has them.
 
     The legs come from the log (``zero_length + r s_m (theta_m - theta_0)`` with START's drive
-    for motor logs),
-    the states by the same forward kinematics and Savitzky-Golay derivatives as the fit
-    (:func:`~stewart_dynamics.identification.states_from_lengths`); the model's
-    ``motor_torques`` [N m] (or ``forces`` Gamma [N]) are compared with the log's efforts on the
-    valid samples.
+    for motor logs), the states by the same forward kinematics and Savitzky-Golay derivatives
+    as the fit (:func:`~stewart_dynamics.identification.states_from_lengths`). Raises
+    :class:`LogError` when no sample has a trustworthy state.
     """
     if log.kind == 'motor_torques':
         from stewart_dynamics.model import drive
@@ -235,9 +234,25 @@ def predict_log(params: PlatformParameters, log: JointLog, start: PlatformParame
         lengths = log.positions
     states = identification.states_from_lengths(start, lengths, log.rate, window_seconds,
                                                 polyorder)
-    rows = states.valid
-    if not rows.any():
+    if not states.valid.any():
         raise LogError(f'{log.path}: no sample has a trustworthy state')
+    return states
+
+
+def predict_log(params: PlatformParameters, log: JointLog, start: PlatformParameters,
+                window_seconds: float = identification.DEFAULT_WINDOW_SECONDS,
+                polyorder: int = identification.DEFAULT_POLYORDER,
+                states=None) -> Prediction:
+    """
+    Predict the efforts of ``log`` with ``params``; states from START's drive kinematics.
+
+    ``states``: :func:`log_states` of ``log`` (computed here if None; pass it to predict one log
+    with several parameter sets). The model's ``motor_torques`` [N m] (or ``forces`` Gamma [N])
+    are compared with the log's efforts on the valid samples.
+    """
+    if states is None:
+        states = log_states(log, start, window_seconds, polyorder)
+    rows = states.valid
     out = PlatformModel(params).inverse_dynamics(*states.state(rows))
     pred = out.motor_torques if log.kind == 'motor_torques' else out.forces
     meas = log.efforts[rows]
@@ -251,7 +266,12 @@ def predict_log(params: PlatformParameters, log: JointLog, start: PlatformParame
 
 @dataclass
 class IdentifyReport:
-    """What :func:`identify_bag` found: the result, the logs, the predictions, the warnings."""
+    """
+    What :func:`identify_bag` found: the result, the logs, the predictions, the warnings.
+
+    ``start`` the START parameter set the log was identified against; ``start_fit`` and
+    ``start_validation`` its own predictions of the logs (what the residuals are judged by).
+    """
 
     result: identification.IdentificationResult
     log: JointLog
@@ -260,6 +280,7 @@ class IdentifyReport:
     validation: Optional[Prediction]
     warnings: tuple
     wall_time: float
+    start: Optional[PlatformParameters] = None
     start_fit: Optional[Prediction] = None
     start_validation: Optional[Prediction] = None
 
@@ -388,8 +409,9 @@ def identify_bag(log_path, start_path, namespace: str = '', validate=None, hold:
     if far:
         warnings.append(mass)
     warnings += result.fit_warnings
-    fit = predict_log(result.consistent, log, start)
-    start_fit = predict_log(start, log, start)
+    states = log_states(log, start)
+    fit = predict_log(result.consistent, log, start, states=states)
+    start_fit = predict_log(start, log, start, states=states)
     vlog = vpred = start_vpred = None
     if validate is not None:
         vlog = read_joint_log(validate, start, namespace)
@@ -397,10 +419,11 @@ def identify_bag(log_path, start_path, namespace: str = '', validate=None, hold:
             vlog = held_to_midpoints(vlog)
         if vlog.kind != log.kind:
             raise LogError(f'{validate}: {vlog.topic}, but the log is {log.topic}')
-        vpred = predict_log(result.consistent, vlog, start)
-        start_vpred = predict_log(start, vlog, start)
+        states = log_states(vlog, start)
+        vpred = predict_log(result.consistent, vlog, start, states=states)
+        start_vpred = predict_log(start, vlog, start, states=states)
     return IdentifyReport(result, log, fit, vlog, vpred, tuple(warnings),
-                          time.perf_counter() - t0, start_fit, start_vpred)
+                          time.perf_counter() - t0, start, start_fit, start_vpred)
 
 
 def write_parameters(path, template_path, params: PlatformParameters, header=()) -> Path:
@@ -552,7 +575,5 @@ def write_parameter_file(path, start_path, report: IdentifyReport) -> Path:
     if report.validation is not None:
         header.append(f'validation: {report.validation_log.path}: RMS {unit} residual '
                       f'{100 * report.validation.rms:.3f} %')
-    from stewart_dynamics.feedforward.param_file import load_config
-
-    header += provenance_lines(r, load_config(start_path).params)
+    header += provenance_lines(r, report.start)
     return write_parameters(path, start_path, r.consistent, header)

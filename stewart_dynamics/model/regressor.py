@@ -89,6 +89,7 @@ __all__ = [
     'leg_force_regressor',
     'motor_torque_regressor',
     'torque_regressor_from_forces',
+    'friction_basis',
     'drive_branch',
     'leg_motion',
     'pseudo_inertia',
@@ -451,15 +452,25 @@ def torque_regressor_from_forces(
     r = drive.transmission_ratio(params.actuator_screw_lead, params.actuator_gear_ratio)
     eta = params.actuator_efficiency
     re = r * np.where(drives, 1.0 / eta, eta)
-    rates = np.asarray(rates, dtype=float)
-    smooth = np.tanh(rates / params.actuator_coulomb_velocity)
-    columns = [
+    return np.concatenate([
         re[..., None] * Y_F,
         (np.asarray(accelerations) / r)[..., None],
-        (re * rates)[..., None],
-        (re * smooth)[..., None],
-    ]
+        re[..., None] * friction_basis(params, rates, stribeck),
+    ], axis=-1)
+
+
+def friction_basis(params: PlatformParameters, rates, stribeck: bool = False) -> np.ndarray:
+    """
+    Return the friction parameters' columns at the leg (N, 6, 2), (N, 6, 3) with ``stribeck``.
+
+    ``[dl/dt, tanh(dl/dt / v_c)]`` for ``b`` [N s/m] and ``F_c`` [N], and with ``stribeck``
+    ``exp(-(dl/dt / v_s)^2) tanh(dl/dt / v_c)`` for ``F_s - F_c`` [N]
+    (:func:`~stewart_dynamics.model.drive.friction_forces` is their sum with the parameters);
+    ``rates`` dl/dt (N, 6) [m/s], ``v_c`` and ``v_s`` from ``params``.
+    """
+    rates = np.asarray(rates, dtype=float)
+    smooth = np.tanh(rates / params.actuator_coulomb_velocity)
+    columns = [rates, smooth]
     if stribeck:
-        decay = np.exp(-np.square(rates / params.actuator_stribeck_velocity))
-        columns.append((re * decay * smooth)[..., None])
-    return np.concatenate(columns, axis=-1)
+        columns.append(np.exp(-np.square(rates / params.actuator_stribeck_velocity)) * smooth)
+    return np.stack(columns, axis=-1)
