@@ -296,7 +296,6 @@ def identify_states(
             raise ValueError(f'rates must be finite with shape ({n}, 6), got {r_used.shape}')
     timings['fit'] = 0.0
     y_ms = np.sqrt(np.mean(y**2, axis=0))
-    regressor_r = drive.transmission_ratio(start.actuator_screw_lead, start.actuator_gear_ratio)
     history: list[np.ndarray] = []  # the efficiency branches of every fit, in order
     ambiguous = np.zeros((n, 6), dtype=bool)
     branch_note = None
@@ -335,11 +334,7 @@ def identify_states(
                 keep = keep & ~branch_change_rows(drives, branch_window)
             counts = keep.sum(axis=0)
             Y = regressor.torque_regressor_from_forces(start, Y_F, r_used, kin_acc, drives,
-                                                       stribeck)
-            if friction_basis is not None:
-                eta = start.actuator_efficiency
-                re = regressor_r * np.where(drives, 1.0 / eta, eta)
-                Y[:, :, 21:21 + friction_basis.shape[-1]] = re[..., None] * friction_basis
+                                                       stribeck, friction_basis)
         else:
             Y = Y_F
             changes.append(0)

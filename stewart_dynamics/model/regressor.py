@@ -433,6 +433,7 @@ def torque_regressor_from_forces(
     accelerations: np.ndarray,
     drives: np.ndarray,
     stribeck: bool = False,
+    friction: np.ndarray | None = None,
 ) -> np.ndarray:
     """
     Return ``Y_tau`` (N, 6, 23) from ``Y_F`` (N, 6, 20): the drive part of the regressor.
@@ -441,6 +442,8 @@ def torque_regressor_from_forces(
     ``drives`` (N, 6) bool, else ``eta``; ``rates`` and ``accelerations`` (N, 6) [m/s, m/s^2]
     (see :func:`motor_torque_regressor`). With ``stribeck`` (N, 6, 24), one more column
     ``r e exp(-(dl/dt / v_s)^2) tanh(dl/dt / v_c)``, ``v_s = actuator.stribeck_velocity``.
+    ``friction`` (N, 6, 2 or 3): what the friction columns multiply instead of
+    :func:`friction_basis` of ``rates`` (e.g. its matched means over a window).
     """
     Y_F = np.asarray(force_regressor, dtype=float)
     drives = np.asarray(drives, dtype=bool)
@@ -455,7 +458,8 @@ def torque_regressor_from_forces(
     return np.concatenate([
         re[..., None] * Y_F,
         (np.asarray(accelerations) / r)[..., None],
-        re[..., None] * friction_basis(params, rates, stribeck),
+        re[..., None] * (friction_basis(params, rates, stribeck) if friction is None
+                         else np.asarray(friction, dtype=float)),
     ], axis=-1)
 
 
